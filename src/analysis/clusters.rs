@@ -1,0 +1,401 @@
+//! Cluster counting for 2-D point clouds (Poincaré-section points).
+//!
+//! The linking radius is relative to the cloud's size,
+//! `ε = max(rel_tol · diam, abs_tol)` with `diam = max_{i,j} ‖p_i − p_j‖`, so the
+//! result does not depend on the units of the section coordinates.
+//!
+//! Two complementary counts are reported:
+//!
+//! * `clusters` — connected components of the graph "`‖p_i − p_j‖ ≤ ε`"
+//!   (single-linkage clustering at cut height `ε`; Sibson, "SLINK: an optimally
+//!   efficient algorithm for the single-link cluster method", Comput. J. 16 (1973)).
+//!   A period-`k` orbit gives `k`; a densely sampled closed curve (quasi-periodic
+//!   torus section) or a connected chaotic attractor gives **one** cluster.
+//! * `distinct_points` — leader clustering (Hartigan, *Clustering Algorithms*, 1975):
+//!   scanning the points in input order, a point becomes a new representative when it
+//!   is farther than `ε` from every earlier representative. A period-`k` orbit gives
+//!   `k`; a curve of length `L` gives ≈ `L/ε` (many), a repeated point gives 1.
+//!   Representatives are compared rather than all earlier points because an ordered,
+//!   densely sampled curve would otherwise chain into a single "distinct" point.
+//!
+//! Together they separate period-`k` (both = k, `spread` ≈ 0), a closed curve
+//! (1 cluster, many distinct points) and scattered/chaotic sections.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors reported by [`cluster_points`].
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ClusterError {
+    /// No points were supplied.
+    #[error("no points to cluster")]
+    Empty,
+    /// A coordinate is NaN or infinite.
+    #[error("point {index} has a non-finite coordinate")]
+    NonFinite {
+        /// Index of the offending point.
+        index: usize,
+    },
+    /// A tolerance is negative or not finite.
+    #[error(
+        "tolerances must be finite and non-negative (rel_tol = {rel_tol}, abs_tol = {abs_tol})"
+    )]
+    InvalidTolerance {
+        /// Relative tolerance supplied.
+        rel_tol: f64,
+        /// Absolute tolerance supplied.
+        abs_tol: f64,
+    },
+}
+
+/// Linking tolerance, `ε = max(rel_tol · diameter, abs_tol)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ClusterOptions {
+    /// Tolerance relative to the cloud's diameter (default 1e-3).
+    pub rel_tol: f64,
+    /// Absolute floor on `ε` (default 0). Set it to the integration accuracy: without
+    /// it, a fixed point with round-off jitter has a tiny diameter and its jitter
+    /// would look like a spread-out cloud.
+    pub abs_tol: f64,
+}
+
+impl Default for ClusterOptions {
+    fn default() -> Self {
+        Self {
+            rel_tol: 1e-3,
+            abs_tol: 0.0,
+        }
+    }
+}
+
+/// Result of [`cluster_points`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClusterReport {
+    /// Number of single-linkage clusters at radius `epsilon`.
+    pub clusters: usize,
+    /// Number of leader representatives at radius `epsilon`.
+    pub distinct_points: usize,
+    /// Cloud diameter `max ‖p_i − p_j‖`.
+    pub diameter: f64,
+    /// Linking radius actually used.
+    pub epsilon: f64,
+    /// `sqrt(mean_i ‖p_i − c(p_i)‖²) / diameter`, `c` = centroid of `p_i`'s cluster
+    /// (0 when the diameter is 0). ≈ 0 for tight period-k clusters.
+    pub spread: f64,
+    /// Cluster label of every input point, labels `0…clusters−1` in order of first
+    /// appearance.
+    pub labels: Vec<usize>,
+    /// Number of points in each cluster, indexed by label.
+    pub cluster_sizes: Vec<usize>,
+}
+
+/// Clusters 2-D points (single linkage + leader count, see module docs).
+///
+/// Diameter via convex hull (`O(n log n)`), linking by an x-sorted sweep with
+/// union–find (`O(n log n)` for well-spread clouds, `O(n²)` worst case), leader
+/// count `O(n · distinct_points)`; comfortable for `n` up to ~10⁴.
+pub fn cluster_points(
+    points: &[[f64; 2]],
+    opts: &ClusterOptions,
+) -> Result<ClusterReport, ClusterError> {
+    validate(points, opts)?;
+    let diameter = diameter(points);
+    let epsilon = (opts.rel_tol * diameter).max(opts.abs_tol);
+    let labels = single_linkage_labels(points, epsilon);
+    let n_clusters = labels.iter().max().map_or(0, |m| m + 1);
+    let (cluster_sizes, spread_abs) = sizes_and_spread(points, &labels, n_clusters);
+    Ok(ClusterReport {
+        clusters: n_clusters,
+        distinct_points: leader_count(points, epsilon),
+        diameter,
+        epsilon,
+        spread: if diameter > 0.0 {
+            spread_abs / diameter
+        } else {
+            0.0
+        },
+        labels,
+        cluster_sizes,
+    })
+}
+
+fn validate(points: &[[f64; 2]], opts: &ClusterOptions) -> Result<(), ClusterError> {
+    let tol_ok = |t: f64| t.is_finite() && t >= 0.0;
+    if !(tol_ok(opts.rel_tol) && tol_ok(opts.abs_tol)) {
+        return Err(ClusterError::InvalidTolerance {
+            rel_tol: opts.rel_tol,
+            abs_tol: opts.abs_tol,
+        });
+    }
+    if points.is_empty() {
+        return Err(ClusterError::Empty);
+    }
+    match points
+        .iter()
+        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        Some(index) => Err(ClusterError::NonFinite { index }),
+        None => Ok(()),
+    }
+}
+
+fn dist2(a: &[f64; 2], b: &[f64; 2]) -> f64 {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    dx * dx + dy * dy
+}
+
+/// Diameter `max ‖p_i − p_j‖`: the farthest pair lies on the convex hull, so only
+/// hull vertices (Andrew's monotone chain) are compared pairwise.
+pub fn diameter(points: &[[f64; 2]]) -> f64 {
+    let hull = convex_hull(points);
+    let mut best = 0.0f64;
+    for (i, a) in hull.iter().enumerate() {
+        for b in &hull[i + 1..] {
+            best = best.max(dist2(a, b));
+        }
+    }
+    best.sqrt()
+}
+
+fn cross(o: &[f64; 2], a: &[f64; 2], b: &[f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Andrew's monotone chain; collinear points are dropped.
+fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut sorted = points.to_vec();
+    sorted.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    sorted.dedup();
+    if sorted.len() < 3 {
+        return sorted;
+    }
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * sorted.len());
+    half_hull(&mut hull, sorted.iter());
+    half_hull(&mut hull, sorted.iter().rev());
+    hull
+}
+
+/// Appends one monotone chain (lower for ascending x, upper for descending x).
+fn half_hull<'a>(hull: &mut Vec<[f64; 2]>, points: impl Iterator<Item = &'a [f64; 2]>) {
+    let start = hull.len();
+    for p in points {
+        while hull.len() >= start + 2
+            && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+        {
+            hull.pop();
+        }
+        hull.push(*p);
+    }
+    hull.pop(); // the chain's last point starts the other chain
+}
+
+/// Union–find with path halving and union by size.
+struct DisjointSets {
+    parent: Vec<usize>,
+    size: Vec<usize>,
+}
+
+impl DisjointSets {
+    fn new(n: usize) -> Self {
+        Self {
+            parent: (0..n).collect(),
+            size: vec![1; n],
+        }
+    }
+
+    fn find(&mut self, mut i: usize) -> usize {
+        while self.parent[i] != i {
+            self.parent[i] = self.parent[self.parent[i]];
+            i = self.parent[i];
+        }
+        i
+    }
+
+    fn union(&mut self, a: usize, b: usize) {
+        let (mut ra, mut rb) = (self.find(a), self.find(b));
+        if ra == rb {
+            return;
+        }
+        if self.size[ra] < self.size[rb] {
+            std::mem::swap(&mut ra, &mut rb);
+        }
+        self.parent[rb] = ra;
+        self.size[ra] += self.size[rb];
+    }
+}
+
+/// Single-linkage components at radius `eps`: sweep over x-sorted points, only pairs
+/// with `|Δx| ≤ eps` can link. Labels are renumbered in order of first appearance.
+fn single_linkage_labels(points: &[[f64; 2]], eps: f64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[a][0].total_cmp(&points[b][0]));
+    let eps2 = eps * eps;
+    let mut sets = DisjointSets::new(points.len());
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if points[j][0] - points[i][0] > eps {
+                break;
+            }
+            if dist2(&points[i], &points[j]) <= eps2 {
+                sets.union(i, j);
+            }
+        }
+    }
+    let mut root_label = vec![usize::MAX; points.len()];
+    let mut next = 0;
+    (0..points.len())
+        .map(|i| {
+            let root = sets.find(i);
+            if root_label[root] == usize::MAX {
+                root_label[root] = next;
+                next += 1;
+            }
+            root_label[root]
+        })
+        .collect()
+}
+
+/// Cluster sizes and the RMS distance of points from their cluster centroid.
+fn sizes_and_spread(points: &[[f64; 2]], labels: &[usize], n_clusters: usize) -> (Vec<usize>, f64) {
+    let mut sizes = vec![0usize; n_clusters];
+    let mut centroids = vec![[0.0f64; 2]; n_clusters];
+    for (p, &l) in points.iter().zip(labels) {
+        sizes[l] += 1;
+        centroids[l][0] += p[0];
+        centroids[l][1] += p[1];
+    }
+    for (c, &s) in centroids.iter_mut().zip(&sizes) {
+        c[0] /= s as f64;
+        c[1] /= s as f64;
+    }
+    let sum: f64 = points
+        .iter()
+        .zip(labels)
+        .map(|(p, &l)| dist2(p, &centroids[l]))
+        .sum();
+    (sizes, (sum / points.len() as f64).sqrt())
+}
+
+/// Leader count: points farther than `eps` from every earlier representative.
+fn leader_count(points: &[[f64; 2]], eps: f64) -> usize {
+    let eps2 = eps * eps;
+    let mut leaders: Vec<[f64; 2]> = Vec::new();
+    for p in points {
+        if !leaders.iter().any(|l| dist2(l, p) <= eps2) {
+            leaders.push(*p);
+        }
+    }
+    leaders.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+    use std::f64::consts::PI;
+
+    #[test]
+    fn well_separated_blobs() {
+        let mut rng = StdRng::seed_from_u64(7);
+        let centres = [
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [0.0, 10.0],
+            [10.0, 10.0],
+            [5.0, 5.0],
+        ];
+        let points: Vec<[f64; 2]> = (0..1000)
+            .map(|i| {
+                let c = centres[i % centres.len()];
+                [
+                    c[0] + rng.gen_range(-0.01..0.01),
+                    c[1] + rng.gen_range(-0.01..0.01),
+                ]
+            })
+            .collect();
+        let opts = ClusterOptions {
+            rel_tol: 0.01,
+            abs_tol: 0.0,
+        };
+        let r = cluster_points(&points, &opts).expect("valid");
+        println!(
+            "blobs: {} clusters, {} distinct, spread {:.2e}",
+            r.clusters, r.distinct_points, r.spread
+        );
+        assert_eq!(r.clusters, 5);
+        assert_eq!(r.distinct_points, 5);
+        assert_eq!(r.cluster_sizes, vec![200; 5]);
+        assert!(r.spread < 1e-3);
+        assert!((r.diameter - 200f64.sqrt()).abs() < 0.05);
+    }
+
+    #[test]
+    fn repeated_point_is_one_cluster() {
+        let r = cluster_points(&[[1.5, -2.0]; 50], &ClusterOptions::default()).expect("valid");
+        assert_eq!((r.clusters, r.distinct_points), (1, 1));
+        assert_eq!((r.diameter, r.spread), (0.0, 0.0));
+    }
+
+    fn circle(n: usize) -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|i| {
+                let t = 2.0 * PI * i as f64 / n as f64;
+                [3.0 + 2.0 * t.cos(), -1.0 + 2.0 * t.sin()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn dense_circle_is_one_cluster_with_many_distinct_points() {
+        // Neighbour spacing 2π·2/400 ≈ 0.031 = 0.0079·diam < ε = 0.02·diam.
+        let opts = ClusterOptions {
+            rel_tol: 0.02,
+            abs_tol: 0.0,
+        };
+        let r = cluster_points(&circle(400), &opts).expect("valid");
+        println!(
+            "circle tol 0.02: {} clusters, {} distinct, spread {:.3}",
+            r.clusters, r.distinct_points, r.spread
+        );
+        assert_eq!(r.clusters, 1);
+        assert!(r.distinct_points > 50, "{}", r.distinct_points);
+        assert!((r.spread - 0.5).abs() < 1e-3); // radius / diameter
+    }
+
+    #[test]
+    fn sparse_circle_points_are_all_distinct() {
+        let r = cluster_points(&circle(400), &ClusterOptions::default()).expect("valid");
+        assert_eq!((r.clusters, r.distinct_points), (400, 400));
+        assert!((r.diameter - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn absolute_floor_merges_jitter() {
+        let points = [[1.0, 1.0], [1.0 + 1e-13, 1.0], [1.0, 1.0 - 1e-13]];
+        let rel = cluster_points(&points, &ClusterOptions::default()).expect("valid");
+        assert_eq!(rel.clusters, 3);
+        let opts = ClusterOptions {
+            rel_tol: 1e-3,
+            abs_tol: 1e-9,
+        };
+        assert_eq!(cluster_points(&points, &opts).expect("valid").clusters, 1);
+    }
+
+    #[test]
+    fn invalid_inputs_are_errors() {
+        let opts = ClusterOptions::default();
+        assert_eq!(cluster_points(&[], &opts), Err(ClusterError::Empty));
+        assert_eq!(
+            cluster_points(&[[0.0, 0.0], [f64::NAN, 1.0]], &opts),
+            Err(ClusterError::NonFinite { index: 1 })
+        );
+        let bad = ClusterOptions {
+            rel_tol: -1.0,
+            abs_tol: 0.0,
+        };
+        assert!(matches!(
+            cluster_points(&[[0.0, 0.0]], &bad),
+            Err(ClusterError::InvalidTolerance { .. })
+        ));
+    }
+}

@@ -1,0 +1,376 @@
+//! Grassberger–Procaccia correlation dimension of a point cloud.
+//!
+//! For `N` points `x_i ∈ ℝ^m` the correlation sum is
+//!
+//! ```text
+//! C(r) = 2 / (N (N − 1)) · Σ_{i<j} Θ(r − ‖x_i − x_j‖)     (Euclidean norm)
+//! ```
+//!
+//! and `C(r) ∝ r^{D₂}` in the scaling region, so `D₂` is the least-squares slope of
+//! `ln C` against `ln r` there. References: P. Grassberger, I. Procaccia, "Measuring
+//! the strangeness of strange attractors", Physica D 9 (1983) 189–208; "Characterization
+//! of strange attractors", Phys. Rev. Lett. 50 (1983) 346–349.
+//!
+//! Scaling region (default): `r ∈ [0.005, 0.1] · diam`. Above ~0.1·diam the finite
+//! extent of the set bends `C(r)` over (edge effects: a unit square already has a
+//! local slope of ≈ 1.87 at `r` = 0.1·diam), below ~0.005·diam the pair counts of a
+//! few thousand points get noisy. For small data sets raise `fit_min_frac`; radii
+//! with `C(r) = 0` are skipped. Points can be given flat (`dim` coordinates per
+//! point, e.g. a delay embedding, see [`delay_embedding`]) or as `[f64; D]`.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors reported by the correlation-dimension estimator.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CorrelationDimError {
+    /// Fewer than three points (no slope can be fitted).
+    #[error("need at least 3 points, got {0}")]
+    TooFewPoints(usize),
+    /// `dim` is zero or the flat buffer length is not a multiple of it.
+    #[error("flat buffer of length {len} is not a whole number of {dim}-D points")]
+    DimensionMismatch {
+        /// Buffer length.
+        len: usize,
+        /// Point dimension.
+        dim: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("coordinate {index} is not finite")]
+    NonFinite {
+        /// Index into the flat buffer.
+        index: usize,
+    },
+    /// All points coincide.
+    #[error("all points coincide (diameter 0)")]
+    ZeroDiameter,
+    /// Options are inconsistent.
+    #[error("invalid options: {0}")]
+    InvalidOptions(&'static str),
+    /// Fewer than two radii with `C(r) > 0` inside the fit range.
+    #[error("only {0} radii with C(r) > 0 in the fit range; use more points or a wider range")]
+    NoScalingRegion(usize),
+    /// Invalid embedding parameters for [`delay_embedding`].
+    #[error("series of length {len} too short for embedding m = {m}, tau = {tau}")]
+    InvalidEmbedding {
+        /// Series length.
+        len: usize,
+        /// Embedding dimension.
+        m: usize,
+        /// Delay.
+        tau: usize,
+    },
+}
+
+/// Settings of [`correlation_dimension`]; radii are fractions of the diameter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CorrelationDimOptions {
+    /// Number of log-spaced radii at which `C(r)` is reported (default 40).
+    pub n_radii: usize,
+    /// Smallest reported radius / diameter (default 1e-3).
+    pub r_min_frac: f64,
+    /// Largest reported radius / diameter (default 1).
+    pub r_max_frac: f64,
+    /// Lower end of the fit (scaling) region / diameter (default 0.005).
+    pub fit_min_frac: f64,
+    /// Upper end of the fit (scaling) region / diameter (default 0.1).
+    pub fit_max_frac: f64,
+}
+
+impl Default for CorrelationDimOptions {
+    fn default() -> Self {
+        Self {
+            n_radii: 40,
+            r_min_frac: 1e-3,
+            r_max_frac: 1.0,
+            fit_min_frac: 0.005,
+            fit_max_frac: 0.1,
+        }
+    }
+}
+
+/// Result of [`correlation_dimension`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrelationDimResult {
+    /// Estimated correlation dimension `D₂` (fitted slope).
+    pub dimension: f64,
+    /// Coefficient of determination of the fit (≈ 1 for a clean power law).
+    pub r_squared: f64,
+    /// Number of radii used in the fit.
+    pub n_fit: usize,
+    /// Cloud diameter `max ‖x_i − x_j‖`.
+    pub diameter: f64,
+    /// Radii `r` (log-spaced, absolute units).
+    pub radii: Vec<f64>,
+    /// `C(r)` at each radius.
+    pub correlation_sum: Vec<f64>,
+}
+
+/// Correlation dimension of `[f64; D]` points (Grassberger & Procaccia 1983).
+pub fn correlation_dimension_points<const D: usize>(
+    points: &[[f64; D]],
+    opts: &CorrelationDimOptions,
+) -> Result<CorrelationDimResult, CorrelationDimError> {
+    correlation_dimension(points.as_flattened(), D, opts)
+}
+
+/// Correlation dimension of `coords.len() / dim` points stored row-major
+/// (Grassberger & Procaccia 1983): `C(r)` at log-spaced radii, then the
+/// least-squares slope of `ln C(r)` vs `ln r` over the fit region.
+/// Cost `O(N² m)` (two passes over all pairs, no pair storage).
+pub fn correlation_dimension(
+    coords: &[f64],
+    dim: usize,
+    opts: &CorrelationDimOptions,
+) -> Result<CorrelationDimResult, CorrelationDimError> {
+    validate(coords, dim, opts)?;
+    let diameter = max_pair_distance(coords, dim);
+    if diameter <= 0.0 {
+        return Err(CorrelationDimError::ZeroDiameter);
+    }
+    let radii = log_spaced(
+        opts.r_min_frac * diameter,
+        opts.r_max_frac * diameter,
+        opts.n_radii,
+    );
+    let correlation_sum = correlation_sums(coords, dim, &radii);
+    let (dimension, r_squared, n_fit) = fit_slope(&radii, &correlation_sum, diameter, opts)?;
+    Ok(CorrelationDimResult {
+        dimension,
+        r_squared,
+        n_fit,
+        diameter,
+        radii,
+        correlation_sum,
+    })
+}
+
+/// Delay embedding `y_i = (s_i, s_{i+τ}, …, s_{i+(m−1)τ})` of a scalar series,
+/// returned flat (row-major, `m` values per point) for [`correlation_dimension`]
+/// (F. Takens, "Detecting strange attractors in turbulence", LNM 898, 1981).
+pub fn delay_embedding(
+    series: &[f64],
+    m: usize,
+    tau: usize,
+) -> Result<Vec<f64>, CorrelationDimError> {
+    let span = m.saturating_sub(1) * tau;
+    if m == 0 || tau == 0 || series.len() <= span {
+        return Err(CorrelationDimError::InvalidEmbedding {
+            len: series.len(),
+            m,
+            tau,
+        });
+    }
+    let n_points = series.len() - span;
+    let mut out = Vec::with_capacity(n_points * m);
+    for i in 0..n_points {
+        out.extend((0..m).map(|k| series[i + k * tau]));
+    }
+    Ok(out)
+}
+
+fn validate(
+    coords: &[f64],
+    dim: usize,
+    opts: &CorrelationDimOptions,
+) -> Result<(), CorrelationDimError> {
+    if dim == 0 || coords.len() % dim != 0 {
+        return Err(CorrelationDimError::DimensionMismatch {
+            len: coords.len(),
+            dim,
+        });
+    }
+    if coords.len() / dim < 3 {
+        return Err(CorrelationDimError::TooFewPoints(coords.len() / dim));
+    }
+    if let Some(index) = coords.iter().position(|v| !v.is_finite()) {
+        return Err(CorrelationDimError::NonFinite { index });
+    }
+    let ordered = 0.0 < opts.r_min_frac
+        && opts.r_min_frac < opts.r_max_frac
+        && opts.fit_min_frac < opts.fit_max_frac;
+    if !ordered || opts.n_radii < 2 {
+        return Err(CorrelationDimError::InvalidOptions(
+            "need n_radii ≥ 2, 0 < r_min_frac < r_max_frac, fit_min_frac < fit_max_frac",
+        ));
+    }
+    Ok(())
+}
+
+fn dist2(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+fn max_pair_distance(coords: &[f64], dim: usize) -> f64 {
+    let mut best = 0.0f64;
+    for (i, a) in coords.chunks_exact(dim).enumerate() {
+        for b in coords[(i + 1) * dim..].chunks_exact(dim) {
+            best = best.max(dist2(a, b));
+        }
+    }
+    best.sqrt()
+}
+
+fn log_spaced(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let step = (hi / lo).ln() / (n - 1) as f64;
+    let mut radii: Vec<f64> = (0..n).map(|k| lo * (k as f64 * step).exp()).collect();
+    // Exact end point, so that C(diam) = 1 when r_max_frac = 1.
+    radii[n - 1] = hi;
+    radii
+}
+
+/// `C(r_k)` for all radii in one pass: each pair is histogrammed by the first
+/// radius that contains it (binary search), then a cumulative sum. Distances (not
+/// squared distances) are compared so the farthest pair is counted at `r = diam`.
+fn correlation_sums(coords: &[f64], dim: usize, radii: &[f64]) -> Vec<f64> {
+    let mut counts = vec![0u64; radii.len() + 1];
+    for (i, a) in coords.chunks_exact(dim).enumerate() {
+        for b in coords[(i + 1) * dim..].chunks_exact(dim) {
+            let d = dist2(a, b).sqrt();
+            // First k with d ≤ r_k (Θ(0) = 1 convention: r = d counts).
+            counts[radii.partition_point(|&r| r < d)] += 1;
+        }
+    }
+    let n = (coords.len() / dim) as f64;
+    let pairs = n * (n - 1.0) / 2.0;
+    let mut cumulative = 0u64;
+    counts[..radii.len()]
+        .iter()
+        .map(|&c| {
+            cumulative += c;
+            cumulative as f64 / pairs
+        })
+        .collect()
+}
+
+/// Ordinary least squares of `ln C` on `ln r` for radii inside the fit region with
+/// `C > 0`; returns (slope, R², number of radii used).
+fn fit_slope(
+    radii: &[f64],
+    c: &[f64],
+    diameter: f64,
+    opts: &CorrelationDimOptions,
+) -> Result<(f64, f64, usize), CorrelationDimError> {
+    let (lo, hi) = (opts.fit_min_frac * diameter, opts.fit_max_frac * diameter);
+    // Small relative slack so radii generated exactly at the bounds are included.
+    let inside = |r: f64| r >= lo * (1.0 - 1e-9) && r <= hi * (1.0 + 1e-9);
+    let xy: Vec<(f64, f64)> = radii
+        .iter()
+        .zip(c)
+        .filter(|&(&r, &cv)| inside(r) && cv > 0.0)
+        .map(|(&r, &cv)| (r.ln(), cv.ln()))
+        .collect();
+    if xy.len() < 2 {
+        return Err(CorrelationDimError::NoScalingRegion(xy.len()));
+    }
+    let n = xy.len() as f64;
+    let mx = xy.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = xy.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = xy.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = xy.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: f64 = xy.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let slope = sxy / sxx;
+    let r_squared = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    Ok((slope, r_squared, xy.len()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+
+    #[test]
+    fn line_segment_has_dimension_one() {
+        let mut rng = StdRng::seed_from_u64(1);
+        // A tilted segment in 3-D: the embedding dimension must not matter.
+        let pts: Vec<[f64; 3]> = (0..2_000)
+            .map(|_| {
+                let t: f64 = rng.gen();
+                [t, 2.0 * t - 1.0, 0.5 * t]
+            })
+            .collect();
+        let r =
+            correlation_dimension_points(&pts, &CorrelationDimOptions::default()).expect("valid");
+        println!(
+            "segment: D2 = {:.4} (R² {:.5}, {} radii)",
+            r.dimension, r.r_squared, r.n_fit
+        );
+        assert!((r.dimension - 1.0).abs() < 0.1, "{}", r.dimension);
+    }
+
+    #[test]
+    fn unit_square_has_dimension_two() {
+        let mut rng = StdRng::seed_from_u64(2);
+        let pts: Vec<[f64; 2]> = (0..3_000).map(|_| [rng.gen(), rng.gen()]).collect();
+        let r =
+            correlation_dimension_points(&pts, &CorrelationDimOptions::default()).expect("valid");
+        println!(
+            "square: D2 = {:.4} (R² {:.5}, {} radii)",
+            r.dimension, r.r_squared, r.n_fit
+        );
+        assert!((r.dimension - 2.0).abs() < 0.15, "{}", r.dimension);
+    }
+
+    #[test]
+    fn henon_attractor_dimension() {
+        let (a, b) = (1.4, 0.3);
+        let (mut x, mut y) = (0.1, 0.1);
+        for _ in 0..1_000 {
+            (x, y) = (1.0 - a * x * x + y, b * x);
+        }
+        let pts: Vec<[f64; 2]> = (0..5_000)
+            .map(|_| {
+                (x, y) = (1.0 - a * x * x + y, b * x);
+                [x, y]
+            })
+            .collect();
+        let r =
+            correlation_dimension_points(&pts, &CorrelationDimOptions::default()).expect("valid");
+        println!(
+            "Hénon: D2 = {:.4} (R² {:.5}, {} radii)",
+            r.dimension, r.r_squared, r.n_fit
+        );
+        assert!((r.dimension - 1.2).abs() < 0.1, "{}", r.dimension);
+    }
+
+    #[test]
+    fn correlation_sum_is_monotone_and_reaches_one() {
+        let pts: Vec<[f64; 2]> = (0..50).map(|i| [i as f64, (i * i % 7) as f64]).collect();
+        let r =
+            correlation_dimension_points(&pts, &CorrelationDimOptions::default()).expect("valid");
+        assert!(r.correlation_sum.windows(2).all(|w| w[0] <= w[1]));
+        assert_eq!(r.correlation_sum.last().copied(), Some(1.0));
+    }
+
+    #[test]
+    fn delay_embedding_layout() {
+        let e = delay_embedding(&[0.0, 1.0, 2.0, 3.0, 4.0], 2, 2).expect("valid");
+        assert_eq!(e, vec![0.0, 2.0, 1.0, 3.0, 2.0, 4.0]);
+        assert!(delay_embedding(&[0.0, 1.0], 3, 1).is_err());
+    }
+
+    #[test]
+    fn invalid_inputs_are_errors() {
+        let opts = CorrelationDimOptions::default();
+        assert_eq!(
+            correlation_dimension(&[0.0; 5], 2, &opts),
+            Err(CorrelationDimError::DimensionMismatch { len: 5, dim: 2 })
+        );
+        assert_eq!(
+            correlation_dimension(&[0.0; 4], 2, &opts),
+            Err(CorrelationDimError::TooFewPoints(2))
+        );
+        assert_eq!(
+            correlation_dimension(&[1.0; 6], 2, &opts),
+            Err(CorrelationDimError::ZeroDiameter)
+        );
+        assert_eq!(
+            correlation_dimension(&[0.0, 1.0, f64::NAN, 2.0, 3.0, 4.0], 2, &opts),
+            Err(CorrelationDimError::NonFinite { index: 2 })
+        );
+    }
+}

@@ -1,0 +1,170 @@
+//! Typed errors of the diagnostics layer.
+//!
+//! Every fallible function of `crate::diagnostics` returns [`DiagError`]: each variant says *what*
+//! went wrong and, where it applies, *where* (sample or pulse index, frequency range), so that a
+//! caller can report a sensor fault instead of a meaningless indicator.
+
+use thiserror::Error;
+
+/// Result alias used throughout `crate::diagnostics`.
+pub type DiagResult<T> = Result<T, DiagError>;
+
+/// Everything that can go wrong in the pure signal-processing core.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DiagError {
+    /// An input slice was empty.
+    #[error("empty input: {what}")]
+    Empty {
+        /// Which input.
+        what: &'static str,
+    },
+    /// An input was shorter than the algorithm needs.
+    #[error("too few samples in {what}: need at least {need}, got {got}")]
+    TooShort {
+        /// Which input.
+        what: &'static str,
+        /// Minimum length.
+        need: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A NaN or infinity in an input.
+    #[error("non-finite value in {what} at index {index}")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Index of the first offending value.
+        index: usize,
+    },
+    /// A configuration value out of its domain.
+    #[error("invalid parameter `{name}`: {reason}")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// Two slices that must have the same length do not.
+    #[error("length mismatch in {what}: expected {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// Tachometer pulse `index` is earlier than pulse `index - 1`.
+    #[error("tach pulses not increasing at index {index}: t = {t_s} s after {prev_s} s")]
+    NonIncreasingPulse {
+        /// Index of the offending pulse.
+        index: usize,
+        /// Its time.
+        t_s: f64,
+        /// Time of the previous pulse.
+        prev_s: f64,
+    },
+    /// Tachometer pulse `index` repeats pulse `index - 1` (within the duplicate tolerance).
+    #[error("duplicate tach pulse at index {index} (t = {t_s} s)")]
+    DuplicatePulse {
+        /// Index of the repeated pulse.
+        index: usize,
+        /// Its time.
+        t_s: f64,
+    },
+    /// The shaft speed implied by pulses `index - 1` and `index` is outside the plausible range.
+    #[error(
+        "implausible shaft speed {shaft_hz} Hz between pulses {} and {index} (t = {t_s} s); \
+         allowed {min_hz}..{max_hz} Hz", index - 1
+    )]
+    ImplausibleSpeed {
+        /// Index of the later pulse of the interval.
+        index: usize,
+        /// Time of that pulse.
+        t_s: f64,
+        /// Implied speed.
+        shaft_hz: f64,
+        /// Lower plausible bound.
+        min_hz: f64,
+        /// Upper plausible bound.
+        max_hz: f64,
+    },
+    /// A pulse interval much shorter than the median: a spurious (extra) pulse.
+    #[error("spurious tach pulse at index {index} (t = {t_s} s): interval {interval_s} s vs median {median_s} s")]
+    SpuriousPulse {
+        /// Index of the pulse that ends the short interval.
+        index: usize,
+        /// Its time.
+        t_s: f64,
+        /// The short interval.
+        interval_s: f64,
+        /// The median interval.
+        median_s: f64,
+    },
+    /// A moment ratio is undefined because the signal has no variance (above round-off).
+    #[error("zero variance in {what}: the ratio is undefined")]
+    ZeroVariance {
+        /// Which signal.
+        what: &'static str,
+    },
+    /// A denominator that must be positive is zero (e.g. the mesh carrier amplitude).
+    #[error("zero denominator in {what}")]
+    ZeroDenominator {
+        /// Which quantity.
+        what: &'static str,
+    },
+    /// A requested spectral line lies outside the spectrum.
+    #[error("frequency {freq} outside the spectrum (0..{max})")]
+    OutOfBand {
+        /// Requested frequency (Hz or order).
+        freq: f64,
+        /// Highest frequency of the spectrum.
+        max: f64,
+    },
+    /// No usable spectral peak in the search range.
+    #[error("no spectral peak found between {lo_hz} Hz and {hi_hz} Hz")]
+    NoPeak {
+        /// Lower search bound.
+        lo_hz: f64,
+        /// Upper search bound.
+        hi_hz: f64,
+    },
+    /// No whole revolution could be resampled.
+    #[error("no complete revolution of the signal lies between valid tach pulses")]
+    NoRevolutions,
+    /// A baseline feature is constant over the healthy population.
+    #[error("baseline feature {index} has zero variance over the healthy population")]
+    ConstantFeature {
+        /// Feature index.
+        index: usize,
+    },
+    /// The (shrunk) covariance is not positive definite.
+    #[error("baseline covariance is not positive definite (pivot {index})")]
+    NotPositiveDefinite {
+        /// Cholesky pivot that failed.
+        index: usize,
+    },
+}
+
+/// Returns `Err(Empty)` for an empty slice and `Err(NonFinite)` at the first NaN/inf.
+pub(crate) fn check_finite(x: &[f64], what: &'static str) -> DiagResult<()> {
+    if x.is_empty() {
+        return Err(DiagError::Empty { what });
+    }
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(DiagError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+/// Returns `Err(InvalidParameter)` unless `v` is finite and strictly positive.
+pub(crate) fn check_positive(v: f64, name: &'static str) -> DiagResult<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(DiagError::InvalidParameter {
+            name,
+            reason: format!("must be finite and > 0, got {v}"),
+        })
+    }
+}

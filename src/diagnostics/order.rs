@@ -1,0 +1,287 @@
+//! Computed order tracking (spec "Front end" step 2): resample a uniformly sampled signal to a
+//! fixed number of samples per shaft revolution between consecutive valid tach pulses.
+//!
+//! Two models of the shaft angle between pulses:
+//! * [`AngleModel::Linear`]: constant speed within each revolution, t(θ) linear between pulses.
+//! * [`AngleModel::Cubic`] (default): t(θ) a C¹ cubic Hermite spline through the pulse times with
+//!   central-difference tangents (Catmull-Rom in the revolution index). It follows a speed ramp
+//!   exactly to second order, so a slowly varying speed does not smear the orders.
+//!
+//! Two interpolators of the signal at the (non-integer) sample positions:
+//! * [`Interpolator::WindowedSinc`] (default, half-width 16 samples, Blackman window, weights
+//!   normalised to unit DC gain): band-limited reconstruction, flat to < 0.1 % up to ~0.4 fs, which
+//!   the 1 % sideband accuracy needs at the 2nd and 3rd mesh harmonics.
+//! * [`Interpolator::CatmullRom`]: 4-tap cubic, cheap but attenuating (several % above ~0.15 fs);
+//!   adequate only when the band of interest is well below fs/10.
+//!
+//! No anti-alias filter is applied: choose `samples_per_rev` so that `samples_per_rev · f_shaft`
+//! stays above twice the highest frequency of interest (the angle-domain sample rate), or low-pass
+//! the signal first. Revolutions across a tach [`super::tach::Gap`] are skipped, as are revolutions
+//! whose interpolation support leaves the record.
+
+use super::error::{check_finite, check_positive, DiagError, DiagResult};
+use super::tach::ValidatedTach;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// How the signal is interpolated between samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Interpolator {
+    /// Blackman-windowed sinc, `2·half_width` taps: x(s) = Σ_j x_j sinc(s − j) w((s − j)/H) / Σ w.
+    WindowedSinc {
+        /// Half-width H of the kernel in samples (≥ 2).
+        half_width: usize,
+    },
+    /// Catmull-Rom (Keys a = −0.5) 4-tap cubic.
+    CatmullRom,
+}
+
+/// How the shaft angle is modelled between pulses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AngleModel {
+    /// Constant speed within a revolution.
+    Linear,
+    /// Cubic Hermite t(θ) through the pulse times (central-difference tangents).
+    Cubic,
+}
+
+/// Order-tracking settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OrderTrackConfig {
+    /// Samples per revolution in the angle domain (≥ 8).
+    pub samples_per_rev: usize,
+    /// Signal interpolator.
+    pub interpolator: Interpolator,
+    /// Angle model between pulses.
+    pub angle_model: AngleModel,
+}
+
+impl Default for OrderTrackConfig {
+    /// 512 samples/rev, windowed sinc (H = 16), cubic angle.
+    fn default() -> Self {
+        Self {
+            samples_per_rev: 512,
+            interpolator: Interpolator::WindowedSinc { half_width: 16 },
+            angle_model: AngleModel::Cubic,
+        }
+    }
+}
+
+/// An angle-domain signal: `n_revs()` whole revolutions of `samples_per_rev` samples each,
+/// concatenated; sample j of revolution k is at shaft angle 2π(k + j/samples_per_rev) after the
+/// pulse that starts it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AngleSignal {
+    /// Samples per revolution.
+    pub samples_per_rev: usize,
+    /// Concatenated revolutions.
+    pub data: Vec<f64>,
+    /// Time (s) of the pulse that starts each revolution.
+    pub rev_start_s: Vec<f64>,
+}
+
+impl AngleSignal {
+    /// Number of whole revolutions.
+    pub fn n_revs(&self) -> usize {
+        self.rev_start_s.len()
+    }
+
+    /// Revolution `k`, or `None` past the end.
+    pub fn revolution(&self, k: usize) -> Option<&[f64]> {
+        let s = self.samples_per_rev;
+        self.data.get(k * s..(k + 1) * s)
+    }
+}
+
+/// sinc(x) = sin(πx)/(πx).
+fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-12 {
+        1.0
+    } else {
+        (PI * x).sin() / (PI * x)
+    }
+}
+
+impl Interpolator {
+    /// Samples needed on each side of the interpolation point.
+    fn reach(&self) -> (usize, usize) {
+        match *self {
+            Interpolator::WindowedSinc { half_width } => (half_width - 1, half_width),
+            Interpolator::CatmullRom => (1, 2),
+        }
+    }
+
+    /// Value at fractional sample position `s`; `None` if the support leaves `x`.
+    pub fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
+        let (before, after) = self.reach();
+        let i = s.floor();
+        if !(i >= before as f64 && i + (after as f64) < x.len() as f64) {
+            return None;
+        }
+        let i = i as usize;
+        let f = s - i as f64;
+        Some(match *self {
+            Interpolator::WindowedSinc { half_width } => windowed_sinc(x, i, f, half_width),
+            Interpolator::CatmullRom => catmull_rom(&x[i - 1..i + 3], f),
+        })
+    }
+}
+
+/// Blackman-windowed sinc through taps i−H+1 ..= i+H, normalised so the weights sum to 1 (exact DC).
+fn windowed_sinc(x: &[f64], i: usize, f: f64, h: usize) -> f64 {
+    let hf = h as f64;
+    let (mut acc, mut wsum) = (0.0, 0.0);
+    for j in (i + 1 - h)..=(i + h) {
+        let d = (i as f64 + f) - j as f64;
+        let u = PI * d / hf;
+        let w = (0.42 + 0.5 * u.cos() + 0.08 * (2.0 * u).cos()) * sinc(d);
+        acc += w * x[j];
+        wsum += w;
+    }
+    acc / wsum
+}
+
+/// Catmull-Rom cubic through p[0..4] at fraction f in [0, 1) between p[1] and p[2].
+fn catmull_rom(p: &[f64], f: f64) -> f64 {
+    let (a, b, c, d) = (p[0], p[1], p[2], p[3]);
+    let f2 = f * f;
+    0.5 * (2.0 * b + (c - a) * f + (2.0 * a - 5.0 * b + 4.0 * c - d) * f2 + (3.0 * (b - c) + d - a) * f2 * f)
+}
+
+/// Tangent dt/dθ (θ in revolutions) at pulse `k` of the run `t[first..=last]`: central difference
+/// inside, second-order one-sided at the run ends (first-order if the run has only 2 pulses).
+fn tangent(t: &[f64], k: usize, first: usize, last: usize) -> f64 {
+    if k > first && k < last {
+        0.5 * (t[k + 1] - t[k - 1])
+    } else if last - first < 2 {
+        t[last] - t[first]
+    } else if k == first {
+        0.5 * (-3.0 * t[k] + 4.0 * t[k + 1] - t[k + 2])
+    } else {
+        0.5 * (3.0 * t[k] - 4.0 * t[k - 1] + t[k - 2])
+    }
+}
+
+/// Time at fraction `u` ∈ [0,1) of the revolution between pulses k and k+1 (cubic Hermite).
+fn hermite_time(t0: f64, t1: f64, m0: f64, m1: f64, u: f64) -> f64 {
+    let u2 = u * u;
+    let u3 = u2 * u;
+    (2.0 * u3 - 3.0 * u2 + 1.0) * t0 + (u3 - 2.0 * u2 + u) * m0 + (-2.0 * u3 + 3.0 * u2) * t1 + (u3 - u2) * m1
+}
+
+fn check_config(cfg: &OrderTrackConfig) -> DiagResult<()> {
+    if cfg.samples_per_rev < 8 {
+        return Err(DiagError::InvalidParameter { name: "samples_per_rev", reason: "must be >= 8".into() });
+    }
+    if let Interpolator::WindowedSinc { half_width } = cfg.interpolator {
+        if !(2..=256).contains(&half_width) {
+            return Err(DiagError::InvalidParameter { name: "half_width", reason: "must be in 2..=256".into() });
+        }
+    }
+    Ok(())
+}
+
+/// Resamples one revolution (pulses k → k+1) into `out`; false if its support leaves the record.
+fn resample_rev(
+    x: &[f64],
+    fs_hz: f64,
+    t0_s: f64,
+    times: (f64, f64, f64, f64),
+    cfg: &OrderTrackConfig,
+    out: &mut Vec<f64>,
+) -> bool {
+    let (ta, tb, ma, mb) = times;
+    let start = out.len();
+    let n = cfg.samples_per_rev;
+    for j in 0..n {
+        let u = j as f64 / n as f64;
+        let t = match cfg.angle_model {
+            AngleModel::Linear => ta + u * (tb - ta),
+            AngleModel::Cubic => hermite_time(ta, tb, ma, mb, u),
+        };
+        match cfg.interpolator.eval(x, (t - t0_s) * fs_hz) {
+            Some(v) => out.push(v),
+            None => {
+                out.truncate(start);
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Computed order tracking: x sampled at `fs_hz` with sample 0 at time `t0_s` (same clock as the
+/// pulses) → whole revolutions of `samples_per_rev` samples, one per valid pulse interval.
+///
+/// Sample j of revolution k is x(t(k + j/S)), t(θ) from [`AngleModel`], x(·) from [`Interpolator`].
+pub fn order_track(
+    x: &[f64],
+    fs_hz: f64,
+    t0_s: f64,
+    tach: &ValidatedTach,
+    cfg: &OrderTrackConfig,
+) -> DiagResult<AngleSignal> {
+    check_finite(x, "signal")?;
+    check_positive(fs_hz, "fs_hz")?;
+    check_config(cfg)?;
+    let t = tach.times_s();
+    let mut data = Vec::with_capacity(t.len() * cfg.samples_per_rev);
+    let mut rev_start_s = Vec::with_capacity(t.len());
+    for (first, last) in tach.segments() {
+        for k in first..last {
+            let ma = tangent(t, k, first, last);
+            let mb = tangent(t, k + 1, first, last);
+            if resample_rev(x, fs_hz, t0_s, (t[k], t[k + 1], ma, mb), cfg, &mut data) {
+                rev_start_s.push(t[k]);
+            }
+        }
+    }
+    if rev_start_s.is_empty() {
+        return Err(DiagError::NoRevolutions);
+    }
+    Ok(AngleSignal { samples_per_rev: cfg.samples_per_rev, data, rev_start_s })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Interpolating a sine at fractional positions: windowed sinc is flat to 0.1 % up to 0.35 fs.
+    #[test]
+    fn windowed_sinc_is_accurate_catmull_rom_attenuates() {
+        let n = 400;
+        for &f in &[0.05, 0.2, 0.35] {
+            let x: Vec<f64> = (0..n).map(|i| (2.0 * PI * f * i as f64).sin()).collect();
+            let ws = Interpolator::WindowedSinc { half_width: 16 };
+            let mut max_err: f64 = 0.0;
+            for k in 0..200 {
+                let s = 100.0 + k as f64 * 0.987;
+                let v = ws.eval(&x, s).unwrap();
+                max_err = max_err.max((v - (2.0 * PI * f * s).sin()).abs());
+            }
+            assert!(max_err < 1e-3, "f = {f}: err {max_err}");
+        }
+        // Catmull-Rom at half-sample offset and 0.2 fs loses more than 1 %.
+        let f = 0.2;
+        let x: Vec<f64> = (0..50).map(|i| (2.0 * PI * f * i as f64).cos()).collect();
+        let v = Interpolator::CatmullRom.eval(&x, 20.5).unwrap();
+        let exact = (2.0 * PI * f * 20.5).cos();
+        assert!((v - exact).abs() > 0.01 * exact.abs().max(0.1));
+        // Out-of-support positions are refused, never extrapolated.
+        assert!(ws.eval(&x, 2.0).is_none());
+        assert!(Interpolator::CatmullRom.eval(&x, 48.5).is_none());
+    }
+
+    #[test]
+    fn hermite_reproduces_quadratic_time() {
+        // t(θ) = a θ + b θ² is reproduced exactly by central-difference Hermite (inside a run).
+        let t: Vec<f64> = (0..6).map(|k| 0.04 * k as f64 + 0.001 * (k * k) as f64).collect();
+        for k in 0..5 {
+            let (ma, mb) = (tangent(&t, k, 0, 5), tangent(&t, k + 1, 0, 5));
+            let u = 0.3;
+            let th = k as f64 + u;
+            let exact = 0.04 * th + 0.001 * th * th;
+            assert!((hermite_time(t[k], t[k + 1], ma, mb, u) - exact).abs() < 1e-14);
+        }
+    }
+}
