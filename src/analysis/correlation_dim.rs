@@ -174,7 +174,7 @@ fn validate(
     dim: usize,
     opts: &CorrelationDimOptions,
 ) -> Result<(), CorrelationDimError> {
-    if dim == 0 || coords.len() % dim != 0 {
+    if dim == 0 || !coords.chunks_exact(dim).remainder().is_empty() {
         return Err(CorrelationDimError::DimensionMismatch {
             len: coords.len(),
             dim,

@@ -188,6 +188,22 @@ pub fn orthonormalise_columns<const N: usize, const K: usize>(
     Ok(log_r)
 }
 
+/// [`orthonormalise_columns`] for tangent vectors stored as plain arrays
+/// (`vectors[j]` is the `j`-th tangent vector, e.g. a model's `[f64; N]` state type);
+/// returns `ln R_jj`. Works on a stack copy, allocation-free.
+pub fn orthonormalise_vectors<const N: usize, const K: usize>(
+    vectors: &mut [[f64; N]; K],
+) -> Result<[f64; K], LyapunovError> {
+    let mut m = SMatrix::<f64, N, K>::from_fn(|r, c| vectors[c][r]);
+    let log_r = orthonormalise_columns(&mut m)?;
+    for (j, v) in vectors.iter_mut().enumerate() {
+        for (r, value) in v.iter_mut().enumerate() {
+            *value = m[(r, j)];
+        }
+    }
+    Ok(log_r)
+}
+
 /// Lyapunov spectrum of a map `x_{n+1} = step(x_n)` with Jacobian `jacobian(x_n)`
 /// (Benettin et al. 1980): the tangent basis is propagated as `V ← J(x_n) V` and
 /// re-orthonormalised every iteration, and
@@ -505,6 +521,16 @@ mod tests {
         // |det| = |R11 R22| = |3·2 − 1·4| = 2.
         assert!((log_r[0] + log_r[1] - 2f64.ln()).abs() < 1e-14);
         assert!((m.transpose() * m - Matrix2::identity()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn array_vectors_match_matrix_version() {
+        let mut vs = [[3.0, 4.0, 0.0], [1.0, 2.0, 2.0]];
+        let mut m = SMatrix::<f64, 3, 2>::from_fn(|r, c| vs[c][r]);
+        let a = orthonormalise_vectors(&mut vs).expect("independent");
+        let b = orthonormalise_columns(&mut m).expect("independent");
+        assert_eq!(a, b);
+        assert!((0..3).all(|r| vs[1][r] == m[(r, 1)]));
     }
 
     #[test]

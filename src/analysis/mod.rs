@@ -4,10 +4,13 @@
 //! Estimators ([`lyapunov`], [`zero_one`], [`spectrum`], [`clusters`], [`correlation_dim`]) take
 //! plain slices or closures; [`simulation`] and [`bifurcation`] drive the model through them.
 
+pub mod clusters;
+pub mod correlation_dim;
 pub mod lyapunov;
 pub mod poincare;
 pub mod regime;
 pub mod simulation;
+pub mod spectrum;
 pub mod zero_one;
 
 pub use poincare::{Section, SectionPoint};

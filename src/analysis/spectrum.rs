@@ -276,7 +276,7 @@ impl SpectrumAnalyzer {
         out.amplitudes.clear();
         for (k, x) in self.buffer.iter().take(half + 1).enumerate() {
             // DC and (even-N) Nyquist are real bins with no mirror image.
-            let single = k == 0 || (n % 2 == 0 && k == half);
+            let single = k == 0 || (2 * half == n && k == half);
             let factor = if single { 1.0 } else { 2.0 };
             out.amplitudes.push(factor * x.norm() / self.window_sum);
             out.frequencies.push(k as f64 * sample_rate / n as f64);

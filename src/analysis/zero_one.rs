@@ -259,7 +259,7 @@ fn median(values: &[f64]) -> f64 {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     let mid = sorted.len() / 2;
-    if sorted.len() % 2 == 0 {
+    if 2 * mid == sorted.len() {
         0.5 * (sorted[mid - 1] + sorted[mid])
     } else {
         sorted[mid]

@@ -268,7 +268,7 @@ mod tests {
         let exact = (2.0 * PI * f * 20.5).cos();
         assert!((v - exact).abs() > 0.01 * exact.abs().max(0.1));
         // Out-of-support positions are refused, never extrapolated.
-        assert!(ws.eval(&x, 2.0).is_none());
+        assert!(Interpolator::WindowedSinc { half_width: 16 }.eval(&x, 2.0).is_none());
         assert!(Interpolator::CatmullRom.eval(&x, 48.5).is_none());
     }
 

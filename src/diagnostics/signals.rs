@@ -75,7 +75,7 @@ impl GearOrders {
         let r = self.revs_per_block;
         let mut regular = vec![false; half + 1];
         let mut sideband = vec![false; half + 1];
-        let mut set = |m: &mut Vec<bool>, b: usize| {
+        let set = |m: &mut Vec<bool>, b: usize| {
             if b > 0 && 2 * b < n {
                 m[b] = true;
             }

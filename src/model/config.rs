@@ -355,8 +355,15 @@ impl Config {
 
     /// Applies one `section.key=value` override to this configuration.
     pub fn with_override(&self, assignment: &str) -> Result<Self, ConfigError> {
+        self.with_overrides(&[assignment])
+    }
+
+    /// Applies several overrides at once; relations between keys are checked after the last.
+    pub fn with_overrides<S: AsRef<str>>(&self, assignments: &[S]) -> Result<Self, ConfigError> {
         let mut table = self.to_table()?;
-        apply_override(&mut table, assignment)?;
+        for assignment in assignments {
+            apply_override(&mut table, assignment.as_ref())?;
+        }
         Config::from_checked_table(table)
     }
 

@@ -7,6 +7,7 @@
 //! - [`eom`]: the non-dimensional equations of motion and their Jacobian;
 //! - [`rk4`]: the classical Runge–Kutta scheme;
 //! - [`system`]: the gear pair as one integrable system, with its tangent twin;
+//! - [`torsional`]: the 1-DOF torsional reduction (parametric resonance);
 //! - [`linear`]: the linearised system as matrices, for frequency responses and modes.
 //!
 //! No I/O happens here.
@@ -20,6 +21,7 @@ pub mod mesh;
 pub mod params;
 pub mod rk4;
 pub mod system;
+pub mod torsional;
 
 pub use config::{Config, DefectGear, Preset};
 pub use eom::{State, STATE_LEN};

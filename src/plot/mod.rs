@@ -82,14 +82,22 @@ pub enum PlotError {
 
 /// Draws series as given (lines or points) and writes `STEM.png`/`STEM.svg`
 /// at `spec.size`. A legend appears when there are two or more series.
-pub fn line_chart(stem: &Path, spec: &ChartSpec, series: &[Series]) -> Result<FigureFiles, PlotError> {
+pub fn line_chart(
+    stem: &Path,
+    spec: &ChartSpec,
+    series: &[Series],
+) -> Result<FigureFiles, PlotError> {
     single(stem, input(spec, series, &[], Kind::Line))
 }
 
 /// Draws every series as unconnected points; `Line` styles become single
 /// pixels. Suited to Poincaré sections and bifurcation diagrams with 10^5+
 /// points: points falling on an already painted pixel are skipped.
-pub fn scatter_chart(stem: &Path, spec: &ChartSpec, series: &[Series]) -> Result<FigureFiles, PlotError> {
+pub fn scatter_chart(
+    stem: &Path,
+    spec: &ChartSpec,
+    series: &[Series],
+) -> Result<FigureFiles, PlotError> {
     single(stem, input(spec, series, &[], Kind::Scatter))
 }
 
@@ -110,13 +118,20 @@ pub fn spectrum_chart(
 /// (`ceil(sqrt(n))` columns). Panels with markers draw them as in
 /// [`spectrum_chart`]. A panel without data shows "no data"; only if all are
 /// empty is [`PlotError::NoData`] returned.
-pub fn grid_chart(stem: &Path, title: &str, size: (u32, u32), panels: &[Panel]) -> Result<FigureFiles, PlotError> {
+pub fn grid_chart(
+    stem: &Path,
+    title: &str,
+    size: (u32, u32),
+    panels: &[Panel],
+) -> Result<FigureFiles, PlotError> {
     output::check_size(size)?;
     if panels.is_empty() {
         return Err(PlotError::NoData);
     }
     let (rows, cols) = grid_shape(panels.len());
-    let body_h = size.1.saturating_sub(output::grid_title_height(title, size));
+    let body_h = size
+        .1
+        .saturating_sub(output::grid_title_height(title, size));
     let cell_px = (size.0 / cols as u32, body_h / rows as u32);
     let cells = panels
         .iter()
@@ -126,10 +141,24 @@ pub fn grid_chart(stem: &Path, title: &str, size: (u32, u32), panels: &[Panel]) 
         return Err(PlotError::NoData);
     }
     let title = title.to_string();
-    output::write_figure(stem, size, &Figure::Grid { title, rows, cols, cells })
+    output::write_figure(
+        stem,
+        size,
+        &Figure::Grid {
+            title,
+            rows,
+            cols,
+            cells,
+        },
+    )
 }
 
-fn input<'a>(spec: &'a ChartSpec, series: &'a [Series], markers: &'a [Marker], kind: Kind) -> Input<'a> {
+fn input<'a>(
+    spec: &'a ChartSpec,
+    series: &'a [Series],
+    markers: &'a [Marker],
+    kind: Kind,
+) -> Input<'a> {
     Input {
         spec,
         series,
@@ -142,7 +171,7 @@ fn single(stem: &Path, input: Input<'_>) -> Result<FigureFiles, PlotError> {
     let size = input.spec.size;
     output::check_size(size)?;
     let prepared = prepare::prepare(input, size)?;
-    output::write_figure(stem, size, &Figure::Single(prepared))
+    output::write_figure(stem, size, &Figure::Single(Box::new(prepared)))
 }
 
 /// Rows and columns for `n` panels: as square as possible, wider than tall.
@@ -173,14 +202,32 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
-    /// A fresh folder under the system temp dir, unique per test and process.
-    fn temp_dir(name: &str) -> PathBuf {
+    /// A fresh folder under the system temp dir, unique per test and process,
+    /// removed on drop unless `GEARTWIN_KEEP_PLOTS` is set (to look at them).
+    struct TempDir(PathBuf);
+
+    impl TempDir {
+        fn join(&self, name: &str) -> PathBuf {
+            self.0.join(name)
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            if std::env::var_os("GEARTWIN_KEEP_PLOTS").is_none() {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+    }
+
+    fn temp_dir(name: &str) -> TempDir {
         static COUNTER: AtomicUsize = AtomicUsize::new(0);
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("geartwin-plot-{}-{name}-{n}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("geartwin-plot-{}-{name}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("create temp dir");
-        dir
+        TempDir(dir)
     }
 
     /// Checks the PNG signature and reads width/height from the IHDR chunk.
@@ -188,7 +235,9 @@ mod tests {
         let bytes = std::fs::read(path).expect("read png");
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
         assert_eq!(&bytes[12..16], b"IHDR", "first chunk is IHDR");
-        let be = |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+        let be = |at: usize| {
+            u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+        };
         (be(16), be(20))
     }
 
@@ -221,7 +270,16 @@ mod tests {
         ];
         let files = line_chart(&dir.join("deflection"), &spec, &series).unwrap();
         assert_eq!(png_size(&files.png), (1200, 800));
-        assert_svg_contains(&files.svg, &["Time [s]", "Deflection [µm]", "pinion", "wheel", "Mesh deflection"]);
+        assert_svg_contains(
+            &files.svg,
+            &[
+                "Time [s]",
+                "Deflection [µm]",
+                "pinion",
+                "wheel",
+                "Mesh deflection",
+            ],
+        );
     }
 
     #[test]
@@ -240,10 +298,17 @@ mod tests {
             }
         }
         assert_eq!(points.len(), 100_000);
-        let spec = ChartSpec::new("Bifurcation").x_axis("r", "").y_axis("x", "").size(1000, 1000);
+        let spec = ChartSpec::new("Bifurcation")
+            .x_axis("r", "")
+            .y_axis("x", "")
+            .size(1000, 1000);
         let start = std::time::Instant::now();
         let files = scatter_chart(&dir.join("bif"), &spec, &[Series::line("x", points)]).unwrap();
-        assert!(start.elapsed().as_secs_f64() < 10.0, "too slow: {:?}", start.elapsed());
+        assert!(
+            start.elapsed().as_secs_f64() < 10.0,
+            "too slow: {:?}",
+            start.elapsed()
+        );
         assert_eq!(png_size(&files.png), (1000, 1000));
         assert_svg_contains(&files.svg, &["Bifurcation"]);
     }
@@ -255,8 +320,21 @@ mod tests {
             .map(|i| {
                 let f = i as f64;
                 let peak = |c: f64, a: f64| a * (-((f - c) / 3.0).powi(2)).exp();
-                let a = 1e-7 + peak(500.0, 3e-5) + peak(1000.0, 1e-5) + peak(475.0, 3e-6) + peak(525.0, 3e-6);
-                (f, if i % 400 == 7 { 0.0 } else if i == 13 { -1.0 } else { a })
+                let a = 1e-7
+                    + peak(500.0, 3e-5)
+                    + peak(1000.0, 1e-5)
+                    + peak(475.0, 3e-6)
+                    + peak(525.0, 3e-6);
+                (
+                    f,
+                    if i % 400 == 7 {
+                        0.0
+                    } else if i == 13 {
+                        -1.0
+                    } else {
+                        a
+                    },
+                )
             })
             .collect()
     }
@@ -278,9 +356,18 @@ mod tests {
             .x_axis("Frequency", "Hz")
             .y_axis("Amplitude", "m")
             .log_y(true);
-        let files = spectrum_chart(&dir.join("spec"), &spec, &[Series::line("", spectrum())], &gear_markers()).unwrap();
+        let files = spectrum_chart(
+            &dir.join("spec"),
+            &spec,
+            &[Series::line("", spectrum())],
+            &gear_markers(),
+        )
+        .unwrap();
         assert_eq!(png_size(&files.png), (1200, 800));
-        assert_svg_contains(&files.svg, &["Frequency [Hz]", "Amplitude [m]", "2×GMF", "GMF+fr"]);
+        assert_svg_contains(
+            &files.svg,
+            &["Frequency [Hz]", "Amplitude [m]", "2×GMF", "GMF+fr"],
+        );
         let svg = std::fs::read_to_string(&files.svg).unwrap();
         assert!(!svg.contains("outside"), "out-of-range marker drawn");
     }
@@ -293,48 +380,103 @@ mod tests {
             .y_axis("Amplitude", "m")
             .x_range(450.0, 550.0)
             .size(800, 600);
-        let files = spectrum_chart(&dir.join("zoom"), &spec, &[Series::line("a", spectrum())], &gear_markers()).unwrap();
+        let files = spectrum_chart(
+            &dir.join("zoom"),
+            &spec,
+            &[Series::line("a", spectrum())],
+            &gear_markers(),
+        )
+        .unwrap();
         assert_eq!(png_size(&files.png), (800, 600));
     }
 
     #[test]
     fn grid_chart_two_by_two_with_empty_panel() {
         let dir = temp_dir("grid");
-        let time = ChartSpec::new("Deflection").x_axis("Time", "s").y_axis("δ", "m");
-        let spec = ChartSpec::new("Spectrum").x_axis("Frequency", "Hz").y_axis("A", "m").log_y(true);
-        let phase = ChartSpec::new("Poincaré").x_axis("x", "m").y_axis("v", "m/s");
+        let time = ChartSpec::new("Deflection")
+            .x_axis("Time", "s")
+            .y_axis("δ", "m");
+        let spec = ChartSpec::new("Spectrum")
+            .x_axis("Frequency", "Hz")
+            .y_axis("A", "m")
+            .log_y(true);
+        let phase = ChartSpec::new("Poincaré")
+            .x_axis("x", "m")
+            .y_axis("v", "m/s");
         let panels = [
             Panel::new(time, vec![Series::line("δ", sine(3.2e-5, 50.0, 1000))]),
             Panel::new(spec, vec![Series::line("", spectrum())]).with_markers(gear_markers()),
             Panel::new(phase, vec![Series::points("", sine(1e-5, 7.0, 5000), 1)]),
-            Panel::new(ChartSpec::new("Empty"), vec![Series::line("nan", vec![(f64::NAN, 1.0)])]),
+            Panel::new(
+                ChartSpec::new("Empty"),
+                vec![Series::line("nan", vec![(f64::NAN, 1.0)])],
+            ),
         ];
         let files = grid_chart(&dir.join("summary"), "Summary", (1600, 1200), &panels).unwrap();
         assert_eq!(png_size(&files.png), (1600, 1200));
-        assert_svg_contains(&files.svg, &["Summary", "Time [s]", "Frequency [Hz]", "v [µm/s]", "no data"]);
+        assert_svg_contains(
+            &files.svg,
+            &[
+                "Summary",
+                "Time [s]",
+                "Frequency [Hz]",
+                "v [µm/s]",
+                "no data",
+            ],
+        );
     }
 
     #[test]
     fn nan_only_data_is_no_data_and_writes_nothing() {
         let dir = temp_dir("nan");
         let stem = dir.join("nan");
-        let series = [Series::line("a", vec![(f64::NAN, f64::NAN), (1.0, f64::INFINITY)])];
+        let series = [Series::line(
+            "a",
+            vec![(f64::NAN, f64::NAN), (1.0, f64::INFINITY)],
+        )];
         let spec = ChartSpec::new("t");
-        assert!(matches!(line_chart(&stem, &spec, &series), Err(PlotError::NoData)));
-        assert!(matches!(scatter_chart(&stem, &spec, &series), Err(PlotError::NoData)));
-        assert!(matches!(spectrum_chart(&stem, &spec, &[], &[]), Err(PlotError::NoData)));
-        assert!(matches!(grid_chart(&stem, "", DEFAULT_SIZE, &[]), Err(PlotError::NoData)));
-        assert!(!stem.with_extension("png").exists());
+        assert!(matches!(
+            line_chart(&stem, &spec, &series),
+            Err(PlotError::NoData)
+        ));
+        assert!(matches!(
+            scatter_chart(&stem, &spec, &series),
+            Err(PlotError::NoData)
+        ));
+        assert!(matches!(
+            spectrum_chart(&stem, &spec, &[], &[]),
+            Err(PlotError::NoData)
+        ));
+        assert!(matches!(
+            grid_chart(&stem, "", DEFAULT_SIZE, &[]),
+            Err(PlotError::NoData)
+        ));
+        assert!(!dir.join("nan.png").exists());
     }
 
     #[test]
     fn log_y_with_non_positive_values() {
         let dir = temp_dir("logneg");
-        let spec = ChartSpec::new("log").x_axis("f", "Hz").y_axis("A", "").log_y(true);
-        let mixed = [Series::line("a", vec![(0.0, -1.0), (1.0, 0.0), (2.0, 1e-3), (3.0, 2e-3), (4.0, -5.0)])];
+        let spec = ChartSpec::new("log")
+            .x_axis("f", "Hz")
+            .y_axis("A", "")
+            .log_y(true);
+        let mixed = [Series::line(
+            "a",
+            vec![
+                (0.0, -1.0),
+                (1.0, 0.0),
+                (2.0, 1e-3),
+                (3.0, 2e-3),
+                (4.0, -5.0),
+            ],
+        )];
         assert!(line_chart(&dir.join("mixed"), &spec, &mixed).is_ok());
         let bad = [Series::line("a", vec![(0.0, -1.0), (1.0, 0.0)])];
-        assert!(matches!(line_chart(&dir.join("bad"), &spec, &bad), Err(PlotError::NoData)));
+        assert!(matches!(
+            line_chart(&dir.join("bad"), &spec, &bad),
+            Err(PlotError::NoData)
+        ));
         let negative_range = spec.clone().y_range(-1.0, -0.5);
         assert!(matches!(
             line_chart(&dir.join("range"), &negative_range, &mixed),
@@ -347,7 +489,10 @@ mod tests {
     #[test]
     fn degenerate_inputs_do_not_panic() {
         let dir = temp_dir("degenerate");
-        let spec = ChartSpec::new("flat").x_axis("x", "m").y_axis("y", "m").size(400, 300);
+        let spec = ChartSpec::new("flat")
+            .x_axis("x", "m")
+            .y_axis("y", "m")
+            .size(400, 300);
         let cases: Vec<Vec<(f64, f64)>> = vec![
             vec![(1.0, 3.2e-5); 10],
             vec![(0.0, 0.0)],
@@ -358,7 +503,7 @@ mod tests {
         for (i, pts) in cases.into_iter().enumerate() {
             for log in [false, true] {
                 let spec = spec.clone().log_y(log);
-                let stem = dir.join(format!("case{i}-{log}"));
+                let stem = dir.join(&format!("case{i}-{log}"));
                 // Extreme spans may be refused, but never with a panic.
                 match line_chart(&stem, &spec, &[Series::line("a", pts.clone())]) {
                     Ok(_) | Err(PlotError::InvalidRange(_)) | Err(PlotError::NoData) => {}
@@ -366,7 +511,10 @@ mod tests {
                 }
             }
         }
-        let mut empty_and_full = vec![Series::line("empty", vec![]), Series::points("p", vec![(1.0, 2.0)], 3)];
+        let mut empty_and_full = vec![
+            Series::line("empty", vec![]),
+            Series::points("p", vec![(1.0, 2.0)], 3),
+        ];
         empty_and_full.push(Series::line("one", vec![(1.5, 2.5)]));
         assert!(line_chart(&dir.join("mixed"), &spec, &empty_and_full).is_ok());
     }
@@ -376,12 +524,27 @@ mod tests {
         let dir = temp_dir("errors");
         let series = [Series::line("a", vec![(0.0, 1.0), (1.0, 2.0)])];
         let tiny = ChartSpec::new("t").size(0, 0);
-        assert!(matches!(line_chart(&dir.join("t"), &tiny, &series), Err(PlotError::InvalidSize(0, 0))));
+        assert!(matches!(
+            line_chart(&dir.join("t"), &tiny, &series),
+            Err(PlotError::InvalidSize(0, 0))
+        ));
         // A regular file where a folder should be.
         let blocker = dir.join("file");
         std::fs::write(&blocker, b"x").unwrap();
         let err = line_chart(&blocker.join("fig"), &ChartSpec::new("t"), &series).unwrap_err();
         assert!(matches!(err, PlotError::Io { .. }), "{err}");
+    }
+
+    #[test]
+    fn long_line_is_decimated() {
+        let dir = temp_dir("long");
+        let spec = ChartSpec::new("Long signal")
+            .x_axis("Time", "s")
+            .y_axis("Acceleration", "m/s²");
+        let series = [Series::line("a", sine(1.0, 3.0, 1_000_000))];
+        let files = line_chart(&dir.join("long"), &spec, &series).unwrap();
+        let bytes = std::fs::metadata(&files.svg).unwrap().len();
+        assert!(bytes < 1_000_000, "SVG is {bytes} bytes");
     }
 
     #[test]

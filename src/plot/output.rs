@@ -29,7 +29,7 @@ pub struct FigureFiles {
 #[derive(Debug, Clone)]
 pub(crate) enum Figure {
     /// One chart filling the image.
-    Single(Prepared),
+    Single(Box<Prepared>),
     /// Charts on a `rows x cols` grid under an optional super-title.
     Grid {
         title: String,
@@ -83,7 +83,11 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> PlotError + '_ {
 }
 
 /// Renders `fig` twice, to `STEM.png` and `STEM.svg`, creating parent folders.
-pub(crate) fn write_figure(stem: &Path, size: (u32, u32), fig: &Figure) -> Result<FigureFiles, PlotError> {
+pub(crate) fn write_figure(
+    stem: &Path,
+    size: (u32, u32),
+    fig: &Figure,
+) -> Result<FigureFiles, PlotError> {
     check_size(size)?;
     let files = FigureFiles {
         png: with_ext(stem, "png"),
@@ -111,7 +115,10 @@ pub(crate) fn write_figure(stem: &Path, size: (u32, u32), fig: &Figure) -> Resul
 }
 
 /// The single drawing routine both backends go through.
-fn draw_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), PlotError> {
+fn draw_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(draw_err)?;
     match fig {
         Figure::Single(p) => render::draw_panel(root, p),
@@ -136,8 +143,12 @@ fn draw_grid<DB: DrawingBackend>(
         let (w, h) = top.dim_in_pixel();
         let style = TextStyle::from(("sans-serif", fonts.title * 1.1).into_font())
             .pos(Pos::new(HPos::Center, VPos::Center));
-        top.draw(&Text::new(title.to_string(), ((w / 2) as i32, (h / 2) as i32), style))
-            .map_err(draw_err)?;
+        top.draw(&Text::new(
+            title.to_string(),
+            ((w / 2) as i32, (h / 2) as i32),
+            style,
+        ))
+        .map_err(draw_err)?;
     }
     for (area, cell) in body.split_evenly(shape).iter().zip(cells) {
         match cell {
@@ -154,13 +165,19 @@ mod tests {
 
     #[test]
     fn extension_is_appended_not_replaced() {
-        assert_eq!(with_ext(Path::new("out/fig.v2"), "png"), PathBuf::from("out/fig.v2.png"));
+        assert_eq!(
+            with_ext(Path::new("out/fig.v2"), "png"),
+            PathBuf::from("out/fig.v2.png")
+        );
     }
 
     #[test]
     fn size_limits() {
         assert!(check_size((1200, 800)).is_ok());
-        assert!(matches!(check_size((0, 800)), Err(PlotError::InvalidSize(0, 800))));
+        assert!(matches!(
+            check_size((0, 800)),
+            Err(PlotError::InvalidSize(0, 800))
+        ));
         assert!(check_size((100_000, 800)).is_err());
     }
 }

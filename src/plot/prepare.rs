@@ -2,7 +2,7 @@
 //! so that "no data" and bad ranges are reported without leaving half-written
 //! images behind.
 
-use super::range::{self, drawable, extent, Frame, Span};
+use super::range::{self, drawable, extent, Frame, Margin, Span};
 use super::spec::{ChartSpec, Marker, Series, SeriesStyle};
 use super::ticks::{self, AxisTicks};
 use super::PlotError;
@@ -18,10 +18,12 @@ pub(crate) enum Kind {
     Spectrum,
 }
 
-/// Relative padding added to auto ranges.
-const Y_MARGIN: f64 = 0.05;
+/// Relative padding added to auto y ranges.
+const Y_MARGIN: Margin = (0.05, 0.05);
+/// Extra headroom for stacked marker labels, so they do not hide peaks.
+const Y_MARGIN_MARKERS: Margin = (0.05, 0.18);
 /// Points need room at the x edges; lines (time signals, spectra) look best tight.
-const X_MARGIN_POINTS: f64 = 0.03;
+const X_MARGIN_POINTS: Margin = (0.03, 0.03);
 
 /// Everything the renderer needs for one panel.
 #[derive(Debug, Clone)]
@@ -74,15 +76,22 @@ pub(crate) fn prepare(input: Input<'_>, px: (u32, u32)) -> Result<Prepared, Plot
     let x_margin = if series.iter().any(is_points) {
         X_MARGIN_POINTS
     } else {
-        0.0
+        (0.0, 0.0)
     };
-    let x_data = extent(visible(&series, spec.log_y, None).map(|p| p.0)).ok_or(PlotError::NoData)?;
+    let x_data =
+        extent(visible(&series, spec.log_y, None).map(|p| p.0)).ok_or(PlotError::NoData)?;
     let x_span = range::linear_span(spec.x.range, x_data, x_margin, "x")?;
+    let markers = markers(input.markers, x_span);
+    let y_margin = if markers.iter().any(|m| !m.label.is_empty()) {
+        Y_MARGIN_MARKERS
+    } else {
+        Y_MARGIN
+    };
     let y_data = y_extent(&series, spec.log_y, x_span);
     let y_span = if spec.log_y {
-        range::log_span(spec.y.range, y_data, Y_MARGIN, "y")?
+        range::log_span(spec.y.range, y_data, y_margin, "y")?
     } else {
-        range::linear_span(spec.y.range, y_data, Y_MARGIN, "y")?
+        range::linear_span(spec.y.range, y_data, y_margin, "y")?
     };
     let frame = Frame::new(x_span, y_span, spec.log_y);
     let (x_target, y_target) = tick_targets(px);
@@ -99,7 +108,7 @@ pub(crate) fn prepare(input: Input<'_>, px: (u32, u32)) -> Result<Prepared, Plot
         y_span,
         log_y: spec.log_y,
         series: shapes(&series, &frame),
-        markers: markers(input.markers, x_span),
+        markers,
     })
 }
 
@@ -218,14 +227,23 @@ mod tests {
 
     #[test]
     fn nan_only_is_no_data() {
-        let p = panel(vec![Series::line("a", vec![(f64::NAN, 1.0), (1.0, f64::INFINITY)])]);
+        let p = panel(vec![Series::line(
+            "a",
+            vec![(f64::NAN, 1.0), (1.0, f64::INFINITY)],
+        )]);
         assert!(matches!(run(&p, Kind::Line), Err(PlotError::NoData)));
-        assert!(matches!(run(&panel(vec![]), Kind::Line), Err(PlotError::NoData)));
+        assert!(matches!(
+            run(&panel(vec![]), Kind::Line),
+            Err(PlotError::NoData)
+        ));
     }
 
     #[test]
     fn log_y_skips_non_positive() {
-        let mut p = panel(vec![Series::line("a", vec![(0.0, 0.0), (1.0, 1e-3), (2.0, -1.0), (3.0, 1.0)])]);
+        let mut p = panel(vec![Series::line(
+            "a",
+            vec![(0.0, 0.0), (1.0, 1e-3), (2.0, -1.0), (3.0, 1.0)],
+        )]);
         p.spec.log_y = true;
         let prep = run(&p, Kind::Line).unwrap();
         assert!(prep.y_span.0 > 0.0);
@@ -235,7 +253,10 @@ mod tests {
 
     #[test]
     fn scatter_turns_lines_into_pixels_and_zoom_filters() {
-        let mut p = panel(vec![Series::line("a", (0..100).map(|i| (i as f64, i as f64)).collect())]);
+        let mut p = panel(vec![Series::line(
+            "a",
+            (0..100).map(|i| (i as f64, i as f64)).collect(),
+        )]);
         p.spec.x.range = Some((10.0, 20.0));
         let prep = run(&p, Kind::Scatter).unwrap();
         match &prep.series[0].geometry {

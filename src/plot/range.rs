@@ -14,6 +14,9 @@ pub(crate) const LOG_MAX_DECADES: f64 = 12.0;
 /// A closed interval `[lo, hi]` with `lo < hi`.
 pub(crate) type Span = (f64, f64);
 
+/// Relative padding (below, above) added to an auto range.
+pub(crate) type Margin = (f64, f64);
+
 /// Whether a point can be shown at all (finite, and positive y on log axes).
 pub(crate) fn drawable(p: (f64, f64), log_y: bool) -> bool {
     p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0)
@@ -31,7 +34,7 @@ pub(crate) fn extent(values: impl Iterator<Item = f64>) -> Option<Span> {
 pub(crate) fn linear_span(
     given: Option<Span>,
     data: Span,
-    margin: f64,
+    margin: Margin,
     axis: &str,
 ) -> Result<Span, PlotError> {
     let (lo, hi) = match given {
@@ -46,12 +49,15 @@ pub(crate) fn linear_span(
 pub(crate) fn log_span(
     given: Option<Span>,
     data: Span,
-    margin: f64,
+    margin: Margin,
     axis: &str,
 ) -> Result<Span, PlotError> {
     let (lo, hi) = match given {
         Some(g) => positive(sorted(g, axis)?, data, axis)?,
-        None => log_pad((data.0.max(data.1 * 10f64.powf(-LOG_MAX_DECADES)), data.1), margin),
+        None => log_pad(
+            (data.0.max(data.1 * 10f64.powf(-LOG_MAX_DECADES)), data.1),
+            margin,
+        ),
     };
     let span = if lo == hi {
         // One decade centred on the constant keeps 1-2-5 ticks visible.
@@ -85,14 +91,15 @@ fn positive((lo, hi): Span, data: Span, axis: &str) -> Result<Span, PlotError> {
     Ok((floor.max(hi * 10f64.powf(-LOG_MAX_DECADES)), hi))
 }
 
-fn pad((lo, hi): Span, margin: f64) -> Span {
-    let d = (hi - lo) * margin;
-    (lo - d, hi + d)
+fn pad((lo, hi): Span, (below, above): Margin) -> Span {
+    let d = hi - lo;
+    (lo - d * below, hi + d * above)
 }
 
-fn log_pad((lo, hi): Span, margin: f64) -> Span {
-    let f = (hi / lo).powf(margin);
-    (lo / f, hi * f)
+/// Padding in decades, so it looks the same as linear padding on screen.
+fn log_pad((lo, hi): Span, (below, above): Margin) -> Span {
+    let ratio = hi / lo;
+    (lo / ratio.powf(below), hi * ratio.powf(above))
 }
 
 /// Gives an all-equal data set a visible span around its value.
@@ -126,7 +133,7 @@ impl Frame {
         Self { x, y, log_y }
     }
 
-    fn to_axis(&self, p: (f64, f64)) -> (f64, f64) {
+    fn to_axis(self, p: (f64, f64)) -> (f64, f64) {
         if self.log_y {
             (p.0, p.1.log10())
         } else {
@@ -134,7 +141,7 @@ impl Frame {
         }
     }
 
-    fn to_data(&self, p: (f64, f64)) -> (f64, f64) {
+    fn to_data(self, p: (f64, f64)) -> (f64, f64) {
         if self.log_y {
             (p.0, 10f64.powf(p.1))
         } else {
@@ -205,8 +212,8 @@ impl Frame {
                 t1 = t1.min(r);
             }
         }
-        // `!(t0 <= t1)` also rejects NaN from overflowing coordinates.
-        if !(t0 <= t1) {
+        // Also rejects NaN from overflowing coordinates.
+        if t0.partial_cmp(&t1).is_none_or(|o| o.is_gt()) {
             return None;
         }
         Some(Segment {
@@ -241,22 +248,31 @@ mod tests {
 
     #[test]
     fn linear_auto_and_degenerate() {
-        assert_eq!(linear_span(None, (0.0, 10.0), 0.1, "x").unwrap(), (-1.0, 11.0));
-        assert_eq!(linear_span(None, (0.0, 0.0), 0.1, "x").unwrap(), (-1.0, 1.0));
-        let (lo, hi) = linear_span(None, (3.2e-5, 3.2e-5), 0.1, "y").unwrap();
+        assert_eq!(
+            linear_span(None, (0.0, 10.0), (0.1, 0.1), "x").unwrap(),
+            (-1.0, 11.0)
+        );
+        assert_eq!(
+            linear_span(None, (0.0, 0.0), (0.1, 0.1), "x").unwrap(),
+            (-1.0, 1.0)
+        );
+        let (lo, hi) = linear_span(None, (3.2e-5, 3.2e-5), (0.1, 0.1), "y").unwrap();
         assert!(lo < 3.2e-5 && hi > 3.2e-5);
-        assert_eq!(linear_span(Some((5.0, 1.0)), (0.0, 0.0), 0.1, "x").unwrap(), (1.0, 5.0));
-        assert!(linear_span(Some((f64::NAN, 1.0)), (0.0, 1.0), 0.0, "x").is_err());
+        assert_eq!(
+            linear_span(Some((5.0, 1.0)), (0.0, 0.0), (0.1, 0.1), "x").unwrap(),
+            (1.0, 5.0)
+        );
+        assert!(linear_span(Some((f64::NAN, 1.0)), (0.0, 1.0), (0.0, 0.0), "x").is_err());
     }
 
     #[test]
     fn log_ranges() {
-        let (lo, hi) = log_span(None, (1e-40, 1.0), 0.0, "y").unwrap();
+        let (lo, hi) = log_span(None, (1e-40, 1.0), (0.0, 0.0), "y").unwrap();
         assert!((lo - 1e-12).abs() < 1e-20 && hi == 1.0);
-        let (lo, _) = log_span(Some((0.0, 10.0)), (0.5, 8.0), 0.0, "y").unwrap();
+        let (lo, _) = log_span(Some((0.0, 10.0)), (0.5, 8.0), (0.0, 0.0), "y").unwrap();
         assert_eq!(lo, 0.5);
-        assert!(log_span(Some((-2.0, -1.0)), (0.5, 8.0), 0.0, "y").is_err());
-        let (lo, hi) = log_span(None, (2.0, 2.0), 0.0, "y").unwrap();
+        assert!(log_span(Some((-2.0, -1.0)), (0.5, 8.0), (0.0, 0.0), "y").is_err());
+        let (lo, hi) = log_span(None, (2.0, 2.0), (0.0, 0.0), "y").unwrap();
         assert!(lo < 2.0 && hi > 2.0);
     }
 
@@ -265,7 +281,13 @@ mod tests {
         let f = Frame::new((0.0, 1.0), (0.0, 1.0), false);
         let pieces = f.clip_polyline(&[(-1.0, 0.5), (0.5, 0.5), (2.0, 0.5)]);
         assert_eq!(pieces, vec![vec![(0.0, 0.5), (0.5, 0.5), (1.0, 0.5)]]);
-        let pieces = f.clip_polyline(&[(0.1, 0.1), (0.2, 0.2), (f64::NAN, 0.0), (0.3, 0.3), (0.4, 0.4)]);
+        let pieces = f.clip_polyline(&[
+            (0.1, 0.1),
+            (0.2, 0.2),
+            (f64::NAN, 0.0),
+            (0.3, 0.3),
+            (0.4, 0.4),
+        ]);
         assert_eq!(pieces.len(), 2);
         assert!(f.clip_polyline(&[(2.0, 2.0), (3.0, 3.0)]).is_empty());
     }

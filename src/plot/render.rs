@@ -32,6 +32,9 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// A backend pixel position (plotters' `BackendCoord`, not re-exported).
+type BackendCoord = (i32, i32);
+
 /// Marker lines without an explicit colour.
 const MARKER_GREY: RGBColor = RGBColor(90, 90, 90);
 
@@ -41,7 +44,9 @@ pub(crate) fn palette(index: usize) -> RGBColor {
 }
 
 /// Converts any plotters drawing error into ours, keeping its message.
-pub(crate) fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> PlotError {
+pub(crate) fn draw_err<E: std::error::Error + Send + Sync>(
+    e: DrawingAreaErrorKind<E>,
+) -> PlotError {
     PlotError::Drawing(e.to_string())
 }
 
@@ -107,8 +112,12 @@ pub(crate) fn draw_placeholder<DB: DrawingBackend>(
         .color(&BLACK)
         .pos(Pos::new(HPos::Center, VPos::Center));
     let center = ((w / 2) as i32, (h / 2) as i32);
-    area.draw(&Text::new(title.to_string(), (center.0, center.1 - 30), style.clone()))
-        .map_err(draw_err)?;
+    area.draw(&Text::new(
+        title.to_string(),
+        (center.0, center.1 - 30),
+        style.clone(),
+    ))
+    .map_err(draw_err)?;
     let reason_style = style.color(&MARKER_GREY);
     area.draw(&Text::new(reason.to_string(), center, reason_style))
         .map_err(draw_err)
@@ -155,14 +164,18 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
             .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.5))
-            .label_font((FONT, fonts.small))
+            .label_font((FONT, fonts.tick))
             .draw()
             .map_err(draw_err)?;
     }
     Ok(())
 }
 
-fn draw_mesh<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, p: &Prepared, fonts: &Fonts) -> Result<(), PlotError> {
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &Prepared,
+    fonts: &Fonts,
+) -> Result<(), PlotError> {
     let x_fmt = |v: &f64| p.x.label(*v);
     let y_fmt = |v: &f64| p.y.label(*v);
     chart
@@ -180,7 +193,10 @@ fn draw_mesh<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, p: &Prepared, fonts:
         .map_err(draw_err)
 }
 
-fn draw_shape<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, shape: &Shape) -> Result<(), PlotError> {
+fn draw_shape<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    shape: &Shape,
+) -> Result<(), PlotError> {
     let color = palette(shape.color);
     match &shape.geometry {
         Geometry::Lines {
@@ -190,14 +206,39 @@ fn draw_shape<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, shape: &Shape) -> R
         } => {
             let style = color.stroke_width(*width);
             for piece in pieces {
+                let pixels: Vec<BackendCoord> =
+                    piece.iter().map(|p| chart.backend_coord(p)).collect();
+                let kept = decimate(&pixels).into_iter().map(|i| piece[i]);
                 chart
-                    .draw_series(LineSeries::new(piece.iter().copied(), style))
+                    .draw_series(LineSeries::new(kept, style))
                     .map_err(draw_err)?;
             }
             draw_points(chart, dots, (*width + 1).max(2), color)
         }
         Geometry::Points { size, points } => draw_points(chart, points, *size, color),
     }
+}
+
+/// Indices of the vertices worth drawing: each run of consecutive points in
+/// the same pixel column keeps only its first, lowest, highest and last
+/// point. The drawn line looks the same, but a 10^6-sample signal shrinks to
+/// a few thousand vertices (fast, small SVG).
+fn decimate(pixels: &[BackendCoord]) -> Vec<usize> {
+    let mut keep = Vec::new();
+    let mut start = 0;
+    while start < pixels.len() {
+        let column = pixels[start].0;
+        let end = start + pixels[start..].iter().take_while(|p| p.0 == column).count();
+        let run = start..end;
+        let low = run.clone().max_by_key(|&i| pixels[i].1).unwrap_or(start);
+        let high = run.clone().min_by_key(|&i| pixels[i].1).unwrap_or(start);
+        let mut picks = [start, low, high, end - 1];
+        picks.sort_unstable();
+        keep.extend(picks);
+        keep.dedup();
+        start = end;
+    }
+    keep
 }
 
 /// Draws points, skipping those that land on an already painted pixel: this
@@ -225,7 +266,11 @@ fn draw_points<DB: DrawingBackend>(
 
 /// Adds a legend entry through an invisible element, independent of whether
 /// the series had anything visible to draw.
-fn register_legend<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, shape: &Shape, p: &Prepared) -> Result<(), PlotError> {
+fn register_legend<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    shape: &Shape,
+    p: &Prepared,
+) -> Result<(), PlotError> {
     let color = palette(shape.color);
     let anchor = (p.x_span.0, p.y_span.0);
     let ann = chart
@@ -260,7 +305,12 @@ fn draw_markers<DB: DrawingBackend>(
         let color = m.color.map_or(MARKER_GREY, palette);
         let line = vec![(m.x, y0), (m.x, y1)];
         chart
-            .draw_series(DashedLineSeries::new(line, 6, 4, color.mix(0.8).stroke_width(1)))
+            .draw_series(DashedLineSeries::new(
+                line,
+                6,
+                4,
+                color.mix(0.8).stroke_width(1),
+            ))
             .map_err(draw_err)?;
         if m.label.is_empty() {
             continue;
@@ -276,7 +326,10 @@ fn draw_markers<DB: DrawingBackend>(
         let row = pick_row(&mut rows, px + dx, w);
         let dy = 4 + row as i32 * (h + 4);
         let text = EmptyElement::at((m.x, y1))
-            + Rectangle::new([(dx - 2, dy - 1), (dx + w + 2, dy + h + 1)], WHITE.mix(0.8).filled())
+            + Rectangle::new(
+                [(dx - 2, dy - 1), (dx + w + 2, dy + h + 1)],
+                WHITE.mix(0.8).filled(),
+            )
             + Text::new(m.label.clone(), (dx, dy), font.clone().color(&color));
         chart.plotting_area().draw(&text).map_err(draw_err)?;
     }
@@ -313,6 +366,17 @@ mod tests {
         for _ in 0..10 {
             assert!(pick_row(&mut rows, 100, 50) <= 3);
         }
+    }
+
+    #[test]
+    fn decimate_keeps_extremes_per_column() {
+        let pixels = [(0, 5), (0, 1), (0, 9), (0, 4), (1, 3), (2, 2), (2, 2)];
+        assert_eq!(decimate(&pixels), vec![0, 1, 2, 3, 4, 5, 6]);
+        let many: Vec<BackendCoord> = (0..1000).map(|i| (i / 100, i % 7)).collect();
+        let kept = decimate(&many);
+        assert!(kept.len() <= 40, "{}", kept.len());
+        assert_eq!(kept.first(), Some(&0));
+        assert_eq!(kept.last(), Some(&999));
     }
 
     #[test]

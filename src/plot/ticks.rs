@@ -156,7 +156,8 @@ fn nice_step(raw: f64) -> (f64, f64) {
     if !(raw.is_finite() && raw > 0.0) {
         return (1.0, 1.0);
     }
-    let mag = 10f64.powi(exponent10(raw));
+    let e = exponent10(raw);
+    let mag = 10f64.powi(e);
     let r = raw / mag;
     match [1.0, 2.0, 2.5, 5.0]
         .into_iter()
@@ -164,7 +165,7 @@ fn nice_step(raw: f64) -> (f64, f64) {
     {
         Some(m) => (m * mag, m),
         // Rounding up to 10 is mantissa 1 of the next decade.
-        None => (10.0 * mag, 1.0),
+        None => (10f64.powi(e + 1), 1.0),
     }
 }
 
@@ -177,7 +178,9 @@ fn multiples(lo: f64, hi: f64, step: f64) -> Vec<f64> {
         return vec![lo, hi];
     }
     let n = (n as usize).min(MAX_TICKS);
-    (0..n).map(|i| snap_zero((first + i as f64) * step, step)).collect()
+    (0..n)
+        .map(|i| snap_zero((first + i as f64) * step, step))
+        .collect()
 }
 
 /// Avoids ticks like 1.3e-17 where zero was meant.
@@ -189,17 +192,28 @@ fn snap_zero(v: f64, step: f64) -> f64 {
     }
 }
 
-/// Decade ticks (thinned if too many), or 1-2-5 / 1..9 multiples for short spans.
+/// Decade ticks (thinned if too many); 1-2-5 or 1..9 multiples when fewer
+/// than four decades would leave the axis nearly unlabelled.
 fn log_bold(lo: f64, hi: f64, target: usize) -> Option<Vec<f64>> {
+    let target = target.max(1);
     let decades = log_multiples(lo, hi, &[1.0]);
-    if decades.len() >= 3 {
-        let stride = decades.len().div_ceil(target.max(1)).max(1);
+    if decades.len() >= 4 {
+        let stride = decades.len().div_ceil(target);
         return Some(decades.into_iter().step_by(stride).collect());
     }
-    [&[1.0, 2.0, 5.0][..], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]]
-        .into_iter()
-        .map(|m| log_multiples(lo, hi, m))
-        .find(|t| t.len() >= 3)
+    let one_two_five = log_multiples(lo, hi, &[1.0, 2.0, 5.0]);
+    if one_two_five.len() >= 3 && one_two_five.len() <= target + 2 {
+        return Some(one_two_five);
+    }
+    if decades.len() >= 2 {
+        return Some(decades);
+    }
+    Some(log_multiples(
+        lo,
+        hi,
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ))
+    .filter(|t| t.len() >= 3)
 }
 
 /// Minor grid lines at 1..9 times each decade, unless the span is huge.
@@ -265,7 +279,10 @@ fn si_prefix(magnitude: f64) -> (f64, &'static str) {
 /// Fixed decimals without a stray minus sign on zero.
 fn fixed(v: f64, decimals: usize) -> String {
     let s = format!("{v:.decimals$}");
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         s.trim_start_matches('-').to_string()
     } else {
         s
