@@ -9,4 +9,4 @@
 
 pub mod analysis;
 pub mod model;
-// pub mod plot;
+pub mod plot;

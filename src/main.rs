@@ -1,1 +1,7 @@
-fn main() {}
+//! The `geartwin` command line: thin subcommands over the library.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::run()
+}

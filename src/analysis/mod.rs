@@ -4,6 +4,8 @@
 //! Estimators ([`lyapunov`], [`zero_one`], [`spectrum`], [`clusters`], [`correlation_dim`]) take
 //! plain slices or closures; [`simulation`] and [`bifurcation`] drive the model through them.
 
+pub mod article;
+pub mod bifurcation;
 pub mod clusters;
 pub mod correlation_dim;
 pub mod lyapunov;
@@ -11,6 +13,7 @@ pub mod poincare;
 pub mod regime;
 pub mod simulation;
 pub mod spectrum;
+pub mod summary;
 pub mod zero_one;
 
 pub use poincare::{Section, SectionPoint};

@@ -29,7 +29,10 @@ pub struct BaselineConfig {
 impl Default for BaselineConfig {
     /// Ledoit–Wolf shrinkage, q = 0.999.
     fn default() -> Self {
-        Self { shrinkage: None, alarm_quantile: 0.999 }
+        Self {
+            shrinkage: None,
+            alarm_quantile: 0.999,
+        }
     }
 }
 
@@ -54,19 +57,32 @@ pub struct HealthyBaseline {
 
 fn check_samples<S: AsRef<[f64]>>(samples: &[S]) -> DiagResult<usize> {
     if samples.len() < 2 {
-        return Err(DiagError::TooShort { what: "healthy baseline records", need: 2, got: samples.len() });
+        return Err(DiagError::TooShort {
+            what: "healthy baseline records",
+            need: 2,
+            got: samples.len(),
+        });
     }
     let p = samples[0].as_ref().len();
     if p == 0 {
-        return Err(DiagError::Empty { what: "indicator vector" });
+        return Err(DiagError::Empty {
+            what: "indicator vector",
+        });
     }
     for (i, s) in samples.iter().enumerate() {
         let s = s.as_ref();
         if s.len() != p {
-            return Err(DiagError::LengthMismatch { what: "baseline record", expected: p, got: s.len() });
+            return Err(DiagError::LengthMismatch {
+                what: "baseline record",
+                expected: p,
+                got: s.len(),
+            });
         }
         if let Some(j) = s.iter().position(|v| !v.is_finite()) {
-            return Err(DiagError::NonFinite { what: "baseline record", index: i * p + j });
+            return Err(DiagError::NonFinite {
+                what: "baseline record",
+                index: i * p + j,
+            });
         }
     }
     Ok(p)
@@ -77,11 +93,16 @@ fn mean_std<S: AsRef<[f64]>>(samples: &[S], p: usize) -> DiagResult<(Vec<f64>, V
     let n = samples.len() as f64;
     let mut mean = vec![0.0; p];
     for s in samples {
-        mean.iter_mut().zip(s.as_ref()).for_each(|(m, v)| *m += v / n);
+        mean.iter_mut()
+            .zip(s.as_ref())
+            .for_each(|(m, v)| *m += v / n);
     }
     let mut var = vec![0.0; p];
     for s in samples {
-        var.iter_mut().zip(s.as_ref()).zip(&mean).for_each(|((q, v), m)| *q += (v - m) * (v - m) / (n - 1.0));
+        var.iter_mut()
+            .zip(s.as_ref())
+            .zip(&mean)
+            .for_each(|((q, v), m)| *q += (v - m) * (v - m) / (n - 1.0));
     }
     let mut std = Vec::with_capacity(p);
     for (index, (v, m)) in var.iter().zip(&mean).enumerate() {
@@ -106,12 +127,17 @@ fn ledoit_wolf(z: &[Vec<f64>], p: usize) -> f64 {
         }
     }
     let mu = (0..p).map(|a| s[a * p + a]).sum::<f64>() / p as f64;
-    let d2: f64 = (0..p * p).map(|i| s[i] - if i % (p + 1) == 0 { mu } else { 0.0 }).map(|v| v * v).sum();
+    let d2: f64 = (0..p * p)
+        .map(|i| s[i] - if i % (p + 1) == 0 { mu } else { 0.0 })
+        .map(|v| v * v)
+        .sum();
     let s_fro2: f64 = s.iter().map(|v| v * v).sum();
     let mut b2 = 0.0;
     for zi in z {
         let zz: f64 = zi.iter().map(|v| v * v).sum();
-        let zsz: f64 = (0..p).map(|a| zi[a] * (0..p).map(|b| s[a * p + b] * zi[b]).sum::<f64>()).sum();
+        let zsz: f64 = (0..p)
+            .map(|a| zi[a] * (0..p).map(|b| s[a * p + b] * zi[b]).sum::<f64>())
+            .sum();
         b2 += (zz * zz - 2.0 * zsz + s_fro2) / (n * n);
     }
     if d2 <= 0.0 {
@@ -128,7 +154,7 @@ fn cholesky(a: &mut [f64], p: usize) -> DiagResult<()> {
         for k in 0..j {
             d -= a[j * p + k] * a[j * p + k];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return Err(DiagError::NotPositiveDefinite { index: j });
         }
         let d = d.sqrt();
@@ -152,16 +178,31 @@ impl HealthyBaseline {
     pub fn fit<S: AsRef<[f64]>>(samples: &[S], cfg: &BaselineConfig) -> DiagResult<Self> {
         let p = check_samples(samples)?;
         if !(cfg.alarm_quantile > 0.0 && cfg.alarm_quantile < 1.0) {
-            return Err(DiagError::InvalidParameter { name: "alarm_quantile", reason: "must be in (0, 1)".into() });
+            return Err(DiagError::InvalidParameter {
+                name: "alarm_quantile",
+                reason: "must be in (0, 1)".into(),
+            });
         }
         let (mean, std) = mean_std(samples, p)?;
         let z: Vec<Vec<f64>> = samples
             .iter()
-            .map(|s| s.as_ref().iter().zip(&mean).zip(&std).map(|((v, m), sd)| (v - m) / sd).collect())
+            .map(|s| {
+                s.as_ref()
+                    .iter()
+                    .zip(&mean)
+                    .zip(&std)
+                    .map(|((v, m), sd)| (v - m) / sd)
+                    .collect()
+            })
             .collect();
         let lambda = match cfg.shrinkage {
             Some(l) if (0.0..=1.0).contains(&l) => l,
-            Some(l) => return Err(DiagError::InvalidParameter { name: "shrinkage", reason: format!("must be in [0, 1], got {l}") }),
+            Some(l) => {
+                return Err(DiagError::InvalidParameter {
+                    name: "shrinkage",
+                    reason: format!("must be in [0, 1], got {l}"),
+                })
+            }
             None => ledoit_wolf(&z, p),
         };
         let n1 = (samples.len() - 1) as f64;
@@ -176,7 +217,15 @@ impl HealthyBaseline {
         (0..p).for_each(|a| sigma[a * p + a] += lambda);
         cholesky(&mut sigma, p)?;
         let threshold_d2 = chi2_quantile(p, cfg.alarm_quantile)?;
-        Ok(Self { mean, std, chol: sigma, shrinkage: lambda, n_samples: samples.len(), alarm_quantile: cfg.alarm_quantile, threshold_d2 })
+        Ok(Self {
+            mean,
+            std,
+            chol: sigma,
+            shrinkage: lambda,
+            n_samples: samples.len(),
+            alarm_quantile: cfg.alarm_quantile,
+            threshold_d2,
+        })
     }
 
     /// Number of features p.
@@ -187,12 +236,23 @@ impl HealthyBaseline {
     /// Per-feature z-scores (x − m)/s.
     pub fn z_scores(&self, x: &[f64]) -> DiagResult<Vec<f64>> {
         if x.len() != self.dim() {
-            return Err(DiagError::LengthMismatch { what: "indicator vector", expected: self.dim(), got: x.len() });
+            return Err(DiagError::LengthMismatch {
+                what: "indicator vector",
+                expected: self.dim(),
+                got: x.len(),
+            });
         }
         if let Some(index) = x.iter().position(|v| !v.is_finite()) {
-            return Err(DiagError::NonFinite { what: "indicator vector", index });
+            return Err(DiagError::NonFinite {
+                what: "indicator vector",
+                index,
+            });
         }
-        Ok(x.iter().zip(&self.mean).zip(&self.std).map(|((v, m), s)| (v - m) / s).collect())
+        Ok(x.iter()
+            .zip(&self.mean)
+            .zip(&self.std)
+            .map(|((v, m), s)| (v - m) / s)
+            .collect())
     }
 
     /// Squared Mahalanobis distance D² = ‖L⁻¹ z‖² (forward substitution, whitened distance).
@@ -280,7 +340,10 @@ fn gamma_p(a: f64, x: f64) -> f64 {
 /// q-quantile of χ² with `dof` degrees of freedom: solves P(dof/2, x/2) = q by bisection.
 pub fn chi2_quantile(dof: usize, q: f64) -> DiagResult<f64> {
     if dof == 0 || !(q > 0.0 && q < 1.0) {
-        return Err(DiagError::InvalidParameter { name: "chi2 quantile", reason: format!("need dof >= 1 and 0 < q < 1, got {dof}, {q}") });
+        return Err(DiagError::InvalidParameter {
+            name: "chi2 quantile",
+            reason: format!("need dof >= 1 and 0 < q < 1, got {dof}, {q}"),
+        });
     }
     let a = dof as f64 / 2.0;
     let (mut lo, mut hi) = (0.0, dof as f64 + 10.0 * (2.0 * dof as f64).sqrt() + 50.0);
@@ -309,9 +372,17 @@ mod tests {
 
     #[test]
     fn chi2_quantiles_match_tables() {
-        for (dof, q, want) in [(1, 0.95, 3.841_459), (5, 0.999, 20.515_01), (10, 0.99, 23.209_25), (13, 0.999, 34.528_18)] {
+        for (dof, q, want) in [
+            (1, 0.95, 3.841_459),
+            (5, 0.999, 20.515_01),
+            (10, 0.99, 23.209_25),
+            (13, 0.999, 34.528_18),
+        ] {
             let got = chi2_quantile(dof, q).unwrap();
-            assert!((got - want).abs() < 1e-4, "chi2({dof}, {q}) = {got}, want {want}");
+            assert!(
+                (got - want).abs() < 1e-4,
+                "chi2({dof}, {q}) = {got}, want {want}"
+            );
         }
         assert!(chi2_quantile(0, 0.9).is_err());
     }
@@ -336,18 +407,32 @@ mod tests {
     fn healthy_below_one_shifted_above() {
         let train = population(60, 1, [0.0; 5]);
         let bl = HealthyBaseline::fit(&train, &BaselineConfig::default()).unwrap();
-        assert!(bl.shrinkage > 0.0 && bl.shrinkage < 1.0, "λ = {}", bl.shrinkage);
+        assert!(
+            bl.shrinkage > 0.0 && bl.shrinkage < 1.0,
+            "λ = {}",
+            bl.shrinkage
+        );
         let healthy = population(2000, 2, [0.0; 5]);
-        let his: Vec<f64> = healthy.iter().map(|x| bl.health_indicator(x).unwrap()).collect();
+        let his: Vec<f64> = healthy
+            .iter()
+            .map(|x| bl.health_indicator(x).unwrap())
+            .collect();
         let below = his.iter().filter(|&&h| h < 1.0).count() as f64 / his.len() as f64;
         let mut sorted = his.clone();
         sorted.sort_by(f64::total_cmp);
         let median = sorted[his.len() / 2];
         assert!(below > 0.97, "healthy below 1: {below}");
-        assert!((median - bl.typical_healthy_hi()).abs() < 0.15, "median {median}");
+        assert!(
+            (median - bl.typical_healthy_hi()).abs() < 0.15,
+            "median {median}"
+        );
         // A 6σ shift of one feature against its correlated partners.
         let shifted = population(500, 3, [6.0, 0.0, 0.0, 0.0, 0.0]);
-        let above = shifted.iter().filter(|x| bl.health_indicator(x).unwrap() > 1.0).count() as f64 / 500.0;
+        let above = shifted
+            .iter()
+            .filter(|x| bl.health_indicator(x).unwrap() > 1.0)
+            .count() as f64
+            / 500.0;
         assert!(above > 0.95, "shifted above 1: {above}");
         // Serde round trip keeps the model.
         let json = serde_json::to_string(&bl).unwrap();
@@ -358,7 +443,10 @@ mod tests {
     #[test]
     fn diagonal_model_and_errors() {
         let train = population(10, 4, [0.0; 5]);
-        let cfg = BaselineConfig { shrinkage: Some(1.0), ..BaselineConfig::default() };
+        let cfg = BaselineConfig {
+            shrinkage: Some(1.0),
+            ..BaselineConfig::default()
+        };
         let bl = HealthyBaseline::fit(&train, &cfg).unwrap();
         // λ = 1: D² = Σ z².
         let x = &train[0];
@@ -366,7 +454,10 @@ mod tests {
         assert!((bl.mahalanobis_sq(x).unwrap() - z2).abs() < 1e-12);
         assert!(HealthyBaseline::fit(&train[..1], &cfg).is_err());
         let constant = vec![vec![1.0, 2.0], vec![1.0, 3.0], vec![1.0, 4.0]];
-        assert_eq!(HealthyBaseline::fit(&constant, &cfg).unwrap_err(), DiagError::ConstantFeature { index: 0 });
+        assert_eq!(
+            HealthyBaseline::fit(&constant, &cfg).unwrap_err(),
+            DiagError::ConstantFeature { index: 0 }
+        );
         assert!(bl.health_indicator(&[1.0, 2.0]).is_err());
     }
 }

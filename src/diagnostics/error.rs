@@ -75,7 +75,7 @@ pub enum DiagError {
     /// The shaft speed implied by pulses `index - 1` and `index` is outside the plausible range.
     #[error(
         "implausible shaft speed {shaft_hz} Hz between pulses {} and {index} (t = {t_s} s); \
-         allowed {min_hz}..{max_hz} Hz", index - 1
+         allowed {min_hz}..{max_hz} Hz", index.saturating_sub(1)
     )]
     ImplausibleSpeed {
         /// Index of the later pulse of the interval.

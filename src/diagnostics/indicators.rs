@@ -54,7 +54,14 @@ pub fn central_moments(x: &[f64], what: &'static str) -> DiagResult<Moments> {
     }
     // Spread at round-off level relative to the signal's own magnitude counts as zero.
     let m2 = if s2 <= 1e-24 * sq { 0.0 } else { s2 / n };
-    Ok(Moments { n: x.len(), mean, m2, m4: s4 / n, m6: s6 / n, m8: s8 / n })
+    Ok(Moments {
+        n: x.len(),
+        mean,
+        m2,
+        m4: s4 / n,
+        m6: s6 / n,
+        m8: s8 / n,
+    })
 }
 
 /// RMS = √(mean x²) (includes any mean, as the spec defines it).
@@ -73,7 +80,9 @@ pub fn kurtosis(x: &[f64]) -> DiagResult<f64> {
 pub fn crest_factor(x: &[f64]) -> DiagResult<f64> {
     let r = rms(x)?;
     if r <= 0.0 {
-        return Err(DiagError::ZeroVariance { what: "signal (RMS = 0)" });
+        return Err(DiagError::ZeroVariance {
+            what: "signal (RMS = 0)",
+        });
     }
     Ok(x.iter().fold(0.0f64, |m, v| m.max(v.abs())) / r)
 }
@@ -82,9 +91,13 @@ pub fn crest_factor(x: &[f64]) -> DiagResult<f64> {
 pub fn fm0(x: &[f64], mesh_amplitude_sum: f64) -> DiagResult<f64> {
     check_finite(x, "TSA")?;
     if !(mesh_amplitude_sum > 0.0 && mesh_amplitude_sum.is_finite()) {
-        return Err(DiagError::ZeroDenominator { what: "FM0: sum of mesh-harmonic amplitudes" });
+        return Err(DiagError::ZeroDenominator {
+            what: "FM0: sum of mesh-harmonic amplitudes",
+        });
     }
-    let (lo, hi) = x.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
     Ok((hi - lo) / mesh_amplitude_sum)
 }
 
@@ -110,7 +123,9 @@ pub fn m8a(d: &[f64]) -> DiagResult<f64> {
 pub fn er(d: &[f64], regular: &[f64]) -> DiagResult<f64> {
     let rr = rms(regular)?;
     if rr <= 0.0 {
-        return Err(DiagError::ZeroDenominator { what: "ER: RMS of the regular signal" });
+        return Err(DiagError::ZeroDenominator {
+            what: "ER: RMS of the regular signal",
+        });
     }
     Ok(rms(d)? / rr)
 }
@@ -122,8 +137,10 @@ pub fn si(lower1: f64, upper1: f64) -> f64 {
 
 /// SLF = (A(f_m − f_s) + A(f_m + f_s)) / RMS(x).
 pub fn slf(lower1: f64, upper1: f64, rms_x: f64) -> DiagResult<f64> {
-    if !(rms_x > 0.0) {
-        return Err(DiagError::ZeroDenominator { what: "SLF: RMS of the TSA" });
+    if rms_x.is_nan() || rms_x <= 0.0 {
+        return Err(DiagError::ZeroDenominator {
+            what: "SLF: RMS of the TSA",
+        });
     }
     Ok((lower1 + upper1) / rms_x)
 }
@@ -132,10 +149,16 @@ pub fn slf(lower1: f64, upper1: f64, rms_x: f64) -> DiagResult<f64> {
 /// definition (the slices hold k = 1..=n).
 pub fn ser(lower: &[f64], upper: &[f64], carrier: f64) -> DiagResult<f64> {
     if lower.len() != upper.len() {
-        return Err(DiagError::LengthMismatch { what: "SER sidebands", expected: lower.len(), got: upper.len() });
+        return Err(DiagError::LengthMismatch {
+            what: "SER sidebands",
+            expected: lower.len(),
+            got: upper.len(),
+        });
     }
-    if !(carrier > 0.0) {
-        return Err(DiagError::ZeroDenominator { what: "SER: mesh carrier amplitude" });
+    if carrier.is_nan() || carrier <= 0.0 {
+        return Err(DiagError::ZeroDenominator {
+            what: "SER: mesh carrier amplitude",
+        });
     }
     Ok((lower.iter().sum::<f64>() + upper.iter().sum::<f64>()) / carrier)
 }
@@ -191,7 +214,9 @@ impl Na4Ensemble {
 /// [`Na4Ensemble::mean_variance`] at the end of the healthy period).
 pub fn na4_frozen(r: &[f64], baseline_variance: f64) -> DiagResult<f64> {
     if !(baseline_variance > 0.0 && baseline_variance.is_finite()) {
-        return Err(DiagError::ZeroDenominator { what: "NA4*: baseline variance" });
+        return Err(DiagError::ZeroDenominator {
+            what: "NA4*: baseline variance",
+        });
     }
     let m = central_moments(r, "NA4* record")?;
     Ok(m.m4 / (baseline_variance * baseline_variance))
@@ -249,7 +274,11 @@ fn check_not_roundoff(y: &[f64], rms_x: f64, what: &'static str) -> DiagResult<(
 /// All indicators of one TSA record of the shaft described by `gear` (sidebands at ±k shaft
 /// orders of this shaft; SER uses k = 1..=min(6, Z − 1)). The ensembles are updated only when
 /// every indicator could be computed.
-pub fn compute_indicators(tsa: &[f64], gear: &GearOrders, ens: &mut IndicatorEnsembles) -> DiagResult<Indicators> {
+pub fn compute_indicators(
+    tsa: &[f64],
+    gear: &GearOrders,
+    ens: &mut IndicatorEnsembles,
+) -> DiagResult<Indicators> {
     let sig = separate(tsa, gear)?;
     let spec = AmplitudeSpectrum::from_tsa(tsa, gear.revs_per_block)?;
     let z = gear.teeth as f64;
@@ -257,9 +286,14 @@ pub fn compute_indicators(tsa: &[f64], gear: &GearOrders, ens: &mut IndicatorEns
     let n_sb = 6.min(gear.teeth - 1);
     let report = mesh_sidebands(&spec, z, 1.0, 1, n_sb)?;
     let first = &report.harmonics[0];
-    let mesh_sum = (1..=n_h).map(|h| spec.line_amplitude(z * h as f64)).sum::<DiagResult<f64>>()?;
+    let mesh_sum = (1..=n_h)
+        .map(|h| spec.line_amplitude(z * h as f64))
+        .sum::<DiagResult<f64>>()?;
     let rms_x = rms(tsa)?;
-    for (y, what) in [(&sig.residual, "residual (round-off only)"), (&sig.difference, "difference (round-off only)")] {
+    for (y, what) in [
+        (&sig.residual, "residual (round-off only)"),
+        (&sig.difference, "difference (round-off only)"),
+    ] {
         check_not_roundoff(y, rms_x, what)?;
     }
     check_not_roundoff(&sig.envelope, rms_x, "envelope (round-off only)")?;
@@ -291,7 +325,9 @@ mod tests {
     use std::f64::consts::PI;
 
     fn sine(n: usize, periods: usize) -> Vec<f64> {
-        (0..n).map(|i| (2.0 * PI * periods as f64 * i as f64 / n as f64 + 0.3).sin()).collect()
+        (0..n)
+            .map(|i| (2.0 * PI * periods as f64 * i as f64 / n as f64 + 0.3).sin())
+            .collect()
     }
 
     fn gaussian(n: usize, seed: u64) -> Vec<f64> {
@@ -308,14 +344,18 @@ mod tests {
         assert!((m6a(&x).unwrap() - 2.5).abs() < 1e-12);
         assert!((m8a(&x).unwrap() - 4.375).abs() < 1e-12);
         // max|x| of a sampled sine is within cos(π·7/4096)-ish of 1; use exact peak sampling.
-        let y: Vec<f64> = (0..4096).map(|i| (2.0 * PI * 8.0 * i as f64 / 4096.0).cos()).collect();
+        let y: Vec<f64> = (0..4096)
+            .map(|i| (2.0 * PI * 8.0 * i as f64 / 4096.0).cos())
+            .collect();
         assert!((crest_factor(&y).unwrap() - 2f64.sqrt()).abs() < 1e-12);
         assert!((rms(&y).unwrap() - 0.5f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]
     fn square_wave_kurtosis_is_one() {
-        let x: Vec<f64> = (0..1000).map(|i| if (i / 50) % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let x: Vec<f64> = (0..1000)
+            .map(|i| if (i / 50) % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         assert!((kurtosis(&x).unwrap() - 1.0).abs() < 1e-12);
     }
 
@@ -372,17 +412,32 @@ mod tests {
     #[test]
     fn degenerate_inputs_are_errors_not_nan() {
         assert!(matches!(kurtosis(&[]), Err(DiagError::Empty { .. })));
-        assert!(matches!(kurtosis(&[2.0; 64]), Err(DiagError::ZeroVariance { .. })));
-        assert!(matches!(m8a(&[0.0; 64]), Err(DiagError::ZeroVariance { .. })));
-        assert!(matches!(crest_factor(&[0.0; 8]), Err(DiagError::ZeroVariance { .. })));
-        assert!(matches!(kurtosis(&[1.0, f64::NAN]), Err(DiagError::NonFinite { index: 1, .. })));
+        assert!(matches!(
+            kurtosis(&[2.0; 64]),
+            Err(DiagError::ZeroVariance { .. })
+        ));
+        assert!(matches!(
+            m8a(&[0.0; 64]),
+            Err(DiagError::ZeroVariance { .. })
+        ));
+        assert!(matches!(
+            crest_factor(&[0.0; 8]),
+            Err(DiagError::ZeroVariance { .. })
+        ));
+        assert!(matches!(
+            kurtosis(&[1.0, f64::NAN]),
+            Err(DiagError::NonFinite { index: 1, .. })
+        ));
         assert!(ser(&[1.0], &[1.0], 0.0).is_err());
         assert!(slf(1.0, 1.0, 0.0).is_err());
         assert!(fm0(&[1.0, 2.0], 0.0).is_err());
         assert!(na4_frozen(&[1.0, 2.0], 0.0).is_err());
         let mut ens = Na4Ensemble::default();
         assert!(ens.push(&[3.0; 10]).is_err());
-        assert_eq!(ens.variances.count, 0, "a rejected record leaves the ensemble unchanged");
+        assert_eq!(
+            ens.variances.count, 0,
+            "a rejected record leaves the ensemble unchanged"
+        );
     }
 
     /// Carrier at Z with ±1, ±2 sidebands, plus a shaft order and noise, in a one-rev TSA.
@@ -410,24 +465,44 @@ mod tests {
             let amps = [1.0, 0.12, 0.08, 0.05, 0.03];
             let noise: Vec<f64> = gaussian(n, seed).iter().map(|v| 0.003 * v).collect();
             let x = gear_tsa(n, z, amps, &noise);
-            let gear = GearOrders { teeth: z, shaft_harmonics: 3, mesh_harmonics: None, revs_per_block: 1 };
+            let gear = GearOrders {
+                teeth: z,
+                shaft_harmonics: 3,
+                mesh_harmonics: None,
+                revs_per_block: 1,
+            };
             let mut ens = IndicatorEnsembles::default();
             let ind = compute_indicators(&x, &gear, &mut ens).unwrap();
             // RMS by hand: Σ A²/2 over the tones (incl. the 0.4 shaft order) plus the noise variance.
-            let rms_x = ((amps.iter().map(|a| a * a).sum::<f64>() + 0.16) / 2.0 + 0.003f64.powi(2)).sqrt();
+            let rms_x =
+                ((amps.iter().map(|a| a * a).sum::<f64>() + 0.16) / 2.0 + 0.003f64.powi(2)).sqrt();
             let si_hand = (0.12 + 0.08) / 2.0;
             let slf_hand = (0.12 + 0.08) / rms_x;
             let ser_hand = (0.12 + 0.08 + 0.05 + 0.03) / 1.0;
             // Noise moves each line by ~0.003·√(2/N) ≈ 7e-5: within 1 % of the smallest (0.03).
-            assert!((ind.si - si_hand).abs() < 0.01 * si_hand, "z {z}: si {} vs {si_hand}", ind.si);
+            assert!(
+                (ind.si - si_hand).abs() < 0.01 * si_hand,
+                "z {z}: si {} vs {si_hand}",
+                ind.si
+            );
             assert!((ind.slf - slf_hand).abs() < 0.01 * slf_hand, "z {z}: slf");
             // SER sums 12 lines; 8 are noise-only (~1e-4 each).
-            assert!((ind.ser - ser_hand).abs() < 0.02 * ser_hand, "z {z}: ser {} vs {ser_hand}", ind.ser);
+            assert!(
+                (ind.ser - ser_hand).abs() < 0.02 * ser_hand,
+                "z {z}: ser {} vs {ser_hand}",
+                ind.ser
+            );
             // Each line recovered to 1 %.
             let spec = AmplitudeSpectrum::from_tsa(&x, 1).unwrap();
             let r = mesh_sidebands(&spec, z as f64, 1.0, 1, 2).unwrap();
             let h = &r.harmonics[0];
-            for (got, want) in [(h.carrier, 1.0), (h.lower[0], 0.12), (h.upper[0], 0.08), (h.lower[1], 0.05), (h.upper[1], 0.03)] {
+            for (got, want) in [
+                (h.carrier, 1.0),
+                (h.lower[0], 0.12),
+                (h.upper[0], 0.08),
+                (h.lower[1], 0.05),
+                (h.upper[1], 0.03),
+            ] {
                 assert!((got - want).abs() < 0.01 * want, "z {z}: {got} vs {want}");
             }
             // With the ±1 sidebands in the residual, NA4 at M = 1 is the kurtosis of the residual.
@@ -439,7 +514,21 @@ mod tests {
             assert!(ind.fm0 > 0.0 && ind.er > 0.0 && ind.nb4 > 0.0);
             // Serialises with the spec's field names.
             let json = serde_json::to_string(&ind).unwrap();
-            for f in ["rms", "kurtosis", "crest_factor", "fm0", "fm4", "m6a", "m8a", "na4", "nb4", "er", "si", "slf", "ser"] {
+            for f in [
+                "rms",
+                "kurtosis",
+                "crest_factor",
+                "fm0",
+                "fm4",
+                "m6a",
+                "m8a",
+                "na4",
+                "nb4",
+                "er",
+                "si",
+                "slf",
+                "ser",
+            ] {
                 assert!(json.contains(&format!("\"{f}\":")), "{f}");
             }
         }
@@ -448,10 +537,20 @@ mod tests {
     #[test]
     fn purely_regular_tsa_is_reported_not_garbage() {
         let n = 1024;
-        let x: Vec<f64> = (0..n).map(|j| (2.0 * PI * 20.0 * j as f64 / n as f64).cos()).collect();
-        let gear = GearOrders { teeth: 20, shaft_harmonics: 2, mesh_harmonics: None, revs_per_block: 1 };
+        let x: Vec<f64> = (0..n)
+            .map(|j| (2.0 * PI * 20.0 * j as f64 / n as f64).cos())
+            .collect();
+        let gear = GearOrders {
+            teeth: 20,
+            shaft_harmonics: 2,
+            mesh_harmonics: None,
+            revs_per_block: 1,
+        };
         let mut ens = IndicatorEnsembles::default();
-        assert!(matches!(compute_indicators(&x, &gear, &mut ens), Err(DiagError::ZeroVariance { .. })));
+        assert!(matches!(
+            compute_indicators(&x, &gear, &mut ens),
+            Err(DiagError::ZeroVariance { .. })
+        ));
         assert_eq!(ens, IndicatorEnsembles::default());
     }
 }

@@ -131,11 +131,12 @@ impl Interpolator {
 fn windowed_sinc(x: &[f64], i: usize, f: f64, h: usize) -> f64 {
     let hf = h as f64;
     let (mut acc, mut wsum) = (0.0, 0.0);
-    for j in (i + 1 - h)..=(i + h) {
-        let d = (i as f64 + f) - j as f64;
+    // Taps j = i − H + 1 ..= i + H, at distance d = (i + f) − j = f + H − 1 − m.
+    for (m, &xj) in x[i + 1 - h..=i + h].iter().enumerate() {
+        let d = f + hf - 1.0 - m as f64;
         let u = PI * d / hf;
         let w = (0.42 + 0.5 * u.cos() + 0.08 * (2.0 * u).cos()) * sinc(d);
-        acc += w * x[j];
+        acc += w * xj;
         wsum += w;
     }
     acc / wsum
@@ -145,7 +146,10 @@ fn windowed_sinc(x: &[f64], i: usize, f: f64, h: usize) -> f64 {
 fn catmull_rom(p: &[f64], f: f64) -> f64 {
     let (a, b, c, d) = (p[0], p[1], p[2], p[3]);
     let f2 = f * f;
-    0.5 * (2.0 * b + (c - a) * f + (2.0 * a - 5.0 * b + 4.0 * c - d) * f2 + (3.0 * (b - c) + d - a) * f2 * f)
+    0.5 * (2.0 * b
+        + (c - a) * f
+        + (2.0 * a - 5.0 * b + 4.0 * c - d) * f2
+        + (3.0 * (b - c) + d - a) * f2 * f)
 }
 
 /// Tangent dt/dθ (θ in revolutions) at pulse `k` of the run `t[first..=last]`: central difference
@@ -166,16 +170,25 @@ fn tangent(t: &[f64], k: usize, first: usize, last: usize) -> f64 {
 fn hermite_time(t0: f64, t1: f64, m0: f64, m1: f64, u: f64) -> f64 {
     let u2 = u * u;
     let u3 = u2 * u;
-    (2.0 * u3 - 3.0 * u2 + 1.0) * t0 + (u3 - 2.0 * u2 + u) * m0 + (-2.0 * u3 + 3.0 * u2) * t1 + (u3 - u2) * m1
+    (2.0 * u3 - 3.0 * u2 + 1.0) * t0
+        + (u3 - 2.0 * u2 + u) * m0
+        + (-2.0 * u3 + 3.0 * u2) * t1
+        + (u3 - u2) * m1
 }
 
 fn check_config(cfg: &OrderTrackConfig) -> DiagResult<()> {
     if cfg.samples_per_rev < 8 {
-        return Err(DiagError::InvalidParameter { name: "samples_per_rev", reason: "must be >= 8".into() });
+        return Err(DiagError::InvalidParameter {
+            name: "samples_per_rev",
+            reason: "must be >= 8".into(),
+        });
     }
     if let Interpolator::WindowedSinc { half_width } = cfg.interpolator {
         if !(2..=256).contains(&half_width) {
-            return Err(DiagError::InvalidParameter { name: "half_width", reason: "must be in 2..=256".into() });
+            return Err(DiagError::InvalidParameter {
+                name: "half_width",
+                reason: "must be in 2..=256".into(),
+            });
         }
     }
     Ok(())
@@ -239,7 +252,11 @@ pub fn order_track(
     if rev_start_s.is_empty() {
         return Err(DiagError::NoRevolutions);
     }
-    Ok(AngleSignal { samples_per_rev: cfg.samples_per_rev, data, rev_start_s })
+    Ok(AngleSignal {
+        samples_per_rev: cfg.samples_per_rev,
+        data,
+        rev_start_s,
+    })
 }
 
 #[cfg(test)]
@@ -268,14 +285,18 @@ mod tests {
         let exact = (2.0 * PI * f * 20.5).cos();
         assert!((v - exact).abs() > 0.01 * exact.abs().max(0.1));
         // Out-of-support positions are refused, never extrapolated.
-        assert!(Interpolator::WindowedSinc { half_width: 16 }.eval(&x, 2.0).is_none());
+        assert!(Interpolator::WindowedSinc { half_width: 16 }
+            .eval(&x, 2.0)
+            .is_none());
         assert!(Interpolator::CatmullRom.eval(&x, 48.5).is_none());
     }
 
     #[test]
     fn hermite_reproduces_quadratic_time() {
         // t(θ) = a θ + b θ² is reproduced exactly by central-difference Hermite (inside a run).
-        let t: Vec<f64> = (0..6).map(|k| 0.04 * k as f64 + 0.001 * (k * k) as f64).collect();
+        let t: Vec<f64> = (0..6)
+            .map(|k| 0.04 * k as f64 + 0.001 * (k * k) as f64)
+            .collect();
         for k in 0..5 {
             let (ma, mb) = (tangent(&t, k, 0, 5), tangent(&t, k + 1, 0, 5));
             let u = 0.3;

@@ -40,10 +40,18 @@ fn exact_pulses(duration_s: f64) -> Vec<f64> {
 }
 
 /// Shaft-synchronous content: (order, amplitude, phase).
-const SYNC: [(f64, f64, f64); 5] = [(1.0, 0.5, 0.3), (5.0, 0.3, 1.0), (23.0, 0.1, -0.5), (24.0, 1.0, 0.0), (25.0, 0.08, 2.0)];
+const SYNC: [(f64, f64, f64); 5] = [
+    (1.0, 0.5, 0.3),
+    (5.0, 0.3, 1.0),
+    (23.0, 0.1, -0.5),
+    (24.0, 1.0, 0.0),
+    (25.0, 0.08, 2.0),
+];
 
 fn sync_at(th: f64) -> f64 {
-    SYNC.iter().map(|&(o, a, p)| a * (2.0 * PI * o * th + p).cos()).sum()
+    SYNC.iter()
+        .map(|&(o, a, p)| a * (2.0 * PI * o * th + p).cos())
+        .sum()
 }
 
 fn rel_rms_err(got: &[f64], want: &[f64]) -> f64 {
@@ -59,13 +67,21 @@ fn varying_speed_order_tracking_and_tsa_recover_synchronous_part() {
     let t = |i: usize| i as f64 / FS;
     let sync: Vec<f64> = (0..n).map(|i| sync_at(theta(t(i)))).collect();
     // Plus an asynchronous (fixed-frequency) tone: spread over orders 14.4..17.6, averaged out.
-    let with_tone: Vec<f64> = sync.iter().enumerate().map(|(i, v)| v + 0.5 * (2.0 * PI * 317.0 * t(i)).cos()).collect();
+    let with_tone: Vec<f64> = sync
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.5 * (2.0 * PI * 317.0 * t(i)).cos())
+        .collect();
     let tach = validate_pulses(&exact_pulses(dur), &TachConfig::default()).unwrap();
     let spr = 256;
     let truth: Vec<f64> = (0..spr).map(|j| sync_at(j as f64 / spr as f64)).collect();
     let mut errs = Vec::new();
     for model in [AngleModel::Cubic, AngleModel::Linear] {
-        let cfg = OrderTrackConfig { samples_per_rev: spr, interpolator: Interpolator::WindowedSinc { half_width: 16 }, angle_model: model };
+        let cfg = OrderTrackConfig {
+            samples_per_rev: spr,
+            interpolator: Interpolator::WindowedSinc { half_width: 16 },
+            angle_model: model,
+        };
         let ang = order_track(&sync, FS, 0.0, &tach, &cfg).unwrap();
         assert!(ang.n_revs() >= 390, "{} revolutions", ang.n_revs());
         errs.push(rel_rms_err(&tsa_of(&ang, None).unwrap().signal, &truth));
@@ -79,7 +95,10 @@ fn varying_speed_order_tracking_and_tsa_recover_synchronous_part() {
             }
         }
     }
-    println!("waveform error: cubic {:.2e}, linear {:.2e}", errs[0], errs[1]);
+    println!(
+        "waveform error: cubic {:.2e}, linear {:.2e}",
+        errs[0], errs[1]
+    );
     // Cubic angle model: waveform within 1 %; the constant-speed-per-rev model is worse.
     assert!(errs[0] < 0.01, "cubic error {}", errs[0]);
     assert!(errs[1] > errs[0], "linear {} vs cubic {}", errs[1], errs[0]);
@@ -93,7 +112,10 @@ fn tsa_attenuates_asynchronous_noise_as_inverse_sqrt_n() {
     let g = Normal::new(0.0, 1.0).unwrap();
     let x: Vec<f64> = (0..n).map(|_| g.sample(&mut rng)).collect();
     let tach = validate_pulses(&exact_pulses(dur), &TachConfig::default()).unwrap();
-    let cfg = OrderTrackConfig { samples_per_rev: 256, ..OrderTrackConfig::default() };
+    let cfg = OrderTrackConfig {
+        samples_per_rev: 256,
+        ..OrderTrackConfig::default()
+    };
     let ang = order_track(&x, FS, 0.0, &tach, &cfg).unwrap();
     let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len() as f64).sqrt();
     let sigma = rms(&ang.data);
@@ -129,7 +151,12 @@ fn tacholess_route_gives_indicators() {
     let tach = validate_pulses(&pulses, &TachConfig::default()).unwrap();
     let ang = order_track(&x, fs, 0.0, &tach, &OrderTrackConfig::default()).unwrap();
     let tsa = tsa_of(&ang, None).unwrap();
-    let gear = GearOrders { teeth: z, shaft_harmonics: 3, mesh_harmonics: None, revs_per_block: 1 };
+    let gear = GearOrders {
+        teeth: z,
+        shaft_harmonics: 3,
+        mesh_harmonics: None,
+        revs_per_block: 1,
+    };
     let ind = compute_indicators(&tsa.signal, &gear, &mut IndicatorEnsembles::default()).unwrap();
     // Sidebands 0.1 each around a unit carrier: SI = 0.1, SER ≈ 0.2 (plus small noise lines).
     assert!((ind.si - 0.1).abs() < 0.005, "{ind:?}");

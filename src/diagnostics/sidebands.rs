@@ -105,7 +105,10 @@ impl AmplitudeSpectrum {
     pub fn from_tsa(tsa: &[f64], revs_per_block: usize) -> DiagResult<Self> {
         check_finite(tsa, "TSA")?;
         if revs_per_block == 0 {
-            return Err(DiagError::InvalidParameter { name: "revs_per_block", reason: "must be >= 1".into() });
+            return Err(DiagError::InvalidParameter {
+                name: "revs_per_block",
+                reason: "must be >= 1".into(),
+            });
         }
         let mut buf: Vec<Complex<f64>> = tsa.iter().map(|&v| Complex::new(v, 0.0)).collect();
         forward_in_place(&mut buf);
@@ -123,7 +126,11 @@ impl AmplitudeSpectrum {
         check_finite(x, "signal")?;
         check_positive(fs_hz, "fs_hz")?;
         if x.len() < 4 || oversample == 0 {
-            return Err(DiagError::TooShort { what: "signal (and oversample >= 1)", need: 4, got: x.len() });
+            return Err(DiagError::TooShort {
+                what: "signal (and oversample >= 1)",
+                need: 4,
+                got: x.len(),
+            });
         }
         let n = x.len();
         let n_fft = n * oversample;
@@ -151,7 +158,10 @@ impl AmplitudeSpectrum {
     fn nearest_bin(&self, f: f64) -> DiagResult<usize> {
         let b = (f / self.resolution).round();
         if !(f.is_finite() && b >= 0.0 && (b as usize) < self.amplitudes.len()) {
-            return Err(DiagError::OutOfBand { freq: f, max: self.max_freq() });
+            return Err(DiagError::OutOfBand {
+                freq: f,
+                max: self.max_freq(),
+            });
         }
         Ok(b as usize)
     }
@@ -168,9 +178,15 @@ impl AmplitudeSpectrum {
         let hi = self.nearest_bin((f + search).min(self.max_freq()))?;
         let k = (lo..=hi)
             .max_by(|&a, &b| self.amplitudes[a].total_cmp(&self.amplitudes[b]))
-            .ok_or(DiagError::OutOfBand { freq: f, max: self.max_freq() })?;
+            .ok_or(DiagError::OutOfBand {
+                freq: f,
+                max: self.max_freq(),
+            })?;
         let (delta, amp) = self.refine(k);
-        Ok(Peak { freq: (k as f64 + delta) * self.resolution, amplitude: amp })
+        Ok(Peak {
+            freq: (k as f64 + delta) * self.resolution,
+            amplitude: amp,
+        })
     }
 
     /// Sub-bin offset and corrected amplitude of the local maximum at bin k.
@@ -182,9 +198,17 @@ impl AmplitudeSpectrum {
         }
         let (am, ap) = (a[k - 1], a[k + 1]);
         if self.oversample == 1 {
-            let (alpha, sign) = if ap > am { (ap / ak, 1.0) } else { (am / ak, -1.0) };
+            let (alpha, sign) = if ap > am {
+                (ap / ak, 1.0)
+            } else {
+                (am / ak, -1.0)
+            };
             let d = ((2.0 * alpha - 1.0) / (alpha + 1.0)).clamp(0.0, 0.5);
-            let gain = if d < 1e-9 { 1.0 } else { (PI * d).sin() / (PI * d * (1.0 - d * d)) };
+            let gain = if d < 1e-9 {
+                1.0
+            } else {
+                (PI * d).sin() / (PI * d * (1.0 - d * d))
+            };
             (sign * d, ak / gain)
         } else {
             let floor = f64::MIN_POSITIVE;
@@ -203,7 +227,9 @@ impl AmplitudeSpectrum {
     pub fn line_amplitude(&self, f: f64) -> DiagResult<f64> {
         match self.window {
             Window::Rectangular => Ok(self.amplitudes[self.nearest_bin(f)?]),
-            Window::Hann => Ok(self.peak_near(f, self.resolution * self.oversample as f64)?.amplitude),
+            Window::Hann => Ok(self
+                .peak_near(f, self.resolution * self.oversample as f64)?
+                .amplitude),
         }
     }
 }
@@ -228,14 +254,26 @@ pub fn mesh_sidebands(
         for k in 1..=n_sidebands {
             let off = k as f64 * shaft_freq;
             if fc - off <= 0.0 {
-                return Err(DiagError::OutOfBand { freq: fc - off, max: spec.max_freq() });
+                return Err(DiagError::OutOfBand {
+                    freq: fc - off,
+                    max: spec.max_freq(),
+                });
             }
             lower.push(spec.line_amplitude(fc - off)?);
             upper.push(spec.line_amplitude(fc + off)?);
         }
-        harmonics.push(HarmonicSidebands { harmonic: h, carrier: spec.line_amplitude(fc)?, lower, upper });
+        harmonics.push(HarmonicSidebands {
+            harmonic: h,
+            carrier: spec.line_amplitude(fc)?,
+            lower,
+            upper,
+        });
     }
-    Ok(SidebandReport { mesh_freq, shaft_freq, harmonics })
+    Ok(SidebandReport {
+        mesh_freq,
+        shaft_freq,
+        harmonics,
+    })
 }
 
 /// The discrete lines of a gear stage: harmonics 1..=shaft_harmonics of every shaft, mesh
@@ -292,13 +330,23 @@ pub fn broadband_level(
         .map(|(_, &a)| a)
         .collect();
     if vals.is_empty() {
-        return Err(DiagError::Empty { what: "broadband bins (every bin is near a line)" });
+        return Err(DiagError::Empty {
+            what: "broadband bins (every bin is near a line)",
+        });
     }
     let rms = (vals.iter().map(|a| a * a).sum::<f64>() / vals.len() as f64).sqrt();
     vals.sort_by(f64::total_cmp);
     let m = vals.len();
-    let median = if m % 2 == 1 { vals[m / 2] } else { 0.5 * (vals[m / 2 - 1] + vals[m / 2]) };
-    Ok(Broadband { median, rms, n_bins: m })
+    let median = if m % 2 == 1 {
+        vals[m / 2]
+    } else {
+        0.5 * (vals[m / 2 - 1] + vals[m / 2])
+    };
+    Ok(Broadband {
+        median,
+        rms,
+        n_bins: m,
+    })
 }
 
 #[cfg(test)]
@@ -313,7 +361,8 @@ mod tests {
                 let mut v = carrier * (z as f64 * th).cos();
                 for (k, &(lo, up)) in sb.iter().enumerate() {
                     let k = (k + 1) as f64;
-                    v += lo * ((z as f64 - k) * th + 0.3).cos() + up * ((z as f64 + k) * th - 0.7).cos();
+                    v += lo * ((z as f64 - k) * th + 0.3).cos()
+                        + up * ((z as f64 + k) * th - 0.7).cos();
                 }
                 v
             })
@@ -330,20 +379,31 @@ mod tests {
         assert!((h.carrier - 2.0).abs() < 1e-9);
         assert!((h.lower[0] - 0.3).abs() < 1e-9 && (h.upper[0] - 0.25).abs() < 1e-9);
         assert!((h.lower[1] - 0.12).abs() < 1e-9 && (h.upper[1] - 0.08).abs() < 1e-9);
-        assert!(h.lower[2..].iter().chain(&h.upper[2..]).all(|a| a.abs() < 1e-9));
+        assert!(h.lower[2..]
+            .iter()
+            .chain(&h.upper[2..])
+            .all(|a| a.abs() < 1e-9));
     }
 
     #[test]
     fn hann_time_spectrum_is_amplitude_correct_on_and_off_bin() {
         let (fs, n) = (1000.0, 1000);
         for (f0, os) in [(100.0, 1), (100.37, 1), (123.77, 4)] {
-            let x: Vec<f64> = (0..n).map(|i| 1.7 * (2.0 * PI * f0 * i as f64 / fs + 0.4).sin()).collect();
+            let x: Vec<f64> = (0..n)
+                .map(|i| 1.7 * (2.0 * PI * f0 * i as f64 / fs + 0.4).sin())
+                .collect();
             let spec = AmplitudeSpectrum::from_time_signal(&x, fs, os).unwrap();
             let p = spec.peak_near(f0, 2.0).unwrap();
-            assert!((p.amplitude - 1.7).abs() < 0.01 * 1.7, "f0 {f0} os {os}: {p:?}");
+            assert!(
+                (p.amplitude - 1.7).abs() < 0.01 * 1.7,
+                "f0 {f0} os {os}: {p:?}"
+            );
             assert!((p.freq - f0).abs() < 0.02, "f0 {f0}: {p:?}");
             if os == 1 && f0 == 100.0 {
-                assert!((spec.amplitudes[100] - 1.7).abs() < 1e-9, "on-bin reads A exactly");
+                assert!(
+                    (spec.amplitudes[100] - 1.7).abs() < 1e-9,
+                    "on-bin reads A exactly"
+                );
             }
         }
     }
@@ -361,7 +421,66 @@ mod tests {
         let spec = AmplitudeSpectrum::from_tsa(&x, 1).unwrap();
         let lines = gear_lines(20.0, &[1.0], 1, 1, 0);
         let bb = broadband_level(&spec, &lines, 1.0, (12.0, 199.0)).unwrap();
-        assert!((bb.median - 0.01).abs() < 1e-9 && (bb.rms - 0.01).abs() < 1e-9, "{bb:?}");
+        assert!(
+            (bb.median - 0.01).abs() < 1e-9 && (bb.rms - 0.01).abs() < 1e-9,
+            "{bb:?}"
+        );
         assert_eq!(bb.n_bins, 188 - 5);
+    }
+
+    /// One time signal, one mesh, sidebands of both shafts (pinion 29.75 Hz, wheel 11.9 Hz, 32/80
+    /// teeth) at off-bin frequencies: each family is recovered to 1 % from the Hann spectrum, and
+    /// SER per shaft matches the hand value.
+    #[test]
+    fn time_spectrum_separates_pinion_and_wheel_sidebands() {
+        let (fs, n) = (12_800.0, 51_200);
+        let f_p = 29.7531;
+        let f_w = f_p * 32.0 / 80.0;
+        let f_m = 32.0 * f_p;
+        let pin = [(0.20, 0.15), (0.10, 0.05)];
+        let whl = [(0.12, 0.09), (0.06, 0.03)];
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs;
+                let mut v = 1.0 * (2.0 * PI * f_m * t).cos();
+                for (fs_, fam) in [(f_p, &pin), (f_w, &whl)] {
+                    for (k, &(lo, up)) in fam.iter().enumerate() {
+                        let d = (k + 1) as f64 * fs_;
+                        v += lo * (2.0 * PI * (f_m - d) * t + 0.4).cos()
+                            + up * (2.0 * PI * (f_m + d) * t - 1.0).cos();
+                    }
+                }
+                v
+            })
+            .collect();
+        let spec = AmplitudeSpectrum::from_time_signal(&x, fs, 1).unwrap();
+        for (shaft, fam) in [(f_p, pin), (f_w, whl)] {
+            let r = mesh_sidebands(&spec, f_m, shaft, 1, 6).unwrap();
+            let h = &r.harmonics[0];
+            assert!((h.carrier - 1.0).abs() < 0.01);
+            for (k, &(lo, up)) in fam.iter().enumerate() {
+                assert!(
+                    (h.lower[k] - lo).abs() < 0.01 * lo,
+                    "shaft {shaft} k {k}: {} vs {lo}",
+                    h.lower[k]
+                );
+                assert!(
+                    (h.upper[k] - up).abs() < 0.01 * up,
+                    "shaft {shaft} k {k}: {} vs {up}",
+                    h.upper[k]
+                );
+            }
+            // SER by hand. 32/80 share the factor 16, so 5·f_w = 2·f_p: the wheel's 5th sidebands
+            // sit on the pinion's 2nd and SER(wheel) contains them — location needs k ≤ 4 here.
+            let ser = crate::diagnostics::indicators::ser(&h.lower, &h.upper, h.carrier).unwrap();
+            let mut hand: f64 = fam.iter().map(|&(a, b)| a + b).sum();
+            if shaft == f_w {
+                hand += pin[1].0 + pin[1].1;
+            }
+            assert!(
+                (ser - hand).abs() < 0.02 * hand,
+                "shaft {shaft}: SER {ser} vs {hand}"
+            );
+        }
     }
 }

@@ -59,7 +59,11 @@ impl GearOrders {
         }
         let top_bin = (self.teeth + 1) * self.revs_per_block;
         if 2 * top_bin >= n {
-            return Err(DiagError::TooShort { what: "TSA (mesh order + 1 must be below Nyquist)", need: 2 * top_bin + 1, got: n });
+            return Err(DiagError::TooShort {
+                what: "TSA (mesh order + 1 must be below Nyquist)",
+                need: 2 * top_bin + 1,
+                got: n,
+            });
         }
         Ok(())
     }
@@ -150,7 +154,12 @@ pub fn separate(tsa: &[f64], gear: &GearOrders) -> DiagResult<SignalSet> {
     let difference = inverse_real(diff_spec);
     let r = gear.revs_per_block;
     let envelope = band_envelope(&spec, (gear.teeth - 1) * r, (gear.teeth + 1) * r);
-    Ok(SignalSet { regular, residual, difference, envelope })
+    Ok(SignalSet {
+        regular,
+        residual,
+        difference,
+        envelope,
+    })
 }
 
 #[cfg(test)]
@@ -159,7 +168,9 @@ mod tests {
     use std::f64::consts::PI;
 
     fn tone(n: usize, order: f64, amp: f64, phase: f64) -> Vec<f64> {
-        (0..n).map(|j| amp * (2.0 * PI * order * j as f64 / n as f64 + phase).cos()).collect()
+        (0..n)
+            .map(|j| amp * (2.0 * PI * order * j as f64 / n as f64 + phase).cos())
+            .collect()
     }
 
     fn add(a: &mut [f64], b: &[f64]) {
@@ -169,7 +180,12 @@ mod tests {
     #[test]
     fn separates_exact_orders() {
         let n = 256;
-        let gear = GearOrders { teeth: 20, shaft_harmonics: 3, mesh_harmonics: None, revs_per_block: 1 };
+        let gear = GearOrders {
+            teeth: 20,
+            shaft_harmonics: 3,
+            mesh_harmonics: None,
+            revs_per_block: 1,
+        };
         let shaft = tone(n, 1.0, 0.5, 0.1);
         let mesh = tone(n, 20.0, 2.0, 0.3);
         let mesh2 = tone(n, 40.0, 1.0, 1.3);
@@ -195,7 +211,12 @@ mod tests {
     #[test]
     fn multi_rev_tsa_uses_bin_order_times_r() {
         let n = 512;
-        let gear = GearOrders { teeth: 10, shaft_harmonics: 1, mesh_harmonics: Some(2), revs_per_block: 2 };
+        let gear = GearOrders {
+            teeth: 10,
+            shaft_harmonics: 1,
+            mesh_harmonics: Some(2),
+            revs_per_block: 2,
+        };
         let mesh = tone(n, 20.0, 1.0, 0.0); // order 10 at bin 20
         let half_order = tone(n, 3.0, 0.3, 0.0); // order 1.5: residual
         let mut x = mesh.clone();
@@ -209,8 +230,16 @@ mod tests {
 
     #[test]
     fn rejects_short_tsa() {
-        let gear = GearOrders { teeth: 20, shaft_harmonics: 3, mesh_harmonics: None, revs_per_block: 1 };
-        assert!(matches!(separate(&[0.0; 40], &gear), Err(DiagError::TooShort { .. })));
+        let gear = GearOrders {
+            teeth: 20,
+            shaft_harmonics: 3,
+            mesh_harmonics: None,
+            revs_per_block: 1,
+        };
+        assert!(matches!(
+            separate(&[0.0; 40], &gear),
+            Err(DiagError::TooShort { .. })
+        ));
         assert!(separate(&[], &gear).is_err());
     }
 }

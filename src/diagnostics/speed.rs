@@ -41,7 +41,10 @@ pub struct SpeedConfig {
 impl Default for SpeedConfig {
     /// Three harmonics, 4× zero padding.
     fn default() -> Self {
-        Self { harmonics: 3, oversample: 4 }
+        Self {
+            harmonics: 3,
+            oversample: 4,
+        }
     }
 }
 
@@ -107,7 +110,14 @@ fn comb_score(s: &[f64], k: usize, harmonics: usize, teeth: f64) -> f64 {
         .sum()
 }
 
-fn search_bins(range: Option<(f64, f64)>, fs_hz: f64, teeth: usize, cfg: &SpeedConfig, res: f64, len: usize) -> DiagResult<(usize, usize)> {
+fn search_bins(
+    range: Option<(f64, f64)>,
+    fs_hz: f64,
+    teeth: usize,
+    cfg: &SpeedConfig,
+    res: f64,
+    len: usize,
+) -> DiagResult<(usize, usize)> {
     let (lo, hi) = range.unwrap_or((teeth as f64, 0.45 * fs_hz / cfg.harmonics as f64));
     if !(lo > 0.0 && hi > lo && hi < 0.5 * fs_hz) {
         return Err(DiagError::InvalidParameter {
@@ -115,9 +125,15 @@ fn search_bins(range: Option<(f64, f64)>, fs_hz: f64, teeth: usize, cfg: &SpeedC
             reason: format!("need 0 < lo < hi < fs/2, got {lo}..{hi} Hz"),
         });
     }
-    let (a, b) = ((lo / res).ceil() as usize, ((hi / res).floor() as usize).min(len - 1));
+    let (a, b) = (
+        (lo / res).ceil() as usize,
+        ((hi / res).floor() as usize).min(len - 1),
+    );
     if a >= b {
-        return Err(DiagError::NoPeak { lo_hz: lo, hi_hz: hi });
+        return Err(DiagError::NoPeak {
+            lo_hz: lo,
+            hi_hz: hi,
+        });
     }
     Ok((a, b))
 }
@@ -135,25 +151,42 @@ pub fn estimate_speed(
     check_finite(x, "signal")?;
     check_positive(fs_hz, "fs_hz")?;
     if teeth < 2 || cfg.harmonics == 0 || cfg.oversample == 0 {
-        return Err(DiagError::InvalidParameter { name: "teeth/harmonics/oversample", reason: "need teeth >= 2, others >= 1".into() });
+        return Err(DiagError::InvalidParameter {
+            name: "teeth/harmonics/oversample",
+            reason: "need teeth >= 2, others >= 1".into(),
+        });
     }
     let mean = x.iter().sum::<f64>() / x.len() as f64;
     let centred: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let spec = AmplitudeSpectrum::from_time_signal(&centred, fs_hz, cfg.oversample)?;
     let floor = noise_floor(&spec.amplitudes, 64 * cfg.oversample);
-    let s: Vec<f64> = spec.amplitudes.iter().zip(&floor).map(|(a, f)| a / f).collect();
+    let s: Vec<f64> = spec
+        .amplitudes
+        .iter()
+        .zip(&floor)
+        .map(|(a, f)| a / f)
+        .collect();
     let (a, b) = search_bins(mesh_range_hz, fs_hz, teeth, cfg, spec.resolution, s.len())?;
     let tz = teeth as f64;
     let best = (a..=b)
         .map(|k| (k, comb_score(&s, k, cfg.harmonics, tz)))
         .max_by(|p, q| p.1.total_cmp(&q.1))
         .map(|p| p.0)
-        .ok_or(DiagError::NoPeak { lo_hz: a as f64 * spec.resolution, hi_hz: b as f64 * spec.resolution })?;
+        .ok_or(DiagError::NoPeak {
+            lo_hz: a as f64 * spec.resolution,
+            hi_hz: b as f64 * spec.resolution,
+        })?;
     refine(&spec, &s, best, cfg.harmonics, tz)
 }
 
 /// Sub-bin refinement over the harmonics of the coarse mesh bin `k` (module docs, step 4).
-fn refine(spec: &AmplitudeSpectrum, s: &[f64], k: usize, harmonics: usize, teeth: f64) -> DiagResult<SpeedEstimate> {
+fn refine(
+    spec: &AmplitudeSpectrum,
+    s: &[f64],
+    k: usize,
+    harmonics: usize,
+    teeth: f64,
+) -> DiagResult<SpeedEstimate> {
     let res = spec.resolution;
     let f0 = k as f64 * res;
     let (mut num, mut den, mut used, mut snr1) = (0.0, 0.0, 0, 1.0);
@@ -175,8 +208,11 @@ fn refine(spec: &AmplitudeSpectrum, s: &[f64], k: usize, harmonics: usize, teeth
             used += 1;
         }
     }
-    if !(den > 0.0) {
-        return Err(DiagError::NoPeak { lo_hz: f0, hi_hz: f0 });
+    if den.is_nan() || den <= 0.0 {
+        return Err(DiagError::NoPeak {
+            lo_hz: f0,
+            hi_hz: f0,
+        });
     }
     let mesh = num / den;
     Ok(SpeedEstimate {
@@ -213,7 +249,8 @@ mod tests {
                 }
                 // A stronger distractor mesh (48 teeth on a 12 Hz shaft) and shaft sidebands.
                 v += 1.5 * (2.0 * PI * 571.3 * t).cos();
-                v += 0.2 * (2.0 * PI * (fm - shaft) * t).cos() + 0.2 * (2.0 * PI * (fm + shaft) * t).cos();
+                v += 0.2 * (2.0 * PI * (fm - shaft) * t).cos()
+                    + 0.2 * (2.0 * PI * (fm + shaft) * t).cos();
                 v + 0.5 * g.sample(&mut rng)
             })
             .collect();
@@ -237,10 +274,16 @@ mod tests {
     fn data_dir() -> Option<PathBuf> {
         let candidates = [
             std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
-            Some(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"))),
+            Some(PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/data"
+            ))),
             Some(PathBuf::from("/work/shared/data")),
         ];
-        candidates.into_iter().flatten().find(|p| p.join("spectraquest-gfd").is_dir())
+        candidates
+            .into_iter()
+            .flatten()
+            .find(|p| p.join("spectraquest-gfd").is_dir())
     }
 
     /// Column `col` of a gzip CSV with a header line.
@@ -250,7 +293,11 @@ mod tests {
         r.lines()
             .skip(1)
             .map(|l| l.expect("read line"))
-            .filter_map(|l| l.split(',').nth(col).and_then(|v| v.trim().parse::<f64>().ok()))
+            .filter_map(|l| {
+                l.split(',')
+                    .nth(col)
+                    .and_then(|v| v.trim().parse::<f64>().ok())
+            })
             .collect()
     }
 
@@ -265,35 +312,41 @@ mod tests {
         assert!(x.len() > 80_000, "read {} samples", x.len());
         let est = estimate_speed(&x, 12_800.0, 32, None, &SpeedConfig::default()).unwrap();
         println!("h30hz0 a1: {est:?}");
-        assert!((est.mesh_frequency_hz - 952.1).abs() / 952.1 < 1e-3, "{est:?}");
+        assert!(
+            (est.mesh_frequency_hz - 952.1).abs() / 952.1 < 1e-3,
+            "{est:?}"
+        );
         assert!((est.shaft_hz - 29.754).abs() / 29.754 < 1e-3, "{est:?}");
     }
-}
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
+
+    /// All loads, healthy and broken, channel a1: the mesh stays within 0.5 % of 952.1 Hz (README:
+    /// speed falls ~0.5 % by 90 % load) and healthy/broken at the same load agree to 0.05 %.
     #[test]
-    fn debug_real() {
-        let Some(x) = std::fs::File::open("/work/shared/data/spectraquest-gfd/h30hz0.csv.gz").ok().map(|f| {
-            use std::io::BufRead;
-            std::io::BufReader::new(flate2::read::GzDecoder::new(f)).lines().skip(1)
-                .filter_map(|l| l.ok()?.split(',').next()?.parse::<f64>().ok()).collect::<Vec<f64>>()
-        }) else { return };
-        let cfg = SpeedConfig::default();
-        let spec = AmplitudeSpectrum::from_time_signal(&x, 12800.0, 4).unwrap();
-        let floor = noise_floor(&spec.amplitudes, 64 * 4);
-        let s: Vec<f64> = spec.amplitudes.iter().zip(&floor).map(|(a, f)| a / f).collect();
-        let res = spec.resolution;
-        let mut sc: Vec<(usize, f64)> = ((32.0 / res) as usize..(1900.0 / res) as usize).map(|k| (k, comb_score(&s, k, 3, 32.0))).collect();
-        sc.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mut shown: Vec<f64> = vec![];
-        for (k, v) in sc {
-            let f = k as f64 * res;
-            if shown.iter().any(|g| (g - f).abs() < 2.0) { continue; }
-            shown.push(f);
-            let parts: Vec<f64> = (1..=3).map(|h| log_peak(&s, (h * k) as f64, 0.5 * h as f64 + 1.0)).collect();
-            println!("f {f:.3} score {v:.2} harm {parts:?}");
-            if shown.len() > 15 { break; }
+    fn real_spectraquest_all_loads_consistent() {
+        let Some(dir) = data_dir() else {
+            println!("SKIPPED: no spectraquest-gfd data directory (set GEARTWIN_DATA_DIR)");
+            return;
+        };
+        for load in [0, 10, 20, 30, 40] {
+            let mut mesh = [0.0; 2];
+            for (i, class) in ["h", "b"].iter().enumerate() {
+                let x = read_gz_column(
+                    &dir.join(format!("spectraquest-gfd/{class}30hz{load}.csv.gz")),
+                    0,
+                );
+                mesh[i] = estimate_speed(&x, 12_800.0, 32, None, &SpeedConfig::default())
+                    .unwrap()
+                    .mesh_frequency_hz;
+                assert!(
+                    (mesh[i] - 952.1).abs() / 952.1 < 5e-3,
+                    "{class}30hz{load}: {}",
+                    mesh[i]
+                );
+            }
+            assert!(
+                (mesh[0] - mesh[1]).abs() / mesh[0] < 5e-4,
+                "load {load}: {mesh:?}"
+            );
         }
     }
 }

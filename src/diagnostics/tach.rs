@@ -131,15 +131,25 @@ fn check_config(cfg: &TachConfig) -> DiagResult<()> {
 /// Ordering checks: finite, no duplicates (|Δt| ≤ tol), strictly increasing.
 fn check_order(t: &[f64], tol_s: f64) -> DiagResult<()> {
     if let Some(index) = t.iter().position(|v| !v.is_finite()) {
-        return Err(DiagError::NonFinite { what: "tach pulse times", index });
+        return Err(DiagError::NonFinite {
+            what: "tach pulse times",
+            index,
+        });
     }
     for i in 1..t.len() {
         let dt = t[i] - t[i - 1];
         if dt.abs() <= tol_s {
-            return Err(DiagError::DuplicatePulse { index: i, t_s: t[i] });
+            return Err(DiagError::DuplicatePulse {
+                index: i,
+                t_s: t[i],
+            });
         }
         if dt < 0.0 {
-            return Err(DiagError::NonIncreasingPulse { index: i, t_s: t[i], prev_s: t[i - 1] });
+            return Err(DiagError::NonIncreasingPulse {
+                index: i,
+                t_s: t[i],
+                prev_s: t[i - 1],
+            });
         }
     }
     Ok(())
@@ -154,7 +164,11 @@ fn check_order(t: &[f64], tol_s: f64) -> DiagResult<()> {
 pub fn validate_pulses(times_s: &[f64], cfg: &TachConfig) -> DiagResult<ValidatedTach> {
     check_config(cfg)?;
     if times_s.len() < 3 {
-        return Err(DiagError::TooShort { what: "tach pulse times", need: 3, got: times_s.len() });
+        return Err(DiagError::TooShort {
+            what: "tach pulse times",
+            need: 3,
+            got: times_s.len(),
+        });
     }
     check_order(times_s, cfg.duplicate_tol_s)?;
     let intervals: Vec<f64> = times_s.windows(2).map(|w| w[1] - w[0]).collect();
@@ -163,12 +177,22 @@ pub fn validate_pulses(times_s: &[f64], cfg: &TachConfig) -> DiagResult<Validate
     for (k, &dt) in intervals.iter().enumerate() {
         let index = k + 1;
         if dt < cfg.spurious_ratio * med {
-            return Err(DiagError::SpuriousPulse { index, t_s: times_s[index], interval_s: dt, median_s: med });
+            return Err(DiagError::SpuriousPulse {
+                index,
+                t_s: times_s[index],
+                interval_s: dt,
+                median_s: med,
+            });
         }
         let mut revs = 1usize;
         if dt > cfg.gap_ratio * med {
             revs = ((dt / med).round() as usize).max(2);
-            gaps.push(Gap { index: k, start_s: times_s[k], end_s: times_s[index], missing: revs - 1 });
+            gaps.push(Gap {
+                index: k,
+                start_s: times_s[k],
+                end_s: times_s[index],
+                missing: revs - 1,
+            });
         }
         let shaft_hz = revs as f64 / dt;
         if !(cfg.min_shaft_hz..=cfg.max_shaft_hz).contains(&shaft_hz) {
@@ -181,7 +205,11 @@ pub fn validate_pulses(times_s: &[f64], cfg: &TachConfig) -> DiagResult<Validate
             });
         }
     }
-    Ok(ValidatedTach { times_s: times_s.to_vec(), gaps, median_period_s: med })
+    Ok(ValidatedTach {
+        times_s: times_s.to_vec(),
+        gaps,
+        median_period_s: med,
+    })
 }
 
 /// Synthetic once-per-revolution pulses for a constant shaft speed (the tacholess case):
@@ -193,7 +221,10 @@ pub fn synthetic_pulses(shaft_hz: f64, t0_s: f64, duration_s: f64) -> DiagResult
     check_positive(shaft_hz, "shaft_hz")?;
     check_positive(duration_s, "duration_s")?;
     if !t0_s.is_finite() {
-        return Err(DiagError::InvalidParameter { name: "t0_s", reason: "must be finite".into() });
+        return Err(DiagError::InvalidParameter {
+            name: "t0_s",
+            reason: "must be finite".into(),
+        });
     }
     // floor with a tiny tolerance so that an exact multiple includes the end pulse.
     let n = (duration_s * shaft_hz * (1.0 + 1e-12)).floor() as usize;
@@ -222,7 +253,13 @@ mod tests {
         let mut t = uniform(20, 25.0);
         t.insert(7, t[6]);
         let e = validate_pulses(&t, &TachConfig::default()).unwrap_err();
-        assert_eq!(e, DiagError::DuplicatePulse { index: 7, t_s: t[6] });
+        assert_eq!(
+            e,
+            DiagError::DuplicatePulse {
+                index: 7,
+                t_s: t[6]
+            }
+        );
     }
 
     #[test]
@@ -260,8 +297,14 @@ mod tests {
     #[test]
     fn implausible_speed_and_spurious_pulse() {
         let t = uniform(20, 25.0);
-        let cfg = TachConfig { max_shaft_hz: 20.0, ..TachConfig::default() };
-        assert!(matches!(validate_pulses(&t, &cfg), Err(DiagError::ImplausibleSpeed { index: 1, .. })));
+        let cfg = TachConfig {
+            max_shaft_hz: 20.0,
+            ..TachConfig::default()
+        };
+        assert!(matches!(
+            validate_pulses(&t, &cfg),
+            Err(DiagError::ImplausibleSpeed { index: 1, .. })
+        ));
         let mut t2 = t.clone();
         t2.insert(5, 0.5 * (t[4] + t[5]));
         assert!(matches!(

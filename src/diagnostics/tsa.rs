@@ -29,7 +29,10 @@ pub fn time_synchronous_average(
 ) -> DiagResult<Vec<f64>> {
     check_finite(data, "angle-domain signal")?;
     if samples_per_block == 0 {
-        return Err(DiagError::InvalidParameter { name: "samples_per_block", reason: "must be > 0".into() });
+        return Err(DiagError::InvalidParameter {
+            name: "samples_per_block",
+            reason: "must be > 0".into(),
+        });
     }
     let available = data.len() / samples_per_block;
     let n = n_blocks.unwrap_or(available);
@@ -54,7 +57,11 @@ pub fn time_synchronous_average(
 pub fn tsa_of(angle: &AngleSignal, n_revs: Option<usize>) -> DiagResult<Tsa> {
     let signal = time_synchronous_average(&angle.data, angle.samples_per_rev, n_revs)?;
     let n_averages = n_revs.unwrap_or(angle.n_revs());
-    Ok(Tsa { signal, n_averages, revs_per_block: 1 })
+    Ok(Tsa {
+        signal,
+        n_averages,
+        revs_per_block: 1,
+    })
 }
 
 #[cfg(test)]
@@ -64,8 +71,14 @@ mod tests {
     #[test]
     fn averages_blocks_and_checks_length() {
         let d = [1.0, 2.0, 3.0, 3.0, 4.0, 5.0, 9.0];
-        assert_eq!(time_synchronous_average(&d, 3, None).unwrap(), vec![2.0, 3.0, 4.0]);
-        assert_eq!(time_synchronous_average(&d, 3, Some(1)).unwrap(), vec![1.0, 2.0, 3.0]);
+        assert_eq!(
+            time_synchronous_average(&d, 3, None).unwrap(),
+            vec![2.0, 3.0, 4.0]
+        );
+        assert_eq!(
+            time_synchronous_average(&d, 3, Some(1)).unwrap(),
+            vec![1.0, 2.0, 3.0]
+        );
         assert!(time_synchronous_average(&d, 3, Some(3)).is_err());
         assert!(time_synchronous_average(&d, 0, None).is_err());
         assert!(time_synchronous_average(&[], 3, None).is_err());

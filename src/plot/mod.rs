@@ -29,7 +29,7 @@
 //! use geartwin::plot::{line_chart, ChartSpec, Series};
 //!
 //! let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-4).collect();
-//! let x: Vec<f64> = t.iter().map(|t| 3.2e-5 * (2.0 * 3.14159 * 50.0 * t).sin()).collect();
+//! let x: Vec<f64> = t.iter().map(|t| 3.2e-5 * (2.0 * std::f64::consts::PI * 50.0 * t).sin()).collect();
 //! let spec = ChartSpec::new("Mesh deflection")
 //!     .x_axis("Time", "s")
 //!     .y_axis("Deflection", "m");
@@ -37,6 +37,8 @@
 //! println!("wrote {}", files.png.display());
 //! # Ok::<(), geartwin::plot::PlotError>(())
 //! ```
+
+pub mod figures;
 
 mod coord;
 mod output;

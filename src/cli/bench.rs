@@ -1,0 +1,124 @@
+//! `geartwin bench`: the throughput figures of the model, as medians over repetitions.
+
+use anyhow::Result;
+use clap::Args;
+use std::time::Instant;
+
+use super::progress::bar;
+use geartwin::analysis::bifurcation::{linear_values, sweep, Direction, SweepParam, SweepSpec};
+use geartwin::model::{Config, GearModel};
+
+/// Arguments of `geartwin bench`.
+#[derive(Debug, Args)]
+#[command(after_help = "Reports, for the default configuration: RK4 steps per second on one \
+thread (plain and with one tangent vector), the real-time factor (simulated seconds per wall \
+second) at 512 steps per mesh period, and the wall time of a pinion-speed sweep 500–4000 rpm \
+(600 transient mesh periods, 64 forcing periods recorded, λ1 on) on all cores. Medians of \
+--repeat runs; the machine is noisy, so compare ratios.")]
+pub struct BenchArgs {
+    /// Repetitions of each single-thread measurement.
+    #[arg(long, default_value_t = 7)]
+    repeat: usize,
+    /// RK4 steps per single-thread measurement.
+    #[arg(long, default_value_t = 5_000_000)]
+    steps: u64,
+    /// Values in the sweep (0 skips it).
+    #[arg(long, default_value_t = 100)]
+    sweep_points: usize,
+    /// Write the figures as JSON to this file as well.
+    #[arg(long, value_name = "FILE")]
+    json: Option<std::path::PathBuf>,
+}
+
+/// Runs `geartwin bench`.
+pub fn run(args: BenchArgs) -> Result<()> {
+    let model = GearModel::new(&Config::paper())?;
+    let plain = median(
+        (0..args.repeat.max(1))
+            .map(|_| steps_per_second(&model, args.steps, false))
+            .collect(),
+    );
+    let tangent = median(
+        (0..args.repeat.max(1))
+            .map(|_| steps_per_second(&model, args.steps / 2, true))
+            .collect(),
+    );
+    let realtime = plain * model.derived.step_s;
+    println!("geartwin bench (median of {} runs, default configuration)", args.repeat);
+    println!("  RK4 steps per second, one thread         {:>10.2} M", plain / 1e6);
+    println!("  time per step                            {:>10.1} ns", 1e9 / plain);
+    println!("  RK4 + tangent steps per second           {:>10.2} M", tangent / 1e6);
+    println!("  real-time factor at 512 steps/mesh       {:>10.1} ×", realtime);
+    let mut sweep_s = None;
+    if args.sweep_points > 0 {
+        let s = speed_sweep_seconds(args.sweep_points)?;
+        println!(
+            "  {}-point speed sweep 500–4000 rpm, {} threads {:>7.1} s ({:.2} s per value)",
+            args.sweep_points,
+            rayon::current_num_threads(),
+            s,
+            s / args.sweep_points as f64
+        );
+        sweep_s = Some(s);
+    }
+    if let Some(path) = args.json {
+        let json = serde_json::json!({
+            "rk4_steps_per_s": plain,
+            "rk4_tangent_steps_per_s": tangent,
+            "real_time_factor": realtime,
+            "sweep_points": args.sweep_points,
+            "sweep_wall_s": sweep_s,
+            "threads": rayon::current_num_threads(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
+    }
+    Ok(())
+}
+
+fn steps_per_second(model: &GearModel, steps: u64, with_tangent: bool) -> f64 {
+    let mut x = model.initial_state();
+    let mut clock = model.clock_at_step(0);
+    let mut tangent = [[1e-3; 14]];
+    let start = Instant::now();
+    let mut sink = 0.0;
+    for _ in 0..steps {
+        let obs = if with_tangent {
+            model.step_with_tangents(&mut x, &mut tangent, &mut clock)
+        } else {
+            model.step(&mut x, &mut clock)
+        };
+        sink += obs.mesh.dte;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    std::hint::black_box(sink);
+    steps as f64 / elapsed
+}
+
+fn speed_sweep_seconds(points: usize) -> Result<f64> {
+    let spec = SweepSpec {
+        param: SweepParam::PinionRpm,
+        values: linear_values(500.0, 4000.0, points),
+        directions: vec![Direction::Up],
+        forcing_periods: 64,
+        lyapunov: true,
+    };
+    let progress = bar(points as u64, "sweep");
+    let start = Instant::now();
+    sweep(&Config::paper(), &spec, &|| progress.inc(1))?;
+    progress.finish_and_clear();
+    Ok(start.elapsed().as_secs_f64())
+}
+
+/// The median of a list of measurements.
+pub fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}

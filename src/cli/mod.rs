@@ -1,0 +1,77 @@
+//! Subcommands. Each module parses its arguments, calls the library and writes files.
+
+mod bench;
+mod bifurcate;
+mod csv;
+mod demo;
+mod model_args;
+mod progress;
+mod reproduce;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// geartwin — a condition-monitoring digital twin for the high-speed helical stage of
+/// wind-turbine gearboxes.
+///
+/// The twin runs a nonlinear 8-DOF helical gear-pair model (backlash, time-varying mesh
+/// stiffness, transmission error, eccentricity, a tooth defect of severity S) and studies its
+/// dynamics with Poincaré sections, spectra, Lyapunov exponents and bifurcation sweeps.
+/// Every model command takes `--preset paper|rated`, `--config FILE.toml` and any number of
+/// `--set section.key=value` overrides (see `geartwin simulate --print-config` for every key).
+#[derive(Debug, Parser)]
+#[command(name = "geartwin", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// Log level for diagnostics on stderr (error, warn, info, debug, trace).
+    #[arg(long, global = true, default_value = "warn")]
+    log: String,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The main job on embedded defaults: the article's scenarios, regimes, figures and a table.
+    Demo(demo::DemoArgs),
+    /// One run of the model: time series, sections, spectrum, regime and figures.
+    Simulate(simulate::SimulateArgs),
+    /// A parallel sweep of backlash, pinion speed or severity, up, down or both.
+    Bifurcate(bifurcate::BifurcateArgs),
+    /// The article's Tables 2–4 beside what the model gives, as a report with figures.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Throughput figures: RK4 steps per second, real-time factor, sweep wall time.
+    Bench(bench::BenchArgs),
+}
+
+/// Parses the command line and runs the subcommand; errors go to stderr with their causes.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging(&cli.log);
+    let result = match cli.command {
+        Command::Demo(args) => demo::run(args),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Bifurcate(args) => bifurcate::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn init_logging(level: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_new(level)
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
