@@ -5,8 +5,11 @@
 //! - [`model`]: the nonlinear 8-DOF helical gear pair (physics only, no I/O);
 //! - [`analysis`]: Poincaré sections, spectra, Lyapunov exponents, the 0-1 test, regimes and
 //!   bifurcation sweeps over the model;
-//! - [`plot`]: figures.
+//! - [`diagnostics`]: from a vibration signal to indicators, sidebands and health (state
+//!   detection and health assessment);
+//! - [`plot`], figures (PNG and SVG) of runs, sweeps and diagnoses.
 
 pub mod analysis;
+pub mod diagnostics;
 pub mod model;
 pub mod plot;

@@ -19,7 +19,12 @@ fn temp_dir(name: &str) -> PathBuf {
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
     let rows = lines
         .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
         .collect();
@@ -27,7 +32,10 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 }
 
 fn column(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
-    let i = header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
     rows.iter().map(|r| r[i]).collect()
 }
 
@@ -36,29 +44,53 @@ fn simulate_writes_consistent_summary_sections_and_series() {
     let dir = temp_dir("simulate");
     let out = geartwin(&[
         "simulate",
-        "--set", "wheel.eccentricity_m=0",
-        "--set", "pinion.eccentricity_m=0",
-        "--set", "sim.record_mesh_periods=60",
+        "--set",
+        "wheel.eccentricity_m=0",
+        "--set",
+        "pinion.eccentricity_m=0",
+        "--set",
+        "sim.record_mesh_periods=60",
         "--no-figures",
-        "--out", dir.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for key in [
-        "regime", "period", "lyapunov_per_s", "zero_one_k", "dte_min_m", "dte_max_m", "dte_rms_m",
-        "contact_loss_fraction", "backside_contact_fraction", "mesh_frequency_hz", "omega_e",
+        "regime",
+        "period",
+        "lyapunov_per_s",
+        "zero_one_k",
+        "dte_min_m",
+        "dte_max_m",
+        "dte_rms_m",
+        "contact_loss_fraction",
+        "backside_contact_fraction",
+        "mesh_frequency_hz",
+        "omega_e",
     ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     let regime = summary["regime"].as_str().unwrap();
     assert!(regime.starts_with("period-") || regime == "quasi-periodic" || regime == "chaotic");
-    assert_eq!(summary["period"].as_u64(), Some(1), "no eccentricity: period-1 at 1015 rpm");
+    assert_eq!(
+        summary["period"].as_u64(),
+        Some(1),
+        "no eccentricity: period-1 at 1015 rpm"
+    );
     assert!((summary["mesh_frequency_hz"].as_f64().unwrap() - 422.9167).abs() < 1e-3);
     assert!((summary["omega_e"].as_f64().unwrap() - 0.5262).abs() < 1e-3);
 
     let (header, rows) = read_csv(&dir.join("timeseries.csv"));
-    assert_eq!(&header[..4], ["t_s", "dte_m", "dte_vel_mps", "mesh_force_n"]);
+    assert_eq!(
+        &header[..4],
+        ["t_s", "dte_m", "dte_vel_mps", "mesh_force_n"]
+    );
     assert_eq!(header[4], "acc_wheel_x_mps2");
     assert_eq!(header[9], "acc_pinion_z_mps2");
     assert_eq!(rows.len(), 60 * 512);
@@ -75,7 +107,11 @@ fn simulate_writes_consistent_summary_sections_and_series() {
     assert_eq!(loss, summary["contact_loss_fraction"].as_f64().unwrap());
     // The mesh force is k(t) f(p) + c ṗ: zero force only in the gap with ṗ ≈ 0 — check sign sanity.
     let force = column(&header, &rows, "mesh_force_n");
-    assert!(force.iter().zip(&dte).filter(|(_, p)| **p > b + 5e-6).all(|(f, _)| *f > 0.0));
+    assert!(force
+        .iter()
+        .zip(&dte)
+        .filter(|(_, p)| **p > b + 5e-6)
+        .all(|(f, _)| *f > 0.0));
 
     let (sh, section) = read_csv(&dir.join("poincare_mesh.csv"));
     assert_eq!(sh, ["t_s", "dte_m", "dte_vel_mps", "P", "P_prime"]);
@@ -84,17 +120,31 @@ fn simulate_writes_consistent_summary_sections_and_series() {
     let t = column(&header, &rows, "t_s");
     for row in &section {
         let periods = row[0] / t_mesh;
-        assert!((periods - periods.round()).abs() < 1e-6, "on the mesh section");
+        assert!(
+            (periods - periods.round()).abs() < 1e-6,
+            "on the mesh section"
+        );
         assert!((row[3] - row[1] / 50e-6).abs() < 1e-12, "P = p / b_c");
-        let i = t.iter().position(|v| *v == row[0]).expect("section time is a series row");
+        let i = t
+            .iter()
+            .position(|v| *v == row[0])
+            .expect("section time is a series row");
         assert_eq!(dte[i], row[1]);
     }
     let (_, forcing) = read_csv(&dir.join("poincare_forcing.csv"));
-    assert_eq!(forcing.len(), section.len(), "forcing period = mesh period without eccentricity");
+    assert_eq!(
+        forcing.len(),
+        section.len(),
+        "forcing period = mesh period without eccentricity"
+    );
 
     let (fh, spectrum) = read_csv(&dir.join("spectrum.csv"));
     assert_eq!(fh, ["freq_hz", "amplitude_m"]);
-    let peak = spectrum.iter().skip(1).max_by(|a, b| a[1].total_cmp(&b[1])).unwrap();
+    let peak = spectrum
+        .iter()
+        .skip(1)
+        .max_by(|a, b| a[1].total_cmp(&b[1]))
+        .unwrap();
     let harmonic = peak[0] / 422.9167;
     assert!(
         (harmonic - harmonic.round()).abs() < 0.01 && (1.0..=3.0).contains(&harmonic.round()),
@@ -105,9 +155,25 @@ fn simulate_writes_consistent_summary_sections_and_series() {
 #[test]
 fn simulate_draws_its_figures() {
     let dir = temp_dir("figures");
-    let out = geartwin(&["simulate", "--out", dir.to_str().unwrap(), "--decimate", "16"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for stem in ["phase_portrait", "poincare_mesh", "poincare_forcing", "spectrum", "overview"] {
+    let out = geartwin(&[
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--decimate",
+        "16",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for stem in [
+        "phase_portrait",
+        "poincare_mesh",
+        "poincare_forcing",
+        "spectrum",
+        "overview",
+    ] {
         for ext in ["png", "svg"] {
             let path = dir.join(format!("{stem}.{ext}"));
             let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -120,46 +186,99 @@ fn simulate_draws_its_figures() {
 
 #[test]
 fn print_config_is_valid_toml_with_derived_values() {
-    let out = geartwin(&["simulate", "--print-config", "--preset", "rated", "--set", "defect.gear=wheel"]);
+    let out = geartwin(&[
+        "simulate",
+        "--print-config",
+        "--preset",
+        "rated",
+        "--set",
+        "defect.gear=wheel",
+    ]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     let config = geartwin::model::Config::from_toml_str(&text).expect("printed config loads back");
     assert_eq!(config.load.pinion_torque_nm, 14.1e3);
     assert_eq!(config.defect.gear, geartwin::model::DefectGear::Wheel);
-    for needle in ["wheel base radius", "transverse contact ratio", "equivalent mass", "ω_n", "Ω_e", "mesh frequency"] {
+    for needle in [
+        "wheel base radius",
+        "transverse contact ratio",
+        "equivalent mass",
+        "ω_n",
+        "Ω_e",
+        "mesh frequency",
+    ] {
         assert!(text.contains(needle), "--print-config lacks {needle}");
     }
 }
 
 #[test]
 fn configuration_errors_name_the_key_and_what_is_allowed() {
-    let out = geartwin(&["simulate", "--print-config", "--set", "mesh.stiffnes=fourier"]);
+    let out = geartwin(&[
+        "simulate",
+        "--print-config",
+        "--set",
+        "mesh.stiffnes=fourier",
+    ]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("mesh.stiffnes") && err.contains("allowed keys"), "{err}");
+    assert!(
+        err.contains("mesh.stiffnes") && err.contains("allowed keys"),
+        "{err}"
+    );
     let out = geartwin(&["simulate", "--print-config", "--set", "defect.gear=left"]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("none, wheel, pinion"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("none, wheel, pinion"),
+        "{err}"
+    );
     let dir = temp_dir("badfile");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("bad.toml");
     std::fs::write(&file, "[operating]\npinion_rpm = \"fast\"\n").unwrap();
-    let out = geartwin(&["simulate", "--print-config", "--config", file.to_str().unwrap()]);
+    let out = geartwin(&[
+        "simulate",
+        "--print-config",
+        "--config",
+        file.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("operating.pinion_rpm"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("operating.pinion_rpm"),
+        "{err}"
+    );
 }
 
 #[test]
 fn bifurcate_writes_sections_regimes_and_the_diagram() {
     let dir = temp_dir("bifurcate");
     let out = geartwin(&[
-        "bifurcate", "--param", "backlash_m", "--from", "0", "--to", "1e-4", "--steps", "3",
-        "--direction", "both", "--forcing-periods", "4", "--out", dir.to_str().unwrap(),
+        "bifurcate",
+        "--param",
+        "backlash_m",
+        "--from",
+        "0",
+        "--to",
+        "1e-4",
+        "--steps",
+        "3",
+        "--direction",
+        "both",
+        "--forcing-periods",
+        "4",
+        "--out",
+        dir.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(dir.join("regimes.csv")).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("value,direction,regime,period,lyapunov_per_s"));
+    assert_eq!(
+        lines.next(),
+        Some("value,direction,regime,period,lyapunov_per_s")
+    );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 6);
     assert_eq!(rows.iter().filter(|r| r[1] == "up").count(), 3);
@@ -170,7 +289,17 @@ fn bifurcate_writes_sections_regimes_and_the_diagram() {
     // Four forcing periods recorded per value and direction.
     assert_eq!(sections.lines().count() - 1, 6 * 4);
     assert!(dir.join("bifurcation.png").exists() && dir.join("bifurcation.svg").exists());
-    let out = geartwin(&["bifurcate", "--param", "mass", "--from", "0", "--to", "1", "--out", dir.to_str().unwrap()]);
+    let out = geartwin(&[
+        "bifurcate",
+        "--param",
+        "mass",
+        "--from",
+        "0",
+        "--to",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("backlash_m, pinion_rpm, severity"));
 }
 
@@ -178,9 +307,20 @@ fn bifurcate_writes_sections_regimes_and_the_diagram() {
 fn reproduce_quick_writes_a_report_with_every_table() {
     let dir = temp_dir("reproduce");
     let out = geartwin(&["reproduce", "--quick", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for needle in ["Table 2", "Table 3", "Table 4", "healthy", "wheel S = 40 %", "pinion S = 60 %"] {
+    for needle in [
+        "Table 2",
+        "Table 3",
+        "Table 4",
+        "healthy",
+        "wheel S = 40 %",
+        "pinion S = 60 %",
+    ] {
         assert!(report.contains(needle), "report lacks {needle}");
     }
     assert!(report.contains("agrees") || report.contains("disagrees"));
@@ -194,9 +334,18 @@ fn reproduce_quick_writes_a_report_with_every_table() {
 fn demo_runs_the_four_scenarios() {
     let dir = temp_dir("demo");
     let out = geartwin(&["demo", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let table = String::from_utf8_lossy(&out.stdout);
-    for s in ["healthy", "wheel S = 40 %", "pinion S = 40 %", "pinion S = 60 %"] {
+    for s in [
+        "healthy",
+        "wheel S = 40 %",
+        "pinion S = 40 %",
+        "pinion S = 60 %",
+    ] {
         assert!(table.contains(s), "{table}");
     }
     assert!(dir.join("healthy/summary.json").exists());

@@ -21,7 +21,9 @@ const NO_ECCENTRICITY: [&str; 2] = ["wheel.eccentricity_m=0", "pinion.eccentrici
 /// Runs `steps` RK4 steps from `x`, starting at step 0, returning the DTE P at each step.
 fn run_dte(model: &GearModel, x: &mut State, first: u64, steps: u64) -> Vec<f64> {
     let mut clock = model.clock_at_step(first);
-    (0..steps).map(|_| model.step(x, &mut clock).mesh.dte).collect()
+    (0..steps)
+        .map(|_| model.step(x, &mut clock).mesh.dte)
+        .collect()
 }
 
 /// Check 1: b = 0, constant k, no load, ρ = 0, only e1 — the steady DTE equals the linear
@@ -93,14 +95,24 @@ fn static_equilibrium_is_reached() {
         let bc = c.sim.characteristic_length_m;
         let expected_p = c.mesh.backlash_m + t2 / (lambda * g.pinion_base_radius_m * k0);
         let last = p.last().copied().unwrap() * bc;
-        assert!(((last - expected_p) / expected_p).abs() < 1e-10, "{last} vs {expected_p}");
+        assert!(
+            ((last - expected_p) / expected_p).abs() < 1e-10,
+            "{last} vs {expected_p}"
+        );
         let force = t2 / (lambda * g.pinion_base_radius_m); // normal mesh force F
-        let comp = [lambda * force * g.sin_line, lambda * force * g.cos_line, force * g.tan_helix];
+        let comp = [
+            lambda * force * g.sin_line,
+            lambda * force * g.cos_line,
+            force * g.tan_helix,
+        ];
         for axis in 0..3 {
             let wheel = -comp[axis] / c.wheel.bearing_stiffness_npm[axis];
             let pinion = comp[axis] / c.pinion.bearing_stiffness_npm[axis];
             for (got, want) in [(x[axis] * bc, wheel), (x[3 + axis] * bc, pinion)] {
-                assert!(((got - want) / want).abs() < 1e-9, "axis {axis}: {got} vs {want}");
+                assert!(
+                    ((got - want) / want).abs() < 1e-9,
+                    "axis {axis}: {got} vs {want}"
+                );
             }
         }
     }
@@ -174,13 +186,19 @@ fn natural_frequencies_match_the_eigenvalues() {
                 .iter()
                 .map(|p| (p - f).abs())
                 .fold(f64::INFINITY, f64::min);
-            assert!(nearest < 0.05, "α={alpha}: mode {f:.3} Hz, nearest peak {nearest:.3} Hz off; peaks {peaks:?}");
+            assert!(
+                nearest < 0.05,
+                "α={alpha}: mode {f:.3} Hz, nearest peak {nearest:.3} Hz off; peaks {peaks:?}"
+            );
         }
         let bearing: Vec<f64> = modes.iter().copied().filter(|f| *f < 500.0).collect();
         // The spec says "about 145–235 Hz"; the pinion's y bearing alone is √(3e8/121.12)/2π =
         // 250.5 Hz, and the coupled mode near it sits at 248.6 Hz.
         assert_eq!(bearing.len(), 6, "{modes:?}");
-        assert!(bearing.iter().all(|f| (140.0..255.0).contains(f)), "{modes:?}");
+        assert!(
+            bearing.iter().all(|f| (140.0..255.0).contains(f)),
+            "{modes:?}"
+        );
         let mesh_mode = modes.iter().copied().fold(0.0, f64::max);
         assert!((mesh_mode - 898.0).abs() < 15.0, "mesh mode {mesh_mode}");
     }
@@ -246,15 +264,24 @@ fn energy_is_conserved_up_to_the_integrator() {
     // At least fourth order. On this linear system RK4's stability function has
     // |R(iy)|² = 1 − y⁶/72 + …, so the observed order is 5, one better than the bound.
     let order = (coarse / fine).log2();
-    assert!((3.8..5.3).contains(&order), "observed order {order} ({coarse:e} → {fine:e})");
+    assert!(
+        (3.8..5.3).contains(&order),
+        "observed order {order} ({coarse:e} → {fine:e})"
+    );
     let default_step = energy_drift(0.0, 512);
-    assert!(default_step < 1e-6, "drift at 512 steps per mesh: {default_step:e}");
+    assert!(
+        default_step < 1e-6,
+        "drift at 512 steps per mesh: {default_step:e}"
+    );
     // With backlash the flanks separate and re-engage: f is only C⁰ and a fixed step straddles
     // each kink, so the order drops to about 2 (measured 6.9e-3 → 3.6e-4 for h/4). The drift
     // must still be small and shrink at least as h².
     let coarse = energy_drift(50e-6, 128);
     let fine = energy_drift(50e-6, 512);
-    assert!(coarse < 1e-2 && fine < coarse / 12.0, "{coarse:e} → {fine:e}");
+    assert!(
+        coarse < 1e-2 && fine < coarse / 12.0,
+        "{coarse:e} → {fine:e}"
+    );
 }
 
 /// Check 5: while p never goes below −b, p − b does not depend on b.
@@ -274,9 +301,17 @@ fn dte_minus_backlash_does_not_depend_on_backlash() {
         p.into_iter().map(|v| v - d).collect::<Vec<_>>()
     };
     let (a, b) = (run(200e-6), run(450e-6));
-    let span = a.iter().cloned().fold(f64::MIN, f64::max) - a.iter().cloned().fold(f64::MAX, f64::min);
-    let worst = a.iter().zip(&b).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
-    assert!(worst < 1e-10 * (1.0 + span), "differs by {worst:e}, span {span}");
+    let span =
+        a.iter().cloned().fold(f64::MIN, f64::max) - a.iter().cloned().fold(f64::MAX, f64::min);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(u, v)| (u - v).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-10 * (1.0 + span),
+        "differs by {worst:e}, span {span}"
+    );
 }
 
 /// Check 6: the torsional reduction with k = k0(1 + ε cos Ωτ) is unstable inside
@@ -297,10 +332,18 @@ fn mathieu_tongue_of_the_torsional_reduction() {
         (m[0][0] + m[1][1]).abs()
     };
     for omega in [1.96, 1.98, 2.0, 2.02, 2.04] {
-        assert!(trace(omega) > 2.0, "Ω = {omega} should be unstable: |tr| = {}", trace(omega));
+        assert!(
+            trace(omega) > 2.0,
+            "Ω = {omega} should be unstable: |tr| = {}",
+            trace(omega)
+        );
     }
     for omega in [1.8, 1.9, 1.94, 2.06, 2.1, 2.2] {
-        assert!(trace(omega) < 2.0, "Ω = {omega} should be stable: |tr| = {}", trace(omega));
+        assert!(
+            trace(omega) < 2.0,
+            "Ω = {omega} should be stable: |tr| = {}",
+            trace(omega)
+        );
     }
 }
 
@@ -316,7 +359,9 @@ fn forcing_section_is_a_point_and_mesh_section_a_loop() {
     let first = sim.forcing_section[0];
     assert!(sim.forcing_section.len() >= 3);
     for p in &sim.forcing_section {
-        assert!((p.p - first.p).abs() < 1e-6 * span && (p.p_prime - first.p_prime).abs() < 1e-6 * span);
+        assert!(
+            (p.p - first.p).abs() < 1e-6 * span && (p.p_prime - first.p_prime).abs() < 1e-6 * span
+        );
     }
     let mesh: Vec<(f64, f64)> = sim.mesh_section.iter().map(|p| p.xy()).collect();
     // The mesh section repeats only after a whole wheel revolution (Z1 mesh periods): a loop.
@@ -324,6 +369,16 @@ fn forcing_section_is_a_point_and_mesh_section_a_loop() {
     assert_eq!(detect_period(&mesh, sim.span(), z1 as usize - 1), None);
     assert_eq!(detect_period(&mesh, sim.span(), z1 as usize), Some(z1));
     let points: Vec<[f64; 2]> = mesh[..z1 as usize].iter().map(|p| [p.0, p.1]).collect();
-    let report = cluster_points(&points, &ClusterOptions { rel_tol: 1e-3, abs_tol: 0.0 }).unwrap();
-    assert!(report.distinct_points > 50, "a loop, not a few points: {report:?}");
+    let report = cluster_points(
+        &points,
+        &ClusterOptions {
+            rel_tol: 1e-3,
+            abs_tol: 0.0,
+        },
+    )
+    .unwrap();
+    assert!(
+        report.distinct_points > 50,
+        "a loop, not a few points: {report:?}"
+    );
 }

@@ -40,11 +40,31 @@ impl Scenario {
 
 /// The five scenarios of Tables 2–4.
 pub const SCENARIOS: [Scenario; 5] = [
-    Scenario { name: "healthy", gear: DefectGear::None, severity: 0.0 },
-    Scenario { name: "wheel40", gear: DefectGear::Wheel, severity: 0.4 },
-    Scenario { name: "wheel60", gear: DefectGear::Wheel, severity: 0.6 },
-    Scenario { name: "pinion40", gear: DefectGear::Pinion, severity: 0.4 },
-    Scenario { name: "pinion60", gear: DefectGear::Pinion, severity: 0.6 },
+    Scenario {
+        name: "healthy",
+        gear: DefectGear::None,
+        severity: 0.0,
+    },
+    Scenario {
+        name: "wheel40",
+        gear: DefectGear::Wheel,
+        severity: 0.4,
+    },
+    Scenario {
+        name: "wheel60",
+        gear: DefectGear::Wheel,
+        severity: 0.6,
+    },
+    Scenario {
+        name: "pinion40",
+        gear: DefectGear::Pinion,
+        severity: 0.4,
+    },
+    Scenario {
+        name: "pinion60",
+        gear: DefectGear::Pinion,
+        severity: 0.6,
+    },
 ];
 
 /// The article's words for a scenario in each table.
@@ -128,11 +148,19 @@ pub fn sweep_findings(points: &[SweepPoint]) -> SweepFindings {
 }
 
 fn hysteresis_values(points: &[SweepPoint]) -> Vec<f64> {
-    let up: Vec<&SweepPoint> = points.iter().filter(|p| p.direction == Direction::Up).collect();
-    let down: Vec<&SweepPoint> = points.iter().filter(|p| p.direction == Direction::Down).collect();
+    let up: Vec<&SweepPoint> = points
+        .iter()
+        .filter(|p| p.direction == Direction::Up)
+        .collect();
+    let down: Vec<&SweepPoint> = points
+        .iter()
+        .filter(|p| p.direction == Direction::Down)
+        .collect();
     up.iter()
         .filter_map(|u| {
-            let d = down.iter().find(|d| (d.value - u.value).abs() <= 1e-12 * u.value.abs().max(1.0))?;
+            let d = down
+                .iter()
+                .find(|d| (d.value - u.value).abs() <= 1e-12 * u.value.abs().max(1.0))?;
             let differ = u.regime != d.regime
                 || (u.dte_span - d.dte_span).abs() > 0.05 * u.dte_span.max(d.dte_span);
             differ.then_some(u.value)
@@ -194,9 +222,15 @@ pub fn operating_point_findings(
 ) -> OperatingPointFindings {
     let distinct = |pts: &[super::SectionPoint]| {
         let xy: Vec<[f64; 2]> = pts.iter().map(|p| [p.p, p.p_prime]).collect();
-        cluster_points(&xy, &ClusterOptions { rel_tol: 1e-4, abs_tol: 1e-9 })
-            .map(|r| r.distinct_points)
-            .unwrap_or(0)
+        cluster_points(
+            &xy,
+            &ClusterOptions {
+                rel_tol: 1e-4,
+                abs_tol: 1e-9,
+            },
+        )
+        .map(|r| r.distinct_points)
+        .unwrap_or(0)
     };
     let forcing_hz = 1.0 / (model.steps_per_forcing_period() as f64 * model.derived.step_s);
     OperatingPointFindings {
@@ -214,7 +248,12 @@ pub fn operating_point_findings(
 pub fn off_comb_energy_fraction(spectrum: &AmplitudeSpectrum, f0: f64) -> f64 {
     let df = spectrum.bin_width();
     let (mut total, mut off) = (0.0, 0.0);
-    for (f, a) in spectrum.frequencies.iter().zip(&spectrum.amplitudes).skip(1) {
+    for (f, a) in spectrum
+        .frequencies
+        .iter()
+        .zip(&spectrum.amplitudes)
+        .skip(1)
+    {
         let e = a * a;
         total += e;
         let nearest = (f / f0).round() * f0;

@@ -71,9 +71,10 @@ pub fn detect_period(points: &[(f64, f64)], span: (f64, f64), max_period: usize)
     let tol_v = PERIOD_TOLERANCE * scale(span.1, &mut points.iter().map(|p| p.1));
     (1..=max_period.min(points.len().saturating_sub(1)))
         .find(|&n| {
-            points.iter().zip(&points[n..]).all(|(a, b)| {
-                (a.0 - b.0).abs() <= tol_p && (a.1 - b.1).abs() <= tol_v
-            })
+            points
+                .iter()
+                .zip(&points[n..])
+                .all(|(a, b)| (a.0 - b.0).abs() <= tol_p && (a.1 - b.1).abs() <= tol_v)
         })
         .map(|n| n as u32)
 }
@@ -101,14 +102,23 @@ mod tests {
     fn periods_are_found_and_names_are_the_spec_words() {
         let p1 = vec![(1.0, 2.0); 5];
         assert_eq!(detect_period(&p1, (1.0, 1.0), 64), Some(1));
-        let p3: Vec<_> = (0..12).map(|i| ((i % 3) as f64, 0.5 * (i % 3) as f64)).collect();
+        let p3: Vec<_> = (0..12)
+            .map(|i| ((i % 3) as f64, 0.5 * (i % 3) as f64))
+            .collect();
         assert_eq!(detect_period(&p3, (2.0, 1.0), 64), Some(3));
         assert_eq!(classify(&p3, (2.0, 1.0), None).to_string(), "period-3");
         let drift: Vec<_> = (0..12).map(|i| (i as f64 * 0.1, 0.0)).collect();
         assert_eq!(detect_period(&drift, (1.0, 1.0), 64), None);
         assert_eq!(classify(&drift, (1.0, 1.0), Some(0.5)), Regime::Chaotic);
-        assert_eq!(classify(&drift, (1.0, 1.0), Some(0.001)).to_string(), "quasi-periodic");
-        assert_eq!(detect_period(&p1[..1], (1.0, 1.0), 64), None, "one point proves nothing");
+        assert_eq!(
+            classify(&drift, (1.0, 1.0), Some(0.001)).to_string(),
+            "quasi-periodic"
+        );
+        assert_eq!(
+            detect_period(&p1[..1], (1.0, 1.0), 64),
+            None,
+            "one point proves nothing"
+        );
     }
 
     #[test]

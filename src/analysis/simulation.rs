@@ -192,12 +192,17 @@ impl Simulation {
     /// The regime from the forcing section and λ1.
     pub fn regime(&self, model: &GearModel) -> Regime {
         let points: Vec<(f64, f64)> = self.forcing_section.iter().map(|p| p.xy()).collect();
-        classify(&points, self.span(), self.lyapunov_per_forcing_period(model))
+        classify(
+            &points,
+            self.span(),
+            self.lyapunov_per_forcing_period(model),
+        )
     }
 
     /// λ1 in 1/s.
     pub fn lyapunov_per_s(&self, model: &GearModel) -> Option<f64> {
-        self.lyapunov_per_tau.map(|l| l * model.derived.natural_rad_s)
+        self.lyapunov_per_tau
+            .map(|l| l * model.derived.natural_rad_s)
     }
 
     /// λ1 per forcing period.
@@ -299,7 +304,9 @@ impl Recorder {
             ] {
                 v.reserve_exact(rows);
             }
-            ts.acceleration_mps2.iter_mut().for_each(|v| v.reserve_exact(rows));
+            ts.acceleration_mps2
+                .iter_mut()
+                .for_each(|v| v.reserve_exact(rows));
         }
         Recorder {
             mesh_steps: model.steps_per_mesh(),
@@ -357,7 +364,12 @@ impl Recorder {
         }
     }
 
-    fn finish(self, final_state: State, final_step: u64, lyapunov_per_tau: Option<f64>) -> Simulation {
+    fn finish(
+        self,
+        final_state: State,
+        final_step: u64,
+        lyapunov_per_tau: Option<f64>,
+    ) -> Simulation {
         Simulation {
             mesh_section: self.mesh_section,
             forcing_section: self.forcing_section,

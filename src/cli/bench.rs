@@ -10,11 +10,13 @@ use geartwin::model::{Config, GearModel};
 
 /// Arguments of `geartwin bench`.
 #[derive(Debug, Args)]
-#[command(after_help = "Reports, for the default configuration: RK4 steps per second on one \
+#[command(
+    after_help = "Reports, for the default configuration: RK4 steps per second on one \
 thread (plain and with one tangent vector), the real-time factor (simulated seconds per wall \
 second) at 512 steps per mesh period, and the wall time of a pinion-speed sweep 500–4000 rpm \
 (600 transient mesh periods, 64 forcing periods recorded, λ1 on) on all cores. Medians of \
---repeat runs; the machine is noisy, so compare ratios.")]
+--repeat runs; the machine is noisy, so compare ratios."
+)]
 pub struct BenchArgs {
     /// Repetitions of each single-thread measurement.
     #[arg(long, default_value_t = 7)]
@@ -44,11 +46,26 @@ pub fn run(args: BenchArgs) -> Result<()> {
             .collect(),
     );
     let realtime = plain * model.derived.step_s;
-    println!("geartwin bench (median of {} runs, default configuration)", args.repeat);
-    println!("  RK4 steps per second, one thread         {:>10.2} M", plain / 1e6);
-    println!("  time per step                            {:>10.1} ns", 1e9 / plain);
-    println!("  RK4 + tangent steps per second           {:>10.2} M", tangent / 1e6);
-    println!("  real-time factor at 512 steps/mesh       {:>10.1} ×", realtime);
+    println!(
+        "geartwin bench (median of {} runs, default configuration)",
+        args.repeat
+    );
+    println!(
+        "  RK4 steps per second, one thread         {:>10.2} M",
+        plain / 1e6
+    );
+    println!(
+        "  time per step                            {:>10.1} ns",
+        1e9 / plain
+    );
+    println!(
+        "  RK4 + tangent steps per second           {:>10.2} M",
+        tangent / 1e6
+    );
+    println!(
+        "  real-time factor at 512 steps/mesh       {:>10.1} ×",
+        realtime
+    );
     let mut sweep_s = None;
     if args.sweep_points > 0 {
         let s = speed_sweep_seconds(args.sweep_points)?;

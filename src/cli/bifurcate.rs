@@ -37,10 +37,12 @@ impl DirectionArg {
 
 /// Arguments of `geartwin bifurcate`.
 #[derive(Debug, Args)]
-#[command(after_help = "Writes DIR/bifurcation.csv (value,direction,P,P_prime: the forcing-section \
+#[command(
+    after_help = "Writes DIR/bifurcation.csv (value,direction,P,P_prime: the forcing-section \
 points of every value), DIR/regimes.csv (value,direction,regime,period,lyapunov_per_s) and \
 DIR/bifurcation.png/.svg.\n\nExample: geartwin bifurcate --param pinion_rpm --from 500 --to 4000 \
---steps 100 --direction both --out out/speed")]
+--steps 100 --direction both --out out/speed"
+)]
 pub struct BifurcateArgs {
     #[command(flatten)]
     model: ModelArgs,

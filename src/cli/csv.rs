@@ -16,7 +16,8 @@ pub fn write_numbers<'a>(
     for row in rows {
         write_row(&mut out, row)?;
     }
-    out.flush().with_context(|| format!("writing {}", path.display()))
+    out.flush()
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Opens a buffered file for writing, naming the path on failure.

@@ -16,8 +16,10 @@ use geartwin::plot::figures::simulation_figures;
 
 /// Arguments of `geartwin demo`.
 #[derive(Debug, Args)]
-#[command(after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
-operating point (1015 rpm, b = 0.05 mm) and prints a table; figures go to DIR/<scenario>/.")]
+#[command(
+    after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
+operating point (1015 rpm, b = 0.05 mm) and prints a table; figures go to DIR/<scenario>/."
+)]
 pub struct DemoArgs {
     /// Output folder for figures and summaries.
     #[arg(long, value_name = "DIR", default_value = "geartwin-demo")]
@@ -29,11 +31,19 @@ pub fn run(args: DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let names = ["healthy", "wheel40", "pinion40", "pinion60"];
-    let scenarios: Vec<_> = SCENARIOS.iter().filter(|s| names.contains(&s.name)).collect();
+    let scenarios: Vec<_> = SCENARIOS
+        .iter()
+        .filter(|s| names.contains(&s.name))
+        .collect();
     let started = Instant::now();
     let mut rows = Vec::new();
     for (i, scenario) in scenarios.iter().enumerate() {
-        eprint!("\r[{}/{}] {:<16} simulating…", i + 1, scenarios.len(), scenario.label());
+        eprint!(
+            "\r[{}/{}] {:<16} simulating…",
+            i + 1,
+            scenarios.len(),
+            scenario.label()
+        );
         let config = scenario.configure(&Config::paper())?;
         let model = GearModel::new(&config)?;
         let mut plan = RunPlan::from_model(&model);
@@ -44,10 +54,19 @@ pub fn run(args: DemoArgs) -> Result<()> {
         std::fs::create_dir_all(&dir)?;
         simulation_figures(&dir, &model, &sim, &spectrum, &scenario.label())?;
         let summary = geartwin::analysis::summary::Summary::new(&model, &sim);
-        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-        rows.push((scenario.label(), operating_point_findings(&model, &sim, &spectrum)));
+        std::fs::write(
+            dir.join("summary.json"),
+            serde_json::to_string_pretty(&summary)? + "\n",
+        )?;
+        rows.push((
+            scenario.label(),
+            operating_point_findings(&model, &sim, &spectrum),
+        ));
     }
-    eprintln!("\r{:<60}", format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+    eprintln!(
+        "\r{:<60}",
+        format!("done in {:.1} s", started.elapsed().as_secs_f64())
+    );
     println!(
         "\n{:<18} {:<15} {:>10} {:>6} {:>9} {:>9} {:>11}",
         "scenario", "regime", "λ1 (1/s)", "K", "forcing", "mesh", "span (µm)"

@@ -19,11 +19,13 @@ use geartwin::plot::figures::{bifurcation_figure, simulation_figures};
 
 /// Arguments of `geartwin reproduce`.
 #[derive(Debug, Args)]
-#[command(after_help = "Runs the five scenarios (healthy; wheel 40 % and 60 %; pinion 40 % and \
+#[command(
+    after_help = "Runs the five scenarios (healthy; wheel 40 % and 60 %; pinion 40 % and \
 60 %) at 1015 rpm and b = 0.05 mm, and over the backlash sweep 0–0.2 mm (fine below 0.02 mm) and \
 the pinion-speed sweep at b = 0.05 mm, up and down. Writes DIR/report.md (the article's claim and \
 our result side by side), DIR/report.json and the figures.\n\nExample: geartwin reproduce --out \
-out/reproduce   (about 5 minutes on 2 cores; --quick for a coarse pass)")]
+out/reproduce   (about 5 minutes on 2 cores; --quick for a coarse pass)"
+)]
 pub struct ReproduceArgs {
     /// Output folder (created).
     #[arg(long, value_name = "DIR", default_value = "reproduce")]
@@ -69,13 +71,25 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
                 lyapunov: true,
             };
             let points = sweep(&config, &spec, &|| progress.inc(1))?;
-            let stem = args.out.join(format!("bifurcation_{param}_{}", scenario.name));
-            bifurcation_figure(&stem, param, &points, &format!("{} — over {param}", scenario.label()))?;
+            let stem = args
+                .out
+                .join(format!("bifurcation_{param}_{}", scenario.name));
+            bifurcation_figure(
+                &stem,
+                param,
+                &points,
+                &format!("{} — over {param}", scenario.label()),
+            )?;
             Ok(sweep_findings(&points))
         };
         let backlash = run_sweep(SweepParam::BacklashM, &backlash_values)?;
         let speed = run_sweep(SweepParam::PinionRpm, &speed_values)?;
-        reports.push(ScenarioReport { scenario, operating_point, backlash, speed });
+        reports.push(ScenarioReport {
+            scenario,
+            operating_point,
+            backlash,
+            speed,
+        });
     }
     progress.finish_and_clear();
     std::fs::write(
@@ -91,11 +105,19 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
 fn sweep_grids(args: &ReproduceArgs) -> (Vec<f64>, Vec<f64>, u64) {
     if args.quick {
         let backlash = vec![0.0, 10e-6, 50e-6, 100e-6, 200e-6];
-        return (backlash, linear_values(args.speed_from, args.speed_to, 6), 8);
+        return (
+            backlash,
+            linear_values(args.speed_from, args.speed_to, 6),
+            8,
+        );
     }
     let mut backlash = linear_values(0.0, 20e-6, 11);
     backlash.extend(linear_values(30e-6, 200e-6, 18));
-    (backlash, linear_values(args.speed_from, args.speed_to, 49), 32)
+    (
+        backlash,
+        linear_values(args.speed_from, args.speed_to, 49),
+        32,
+    )
 }
 
 fn operating_point(
@@ -125,8 +147,16 @@ fn list(values: &[f64], scale: f64, unit: &str) -> String {
     if values.is_empty() {
         return "none".into();
     }
-    let shown: Vec<String> = values.iter().take(8).map(|v| format!("{:.4}", v * scale)).collect();
-    let more = if values.len() > 8 { format!(" (+{} more)", values.len() - 8) } else { String::new() };
+    let shown: Vec<String> = values
+        .iter()
+        .take(8)
+        .map(|v| format!("{:.4}", v * scale))
+        .collect();
+    let more = if values.len() > 8 {
+        format!(" (+{} more)", values.len() - 8)
+    } else {
+        String::new()
+    };
     format!("{} {unit}{more}", shown.join(", "))
 }
 
@@ -163,7 +193,10 @@ fn report_markdown(
     let find = |name: &str| reports.iter().find(|r| r.scenario.name == name);
     let share = |name: &str, f: &dyn Fn(&ScenarioReport) -> f64| find(name).map_or(0.0, f);
     let mut md = String::new();
-    let _ = writeln!(md, "# geartwin reproduce: the article's Tables 2–4 beside the model\n");
+    let _ = writeln!(
+        md,
+        "# geartwin reproduce: the article's Tables 2–4 beside the model\n"
+    );
     let _ = writeln!(
         md,
         "Model: `gear-model.md`, preset `paper` (light load 234 N·m, ρ = 90 µm, e1 = 10 µm), \
@@ -180,7 +213,10 @@ clearly positive as well. Backlash values: {} from {} to {} µm; speeds: {} from
     );
     table4(&mut md, reports);
     let _ = writeln!(md, "\n## Table 2: backlash sweep at 1015 rpm\n");
-    let _ = writeln!(md, "| scenario | article | geartwin | verdict |\n|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
+    );
     let np = |r: &ScenarioReport| r.backlash.non_periodic_share;
     for r in reports {
         let ok = match r.scenario.name {
@@ -203,14 +239,18 @@ clearly positive as well. Backlash values: {} from {} to {} µm; speeds: {} from
         );
     }
     let _ = writeln!(md, "\n## Table 3: pinion-speed sweep at b = 0.05 mm\n");
-    let _ = writeln!(md, "| scenario | article | geartwin | verdict |\n|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
+    );
     let jumps = |r: &ScenarioReport| r.speed.jumps.len() as f64;
     for r in reports {
         let ok = match r.scenario.name {
             "healthy" => r.speed.period1_share >= 0.5,
             "wheel40" | "wheel60" => {
                 jumps(r) > share("healthy", &jumps)
-                    || r.speed.non_periodic_share > share("healthy", &|h| h.speed.non_periodic_share)
+                    || r.speed.non_periodic_share
+                        > share("healthy", &|h| h.speed.non_periodic_share)
             }
             "pinion40" => {
                 r.speed.non_periodic_share > share("wheel40", &|w| w.speed.non_periodic_share)
@@ -254,7 +294,10 @@ by 30 % or more) and chaotic values; Table 4 compares the regime at the operatin
 }
 
 fn table4(md: &mut String, reports: &[ScenarioReport]) {
-    let _ = writeln!(md, "## Table 4: the operating point, 1015 rpm and b = 0.05 mm\n");
+    let _ = writeln!(
+        md,
+        "## Table 4: the operating point, 1015 rpm and b = 0.05 mm\n"
+    );
     let _ = writeln!(
         md,
         "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
@@ -273,7 +316,8 @@ points; broadband energy {:.2e} of the AC spectrum; DTE span {:.2} µm | {} |",
             r.scenario.label(),
             claims(&r.scenario)[2],
             op.regime,
-            op.lyapunov_per_s.map_or("n/a".into(), |l| format!("{l:.1}")),
+            op.lyapunov_per_s
+                .map_or("n/a".into(), |l| format!("{l:.1}")),
             op.zero_one_k.map_or("n/a".into(), |k| format!("{k:.2}")),
             op.forcing_distinct_points,
             op.mesh_distinct_points,

@@ -18,12 +18,14 @@ const SPECTRUM_MESH_HARMONICS: f64 = 10.0;
 
 /// Arguments of `geartwin simulate`.
 #[derive(Debug, Args)]
-#[command(after_help = "Writes into DIR: summary.json (regime, period, lyapunov_per_s, zero_one_k, \
+#[command(
+    after_help = "Writes into DIR: summary.json (regime, period, lyapunov_per_s, zero_one_k, \
 dte_min_m, dte_max_m, dte_rms_m, contact_loss_fraction, ...), poincare_mesh.csv and \
 poincare_forcing.csv (t_s,dte_m,dte_vel_mps,P,P_prime), timeseries.csv (t_s,dte_m,dte_vel_mps,\
 mesh_force_n, acc_wheel_x_mps2 … acc_pinion_z_mps2, transmission_error_m), spectrum.csv \
 (freq_hz,amplitude_m), spectrum_acceleration.csv and figures (PNG and SVG).\n\n\
-Example: geartwin simulate --set defect.gear=pinion --set defect.severity=0.4 --out out/pinion40")]
+Example: geartwin simulate --set defect.gear=pinion --set defect.severity=0.4 --out out/pinion40"
+)]
 pub struct SimulateArgs {
     #[command(flatten)]
     model: ModelArgs,
@@ -69,7 +71,9 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         "{}: regime {}, λ1 = {} 1/s, DTE {:.3}…{:.3} µm, contact loss {:.1} % → {}",
         scenario_title(&config),
         summary.regime,
-        summary.lyapunov_per_s.map_or("n/a".into(), |l| format!("{l:.2}")),
+        summary
+            .lyapunov_per_s
+            .map_or("n/a".into(), |l| format!("{l:.2}")),
         summary.dte_min_m * 1e6,
         summary.dte_max_m * 1e6,
         summary.contact_loss_fraction * 100.0,
@@ -97,7 +101,10 @@ pub fn effective_config_text(config: &Config) -> Result<String> {
     let g = &d.geometry;
     let mut text = config.to_toml_string();
     let derived = [
-        ("transverse pressure angle α_t (deg)", g.transverse_pressure_angle_rad.to_degrees()),
+        (
+            "transverse pressure angle α_t (deg)",
+            g.transverse_pressure_angle_rad.to_degrees(),
+        ),
         ("wheel pitch radius (m)", g.wheel_pitch_radius_m),
         ("pinion pitch radius (m)", g.pinion_pitch_radius_m),
         ("wheel base radius r_b1 (m)", g.wheel_base_radius_m),
@@ -119,7 +126,10 @@ pub fn effective_config_text(config: &Config) -> Result<String> {
         ("wheel torque T1 (N·m)", d.wheel_torque_nm),
         ("static DTE b + T2/(λ r_b2 k0) (m)", d.static_dte_m),
         ("step h (s)", d.step_s),
-        ("mesh periods per forcing period", f64::from(d.forcing_mesh_periods)),
+        (
+            "mesh periods per forcing period",
+            f64::from(d.forcing_mesh_periods),
+        ),
     ];
     text.push_str("\n# derived (read-only)\n");
     for (name, value) in derived {
@@ -163,7 +173,10 @@ fn write_outputs(
         rows.iter().map(|r| r.as_slice()),
     )?;
     write_acceleration_spectrum(&dir.join("spectrum_acceleration.csv"), model, sim, max_hz)?;
-    std::fs::write(dir.join("config.toml"), effective_config_text(&model.config)?)?;
+    std::fs::write(
+        dir.join("config.toml"),
+        effective_config_text(&model.config)?,
+    )?;
     Ok(())
 }
 

@@ -422,7 +422,10 @@ impl Config {
             return Err(ConfigError::Invalid {
                 key: "defect.tooth".into(),
                 value: self.defect.tooth.to_string(),
-                allowed: format!("0 ≤ tooth < {teeth} (teeth of the {})", self.defect.gear.as_str()),
+                allowed: format!(
+                    "0 ≤ tooth < {teeth} (teeth of the {})",
+                    self.defect.gear.as_str()
+                ),
             });
         }
         if let ContactRatio::Value(eps) = self.mesh.contact_ratio {
@@ -498,7 +501,10 @@ const GEAR_KEYS: &[(&str, KeyKind)] = &[
     ("mass_kg", POSITIVE),
     ("inertia_kgm2", POSITIVE),
     ("eccentricity_m", NON_NEGATIVE),
-    ("bearing_stiffness_npm", KeyKind::FloatArray { len: 3, min: 1.0 }),
+    (
+        "bearing_stiffness_npm",
+        KeyKind::FloatArray { len: 3, min: 1.0 },
+    ),
 ];
 
 /// Every section, its keys and what each may hold: the single description of the file format.
@@ -509,14 +515,29 @@ pub const SCHEMA: &[(&str, &[(&str, KeyKind)])] = &[
         "geometry",
         &[
             ("normal_module_m", POSITIVE),
-            ("helix_angle_deg", KeyKind::Float { min: 0.0, max: 45.0, min_open: false }),
+            (
+                "helix_angle_deg",
+                KeyKind::Float {
+                    min: 0.0,
+                    max: 45.0,
+                    min_open: false,
+                },
+            ),
             (
                 "normal_pressure_angle_deg",
-                KeyKind::Float { min: 10.0, max: 35.0, min_open: false },
+                KeyKind::Float {
+                    min: 10.0,
+                    max: 35.0,
+                    min_open: false,
+                },
             ),
             (
                 "centre_line_angle_deg",
-                KeyKind::Float { min: -360.0, max: 360.0, min_open: false },
+                KeyKind::Float {
+                    min: -360.0,
+                    max: 360.0,
+                    min_open: false,
+                },
             ),
             ("face_width_m", POSITIVE),
         ],
@@ -525,9 +546,25 @@ pub const SCHEMA: &[(&str, &[(&str, KeyKind)])] = &[
         "mesh",
         &[
             ("mean_stiffness_npm", POSITIVE),
-            ("damping_ratio", KeyKind::Float { min: 0.0, max: 1.0, min_open: false }),
-            ("stiffness", KeyKind::Word(&["fourier", "rectangular", "helical"])),
-            ("harmonics", KeyKind::Int { min: 0, max: 10_000 }),
+            (
+                "damping_ratio",
+                KeyKind::Float {
+                    min: 0.0,
+                    max: 1.0,
+                    min_open: false,
+                },
+            ),
+            (
+                "stiffness",
+                KeyKind::Word(&["fourier", "rectangular", "helical"]),
+            ),
+            (
+                "harmonics",
+                KeyKind::Int {
+                    min: 0,
+                    max: 10_000,
+                },
+            ),
             ("contact_ratio", KeyKind::AutoOrFloat),
             ("backlash_m", NON_NEGATIVE),
             ("projection", KeyKind::Word(&["seed", "consistent"])),
@@ -543,27 +580,62 @@ pub const SCHEMA: &[(&str, &[(&str, KeyKind)])] = &[
     ),
     (
         "bearings",
-        &[("damping_ratio", KeyKind::Float { min: 0.0, max: 1.0, min_open: false })],
+        &[(
+            "damping_ratio",
+            KeyKind::Float {
+                min: 0.0,
+                max: 1.0,
+                min_open: false,
+            },
+        )],
     ),
     (
         "load",
-        &[("pinion_torque_nm", NON_NEGATIVE), ("gravity_mps2", ANY_FLOAT)],
+        &[
+            ("pinion_torque_nm", NON_NEGATIVE),
+            ("gravity_mps2", ANY_FLOAT),
+        ],
     ),
     ("operating", &[("pinion_rpm", POSITIVE)]),
     (
         "defect",
         &[
             ("gear", KeyKind::Word(&["none", "wheel", "pinion"])),
-            ("severity", KeyKind::Float { min: 0.0, max: 0.999_999, min_open: false }),
+            (
+                "severity",
+                KeyKind::Float {
+                    min: 0.0,
+                    max: 0.999_999,
+                    min_open: false,
+                },
+            ),
             ("tooth", KeyKind::Int { min: 0, max: 999 }),
         ],
     ),
     (
         "sim",
         &[
-            ("steps_per_mesh", KeyKind::Int { min: 4, max: 1 << 16 }),
-            ("transient_mesh_periods", KeyKind::Int { min: 0, max: 10_000_000 }),
-            ("record_mesh_periods", KeyKind::Int { min: 1, max: 10_000_000 }),
+            (
+                "steps_per_mesh",
+                KeyKind::Int {
+                    min: 4,
+                    max: 1 << 16,
+                },
+            ),
+            (
+                "transient_mesh_periods",
+                KeyKind::Int {
+                    min: 0,
+                    max: 10_000_000,
+                },
+            ),
+            (
+                "record_mesh_periods",
+                KeyKind::Int {
+                    min: 1,
+                    max: 10_000_000,
+                },
+            ),
             ("characteristic_length_m", POSITIVE),
         ],
     ),
@@ -576,7 +648,11 @@ fn section_keys(section: &str) -> Result<&'static [(&'static str, KeyKind)], Con
         .map(|(_, keys)| *keys)
         .ok_or_else(|| ConfigError::UnknownSection {
             section: section.to_string(),
-            allowed: SCHEMA.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            allowed: SCHEMA
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
         })
 }
 
@@ -606,7 +682,10 @@ fn check_value(section: &str, key: &str, value: Value) -> Result<Value, ConfigEr
         _ => None,
     };
     let floats = |v: &Value| -> Option<Vec<f64>> {
-        v.as_array()?.iter().map(as_float).collect::<Option<Vec<_>>>()
+        v.as_array()?
+            .iter()
+            .map(as_float)
+            .collect::<Option<Vec<_>>>()
     };
     match kind {
         KeyKind::Float { min, max, min_open } => {
@@ -648,14 +727,21 @@ fn check_value(section: &str, key: &str, value: Value) -> Result<Value, ConfigEr
     }
 }
 
-fn set_checked(table: &mut Table, section: &str, key: &str, value: Value) -> Result<(), ConfigError> {
+fn set_checked(
+    table: &mut Table,
+    section: &str,
+    key: &str,
+    value: Value,
+) -> Result<(), ConfigError> {
     let value = check_value(section, key, value)?;
     match table.get_mut(section) {
         Some(Value::Table(inner)) => {
             inner.insert(key.to_string(), value);
             Ok(())
         }
-        _ => Err(ConfigError::Internal(format!("defaults lack section [{section}]"))),
+        _ => Err(ConfigError::Internal(format!(
+            "defaults lack section [{section}]"
+        ))),
     }
 }
 
@@ -689,7 +775,9 @@ fn apply_override(table: &mut Table, assignment: &str) -> Result<(), ConfigError
 
 fn parse_override_value(raw: &str) -> Value {
     match toml::from_str::<Table>(&format!("v = {raw}")) {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| Value::String(raw.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| Value::String(raw.to_string())),
         Err(_) => Value::String(raw.to_string()),
     }
 }
@@ -730,7 +818,10 @@ mod tests {
     #[test]
     fn rated_preset_sets_the_rated_torque() {
         assert_eq!(Preset::Rated.config().load.pinion_torque_nm, 14.1e3);
-        assert!(Preset::parse("nope").unwrap_err().to_string().contains("paper, rated"));
+        assert!(Preset::parse("nope")
+            .unwrap_err()
+            .to_string()
+            .contains("paper, rated"));
     }
 
     #[test]
@@ -738,7 +829,10 @@ mod tests {
         let e = Config::load(Preset::Paper, None, &["mesh.stifness=fourier".into()]).unwrap_err();
         let text = e.to_string();
         assert!(text.contains("mesh.stifness"), "{text}");
-        assert!(text.contains("stiffness") && text.contains("backlash_m"), "{text}");
+        assert!(
+            text.contains("stiffness") && text.contains("backlash_m"),
+            "{text}"
+        );
         let e = Config::load(Preset::Paper, None, &["meshh.k=1".into()]).unwrap_err();
         assert!(e.to_string().contains("meshh") && e.to_string().contains("operating"));
     }
@@ -756,7 +850,9 @@ mod tests {
             ("mesh.backlash_m", "section.key=value"),
         ];
         for (set, expect) in cases {
-            let text = Config::load(Preset::Paper, None, &[set.into()]).unwrap_err().to_string();
+            let text = Config::load(Preset::Paper, None, &[set.into()])
+                .unwrap_err()
+                .to_string();
             assert!(text.contains(expect), "{set}: {text}");
         }
     }

@@ -29,7 +29,9 @@ pub type State = [f64; STATE_LEN];
 pub const Q: usize = 6;
 
 /// Names of the six translational coordinates, in state order.
-pub const TRANSLATIONS: [&str; 6] = ["wheel_x", "wheel_y", "wheel_z", "pinion_x", "pinion_y", "pinion_z"];
+pub const TRANSLATIONS: [&str; 6] = [
+    "wheel_x", "wheel_y", "wheel_z", "pinion_x", "pinion_y", "pinion_z",
+];
 
 /// The constant coefficients of the non-dimensional equations.
 #[derive(Debug, Clone)]
@@ -87,7 +89,12 @@ impl Coefficients {
             }
         }
         let dte_weight = [
-            weights[0], weights[1], weights[2], -weights[0], -weights[1], -weights[2],
+            weights[0],
+            weights[1],
+            weights[2],
+            -weights[0],
+            -weights[1],
+            -weights[2],
         ];
         Coefficients {
             stiffness,

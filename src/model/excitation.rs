@@ -207,7 +207,11 @@ mod tests {
             let f = exc.at(&clock);
             let in_mesh = m % 25 == 7;
             let healthy = exc.mesh[(j % 16) as usize][0];
-            assert_eq!(f.kappa, if in_mesh { 0.5 * healthy } else { healthy }, "j={j}");
+            assert_eq!(
+                f.kappa,
+                if in_mesh { 0.5 * healthy } else { healthy },
+                "j={j}"
+            );
             let angle = 2.0 * PI * (j as f64) / (16.0 * 100.0);
             assert!((f.cos_wheel - angle.cos()).abs() < 1e-12);
             let angle = 2.0 * PI * (j as f64) / (16.0 * 25.0);

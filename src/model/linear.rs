@@ -55,7 +55,13 @@ impl LinearSystem {
         ]);
         let (w, p) = (&config.wheel, &config.pinion);
         let masses = [
-            w.mass_kg, w.mass_kg, w.mass_kg, w.inertia_kgm2, p.mass_kg, p.mass_kg, p.mass_kg,
+            w.mass_kg,
+            w.mass_kg,
+            w.mass_kg,
+            w.inertia_kgm2,
+            p.mass_kg,
+            p.mass_kg,
+            p.mass_kg,
             p.inertia_kgm2,
         ];
         let mass = DMatrix::from_diagonal(&DVector::from_row_slice(&masses));
@@ -107,10 +113,15 @@ impl LinearSystem {
     /// response of the linear system, p = gᵀu − e, with forcing B (k0 e + c_m ė).
     pub fn dte_response_to_error(&self, e1_m: f64, omega_rad_s: f64) -> Option<Complex<f64>> {
         let i = Complex::new(0.0, 1.0);
-        let dynamic = self.mass.map(|m| Complex::new(-omega_rad_s * omega_rad_s * m, 0.0))
+        let dynamic = self
+            .mass
+            .map(|m| Complex::new(-omega_rad_s * omega_rad_s * m, 0.0))
             + self.damping.map(|c| i * omega_rad_s * c)
             + self.stiffness.map(|k| Complex::new(k, 0.0));
-        let drive = Complex::new(self.mesh_stiffness_npm, omega_rad_s * self.mesh_damping_nspm);
+        let drive = Complex::new(
+            self.mesh_stiffness_npm,
+            omega_rad_s * self.mesh_damping_nspm,
+        );
         let rhs = self.force_map.map(|b| Complex::new(b, 0.0) * drive * e1_m);
         let u = dynamic.lu().solve(&rhs)?;
         let p: Complex<f64> = self

@@ -125,9 +125,7 @@ impl StiffnessWave {
     /// k/k0 at mesh-phase fraction φ ∈ [0, 1).
     pub fn at(&self, phase: f64) -> f64 {
         match self {
-            StiffnessWave::Fourier { harmonics } => {
-                1.0 + harmonic_sum(harmonics, phase, f64::sin)
-            }
+            StiffnessWave::Fourier { harmonics } => 1.0 + harmonic_sum(harmonics, phase, f64::sin),
             StiffnessWave::Rectangular { duty, high, low } => {
                 if phase < *duty {
                     *high

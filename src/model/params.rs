@@ -56,7 +56,8 @@ impl Geometry {
             ContactRatio::Value(v) => v,
             ContactRatio::Auto(_) => {
                 let (ra1, ra2) = (r1 + mn, r2 + mn);
-                ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt() - a * alpha_t.sin())
+                ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt()
+                    - a * alpha_t.sin())
                     / pbt
             }
         };
@@ -232,10 +233,22 @@ mod tests {
         assert!((g.transverse_pressure_angle_rad.to_degrees() - 20.647).abs() < 5e-4);
         assert!((g.wheel_base_radius_m - 0.33907).abs() < 5e-6);
         assert!((g.pinion_base_radius_m - 0.08477).abs() < 5e-6);
-        assert!((g.contact_ratio - 1.647).abs() < 1e-3, "{}", g.contact_ratio);
+        assert!(
+            (g.contact_ratio - 1.647).abs() < 1e-3,
+            "{}",
+            g.contact_ratio
+        );
         assert!((g.sin_line - 0.9358).abs() < 1e-4 && (g.cos_line - 0.3526).abs() < 1e-4);
-        assert!((d.equivalent_mass_kg - 21.65).abs() < 0.01, "{}", d.equivalent_mass_kg);
-        assert!((d.natural_rad_s - 5049.5).abs() < 0.5, "{}", d.natural_rad_s);
+        assert!(
+            (d.equivalent_mass_kg - 21.65).abs() < 0.01,
+            "{}",
+            d.equivalent_mass_kg
+        );
+        assert!(
+            (d.natural_rad_s - 5049.5).abs() < 0.5,
+            "{}",
+            d.natural_rad_s
+        );
         assert!((d.omega_e - 0.526).abs() < 1e-3);
         assert!((d.speeds.mesh_hz - 422.92).abs() < 5e-3);
         assert!((d.speeds.pinion_hz - 16.917).abs() < 1e-3);

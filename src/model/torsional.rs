@@ -23,7 +23,10 @@ impl<K: Fn(f64) -> f64> TorsionalReduction<K> {
     /// d/dτ of (P, P′).
     pub fn derivative(&self, tau: f64, x: &[f64; 2]) -> [f64; 2] {
         let restoring = (self.stiffness)(tau) * backlash(x[0], self.backlash);
-        [x[1], self.load - 2.0 * self.damping_ratio * x[1] - restoring]
+        [
+            x[1],
+            self.load - 2.0 * self.damping_ratio * x[1] - restoring,
+        ]
     }
 
     /// Integrates from τ0 over `steps` RK4 steps of size h.

@@ -53,10 +53,24 @@ pub fn simulation_figures(
     let portrait = portrait_series(sim);
     let regime = sim.regime(model);
     let portrait_spec = phase_axes(&format!("Phase portrait of the DTE — {title} ({regime})"));
-    written.push(super::line_chart(&dir.join("phase_portrait"), &portrait_spec, &[portrait.clone()])?.png);
+    written.push(
+        super::line_chart(
+            &dir.join("phase_portrait"),
+            &portrait_spec,
+            std::slice::from_ref(&portrait),
+        )?
+        .png,
+    );
     let mesh_spec = phase_axes(&format!("Poincaré section, once per mesh period — {title}"));
     let mesh = section_series("mesh section", &sim.mesh_section, 3);
-    written.push(scatter_chart(&dir.join("poincare_mesh"), &mesh_spec, &[mesh.clone()])?.png);
+    written.push(
+        scatter_chart(
+            &dir.join("poincare_mesh"),
+            &mesh_spec,
+            std::slice::from_ref(&mesh),
+        )?
+        .png,
+    );
     // The forcing section of a periodic motion is one point repeated to round-off: drawn in the
     // frame of the mesh section so it reads as a point, not as magnified rounding noise.
     let (xr, yr) = padded_ranges(&sim.mesh_section);
@@ -67,11 +81,23 @@ pub fn simulation_figures(
     .x_range(xr.0, xr.1)
     .y_range(yr.0, yr.1);
     let forcing = section_series("forcing section", &sim.forcing_section, 6);
-    written.push(scatter_chart(&dir.join("poincare_forcing"), &forcing_spec, &[forcing.clone()])?.png);
+    written.push(
+        scatter_chart(
+            &dir.join("poincare_forcing"),
+            &forcing_spec,
+            std::slice::from_ref(&forcing),
+        )?
+        .png,
+    );
     let mesh_hz = model.derived.speeds.mesh_hz;
     let max_hz = (6.0 * mesh_hz).min(spectrum.frequencies.last().copied().unwrap_or(0.0));
     let spec_series = spectrum_series(spectrum, max_hz);
-    let peak = spec_series.points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-30);
+    let peak = spec_series
+        .points
+        .iter()
+        .map(|p| p.1)
+        .fold(0.0, f64::max)
+        .max(1e-30);
     let spectrum_spec = ChartSpec::new(format!("Amplitude spectrum of the DTE (Hann) — {title}"))
         .x_axis("Frequency", "Hz")
         .y_axis("Amplitude", "m")
@@ -80,7 +106,13 @@ pub fn simulation_figures(
         .log_y(true);
     let markers = mesh_markers(mesh_hz, 6, max_hz);
     written.push(
-        spectrum_chart(&dir.join("spectrum"), &spectrum_spec, &[spec_series.clone()], &markers)?.png,
+        spectrum_chart(
+            &dir.join("spectrum"),
+            &spectrum_spec,
+            std::slice::from_ref(&spec_series),
+            &markers,
+        )?
+        .png,
     );
     let panels = [
         Panel::new(portrait_spec, vec![portrait]),
@@ -95,8 +127,12 @@ pub fn simulation_figures(
 /// The bounding box of section points (SI), padded by 5 % (and never of zero size).
 fn padded_ranges(points: &[SectionPoint]) -> ((f64, f64), (f64, f64)) {
     let range = |vals: &mut dyn Iterator<Item = f64>| {
-        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-        let pad = ((hi - lo) * 0.05).max(hi.abs().max(lo.abs()) * 1e-3).max(1e-15);
+        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+        let pad = ((hi - lo) * 0.05)
+            .max(hi.abs().max(lo.abs()) * 1e-3)
+            .max(1e-15);
         (lo - pad, hi + pad)
     };
     (
