@@ -47,6 +47,8 @@ struct ScenarioReport {
     operating_point: OperatingPointFindings,
     backlash: SweepFindings,
     speed: SweepFindings,
+    /// The backlash sweep repeated at a speed inside the healthy system's non-periodic window.
+    backlash_at_window: Option<SweepFindings>,
 }
 
 /// Runs `geartwin reproduce`.
@@ -55,14 +57,15 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let base = Config::paper();
     let (backlash_values, speed_values, forcing_periods) = sweep_grids(&args);
-    let per_scenario = 2 * (backlash_values.len() + speed_values.len()) as u64 + 1;
+    let per_scenario = 2 * (2 * backlash_values.len() + speed_values.len()) as u64 + 1;
     let progress = bar(per_scenario * SCENARIOS.len() as u64, "reproduce");
-    let mut reports = Vec::new();
+    let mut reports: Vec<ScenarioReport> = Vec::new();
+    let mut window_rpm: Option<f64> = None;
     for scenario in SCENARIOS {
         let config = scenario.configure(&base)?;
         let operating_point = operating_point(&args.out, &config, &scenario, forcing_periods)?;
         progress.inc(1);
-        let run_sweep = |param: SweepParam, values: &[f64]| -> Result<SweepFindings> {
+        let run_sweep = |param: SweepParam, values: &[f64], config: &Config, tag: &str| {
             let spec = SweepSpec {
                 param,
                 values: values.to_vec(),
@@ -70,25 +73,44 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
                 forcing_periods,
                 lyapunov: true,
             };
-            let points = sweep(&config, &spec, &|| progress.inc(1))?;
+            let points = sweep(config, &spec, &|| progress.inc(1))?;
             let stem = args
                 .out
-                .join(format!("bifurcation_{param}_{}", scenario.name));
-            bifurcation_figure(
-                &stem,
-                param,
-                &points,
-                &format!("{} — over {param}", scenario.label()),
-            )?;
-            Ok(sweep_findings(&points))
+                .join(format!("bifurcation_{param}{tag}_{}", scenario.name));
+            let title = format!(
+                "{} — over {param}{}",
+                scenario.label(),
+                tag.replace('_', " ")
+            );
+            bifurcation_figure(&stem, param, &points, &title)?;
+            anyhow::Ok(sweep_findings(&points))
         };
-        let backlash = run_sweep(SweepParam::BacklashM, &backlash_values)?;
-        let speed = run_sweep(SweepParam::PinionRpm, &speed_values)?;
+        let speed = run_sweep(SweepParam::PinionRpm, &speed_values, &config, "")?;
+        let backlash = run_sweep(SweepParam::BacklashM, &backlash_values, &config, "")?;
+        // The healthy system's widest non-periodic speed window, where the article's backlash
+        // statements have a chance to hold: every scenario's backlash sweep is repeated there.
+        if scenario.name == "healthy" {
+            window_rpm = widest_interval_centre(&speed.non_periodic_intervals);
+        }
+        let backlash_at_window = match window_rpm {
+            Some(rpm) => {
+                let at = config.with_override(&format!("operating.pinion_rpm={rpm}"))?;
+                let tag = format!("_at_{rpm:.0}rpm");
+                Some(run_sweep(
+                    SweepParam::BacklashM,
+                    &backlash_values,
+                    &at,
+                    &tag,
+                )?)
+            }
+            None => None,
+        };
         reports.push(ScenarioReport {
             scenario,
             operating_point,
             backlash,
             speed,
+            backlash_at_window,
         });
     }
     progress.finish_and_clear();
@@ -96,10 +118,24 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         args.out.join("report.json"),
         serde_json::to_string_pretty(&reports)? + "\n",
     )?;
-    let markdown = report_markdown(&reports, &backlash_values, &speed_values, forcing_periods);
+    let markdown = report_markdown(
+        &reports,
+        &backlash_values,
+        &speed_values,
+        forcing_periods,
+        window_rpm,
+    );
     std::fs::write(args.out.join("report.md"), markdown)?;
     println!("wrote {}", args.out.join("report.md").display());
     Ok(())
+}
+
+/// The centre of the widest interval, rounded to 10 rpm.
+fn widest_interval_centre(intervals: &[(f64, f64)]) -> Option<f64> {
+    intervals
+        .iter()
+        .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))
+        .map(|(a, b)| (0.5 * (a + b) / 10.0).round() * 10.0)
 }
 
 fn sweep_grids(args: &ReproduceArgs) -> (Vec<f64>, Vec<f64>, u64) {
@@ -167,9 +203,13 @@ fn intervals(ivs: &[(f64, f64)], scale: f64, unit: &str) -> String {
     ivs.iter()
         .map(|(a, b)| {
             if a == b {
-                format!("{:.4} {unit}", a * scale)
+                format!("{} {unit}", (a * scale * 10.0).round() / 10.0)
             } else {
-                format!("{:.4}–{:.4} {unit}", a * scale, b * scale)
+                let (a, b) = (
+                    (a * scale * 10.0).round() / 10.0,
+                    (b * scale * 10.0).round() / 10.0,
+                );
+                format!("{a}–{b} {unit}")
             }
         })
         .collect::<Vec<_>>()
@@ -184,11 +224,23 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
+/// A comparison "a is larger than b", with "marginal" when the shares differ by under 5 points.
+fn larger(a: f64, b: f64) -> &'static str {
+    if a >= b + 0.05 {
+        "**agrees**"
+    } else if a > b {
+        "**marginal** (under 5 points)"
+    } else {
+        "**disagrees**"
+    }
+}
+
 fn report_markdown(
     reports: &[ScenarioReport],
     backlash_values: &[f64],
     speed_values: &[f64],
     forcing_periods: u64,
+    window_rpm: Option<f64>,
 ) -> String {
     let find = |name: &str| reports.iter().find(|r| r.scenario.name == name);
     let share = |name: &str, f: &dyn Fn(&ScenarioReport) -> f64| find(name).map_or(0.0, f);
@@ -217,26 +269,16 @@ clearly positive as well. Backlash values: {} from {} to {} µm; speeds: {} from
         md,
         "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
     );
-    let np = |r: &ScenarioReport| r.backlash.non_periodic_share;
-    for r in reports {
-        let ok = match r.scenario.name {
-            "healthy" => r.backlash.period1_share >= 0.5 && np(r) < 0.5,
-            "wheel40" => np(r) > share("healthy", &np) + 0.05,
-            "wheel60" => np(r) > share("wheel40", &np),
-            "pinion40" => np(r) > share("wheel40", &np),
-            _ => np(r) >= 0.8,
-        };
+    table2(&mut md, reports, &|r| &r.backlash);
+    if let Some(rpm) = window_rpm {
         let _ = writeln!(
             md,
-            "| {} | {} | non-periodic {} (chaotic {}), period-1 {}; non-periodic at {} | {} |",
-            r.scenario.label(),
-            claims(&r.scenario)[0],
-            pct(np(r)),
-            pct(r.backlash.chaotic_share),
-            pct(r.backlash.period1_share),
-            intervals(&r.backlash.non_periodic_intervals, 1e6, "µm"),
-            verdict(ok)
+            "\n### Table 2 again, at {rpm:.0} rpm: inside the healthy system's widest non-periodic \
+speed window\n\nWhere the article's backlash statements can hold, they are tested here.\n"
         );
+        table2(&mut md, reports, &|r| {
+            r.backlash_at_window.as_ref().unwrap_or(&r.backlash)
+        });
     }
     let _ = writeln!(md, "\n## Table 3: pinion-speed sweep at b = 0.05 mm\n");
     let _ = writeln!(
@@ -270,10 +312,11 @@ hysteresis at {}; non-periodic at {} | {} |",
             list(&r.speed.jumps, 1.0, "rpm"),
             list(&r.speed.hysteresis, 1.0, "rpm"),
             intervals(&r.speed.non_periodic_intervals, 1.0, "rpm"),
-            verdict(ok)
+            ok
         );
     }
     let _ = writeln!(md, "\n## Figures\n");
+    let window = window_rpm.map_or(String::new(), |rpm| format!("_at_{rpm:.0}rpm"));
     for r in reports {
         let n = r.scenario.name;
         let _ = writeln!(
@@ -282,6 +325,12 @@ hysteresis at {}; non-periodic at {} | {} |",
 ![speed](bifurcation_pinion_rpm_{n}.png)",
             r.scenario.label()
         );
+        if !window.is_empty() {
+            let _ = writeln!(
+                md,
+                "  ![backlash in the window](bifurcation_backlash_m{window}_{n}.png)"
+            );
+        }
     }
     let _ = writeln!(
         md,
@@ -291,6 +340,45 @@ shares between scenarios as the article's sentences do (\"expands\", \"more dram
 by 30 % or more) and chaotic values; Table 4 compares the regime at the operating point."
     );
     md
+}
+
+fn table2(
+    md: &mut String,
+    reports: &[ScenarioReport],
+    pick: &dyn Fn(&ScenarioReport) -> &SweepFindings,
+) {
+    let _ = writeln!(
+        md,
+        "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
+    );
+    let np = |r: &ScenarioReport| pick(r).non_periodic_share;
+    let of = |name: &str| {
+        reports
+            .iter()
+            .find(|r| r.scenario.name == name)
+            .map_or(0.0, np)
+    };
+    for r in reports {
+        let f = pick(r);
+        let ok = match r.scenario.name {
+            "healthy" => verdict(f.period1_share >= 0.5 && np(r) < 0.5),
+            "wheel40" => larger(np(r), of("healthy")),
+            "wheel60" => larger(np(r), of("wheel40")),
+            "pinion40" => larger(np(r), of("wheel40")),
+            _ => verdict(np(r) >= 0.8),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | non-periodic {} (chaotic {}), period-1 {}; non-periodic at {} | {} |",
+            r.scenario.label(),
+            claims(&r.scenario)[0],
+            pct(np(r)),
+            pct(f.chaotic_share),
+            pct(f.period1_share),
+            intervals(&f.non_periodic_intervals, 1e6, "µm"),
+            ok
+        );
+    }
 }
 
 fn table4(md: &mut String, reports: &[ScenarioReport]) {

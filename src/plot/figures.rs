@@ -192,7 +192,7 @@ pub fn bifurcation_figure(
                 .filter(|p| p.direction == dir)
                 .flat_map(|p| p.section.iter().map(move |s| (p.value, s.0)))
                 .collect();
-            Series::points(format!("sweep {dir}"), xy, 1).color(i)
+            Series::points(format!("sweep {dir}"), xy, 2).color(i)
         })
         .collect();
     Ok(scatter_chart(stem, &spec, &series)?.png)
