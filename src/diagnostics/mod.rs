@@ -15,6 +15,7 @@ pub mod indicators;
 pub mod order;
 pub mod sidebands;
 pub mod signals;
+pub mod signatures;
 pub mod speed;
 pub mod tach;
 pub mod tsa;

@@ -1,0 +1,419 @@
+//! Defect-severity signatures and the model-based estimate of location and severity
+//! (`diagnostics.md`, "Signatures and severity").
+//!
+//! A signature is the feature vector that the model's simulated sensor signal produces at one
+//! operating point for one defect, through the same front end as measured data. The bank holds,
+//! for one operating point, the healthy signature with its noise spread (several noise seeds) and
+//! one curve per location over severity. An observation is located on the curve it lies closest
+//! to, in the noise-normalised distance
+//! d²(S) = Σ_i ((f_obs,i − f_i(S)) / σ_i)², with f(S) linear between grid severities;
+//! the severity is the minimiser and the band is where d² stays within [`BAND_DELTA_CHI2`] of the
+//! minimum. Building the bank is independent of how features are extracted: the caller passes a
+//! function from a configuration (and a noise seed) to the feature vector.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Config, DefectGear};
+
+/// Δχ² of the confidence band (about 95 % for one parameter).
+pub const BAND_DELTA_CHI2: f64 = 4.0;
+/// Mean d² per feature above which the observation is outside the bank.
+pub const OUTSIDE_MEAN_CHI2: f64 = 25.0;
+/// Resolution of the severity search.
+const SEVERITY_STEP: f64 = 0.001;
+/// Relative floor of the noise scale σ_i (of the feature's swing over the bank), so a feature
+/// that is noise-free in the model does not dominate the distance.
+const SIGMA_FLOOR_OF_SWING: f64 = 0.02;
+
+/// What the bank was built for; a bank is reused only for an identical key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BankKey {
+    /// Hash of the model configuration at the operating point (defect cleared).
+    pub config_hash: String,
+    /// Pinion speed (rpm).
+    pub pinion_rpm: f64,
+    /// Pinion torque (N·m).
+    pub pinion_torque_nm: f64,
+    /// Severity grid.
+    pub severities: Vec<f64>,
+}
+
+impl BankKey {
+    /// The key of `config` (its defect section is ignored) with a severity grid.
+    pub fn new(config: &Config, severities: &[f64]) -> Self {
+        BankKey {
+            config_hash: healthy(config).hash_hex(),
+            pinion_rpm: config.operating.pinion_rpm,
+            pinion_torque_nm: config.load.pinion_torque_nm,
+            severities: severities.to_vec(),
+        }
+    }
+
+    /// A file name for the cache: hash, speed and load.
+    pub fn file_name(&self) -> String {
+        format!(
+            "bank-{}-{:.1}rpm-{:.0}nm.json",
+            self.config_hash, self.pinion_rpm, self.pinion_torque_nm
+        )
+    }
+}
+
+/// One location's signatures over severity (the healthy signature is at S = 0).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DefectCurve {
+    /// Location.
+    pub gear: DefectGear,
+    /// Severities, ascending, starting at 0.
+    pub severities: Vec<f64>,
+    /// Feature vector per severity.
+    pub features: Vec<Vec<f64>>,
+}
+
+impl DefectCurve {
+    /// f(S), linear between grid severities, clamped to the grid.
+    pub fn at(&self, severity: f64, out: &mut [f64]) {
+        let s = &self.severities;
+        let k = s.partition_point(|v| *v <= severity).clamp(1, s.len() - 1);
+        let (s0, s1) = (s[k - 1], s[k]);
+        let w = if s1 > s0 {
+            ((severity - s0) / (s1 - s0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        for (o, (a, b)) in out
+            .iter_mut()
+            .zip(self.features[k - 1].iter().zip(&self.features[k]))
+        {
+            *o = a + w * (b - a);
+        }
+    }
+}
+
+/// The signature bank of one operating point.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SignatureBank {
+    /// Format version of the cached file.
+    pub version: u32,
+    /// What it was built for.
+    pub key: BankKey,
+    /// Feature names, in order.
+    pub feature_names: Vec<String>,
+    /// Mean healthy signature over the noise seeds.
+    pub healthy: Vec<f64>,
+    /// Noise scale σ_i per feature.
+    pub sigma: Vec<f64>,
+    /// The wheel and pinion curves.
+    pub curves: Vec<DefectCurve>,
+}
+
+/// Where and how bad: the model-based estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DefectEstimate {
+    /// `none`, `wheel` or `pinion`.
+    pub location: DefectGear,
+    /// Estimated severity S (0 for none).
+    pub severity: f64,
+    /// Lower end of the confidence band.
+    pub severity_low: f64,
+    /// Upper end of the confidence band.
+    pub severity_high: f64,
+    /// Nothing in the bank matches (mean d² per feature above [`OUTSIDE_MEAN_CHI2`]).
+    pub outside_bank: bool,
+    /// Minimum d² over the bank.
+    pub distance_chi2: f64,
+}
+
+/// A bank-building failure from the caller's feature extractor.
+#[derive(Debug, thiserror::Error)]
+#[error("signature for {gear:?} S = {severity}: {message}")]
+pub struct SignatureError {
+    /// Location being built.
+    pub gear: DefectGear,
+    /// Severity being built.
+    pub severity: f64,
+    /// What went wrong.
+    pub message: String,
+}
+
+fn healthy(config: &Config) -> Config {
+    let mut c = config.clone();
+    c.defect.gear = DefectGear::None;
+    c.defect.severity = 0.0;
+    c.defect.tooth = 0;
+    c
+}
+
+fn with_defect(config: &Config, gear: DefectGear, severity: f64) -> Config {
+    let mut c = healthy(config);
+    c.defect.gear = gear;
+    c.defect.severity = severity;
+    c
+}
+
+impl SignatureBank {
+    /// Current file format.
+    pub const VERSION: u32 = 1;
+
+    /// Builds the bank: the healthy signature with `noise_seeds` seeds (its spread sets σ), and
+    /// every (location, severity > 0) of `severities` with the first seed, in parallel.
+    /// `extract(config, seed)` returns the feature vector; `progress` is called per signature.
+    pub fn build<F>(
+        config: &Config,
+        severities: &[f64],
+        feature_names: Vec<String>,
+        noise_seeds: &[u64],
+        extract: F,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Self, SignatureError>
+    where
+        F: Fn(&Config, u64) -> Result<Vec<f64>, String> + Sync,
+    {
+        let mut grid: Vec<f64> = std::iter::once(0.0)
+            .chain(severities.iter().copied().filter(|s| *s > 0.0))
+            .collect();
+        grid.sort_by(f64::total_cmp);
+        grid.dedup();
+        let seeds: Vec<u64> = if noise_seeds.is_empty() {
+            vec![0]
+        } else {
+            noise_seeds.to_vec()
+        };
+        let mut jobs: Vec<(DefectGear, f64, u64)> = seeds
+            .iter()
+            .map(|&seed| (DefectGear::None, 0.0, seed))
+            .collect();
+        for gear in [DefectGear::Wheel, DefectGear::Pinion] {
+            jobs.extend(grid.iter().skip(1).map(|&s| (gear, s, seeds[0])));
+        }
+        let results: Vec<Vec<f64>> = jobs
+            .par_iter()
+            .map(|&(gear, severity, seed)| {
+                let features =
+                    extract(&with_defect(config, gear, severity), seed).map_err(|message| {
+                        SignatureError {
+                            gear,
+                            severity,
+                            message,
+                        }
+                    })?;
+                progress();
+                Ok(features)
+            })
+            .collect::<Result<_, SignatureError>>()?;
+        let (healthy_runs, defect_runs) = results.split_at(seeds.len());
+        let n = feature_names.len();
+        let healthy_mean = mean_vector(healthy_runs, n);
+        let curves: Vec<DefectCurve> = [DefectGear::Wheel, DefectGear::Pinion]
+            .iter()
+            .zip(defect_runs.chunks(grid.len() - 1))
+            .map(|(&gear, runs)| DefectCurve {
+                gear,
+                severities: grid.clone(),
+                features: std::iter::once(healthy_mean.clone())
+                    .chain(runs.iter().cloned())
+                    .collect(),
+            })
+            .collect();
+        let sigma = noise_scale(healthy_runs, &healthy_mean, &curves);
+        Ok(SignatureBank {
+            version: Self::VERSION,
+            key: BankKey::new(config, &grid),
+            feature_names,
+            healthy: healthy_mean,
+            sigma,
+            curves,
+        })
+    }
+
+    /// d²(observed, f) in units of σ.
+    pub fn distance(&self, observed: &[f64], signature: &[f64]) -> f64 {
+        observed
+            .iter()
+            .zip(signature)
+            .zip(&self.sigma)
+            .map(|((o, f), s)| ((o - f) / s).powi(2))
+            .sum()
+    }
+
+    /// Locates the defect and estimates its severity with a confidence band.
+    pub fn estimate(&self, observed: &[f64]) -> DefectEstimate {
+        let d_healthy = self.distance(observed, &self.healthy);
+        let mut best = (DefectGear::None, 0.0, d_healthy, 0.0, 0.0);
+        let mut work = vec![0.0; self.healthy.len()];
+        for curve in &self.curves {
+            let (s, d, lo, hi) = self.best_on_curve(curve, observed, &mut work);
+            if d < best.2 {
+                best = (curve.gear, s, d, lo, hi);
+            }
+        }
+        let (mut location, mut severity, distance, mut lo, mut hi) = best;
+        // Not distinguishable from healthy within the band: no defect is claimed.
+        if d_healthy - distance <= BAND_DELTA_CHI2 || lo <= 0.0 {
+            location = DefectGear::None;
+            severity = 0.0;
+            lo = 0.0;
+            hi = hi.max(0.0);
+        }
+        DefectEstimate {
+            location,
+            severity,
+            severity_low: lo,
+            severity_high: hi,
+            outside_bank: distance / self.healthy.len().max(1) as f64 > OUTSIDE_MEAN_CHI2,
+            distance_chi2: distance,
+        }
+    }
+
+    /// (S*, d²(S*), band low, band high) on one curve, by a fine scan of S.
+    fn best_on_curve(
+        &self,
+        curve: &DefectCurve,
+        observed: &[f64],
+        work: &mut [f64],
+    ) -> (f64, f64, f64, f64) {
+        let max_s = curve.severities.last().copied().unwrap_or(0.0);
+        let steps = (max_s / SEVERITY_STEP).round() as usize;
+        let scan: Vec<(f64, f64)> = (0..=steps)
+            .map(|i| {
+                let s = i as f64 * SEVERITY_STEP;
+                curve.at(s, work);
+                (s, self.distance(observed, work))
+            })
+            .collect();
+        let (s_best, d_best) = scan
+            .iter()
+            .copied()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0.0, f64::INFINITY));
+        let inside = |(_, d): &(f64, f64)| *d <= d_best + BAND_DELTA_CHI2;
+        let lo = scan.iter().find(|p| inside(p)).map_or(s_best, |p| p.0);
+        let hi = scan
+            .iter()
+            .rev()
+            .find(|p| inside(p))
+            .map_or(s_best, |p| p.0);
+        (s_best, d_best, lo, hi)
+    }
+}
+
+fn mean_vector(runs: &[Vec<f64>], n: usize) -> Vec<f64> {
+    let mut mean = vec![0.0; n];
+    for run in runs {
+        for (m, v) in mean.iter_mut().zip(run) {
+            *m += v / runs.len() as f64;
+        }
+    }
+    mean
+}
+
+/// σ_i: the healthy spread over noise seeds, floored at a share of the feature's swing over the
+/// bank (and at a tiny absolute value).
+fn noise_scale(healthy_runs: &[Vec<f64>], mean: &[f64], curves: &[DefectCurve]) -> Vec<f64> {
+    (0..mean.len())
+        .map(|i| {
+            let spread = if healthy_runs.len() > 1 {
+                let var = healthy_runs
+                    .iter()
+                    .map(|r| (r[i] - mean[i]).powi(2))
+                    .sum::<f64>()
+                    / (healthy_runs.len() - 1) as f64;
+                var.sqrt()
+            } else {
+                0.0
+            };
+            let (lo, hi) = curves
+                .iter()
+                .flat_map(|c| c.features.iter().map(move |f| f[i]))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(v), h.max(v))
+                });
+            let swing = if hi > lo { hi - lo } else { 0.0 };
+            spread.max(SIGMA_FLOOR_OF_SWING * swing).max(1e-9)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic extractor with known curves: feature 0 grows with a wheel defect, feature 1
+    /// with a pinion defect, feature 2 with either; seeds add a small deterministic jitter.
+    fn synthetic(config: &Config, seed: u64) -> Result<Vec<f64>, String> {
+        let s = config.defect.severity;
+        let jitter = 1e-3 * ((seed as f64) * 1.7).sin();
+        let (w, p) = match config.defect.gear {
+            DefectGear::Wheel => (s, 0.0),
+            DefectGear::Pinion => (0.0, s),
+            DefectGear::None => (0.0, 0.0),
+        };
+        Ok(vec![
+            1.0 + 2.0 * w * w + jitter,
+            1.0 + 3.0 * p + jitter,
+            (w + p) * 0.5 - jitter,
+        ])
+    }
+
+    fn bank() -> SignatureBank {
+        let grid: Vec<f64> = (0..=8).map(|i| i as f64 / 10.0).collect();
+        SignatureBank::build(
+            &Config::paper(),
+            &grid,
+            vec!["a".into(), "b".into(), "c".into()],
+            &[1, 2, 3, 4],
+            synthetic,
+            &|| {},
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn severities_between_grid_points_are_found() {
+        let bank = bank();
+        for (gear, s) in [
+            (DefectGear::Pinion, 0.33),
+            (DefectGear::Wheel, 0.55),
+            (DefectGear::Pinion, 0.15),
+        ] {
+            let config = with_defect(&Config::paper(), gear, s);
+            let obs = synthetic(&config, 9).unwrap();
+            let e = bank.estimate(&obs);
+            assert_eq!(e.location, gear, "{gear:?} {s}: {e:?}");
+            // The wheel curve is quadratic: linear interpolation between 0.5 and 0.6 is off
+            // by at most (0.1)²/4·2 = 0.005 in feature, ≈ 0.002 in S.
+            assert!((e.severity - s).abs() < 0.01, "{gear:?} {s}: {e:?}");
+            assert!(e.severity_low <= s && s <= e.severity_high, "{e:?}");
+            assert!(!e.outside_bank);
+        }
+    }
+
+    #[test]
+    fn healthy_is_not_flagged_and_strangers_are_outside() {
+        let bank = bank();
+        let obs = synthetic(&Config::paper(), 11).unwrap();
+        let e = bank.estimate(&obs);
+        assert_eq!(e.location, DefectGear::None, "{e:?}");
+        let e = bank.estimate(&[50.0, -40.0, 10.0]);
+        assert!(e.outside_bank, "{e:?}");
+    }
+
+    #[test]
+    fn the_key_ignores_the_defect_and_follows_the_operating_point() {
+        let grid = [0.0, 0.1];
+        let a = BankKey::new(&Config::paper(), &grid);
+        let b = BankKey::new(
+            &with_defect(&Config::paper(), DefectGear::Wheel, 0.3),
+            &grid,
+        );
+        assert_eq!(a, b);
+        let c = BankKey::new(
+            &Config::paper()
+                .with_override("operating.pinion_rpm=1100")
+                .unwrap(),
+            &grid,
+        );
+        assert_ne!(a, c);
+        assert!(c.file_name().contains("1100.0rpm"));
+    }
+}
