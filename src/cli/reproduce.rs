@@ -186,7 +186,7 @@ fn list(values: &[f64], scale: f64, unit: &str) -> String {
     let shown: Vec<String> = values
         .iter()
         .take(8)
-        .map(|v| format!("{:.4}", v * scale))
+        .map(|v| format!("{}", (v * scale * 10.0).round() / 10.0))
         .collect();
     let more = if values.len() > 8 {
         format!(" (+{} more)", values.len() - 8)
@@ -265,10 +265,6 @@ clearly positive as well. Backlash values: {} from {} to {} µm; speeds: {} from
     );
     table4(&mut md, reports);
     let _ = writeln!(md, "\n## Table 2: backlash sweep at 1015 rpm\n");
-    let _ = writeln!(
-        md,
-        "| scenario | article | geartwin | verdict |\n|---|---|---|---|"
-    );
     table2(&mut md, reports, &|r| &r.backlash);
     if let Some(rpm) = window_rpm {
         let _ = writeln!(
@@ -287,17 +283,14 @@ speed window\n\nWhere the article's backlash statements can hold, they are teste
     );
     let jumps = |r: &ScenarioReport| r.speed.jumps.len() as f64;
     for r in reports {
+        let np_speed = |r: &ScenarioReport| r.speed.non_periodic_share;
         let ok = match r.scenario.name {
-            "healthy" => r.speed.period1_share >= 0.5,
-            "wheel40" | "wheel60" => {
-                jumps(r) > share("healthy", &jumps)
-                    || r.speed.non_periodic_share
-                        > share("healthy", &|h| h.speed.non_periodic_share)
-            }
-            "pinion40" => {
-                r.speed.non_periodic_share > share("wheel40", &|w| w.speed.non_periodic_share)
-            }
-            _ => r.speed.chaotic_share > 0.0 && r.speed.jumps.len() >= 2,
+            "healthy" => verdict(r.speed.period1_share >= 0.5),
+            "wheel40" | "wheel60" => verdict(
+                jumps(r) > share("healthy", &jumps) || np_speed(r) > share("healthy", &np_speed),
+            ),
+            "pinion40" => larger(np_speed(r), share("wheel40", &np_speed)),
+            _ => verdict(r.speed.chaotic_share > 0.0 && r.speed.jumps.len() >= 2),
         };
         let _ = writeln!(
             md,
