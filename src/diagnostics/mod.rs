@@ -7,12 +7,14 @@
 //! [`sidebands`] for line amplitudes of either shaft and [`baseline`] for the model-free health
 //! indicator. Every function takes plain slices and returns plain structs or a
 //! [`error::DiagError`].
+//! [`sensor`]: the simulated DAQ (channels, tach, anti-aliased resampling, noise) on the model.
 
 pub mod baseline;
 pub mod error;
 mod fft;
 pub mod indicators;
 pub mod order;
+pub mod sensor;
 pub mod sidebands;
 pub mod signals;
 pub mod speed;
