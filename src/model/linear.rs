@@ -93,7 +93,7 @@ impl LinearSystem {
     /// Undamped natural frequencies (Hz), ascending, from the eigenvalues of M⁻¹K. The rigid-body
     /// rotation gives one frequency near 0. M⁻¹K is similar to M^-½ K M^-½; that matrix is
     /// symmetric for the consistent projection and is symmetrised otherwise (the seed projection's
-    /// asymmetry is small; use [`Self::frequency_response`] for exact seed dynamics).
+    /// asymmetry is small; use [`Self::dte_response_to_error`] for exact seed dynamics).
     pub fn natural_frequencies_hz(&self) -> Vec<f64> {
         let m_inv_sqrt = self.mass.map_diagonal(|m| 1.0 / m.sqrt());
         let m_inv_sqrt = DMatrix::from_diagonal(&m_inv_sqrt);

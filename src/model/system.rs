@@ -8,7 +8,7 @@ use super::excitation::{Clock, Excitation};
 use super::params::Derived;
 use super::rk4::{axpy, combine};
 
-/// What the sensors could see at one step, dimensionless (see [`Observation::to_si`]).
+/// What the sensors could see at one step, dimensionless (see [`GearModel::to_si`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Observation {
     /// Mesh terms (P, P′, Φ) at the step.
