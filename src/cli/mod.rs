@@ -1,12 +1,15 @@
 //! Subcommands. Each module parses its arguments, calls the library and writes files.
 
+mod baseline;
 mod bench;
 mod bifurcate;
 mod csv;
 mod demo;
+mod diagnose;
 mod model_args;
 mod progress;
 mod reproduce;
+mod signal_args;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -42,6 +45,10 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Throughput figures: RK4 steps per second, real-time factor, sweep wall time.
     Bench(bench::BenchArgs),
+    /// Diagnose a measured record: indicators of both shafts, sidebands, Poincaré, health.
+    Diagnose(diagnose::DiagnoseArgs),
+    /// Learn (`learn`) or print (`show`) a healthy baseline for `diagnose --baseline`.
+    Baseline(baseline::BaselineArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -54,6 +61,8 @@ pub fn run() -> ExitCode {
         Command::Bifurcate(args) => bifurcate::run(args),
         Command::Reproduce(args) => reproduce::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Diagnose(args) => diagnose::run(args),
+        Command::Baseline(args) => baseline::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,12 +7,21 @@
 //! [`sidebands`] for line amplitudes of either shaft and [`baseline`] for the model-free health
 //! indicator. Every function takes plain slices and returns plain structs or a
 //! [`error::DiagError`].
+//!
+//! [`pipeline::diagnose`] runs the whole chain on one signal (with [`poincare`] features and,
+//! given a [`health::BaselineSet`], the health indicator over the [`features`] vector);
+//! [`input`] is the only module that does I/O (reading CSV / gzip CSV signals).
 
 pub mod baseline;
 pub mod error;
+pub mod features;
 mod fft;
+pub mod health;
 pub mod indicators;
+pub mod input;
 pub mod order;
+pub mod pipeline;
+pub mod poincare;
 pub mod sidebands;
 pub mod signals;
 pub mod speed;

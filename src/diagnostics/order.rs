@@ -93,7 +93,8 @@ impl AngleSignal {
     }
 }
 
-/// sinc(x) = sin(πx)/(πx).
+/// sinc(x) = sin(πx)/(πx) (the direct form, the reference for [`windowed_sinc`]'s recurrence).
+#[cfg(test)]
 fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-12 {
         1.0
@@ -128,16 +129,31 @@ impl Interpolator {
 }
 
 /// Blackman-windowed sinc through taps i−H+1 ..= i+H, normalised so the weights sum to 1 (exact DC).
+///
+/// Tap m sits at distance d = f + H − 1 − m, so sin(πd) = ±sin(πf) (sign alternating with m) and
+/// the window phase u = πd/H falls by π/H per tap: both come from one `sin_cos` each and a
+/// rotation recurrence instead of three transcendental calls per tap (same values to ~1e-15).
 fn windowed_sinc(x: &[f64], i: usize, f: f64, h: usize) -> f64 {
     let hf = h as f64;
     let (mut acc, mut wsum) = (0.0, 0.0);
-    // Taps j = i − H + 1 ..= i + H, at distance d = (i + f) − j = f + H − 1 − m.
+    let sin_pf = (PI * f).sin();
+    // sign of sin(π(f + H − 1 − m)) relative to sin(πf) at m = 0: (−1)^(H−1).
+    let mut sign = if (h - 1) % 2 == 0 { 1.0 } else { -1.0 };
+    let (sd, cd) = (PI / hf).sin_cos();
+    let (mut su, mut cu) = (PI * (f + hf - 1.0) / hf).sin_cos();
     for (m, &xj) in x[i + 1 - h..=i + h].iter().enumerate() {
         let d = f + hf - 1.0 - m as f64;
-        let u = PI * d / hf;
-        let w = (0.42 + 0.5 * u.cos() + 0.08 * (2.0 * u).cos()) * sinc(d);
+        let sinc = if d.abs() < 1e-12 {
+            1.0
+        } else {
+            sign * sin_pf / (PI * d)
+        };
+        let w = (0.42 + 0.5 * cu + 0.08 * (2.0 * cu * cu - 1.0)) * sinc;
         acc += w * xj;
         wsum += w;
+        // u → u − π/H.
+        (su, cu) = (su * cd - cu * sd, cu * cd + su * sd);
+        sign = -sign;
     }
     acc / wsum
 }
@@ -289,6 +305,32 @@ mod tests {
             .eval(&x, 2.0)
             .is_none());
         assert!(Interpolator::CatmullRom.eval(&x, 48.5).is_none());
+    }
+
+    /// The recurrence form equals the direct Blackman-sinc formula.
+    #[test]
+    fn windowed_sinc_recurrence_matches_direct_formula() {
+        let x: Vec<f64> = (0..64).map(|i| ((i * 37 % 11) as f64).sin()).collect();
+        for h in [2usize, 3, 16] {
+            for &f in &[0.0, 1e-13, 0.25, 0.5, 0.999] {
+                let i = 30;
+                let hf = h as f64;
+                let (mut acc, mut ws) = (0.0, 0.0);
+                for (m, &xj) in x[i + 1 - h..=i + h].iter().enumerate() {
+                    let d = f + hf - 1.0 - m as f64;
+                    let u = PI * d / hf;
+                    let w = (0.42 + 0.5 * u.cos() + 0.08 * (2.0 * u).cos()) * sinc(d);
+                    acc += w * xj;
+                    ws += w;
+                }
+                let got = windowed_sinc(&x, i, f, h);
+                assert!(
+                    (got - acc / ws).abs() < 1e-12,
+                    "h {h} f {f}: {got} vs {}",
+                    acc / ws
+                );
+            }
+        }
     }
 
     #[test]

@@ -118,7 +118,11 @@ fn search_bins(
     res: f64,
     len: usize,
 ) -> DiagResult<(usize, usize)> {
-    let (lo, hi) = range.unwrap_or((teeth as f64, 0.45 * fs_hz / cfg.harmonics as f64));
+    // The ±f/Z sidebands only discriminate when resolved: f/Z ≥ 4 natural bins (Hann main lobe
+    // ±2 bins), i.e. f ≥ 4·Z·(natural bin). Natural bin = res · oversample.
+    let resolvable = 4.0 * teeth as f64 * res * cfg.oversample as f64;
+    let default_lo = (teeth as f64).max(resolvable);
+    let (lo, hi) = range.unwrap_or((default_lo, 0.45 * fs_hz / cfg.harmonics as f64));
     if !(lo > 0.0 && hi > lo && hi < 0.5 * fs_hz) {
         return Err(DiagError::InvalidParameter {
             name: "search range",
@@ -139,8 +143,9 @@ fn search_bins(
 }
 
 /// Estimates the mesh frequency and the speed of the shaft whose gear has `teeth` teeth from a
-/// vibration signal sampled at `fs_hz`; `mesh_range_hz` bounds the search (default Z Hz to
-/// 0.45·fs/H).
+/// vibration signal sampled at `fs_hz`; `mesh_range_hz` bounds the search (default
+/// max(Z Hz, 4·Z·fs/N) to 0.45·fs/H: below 4·Z·fs/N the ±f/Z sidebands would lie inside the
+/// Hann main lobe of the carrier and could not reject shaft-harmonic combs).
 pub fn estimate_speed(
     x: &[f64],
     fs_hz: f64,

@@ -231,6 +231,44 @@ pub fn synthetic_pulses(shaft_hz: f64, t0_s: f64, duration_s: f64) -> DiagResult
     Ok((0..=n).map(|k| t0_s + k as f64 / shaft_hz).collect())
 }
 
+/// Rising-edge times of a once-per-revolution pulse train (a tach voltage channel as a DAQ
+/// records it), sampled at `fs_hz` with sample 0 at `t0_s`.
+///
+/// Threshold at the mid-level (min + max)/2 with hysteresis: an edge is an upward crossing of the
+/// mid-level by a signal that was below mid − 10 % of the range since the previous edge, so
+/// noise around the threshold or on the plateaus does not double-count. A record that starts
+/// high gives no edge until it has been low once.
+/// The crossing time is interpolated linearly between the two samples around the mid-level.
+/// A flat channel (range at round-off level) is an error: it carries no pulses. The times still
+/// need [`validate_pulses`].
+pub fn pulse_train_rising_edges(x: &[f64], fs_hz: f64, t0_s: f64) -> DiagResult<Vec<f64>> {
+    super::error::check_finite(x, "tach pulse train")?;
+    check_positive(fs_hz, "fs_hz")?;
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    let range = hi - lo;
+    if range <= 1e-12 * hi.abs().max(lo.abs()).max(f64::MIN_POSITIVE) {
+        return Err(DiagError::ZeroVariance {
+            what: "tach pulse train (flat channel, no pulses)",
+        });
+    }
+    let mid = 0.5 * (lo + hi);
+    let low = mid - 0.1 * range;
+    let mut armed = false;
+    let mut edges = Vec::new();
+    for i in 0..x.len() {
+        if x[i] < low {
+            armed = true;
+        } else if armed && i > 0 && x[i - 1] < mid && x[i] >= mid {
+            let frac = (mid - x[i - 1]) / (x[i] - x[i - 1]);
+            edges.push(t0_s + (i as f64 - 1.0 + frac) / fs_hz);
+            armed = false;
+        }
+    }
+    Ok(edges)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -321,6 +359,27 @@ mod tests {
             validate_pulses(&t3, &TachConfig::default()),
             Err(DiagError::NonFinite { index: 3, .. })
         ));
+    }
+
+    #[test]
+    fn pulse_train_edges_are_interpolated_and_debounced() {
+        let fs = 1000.0;
+        let f = 7.3;
+        // 0–5 V square pulses with 20 % duty and ±0.4 V ripple near the threshold: one edge each.
+        let x: Vec<f64> = (0..3000)
+            .map(|i| {
+                let ph = (i as f64 / fs * f).fract();
+                let v = if ph < 0.2 { 5.0 } else { 0.0 };
+                v + 0.4 * (i as f64 * 2.1).sin()
+            })
+            .collect();
+        let e = pulse_train_rising_edges(&x, fs, 0.5).unwrap();
+        assert_eq!(e.len(), 21, "{e:?}");
+        for (k, t) in e.iter().enumerate() {
+            let want = 0.5 + (k + 1) as f64 / f;
+            assert!((t - want).abs() < 1.5 / fs, "edge {k}: {t} vs {want}");
+        }
+        assert!(pulse_train_rising_edges(&[1.0; 10], fs, 0.0).is_err());
     }
 
     #[test]

@@ -38,6 +38,7 @@
 //! # Ok::<(), geartwin::plot::PlotError>(())
 //! ```
 
+pub mod diagnosis;
 pub mod figures;
 
 mod coord;

@@ -1,0 +1,166 @@
+//! `geartwin baseline learn|show`: learn a healthy baseline (per shaft-speed bin) from healthy
+//! records, and print one.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+
+use super::diagnose::load_baseline;
+use super::signal_args::SignalArgs;
+use geartwin::diagnostics::baseline::BaselineConfig;
+use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
+use geartwin::diagnostics::pipeline::{window_features, PipelineConfig, Windowing};
+
+/// Arguments of `geartwin baseline`.
+#[derive(Debug, Args)]
+pub struct BaselineArgs {
+    #[command(subcommand)]
+    command: BaselineCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum BaselineCommand {
+    /// Learn a healthy baseline from healthy records (each split into windows).
+    Learn(LearnArgs),
+    /// Print a baseline file: setup, features and speed bins.
+    Show(ShowArgs),
+}
+
+/// Arguments of `geartwin baseline learn`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Each FILE is split into N windows; every window is diagnosed on its \
+own (speed, TSA of both shafts, indicators, line amplitudes) and gives one feature vector. \
+Windows are grouped into pinion-speed bins (--bin-width-pct), each bin gets a shrunk-covariance \
+Mahalanobis baseline scaled so that HI = 1 is the alarm level. The baseline's window length is \
+the median window length; `diagnose --baseline` cuts records into windows of that length.\n\n\
+Example (SpectraQuest): geartwin baseline learn h30hz0.csv.gz h30hz10.csv.gz --fs 12800 \
+--pinion-teeth 32 --wheel-teeth 80 --windows 8 --out baseline.json"
+)]
+pub struct LearnArgs {
+    /// Healthy records (CSV or gzip CSV with a header line).
+    #[arg(value_name = "FILES", required = true, num_args = 1..)]
+    files: Vec<PathBuf>,
+    #[command(flatten)]
+    signal: SignalArgs,
+    /// Split each file into N windows of equal length.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    windows: usize,
+    /// Output baseline file (versioned JSON).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Width of a speed bin, % of its lowest speed.
+    #[arg(long, value_name = "PCT", default_value_t = 5.0)]
+    bin_width_pct: f64,
+    /// Margin added on both sides of a bin's observed speed range, %.
+    #[arg(long, value_name = "PCT", default_value_t = 1.0)]
+    margin_pct: f64,
+    /// Fewest windows a speed bin may be learned from.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    min_windows: usize,
+    /// Chi-square quantile mapped to HI = 1 (1 − q is the healthy false-alarm rate per window).
+    #[arg(long, value_name = "Q", default_value_t = 0.999)]
+    alarm_quantile: f64,
+}
+
+/// Arguments of `geartwin baseline show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// A baseline file written by `baseline learn`.
+    #[arg(value_name = "FILE")]
+    file: PathBuf,
+}
+
+/// Runs `geartwin baseline …`.
+pub fn run(args: BaselineArgs) -> Result<()> {
+    match args.command {
+        BaselineCommand::Learn(a) => learn(a),
+        BaselineCommand::Show(a) => show(a),
+    }
+}
+
+fn learn(args: LearnArgs) -> Result<()> {
+    if args.windows == 0 {
+        bail!("--windows must be at least 1");
+    }
+    let cfg = PipelineConfig::default();
+    let mut all = Vec::new();
+    let mut lengths = Vec::new();
+    for path in &args.files {
+        let loaded = args.signal.load(path)?;
+        let input = args.signal.input(&loaded, &loaded.samples);
+        let w = window_features(&input, &cfg, Windowing::Count(args.windows))
+            .with_context(|| format!("analysing {}", path.display()))?;
+        eprintln!(
+            "{}: {} windows, pinion shaft {:.4}–{:.4} Hz",
+            path.display(),
+            w.len(),
+            w.iter().map(|x| x.shaft_hz).fold(f64::MAX, f64::min),
+            w.iter().map(|x| x.shaft_hz).fold(f64::MIN, f64::max)
+        );
+        lengths.push(loaded.samples.len() / args.windows);
+        all.extend(w);
+    }
+    lengths.sort_unstable();
+    let setup = BaselineSetup {
+        fs_hz: args.signal.fs,
+        pinion_teeth: args.signal.pinion_teeth,
+        wheel_teeth: args.signal.wheel_teeth,
+        window_s: lengths[lengths.len() / 2] as f64 / args.signal.fs,
+    };
+    let learn_cfg = LearnConfig {
+        baseline: BaselineConfig {
+            alarm_quantile: args.alarm_quantile,
+            ..BaselineConfig::default()
+        },
+        bin_width: args.bin_width_pct / 100.0,
+        margin: args.margin_pct / 100.0,
+        min_windows: args.min_windows,
+    };
+    let sources = args.files.iter().map(|p| p.display().to_string()).collect();
+    let set = BaselineSet::learn(&all, &setup, sources, &learn_cfg)?;
+    std::fs::write(&args.out, serde_json::to_string_pretty(&set)? + "\n")
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    println!(
+        "baseline: {} windows from {} files, {} speed bin(s) ({}), window {:.3} s → {}",
+        all.len(),
+        args.files.len(),
+        set.bins.len(),
+        set.describe_bins(),
+        set.window_s,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn show(args: ShowArgs) -> Result<()> {
+    let set = load_baseline(&args.file)?;
+    println!(
+        "{} (format {} v{}): fs {} Hz, pinion {} / wheel {} teeth, window {:.3} s",
+        args.file.display(),
+        set.format,
+        set.version,
+        set.fs_hz,
+        set.pinion_teeth,
+        set.wheel_teeth,
+        set.window_s
+    );
+    println!("sources: {}", set.sources.join(", "));
+    println!(
+        "features ({}): {}",
+        set.feature_names.len(),
+        set.feature_names.join(", ")
+    );
+    for (i, b) in set.bins.iter().enumerate() {
+        println!(
+            "bin {i}: pinion shaft {:.4}–{:.4} Hz, {} windows, shrinkage λ {:.3}, alarm q {}, typical healthy HI {:.3}",
+            b.shaft_hz_min,
+            b.shaft_hz_max,
+            b.n_windows,
+            b.baseline.shrinkage,
+            b.baseline.alarm_quantile,
+            b.baseline.typical_healthy_hi()
+        );
+    }
+    Ok(())
+}

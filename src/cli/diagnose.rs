@@ -1,0 +1,224 @@
+//! `geartwin diagnose`: one measured record → indicators of both shafts, sidebands, broadband,
+//! Poincaré features and, with a baseline, the health indicator and verdict.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+use super::signal_args::SignalArgs;
+use geartwin::diagnostics::health::BaselineSet;
+use geartwin::diagnostics::pipeline::{diagnose_with_traces, Diagnosis, PipelineConfig};
+use geartwin::diagnostics::Indicators;
+use geartwin::plot::diagnosis::diagnosis_figures;
+
+/// Arguments of `geartwin diagnose`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "INPUT is a CSV or gzip CSV (detected by its first bytes) with a header \
+line. Defaults are the wind-turbine high-speed stage (fs 25 600 Hz, pinion 25 teeth, wheel 100 \
+teeth). For the SpectraQuest data:\n  geartwin diagnose h30hz0.csv.gz --fs 12800 --pinion-teeth 32 \
+--wheel-teeth 80\n\nWithout --shaft-hz or --tach-column the speed is estimated from the spectrum \
+and the output says so (speed_estimated = true). Without --baseline the verdict is `unknown`."
+)]
+pub struct DiagnoseArgs {
+    /// The record: CSV or gzip CSV with a header line.
+    #[arg(value_name = "INPUT")]
+    input: PathBuf,
+    #[command(flatten)]
+    signal: SignalArgs,
+    /// Healthy baseline learned with `geartwin baseline learn` (gives HI and verdict).
+    #[arg(long, value_name = "FILE")]
+    baseline: Option<PathBuf>,
+    /// Write the diagnosis as JSON to stdout (and nothing else to stdout).
+    #[arg(long)]
+    json: bool,
+    /// Write figures (PNG and SVG): spectrum with sidebands, TSA of each shaft, Poincaré cloud.
+    #[arg(long, value_name = "DIR")]
+    figures: Option<PathBuf>,
+    /// Analyse only the first S seconds of the record [default: all of it]. The health
+    /// indicator always uses windows of the baseline's own length inside that span.
+    #[arg(long, value_name = "S")]
+    window_s: Option<f64>,
+    /// Use the model-based layer (digital twin) for defect location and severity. Not built
+    /// into this binary yet: the command fails with a message saying so.
+    #[arg(long)]
+    twin: bool,
+}
+
+/// Runs `geartwin diagnose`.
+pub fn run(args: DiagnoseArgs) -> Result<()> {
+    if args.twin {
+        bail!("--twin: the model-based layer is not built into this binary yet");
+    }
+    let loaded = args.signal.load(&args.input)?;
+    let n = span(&args, loaded.samples.len())?;
+    let input = args.signal.input(&loaded, &loaded.samples[..n]);
+    let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
+    let (d, traces) = diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
+        .with_context(|| format!("diagnosing {}", args.input.display()))?;
+    if let Some(dir) = &args.figures {
+        let title = file_title(&args.input, &loaded.column);
+        let files = diagnosis_figures(dir, &d, &traces, &title)
+            .with_context(|| format!("writing figures into {}", dir.display()))?;
+        eprintln!(
+            "wrote {} figures (PNG and SVG) into {}",
+            files.len(),
+            dir.display()
+        );
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&d)?);
+    } else {
+        print_table(&args.input, &loaded.column, &d);
+    }
+    Ok(())
+}
+
+/// Number of samples to analyse (all, or the first --window-s seconds).
+fn span(args: &DiagnoseArgs, len: usize) -> Result<usize> {
+    let Some(s) = args.window_s else {
+        return Ok(len);
+    };
+    if !(s.is_finite() && s > 0.0) {
+        bail!("--window-s must be positive, got {s}");
+    }
+    let n = (s * args.signal.fs).round() as usize;
+    if n > len {
+        bail!(
+            "--window-s {s} s is longer than the record ({:.3} s at {} Hz)",
+            len as f64 / args.signal.fs,
+            args.signal.fs
+        );
+    }
+    Ok(n)
+}
+
+/// Reads and checks a baseline file.
+pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read baseline {}", path.display()))?;
+    BaselineSet::from_json(&text).map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
+}
+
+fn file_title(path: &Path, column: &str) -> String {
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    format!("{name} [{column}]")
+}
+
+/// Reads one indicator.
+type Getter = fn(&Indicators) -> f64;
+
+const INDICATOR_ROWS: [(&str, Getter); 13] = [
+    ("rms", |i| i.rms),
+    ("kurtosis", |i| i.kurtosis),
+    ("crest_factor", |i| i.crest_factor),
+    ("fm0", |i| i.fm0),
+    ("fm4", |i| i.fm4),
+    ("m6a", |i| i.m6a),
+    ("m8a", |i| i.m8a),
+    ("na4", |i| i.na4),
+    ("nb4", |i| i.nb4),
+    ("er", |i| i.er),
+    ("si", |i| i.si),
+    ("slf", |i| i.slf),
+    ("ser", |i| i.ser),
+];
+
+fn print_table(path: &Path, column: &str, d: &Diagnosis) {
+    println!(
+        "{}: {} samples at {} Hz ({:.3} s)",
+        file_title(path, column),
+        d.n_samples,
+        d.fs_hz,
+        d.duration_s
+    );
+    let how = match &d.speed_estimate {
+        Some(e) => format!(
+            "estimated from the spectrum, mesh line {:.1} dB",
+            e.mesh_snr_db
+        ),
+        None => format!("{:?}", d.speed_source).to_lowercase(),
+    };
+    println!(
+        "mesh {:.3} Hz | pinion shaft {:.4} Hz ({} teeth) | wheel shaft {:.4} Hz ({} teeth) | speed {how}",
+        d.mesh_frequency_hz, d.shaft_hz, d.pinion_teeth, d.wheel_shaft_hz, d.wheel_teeth
+    );
+    if !d.tach_gaps.is_empty() {
+        println!("tach gaps: {}", d.tach_gaps.len());
+    }
+    println!(
+        "\n{:<14} {:>13} {:>13}   (TSA: {} / {} revolutions)",
+        "indicator", "pinion", "wheel", d.tsa.pinion.revolutions, d.tsa.wheel.revolutions
+    );
+    for (name, get) in INDICATOR_ROWS {
+        println!(
+            "{name:<14} {:>13.5e} {:>13.5e}",
+            get(&d.indicators),
+            get(&d.indicators_wheel)
+        );
+    }
+    print_sidebands(d);
+    println!(
+        "\nbroadband between lines ({:.0}–{:.0} Hz): median {:.4e}, rms {:.4e} ({} bins); signal rms {:.4e}",
+        d.broadband.band_hz.0, d.broadband.band_hz.1, d.broadband.median, d.broadband.rms,
+        d.broadband.n_bins, d.signal_rms
+    );
+    print_poincare(d);
+    let hi = d
+        .health_indicator
+        .map_or("n/a".to_string(), |h| format!("{h:.3}"));
+    let verdict = serde_json::to_value(d.verdict)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    println!(
+        "\nhealth indicator {hi} → verdict {verdict} ({})",
+        d.verdict_reason
+    );
+}
+
+fn print_sidebands(d: &Diagnosis) {
+    println!("\nsidebands (Hann spectrum amplitudes) around h·f_m, k = 1…6:");
+    for (name, r) in [
+        ("pinion", &d.sidebands.pinion),
+        ("wheel", &d.sidebands.wheel),
+    ] {
+        for h in &r.harmonics {
+            let fmt = |v: &[f64]| {
+                v.iter()
+                    .map(|a| format!("{a:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            println!(
+                "  {name:<6} h={} carrier {:.4e} @ {:.2} Hz ± k·{:.3} Hz\n    lower {}\n    upper {}",
+                h.harmonic,
+                h.carrier,
+                h.harmonic as f64 * r.mesh_freq,
+                r.shaft_freq,
+                fmt(&h.lower),
+                fmt(&h.upper)
+            );
+        }
+    }
+}
+
+fn print_poincare(d: &Diagnosis) {
+    let Some(p) = &d.poincare else {
+        return;
+    };
+    let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.3}"));
+    println!(
+        "Poincaré (mesh section, {} points): {} clusters ({}), spread {:.3}, D2 {}, 0-1 K {}, chaotic {}",
+        p.n_points,
+        p.clusters,
+        if p.clusters_stable { "stable" } else { "not stable as points double" },
+        p.spread,
+        opt(p.correlation_dimension),
+        opt(p.zero_one_k),
+        if p.chaotic { "yes (surrogate test agrees)" } else { "no" }
+    );
+}

@@ -1,0 +1,289 @@
+//! Poincaré structure of a measured signal (spec "Poincaré structure from measured signals").
+//!
+//! Section: the angle-resampled signal a(θ) of the pinion shaft, with `m` samples per mesh period
+//! (`samples_per_rev = Z·m`), is sampled once per mesh period at a fixed mesh phase (the start of
+//! each mesh period after the revolution's pulse), and embedded with a delay of a quarter mesh
+//! period: p_k = (a(k·m), a(k·m + round(m/4))). The delay never crosses a revolution boundary, so
+//! tach gaps do not join unrelated samples.
+//!
+//! Features:
+//! * `clusters`: single-linkage clusters ([`crate::analysis::clusters`]) at a linking radius of
+//!   `rel_tol` × the cloud's diameter, for all points and for the first half of them;
+//!   `clusters_stable` says whether the two counts agree (the count must not change as the
+//!   number of points doubles).
+//! * `spread`: RMS distance of the points from their cluster centroid divided by the RMS of the
+//!   (mean-removed) angle-domain signal — the cloud's spread relative to the signal amplitude
+//!   (≈ 0 for a clean periodic signal, ≈ √2 for white noise in one cluster).
+//! * `correlation_dimension`: Grassberger–Procaccia D₂ of the 2-D points
+//!   ([`crate::analysis::correlation_dim`]).
+//! * `zero_one_k`: the Gottwald–Melbourne 0-1 test K on the section samples a(k·m) (never on the
+//!   oversampled signal) ([`crate::analysis::zero_one`]).
+//! * `chaotic`: claimed only when K ≥ `chaos_k` **and** a surrogate-data test agrees: the
+//!   nearest-neighbour one-step prediction error of the section series (delay vectors
+//!   (s_i, s_{i+1}) predicting s_{i+2}, Theiler window 2, normalised by the series' standard
+//!   deviation; ≈ √2 for white noise, ≪ 1 for low-dimensional determinism) must be lower than
+//!   that of every one of `n_surrogates` phase-randomised surrogates (same amplitude spectrum,
+//!   uniform random phases: a linear Gaussian process with the same autocorrelation). With 19
+//!   surrogates that is a one-sided rank test at p = 0.05 (Theiler et al., "Testing for
+//!   nonlinearity in time series: the method of surrogate data", Physica D 58, 1992). Noise gives
+//!   K ≈ 1 but fails the surrogate test, which is why K alone never suffices.
+//!
+//! Long records are capped at `max_points` section points (the first ones) for the O(N²)
+//! estimators.
+
+use super::error::{DiagError, DiagResult};
+use super::fft::{forward_real, inverse_real};
+use crate::analysis::clusters::{cluster_points, ClusterOptions};
+use crate::analysis::correlation_dim::{correlation_dimension_points, CorrelationDimOptions};
+use crate::analysis::zero_one::zero_one_test;
+use rand::{Rng, SeedableRng};
+use rustfft::num_complex::Complex;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Settings of [`poincare_features`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoincareConfig {
+    /// Cluster linking radius relative to the cloud's diameter.
+    pub rel_tol: f64,
+    /// At most this many section points enter the O(N²) estimators.
+    pub max_points: usize,
+    /// K at or above which the surrogate test is run and chaos may be claimed.
+    pub chaos_k: f64,
+    /// Number of phase-randomised surrogates (19 → p = 0.05).
+    pub n_surrogates: usize,
+    /// Seed of the surrogates' random phases (results are reproducible).
+    pub seed: u64,
+}
+
+impl Default for PoincareConfig {
+    /// 5 % of the diameter, 2000 points, K ≥ 0.8, 19 surrogates, seed 1.
+    fn default() -> Self {
+        Self {
+            rel_tol: 0.05,
+            max_points: 2000,
+            chaos_k: 0.8,
+            n_surrogates: 19,
+            seed: 1,
+        }
+    }
+}
+
+/// Outcome of the surrogate-data test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SurrogateTest {
+    /// Normalised nearest-neighbour prediction error of the section series.
+    pub prediction_error: f64,
+    /// The same statistic for each surrogate.
+    pub surrogate_errors: Vec<f64>,
+    /// Rank p-value (1 + #{surrogates ≤ data}) / (n + 1).
+    pub p_value: f64,
+    /// True when the data beats every surrogate.
+    pub rejects_linear_noise: bool,
+}
+
+/// Poincaré features of one record (module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoincareFeatures {
+    /// Section points (one per mesh period).
+    pub n_points: usize,
+    /// Samples per mesh period of the angle-domain signal (m).
+    pub samples_per_mesh_period: usize,
+    /// Delay of the embedding in samples (round(m/4)).
+    pub delay_samples: usize,
+    /// Single-linkage clusters of all (capped) points.
+    pub clusters: usize,
+    /// Clusters of the first half of those points.
+    pub clusters_half: usize,
+    /// `clusters == clusters_half`.
+    pub clusters_stable: bool,
+    /// RMS distance to the cluster centroid / RMS of the angle-domain signal.
+    pub spread: f64,
+    /// Grassberger–Procaccia D₂ (`None` where no scaling region was found).
+    pub correlation_dimension: Option<f64>,
+    /// 0-1 test K on the section samples (`None` with fewer than 100 points).
+    pub zero_one_k: Option<f64>,
+    /// The surrogate test (run only when K ≥ `chaos_k`).
+    pub surrogate: Option<SurrogateTest>,
+    /// K high and the surrogate test agrees.
+    pub chaotic: bool,
+}
+
+/// The section points p_k = (a(k·m), a(k·m + delay)) of an angle-domain signal.
+pub fn mesh_section(angle: &[f64], samples_per_mesh_period: usize) -> (Vec<[f64; 2]>, usize) {
+    let m = samples_per_mesh_period.max(1);
+    let delay = ((m as f64) / 4.0).round() as usize;
+    let pts = (0..angle.len() / m)
+        .filter_map(|k| {
+            let i = k * m;
+            angle.get(i + delay).map(|&y| [angle[i], y])
+        })
+        .collect();
+    (pts, delay)
+}
+
+/// Poincaré features of the angle-domain signal `angle` with `m` samples per mesh period.
+pub fn poincare_features(
+    angle: &[f64],
+    samples_per_mesh_period: usize,
+    cfg: &PoincareConfig,
+) -> DiagResult<PoincareFeatures> {
+    let (mut pts, delay) = mesh_section(angle, samples_per_mesh_period);
+    if pts.len() < 8 {
+        return Err(DiagError::TooShort {
+            what: "Poincaré section points",
+            need: 8,
+            got: pts.len(),
+        });
+    }
+    pts.truncate(cfg.max_points.max(8));
+    let opts = ClusterOptions {
+        rel_tol: cfg.rel_tol,
+        abs_tol: 0.0,
+    };
+    let cluster_err = |e: crate::analysis::clusters::ClusterError| DiagError::InvalidParameter {
+        name: "poincare clusters",
+        reason: e.to_string(),
+    };
+    let full = cluster_points(&pts, &opts).map_err(cluster_err)?;
+    let half = cluster_points(&pts[..pts.len() / 2], &opts).map_err(cluster_err)?;
+    let spread = full.spread * full.diameter / centred_rms(angle).max(f64::MIN_POSITIVE);
+    let xs: Vec<f64> = pts.iter().map(|p| p[0]).collect();
+    let d2_opts = CorrelationDimOptions {
+        fit_min_frac: 0.01,
+        ..CorrelationDimOptions::default()
+    };
+    let correlation_dimension = correlation_dimension_points(&pts, &d2_opts)
+        .ok()
+        .map(|r| r.dimension);
+    let zero_one_k = zero_one_test(&xs).ok();
+    let surrogate = match zero_one_k {
+        Some(k) if k >= cfg.chaos_k => Some(surrogate_test(&xs, cfg)),
+        _ => None,
+    };
+    let chaotic = surrogate.as_ref().is_some_and(|s| s.rejects_linear_noise);
+    Ok(PoincareFeatures {
+        n_points: pts.len(),
+        samples_per_mesh_period,
+        delay_samples: delay,
+        clusters: full.clusters,
+        clusters_half: half.clusters,
+        clusters_stable: full.clusters == half.clusters,
+        spread,
+        correlation_dimension,
+        zero_one_k,
+        surrogate,
+        chaotic,
+    })
+}
+
+fn centred_rms(x: &[f64]) -> f64 {
+    let n = x.len().max(1) as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// Nearest-neighbour one-step prediction error of `s` (module docs), normalised by std(s).
+pub fn prediction_error(s: &[f64]) -> f64 {
+    let n = s.len();
+    let sd = centred_rms(s);
+    if n < 8 || sd <= 0.0 {
+        return 0.0;
+    }
+    let mut se = 0.0;
+    for i in 0..n - 2 {
+        let mut best = (f64::MAX, i);
+        for j in 0..n - 2 {
+            if i.abs_diff(j) <= 2 {
+                continue;
+            }
+            let d = (s[i] - s[j]).powi(2) + (s[i + 1] - s[j + 1]).powi(2);
+            if d < best.0 {
+                best = (d, j);
+            }
+        }
+        se += (s[best.1 + 2] - s[i + 2]).powi(2);
+    }
+    (se / (n - 2) as f64).sqrt() / sd
+}
+
+/// A phase-randomised surrogate: same DFT amplitudes, uniform random phases (Hermitian, so the
+/// surrogate is real); DC and Nyquist keep their values.
+pub fn phase_randomised(x: &[f64], rng: &mut impl Rng) -> Vec<f64> {
+    let mut spec = forward_real(x);
+    let n = spec.len();
+    for k in 1..n.div_ceil(2) {
+        let phi = rng.gen::<f64>() * 2.0 * PI;
+        let c = Complex::from_polar(spec[k].norm(), phi);
+        spec[k] = c;
+        spec[n - k] = c.conj();
+    }
+    inverse_real(spec)
+}
+
+/// Prediction error of the data against `n_surrogates` phase-randomised surrogates.
+fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
+    let e0 = prediction_error(s);
+    let errs: Vec<f64> = (0..cfg.n_surrogates)
+        .map(|_| prediction_error(&phase_randomised(s, &mut rng)))
+        .collect();
+    let le = errs.iter().filter(|&&e| e <= e0).count();
+    SurrogateTest {
+        prediction_error: e0,
+        p_value: (1 + le) as f64 / (errs.len() + 1) as f64,
+        rejects_linear_noise: le == 0 && !errs.is_empty(),
+        surrogate_errors: errs,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn periodic_signal_gives_tight_clusters_and_no_chaos() {
+        // Mesh period of 16 samples, a period-2 modulation: two clusters.
+        let m = 16;
+        let a: Vec<f64> = (0..m * 1200)
+            .map(|i| {
+                let th = 2.0 * PI * i as f64 / m as f64;
+                let period2 = if (i / m) % 2 == 0 { 1.0 } else { 1.3 };
+                period2 * th.cos() + 0.3 * (2.0 * th).sin()
+            })
+            .collect();
+        let f = poincare_features(&a, m, &PoincareConfig::default()).unwrap();
+        assert_eq!(f.clusters, 2, "{f:?}");
+        assert!(f.clusters_stable && f.spread < 1e-9, "{f:?}");
+        assert!(!f.chaotic);
+        assert_eq!(f.delay_samples, 4);
+    }
+
+    #[test]
+    fn noise_has_k_near_one_but_is_not_called_chaotic() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let g = Normal::new(0.0, 1.0).unwrap();
+        let a: Vec<f64> = (0..16 * 1500).map(|_| g.sample(&mut rng)).collect();
+        let f = poincare_features(&a, 16, &PoincareConfig::default()).unwrap();
+        assert!(f.zero_one_k.unwrap() > 0.8, "{f:?}");
+        assert!(!f.chaotic, "{:?}", f.surrogate);
+        assert!(f.spread > 1.0, "{f:?}");
+    }
+
+    #[test]
+    fn logistic_map_section_is_chaotic_by_the_surrogate_test() {
+        // Section samples from the logistic map at r = 3.9, each held for one mesh period.
+        let mut v = 0.3;
+        let mut a = Vec::new();
+        for _ in 0..1500 {
+            v = 3.9 * v * (1.0 - v);
+            a.extend(std::iter::repeat_n(v, 8));
+        }
+        let f = poincare_features(&a, 8, &PoincareConfig::default()).unwrap();
+        assert!(f.zero_one_k.unwrap() > 0.8, "{f:?}");
+        let s = f.surrogate.as_ref().unwrap();
+        assert!(s.prediction_error < 0.3, "{s:?}");
+        assert!(f.chaotic, "{s:?}");
+    }
+}

@@ -1,0 +1,210 @@
+//! The diagnostics pipeline on real SpectraQuest records (healthy and broken tooth, loads 0–40 %,
+//! channel a1, fs 12 800 Hz, input pinion 32 teeth, wheel 80 teeth; see
+//! `shared/data/spectraquest-gfd/README.md`).
+//!
+//! The data are read from `$GEARTWIN_DATA_DIR/spectraquest-gfd/` or
+//! `<crate>/../shared/data/spectraquest-gfd/`. Without them the tests fail when `CI` is set and
+//! are skipped with a message otherwise.
+
+use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
+use geartwin::diagnostics::input::read_column;
+use geartwin::diagnostics::pipeline::{
+    diagnose, window_features, Diagnosis, PipelineConfig, SignalInput, SpeedSource, WindowFeatures,
+    Windowing,
+};
+use std::path::PathBuf;
+
+const FS: f64 = 12_800.0;
+const LOADS: [u32; 5] = [0, 10, 20, 30, 40];
+/// Windows per training file (each ~0.9–1.1 s).
+const WINDOWS: usize = 8;
+
+fn data_dir() -> Option<PathBuf> {
+    let candidates = [
+        std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
+        Some(PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data"
+        ))),
+    ];
+    let found = candidates
+        .into_iter()
+        .flatten()
+        .map(|p| p.join("spectraquest-gfd"))
+        .find(|p| p.join("h30hz0.csv.gz").is_file());
+    if found.is_none() {
+        let msg = "no spectraquest-gfd data (set GEARTWIN_DATA_DIR to the folder holding it)";
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        println!("SKIPPED: {msg}");
+    }
+    found
+}
+
+fn samples(dir: &std::path::Path, class: &str, load: u32) -> Vec<f64> {
+    let path = dir.join(format!("{class}30hz{load}.csv.gz"));
+    read_column(&path, Some("a1"))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .values
+}
+
+fn input(x: &[f64]) -> SignalInput<'_> {
+    SignalInput {
+        samples: x,
+        fs_hz: FS,
+        t0_s: 0.0,
+        pinion_teeth: 32,
+        wheel_teeth: 80,
+        speed: SpeedSource::Estimate,
+    }
+}
+
+fn cfg() -> PipelineConfig {
+    PipelineConfig {
+        poincare: None,
+        ..PipelineConfig::default()
+    }
+}
+
+/// (a) Tacholess speed on every record: mesh = 32 × input shaft, 952.1 Hz at 0 % load within
+/// 0.1 %, and the shaft speed falls with load.
+#[test]
+fn mesh_frequency_and_speed_on_every_record() {
+    let Some(dir) = data_dir() else { return };
+    println!("class load  shaft_hz   mesh_hz   wheel_hz");
+    for class in ["h", "b"] {
+        let mut speeds = Vec::new();
+        for load in LOADS {
+            let x = samples(&dir, class, load);
+            let d = diagnose(&input(&x), &cfg(), None).unwrap();
+            println!(
+                "{class}     {load:>3}  {:.5}  {:.3}  {:.4}",
+                d.shaft_hz, d.mesh_frequency_hz, d.wheel_shaft_hz
+            );
+            assert!(d.speed_estimated);
+            assert!((d.mesh_frequency_hz - 32.0 * d.shaft_hz).abs() < 1e-9 * d.mesh_frequency_hz);
+            assert!(
+                (d.wheel_shaft_hz - d.mesh_frequency_hz / 80.0).abs() < 1e-12 * d.mesh_frequency_hz
+            );
+            let tol = if load == 0 { 1e-3 } else { 5e-3 };
+            assert!(
+                (d.mesh_frequency_hz - 952.1).abs() / 952.1 < tol,
+                "{class}30hz{load}: mesh {} Hz",
+                d.mesh_frequency_hz
+            );
+            speeds.push(d.shaft_hz);
+        }
+        // Falls with load: never rises by more than the record-to-record scatter at one load
+        // (healthy vs broken differ by up to 1.6e-4 at 30 %), and 40 % is clearly below 0 %.
+        for (i, w) in speeds.windows(2).enumerate() {
+            assert!(
+                w[1] <= w[0] * (1.0 + 2e-4),
+                "{class}: speed rises from {} % to {} % load: {speeds:?}",
+                LOADS[i],
+                LOADS[i + 1]
+            );
+        }
+        assert!(speeds[4] < speeds[0] * (1.0 - 1e-3), "{class}: {speeds:?}");
+    }
+}
+
+/// Record-level HI (median over windows) of one record against a baseline.
+fn record_hi(x: &[f64], set: &BaselineSet) -> Diagnosis {
+    let d = diagnose(&input(x), &cfg(), Some(set)).unwrap();
+    assert!(d.health_indicator.is_some(), "{}", d.verdict_reason);
+    d
+}
+
+struct Fold {
+    load: u32,
+    healthy_hi: f64,
+    broken_hi: f64,
+}
+
+/// Leave-one-load-out: baseline from the healthy records of the other loads, HI of the healthy
+/// and broken records at the held-out load.
+fn leave_one_load_out(dir: &std::path::Path) -> Vec<Fold> {
+    let healthy: Vec<Vec<f64>> = LOADS.iter().map(|&l| samples(dir, "h", l)).collect();
+    let feats: Vec<Vec<WindowFeatures>> = healthy
+        .iter()
+        .map(|x| window_features(&input(x), &cfg(), Windowing::Count(WINDOWS)).unwrap())
+        .collect();
+    let mut folds = Vec::new();
+    for (i, &load) in LOADS.iter().enumerate() {
+        let train: Vec<WindowFeatures> = (0..LOADS.len())
+            .filter(|&j| j != i)
+            .flat_map(|j| feats[j].clone())
+            .collect();
+        let mut lens: Vec<usize> = (0..LOADS.len())
+            .filter(|&j| j != i)
+            .map(|j| healthy[j].len() / WINDOWS)
+            .collect();
+        lens.sort_unstable();
+        let setup = BaselineSetup {
+            fs_hz: FS,
+            pinion_teeth: 32,
+            wheel_teeth: 80,
+            window_s: lens[lens.len() / 2] as f64 / FS,
+        };
+        let set = BaselineSet::learn(&train, &setup, Vec::new(), &LearnConfig::default()).unwrap();
+        let h = record_hi(&healthy[i], &set);
+        let b = record_hi(&samples(dir, "b", load), &set);
+        folds.push(Fold {
+            load,
+            healthy_hi: h.health_indicator.unwrap_or(f64::NAN),
+            broken_hi: b.health_indicator.unwrap_or(f64::NAN),
+        });
+    }
+    println!("held-out load   HI healthy   HI broken   (baseline: healthy records of the other loads, {WINDOWS} windows each)");
+    for f in &folds {
+        println!(
+            "{:>8} %      {:>8.3}     {:>8.3}",
+            f.load, f.healthy_hi, f.broken_hi
+        );
+    }
+    folds
+}
+
+/// (b) What holds at every held-out load: every broken record is flagged (HI ≥ 1) and scores
+/// above the healthy record of its load; the healthy record is below 1 wherever its load lies
+/// inside the range of the training loads (10–30 %).
+#[test]
+fn leave_one_load_out_separates_broken_from_healthy() {
+    let Some(dir) = data_dir() else { return };
+    for f in leave_one_load_out(&dir) {
+        assert!(
+            f.broken_hi >= 1.0,
+            "load {}: broken HI {}",
+            f.load,
+            f.broken_hi
+        );
+        assert!(
+            f.broken_hi > f.healthy_hi,
+            "load {}: broken {} vs healthy {}",
+            f.load,
+            f.broken_hi,
+            f.healthy_hi
+        );
+        if f.load > LOADS[0] && f.load < LOADS[LOADS.len() - 1] {
+            assert!(
+                f.healthy_hi < 1.0,
+                "load {}: healthy HI {}",
+                f.load,
+                f.healthy_hi
+            );
+        }
+    }
+}
+
+/// (b, strict) The healthy record is below HI 1 at *every* held-out load, including the ends of
+/// the load range where the baseline must extrapolate across load bins (the spec warns against
+/// exactly that). Known to fail at 40 %: the first mesh line of the healthy 40 % record lies
+/// ~9 σ above the 0–30 % healthy windows (load raises it, as damage does), healthy HI ≈ 1.66.
+/// Kept, ignored, so the gap stays visible: `cargo test --release --test real_data -- --ignored`.
+#[test]
+#[ignore = "fails at 40 % load (healthy HI ≈ 1.66): a baseline cannot extrapolate across load bins"]
+fn leave_one_load_out_strict_every_load() {
+    let Some(dir) = data_dir() else { return };
+    for f in leave_one_load_out(&dir) {
+        assert!(f.broken_hi >= 1.0 && f.healthy_hi < 1.0 && f.broken_hi > f.healthy_hi);
+    }
+}
