@@ -7,13 +7,23 @@
 //! [`sidebands`] for line amplitudes of either shaft and [`baseline`] for the model-free health
 //! indicator. Every function takes plain slices and returns plain structs or a
 //! [`error::DiagError`].
-//! [`sensor`]: the simulated DAQ (channels, tach, anti-aliased resampling, noise) on the model.
+//!
+//! [`pipeline::diagnose`] runs the whole chain on one signal (with [`poincare`] features and,
+//! given a [`health::BaselineSet`], the health indicator over the [`features`] vector);
+//! [`input`] reads CSV / gzip CSV signals. [`sensor`] is the simulated DAQ on the model
+//! (channels, tach, anti-aliased resampling, noise); [`signatures`] holds the model-based
+//! defect-severity bank and estimate.
 
 pub mod baseline;
 pub mod error;
+pub mod features;
 mod fft;
+pub mod health;
 pub mod indicators;
+pub mod input;
 pub mod order;
+pub mod pipeline;
+pub mod poincare;
 pub mod sensor;
 pub mod sidebands;
 pub mod signals;
