@@ -21,6 +21,7 @@ mod fft;
 pub mod health;
 pub mod indicators;
 pub mod input;
+pub mod model_signatures;
 pub mod order;
 pub mod pipeline;
 pub mod poincare;

@@ -195,34 +195,6 @@ impl Verdict {
     }
 }
 
-/// Where a defect sits (model-based layer).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DefectLocation {
-    /// No defect.
-    None,
-    /// On the wheel.
-    Wheel,
-    /// On the pinion.
-    Pinion,
-}
-
-/// Hook for the model-based layer (the twin's signature bank, spec "Signatures and severity").
-/// [`diagnose`] always leaves `Diagnosis::defect` as `None` (JSON `null`); the twin fills it in.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct DefectEstimate {
-    /// Estimated location.
-    pub location: DefectLocation,
-    /// Interpolated severity S.
-    pub severity: f64,
-    /// Lower end of the confidence band.
-    pub severity_low: f64,
-    /// Upper end of the confidence band.
-    pub severity_high: f64,
-    /// Nothing in the bank matches.
-    pub outside_bank: bool,
-}
-
 /// The feature vector of the baseline (names from [`super::features`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeatureValues {
@@ -301,7 +273,7 @@ pub struct Diagnosis {
     /// Why the verdict is what it is.
     pub verdict_reason: String,
     /// Model-based defect estimate: always `None` here (hook for the twin).
-    pub defect: Option<DefectEstimate>,
+    pub defect: Option<super::signatures::DefectEstimate>,
 }
 
 /// Angle-domain traces for figures (not part of the JSON).

@@ -20,6 +20,11 @@ use crate::model::{Config, DefectGear};
 pub const BAND_DELTA_CHI2: f64 = 4.0;
 /// Mean d² per feature above which the observation is outside the bank.
 pub const OUTSIDE_MEAN_CHI2: f64 = 25.0;
+/// Mean d² per feature by which linear interpolation may miss a midpoint before the interval
+/// is halved.
+pub const REFINE_MEAN_CHI2: f64 = 4.0;
+/// Finest severity step of the adaptive refinement.
+pub const MIN_SEVERITY_STEP: f64 = 0.0125;
 /// Resolution of the severity search.
 const SEVERITY_STEP: f64 = 0.001;
 /// Relative floor of the noise scale σ_i (of the feature's swing over the bank), so a feature
@@ -71,6 +76,13 @@ pub struct DefectCurve {
 }
 
 impl DefectCurve {
+    /// Inserts a signature at `severity`, keeping the severities ascending.
+    pub fn insert(&mut self, severity: f64, features: Vec<f64>) {
+        let k = self.severities.partition_point(|v| *v < severity);
+        self.severities.insert(k, severity);
+        self.features.insert(k, features);
+    }
+
     /// f(S), linear between grid severities, clamped to the grid.
     pub fn at(&self, severity: f64, out: &mut [f64]) {
         let s = &self.severities;
@@ -153,11 +165,14 @@ fn with_defect(config: &Config, gear: DefectGear, severity: f64) -> Config {
 
 impl SignatureBank {
     /// Current file format.
-    pub const VERSION: u32 = 1;
+    pub const VERSION: u32 = 2;
 
     /// Builds the bank: the healthy signature with `noise_seeds` seeds (its spread sets σ), and
-    /// every (location, severity > 0) of `severities` with the first seed, in parallel.
-    /// `extract(config, seed)` returns the feature vector; `progress` is called per signature.
+    /// every (location, severity > 0) of `severities` with the first seed, in parallel. Each
+    /// interval is then checked at its midpoint: where linear interpolation misses the midpoint's
+    /// signature by more than [`REFINE_MEAN_CHI2`] per feature (a bifurcation, a jump), the
+    /// interval is halved again, down to [`MIN_SEVERITY_STEP`]. Every midpoint run joins its
+    /// curve. `extract(config, seed)` returns the feature vector; `progress` is called per run.
     pub fn build<F>(
         config: &Config,
         severities: &[f64],
@@ -179,32 +194,34 @@ impl SignatureBank {
         } else {
             noise_seeds.to_vec()
         };
+        let seed = seeds[0];
+        let run =
+            |jobs: &[(DefectGear, f64, u64)]| -> Result<Vec<Vec<f64>>, SignatureError> {
+                jobs.par_iter()
+                    .map(|&(gear, severity, seed)| {
+                        let features = extract(&with_defect(config, gear, severity), seed)
+                            .map_err(|message| SignatureError {
+                                gear,
+                                severity,
+                                message,
+                            })?;
+                        progress();
+                        Ok(features)
+                    })
+                    .collect()
+            };
         let mut jobs: Vec<(DefectGear, f64, u64)> = seeds
             .iter()
             .map(|&seed| (DefectGear::None, 0.0, seed))
             .collect();
         for gear in [DefectGear::Wheel, DefectGear::Pinion] {
-            jobs.extend(grid.iter().skip(1).map(|&s| (gear, s, seeds[0])));
+            jobs.extend(grid.iter().skip(1).map(|&s| (gear, s, seed)));
         }
-        let results: Vec<Vec<f64>> = jobs
-            .par_iter()
-            .map(|&(gear, severity, seed)| {
-                let features =
-                    extract(&with_defect(config, gear, severity), seed).map_err(|message| {
-                        SignatureError {
-                            gear,
-                            severity,
-                            message,
-                        }
-                    })?;
-                progress();
-                Ok(features)
-            })
-            .collect::<Result<_, SignatureError>>()?;
+        let results = run(&jobs)?;
         let (healthy_runs, defect_runs) = results.split_at(seeds.len());
         let n = feature_names.len();
         let healthy_mean = mean_vector(healthy_runs, n);
-        let curves: Vec<DefectCurve> = [DefectGear::Wheel, DefectGear::Pinion]
+        let mut curves: Vec<DefectCurve> = [DefectGear::Wheel, DefectGear::Pinion]
             .iter()
             .zip(defect_runs.chunks(grid.len() - 1))
             .map(|(&gear, runs)| DefectCurve {
@@ -216,6 +233,31 @@ impl SignatureBank {
             })
             .collect();
         let sigma = noise_scale(healthy_runs, &healthy_mean, &curves);
+        let mut pending: Vec<(usize, f64, f64)> = curves
+            .iter()
+            .enumerate()
+            .flat_map(|(c, curve)| curve.severities.windows(2).map(move |w| (c, w[0], w[1])))
+            .collect();
+        while !pending.is_empty() {
+            let jobs: Vec<_> = pending
+                .iter()
+                .map(|&(c, a, b)| (curves[c].gear, 0.5 * (a + b), seed))
+                .collect();
+            let mids = run(&jobs)?;
+            let mut next = Vec::new();
+            for (&(c, a, b), mid) in pending.iter().zip(mids) {
+                let m = 0.5 * (a + b);
+                let mut predicted = vec![0.0; n];
+                curves[c].at(m, &mut predicted);
+                let miss = distance_with(&sigma, &mid, &predicted) / n.max(1) as f64;
+                curves[c].insert(m, mid);
+                if miss > REFINE_MEAN_CHI2 && 0.5 * (b - a) > MIN_SEVERITY_STEP * 1.5 {
+                    next.push((c, a, m));
+                    next.push((c, m, b));
+                }
+            }
+            pending = next;
+        }
         Ok(SignatureBank {
             version: Self::VERSION,
             key: BankKey::new(config, &grid),
@@ -228,12 +270,7 @@ impl SignatureBank {
 
     /// d²(observed, f) in units of σ.
     pub fn distance(&self, observed: &[f64], signature: &[f64]) -> f64 {
-        observed
-            .iter()
-            .zip(signature)
-            .zip(&self.sigma)
-            .map(|((o, f), s)| ((o - f) / s).powi(2))
-            .sum()
+        distance_with(&self.sigma, observed, signature)
     }
 
     /// Locates the defect and estimates its severity with a confidence band.
@@ -363,6 +400,15 @@ impl SignatureBank {
         std::fs::rename(&tmp, &path).map_err(io)?;
         Ok(path)
     }
+}
+
+fn distance_with(sigma: &[f64], observed: &[f64], signature: &[f64]) -> f64 {
+    observed
+        .iter()
+        .zip(signature)
+        .zip(sigma)
+        .map(|((o, f), s)| ((o - f) / s).powi(2))
+        .sum()
 }
 
 fn mean_vector(runs: &[Vec<f64>], n: usize) -> Vec<f64> {

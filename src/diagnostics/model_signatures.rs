@@ -1,0 +1,215 @@
+//! The twin's signature bank: model runs through the sensor model and the same front end as
+//! measured data (`diagnostics.md`, "Signatures and severity").
+//!
+//! [`simulated_features`] is the feature extractor [`SignatureBank::build`] calls: the model at
+//! the operating point with one defect, acquired by [`sensor::acquire`] (anti-aliased DAQ rate,
+//! noise at the configured SNR, tach pulses) and diagnosed by [`pipeline::diagnose`] with the
+//! pinion tach as speed source. [`estimate_defect`] runs one observation against a bank.
+
+use super::pipeline::{diagnose, Diagnosis, PipelineConfig, SignalInput, SpeedSource};
+use super::sensor::{self, Channel, SensorConfig};
+use super::signatures::{DefectEstimate, SignatureBank, SignatureError};
+use crate::model::{Config, GearModel};
+
+/// How each signature is measured and which severities the bank holds.
+#[derive(Debug, Clone)]
+pub struct SignatureSetup {
+    /// Length of the simulated record per signature (s).
+    pub duration_s: f64,
+    /// The simulated DAQ (channel, rate, SNR); its seed is replaced per run.
+    pub sensor: SensorConfig,
+    /// The front end; Poincaré features are not part of the signature vector and are skipped.
+    pub pipeline: PipelineConfig,
+    /// Severity grid (a step of at most 0.1, up to 0.8 by default).
+    pub severities: Vec<f64>,
+    /// Noise seeds of the healthy runs whose spread sets the distance scale.
+    pub noise_seeds: Vec<u64>,
+}
+
+impl Default for SignatureSetup {
+    /// 10-s records of `acc_pinion_x_mps2` at 25.6 kHz with 20 dB SNR, S = 0.1 … 0.8 step 0.1,
+    /// four healthy noise seeds.
+    fn default() -> Self {
+        SignatureSetup {
+            duration_s: 10.0,
+            sensor: SensorConfig {
+                snr_db: Some(20.0),
+                ..SensorConfig::default()
+            },
+            pipeline: PipelineConfig {
+                poincare: None,
+                ..PipelineConfig::default()
+            },
+            severities: (1..=8).map(|i| f64::from(i) / 10.0).collect(),
+            noise_seeds: vec![101, 202, 303, 404],
+        }
+    }
+}
+
+impl SignatureSetup {
+    /// The same setup measuring `channel` (a `simulate` time-series column name).
+    pub fn with_channel(mut self, channel: &str) -> Self {
+        self.sensor.channels = vec![channel.to_string()];
+        self
+    }
+}
+
+/// Simulates and diagnoses one record of `config`; the first sensor channel is diagnosed.
+pub fn simulated_diagnosis(
+    config: &Config,
+    seed: u64,
+    setup: &SignatureSetup,
+) -> Result<Diagnosis, String> {
+    let model = GearModel::new(config).map_err(|e| e.to_string())?;
+    let sensor = SensorConfig {
+        seed,
+        ..setup.sensor.clone()
+    };
+    let record = sensor::acquire(&model, setup.duration_s, &sensor).map_err(|e| e.to_string())?;
+    let channel = *record.channels.first().ok_or("the sensor has no channel")?;
+    let samples = record
+        .channel(channel)
+        .ok_or("channel missing from the record")?;
+    let input = SignalInput {
+        samples,
+        fs_hz: record.fs_hz,
+        t0_s: record.t0_s,
+        pinion_teeth: config.pinion.teeth as usize,
+        wheel_teeth: config.wheel.teeth as usize,
+        speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
+    };
+    diagnose(&input, &setup.pipeline, None).map_err(|e| e.to_string())
+}
+
+/// The feature vector of one simulated record (the extractor of the bank).
+pub fn simulated_features(
+    config: &Config,
+    seed: u64,
+    setup: &SignatureSetup,
+) -> Result<Vec<f64>, String> {
+    simulated_diagnosis(config, seed, setup).map(|d| d.features.values)
+}
+
+/// Builds the bank of `config`'s operating point (its defect section is ignored).
+pub fn build_bank(
+    config: &Config,
+    setup: &SignatureSetup,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SignatureBank, SignatureError> {
+    SignatureBank::build(
+        config,
+        &setup.severities,
+        super::features::feature_names(),
+        &setup.noise_seeds,
+        |c, seed| simulated_features(c, seed, setup),
+        progress,
+    )
+}
+
+/// The bank for `config` from `cache_dir` if one with the same key is there, else built and
+/// stored. Returns the bank and whether it came from the cache.
+pub fn cached_bank(
+    config: &Config,
+    setup: &SignatureSetup,
+    cache_dir: &std::path::Path,
+    progress: &(dyn Fn() + Sync),
+) -> Result<(SignatureBank, bool), String> {
+    let key = super::signatures::BankKey::new(config, &bank_grid(setup));
+    if let Some(bank) = SignatureBank::load_cached(cache_dir, &key).map_err(|e| e.to_string())? {
+        return Ok((bank, true));
+    }
+    let bank = build_bank(config, setup, progress).map_err(|e| e.to_string())?;
+    bank.store(cache_dir).map_err(|e| e.to_string())?;
+    Ok((bank, false))
+}
+
+/// The grid as the bank stores it: 0 first, then the positive severities, ascending.
+fn bank_grid(setup: &SignatureSetup) -> Vec<f64> {
+    let mut grid: Vec<f64> = std::iter::once(0.0)
+        .chain(setup.severities.iter().copied().filter(|s| *s > 0.0))
+        .collect();
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    grid
+}
+
+/// Locates and sizes the defect of a diagnosed record against a bank.
+pub fn estimate_defect(bank: &SignatureBank, diagnosis: &Diagnosis) -> DefectEstimate {
+    bank.estimate(&diagnosis.features.values)
+}
+
+/// The sensor channel of a `simulate` time-series column name, if it is one.
+pub fn observable(name: &str) -> Option<Channel> {
+    name.parse().ok()
+}
+
+/// One evaluated case of the simulated-accuracy study.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EvaluationCase {
+    /// Pinion speed (rpm).
+    pub pinion_rpm: f64,
+    /// True location.
+    pub true_location: crate::model::DefectGear,
+    /// True severity.
+    pub true_severity: f64,
+    /// Noise seed of the observation (never one of the bank's).
+    pub seed: u64,
+    /// What the bank says.
+    pub estimate: DefectEstimate,
+}
+
+impl EvaluationCase {
+    /// |estimated − true severity| (0 for a correctly healthy case).
+    pub fn severity_error(&self) -> f64 {
+        (self.estimate.severity - self.true_severity).abs()
+    }
+}
+
+/// Simulates observations (speed × location × severity, plus healthy ones) with noise seeds the
+/// bank never saw, and estimates each against the bank of its operating point.
+pub fn evaluate(
+    base: &Config,
+    speeds_rpm: &[f64],
+    severities: &[f64],
+    healthy_seeds: &[u64],
+    setup: &SignatureSetup,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EvaluationCase>, String> {
+    use crate::model::DefectGear;
+    use rayon::prelude::*;
+    let mut cases = Vec::new();
+    for &rpm in speeds_rpm {
+        let at = base
+            .with_override(&format!("operating.pinion_rpm={rpm}"))
+            .map_err(|e| e.to_string())?;
+        let bank = build_bank(&at, setup, progress).map_err(|e| e.to_string())?;
+        let mut jobs: Vec<(DefectGear, f64, u64)> = healthy_seeds
+            .iter()
+            .map(|&s| (DefectGear::None, 0.0, s))
+            .collect();
+        for (i, &s) in severities.iter().enumerate() {
+            for gear in [DefectGear::Wheel, DefectGear::Pinion] {
+                jobs.push((gear, s, 9_000 + i as u64));
+            }
+        }
+        let found: Result<Vec<EvaluationCase>, String> = jobs
+            .par_iter()
+            .map(|&(gear, s, seed)| {
+                let mut c = at.clone();
+                c.defect.gear = gear;
+                c.defect.severity = s;
+                let d = simulated_diagnosis(&c, seed, setup)?;
+                progress();
+                Ok(EvaluationCase {
+                    pinion_rpm: rpm,
+                    true_location: gear,
+                    true_severity: s,
+                    seed,
+                    estimate: estimate_defect(&bank, &d),
+                })
+            })
+            .collect();
+        cases.extend(found?);
+    }
+    Ok(cases)
+}
