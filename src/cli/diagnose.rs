@@ -39,23 +39,37 @@ pub struct DiagnoseArgs {
     /// indicator always uses windows of the baseline's own length inside that span.
     #[arg(long, value_name = "S")]
     window_s: Option<f64>,
-    /// Use the model-based layer (digital twin) for defect location and severity. Not built
-    /// into this binary yet: the command fails with a message saying so.
+    /// Use the model-based layer (digital twin): the signature bank of the measured operating
+    /// point (speed from the tach or the spectrum; the model from --preset/--config/--set) gives
+    /// the defect location and severity with a confidence band.
     #[arg(long)]
     twin: bool,
+    #[command(flatten)]
+    model: super::model_args::ModelArgs,
+    /// The model observable the signal measures (a `simulate` time-series column such as
+    /// acc_pinion_x_mps2) [default: the column name when it is one, else acc_pinion_x_mps2].
+    #[arg(long, value_name = "NAME")]
+    observable: Option<String>,
+    /// Signal-to-noise ratio assumed for the twin's simulated signatures (dB).
+    #[arg(long, default_value_t = 20.0, value_name = "DB")]
+    twin_snr_db: f64,
+    /// Signature cache folder [default: $GEARTWIN_CACHE or ~/.cache/geartwin/signatures].
+    #[arg(long, value_name = "DIR")]
+    cache_dir: Option<PathBuf>,
 }
 
 /// Runs `geartwin diagnose`.
 pub fn run(args: DiagnoseArgs) -> Result<()> {
-    if args.twin {
-        bail!("--twin: the model-based layer is not built into this binary yet");
-    }
     let loaded = args.signal.load(&args.input)?;
     let n = span(&args, loaded.samples.len())?;
     let input = args.signal.input(&loaded, &loaded.samples[..n]);
     let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
-    let (d, traces) = diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
-        .with_context(|| format!("diagnosing {}", args.input.display()))?;
+    let (mut d, traces) =
+        diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
+            .with_context(|| format!("diagnosing {}", args.input.display()))?;
+    if args.twin {
+        apply_twin(&args, &loaded.column, n as f64 / args.signal.fs, &mut d)?;
+    }
     if let Some(dir) = &args.figures {
         let title = file_title(&args.input, &loaded.column);
         let files = diagnosis_figures(dir, &d, &traces, &title)
@@ -71,6 +85,58 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
     } else {
         print_table(&args.input, &loaded.column, &d);
     }
+    Ok(())
+}
+
+/// The model-based layer: bank of the measured operating point, estimate, verdict.
+fn apply_twin(args: &DiagnoseArgs, column: &str, duration_s: f64, d: &mut Diagnosis) -> Result<()> {
+    use geartwin::diagnostics::model_signatures::{
+        cached_bank, default_cache_dir, estimate_defect, observable, verdict_of, SignatureSetup,
+    };
+    use geartwin::diagnostics::pipeline::Verdict;
+    let config = args.model.load()?;
+    let (zp, zw) = (config.pinion.teeth as usize, config.wheel.teeth as usize);
+    if (zp, zw) != (args.signal.pinion_teeth, args.signal.wheel_teeth) {
+        bail!(
+            "--twin: the model has {zp} pinion and {zw} wheel teeth but the signal options say \
+             --pinion-teeth {} --wheel-teeth {}; make them agree",
+            args.signal.pinion_teeth,
+            args.signal.wheel_teeth
+        );
+    }
+    let name = match &args.observable {
+        Some(name) => name.clone(),
+        None if observable(column).is_some() => column.to_string(),
+        None => "acc_pinion_x_mps2".to_string(),
+    };
+    if observable(&name).is_none() {
+        bail!(
+            "--observable {name}: not a model observable; allowed: {}",
+            geartwin::diagnostics::sensor::Channel::ALL
+                .iter()
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    // The bank is built at the measured speed, rounded to 0.1 rpm so nearby records share it.
+    let rpm = (d.shaft_hz * 600.0).round() / 10.0;
+    let config = config.with_override(&format!("operating.pinion_rpm={rpm}"))?;
+    let mut setup = SignatureSetup::default().with_channel(&name);
+    setup.sensor.fs_hz = args.signal.fs;
+    setup.sensor.snr_db = Some(args.twin_snr_db);
+    setup.duration_s = duration_s.clamp(2.0, 10.0);
+    let cache = args.cache_dir.clone().unwrap_or_else(default_cache_dir);
+    let progress = super::progress::bar(2 * setup.severities.len() as u64 + 4, "signatures");
+    let (bank, _) =
+        cached_bank(&config, &setup, &cache, &|| progress.inc(1)).map_err(anyhow::Error::msg)?;
+    progress.finish_and_clear();
+    let estimate = estimate_defect(&bank, d);
+    if d.verdict == Verdict::Unknown {
+        d.verdict = verdict_of(&estimate);
+        d.verdict_reason = format!("model-based: signature bank at {rpm} rpm");
+    }
+    d.defect = Some(estimate);
     Ok(())
 }
 
@@ -174,6 +240,21 @@ fn print_table(path: &Path, column: &str, d: &Diagnosis) {
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
         .unwrap_or_default();
+    if let Some(e) = &d.defect {
+        println!(
+            "\nmodel-based defect: {} S = {:.3} [{:.3}, {:.3}]{} (χ² {:.1})",
+            e.location.as_str(),
+            e.severity,
+            e.severity_low,
+            e.severity_high,
+            if e.outside_bank {
+                ", outside the bank"
+            } else {
+                ""
+            },
+            e.distance_chi2
+        );
+    }
     println!(
         "\nhealth indicator {hi} → verdict {verdict} ({})",
         d.verdict_reason

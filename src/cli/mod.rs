@@ -1,5 +1,6 @@
 //! Subcommands. Each module parses its arguments, calls the library and writes files.
 
+mod acquire;
 mod baseline;
 mod bench;
 mod bifurcate;
@@ -10,6 +11,7 @@ mod model_args;
 mod progress;
 mod reproduce;
 mod signal_args;
+mod signatures;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -49,6 +51,10 @@ enum Command {
     Diagnose(diagnose::DiagnoseArgs),
     /// Learn (`learn`) or print (`show`) a healthy baseline for `diagnose --baseline`.
     Baseline(baseline::BaselineArgs),
+    /// The twin's defect-severity signature bank: build, show, evaluate its accuracy.
+    Signatures(signatures::SignaturesArgs),
+    /// A simulated DAQ record of the model (sensor channels and tachometers) as CSV.
+    Acquire(acquire::AcquireArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -63,6 +69,8 @@ pub fn run() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Diagnose(args) => diagnose::run(args),
         Command::Baseline(args) => baseline::run(args),
+        Command::Signatures(args) => signatures::run(args),
+        Command::Acquire(args) => acquire::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

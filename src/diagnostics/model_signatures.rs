@@ -213,3 +213,37 @@ pub fn evaluate(
     }
     Ok(cases)
 }
+
+/// Verdict of the model-based layer: healthy with no defect located, danger from S ≥ 0.5, alert
+/// below that, unknown when the observation lies outside the bank.
+pub fn verdict_of(estimate: &DefectEstimate) -> super::pipeline::Verdict {
+    use super::pipeline::Verdict;
+    if estimate.outside_bank {
+        Verdict::Unknown
+    } else if estimate.location == crate::model::DefectGear::None {
+        Verdict::Healthy
+    } else if estimate.severity >= DANGER_SEVERITY {
+        Verdict::Danger
+    } else {
+        Verdict::Alert
+    }
+}
+
+/// Severity from which a located defect is `danger`.
+pub const DANGER_SEVERITY: f64 = 0.5;
+
+/// The default signature cache: `$GEARTWIN_CACHE`, else `$XDG_CACHE_HOME/geartwin/signatures`,
+/// else `$HOME/.cache/geartwin/signatures`, else `.geartwin-cache` in the working folder.
+pub fn default_cache_dir() -> std::path::PathBuf {
+    use std::path::PathBuf;
+    if let Some(dir) = std::env::var_os("GEARTWIN_CACHE") {
+        return PathBuf::from(dir);
+    }
+    if let Some(dir) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(dir).join("geartwin/signatures");
+    }
+    if let Some(home) = std::env::var_os("HOME") {
+        return PathBuf::from(home).join(".cache/geartwin/signatures");
+    }
+    PathBuf::from(".geartwin-cache")
+}
