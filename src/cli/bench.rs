@@ -27,6 +27,9 @@ pub struct BenchArgs {
     /// Values in the sweep (0 skips it).
     #[arg(long, default_value_t = 100)]
     sweep_points: usize,
+    /// Skip the diagnostics figures (10-s diagnosis, signature bank build).
+    #[arg(long)]
+    no_diagnostics: bool,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -78,8 +81,21 @@ pub fn run(args: BenchArgs) -> Result<()> {
         );
         sweep_s = Some(s);
     }
+    let mut diag = None;
+    if !args.no_diagnostics {
+        let (diagnosis_s, bank_s) = diagnostics_seconds(args.repeat.clamp(1, 5))?;
+        println!("  diagnosis of a 10-s window at 25.6 kHz, one thread {:>6.3} s", diagnosis_s);
+        println!(
+            "  signature bank, one operating point, {} threads {:>9.1} s",
+            rayon::current_num_threads(),
+            bank_s
+        );
+        diag = Some((diagnosis_s, bank_s));
+    }
     if let Some(path) = args.json {
         let json = serde_json::json!({
+            "diagnosis_10s_window_s": diag.map(|d| d.0),
+            "signature_bank_build_s": diag.map(|d| d.1),
             "rk4_steps_per_s": plain,
             "rk4_tangent_steps_per_s": tangent,
             "real_time_factor": realtime,
@@ -124,6 +140,44 @@ fn speed_sweep_seconds(points: usize) -> Result<f64> {
     sweep(&Config::paper(), &spec, &|| progress.inc(1))?;
     progress.finish_and_clear();
     Ok(start.elapsed().as_secs_f64())
+}
+
+/// (median wall time of diagnosing a 10-s, 25.6-kHz record with its tach on one thread,
+/// wall time of building the default signature bank at 1015 rpm on all threads).
+fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
+    use geartwin::diagnostics::model_signatures::{build_bank, SignatureSetup};
+    use geartwin::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
+    use geartwin::diagnostics::sensor::acquire;
+    let config = Config::paper();
+    let model = GearModel::new(&config)?;
+    let setup = SignatureSetup::default();
+    let record = acquire(&model, 10.0, &setup.sensor)?;
+    let samples = &record.samples[0];
+    let input = SignalInput {
+        samples,
+        fs_hz: record.fs_hz,
+        t0_s: record.t0_s,
+        pinion_teeth: config.pinion.teeth as usize,
+        wheel_teeth: config.wheel.teeth as usize,
+        speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
+    };
+    let pipeline = geartwin::diagnostics::pipeline::PipelineConfig::default();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let times: Result<Vec<f64>> = (0..repeat)
+        .map(|_| {
+            pool.install(|| {
+                let start = Instant::now();
+                diagnose(&input, &pipeline, None)?;
+                Ok(start.elapsed().as_secs_f64())
+            })
+        })
+        .collect();
+    let diagnosis_s = median(times?);
+    let progress = bar(2 * setup.severities.len() as u64 + 4, "bank");
+    let start = Instant::now();
+    build_bank(&config, &setup, &|| progress.inc(1))?;
+    progress.finish_and_clear();
+    Ok((diagnosis_s, start.elapsed().as_secs_f64()))
 }
 
 /// The median of a list of measurements.
