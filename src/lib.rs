@@ -7,9 +7,15 @@
 //!   bifurcation sweeps over the model;
 //! - [`diagnostics`]: from a vibration signal to indicators, sidebands and health (state
 //!   detection and health assessment);
+//! - [`stream`]: key expressions and message types (one per schema in `schemas/`);
+//! - [`record`]: MCAP recordings;
+//! - [`twin`]: the per-asset pipeline (frame assembly so far);
 //! - [`plot`], figures (PNG and SVG) of runs, sweeps and diagnoses.
 
 pub mod analysis;
 pub mod diagnostics;
 pub mod model;
 pub mod plot;
+pub mod record;
+pub mod stream;
+pub mod twin;

@@ -220,10 +220,6 @@ fn input_errors_name_the_problem() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("line 4") && err.contains("NaN"), "{err}");
     assert!(out.stdout.is_empty());
-    let out = geartwin(&["diagnose", file.to_str().unwrap(), "--twin"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("the model-based layer is not built into this binary yet"));
 }
 
 #[test]

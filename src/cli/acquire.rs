@@ -26,7 +26,11 @@ defect.gear=pinion --set defect.severity=0.33 --set operating.pinion_rpm=1100 --
 pub struct AcquireArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Output file (.csv or .csv.gz).
+    /// Asset id of the frames (MCAP output).
+    #[arg(long, default_value = "gearbox-1")]
+    asset: String,
+    /// Output file: .csv, .csv.gz, or .mcap (1-s VibrationFrame messages on
+    /// geartwin/<asset>/vibration, JSON with the schema of schemas/VibrationFrame.json).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
     /// Record length (s).
@@ -78,6 +82,9 @@ pub fn run(args: AcquireArgs) -> Result<()> {
             args.fs
         );
     }
+    if args.out.extension().is_some_and(|e| e == "mcap") {
+        return write_mcap(&args, &record, &config);
+    }
     let file = std::fs::File::create(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let gz = args.out.extension().is_some_and(|e| e == "gz");
@@ -113,6 +120,37 @@ pub fn run(args: AcquireArgs) -> Result<()> {
         record.fs_hz,
         record.pinion_tach_s.len(),
         record.wheel_tach_s.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Writes the record as 1-s `VibrationFrame`s of asset `--asset` into an MCAP file.
+fn write_mcap(
+    args: &AcquireArgs,
+    record: &geartwin::diagnostics::sensor::SensorRecord,
+    config: &geartwin::model::Config,
+) -> Result<()> {
+    use geartwin::record::mcap_file::McapRecorder;
+    use geartwin::stream::messages::OperatingPoint;
+    let op = OperatingPoint {
+        pinion_rpm: Some(config.operating.pinion_rpm),
+        pinion_torque_nm: Some(config.load.pinion_torque_nm),
+    };
+    let frame_len = record.fs_hz.round() as usize;
+    let frames =
+        geartwin::twin::assembly::frames_from_record(record, &args.asset, frame_len, Some(op));
+    let mut recorder = McapRecorder::create(&args.out)?;
+    for frame in &frames {
+        recorder.write_frame(frame)?;
+    }
+    recorder.finish()?;
+    println!(
+        "wrote {} frames ({} samples at {} Hz) of asset {} to {}",
+        frames.len(),
+        record.len(),
+        record.fs_hz,
+        args.asset,
         args.out.display()
     );
     Ok(())

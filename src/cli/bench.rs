@@ -84,7 +84,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut diag = None;
     if !args.no_diagnostics {
         let (diagnosis_s, bank_s) = diagnostics_seconds(args.repeat.clamp(1, 5))?;
-        println!("  diagnosis of a 10-s window at 25.6 kHz, one thread {:>6.3} s", diagnosis_s);
+        println!(
+            "  diagnosis of a 10-s window at 25.6 kHz, one thread {:>6.3} s",
+            diagnosis_s
+        );
         println!(
             "  signature bank, one operating point, {} threads {:>9.1} s",
             rayon::current_num_threads(),

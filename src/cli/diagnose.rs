@@ -61,14 +61,14 @@ pub struct DiagnoseArgs {
 /// Runs `geartwin diagnose`.
 pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
-    let n = span(&args, loaded.samples.len())?;
+    let n = span(&args, loaded.samples.len(), loaded.fs(&args.signal))?;
     let input = args.signal.input(&loaded, &loaded.samples[..n]);
     let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let (mut d, traces) =
         diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
             .with_context(|| format!("diagnosing {}", args.input.display()))?;
     if args.twin {
-        apply_twin(&args, &loaded.column, n as f64 / args.signal.fs, &mut d)?;
+        apply_twin(&args, &loaded.column, loaded.fs(&args.signal), n, &mut d)?;
     }
     if let Some(dir) = &args.figures {
         let title = file_title(&args.input, &loaded.column);
@@ -89,7 +89,14 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
 }
 
 /// The model-based layer: bank of the measured operating point, estimate, verdict.
-fn apply_twin(args: &DiagnoseArgs, column: &str, duration_s: f64, d: &mut Diagnosis) -> Result<()> {
+fn apply_twin(
+    args: &DiagnoseArgs,
+    column: &str,
+    fs_hz: f64,
+    samples: usize,
+    d: &mut Diagnosis,
+) -> Result<()> {
+    let duration_s = samples as f64 / fs_hz;
     use geartwin::diagnostics::model_signatures::{
         cached_bank, default_cache_dir, estimate_defect, observable, verdict_of, SignatureSetup,
     };
@@ -123,7 +130,7 @@ fn apply_twin(args: &DiagnoseArgs, column: &str, duration_s: f64, d: &mut Diagno
     let rpm = (d.shaft_hz * 600.0).round() / 10.0;
     let config = config.with_override(&format!("operating.pinion_rpm={rpm}"))?;
     let mut setup = SignatureSetup::default().with_channel(&name);
-    setup.sensor.fs_hz = args.signal.fs;
+    setup.sensor.fs_hz = fs_hz;
     setup.sensor.snr_db = Some(args.twin_snr_db);
     setup.duration_s = duration_s.clamp(2.0, 10.0);
     let cache = args.cache_dir.clone().unwrap_or_else(default_cache_dir);
@@ -141,19 +148,19 @@ fn apply_twin(args: &DiagnoseArgs, column: &str, duration_s: f64, d: &mut Diagno
 }
 
 /// Number of samples to analyse (all, or the first --window-s seconds).
-fn span(args: &DiagnoseArgs, len: usize) -> Result<usize> {
+fn span(args: &DiagnoseArgs, len: usize, fs_hz: f64) -> Result<usize> {
     let Some(s) = args.window_s else {
         return Ok(len);
     };
     if !(s.is_finite() && s > 0.0) {
         bail!("--window-s must be positive, got {s}");
     }
-    let n = (s * args.signal.fs).round() as usize;
+    let n = (s * fs_hz).round() as usize;
     if n > len {
         bail!(
             "--window-s {s} s is longer than the record ({:.3} s at {} Hz)",
-            len as f64 / args.signal.fs,
-            args.signal.fs
+            len as f64 / fs_hz,
+            fs_hz
         );
     }
     Ok(n)

@@ -42,8 +42,17 @@ pub struct LoadedSignal {
     pub samples: Vec<f64>,
     /// The column they came from.
     pub column: String,
-    /// Tach pulse times (s), if a tach column was given.
+    /// Tach pulse times (s, sample 0 at 0), if a tach column was given or the file carries them.
     pub tach: Option<Vec<f64>>,
+    /// The sample rate the file states (MCAP frames), overriding --fs.
+    pub fs_hz: Option<f64>,
+}
+
+impl LoadedSignal {
+    /// The sample rate: the file's, else --fs.
+    pub fn fs(&self, args: &SignalArgs) -> f64 {
+        self.fs_hz.unwrap_or(args.fs)
+    }
 }
 
 impl SignalArgs {
@@ -63,9 +72,13 @@ impl SignalArgs {
         Ok(())
     }
 
-    /// Reads the signal (and tach) columns of `path`.
+    /// Reads the signal (and tach) columns of `path`: a CSV / gzip CSV, or an MCAP recording of
+    /// `VibrationFrame`s (channel from --column, asset from `asset`, tach from the frames).
     pub fn load(&self, path: &Path) -> Result<LoadedSignal> {
         self.check()?;
+        if geartwin::record::mcap_file::is_mcap(path) {
+            return self.load_mcap(path, None);
+        }
         let mut select = vec![ColumnSelector::from_option(self.column.as_deref())];
         if let Some(t) = &self.tach_column {
             select.push(ColumnSelector::Named(t.clone()));
@@ -83,6 +96,28 @@ impl SignalArgs {
             samples: first.values,
             column: first.name,
             tach,
+            fs_hz: None,
+        })
+    }
+
+    /// Reads one asset's frames of an MCAP recording into a continuous signal.
+    pub fn load_mcap(&self, path: &Path, asset: Option<&str>) -> Result<LoadedSignal> {
+        let reading = geartwin::record::mcap_file::read_frames(path)?;
+        for p in &reading.problems {
+            eprintln!("warning: {}: {p}", path.display());
+        }
+        let a = geartwin::twin::assembly::assemble(&reading.frames, asset, self.column.as_deref())
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        for p in &a.problems {
+            eprintln!("warning: {}: {p}", path.display());
+        }
+        let tach = (!a.pinion_tach_s.is_empty())
+            .then(|| a.pinion_tach_s.iter().map(|t| t - a.t0_s).collect());
+        Ok(LoadedSignal {
+            samples: a.samples,
+            column: a.channel,
+            tach,
+            fs_hz: Some(a.fs_hz),
         })
     }
 
@@ -95,7 +130,7 @@ impl SignalArgs {
         };
         SignalInput {
             samples,
-            fs_hz: self.fs,
+            fs_hz: signal.fs(self),
             t0_s: 0.0,
             pinion_teeth: self.pinion_teeth,
             wheel_teeth: self.wheel_teeth,

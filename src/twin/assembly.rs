@@ -1,0 +1,192 @@
+//! Frame assembly and validation (the manipulation layer of `architecture.md`): frames of one
+//! asset → one continuous record, with every gap, repeat and inconsistency reported.
+
+use crate::diagnostics::sensor::SensorRecord;
+use crate::stream::messages::{
+    ns_to_s, s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame,
+};
+
+/// Cuts a sensor record into frames of `frame_len` samples (the last may be shorter).
+pub fn frames_from_record(
+    record: &SensorRecord,
+    asset: &str,
+    frame_len: usize,
+    operating_point: Option<OperatingPoint>,
+) -> Vec<VibrationFrame> {
+    let frame_len = frame_len.max(1);
+    let n = record.len();
+    (0..n.div_ceil(frame_len))
+        .map(|i| {
+            let (a, b) = (i * frame_len, ((i + 1) * frame_len).min(n));
+            let (t0, t1) = (record.time_s(a), record.time_s(b));
+            let inside = |p: &[f64]| -> Vec<u64> {
+                p.iter()
+                    .filter(|t| **t >= t0 && **t < t1)
+                    .map(|t| s_to_ns(*t))
+                    .collect()
+            };
+            VibrationFrame {
+                schema_version: 1,
+                asset: asset.to_string(),
+                sequence: i as u64,
+                start_time_ns: s_to_ns(t0),
+                sample_rate_hz: record.fs_hz,
+                channels: record
+                    .channels
+                    .iter()
+                    .zip(&record.samples)
+                    .map(|(c, s)| FrameChannel {
+                        name: c.name().to_string(),
+                        unit: c.unit().to_string(),
+                        samples: s[a..b].to_vec(),
+                    })
+                    .collect(),
+                tach: FrameTach {
+                    pinion_pulse_times_ns: inside(&record.pinion_tach_s),
+                    wheel_pulse_times_ns: inside(&record.wheel_tach_s),
+                },
+                operating_point,
+            }
+        })
+        .collect()
+}
+
+/// One channel of one asset assembled from its frames.
+#[derive(Debug, Clone, Default)]
+pub struct Assembled {
+    /// Channel name.
+    pub channel: String,
+    /// Sample rate (Hz).
+    pub fs_hz: f64,
+    /// Time of sample 0 (s).
+    pub t0_s: f64,
+    /// The samples of the longest run of consecutive frames.
+    pub samples: Vec<f64>,
+    /// Pinion tach pulses in that run (s).
+    pub pinion_tach_s: Vec<f64>,
+    /// Frames used.
+    pub frames_used: usize,
+    /// What was wrong and skipped (frame sequence numbers named).
+    pub problems: Vec<String>,
+}
+
+/// Assembles `channel` (or the first channel) of `asset`'s frames (or the only asset's) into the
+/// longest run of consecutive, consistent frames. A frame is rejected (and named in `problems`)
+/// for a repeated or backwards sequence number, a changed sample rate, a missing channel,
+/// non-finite samples, or a start time that does not follow on; a skipped sequence number ends a
+/// run and is reported as a gap.
+pub fn assemble(
+    frames: &[VibrationFrame],
+    asset: Option<&str>,
+    channel: Option<&str>,
+) -> Result<Assembled, String> {
+    let assets: std::collections::BTreeSet<&str> =
+        frames.iter().map(|f| f.asset.as_str()).collect();
+    let asset = match asset {
+        Some(a) if assets.contains(a) => a,
+        Some(a) => {
+            return Err(format!(
+                "no frames of asset `{a}`; assets: {}",
+                join(&assets)
+            ))
+        }
+        None if assets.len() == 1 => assets.iter().next().copied().unwrap_or_default(),
+        None if assets.is_empty() => return Err("the recording holds no vibration frames".into()),
+        None => {
+            return Err(format!(
+                "several assets, choose one with --asset: {}",
+                join(&assets)
+            ))
+        }
+    };
+    let mine: Vec<&VibrationFrame> = frames.iter().filter(|f| f.asset == asset).collect();
+    let channel = match channel {
+        Some(c) => c.to_string(),
+        None => mine[0]
+            .channels
+            .first()
+            .map(|c| c.name.clone())
+            .unwrap_or_default(),
+    };
+    let mut runs: Vec<Assembled> = Vec::new();
+    let mut current: Option<(Assembled, u64, u64)> = None; // (run, last sequence, next start ns)
+    let mut problems = Vec::new();
+    for f in mine {
+        let Some(ch) = f.channels.iter().find(|c| c.name == channel) else {
+            let names: Vec<&str> = f.channels.iter().map(|c| c.name.as_str()).collect();
+            problems.push(format!(
+                "frame {}: no channel `{channel}` (has {})",
+                f.sequence,
+                names.join(", ")
+            ));
+            continue;
+        };
+        if let Some(k) = ch.samples.iter().position(|v| !v.is_finite()) {
+            problems.push(format!("frame {}: sample {k} is not finite", f.sequence));
+            continue;
+        }
+        let follows = current.as_ref().is_some_and(|(run, last, next_ns)| {
+            f.sequence == last + 1
+                && f.sample_rate_hz == run.fs_hz
+                && f.start_time_ns.abs_diff(*next_ns) <= 1_000
+        });
+        if let Some((run, last, _)) = &current {
+            if f.sequence <= *last {
+                problems.push(format!(
+                    "frame {}: sequence repeated or backwards (after {last})",
+                    f.sequence
+                ));
+                continue;
+            }
+            if !follows {
+                problems.push(format!(
+                    "frame {}: does not follow frame {last} (gap of {} frames, rate {} → {} Hz)",
+                    f.sequence,
+                    f.sequence - last - 1,
+                    run.fs_hz,
+                    f.sample_rate_hz
+                ));
+            }
+        }
+        if !follows {
+            if let Some((run, _, _)) = current.take() {
+                runs.push(run);
+            }
+            current = Some((
+                Assembled {
+                    channel: channel.clone(),
+                    fs_hz: f.sample_rate_hz,
+                    t0_s: ns_to_s(f.start_time_ns),
+                    ..Assembled::default()
+                },
+                f.sequence,
+                f.start_time_ns,
+            ));
+        }
+        if let Some((run, last, next_ns)) = current.as_mut() {
+            run.samples.extend_from_slice(&ch.samples);
+            run.pinion_tach_s
+                .extend(f.tach.pinion_pulse_times_ns.iter().map(|t| ns_to_s(*t)));
+            run.frames_used += 1;
+            *last = f.sequence;
+            *next_ns =
+                f.start_time_ns + (ch.samples.len() as f64 / f.sample_rate_hz * 1e9).round() as u64;
+        }
+    }
+    runs.extend(current.map(|(run, _, _)| run));
+    let mut best = runs
+        .into_iter()
+        .max_by_key(|r| r.samples.len())
+        .ok_or_else(|| {
+            format!(
+                "no usable frame of asset `{asset}`: {}",
+                problems.join("; ")
+            )
+        })?;
+    best.problems = problems;
+    Ok(best)
+}
+
+fn join(set: &std::collections::BTreeSet<&str>) -> String {
+    set.iter().copied().collect::<Vec<_>>().join(", ")
+}
