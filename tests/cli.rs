@@ -1,20 +1,9 @@
 //! Round trips through the `geartwin` binary: the files it writes parse and agree with each other.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{geartwin, temp_dir};
 
-fn geartwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(args)
-        .output()
-        .expect("the geartwin binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("geartwin-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use std::path::Path;
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -5,13 +5,16 @@
 //! input) written as gzip CSV with a once-per-revolution tach pulse train; one test also runs on
 //! a real SpectraQuest record when the data are there.
 
+mod common;
+use common::{geartwin, temp_dir};
+
 use flate2::write::GzEncoder;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::f64::consts::PI;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 const SQ: [&str; 6] = [
     "--fs",
@@ -22,20 +25,6 @@ const SQ: [&str; 6] = [
     "80",
 ];
 const FP: f64 = 29.75;
-
-fn geartwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(args)
-        .output()
-        .expect("the geartwin binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("geartwin-dcli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A 4-s gear record: mesh harmonics, sidebands of both shafts, noise (seeded), and a 0–5 V
 /// once-per-revolution tach pulse train of the input shaft, as gzip CSV with columns `a1,tach`.

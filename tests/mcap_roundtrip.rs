@@ -1,24 +1,10 @@
 //! MCAP recordings: `acquire` writes VibrationFrame messages that the `mcap` crate reads back
 //! with their JSON schema, `diagnose` diagnoses them, and a truncated file yields what it holds.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
+use common::{geartwin, temp_dir};
 
 use geartwin::stream::messages::VibrationFrame;
-
-fn geartwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(args)
-        .output()
-        .expect("the geartwin binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("geartwin-mcap-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 #[test]
 fn acquired_recording_reads_back_and_diagnoses() {

@@ -1,22 +1,8 @@
 //! The model-based layer through the command line: acquire a simulated record, build the bank,
 //! diagnose with `--twin`, and read the bank back with `signatures show`.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn geartwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(args)
-        .output()
-        .expect("the geartwin binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("geartwin-twin-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{geartwin, temp_dir};
 
 #[test]
 fn acquire_then_diagnose_with_the_twin_locates_a_pinion_defect() {
