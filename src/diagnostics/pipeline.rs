@@ -31,7 +31,9 @@ use super::features::{feature_names, feature_vector};
 use super::health::{BaselineSet, SpeedBin};
 use super::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
 use super::order::{order_track, AngleModel, AngleSignal, Interpolator, OrderTrackConfig};
-use super::poincare::{mesh_section, poincare_features, PoincareConfig, PoincareFeatures};
+use super::poincare::{
+    forcing_section, mesh_section, poincare_features, PoincareConfig, PoincareFeatures,
+};
 use super::sidebands::{
     broadband_level, gear_lines, mesh_sidebands, AmplitudeSpectrum, SidebandReport,
 };
@@ -547,7 +549,12 @@ pub fn analyse(
     let (spectrum, sidebands, broadband, signal_rms) = spectral_part(input, sp.shaft_hz, cfg)?;
     let m = pin.info.samples_per_rev / input.pinion_teeth;
     let poincare = match &cfg.poincare {
-        Some(pc) => Some(poincare_features(&pin.angle.data, m, pc)?),
+        Some(pc) => {
+            let mut p = poincare_features(&pin.angle.data, m, pc)?;
+            let per_mesh = whl.info.samples_per_rev / input.wheel_teeth;
+            p.forcing = forcing_section(&whl.angle.data, whl.info.samples_per_rev, per_mesh, pc);
+            Some(p)
+        }
         None => None,
     };
     let mesh = sp.shaft_hz * input.pinion_teeth as f64;

@@ -107,6 +107,78 @@ pub struct PoincareFeatures {
     pub surrogate: Option<SurrogateTest>,
     /// K high and the surrogate test agrees.
     pub chaotic: bool,
+    /// The section once per forcing period (one wheel revolution), when computed.
+    #[serde(default)]
+    pub forcing: Option<ForcingSection>,
+}
+
+/// The Poincaré section once per forcing period (`diagnostics.md`: "once per mesh period and once
+/// per forcing period"): the wheel's angle-domain signal sampled once per wheel revolution at a
+/// fixed mesh phase, delay-embedded by a quarter mesh period. Period-1 motion with eccentricity
+/// or a defect shows as one cluster here, while the mesh section shows a loop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ForcingSection {
+    /// Section points (revolutions of the wheel in the record).
+    pub n_points: usize,
+    /// Points farther than the tolerance from every earlier representative.
+    pub distinct_points: usize,
+    /// Single-linkage clusters.
+    pub clusters: usize,
+    /// RMS distance of the points from their centroid, relative to the signal's RMS.
+    pub spread: f64,
+}
+
+/// Distinct forcing-section points are farther apart than this share of the signal's RMS: 2.5
+/// times the noise of a 20 dB SNR record, which single section points do not average away.
+pub const FORCING_TOLERANCE_OF_RMS: f64 = 0.25;
+
+/// The forcing section of a wheel angle-domain signal with `samples_per_rev` samples per wheel
+/// revolution and `samples_per_mesh_period` per mesh period; `None` with fewer than 3 points.
+pub fn forcing_section(
+    wheel_angle: &[f64],
+    samples_per_rev: usize,
+    samples_per_mesh_period: usize,
+    _cfg: &PoincareConfig,
+) -> Option<ForcingSection> {
+    let rev = samples_per_rev.max(1);
+    let delay = ((samples_per_mesh_period as f64) / 4.0).round() as usize;
+    let pts: Vec<[f64; 2]> = (0..wheel_angle.len() / rev)
+        .filter_map(|k| {
+            wheel_angle
+                .get(k * rev + delay)
+                .map(|&y| [wheel_angle[k * rev], y])
+        })
+        .collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    // Tolerance relative to the signal's amplitude, not to the cloud (a period-1 cloud has no
+    // size): the diameter of a point is zero.
+    let amplitude = centred_rms(wheel_angle).max(f64::MIN_POSITIVE);
+    let opts = ClusterOptions {
+        rel_tol: 0.0,
+        abs_tol: FORCING_TOLERANCE_OF_RMS * amplitude,
+    };
+    let report = cluster_points(&pts, &opts).ok()?;
+    Some(ForcingSection {
+        n_points: pts.len(),
+        distinct_points: report.distinct_points,
+        clusters: report.clusters,
+        spread: cloud_radius(&pts) / amplitude,
+    })
+}
+
+/// RMS distance of 2-D points from their centroid.
+fn cloud_radius(pts: &[[f64; 2]]) -> f64 {
+    let n = pts.len().max(1) as f64;
+    let (cx, cy) = pts
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    (pts.iter()
+        .map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
 }
 
 /// The section points p_k = (a(k·m), a(k·m + delay)) of an angle-domain signal.
@@ -174,6 +246,7 @@ pub fn poincare_features(
         zero_one_k,
         surrogate,
         chaotic,
+        forcing: None,
     })
 }
 
@@ -239,6 +312,31 @@ fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn forcing_section_is_one_point_for_a_repeating_revolution_and_a_cloud_otherwise() {
+        let (rev, per_mesh) = (400, 4);
+        let periodic: Vec<f64> = (0..rev * 20)
+            .map(|i| (2.0 * std::f64::consts::PI * (i % rev) as f64 / rev as f64 * 7.0).sin())
+            .collect();
+        let f = forcing_section(&periodic, rev, per_mesh, &PoincareConfig::default()).unwrap();
+        assert_eq!((f.n_points, f.distinct_points), (20, 1));
+        assert!(f.spread < 1e-9);
+        // Each revolution starts from a different phase: a cloud of distinct points.
+        let drifting: Vec<f64> = (0..rev * 20)
+            .map(|i| (2.0 * std::f64::consts::PI * i as f64 / rev as f64 * 7.37).sin())
+            .collect();
+        let f = forcing_section(&drifting, rev, per_mesh, &PoincareConfig::default()).unwrap();
+        assert!(f.distinct_points > 5 && f.spread > 0.5, "{f:?}");
+        assert!(forcing_section(
+            &periodic[..2 * rev],
+            rev,
+            per_mesh,
+            &PoincareConfig::default()
+        )
+        .is_none());
+    }
+
     use super::*;
     use rand_distr::{Distribution, Normal};
 
