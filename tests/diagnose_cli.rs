@@ -171,6 +171,20 @@ fn baseline_learn_then_diagnose_gives_a_health_indicator() {
         .as_f64()
         .expect("numeric health_indicator");
     assert!(hi.is_finite() && hi > 0.0);
+    // NA4* against the frozen healthy residual variance: for a healthy record of the same
+    // population (noise-dominated residual) it is near the Gaussian kurtosis 3.
+    assert_eq!(
+        saved["bins"][0]["residual_variance"]
+            .as_array()
+            .map(Vec::len),
+        Some(2)
+    );
+    for shaft in ["pinion", "wheel"] {
+        let star = v["na4_star"][shaft]
+            .as_f64()
+            .expect("na4_star with a baseline");
+        assert!((1.5..6.0).contains(&star), "NA4* {shaft} = {star}");
+    }
     let verdict = v["verdict"].as_str().unwrap();
     assert!(
         ["healthy", "alert", "danger"].contains(&verdict),

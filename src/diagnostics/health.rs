@@ -74,6 +74,10 @@ pub struct SpeedBin {
     pub n_windows: usize,
     /// The bin's healthy baseline.
     pub baseline: HealthyBaseline,
+    /// Mean residual variance μ2(r) of the pinion and wheel TSAs over the healthy windows: the
+    /// frozen denominator of NA4*.
+    #[serde(default)]
+    pub residual_variance: Option<[f64; 2]>,
 }
 
 /// Healthy baselines per speed bin (module docs).
@@ -126,11 +130,18 @@ fn learn_bin(group: &[&WindowFeatures], cfg: &LearnConfig) -> DiagResult<SpeedBi
     let baseline = HealthyBaseline::fit(&rows, &cfg.baseline)?;
     let lo = group[0].shaft_hz;
     let hi = group[group.len() - 1].shaft_hz;
+    let n = group.len() as f64;
+    let mean = |f: &dyn Fn(&WindowFeatures) -> f64| group.iter().map(|w| f(w)).sum::<f64>() / n;
+    let variance = [
+        mean(&|w| w.residual.pinion_m2),
+        mean(&|w| w.residual.wheel_m2),
+    ];
     Ok(SpeedBin {
         shaft_hz_min: lo * (1.0 - cfg.margin),
         shaft_hz_max: hi * (1.0 + cfg.margin),
         n_windows: group.len(),
         baseline,
+        residual_variance: variance.iter().all(|v| *v > 0.0).then_some(variance),
     })
 }
 

@@ -25,7 +25,6 @@
 //!    goes through steps 1–4 on its own (as in learning), and the health indicator is the median
 //!    window HI against the speed bin that holds the record's shaft speed (none: `unknown`).
 
-use super::baseline::HealthyBaseline;
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
 use super::features::{feature_names, feature_vector};
 use super::health::{BaselineSet, SpeedBin};
@@ -197,6 +196,28 @@ impl Verdict {
     }
 }
 
+/// Central moments of the residual signal of both shafts' TSA.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResidualMoments {
+    /// μ2 of the pinion residual.
+    pub pinion_m2: f64,
+    /// μ4 of the pinion residual.
+    pub pinion_m4: f64,
+    /// μ2 of the wheel residual.
+    pub wheel_m2: f64,
+    /// μ4 of the wheel residual.
+    pub wheel_m4: f64,
+}
+
+/// NA4 with a frozen (healthy-baseline) denominator, both shafts (`diagnostics.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Na4Star {
+    /// Pinion shaft.
+    pub pinion: f64,
+    /// Wheel shaft.
+    pub wheel: f64,
+}
+
 /// The feature vector of the baseline (names from [`super::features`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeatureValues {
@@ -276,6 +297,12 @@ pub struct Diagnosis {
     pub verdict_reason: String,
     /// Model-based defect estimate: always `None` here (hook for the twin).
     pub defect: Option<super::signatures::DefectEstimate>,
+    /// (μ2, μ4) of the residual r of the pinion and of the wheel TSA.
+    pub residual_moments: ResidualMoments,
+    /// NA4* = μ4(r) / (μ2 of the healthy baseline's residuals)², median over the baseline's
+    /// windows; present with a baseline that holds residual variances.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub na4_star: Option<Na4Star>,
 }
 
 /// Angle-domain traces for figures (not part of the JSON).
@@ -448,6 +475,8 @@ pub fn samples_per_rev(teeth: usize, shaft_hz: f64, fs_hz: f64, min_spr: usize) 
 /// One shaft's order tracking, TSA and indicators.
 struct ShaftResult {
     indicators: Indicators,
+    /// (μ2, μ4) of the residual signal r, for NA4* against a frozen baseline.
+    residual: (f64, f64),
     tsa: Vec<f64>,
     info: TsaInfo,
     angle: AngleSignal,
@@ -480,8 +509,11 @@ fn analyse_shaft(
         revs_per_block: 1,
     };
     let indicators = compute_indicators(&tsa.signal, &gear, ens)?;
+    let r = super::signals::separate(&tsa.signal, &gear)?.residual;
+    let m = super::indicators::central_moments(&r, "residual")?;
     Ok(ShaftResult {
         indicators,
+        residual: (m.m2, m.m4),
         info: TsaInfo {
             revolutions: tsa.n_averages,
             samples_per_rev: spr,
@@ -591,6 +623,13 @@ pub fn analyse(
         verdict: Verdict::Unknown,
         verdict_reason: "no baseline given".into(),
         defect: None,
+        residual_moments: ResidualMoments {
+            pinion_m2: pin.residual.0,
+            pinion_m4: pin.residual.1,
+            wheel_m2: whl.residual.0,
+            wheel_m4: whl.residual.1,
+        },
+        na4_star: None,
     };
     d.features.values = feature_vector(&d)?;
     let traces = Traces {
@@ -673,6 +712,9 @@ pub struct WindowFeatures {
     pub shaft_hz: f64,
     /// The feature vector ([`super::features::FEATURES`]).
     pub values: Vec<f64>,
+    /// Residual moments of the window's TSAs (for NA4* baselines).
+    #[serde(default)]
+    pub residual: ResidualMoments,
 }
 
 /// Feature vectors of the windows of a record, each window analysed on its own with fresh
@@ -703,6 +745,7 @@ pub fn window_features(
                 start_s: wi.t0_s,
                 shaft_hz: d.shaft_hz,
                 values: d.features.values,
+                residual: d.residual_moments,
             })
         })
         .collect()
@@ -720,17 +763,34 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// Window HIs of the record against one bin's baseline.
+/// Window HIs of the record against one bin's baseline, and the windows' NA4* when the bin
+/// holds the healthy residual variances.
 fn window_his(
     input: &SignalInput,
     cfg: &PipelineConfig,
     window_samples: usize,
-    baseline: &HealthyBaseline,
-) -> DiagResult<Vec<f64>> {
-    window_features(input, cfg, Windowing::Length(window_samples))?
+    bin: &super::health::SpeedBin,
+) -> DiagResult<(Vec<f64>, Option<Na4Star>)> {
+    let windows = window_features(input, cfg, Windowing::Length(window_samples))?;
+    let his = windows
         .iter()
-        .map(|w| baseline.health_indicator(&w.values))
-        .collect()
+        .map(|w| bin.baseline.health_indicator(&w.values))
+        .collect::<DiagResult<Vec<f64>>>()?;
+    let star = bin.residual_variance.map(|[vp, vw]| {
+        let of = |m4: &dyn Fn(&ResidualMoments) -> f64, v: f64| {
+            median(
+                &windows
+                    .iter()
+                    .map(|w| m4(&w.residual) / (v * v))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        Na4Star {
+            pinion: of(&|r| r.pinion_m4, vp),
+            wheel: of(&|r| r.wheel_m4, vw),
+        }
+    });
+    Ok((his, star))
 }
 
 /// Fills the health fields of `d` from the baseline (module docs, step 6).
@@ -757,7 +817,8 @@ fn assess(
         );
         return Ok(());
     }
-    let his = window_his(input, cfg, n, &bin.baseline)?;
+    let (his, na4_star) = window_his(input, cfg, n, bin)?;
+    d.na4_star = na4_star;
     let hi = median(&his);
     d.health_indicator = Some(hi);
     d.verdict = Verdict::from_hi(hi);
