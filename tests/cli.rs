@@ -338,4 +338,24 @@ fn demo_runs_the_four_scenarios() {
         assert!(table.contains(s), "{table}");
     }
     assert!(dir.join("healthy/summary.json").exists());
+    // The twin's estimate column: location found for each scenario.
+    let found = |scenario: &str| {
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(scenario))
+            .unwrap_or_default();
+        line.split('│')
+            .nth(1)
+            .unwrap_or_default()
+            .split_whitespace()
+            .next()
+            .map(str::to_string)
+    };
+    assert_eq!(found("healthy").as_deref(), Some("none"), "{table}");
+    assert_eq!(found("wheel S = 40 %").as_deref(), Some("wheel"), "{table}");
+    assert_eq!(
+        found("pinion S = 60 %").as_deref(),
+        Some("pinion"),
+        "{table}"
+    );
 }

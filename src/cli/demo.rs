@@ -1,7 +1,8 @@
 //! `geartwin demo`: the main job on embedded defaults.
 //!
 //! Until the streaming layer lands this runs the article's four scenarios offline: the model at
-//! the operating point, regimes, figures and a closing table.
+//! the operating point, regimes, figures, then the twin's diagnosis of a simulated sensor record
+//! of each scenario, and a closing table.
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -11,6 +12,9 @@ use std::time::Instant;
 use super::simulate::dte_spectrum;
 use geartwin::analysis::article::{operating_point_findings, SCENARIOS};
 use geartwin::analysis::{simulate, RunPlan};
+use geartwin::diagnostics::model_signatures::{
+    cached_bank, estimate_defect, simulated_diagnosis, SignatureSetup,
+};
 use geartwin::model::{Config, GearModel};
 use geartwin::plot::figures::simulation_figures;
 
@@ -63,27 +67,55 @@ pub fn run(args: DemoArgs) -> Result<()> {
             operating_point_findings(&model, &sim, &spectrum),
         ));
     }
+    eprint!(
+        "\r{:<60}",
+        "building the twin's signature bank at 1015 rpm…"
+    );
+    let setup = SignatureSetup::default();
+    let cache = args.out.join("signatures");
+    let (bank, _) =
+        cached_bank(&Config::paper(), &setup, &cache, &|| {}).map_err(anyhow::Error::msg)?;
+    let mut found = Vec::new();
+    for (i, scenario) in scenarios.iter().enumerate() {
+        eprint!(
+            "\r[{}/{}] {:<16} diagnosing a 10-s record…   ",
+            i + 1,
+            scenarios.len(),
+            scenario.label()
+        );
+        let config = scenario.configure(&Config::paper())?;
+        let d = simulated_diagnosis(&config, 500 + i as u64, &setup).map_err(anyhow::Error::msg)?;
+        found.push(estimate_defect(&bank, &d));
+    }
     eprintln!(
         "\r{:<60}",
         format!("done in {:.1} s", started.elapsed().as_secs_f64())
     );
     println!(
-        "\n{:<18} {:<15} {:>10} {:>6} {:>9} {:>9} {:>11}",
-        "scenario", "regime", "λ1 (1/s)", "K", "forcing", "mesh", "span (µm)"
+        "\n{:<16} {:<9} {:>8} {:>6} {:>8} {:>5} {:>10} │ {:>7} {:>20}",
+        "scenario", "regime", "λ1 (1/s)", "K", "forcing", "mesh", "span (µm)", "found", "severity"
     );
-    for (label, f) in &rows {
+    for ((label, f), e) in rows.iter().zip(&found) {
         println!(
-            "{:<18} {:<15} {:>10} {:>6} {:>9} {:>9} {:>11.3}",
+            "{:<16} {:<9} {:>8} {:>6} {:>8} {:>5} {:>10.3} │ {:>7} {:>20}",
             label,
             f.regime,
             f.lyapunov_per_s.map_or("n/a".into(), |l| format!("{l:.1}")),
             f.zero_one_k.map_or("n/a".into(), |k| format!("{k:.2}")),
             f.forcing_distinct_points,
             f.mesh_distinct_points,
-            f.dte_span_m * 1e6
+            f.dte_span_m * 1e6,
+            e.location.as_str(),
+            format!(
+                "{:.3} [{:.2}, {:.2}]",
+                e.severity, e.severity_low, e.severity_high
+            ),
         );
     }
-    println!("\n(forcing / mesh: distinct points on each Poincaré section)");
+    println!(
+        "\n(forcing / mesh: distinct points on each Poincaré section; found / severity: the \
+         twin's estimate from a simulated 10-s pinion-housing record at 20 dB SNR)"
+    );
     println!("figures: {}/<scenario>/overview.png", args.out.display());
     Ok(())
 }
