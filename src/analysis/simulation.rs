@@ -229,8 +229,7 @@ pub fn simulate(model: &GearModel, plan: &RunPlan, start: Option<(State, u64)>) 
 
     let mut recorder = Recorder::new(model, plan);
     for _ in first_step..tangent_from {
-        let obs = model.step(&mut x, &mut clock);
-        let _ = obs;
+        model.step(&mut x, &mut clock);
     }
     let lyapunov_per_tau = if plan.lyapunov {
         let mut tangent = [unit_tangent()];

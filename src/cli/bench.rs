@@ -148,22 +148,14 @@ fn speed_sweep_seconds(points: usize) -> Result<f64> {
 /// (median wall time of diagnosing a 10-s, 25.6-kHz record with its tach on one thread,
 /// wall time of building the default signature bank at 1015 rpm on all threads).
 fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
-    use geartwin::diagnostics::model_signatures::{build_bank, SignatureSetup};
-    use geartwin::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
+    use geartwin::diagnostics::model_signatures::{build_bank, record_input, SignatureSetup};
+    use geartwin::diagnostics::pipeline::diagnose;
     use geartwin::diagnostics::sensor::acquire;
     let config = Config::paper();
     let model = GearModel::new(&config)?;
     let setup = SignatureSetup::default();
     let record = acquire(&model, 10.0, &setup.sensor)?;
-    let samples = &record.samples[0];
-    let input = SignalInput {
-        samples,
-        fs_hz: record.fs_hz,
-        t0_s: record.t0_s,
-        pinion_teeth: config.pinion.teeth as usize,
-        wheel_teeth: config.wheel.teeth as usize,
-        speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
-    };
+    let input = record_input(&record, &config).ok_or_else(|| anyhow::anyhow!("no channel"))?;
     let pipeline = geartwin::diagnostics::pipeline::PipelineConfig::default();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let times: Result<Vec<f64>> = (0..repeat)

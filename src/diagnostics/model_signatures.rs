@@ -66,19 +66,24 @@ pub fn simulated_diagnosis(
         ..setup.sensor.clone()
     };
     let record = sensor::acquire(&model, setup.duration_s, &sensor).map_err(|e| e.to_string())?;
-    let channel = *record.channels.first().ok_or("the sensor has no channel")?;
-    let samples = record
-        .channel(channel)
-        .ok_or("channel missing from the record")?;
-    let input = SignalInput {
-        samples,
+    let input = record_input(&record, config).ok_or("the sensor has no channel")?;
+    diagnose(&input, &setup.pipeline, None).map_err(|e| e.to_string())
+}
+
+/// The front end's input for the first channel of a simulated record, with the pinion tach as
+/// the speed source.
+pub fn record_input<'a>(
+    record: &'a sensor::SensorRecord,
+    config: &Config,
+) -> Option<SignalInput<'a>> {
+    Some(SignalInput {
+        samples: record.samples.first()?,
         fs_hz: record.fs_hz,
         t0_s: record.t0_s,
         pinion_teeth: config.pinion.teeth as usize,
         wheel_teeth: config.wheel.teeth as usize,
         speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
-    };
-    diagnose(&input, &setup.pipeline, None).map_err(|e| e.to_string())
+    })
 }
 
 /// The feature vector of one simulated record (the extractor of the bank).
@@ -114,23 +119,16 @@ pub fn cached_bank(
     cache_dir: &std::path::Path,
     progress: &(dyn Fn() + Sync),
 ) -> Result<(SignatureBank, bool), String> {
-    let key = super::signatures::BankKey::new(config, &bank_grid(setup));
+    let key = super::signatures::BankKey::new(
+        config,
+        &super::signatures::severity_grid(&setup.severities),
+    );
     if let Some(bank) = SignatureBank::load_cached(cache_dir, &key).map_err(|e| e.to_string())? {
         return Ok((bank, true));
     }
     let bank = build_bank(config, setup, progress).map_err(|e| e.to_string())?;
     bank.store(cache_dir).map_err(|e| e.to_string())?;
     Ok((bank, false))
-}
-
-/// The grid as the bank stores it: 0 first, then the positive severities, ascending.
-fn bank_grid(setup: &SignatureSetup) -> Vec<f64> {
-    let mut grid: Vec<f64> = std::iter::once(0.0)
-        .chain(setup.severities.iter().copied().filter(|s| *s > 0.0))
-        .collect();
-    grid.sort_by(f64::total_cmp);
-    grid.dedup();
-    grid
 }
 
 /// Locates and sizes the defect of a diagnosed record against a bank.

@@ -184,11 +184,7 @@ impl SignatureBank {
     where
         F: Fn(&Config, u64) -> Result<Vec<f64>, String> + Sync,
     {
-        let mut grid: Vec<f64> = std::iter::once(0.0)
-            .chain(severities.iter().copied().filter(|s| *s > 0.0))
-            .collect();
-        grid.sort_by(f64::total_cmp);
-        grid.dedup();
+        let grid = severity_grid(severities);
         let seeds: Vec<u64> = if noise_seeds.is_empty() {
             vec![0]
         } else {
@@ -400,6 +396,16 @@ impl SignatureBank {
         std::fs::rename(&tmp, &path).map_err(io)?;
         Ok(path)
     }
+}
+
+/// The grid a bank stores: 0 first, then the positive severities, ascending, without repeats.
+pub fn severity_grid(severities: &[f64]) -> Vec<f64> {
+    let mut grid: Vec<f64> = std::iter::once(0.0)
+        .chain(severities.iter().copied().filter(|s| *s > 0.0))
+        .collect();
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    grid
 }
 
 fn distance_with(sigma: &[f64], observed: &[f64], signature: &[f64]) -> f64 {
