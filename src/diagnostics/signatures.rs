@@ -408,12 +408,14 @@ pub fn severity_grid(severities: &[f64]) -> Vec<f64> {
     grid
 }
 
+/// Σ (o_i − f_i)² / (2 σ_i²): the observation and each signature are both one noisy
+/// measurement of the same σ, so their difference has variance 2σ².
 fn distance_with(sigma: &[f64], observed: &[f64], signature: &[f64]) -> f64 {
     observed
         .iter()
         .zip(signature)
         .zip(sigma)
-        .map(|((o, f), s)| ((o - f) / s).powi(2))
+        .map(|((o, f), s)| (o - f).powi(2) / (2.0 * s * s))
         .sum()
 }
 
