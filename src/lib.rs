@@ -10,8 +10,10 @@
 //! - [`stream`]: key expressions and message types (one per schema in `schemas/`);
 //! - [`record`]: MCAP recordings;
 //! - [`twin`]: the per-asset pipeline (frame assembly so far);
+//! - [`alarm`]: the ISA-18.2 alarm state machine (levels, latching, shelving, suppression, quality);
 //! - [`plot`], figures (PNG and SVG) of runs, sweeps and diagnoses.
 
+pub mod alarm;
 pub mod analysis;
 pub mod diagnostics;
 pub mod model;

@@ -1,0 +1,39 @@
+//! `AlarmEvent`: one per state change (ISA-18.2 §16.4 alarm journal; OPC UA Part 9 condition
+//! events), published on `geartwin/<asset>/alarm` and written to MCAP.
+
+use serde::{Deserialize, Serialize};
+
+use super::input::Evidence;
+use super::types::{AlarmState, Level, Location};
+
+/// One alarm state change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AlarmEvent {
+    /// Asset (turbine) name.
+    pub asset: String,
+    /// `wheel`, `pinion` or `sensor`.
+    pub location: Location,
+    /// `alert` or `danger`.
+    pub level: Level,
+    /// The state after the change.
+    pub state: AlarmState,
+    /// The state before the change.
+    pub previous_state: AlarmState,
+    /// The latest evaluated value (severity S, normalised HI, or 1/0 for the sensor fault flag).
+    pub severity: f64,
+    /// The alarm's set limit.
+    pub set_limit: f64,
+    /// Time of the change (ns): the record's time or the command's.
+    pub time_ns: u64,
+    /// What caused the change, e.g. `k-of-n 3/5 at or above 0.40`, `acknowledged by ana`.
+    pub reason: String,
+    /// Operator of a command, if a command caused the change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub user: Option<String>,
+    /// The evidence of the latest record.
+    pub evidence: Evidence,
+    /// This alarm chatters (alarm quality at the time of the event).
+    pub chattering: bool,
+    /// The node floods (alarm quality at the time of the event).
+    pub flood: bool,
+}
