@@ -55,6 +55,7 @@ fn input(x: &[f64]) -> SignalInput<'_> {
         pinion_teeth: 32,
         wheel_teeth: 80,
         speed: SpeedSource::Estimate,
+        load_nm: None,
     }
 }
 

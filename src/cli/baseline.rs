@@ -58,6 +58,10 @@ pub struct LearnArgs {
     /// Fewest windows a speed bin may be learned from.
     #[arg(long, value_name = "N", default_value_t = 8)]
     min_windows: usize,
+    /// Pinion torque of the records (N·m): one value for all files, or one per file
+    /// (comma-separated). Records at different loads become separate load bins.
+    #[arg(long, value_name = "NM", value_delimiter = ',')]
+    load_nm: Vec<f64>,
     /// Chi-square quantile mapped to HI = 1 (1 − q is the healthy false-alarm rate per window).
     #[arg(long, value_name = "Q", default_value_t = 0.999)]
     alarm_quantile: f64,
@@ -83,12 +87,23 @@ fn learn(args: LearnArgs) -> Result<()> {
     if args.windows == 0 {
         bail!("--windows must be at least 1");
     }
+    if !(args.load_nm.is_empty()
+        || args.load_nm.len() == 1
+        || args.load_nm.len() == args.files.len())
+    {
+        bail!(
+            "--load-nm takes one value for all files or one per file ({} files, {} values)",
+            args.files.len(),
+            args.load_nm.len()
+        );
+    }
     let cfg = PipelineConfig::default();
     let mut all = Vec::new();
     let mut lengths = Vec::new();
-    for path in &args.files {
+    for (i, path) in args.files.iter().enumerate() {
         let loaded = args.signal.load(path)?;
-        let input = args.signal.input(&loaded, &loaded.samples);
+        let mut input = args.signal.input(&loaded, &loaded.samples);
+        input.load_nm = args.load_nm.get(i).or(args.load_nm.first()).copied();
         let w = window_features(&input, &cfg, Windowing::Count(args.windows))
             .with_context(|| format!("analysing {}", path.display()))?;
         eprintln!(

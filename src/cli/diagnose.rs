@@ -46,6 +46,10 @@ pub struct DiagnoseArgs {
     twin: bool,
     #[command(flatten)]
     model: super::model_args::ModelArgs,
+    /// Pinion torque of the record (N·m), when known: a baseline learned with loads compares only
+    /// within the same load bin.
+    #[arg(long, value_name = "NM")]
+    load_nm: Option<f64>,
     /// The model observable the signal measures (a `simulate` time-series column such as
     /// acc_pinion_x_mps2) [default: the column name when it is one, else acc_pinion_x_mps2].
     #[arg(long, value_name = "NAME")]
@@ -62,7 +66,8 @@ pub struct DiagnoseArgs {
 pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
     let n = span(&args, loaded.samples.len(), loaded.fs(&args.signal))?;
-    let input = args.signal.input(&loaded, &loaded.samples[..n]);
+    let mut input = args.signal.input(&loaded, &loaded.samples[..n]);
+    input.load_nm = args.load_nm;
     let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let (mut d, traces) =
         diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())

@@ -135,6 +135,7 @@ impl SignalArgs {
             pinion_teeth: self.pinion_teeth,
             wheel_teeth: self.wheel_teeth,
             speed,
+            load_nm: None,
         }
     }
 }

@@ -74,6 +74,10 @@ pub struct SpeedBin {
     pub n_windows: usize,
     /// The bin's healthy baseline.
     pub baseline: HealthyBaseline,
+    /// The pinion torque (N·m) the bin was learned at, when the records said; a bin with a load
+    /// only serves diagnoses at that load (`diagnostics.md`: never compare across load bins).
+    #[serde(default)]
+    pub load_nm: Option<f64>,
     /// Mean residual variance μ2(r) of the pinion and wheel TSAs over the healthy windows: the
     /// frozen denominator of NA4*.
     #[serde(default)]
@@ -103,6 +107,40 @@ pub struct BaselineSet {
     pub sources: Vec<String>,
     /// The bins, by increasing speed.
     pub bins: Vec<SpeedBin>,
+}
+
+/// Loads within this share of a bin's load (at least 1 N·m) belong to that load bin.
+pub const LOAD_TOLERANCE: f64 = 0.1;
+
+/// Whether a diagnosis at `load` may use a bin learned at `bin_load`.
+fn load_matches(bin_load: Option<f64>, load: Option<f64>) -> bool {
+    match (bin_load, load) {
+        (None, _) => true,
+        (Some(b), Some(l)) => (l - b).abs() <= LOAD_TOLERANCE * b.abs().max(1.0),
+        (Some(_), None) => false,
+    }
+}
+
+/// Groups windows by load label (unlabelled windows form their own group).
+fn group_by_load(mut wins: Vec<&WindowFeatures>) -> Vec<Vec<&WindowFeatures>> {
+    wins.sort_by(|a, b| {
+        a.load_nm
+            .unwrap_or(f64::NEG_INFINITY)
+            .total_cmp(&b.load_nm.unwrap_or(f64::NEG_INFINITY))
+    });
+    let mut groups: Vec<Vec<&WindowFeatures>> = Vec::new();
+    for win in wins {
+        match groups.last_mut() {
+            Some(g)
+                if g[0].load_nm.is_none() == win.load_nm.is_none()
+                    && (win.load_nm.is_none() || load_matches(g[0].load_nm, win.load_nm)) =>
+            {
+                g.push(win)
+            }
+            _ => groups.push(vec![win]),
+        }
+    }
+    groups
 }
 
 /// Groups windows (sorted by speed) into bins of relative width `w`.
@@ -136,11 +174,13 @@ fn learn_bin(group: &[&WindowFeatures], cfg: &LearnConfig) -> DiagResult<SpeedBi
         mean(&|w| w.residual.pinion_m2),
         mean(&|w| w.residual.wheel_m2),
     ];
+    let loads: Option<Vec<f64>> = group.iter().map(|w| w.load_nm).collect();
     Ok(SpeedBin {
         shaft_hz_min: lo * (1.0 - cfg.margin),
         shaft_hz_max: hi * (1.0 + cfg.margin),
         n_windows: group.len(),
         baseline,
+        load_nm: loads.map(|l| l.iter().sum::<f64>() / l.len() as f64),
         residual_variance: variance.iter().all(|v| *v > 0.0).then_some(variance),
     })
 }
@@ -164,9 +204,10 @@ impl BaselineSet {
                 what: "healthy windows",
             });
         }
-        let bins = group_by_speed(windows.iter().collect(), cfg.bin_width)
-            .iter()
-            .map(|g| learn_bin(g, cfg))
+        let bins = group_by_load(windows.iter().collect())
+            .into_iter()
+            .flat_map(|g| group_by_speed(g, cfg.bin_width))
+            .map(|g| learn_bin(&g, cfg))
             .collect::<DiagResult<Vec<_>>>()?;
         Ok(Self {
             format: BASELINE_FORMAT.into(),
@@ -204,18 +245,22 @@ impl BaselineSet {
         Ok(set)
     }
 
-    /// The bin whose range holds `shaft_hz`, if any.
-    pub fn bin_for(&self, shaft_hz: f64) -> Option<&SpeedBin> {
-        self.bins
-            .iter()
-            .find(|b| (b.shaft_hz_min..=b.shaft_hz_max).contains(&shaft_hz))
+    /// The bin whose speed range holds `shaft_hz` and whose load (if it has one) is `load_nm`.
+    pub fn bin_for(&self, shaft_hz: f64, load_nm: Option<f64>) -> Option<&SpeedBin> {
+        self.bins.iter().find(|b| {
+            (b.shaft_hz_min..=b.shaft_hz_max).contains(&shaft_hz)
+                && load_matches(b.load_nm, load_nm)
+        })
     }
 
-    /// The bins' ranges as text, e.g. "29.36–30.05 Hz".
+    /// The bins' ranges as text, e.g. "29.36–30.05 Hz at 120 N·m".
     pub fn describe_bins(&self) -> String {
         self.bins
             .iter()
-            .map(|b| format!("{:.3}–{:.3} Hz", b.shaft_hz_min, b.shaft_hz_max))
+            .map(|b| {
+                let load = b.load_nm.map_or(String::new(), |l| format!(" at {l} N·m"));
+                format!("{:.3}–{:.3} Hz{load}", b.shaft_hz_min, b.shaft_hz_max)
+            })
             .collect::<Vec<_>>()
             .join(", ")
     }
@@ -239,5 +284,57 @@ impl BaselineSet {
                 self.fs_hz, self.pinion_teeth, self.wheel_teeth, fs_hz, pinion_teeth, wheel_teeth
             ),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loads_make_their_own_bins_and_are_never_compared_across() {
+        let win = |shaft_hz: f64, load: Option<f64>, k: usize| WindowFeatures {
+            start_s: k as f64,
+            shaft_hz,
+            values: (0..feature_names().len())
+                .map(|i| ((i * 7 + k * 13) % 11) as f64 * 0.01 + (i as f64) * 0.1)
+                .collect(),
+            residual: Default::default(),
+            load_nm: load,
+        };
+        let windows: Vec<WindowFeatures> = (0..12)
+            .map(|k| win(29.7, Some(100.0), k))
+            .chain((0..12).map(|k| win(29.6, Some(400.0), k)))
+            .collect();
+        let setup = BaselineSetup {
+            fs_hz: 12_800.0,
+            pinion_teeth: 32,
+            wheel_teeth: 80,
+            window_s: 1.0,
+        };
+        let set =
+            BaselineSet::learn(&windows, &setup, Vec::new(), &LearnConfig::default()).unwrap();
+        assert_eq!(set.bins.len(), 2, "{}", set.describe_bins());
+        assert_eq!(
+            set.bin_for(29.65, Some(105.0)).and_then(|b| b.load_nm),
+            Some(100.0)
+        );
+        assert_eq!(
+            set.bin_for(29.65, Some(390.0)).and_then(|b| b.load_nm),
+            Some(400.0)
+        );
+        assert!(
+            set.bin_for(29.65, Some(250.0)).is_none(),
+            "no bin between loads"
+        );
+        assert!(
+            set.bin_for(29.65, None).is_none(),
+            "a load-binned baseline needs the load"
+        );
+        assert!(set.describe_bins().contains("at 400 N·m"));
+        // Unlabelled windows make an unlabelled bin that serves any load.
+        let plain: Vec<WindowFeatures> = (0..12).map(|k| win(29.7, None, k)).collect();
+        let set = BaselineSet::learn(&plain, &setup, Vec::new(), &LearnConfig::default()).unwrap();
+        assert!(set.bin_for(29.7, Some(250.0)).is_some() && set.bin_for(29.7, None).is_some());
     }
 }

@@ -83,6 +83,7 @@ pub fn record_input<'a>(
         pinion_teeth: config.pinion.teeth as usize,
         wheel_teeth: config.wheel.teeth as usize,
         speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
+        load_nm: Some(config.load.pinion_torque_nm),
     })
 }
 

@@ -89,6 +89,8 @@ pub struct SignalInput<'a> {
     pub wheel_teeth: usize,
     /// The speed source.
     pub speed: SpeedSource,
+    /// Pinion torque (N·m) when known: selects the baseline's load bin.
+    pub load_nm: Option<f64>,
 }
 
 /// Settings of the pipeline.
@@ -715,6 +717,9 @@ pub struct WindowFeatures {
     /// Residual moments of the window's TSAs (for NA4* baselines).
     #[serde(default)]
     pub residual: ResidualMoments,
+    /// The record's load label (N·m), when known.
+    #[serde(default)]
+    pub load_nm: Option<f64>,
 }
 
 /// Feature vectors of the windows of a record, each window analysed on its own with fresh
@@ -746,6 +751,7 @@ pub fn window_features(
                 shaft_hz: d.shaft_hz,
                 values: d.features.values,
                 residual: d.residual_moments,
+                load_nm: input.load_nm,
             })
         })
         .collect()
@@ -801,9 +807,12 @@ fn assess(
     set: &BaselineSet,
 ) -> DiagResult<()> {
     set.check_compatible(input.fs_hz, input.pinion_teeth, input.wheel_teeth)?;
-    let Some(bin) = set.bin_for(d.shaft_hz) else {
+    let Some(bin) = set.bin_for(d.shaft_hz, input.load_nm) else {
+        let load = input
+            .load_nm
+            .map_or(" (load not given)".to_string(), |l| format!(" at {l} N·m"));
         d.verdict_reason = format!(
-            "shaft speed {:.4} Hz is outside every baseline bin ({})",
+            "shaft speed {:.4} Hz{load} is outside every baseline bin ({})",
             d.shaft_hz,
             set.describe_bins()
         );
@@ -911,6 +920,7 @@ mod tests {
             pinion_teeth: ZP,
             wheel_teeth: ZW,
             speed,
+            load_nm: None,
         }
     }
 
@@ -1104,6 +1114,7 @@ mod tests {
             pinion_teeth: 25,
             wheel_teeth: 100,
             speed: SpeedSource::Estimate,
+            load_nm: None,
         };
         let cfg = PipelineConfig::default();
         let _ = diagnose(&inp, &cfg, None).unwrap();
