@@ -44,6 +44,15 @@ fn acquired_recording_reads_back_and_diagnoses() {
         frames.push(frame);
     }
     assert_eq!(frames.len(), 3);
+    let op = frames[0]
+        .operating_point
+        .expect("the rig states its operating point");
+    assert_eq!(
+        (op.pinion_rpm, op.pinion_torque_nm),
+        (Some(1015.0), Some(234.0))
+    );
+    let a = geartwin::twin::assembly::assemble(&frames, None, None).unwrap();
+    assert_eq!(a.load_nm, Some(234.0));
     for (i, f) in frames.iter().enumerate() {
         assert_eq!(f.sequence, i as u64);
         assert_eq!(f.sample_rate_hz, 25_600.0);

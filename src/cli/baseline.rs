@@ -103,7 +103,12 @@ fn learn(args: LearnArgs) -> Result<()> {
     for (i, path) in args.files.iter().enumerate() {
         let loaded = args.signal.load(path)?;
         let mut input = args.signal.input(&loaded, &loaded.samples);
-        input.load_nm = args.load_nm.get(i).or(args.load_nm.first()).copied();
+        input.load_nm = args
+            .load_nm
+            .get(i)
+            .or(args.load_nm.first())
+            .copied()
+            .or(loaded.load_nm);
         let w = window_features(&input, &cfg, Windowing::Count(args.windows))
             .with_context(|| format!("analysing {}", path.display()))?;
         eprintln!(

@@ -46,8 +46,8 @@ pub struct DiagnoseArgs {
     twin: bool,
     #[command(flatten)]
     model: super::model_args::ModelArgs,
-    /// Pinion torque of the record (N·m), when known: a baseline learned with loads compares only
-    /// within the same load bin.
+    /// Pinion torque of the record (N·m), when known (MCAP frames may state it): a baseline
+    /// learned with loads compares only within the same load bin.
     #[arg(long, value_name = "NM")]
     load_nm: Option<f64>,
     /// The model observable the signal measures (a `simulate` time-series column such as
@@ -67,7 +67,7 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
     let n = span(&args, loaded.samples.len(), loaded.fs(&args.signal))?;
     let mut input = args.signal.input(&loaded, &loaded.samples[..n]);
-    input.load_nm = args.load_nm;
+    input.load_nm = args.load_nm.or(loaded.load_nm);
     let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let (mut d, traces) =
         diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())

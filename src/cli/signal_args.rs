@@ -46,6 +46,8 @@ pub struct LoadedSignal {
     pub tach: Option<Vec<f64>>,
     /// The sample rate the file states (MCAP frames), overriding --fs.
     pub fs_hz: Option<f64>,
+    /// The pinion torque the file states (MCAP frames), N·m.
+    pub load_nm: Option<f64>,
 }
 
 impl LoadedSignal {
@@ -97,6 +99,7 @@ impl SignalArgs {
             column: first.name,
             tach,
             fs_hz: None,
+            load_nm: None,
         })
     }
 
@@ -118,6 +121,7 @@ impl SignalArgs {
             column: a.channel,
             tach,
             fs_hz: Some(a.fs_hz),
+            load_nm: a.load_nm,
         })
     }
 
@@ -135,7 +139,7 @@ impl SignalArgs {
             pinion_teeth: self.pinion_teeth,
             wheel_teeth: self.wheel_teeth,
             speed,
-            load_nm: None,
+            load_nm: signal.load_nm,
         }
     }
 }

@@ -66,6 +66,8 @@ pub struct Assembled {
     pub pinion_tach_s: Vec<f64>,
     /// Frames used.
     pub frames_used: usize,
+    /// Pinion torque (N·m) stated by the run's first frame, if any.
+    pub load_nm: Option<f64>,
     /// What was wrong and skipped (frame sequence numbers named).
     pub problems: Vec<String>,
 }
@@ -157,6 +159,7 @@ pub fn assemble(
                     channel: channel.clone(),
                     fs_hz: f.sample_rate_hz,
                     t0_s: ns_to_s(f.start_time_ns),
+                    load_nm: f.operating_point.and_then(|op| op.pinion_torque_nm),
                     ..Assembled::default()
                 },
                 f.sequence,
