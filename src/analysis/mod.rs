@@ -13,6 +13,7 @@ pub mod poincare;
 pub mod regime;
 pub mod simulation;
 pub mod spectrum;
+pub mod stats;
 pub mod summary;
 pub mod zero_one;
 

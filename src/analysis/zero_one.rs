@@ -255,16 +255,7 @@ fn correlation_with_index(values: &[f64]) -> f64 {
     }
 }
 
-fn median(values: &[f64]) -> f64 {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let mid = sorted.len() / 2;
-    if 2 * mid == sorted.len() {
-        0.5 * (sorted[mid - 1] + sorted[mid])
-    } else {
-        sorted[mid]
-    }
-}
+use super::stats::median;
 
 #[cfg(test)]
 mod tests {

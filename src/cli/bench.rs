@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use super::progress::bar;
 use geartwin::analysis::bifurcation::{linear_values, sweep, Direction, SweepParam, SweepSpec};
+use geartwin::analysis::stats;
 use geartwin::model::{Config, GearModel};
 
 /// Arguments of `geartwin bench`.
@@ -38,12 +39,12 @@ pub struct BenchArgs {
 /// Runs `geartwin bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     let model = GearModel::new(&Config::paper())?;
-    let plain = median(
+    let plain = median_of(
         (0..args.repeat.max(1))
             .map(|_| steps_per_second(&model, args.steps, false))
             .collect(),
     );
-    let tangent = median(
+    let tangent = median_of(
         (0..args.repeat.max(1))
             .map(|_| steps_per_second(&model, args.steps / 2, true))
             .collect(),
@@ -167,7 +168,7 @@ fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
             })
         })
         .collect();
-    let diagnosis_s = median(times?);
+    let diagnosis_s = median_of(times?);
     let progress = bar(2 * setup.severities.len() as u64 + 4, "bank");
     let start = Instant::now();
     build_bank(&config, &setup, &|| progress.inc(1))?;
@@ -176,15 +177,6 @@ fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
 }
 
 /// The median of a list of measurements.
-pub fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
+fn median_of(values: Vec<f64>) -> f64 {
+    stats::median(&values)
 }

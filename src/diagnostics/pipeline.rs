@@ -40,6 +40,7 @@ use super::signals::GearOrders;
 use super::speed::{estimate_speed, SpeedConfig, SpeedEstimate};
 use super::tach::{synthetic_pulses, validate_pulses, Gap, TachConfig, ValidatedTach};
 use super::tsa::tsa_of;
+use crate::analysis::stats::median;
 use serde::{Deserialize, Serialize};
 
 /// Schema tag of the [`Diagnosis`] JSON.
@@ -755,18 +756,6 @@ pub fn window_features(
             })
         })
         .collect()
-}
-
-/// Median of a non-empty slice.
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// Window HIs of the record against one bin's baseline, and the windows' NA4* when the bin

@@ -7,6 +7,7 @@
 //! inject a phase error into every sample of two revolutions.
 
 use super::error::{check_positive, DiagError, DiagResult};
+use crate::analysis::stats::median;
 use serde::{Deserialize, Serialize};
 
 /// Limits used by [`validate_pulses`].
@@ -95,18 +96,6 @@ impl ValidatedTach {
         }
         out.push((first, self.times_s.len() - 1));
         out
-    }
-}
-
-/// Median of a slice (copies it; NaN-free input assumed).
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
     }
 }
 
