@@ -2,10 +2,17 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::alarm::{AlarmState, Level, Location};
+use crate::diagnostics::pipeline::{Diagnosis, Verdict};
+use crate::diagnostics::signatures::DefectEstimate;
+
 /// The JSON Schema of [`VibrationFrame`], as written to MCAP and Zenoh encodings.
-pub const VIBRATION_FRAME_SCHEMA: &str = include_str!("../../schemas/VibrationFrame.json");
+pub const VIBRATION_FRAME_SCHEMA: &str = super::schemas::VIBRATION_FRAME.json;
 /// Its schema name.
-pub const VIBRATION_FRAME_NAME: &str = "VibrationFrame";
+pub const VIBRATION_FRAME_NAME: &str = super::schemas::VIBRATION_FRAME.name;
+
+/// Version of every message schema this build speaks.
+pub const SCHEMA_VERSION: u32 = 1;
 
 /// One block of samples of one asset (`schemas/VibrationFrame.json`, version 1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -62,6 +69,209 @@ pub struct OperatingPoint {
     /// Pinion torque (N·m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pinion_torque_nm: Option<f64>,
+}
+
+/// `TwinState` (`schemas/TwinState.json`): what the model predicts for one frame at the measured
+/// operating point, what was measured, and the residual between them. Amplitudes at the mesh
+/// frequency are compared, not samples: the model's mesh phase is not the machine's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TwinState {
+    /// Always [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Asset id.
+    pub asset: String,
+    /// Sequence number of the frame this state is for.
+    pub frame_sequence: u64,
+    /// Start of the frame (ns).
+    pub time_ns: u64,
+    /// Length of the frame (s).
+    pub duration_s: f64,
+    /// The compared channel, e.g. `acc_pinion_x_mps2`.
+    pub channel: String,
+    /// Pinion speed the model runs at (rpm).
+    pub pinion_rpm: f64,
+    /// Pinion torque the model runs at (N·m).
+    pub pinion_torque_nm: f64,
+    /// The model's prediction over the frame.
+    pub predicted: TwinPrediction,
+    /// The measured frame.
+    pub measured: TwinMeasured,
+    /// Measured minus predicted.
+    pub residual: TwinResidual,
+}
+
+/// The model's prediction over one frame (healthy gears, the measured operating point).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TwinPrediction {
+    /// Mean dynamic transmission error (m).
+    pub dte_mean_m: f64,
+    /// RMS of the DTE about its mean (m).
+    pub dte_rms_m: f64,
+    /// Smallest DTE (m); below −b the flanks separate on the back side.
+    pub dte_min_m: f64,
+    /// Largest DTE (m).
+    pub dte_max_m: f64,
+    /// RMS of the predicted channel about its mean (channel unit; m/s² for accelerations).
+    pub acc_rms_mps2: f64,
+    /// Amplitude at the mesh frequency of the predicted channel.
+    pub mesh_amplitude_mps2: f64,
+}
+
+/// The measured frame, reduced as the prediction is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TwinMeasured {
+    /// RMS about the mean.
+    pub acc_rms_mps2: f64,
+    /// Amplitude at the mesh frequency.
+    pub mesh_amplitude_mps2: f64,
+}
+
+/// Measured against predicted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TwinResidual {
+    /// Measured − predicted mesh amplitude.
+    pub mesh_amplitude_mps2: f64,
+    /// 20 log10(measured RMS / predicted RMS) (dB); large values mean noise or damage the
+    /// healthy model does not have.
+    pub rms_ratio_db: f64,
+}
+
+/// `Diagnosis` (`schemas/Diagnosis.json`): one diagnosed window of one asset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiagnosisMessage {
+    /// Always [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Asset id.
+    pub asset: String,
+    /// Window number of this asset, +1 per diagnosis.
+    pub window_index: u64,
+    /// Time of the window's first sample (ns).
+    pub window_start_ns: u64,
+    /// Time just after the window's last sample (ns): the time of the diagnosis.
+    pub time_ns: u64,
+    /// Sequence numbers of the first and last frame in the window.
+    pub frame_sequences: [u64; 2],
+    /// The diagnosed channel.
+    pub channel: String,
+    /// Operating point of the window (rpm from the tach, torque as the frames state it).
+    pub operating_point: OperatingPoint,
+    /// Pinion speed of the signature bank matched against (rpm), if one was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bank_pinion_rpm: Option<f64>,
+    /// Where and how bad, from the signature match (absent without a bank).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub defect: Option<DefectEstimate>,
+    /// A sensor fault seen in the window (`flat`, `noisy`, `missing`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_fault: Option<crate::alarm::SensorFault>,
+    /// healthy / alert / danger / unknown.
+    pub verdict: Verdict,
+    /// Indicators, sidebands, broadband, Poincaré features and the feature vector.
+    pub details: Diagnosis,
+}
+
+/// `NodeStatus` (`schemas/NodeStatus.json`): what a late joiner or a supervisor needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeStatus {
+    /// Always [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Node name (the liveliness token's last chunk).
+    pub node: String,
+    /// geartwin version.
+    pub software_version: String,
+    /// Hash of the configuration the node runs with.
+    pub config_hash: String,
+    /// Wall-clock time of the status (ns since the Unix epoch).
+    pub time_ns: u64,
+    /// Seconds since the node started.
+    pub uptime_s: f64,
+    /// The assets (all, or the one asked for).
+    pub assets: Vec<AssetStatus>,
+    /// The recorder, when recording.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recorder: Option<RecorderStatus>,
+}
+
+/// One asset in a [`NodeStatus`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssetStatus {
+    /// Asset id.
+    pub asset: String,
+    /// Input counters.
+    pub counters: AssetCounters,
+    /// The latest diagnosis's time, verdict and defect (absent before the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latest: Option<LatestDiagnosis>,
+    /// Every alarm with its state.
+    pub alarms: Vec<AlarmStatus>,
+}
+
+/// Counters of one asset's input, so that every frame is accounted for:
+/// `received = accepted + rejected`; `lost_by_gap` counts sequence numbers that never came.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssetCounters {
+    /// Frames received on the vibration key.
+    pub received: u64,
+    /// Frames accepted into the pipeline.
+    pub accepted: u64,
+    /// Frames rejected (each logged with its reason).
+    pub rejected: u64,
+    /// Frames missing by sequence number.
+    pub lost_by_gap: u64,
+    /// Frames dropped because the asset's queue was full (the node fell behind).
+    pub dropped_overload: u64,
+    /// Windows diagnosed.
+    pub diagnosed: u64,
+    /// Messages of this asset handed to the recorder.
+    pub recorded: u64,
+}
+
+/// The latest diagnosis in brief.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatestDiagnosis {
+    /// Its time (ns).
+    pub time_ns: u64,
+    /// Its verdict.
+    pub verdict: Verdict,
+    /// Its defect estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub defect: Option<DefectEstimate>,
+}
+
+/// One alarm's state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlarmStatus {
+    /// `wheel`, `pinion` or `sensor`.
+    pub location: Location,
+    /// `alert` or `danger`.
+    pub level: Level,
+    /// The shown state.
+    pub state: AlarmState,
+}
+
+/// The recorder in a [`NodeStatus`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecorderStatus {
+    /// The file being written.
+    pub file: String,
+    /// Messages written since the start.
+    pub written: u64,
+    /// Messages that could not be written (disk full, I/O errors).
+    pub dropped: u64,
+    /// The latest write error, while it lasts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// Seconds to nanoseconds, rounded (negative times clamp to 0).
