@@ -8,6 +8,64 @@ pub fn vibration(prefix: &str, asset: &str) -> String {
     format!("{prefix}/{asset}/vibration")
 }
 
+/// `<prefix>/<asset>/twin`: the model's prediction.
+pub fn twin(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/twin")
+}
+
+/// `<prefix>/<asset>/diagnosis`: one diagnosed window.
+pub fn diagnosis(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/diagnosis")
+}
+
+/// `<prefix>/<asset>/alarm`: alarm state changes.
+pub fn alarm(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/alarm")
+}
+
+/// `<prefix>/<asset>/alarm/ack`: operator commands into the node.
+pub fn alarm_ack(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/alarm/ack")
+}
+
+/// `<prefix>/<asset>/status`: the queryable for late joiners.
+pub fn status(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/status")
+}
+
+/// `<prefix>/<asset>/log`: rejected inputs and node notices as `foxglove.Log` (MCAP only).
+pub fn log(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/log")
+}
+
+/// `<prefix>/@live/<node>`: the node's liveliness token.
+pub fn liveliness(prefix: &str, node: &str) -> String {
+    format!("{prefix}/@live/{node}")
+}
+
+/// `<prefix>/@live/*`: every node's token.
+pub fn all_liveliness(prefix: &str) -> String {
+    format!("{prefix}/@live/*")
+}
+
+/// `<prefix>/@node/<node>/status`: the node-wide status (MCAP and queryable).
+pub fn node_status(prefix: &str, node: &str) -> String {
+    format!("{prefix}/@node/{node}/status")
+}
+
+/// `<prefix>/*/<leaf>`: one leaf of every asset, e.g. `geartwin/*/vibration`.
+pub fn every_asset(prefix: &str, leaf: &str) -> String {
+    format!("{prefix}/*/{leaf}")
+}
+
+/// Whether `asset` can be a key chunk and an MCAP topic part: 1–64 of `A–Z a–z 0–9 _ . -`.
+pub fn is_valid_asset(asset: &str) -> bool {
+    (1..=64).contains(&asset.len())
+        && asset
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'))
+}
+
 /// The asset of a `<prefix>/<asset>/<leaf>` key, if the key has that shape.
 pub fn asset_of<'a>(prefix: &str, key: &'a str) -> Option<&'a str> {
     let rest = key.strip_prefix(prefix)?.strip_prefix('/')?;
@@ -26,5 +84,10 @@ mod tests {
         assert_eq!(asset_of(DEFAULT_PREFIX, &k), Some("wt07-hss"));
         assert_eq!(asset_of(DEFAULT_PREFIX, "other/x/vibration"), None);
         assert_eq!(asset_of(DEFAULT_PREFIX, "geartwin//vibration"), None);
+        assert_eq!(alarm_ack("gt", "a1"), "gt/a1/alarm/ack");
+        assert_eq!(asset_of("gt", &alarm_ack("gt", "a1")), Some("a1"));
+        assert_eq!(liveliness("gt", "n1"), "gt/@live/n1");
+        assert!(is_valid_asset("wt07-hss.1_a"));
+        assert!(!is_valid_asset("wt/07") && !is_valid_asset("") && !is_valid_asset("*"));
     }
 }

@@ -1,8 +1,9 @@
 //! The wire: key expressions and message types (`architecture.md`, "Zenoh key expressions").
 //!
 //! Every payload is JSON described by one schema in `schemas/`; the structs here are the only
-//! Rust side of those schemas. The Zenoh session itself arrives with the twin node.
+//! Rust side of those schemas; [`session`] opens Zenoh sessions and fixes the QoS of each kind.
 
 pub mod keys;
 pub mod messages;
 pub mod schemas;
+pub mod session;
