@@ -13,6 +13,9 @@
 //! - [`alarm`]: the ISA-18.2 alarm state machine (levels, latching, shelving, suppression, quality);
 //! - [`plot`], figures (PNG and SVG) of runs, sweeps and diagnoses.
 
+/// The crate version, as messages and recordings state it.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
 pub mod alarm;
 pub mod analysis;
 pub mod diagnostics;

@@ -2,3 +2,4 @@
 //! `mcap` and Foxglove (`architecture.md`).
 
 pub mod mcap_file;
+pub mod foxglove;

@@ -171,8 +171,10 @@ pub struct DiagnosisMessage {
     pub sensor_fault: Option<crate::alarm::SensorFault>,
     /// healthy / alert / danger / unknown.
     pub verdict: Verdict,
-    /// Indicators, sidebands, broadband, Poincaré features and the feature vector.
-    pub details: Diagnosis,
+    /// Indicators, sidebands, broadband, Poincaré features and the feature vector (absent when
+    /// the window could not be analysed: idle machine, flat sensor, front-end error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub details: Option<Diagnosis>,
 }
 
 /// `NodeStatus` (`schemas/NodeStatus.json`): what a late joiner or a supervisor needs.

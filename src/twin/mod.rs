@@ -1,3 +1,20 @@
-//! The per-asset pipeline. So far its first stage: assembling and validating vibration frames.
+//! The per-asset pipeline and the node that hosts many (`architecture.md`: manipulation, state
+//! detection, health assessment and advisory, in that order).
+//!
+//! - [`validate`]: decode and check each frame against its asset's stream;
+//! - [`assembly`]: frames of a recording → one continuous record (offline tools);
+//! - [`window`]: the sliding analysis window;
+//! - [`predictor`]: the healthy model in step with the stream (TwinState);
+//! - [`bank`]: signature banks per operating point, shared by the assets;
+//! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
+//! - [`settings`]: what every pipeline shares;
+//! - [`node`]: the Zenoh node hosting many pipelines.
 
+pub mod asset;
 pub mod assembly;
+pub mod bank;
+pub mod node;
+pub mod predictor;
+pub mod settings;
+pub mod validate;
+pub mod window;

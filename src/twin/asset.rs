@@ -1,0 +1,631 @@
+//! The pipeline of one asset (`architecture.md`, data flow): validated frames → twin prediction
+//! → sliding window → diagnosis and signature match → alarm state machine. Pure with respect to
+//! time: everything depends on the frames and commands in their order, never on the wall clock,
+//! so a replay of a recording gives the diagnoses and alarms of the live run.
+
+use std::sync::Arc;
+
+use serde_json::json;
+
+use super::bank::BankCache;
+use super::predictor::{OperatingPointSi, Predictor};
+use super::settings::TwinSettings;
+use super::validate::{Accepted, FrameValidator, Rejection};
+use super::window::{Window, WindowBuffer};
+use crate::alarm::{AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault};
+use crate::diagnostics::model_signatures::verdict_of;
+use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource, Verdict};
+use crate::diagnostics::sensor::Channel;
+use crate::diagnostics::signatures::SignatureBank;
+use crate::record::foxglove::{alarm_log, log_json, LogLevel};
+use crate::stream::keys;
+use crate::stream::messages::{
+    AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis, OperatingPoint,
+    TwinState, SCHEMA_VERSION,
+};
+use crate::stream::schemas::{self, SchemaDef};
+
+/// One message the pipeline produced: published on `key` (unless `publish` is false) and recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Emitted {
+    /// Key expression (also the MCAP topic).
+    pub key: String,
+    /// Its schema.
+    pub schema: SchemaDef,
+    /// JSON payload.
+    pub payload: Vec<u8>,
+    /// Stream time of the message (ns).
+    pub time_ns: u64,
+    /// False for what goes to the recording only (input frames, logs).
+    pub publish: bool,
+}
+
+/// The per-asset pipeline.
+pub struct AssetPipeline {
+    asset: String,
+    settings: Arc<TwinSettings>,
+    banks: Arc<BankCache>,
+    validator: FrameValidator,
+    window: WindowBuffer,
+    window_fs_hz: f64,
+    predictor: Option<Predictor>,
+    alarms: AlarmNode,
+    bank: Option<(OperatingPointSi, Arc<SignatureBank>)>,
+    counters: AssetCounters,
+    latest: Option<LatestDiagnosis>,
+    window_index: u64,
+    stream_time_ns: u64,
+    last_pinion_pulse_ns: Option<u64>,
+    tach_rpm: Option<f64>,
+    torque_nm: Option<f64>,
+    frame_op_rpm: Option<f64>,
+    rms_ratio_db_sum: f64,
+    rms_ratio_frames: u32,
+    lost_since_window: u64,
+    channel: Channel,
+}
+
+impl std::fmt::Debug for AssetPipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AssetPipeline")
+            .field("asset", &self.asset)
+            .field("counters", &self.counters)
+            .finish()
+    }
+}
+
+impl AssetPipeline {
+    /// A pipeline for `asset`.
+    pub fn new(asset: &str, settings: Arc<TwinSettings>, banks: Arc<BankCache>) -> Self {
+        let fs = settings.fs_hz;
+        let len = (settings.window_s * fs).round() as usize;
+        let hop = (settings.hop_s * fs).round() as usize;
+        Self {
+            asset: asset.to_string(),
+            validator: FrameValidator::new(asset, settings.limits),
+            window: WindowBuffer::new(len, hop),
+            window_fs_hz: fs,
+            predictor: None,
+            alarms: AlarmNode::new(settings.alarm).unwrap_or_else(|_| {
+                // Settings are validated when they are built; the defaults always are.
+                AlarmNode::new(crate::alarm::AlarmConfig::default()).expect("default alarm config")
+            }),
+            bank: None,
+            counters: AssetCounters::default(),
+            latest: None,
+            window_index: 0,
+            stream_time_ns: 0,
+            last_pinion_pulse_ns: None,
+            tach_rpm: None,
+            torque_nm: None,
+            frame_op_rpm: None,
+            rms_ratio_db_sum: 0.0,
+            rms_ratio_frames: 0,
+            lost_since_window: 0,
+            channel: settings.channel,
+            settings,
+            banks,
+        }
+    }
+
+    /// The asset id.
+    pub fn asset(&self) -> &str {
+        &self.asset
+    }
+
+    /// The input counters.
+    pub fn counters(&self) -> AssetCounters {
+        self.counters
+    }
+
+    /// Counts a frame the node had to drop before it reached the pipeline (queue full).
+    pub fn count_overload_drop(&mut self) {
+        self.counters.received += 1;
+        self.counters.rejected += 1;
+        self.counters.dropped_overload += 1;
+    }
+
+    /// Counts `n` messages of this asset handed to the recorder.
+    pub fn count_recorded(&mut self, n: u64) {
+        self.counters.recorded += n;
+    }
+
+    /// The status a late joiner gets.
+    pub fn status(&self) -> AssetStatus {
+        AssetStatus {
+            asset: self.asset.clone(),
+            counters: self.counters,
+            latest: self.latest.clone(),
+            alarms: self
+                .alarms
+                .states(&self.asset)
+                .into_iter()
+                .map(|(k, state)| AlarmStatus {
+                    location: k.location,
+                    level: k.level,
+                    state,
+                })
+                .collect(),
+        }
+    }
+
+    /// One payload from `<prefix>/<asset>/vibration`.
+    pub fn on_frame(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        self.counters.received += 1;
+        let mut out = Vec::new();
+        match self.validator.accept_payload(payload) {
+            Ok(accepted) => {
+                out.push(self.input_record(payload, accepted.frame.start_time_ns));
+                self.on_accepted(accepted, &mut out);
+            }
+            Err(rejection) => self.on_rejected(&rejection, payload, &mut out),
+        }
+        out
+    }
+
+    /// A frame the node refused unread because it exceeds the payload limit.
+    pub fn on_oversize(&mut self, bytes: usize) -> Vec<Emitted> {
+        self.counters.received += 1;
+        let mut out = Vec::new();
+        let rejection = Rejection::TooLarge {
+            bytes,
+            limit: self.settings.limits.max_payload_bytes,
+        };
+        self.on_rejected(&rejection, &[], &mut out);
+        out
+    }
+
+    /// One payload from `<prefix>/<asset>/alarm/ack`.
+    pub fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        let key = keys::alarm_ack(&self.settings.prefix, &self.asset);
+        let mut out = vec![Emitted {
+            key: key.clone(),
+            schema: schemas::ALARM_COMMAND,
+            payload: payload.to_vec(),
+            time_ns: self.stream_time_ns,
+            publish: false,
+        }];
+        let result = serde_json::from_slice::<AlarmCommand>(payload)
+            .map_err(|e| format!("not an AlarmCommand: {e}"))
+            .and_then(|cmd| {
+                if cmd.asset == self.asset {
+                    Ok(cmd)
+                } else {
+                    Err(format!(
+                        "command for asset `{}` arrived on `{key}`",
+                        cmd.asset
+                    ))
+                }
+            })
+            .and_then(|cmd| {
+                self.alarms
+                    .command(&cmd, self.stream_time_ns)
+                    .map_err(|e| e.to_string())
+            });
+        match result {
+            Ok(event) => self.emit_alarm(&event, &mut out),
+            Err(why) => {
+                tracing::warn!(asset = %self.asset, "alarm command refused: {why}");
+                out.push(self.log(LogLevel::Warning, &format!("alarm command refused: {why}")));
+            }
+        }
+        out
+    }
+
+    fn on_rejected(&mut self, rejection: &Rejection, payload: &[u8], out: &mut Vec<Emitted>) {
+        self.counters.rejected += 1;
+        tracing::warn!(asset = %self.asset, kind = rejection.kind(), "frame rejected: {rejection}");
+        let head: String = String::from_utf8_lossy(&payload[..payload.len().min(160)]).into();
+        out.push(self.log(
+            LogLevel::Warning,
+            &format!(
+                "frame rejected ({}): {rejection}; {} bytes, starting {head:?}",
+                rejection.kind(),
+                payload.len()
+            ),
+        ));
+    }
+
+    fn on_accepted(&mut self, accepted: Accepted, out: &mut Vec<Emitted>) {
+        let Accepted {
+            frame,
+            gap,
+            discontinuity,
+            warnings,
+        } = accepted;
+        let channel = self.channel.name();
+        let Some(index) = frame.channels.iter().position(|c| c.name == channel) else {
+            self.counters.rejected += 1;
+            let names: Vec<&str> = frame.channels.iter().map(|c| c.name.as_str()).collect();
+            out.push(self.log(
+                LogLevel::Warning,
+                &format!(
+                    "frame {} rejected: no channel `{channel}` (the monitored one); has {}",
+                    frame.sequence,
+                    names.join(", ")
+                ),
+            ));
+            return;
+        };
+        self.counters.accepted += 1;
+        self.counters.lost_by_gap += gap;
+        self.lost_since_window += gap;
+        for w in &warnings {
+            out.push(self.log(LogLevel::Warning, w));
+        }
+        if gap > 0 {
+            out.push(self.log(
+                LogLevel::Warning,
+                &format!(
+                    "{gap} frame(s) lost before frame {} (sequence gap)",
+                    frame.sequence
+                ),
+            ));
+        }
+        if frame.sample_rate_hz != self.window_fs_hz {
+            self.resize_window(frame.sample_rate_hz);
+        }
+        if discontinuity {
+            self.window.reset();
+            self.last_pinion_pulse_ns = None;
+        }
+        self.stream_time_ns = frame.start_time_ns;
+        self.update_operating_point(&frame);
+        let samples = &frame.channels[index].samples;
+        if let Some(state) = self.twin_state(&frame, samples) {
+            out.push(state);
+        }
+        self.window.push(
+            frame.sequence,
+            frame.start_time_ns,
+            frame.sample_rate_hz,
+            samples,
+            &frame.tach.pinion_pulse_times_ns,
+        );
+        let end_ns = frame.start_time_ns + super::validate::frame_duration_ns(&frame);
+        for event in self.alarms.tick(end_ns) {
+            self.emit_alarm(&event, out);
+        }
+        self.diagnose_due_windows(out);
+    }
+
+    fn resize_window(&mut self, fs_hz: f64) {
+        let len = (self.settings.window_s * fs_hz).round() as usize;
+        let hop = (self.settings.hop_s * fs_hz).round() as usize;
+        self.window = WindowBuffer::new(len, hop);
+        self.window_fs_hz = fs_hz;
+    }
+
+    fn update_operating_point(&mut self, frame: &crate::stream::messages::VibrationFrame) {
+        for &t in &frame.tach.pinion_pulse_times_ns {
+            if let Some(prev) = self.last_pinion_pulse_ns {
+                if t > prev {
+                    self.tach_rpm = Some(60e9 / (t - prev) as f64);
+                }
+            }
+            self.last_pinion_pulse_ns = Some(t);
+        }
+        if let Some(op) = frame.operating_point {
+            self.frame_op_rpm = op.pinion_rpm.or(self.frame_op_rpm);
+            self.torque_nm = op.pinion_torque_nm.or(self.torque_nm);
+        }
+    }
+
+    /// The operating point as measured: the frames' stated speed, else the tach's; the frames'
+    /// torque, else the model's nominal one.
+    fn operating_point(&self) -> Option<OperatingPointSi> {
+        let rpm = self.frame_op_rpm.or(self.tach_rpm)?;
+        Some(OperatingPointSi {
+            pinion_rpm: rpm,
+            pinion_torque_nm: self
+                .torque_nm
+                .unwrap_or(self.settings.base.load.pinion_torque_nm),
+        })
+    }
+
+    fn twin_state(
+        &mut self,
+        frame: &crate::stream::messages::VibrationFrame,
+        samples: &[f64],
+    ) -> Option<Emitted> {
+        let op = self.operating_point()?;
+        if op.pinion_rpm < self.settings.idle_rpm {
+            return None;
+        }
+        let stale = self.predictor.as_ref().is_none_or(|p| {
+            !p.operating_point().close_to(&op, self.settings.operating_tolerance)
+        });
+        if stale {
+            let quantized = quantize(op);
+            match Predictor::new(&self.settings.base, quantized, self.channel, frame.sample_rate_hz) {
+                Ok(p) => self.predictor = Some(p),
+                Err(e) => {
+                    tracing::warn!(asset = %self.asset, "twin model: {e}");
+                    self.predictor = None;
+                    return None;
+                }
+            }
+        }
+        let predictor = self.predictor.as_mut()?;
+        let run_op = predictor.operating_point();
+        let (predicted, measured, residual) = predictor.step(samples).ok()?;
+        self.rms_ratio_db_sum += residual.rms_ratio_db;
+        self.rms_ratio_frames += 1;
+        let state = TwinState {
+            schema_version: SCHEMA_VERSION,
+            asset: self.asset.clone(),
+            frame_sequence: frame.sequence,
+            time_ns: frame.start_time_ns,
+            duration_s: samples.len() as f64 / frame.sample_rate_hz,
+            channel: self.channel.name().to_string(),
+            pinion_rpm: run_op.pinion_rpm,
+            pinion_torque_nm: run_op.pinion_torque_nm,
+            predicted,
+            measured,
+            residual,
+        };
+        let key = keys::twin(&self.settings.prefix, &self.asset);
+        Some(self.emitted(key, schemas::TWIN_STATE, &state, frame.start_time_ns, true))
+    }
+
+    fn diagnose_due_windows(&mut self, out: &mut Vec<Emitted>) {
+        loop {
+            let Some(window) = self.window.next_window() else {
+                return;
+            };
+            let window = OwnedWindow::from(&window);
+            self.window.consumed();
+            self.diagnose_window(&window, out);
+        }
+    }
+
+    fn diagnose_window(&mut self, w: &OwnedWindow, out: &mut Vec<Emitted>) {
+        let fault = self.sensor_fault(&w.samples);
+        self.rms_ratio_db_sum = 0.0;
+        self.rms_ratio_frames = 0;
+        self.lost_since_window = 0;
+        let op = self.operating_point();
+        let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm)
+            || w.pinion_tach_s.len() < 2;
+        let (details, defect, bank_rpm) = if idle || fault == Some(SensorFault::Flat) {
+            (None, None, None)
+        } else {
+            self.analyse(w, op)
+        };
+        let verdict = match (&defect, fault) {
+            (_, Some(_)) => Verdict::Unknown,
+            (Some(d), None) => verdict_of(d),
+            (None, None) => Verdict::Unknown,
+        };
+        let message = DiagnosisMessage {
+            schema_version: SCHEMA_VERSION,
+            asset: self.asset.clone(),
+            window_index: self.window_index,
+            window_start_ns: w.start_ns,
+            time_ns: w.end_ns,
+            frame_sequences: w.frame_sequences,
+            channel: self.channel.name().to_string(),
+            operating_point: OperatingPoint {
+                pinion_rpm: op.map(|o| o.pinion_rpm),
+                pinion_torque_nm: op.map(|o| o.pinion_torque_nm),
+            },
+            bank_pinion_rpm: bank_rpm,
+            defect: defect.clone(),
+            sensor_fault: fault,
+            verdict,
+            details,
+        };
+        self.window_index += 1;
+        self.counters.diagnosed += 1;
+        self.latest = Some(LatestDiagnosis {
+            time_ns: w.end_ns,
+            verdict,
+            defect: defect.clone(),
+        });
+        let key = keys::diagnosis(&self.settings.prefix, &self.asset);
+        out.push(self.emitted(key, schemas::DIAGNOSIS, &message, w.end_ns, true));
+        let input = self.alarm_input(&message, idle, fault);
+        for event in self.alarms.evaluate(&self.asset, &input) {
+            self.emit_alarm(&event, out);
+        }
+    }
+
+    fn analyse(
+        &mut self,
+        w: &OwnedWindow,
+        op: Option<OperatingPointSi>,
+    ) -> (
+        Option<crate::diagnostics::pipeline::Diagnosis>,
+        Option<crate::diagnostics::signatures::DefectEstimate>,
+        Option<f64>,
+    ) {
+        let base = &self.settings.base;
+        let input = SignalInput {
+            samples: &w.samples,
+            fs_hz: w.fs_hz,
+            t0_s: 0.0,
+            pinion_teeth: base.pinion.teeth as usize,
+            wheel_teeth: base.wheel.teeth as usize,
+            speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
+            load_nm: op.map(|o| o.pinion_torque_nm),
+        };
+        let mut details = match diagnose(&input, &self.settings.pipeline, None) {
+            Ok(d) => d,
+            Err(e) => {
+                tracing::warn!(asset = %self.asset, "window {} not diagnosed: {e}", self.window_index);
+                return (None, None, None);
+            }
+        };
+        let Some(bank) = op.and_then(|op| self.bank_for(op)) else {
+            return (Some(details), None, None);
+        };
+        let estimate = bank.1.estimate(&details.features.values);
+        details.defect = Some(estimate.clone());
+        (Some(details), Some(estimate), Some(bank.0.pinion_rpm))
+    }
+
+    fn bank_for(&mut self, op: OperatingPointSi) -> Option<(OperatingPointSi, Arc<SignatureBank>)> {
+        let current = self
+            .bank
+            .as_ref()
+            .filter(|(at, _)| at.close_to(&op, self.settings.operating_tolerance));
+        if let Some(b) = current {
+            return Some(b.clone());
+        }
+        let at = quantize(op);
+        let config = super::predictor::config_at(&self.settings.base, at);
+        match self.banks.bank(&config) {
+            Ok(bank) => {
+                self.bank = Some((at, bank));
+                self.bank.clone()
+            }
+            Err(e) => {
+                tracing::warn!(asset = %self.asset, "no signature bank at {} rpm: {e}", at.pinion_rpm);
+                None
+            }
+        }
+    }
+
+    /// Flat: (almost) no variation or mostly repeated samples. Noisy: the window's RMS is far
+    /// above the healthy twin's prediction. Missing: many frames lost since the last window.
+    fn sensor_fault(&self, samples: &[f64]) -> Option<SensorFault> {
+        let (_, rms) = super::predictor::mean_rms(samples);
+        let repeats = samples.windows(2).filter(|p| p[0] == p[1]).count();
+        if rms <= self.settings.flat_rms || repeats * 2 > samples.len() {
+            return Some(SensorFault::Flat);
+        }
+        if self.rms_ratio_frames > 0
+            && self.rms_ratio_db_sum / f64::from(self.rms_ratio_frames) > self.settings.noisy_db
+        {
+            return Some(SensorFault::Noisy);
+        }
+        let window_frames = (self.settings.window_s / 0.1).max(1.0);
+        if self.lost_since_window as f64 > 0.1 * window_frames {
+            return Some(SensorFault::Missing);
+        }
+        None
+    }
+
+    fn alarm_input(
+        &self,
+        message: &DiagnosisMessage,
+        idle: bool,
+        fault: Option<SensorFault>,
+    ) -> AlarmInput {
+        let mut input = match &message.defect {
+            Some(d) => AlarmInput::from_defect(message.time_ns, d),
+            None => AlarmInput {
+                time_ns: message.time_ns,
+                ..AlarmInput::default()
+            },
+        };
+        input.sensor_fault = fault;
+        input.operating = if idle {
+            Operating::Idle
+        } else {
+            Operating::Running
+        };
+        let features = message.details.as_ref().map_or(json!(null), |d| {
+            let map: serde_json::Map<String, serde_json::Value> = d
+                .features
+                .names
+                .iter()
+                .zip(&d.features.values)
+                .map(|(n, v)| (n.clone(), json!(v)))
+                .collect();
+            serde_json::Value::Object(map)
+        });
+        input.evidence = Evidence {
+            features,
+            signature_match: message
+                .defect
+                .as_ref()
+                .map_or(json!(null), |d| serde_json::to_value(d).unwrap_or_default()),
+            config_hash: self.settings.config_hash.clone(),
+            software_version: crate::VERSION.to_string(),
+        };
+        input
+    }
+
+    fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
+        let key = keys::alarm(&self.settings.prefix, &self.asset);
+        out.push(self.emitted(key, schemas::ALARM_EVENT, event, event.time_ns, true));
+        out.push(Emitted {
+            key: keys::log(&self.settings.prefix, &self.asset),
+            schema: schemas::FOXGLOVE_LOG,
+            payload: alarm_log(event),
+            time_ns: event.time_ns,
+            publish: false,
+        });
+    }
+
+    fn input_record(&self, payload: &[u8], time_ns: u64) -> Emitted {
+        Emitted {
+            key: keys::vibration(&self.settings.prefix, &self.asset),
+            schema: schemas::VIBRATION_FRAME,
+            payload: payload.to_vec(),
+            time_ns,
+            publish: false,
+        }
+    }
+
+    fn log(&self, level: LogLevel, message: &str) -> Emitted {
+        Emitted {
+            key: keys::log(&self.settings.prefix, &self.asset),
+            schema: schemas::FOXGLOVE_LOG,
+            payload: log_json(level, &self.asset, message, self.stream_time_ns),
+            time_ns: self.stream_time_ns,
+            publish: false,
+        }
+    }
+
+    fn emitted<T: serde::Serialize>(
+        &self,
+        key: String,
+        schema: SchemaDef,
+        value: &T,
+        time_ns: u64,
+        publish: bool,
+    ) -> Emitted {
+        Emitted {
+            key,
+            schema,
+            payload: serde_json::to_vec(value).unwrap_or_default(),
+            time_ns,
+            publish,
+        }
+    }
+}
+
+/// The bank and twin grid: speed to 1 rpm, torque to 1 N·m, so that nearby measurements share
+/// one cached bank.
+pub fn quantize(op: OperatingPointSi) -> OperatingPointSi {
+    OperatingPointSi {
+        pinion_rpm: op.pinion_rpm.round(),
+        pinion_torque_nm: op.pinion_torque_nm.round(),
+    }
+}
+
+/// A window copied out of the buffer, so the buffer can move on while it is diagnosed.
+#[derive(Debug, Clone)]
+struct OwnedWindow {
+    samples: Vec<f64>,
+    fs_hz: f64,
+    start_ns: u64,
+    end_ns: u64,
+    pinion_tach_s: Vec<f64>,
+    frame_sequences: [u64; 2],
+}
+
+impl From<&Window<'_>> for OwnedWindow {
+    fn from(w: &Window<'_>) -> Self {
+        Self {
+            samples: w.samples.to_vec(),
+            fs_hz: w.fs_hz,
+            start_ns: w.start_ns,
+            end_ns: w.end_ns,
+            pinion_tach_s: w.pinion_tach_s.to_vec(),
+            frame_sequences: w.frame_sequences,
+        }
+    }
+}

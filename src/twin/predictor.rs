@@ -1,0 +1,187 @@
+//! The twin proper: the healthy model integrated in step with stream time at the measured
+//! operating point, through the same (noise-free) DAQ model as the signatures, predicting each
+//! frame of the monitored channel. Frames are compared by RMS and mesh-frequency amplitude, which
+//! do not depend on the mesh phase the model and the machine happen to have.
+
+use std::f64::consts::PI;
+
+use crate::diagnostics::error::SensorError;
+use crate::diagnostics::sensor::{Channel, SensorBlock, SensorConfig, SensorStream};
+use crate::model::{Config, DefectGear, GearModel};
+use crate::stream::messages::{TwinMeasured, TwinPrediction, TwinResidual};
+
+/// The operating point the twin runs at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPointSi {
+    /// Pinion speed (rpm).
+    pub pinion_rpm: f64,
+    /// Pinion torque (N·m).
+    pub pinion_torque_nm: f64,
+}
+
+impl OperatingPointSi {
+    /// Whether `other` is within `tolerance` (relative) of this point in speed and torque.
+    pub fn close_to(&self, other: &Self, tolerance: f64) -> bool {
+        let near = |a: f64, b: f64| (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-9);
+        near(self.pinion_rpm, other.pinion_rpm) && near(self.pinion_torque_nm, other.pinion_torque_nm)
+    }
+}
+
+/// The healthy configuration of `base` at an operating point.
+pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
+    let mut c = base.clone();
+    c.operating.pinion_rpm = op.pinion_rpm;
+    c.load.pinion_torque_nm = op.pinion_torque_nm;
+    c.defect.gear = DefectGear::None;
+    c.defect.severity = 0.0;
+    c
+}
+
+/// The running twin of one asset.
+pub struct Predictor {
+    op: OperatingPointSi,
+    channel: Channel,
+    mesh_hz: f64,
+    stream: SensorStream,
+    block: SensorBlock,
+}
+
+impl std::fmt::Debug for Predictor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Predictor")
+            .field("op", &self.op)
+            .field("channel", &self.channel)
+            .finish()
+    }
+}
+
+impl Predictor {
+    /// Starts the healthy model of `base` at `op`, sampled at `fs_hz`, predicting `channel`.
+    pub fn new(
+        base: &Config,
+        op: OperatingPointSi,
+        channel: Channel,
+        fs_hz: f64,
+    ) -> Result<Self, SensorError> {
+        let config = config_at(base, op);
+        let model = GearModel::new(&config).map_err(|e| SensorError::InvalidSetting {
+            field: "operating point",
+            reason: e.to_string(),
+        })?;
+        let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
+        let sensor = SensorConfig {
+            fs_hz,
+            channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
+            ..SensorConfig::default()
+        };
+        Ok(Self {
+            op,
+            channel,
+            mesh_hz,
+            stream: SensorStream::new(model, &sensor)?,
+            block: SensorBlock::default(),
+        })
+    }
+
+    /// The operating point it runs at.
+    pub fn operating_point(&self) -> OperatingPointSi {
+        self.op
+    }
+
+    /// Advances the model by one frame of `measured` samples and compares.
+    pub fn step(
+        &mut self,
+        measured: &[f64],
+    ) -> Result<(TwinPrediction, TwinMeasured, TwinResidual), SensorError> {
+        self.stream.next_block_into(measured.len(), &mut self.block)?;
+        let fs = self.block.fs_hz;
+        let acc = &self.block.samples[0];
+        let dte = &self.block.samples[1];
+        let (dte_mean, dte_rms) = mean_rms(dte);
+        let (_, acc_rms) = mean_rms(acc);
+        let predicted = TwinPrediction {
+            dte_mean_m: dte_mean,
+            dte_rms_m: dte_rms,
+            dte_min_m: dte.iter().copied().fold(f64::INFINITY, f64::min),
+            dte_max_m: dte.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            acc_rms_mps2: acc_rms,
+            mesh_amplitude_mps2: tone_amplitude(acc, fs, self.mesh_hz),
+        };
+        let (_, m_rms) = mean_rms(measured);
+        let measured = TwinMeasured {
+            acc_rms_mps2: m_rms,
+            mesh_amplitude_mps2: tone_amplitude(measured, fs, self.mesh_hz),
+        };
+        let residual = TwinResidual {
+            mesh_amplitude_mps2: measured.mesh_amplitude_mps2 - predicted.mesh_amplitude_mps2,
+            rms_ratio_db: 20.0 * (m_rms.max(1e-300) / acc_rms.max(1e-300)).log10(),
+        };
+        Ok((predicted, measured, residual))
+    }
+}
+
+/// (mean, RMS about the mean).
+pub fn mean_rms(x: &[f64]) -> (f64, f64) {
+    if x.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// Amplitude of the tone at `f_hz` in `x`: the Hann-windowed single-bin DFT,
+/// A = 2 |Σ w_k x_k e^{−iωk/f_s}| / Σ w_k (amplitude-correct for a tone on the bin).
+pub fn tone_amplitude(x: &[f64], fs_hz: f64, f_hz: f64) -> f64 {
+    let n = x.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let (mut re, mut im, mut wsum) = (0.0, 0.0, 0.0);
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let omega = 2.0 * PI * f_hz / fs_hz;
+    for (k, v) in x.iter().enumerate() {
+        let w = 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos();
+        let phase = omega * k as f64;
+        re += w * (v - mean) * phase.cos();
+        im -= w * (v - mean) * phase.sin();
+        wsum += w;
+    }
+    2.0 * (re * re + im * im).sqrt() / wsum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tone_amplitude_reads_a_pure_tone() {
+        let fs = 25_600.0;
+        let x: Vec<f64> = (0..2560)
+            .map(|k| 3.0 * (2.0 * PI * 500.0 * k as f64 / fs + 0.3).sin() + 1.0)
+            .collect();
+        let a = tone_amplitude(&x, fs, 500.0);
+        assert!((a - 3.0).abs() < 0.01, "{a}");
+        assert!(tone_amplitude(&x, fs, 2_000.0) < 0.01);
+    }
+
+    #[test]
+    fn the_healthy_twin_predicts_its_own_model() {
+        let base = Config::paper();
+        let op = OperatingPointSi {
+            pinion_rpm: base.operating.pinion_rpm,
+            pinion_torque_nm: base.load.pinion_torque_nm,
+        };
+        let mut twin = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("twin");
+        let mut truth = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("truth");
+        for _ in 0..3 {
+            truth.stream.next_block_into(2560, &mut truth.block).expect("block");
+            let measured = truth.block.samples[0].clone();
+            let (p, m, r) = twin.step(&measured).expect("step");
+            assert!((p.acc_rms_mps2 - m.acc_rms_mps2).abs() <= 1e-12 * p.acc_rms_mps2);
+            assert!(r.rms_ratio_db.abs() < 1e-9 && r.mesh_amplitude_mps2.abs() < 1e-9);
+            assert!(p.dte_min_m <= p.dte_mean_m && p.dte_mean_m <= p.dte_max_m);
+        }
+    }
+}

@@ -1,0 +1,361 @@
+//! Frame validation (the manipulation layer's gate): every frame of an asset is decoded, checked
+//! against the asset's stream so far, and either accepted (with any sequence gap counted) or
+//! rejected with a reason that names what was wrong. Pure logic, no I/O.
+
+use crate::stream::keys;
+use crate::stream::messages::{VibrationFrame, SCHEMA_VERSION};
+
+/// Limits on what a frame may be.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameLimits {
+    /// Largest payload accepted (bytes); larger ones are rejected before decoding.
+    pub max_payload_bytes: usize,
+    /// Most samples per channel.
+    pub max_samples: usize,
+    /// Most channels.
+    pub max_channels: usize,
+    /// A start time this far past the expected one (with no sequence gap to explain it) is
+    /// rejected as a timestamp jump (s).
+    pub max_time_jump_s: f64,
+    /// Pulses implying a shaft faster than this are implausible (rpm).
+    pub max_shaft_rpm: f64,
+}
+
+impl Default for FrameLimits {
+    /// 16 MiB, 262 144 samples, 16 channels, 1 s, 20 000 rpm.
+    fn default() -> Self {
+        Self {
+            max_payload_bytes: 16 << 20,
+            max_samples: 1 << 18,
+            max_channels: 16,
+            max_time_jump_s: 1.0,
+            max_shaft_rpm: 20_000.0,
+        }
+    }
+}
+
+/// Why a frame was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Rejection {
+    /// Larger than [`FrameLimits::max_payload_bytes`], not decoded.
+    #[error("payload of {bytes} bytes exceeds the limit of {limit} bytes (not decoded)")]
+    TooLarge {
+        /// Payload size.
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// Not JSON, or JSON of another shape (serde names the field, line and column).
+    #[error("not a VibrationFrame: {0}")]
+    Decode(String),
+    /// Decoded, but a value is impossible.
+    #[error("frame {sequence}: {what}")]
+    Invalid {
+        /// The frame's sequence number.
+        sequence: u64,
+        /// What was wrong.
+        what: String,
+    },
+    /// The frame contradicts the asset's stream so far.
+    #[error("frame {sequence}: {what}")]
+    Inconsistent {
+        /// The frame's sequence number.
+        sequence: u64,
+        /// What changed.
+        what: String,
+    },
+}
+
+impl Rejection {
+    /// A short machine word for counting rejections by kind.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Rejection::TooLarge { .. } => "too_large",
+            Rejection::Decode(_) => "decode",
+            Rejection::Invalid { .. } => "invalid",
+            Rejection::Inconsistent { .. } => "inconsistent",
+        }
+    }
+}
+
+/// An accepted frame and what it said about the stream.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accepted {
+    /// The frame, tach pulses de-duplicated.
+    pub frame: VibrationFrame,
+    /// Sequence numbers skipped just before it (frames lost).
+    pub gap: u64,
+    /// True when the frame does not continue the previous one (gap, restart, first frame): a
+    /// consumer restarts its windows.
+    pub discontinuity: bool,
+    /// Problems repaired in place (e.g. duplicated tach pulses dropped).
+    pub warnings: Vec<String>,
+}
+
+/// The stream of one asset as validation remembers it.
+#[derive(Debug, Clone, PartialEq)]
+struct StreamState {
+    last_sequence: u64,
+    next_start_ns: u64,
+    sample_rate_hz: f64,
+    channels: Vec<(String, String)>,
+}
+
+/// Validates one asset's frames in arrival order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameValidator {
+    asset: String,
+    limits: FrameLimits,
+    state: Option<StreamState>,
+}
+
+impl FrameValidator {
+    /// A validator for `asset`'s frames.
+    pub fn new(asset: &str, limits: FrameLimits) -> Self {
+        Self {
+            asset: asset.to_string(),
+            limits,
+            state: None,
+        }
+    }
+
+    /// Decodes and validates one payload.
+    pub fn accept_payload(&mut self, payload: &[u8]) -> Result<Accepted, Rejection> {
+        if payload.len() > self.limits.max_payload_bytes {
+            return Err(Rejection::TooLarge {
+                bytes: payload.len(),
+                limit: self.limits.max_payload_bytes,
+            });
+        }
+        let frame: VibrationFrame =
+            serde_json::from_slice(payload).map_err(|e| Rejection::Decode(e.to_string()))?;
+        self.accept(frame)
+    }
+
+    /// Validates one decoded frame.
+    pub fn accept(&mut self, mut frame: VibrationFrame) -> Result<Accepted, Rejection> {
+        self.check_content(&frame)?;
+        let warnings = clean_tach(&mut frame, self.limits.max_shaft_rpm)?;
+        let (gap, discontinuity) = self.check_stream(&frame)?;
+        self.remember(&frame);
+        Ok(Accepted {
+            frame,
+            gap,
+            discontinuity,
+            warnings,
+        })
+    }
+
+    /// Forgets the stream (the source restarted on purpose).
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    fn check_content(&self, f: &VibrationFrame) -> Result<(), Rejection> {
+        let invalid = |what: String| Rejection::Invalid {
+            sequence: f.sequence,
+            what,
+        };
+        if f.schema_version != SCHEMA_VERSION {
+            return Err(invalid(format!(
+                "schema_version {} is not the supported {SCHEMA_VERSION}",
+                f.schema_version
+            )));
+        }
+        if f.asset != self.asset {
+            return Err(invalid(format!(
+                "asset `{}` does not match the key's asset `{}`",
+                f.asset, self.asset
+            )));
+        }
+        if !(f.sample_rate_hz.is_finite() && f.sample_rate_hz > 0.0) {
+            return Err(invalid(format!(
+                "sample_rate_hz must be finite and > 0, got {}",
+                f.sample_rate_hz
+            )));
+        }
+        if f.channels.is_empty() {
+            return Err(invalid("no channels".into()));
+        }
+        if f.channels.len() > self.limits.max_channels {
+            return Err(invalid(format!(
+                "{} channels exceed the limit of {}",
+                f.channels.len(),
+                self.limits.max_channels
+            )));
+        }
+        let n = f.channels[0].samples.len();
+        if n == 0 {
+            return Err(invalid("empty frame (no samples)".into()));
+        }
+        if n > self.limits.max_samples {
+            return Err(invalid(format!(
+                "{n} samples per channel exceed the limit of {}",
+                self.limits.max_samples
+            )));
+        }
+        for c in &f.channels {
+            if c.samples.len() != n {
+                return Err(invalid(format!(
+                    "channel `{}` has {} samples, channel `{}` has {n}",
+                    c.name,
+                    c.samples.len(),
+                    f.channels[0].name
+                )));
+            }
+            if let Some(k) = c.samples.iter().position(|v| !v.is_finite()) {
+                return Err(invalid(format!(
+                    "channel `{}` sample {k} is {} (not finite)",
+                    c.name, c.samples[k]
+                )));
+            }
+        }
+        if let Some(op) = f.operating_point {
+            for (name, v) in [
+                ("operating_point.pinion_rpm", op.pinion_rpm),
+                ("operating_point.pinion_torque_nm", op.pinion_torque_nm),
+            ] {
+                if v.is_some_and(|v| !v.is_finite() || v < 0.0) {
+                    return Err(invalid(format!("{name} must be finite and ≥ 0")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_stream(&self, f: &VibrationFrame) -> Result<(u64, bool), Rejection> {
+        let Some(s) = &self.state else {
+            return Ok((0, true));
+        };
+        let inconsistent = |what: String| Rejection::Inconsistent {
+            sequence: f.sequence,
+            what,
+        };
+        if f.sequence <= s.last_sequence {
+            let how = if f.sequence == s.last_sequence {
+                "repeated"
+            } else {
+                "going backwards"
+            };
+            return Err(inconsistent(format!(
+                "sequence number {how} (last accepted {})",
+                s.last_sequence
+            )));
+        }
+        if f.sample_rate_hz != s.sample_rate_hz {
+            return Err(inconsistent(format!(
+                "sample rate changed mid-stream from {} Hz to {} Hz",
+                s.sample_rate_hz, f.sample_rate_hz
+            )));
+        }
+        let channels = channel_set(f);
+        if channels != s.channels {
+            return Err(inconsistent(format!(
+                "channel set changed mid-stream from [{}] to [{}]",
+                describe(&s.channels),
+                describe(&channels)
+            )));
+        }
+        let gap = f.sequence - s.last_sequence - 1;
+        let frame_ns = frame_duration_ns(f);
+        // Lost frames explain a later start; anything else must start where the last one ended.
+        let expected = s.next_start_ns.saturating_add(gap.saturating_mul(frame_ns));
+        let slack_ns = (1e9 / f.sample_rate_hz).ceil() as u64 + 1_000;
+        if f.start_time_ns + slack_ns < s.next_start_ns {
+            return Err(inconsistent(format!(
+                "start time goes backwards: {} ns, the previous frame ended at {} ns",
+                f.start_time_ns, s.next_start_ns
+            )));
+        }
+        let jump_ns = (self.limits.max_time_jump_s * 1e9) as u64;
+        if f.start_time_ns > expected.saturating_add(jump_ns) {
+            return Err(inconsistent(format!(
+                "start time {} ns is {:.3} s after the expected {} ns (timestamp in the future)",
+                f.start_time_ns,
+                (f.start_time_ns - expected) as f64 * 1e-9,
+                expected
+            )));
+        }
+        let continuous = gap == 0 && f.start_time_ns.abs_diff(s.next_start_ns) <= slack_ns;
+        Ok((gap, !continuous))
+    }
+
+    fn remember(&mut self, f: &VibrationFrame) {
+        self.state = Some(StreamState {
+            last_sequence: f.sequence,
+            next_start_ns: f.start_time_ns + frame_duration_ns(f),
+            sample_rate_hz: f.sample_rate_hz,
+            channels: channel_set(f),
+        });
+    }
+}
+
+/// The asset of a vibration key, if the key and the asset are well formed.
+pub fn asset_of_key<'a>(prefix: &str, key: &'a str) -> Option<&'a str> {
+    keys::asset_of(prefix, key).filter(|a| keys::is_valid_asset(a))
+}
+
+/// Length of a frame (ns).
+pub fn frame_duration_ns(f: &VibrationFrame) -> u64 {
+    let n = f.channels.first().map_or(0, |c| c.samples.len());
+    (n as f64 / f.sample_rate_hz * 1e9).round() as u64
+}
+
+fn channel_set(f: &VibrationFrame) -> Vec<(String, String)> {
+    f.channels
+        .iter()
+        .map(|c| (c.name.clone(), c.unit.clone()))
+        .collect()
+}
+
+fn describe(channels: &[(String, String)]) -> String {
+    channels
+        .iter()
+        .map(|(n, u)| format!("{n} ({u})"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Checks the tach pulses of both shafts: inside the frame, increasing, not faster than
+/// `max_rpm`. Exact duplicates are dropped with a warning; anything else rejects the frame.
+fn clean_tach(f: &mut VibrationFrame, max_rpm: f64) -> Result<Vec<String>, Rejection> {
+    let start = f.start_time_ns;
+    let end = start + frame_duration_ns(f);
+    let min_period_ns = (60e9 / max_rpm) as u64;
+    let sequence = f.sequence;
+    let mut warnings = Vec::new();
+    for (shaft, pulses) in [
+        ("pinion", &mut f.tach.pinion_pulse_times_ns),
+        ("wheel", &mut f.tach.wheel_pulse_times_ns),
+    ] {
+        let before = pulses.len();
+        pulses.dedup();
+        if pulses.len() < before {
+            warnings.push(format!(
+                "frame {sequence}: {} duplicated {shaft} tach pulse(s) dropped",
+                before - pulses.len()
+            ));
+        }
+        let invalid = |what: String| Rejection::Invalid { sequence, what };
+        if let Some(t) = pulses.iter().find(|t| **t < start || **t >= end) {
+            return Err(invalid(format!(
+                "{shaft} tach pulse at {t} ns lies outside the frame [{start}, {end}) ns"
+            )));
+        }
+        for w in pulses.windows(2) {
+            if w[1] < w[0] {
+                return Err(invalid(format!(
+                    "{shaft} tach pulses not in time order ({} ns after {} ns)",
+                    w[1], w[0]
+                )));
+            }
+            if w[1] - w[0] < min_period_ns {
+                return Err(invalid(format!(
+                    "{shaft} tach pulses {} ns apart imply more than {max_rpm} rpm (implausible)",
+                    w[1] - w[0]
+                )));
+            }
+        }
+    }
+    Ok(warnings)
+}
