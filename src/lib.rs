@@ -22,5 +22,6 @@ pub mod diagnostics;
 pub mod model;
 pub mod plot;
 pub mod record;
+pub mod rig;
 pub mod stream;
 pub mod twin;

@@ -6,4 +6,5 @@
 pub mod keys;
 pub mod messages;
 pub mod schemas;
+pub mod rig_publisher;
 pub mod session;

@@ -8,12 +8,14 @@
 //! - [`bank`]: signature banks per operating point, shared by the assets;
 //! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
 //! - [`settings`]: what every pipeline shares;
-//! - [`node`]: the Zenoh node hosting many pipelines.
+//! - [`node`]: the Zenoh node hosting many pipelines;
+//! - [`offline`]: the same pipelines over a recording.
 
 pub mod asset;
 pub mod assembly;
 pub mod bank;
 pub mod node;
+pub mod offline;
 pub mod predictor;
 pub mod settings;
 pub mod validate;

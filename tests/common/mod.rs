@@ -20,3 +20,18 @@ pub fn temp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir
 }
+
+/// A TCP port on 127.0.0.1 that was free a moment ago (for a test's Zenoh node endpoint).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// The signature cache shared by the tests of one build (banks are deterministic).
+pub fn shared_cache() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("signature-cache");
+    std::fs::create_dir_all(&dir).expect("cache dir");
+    dir
+}

@@ -1,0 +1,11 @@
+//! The simulated test rig (the acquisition layer's stand-in): gearboxes whose vibration the model
+//! produces through the DAQ model, frame by frame, as a real DAQ would publish it.
+//!
+//! - [`schedule`]: defect events and speed profiles;
+//! - [`generator`]: one asset's frames.
+
+pub mod generator;
+pub mod schedule;
+
+pub use generator::{RigAsset, RigSpec};
+pub use schedule::{parse_duration_s, DefectEvent, SpeedProfile};

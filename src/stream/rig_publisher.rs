@@ -1,0 +1,146 @@
+//! Publishing the simulated rig's frames over Zenoh at real rate (or N× or as fast as possible).
+//! Each tick every asset produces one frame (in parallel); the frames are then put in asset order
+//! and the loop sleeps until the next tick is due.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+use zenoh::pubsub::Publisher;
+use zenoh::{Session, Wait};
+
+use super::keys;
+use super::schemas;
+use super::session::{json_encoding, Qos, SessionError};
+use crate::rig::RigAsset;
+
+/// How fast the rig runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rate {
+    /// `factor` × real time (1 = real time).
+    Times(f64),
+    /// As fast as the model and the network allow.
+    Max,
+}
+
+impl std::str::FromStr for Rate {
+    type Err = String;
+
+    /// `1`, `10`, `0.5` or `max`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.eq_ignore_ascii_case("max") {
+            return Ok(Rate::Max);
+        }
+        match s.trim_end_matches('x').parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(Rate::Times(v)),
+            _ => Err(format!("rate `{s}`: expected a factor > 0 (1 = real time) or `max`")),
+        }
+    }
+}
+
+/// Frames published per asset.
+pub type Published = BTreeMap<String, u64>;
+
+/// Runs `assets` to their end (or until `stop`), publishing on `<prefix>/<asset>/vibration`;
+/// `progress(done, total)` is called after each tick.
+pub fn publish_rig(
+    session: &Session,
+    prefix: &str,
+    assets: &mut [RigAsset],
+    rate: Rate,
+    stop: &AtomicBool,
+    progress: &dyn Fn(u64, u64),
+) -> Result<Published, SessionError> {
+    let mut published: Published = assets.iter().map(|a| (a.asset().to_string(), 0)).collect();
+    let total: u64 = assets.iter().map(RigAsset::total_frames).sum();
+    let publishers = declare_publishers(session, prefix, assets)?;
+    wait_for_subscribers(&publishers, Duration::from_secs(10));
+    let started = Instant::now();
+    let mut done = 0;
+    while !stop.load(Ordering::Relaxed) {
+        let t_s = assets
+            .iter()
+            .map(RigAsset::next_time_s)
+            .fold(f64::INFINITY, f64::min);
+        let frames: Vec<Option<Vec<u8>>> = assets
+            .par_iter_mut()
+            .map(|a| match a.next_frame() {
+                Ok(Some(f)) => serde_json::to_vec(&f).ok(),
+                Ok(None) => None,
+                Err(e) => {
+                    tracing::error!(asset = a.asset(), "rig: {e}");
+                    None
+                }
+            })
+            .collect();
+        if frames.iter().all(Option::is_none) {
+            break;
+        }
+        if let Rate::Times(factor) = rate {
+            let due = Duration::from_secs_f64(t_s / factor);
+            if let Some(wait) = due.checked_sub(started.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        for ((payload, publisher), asset) in frames.into_iter().zip(&publishers).zip(assets.iter()) {
+            if let Some(payload) = payload {
+                publisher.put(payload).wait().map_err(|e| SessionError::Io {
+                    what: "put",
+                    key: publisher.key_expr().to_string(),
+                    message: e.to_string(),
+                })?;
+                *published.entry(asset.asset().to_string()).or_default() += 1;
+                done += 1;
+            }
+        }
+        progress(done, total);
+    }
+    Ok(published)
+}
+
+fn declare_publishers(
+    session: &Session,
+    prefix: &str,
+    assets: &[RigAsset],
+) -> Result<Vec<Publisher<'static>>, SessionError> {
+    assets
+        .iter()
+        .map(|a| {
+            let key = keys::vibration(prefix, a.asset());
+            session
+                .declare_publisher(key.clone())
+                .encoding(json_encoding(schemas::VIBRATION_FRAME))
+                .congestion_control(Qos::Frames.congestion_control())
+                .priority(Qos::Frames.priority())
+                .wait()
+                .map_err(|e| SessionError::Io {
+                    what: "publisher",
+                    key,
+                    message: e.to_string(),
+                })
+        })
+        .collect()
+}
+
+/// Waits (up to `timeout`) until every publisher has a matching subscriber, so the first frames
+/// are not published into the void while the sessions are still connecting.
+pub fn wait_for_subscribers(publishers: &[Publisher<'_>], timeout: Duration) -> bool {
+    let started = Instant::now();
+    loop {
+        let all = publishers.iter().all(|p| {
+            p.matching_status()
+                .wait()
+                .map(|m| m.matching())
+                .unwrap_or(false)
+        });
+        if all {
+            return true;
+        }
+        if started.elapsed() >= timeout {
+            tracing::warn!("no subscriber after {:?}; publishing anyway", timeout);
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
