@@ -1,121 +1,297 @@
-//! `geartwin demo`: the main job on embedded defaults.
+//! `geartwin demo`: the main job on embedded defaults, live, in one process over loopback Zenoh.
 //!
-//! Until the streaming layer lands this runs the article's four scenarios offline: the model at
-//! the operating point, regimes, figures, then the twin's diagnosis of a simulated sensor record
-//! of each scenario, and a closing table.
+//! A rig runs the article's scenarios in turn (healthy, wheel 40 %, pinion 40 %, pinion 60 %),
+//! each as its own asset with the defect appearing mid-run; the twin node diagnoses and records;
+//! an alarm subscriber prints the alarms as they arrive; a closing table gives, per scenario, the
+//! located defect, its estimated severity and the time from defect onset to the alarm.
 
 use anyhow::{Context, Result};
 use clap::Args;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::time::Instant;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
-use super::simulate::dte_spectrum;
-use geartwin::analysis::article::{operating_point_findings, SCENARIOS};
-use geartwin::analysis::{simulate, RunPlan};
-use geartwin::diagnostics::model_signatures::{
-    cached_bank, estimate_defect, simulated_diagnosis, SignatureSetup,
-};
-use geartwin::model::{Config, GearModel};
-use geartwin::plot::figures::simulation_figures;
+use super::twin::{alarm_line, metadata};
+use geartwin::alarm::{AlarmEvent, AlarmState};
+use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::model::{Config, DefectGear};
+use geartwin::plot::{line_chart, ChartSpec, Series};
+use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::stream::keys;
+use geartwin::stream::messages::DiagnosisMessage;
+use geartwin::stream::rig_publisher::{publish_rig, Rate};
+use geartwin::stream::schemas;
+use geartwin::stream::session::{self, Role, SessionOptions};
+use geartwin::twin::bank::BankCache;
+use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
+use geartwin::twin::predictor::{config_at, OperatingPointSi};
+use geartwin::twin::settings::TwinSettings;
+use zenoh::Wait;
 
 /// Arguments of `geartwin demo`.
 #[derive(Debug, Args)]
-#[command(
-    after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
-operating point (1015 rpm, b = 0.05 mm) and prints a table; figures go to DIR/<scenario>/."
-)]
+#[command(after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
+operating point (1015 rpm, b = 0.05 mm), one after another, through rig → Zenoh → twin → alarm \
+subscriber, and prints a table. The recording (demo.mcap), a severity figure and the signature \
+cache go to DIR. `geartwin demo --offline` runs the earlier model-only demo.")]
 pub struct DemoArgs {
-    /// Output folder for figures and summaries.
+    /// Output folder.
     #[arg(long, value_name = "DIR", default_value = "geartwin-demo")]
     out: PathBuf,
+    /// Stream length of each scenario (s).
+    #[arg(long, default_value_t = 40.0, value_name = "S")]
+    scenario_s: f64,
+    /// Defect onset in each scenario (s).
+    #[arg(long, default_value_t = 12.0, value_name = "S")]
+    onset_s: f64,
+    /// Rig speed: N× real time or max.
+    #[arg(long, default_value = "6", value_name = "RATE")]
+    rate: Rate,
+    /// Time between diagnosis windows (s).
+    #[arg(long, default_value_t = 2.5, value_name = "S")]
+    hop_s: f64,
+    /// The node's endpoint (a free loopback port by default).
+    #[arg(long, value_name = "ENDPOINT")]
+    endpoint: Option<String>,
+    /// The model-only demo of the article's scenarios (no streaming).
+    #[arg(long)]
+    offline: bool,
+}
+
+struct Scenario {
+    name: &'static str,
+    label: &'static str,
+    defect: Option<(DefectGear, f64)>,
+}
+
+const SCENARIOS: [Scenario; 4] = [
+    Scenario { name: "healthy", label: "healthy", defect: None },
+    Scenario { name: "wheel40", label: "wheel 40 %", defect: Some((DefectGear::Wheel, 0.4)) },
+    Scenario { name: "pinion40", label: "pinion 40 %", defect: Some((DefectGear::Pinion, 0.4)) },
+    Scenario { name: "pinion60", label: "pinion 60 %", defect: Some((DefectGear::Pinion, 0.6)) },
+];
+
+#[derive(Default)]
+struct Seen {
+    diagnoses: BTreeMap<String, Vec<DiagnosisMessage>>,
+    alarms: BTreeMap<String, Vec<AlarmEvent>>,
 }
 
 /// Runs `geartwin demo`.
 pub fn run(args: DemoArgs) -> Result<()> {
+    if args.offline {
+        return super::demo_offline::run(super::demo_offline::DemoArgs { out: args.out });
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let names = ["healthy", "wheel40", "pinion40", "pinion60"];
-    let scenarios: Vec<_> = SCENARIOS
-        .iter()
-        .filter(|s| names.contains(&s.name))
-        .collect();
     let started = Instant::now();
-    let mut rows = Vec::new();
-    for (i, scenario) in scenarios.iter().enumerate() {
-        eprint!(
-            "\r[{}/{}] {:<16} simulating…",
-            i + 1,
-            scenarios.len(),
-            scenario.label()
-        );
-        let config = scenario.configure(&Config::paper())?;
-        let model = GearModel::new(&config)?;
-        let mut plan = RunPlan::from_model(&model);
-        plan.record_steps = plan.record_steps.max(16 * model.steps_per_forcing_period());
-        let sim = simulate(&model, &plan, None);
-        let spectrum = dte_spectrum(&model, &sim)?;
-        let dir = args.out.join(scenario.name);
-        std::fs::create_dir_all(&dir)?;
-        simulation_figures(&dir, &model, &sim, &spectrum, &scenario.label())?;
-        let summary = geartwin::analysis::summary::Summary::new(&model, &sim);
-        std::fs::write(
-            dir.join("summary.json"),
-            serde_json::to_string_pretty(&summary)? + "\n",
-        )?;
-        rows.push((
-            scenario.label(),
-            operating_point_findings(&model, &sim, &spectrum),
-        ));
+    let base = Config::paper();
+    let settings = TwinSettings {
+        hop_s: args.hop_s,
+        cache_dir: args.out.join("signatures"),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    eprintln!("building the twin's signature bank at {} rpm (cached in {})…",
+        base.operating.pinion_rpm, settings.cache_dir.display());
+    let op = OperatingPointSi {
+        pinion_rpm: base.operating.pinion_rpm,
+        pinion_torque_nm: base.load.pinion_torque_nm,
+    };
+    banks.bank(&config_at(&base, op)).map_err(anyhow::Error::msg)?;
+
+    let endpoint = match &args.endpoint {
+        Some(e) => e.clone(),
+        None => format!("tcp/127.0.0.1:{}", free_port()?),
+    };
+    let mcap = args.out.join("demo.mcap");
+    let mut rc = RecorderConfig::new(RecordTarget::File(mcap.clone()));
+    rc.metadata = metadata(&settings, "demo");
+    let recorder = Recorder::start(rc)?;
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let mut config = NodeConfig::new(settings.clone(), "demo");
+    let s = seen.clone();
+    config.observer = Some(Arc::new(move |e| collect(&s, e)));
+    let node_session = session::open(Role::Node, &SessionOptions::listen_on(&endpoint))?;
+    let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
+    let node = TwinNode::start(node_session, config, banks, Some(sink))?;
+
+    let client = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
+    let _alarm_subscriber = client
+        .declare_subscriber(keys::every_asset(&settings.prefix, "alarm"))
+        .callback(|sample| {
+            if let Ok(e) = serde_json::from_slice::<AlarmEvent>(&sample.payload().to_bytes()) {
+                eprint!("\r{:<100}\r", "");
+                println!("{}", alarm_line(&e));
+            }
+        })
+        .wait()
+        .map_err(|e| anyhow::anyhow!("alarm subscriber: {e}"))?;
+    let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
+    let stop = AtomicBool::new(false);
+    for (i, sc) in SCENARIOS.iter().enumerate() {
+        let mut assets = vec![rig_asset(&base, sc, &args, i as u64)?];
+        publish_rig(&rig_session, &settings.prefix, &mut assets, args.rate, &stop, &|d, n| {
+            eprint!(
+                "\r[{}/{}] {:<12} stream {:>5.1} s of {:.0} s{}   ",
+                i + 1,
+                SCENARIOS.len(),
+                sc.label,
+                d as f64 * 0.1,
+                n as f64 * 0.1,
+                if sc.defect.is_some() && d as f64 * 0.1 >= args.onset_s { "  (defect present)" } else { "" }
+            )
+        })?;
     }
-    eprint!(
-        "\r{:<60}",
-        "building the twin's signature bank at 1015 rpm…"
-    );
-    let setup = SignatureSetup::default();
-    let cache = args.out.join("signatures");
-    let (bank, _) =
-        cached_bank(&Config::paper(), &setup, &cache, &|| {}).map_err(anyhow::Error::msg)?;
-    let mut found = Vec::new();
-    for (i, scenario) in scenarios.iter().enumerate() {
-        eprint!(
-            "\r[{}/{}] {:<16} diagnosing a 10-s record…   ",
-            i + 1,
-            scenarios.len(),
-            scenario.label()
-        );
-        let config = scenario.configure(&Config::paper())?;
-        let d = simulated_diagnosis(&config, 500 + i as u64, &setup).map_err(anyhow::Error::msg)?;
-        found.push(estimate_defect(&bank, &d));
+    eprint!("\r{:<100}\r", "waiting for the last windows…");
+    let windows = expected_windows(args.scenario_s, settings.window_s, args.hop_s);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while Instant::now() < deadline
+        && !node.status().assets.iter().all(|a| a.counters.diagnosed >= windows)
+    {
+        std::thread::sleep(Duration::from_millis(100));
     }
-    eprintln!(
-        "\r{:<60}",
-        format!("done in {:.1} s", started.elapsed().as_secs_f64())
-    );
+    std::thread::sleep(Duration::from_millis(300));
+    let report = node.shutdown();
+    let stats = recorder.finish()?;
+    eprintln!("\r{:<100}", format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+    let seen = seen.lock().map_err(|_| anyhow::anyhow!("lock"))?;
+    print_table(&seen, &args);
+    let figure = severity_figure(&seen, &args)?;
+    let frames: u64 = report.assets.values().map(|c| c.accepted).sum();
     println!(
-        "\n{:<16} {:<9} {:>8} {:>6} {:>8} {:>5} {:>10} │ {:>7} {:>20}",
-        "scenario", "regime", "λ1 (1/s)", "K", "forcing", "mesh", "span (µm)", "found", "severity"
+        "\n{} frames diagnosed in {} windows; recording: {} ({} messages); figure: {}",
+        frames,
+        report.assets.values().map(|c| c.diagnosed).sum::<u64>(),
+        mcap.display(),
+        stats.written,
+        figure.display()
     );
-    for ((label, f), e) in rows.iter().zip(&found) {
-        println!(
-            "{:<16} {:<9} {:>8} {:>6} {:>8} {:>5} {:>10.3} │ {:>7} {:>20}",
-            label,
-            f.regime,
-            f.lyapunov_per_s.map_or("n/a".into(), |l| format!("{l:.1}")),
-            f.zero_one_k.map_or("n/a".into(), |k| format!("{k:.2}")),
-            f.forcing_distinct_points,
-            f.mesh_distinct_points,
-            f.dte_span_m * 1e6,
-            e.location.as_str(),
-            format!(
-                "{:.3} [{:.2}, {:.2}]",
-                e.severity, e.severity_low, e.severity_high
-            ),
-        );
-    }
-    println!(
-        "\n(forcing / mesh: distinct points on each Poincaré section; found / severity: the \
-         twin's estimate from a simulated 10-s pinion-housing record at 20 dB SNR)"
-    );
-    println!("figures: {}/<scenario>/overview.png", args.out.display());
+    println!("inspect it with `geartwin inspect {}`", mcap.display());
     Ok(())
+}
+
+fn rig_asset(base: &Config, sc: &Scenario, args: &DemoArgs, i: u64) -> Result<RigAsset> {
+    Ok(RigAsset::new(RigSpec {
+        asset: sc.name.to_string(),
+        base: base.clone(),
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed: 700 + i,
+            ..SensorConfig::default()
+        },
+        frame_len: 2560,
+        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        defects: sc
+            .defect
+            .map(|(gear, severity)| DefectEvent { gear, severity, at_s: args.onset_s })
+            .into_iter()
+            .collect(),
+        duration_s: args.scenario_s,
+    })?)
+}
+
+fn collect(seen: &Mutex<Seen>, e: &geartwin::twin::asset::Emitted) {
+    let Ok(mut seen) = seen.lock() else { return };
+    if e.schema.name == schemas::DIAGNOSIS.name {
+        if let Ok(d) = serde_json::from_slice::<DiagnosisMessage>(&e.payload) {
+            seen.diagnoses.entry(d.asset.clone()).or_default().push(d);
+        }
+    } else if e.schema.name == schemas::ALARM_EVENT.name {
+        if let Ok(a) = serde_json::from_slice::<AlarmEvent>(&e.payload) {
+            seen.alarms.entry(a.asset.clone()).or_default().push(a);
+        }
+    }
+}
+
+fn expected_windows(stream_s: f64, window_s: f64, hop_s: f64) -> u64 {
+    if stream_s < window_s {
+        0
+    } else {
+        ((stream_s - window_s) / hop_s + 1e-9).floor() as u64 + 1
+    }
+}
+
+fn print_table(seen: &Seen, args: &DemoArgs) {
+    println!(
+        "\n{:<12} {:>9} {:>9} │ {:>9} {:>22} {:>16}",
+        "scenario", "true", "true S", "found", "severity [band]", "onset → alarm"
+    );
+    for sc in &SCENARIOS {
+        let diags = seen.diagnoses.get(sc.name).map_or(&[][..], Vec::as_slice);
+        // The windows wholly after the onset describe the defect.
+        let after: Vec<&DiagnosisMessage> = diags
+            .iter()
+            .filter(|d| d.window_start_ns as f64 * 1e-9 >= args.onset_s)
+            .collect();
+        let last = after.last().or(diags.last());
+        let (found, sev) = last.and_then(|d| d.defect.as_ref()).map_or(
+            ("n/a".to_string(), "n/a".to_string()),
+            |e| {
+                (
+                    e.location.as_str().to_string(),
+                    format!("{:.3} [{:.2}, {:.2}]", e.severity, e.severity_low, e.severity_high),
+                )
+            },
+        );
+        let alarm = seen
+            .alarms
+            .get(sc.name)
+            .and_then(|v| v.iter().find(|e| e.state == AlarmState::Unacknowledged));
+        let to_alarm = match (alarm, sc.defect) {
+            (Some(a), Some(_)) => format!("{:.1} s ({})", a.time_ns as f64 * 1e-9 - args.onset_s, a.location.as_str()),
+            (Some(a), None) => format!("FALSE ALARM ({})", a.location.as_str()),
+            (None, Some(_)) => "no alarm".to_string(),
+            (None, None) => "none (correct)".to_string(),
+        };
+        let (tl, ts) = sc.defect.map_or(("none".to_string(), "-".to_string()), |(g, s)| {
+            (g.as_str().to_string(), format!("{s:.2}"))
+        });
+        println!("{:<12} {:>9} {:>9} │ {:>9} {:>22} {:>16}", sc.label, tl, ts, found, sev, to_alarm);
+    }
+    println!(
+        "\n(severity: the signature match of the last 10-s window, 20 dB SNR; onset → alarm: from \
+         the defect's appearance at {:.0} s to the first raised alarm, with k-of-n persistence)",
+        args.onset_s
+    );
+}
+
+fn severity_figure(seen: &Seen, args: &DemoArgs) -> Result<PathBuf> {
+    let series: Vec<Series> = SCENARIOS
+        .iter()
+        .enumerate()
+        .map(|(i, sc)| {
+            let pts = seen
+                .diagnoses
+                .get(sc.name)
+                .map(|v| {
+                    v.iter()
+                        .filter_map(|d| {
+                            d.defect.as_ref().map(|e| {
+                                let s = if e.location == DefectGear::None { 0.0 } else { e.severity };
+                                (d.time_ns as f64 * 1e-9, s)
+                            })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            Series::line(sc.label, pts).color(i)
+        })
+        .collect();
+    let spec = ChartSpec::new(format!(
+        "Estimated severity per diagnosis window (defect appears at {:.0} s)",
+        args.onset_s
+    ))
+    .x_axis("end of window", "s")
+    .y_axis("estimated severity S", "");
+    let stem = args.out.join("severity");
+    line_chart(&stem, &spec, &series)?;
+    Ok(stem.with_extension("png"))
+}
+
+fn free_port() -> Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
 }

@@ -6,13 +6,18 @@ mod bench;
 mod bifurcate;
 mod csv;
 mod demo;
+mod demo_offline;
 mod diagnose;
 mod model_args;
 mod progress;
+mod replay;
 mod reproduce;
+mod rig;
 mod signal_args;
 mod signatures;
 mod simulate;
+mod twin;
+mod zenoh_args;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -37,7 +42,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// The main job on embedded defaults: the article's scenarios, regimes, figures and a table.
+    /// The main job: rig → Zenoh → twin → alarms for the article's scenarios, a table, MCAP, figures.
     Demo(demo::DemoArgs),
     /// One run of the model: time series, sections, spectrum, regime and figures.
     Simulate(simulate::SimulateArgs),
@@ -55,6 +60,12 @@ enum Command {
     Signatures(signatures::SignaturesArgs),
     /// A simulated DAQ record of the model (sensor channels and tachometers) as CSV.
     Acquire(acquire::AcquireArgs),
+    /// A simulated test rig publishing gearbox vibration over Zenoh (defects, speed, noise).
+    Rig(rig::RigArgs),
+    /// The twin node: subscribes, diagnoses, raises alarms, publishes and records.
+    Twin(twin::TwinArgs),
+    /// Republish a recording over Zenoh, or diagnose it offline and compare with the live run.
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -71,6 +82,9 @@ pub fn run() -> ExitCode {
         Command::Baseline(args) => baseline::run(args),
         Command::Signatures(args) => signatures::run(args),
         Command::Acquire(args) => acquire::run(args),
+        Command::Rig(args) => rig::run(args),
+        Command::Twin(args) => twin::run(args),
+        Command::Replay(args) => replay::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

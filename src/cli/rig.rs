@@ -1,0 +1,119 @@
+//! `geartwin rig`: a simulated gearbox test rig publishing vibration frames over Zenoh.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use super::model_args::ModelArgs;
+use super::zenoh_args::{stop_on_signals, ZenohArgs};
+use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::rig::{parse_duration_s, DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::stream::rig_publisher::{publish_rig, Rate};
+use geartwin::stream::session::{self, Role};
+
+/// Arguments of `geartwin rig`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
+geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
+--pinion-rpm 1300 --snr-db 15\n\nEach frame goes to <prefix>/<asset>/vibration; a defect or speed \
+change takes effect at the next frame boundary and restarts the model there.")]
+pub struct RigArgs {
+    /// Asset name (repeatable).
+    #[arg(long = "asset", value_name = "NAME")]
+    assets: Vec<String>,
+    /// Number of assets named rig-01, rig-02, … (when no --asset is given).
+    #[arg(long = "assets", value_name = "N", default_value_t = 1)]
+    n_assets: usize,
+    /// Constant pinion speed (rpm); default: the model configuration's.
+    #[arg(long, value_name = "RPM")]
+    pinion_rpm: Option<f64>,
+    /// Speed profile: CSV of `t_s,pinion_rpm` steps (first at 0).
+    #[arg(long, value_name = "FILE", conflicts_with = "pinion_rpm")]
+    speed_profile: Option<PathBuf>,
+    /// Defect event GEAR:SEVERITY@TIME, e.g. pinion:0.4@30s (repeatable; applies to every asset).
+    #[arg(long = "defect", value_name = "GEAR:S@T")]
+    defects: Vec<DefectEvent>,
+    /// Noise as signal-to-noise ratio (dB).
+    #[arg(long, default_value_t = 20.0, value_name = "DB")]
+    snr_db: f64,
+    /// Stream length, e.g. 60s, 2m.
+    #[arg(long, default_value = "60s", value_name = "DURATION")]
+    duration: String,
+    /// Noise seed (asset i uses seed + i).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// 1 = real time, N = N× faster, max = as fast as possible.
+    #[arg(long, default_value = "1", value_name = "RATE")]
+    rate: Rate,
+    /// Frame length (ms).
+    #[arg(long, default_value_t = 100.0, value_name = "MS")]
+    frame_ms: f64,
+    /// DAQ rate (Hz).
+    #[arg(long, default_value_t = 25_600.0, value_name = "HZ")]
+    fs_hz: f64,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// Runs `geartwin rig`.
+pub fn run(args: RigArgs) -> Result<()> {
+    let duration_s = parse_duration_s(&args.duration).map_err(anyhow::Error::msg)?;
+    let base = args.model.load()?;
+    let speed = match (&args.speed_profile, args.pinion_rpm) {
+        (Some(path), _) => SpeedProfile::from_file(path)?,
+        (None, Some(rpm)) if rpm > 0.0 && rpm.is_finite() => SpeedProfile::constant(rpm),
+        (None, Some(rpm)) => bail!("--pinion-rpm {rpm}: must be > 0"),
+        (None, None) => SpeedProfile::constant(base.operating.pinion_rpm),
+    };
+    if !(args.frame_ms > 0.0 && args.fs_hz > 0.0) {
+        bail!("--frame-ms and --fs-hz must be > 0");
+    }
+    let frame_len = ((args.frame_ms * 1e-3 * args.fs_hz).round() as usize).max(1);
+    let names: Vec<String> = if args.assets.is_empty() {
+        (1..=args.n_assets.max(1)).map(|i| format!("rig-{i:02}")).collect()
+    } else {
+        args.assets.clone()
+    };
+    let mut assets = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            if !geartwin::stream::keys::is_valid_asset(name) {
+                bail!("--asset `{name}`: use 1–64 of A–Z a–z 0–9 _ . -");
+            }
+            RigAsset::new(RigSpec {
+                asset: name.clone(),
+                base: base.clone(),
+                sensor: SensorConfig {
+                    fs_hz: args.fs_hz,
+                    snr_db: Some(args.snr_db),
+                    seed: args.seed + i as u64,
+                    ..SensorConfig::default()
+                },
+                frame_len,
+                speed: speed.clone(),
+                defects: args.defects.clone(),
+                duration_s,
+            })
+            .with_context(|| format!("asset {name}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let session = session::open(Role::Client, &args.zenoh.options())?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let _signals = stop_on_signals(stop.clone())?;
+    let total: u64 = assets.iter().map(RigAsset::total_frames).sum();
+    let bar = super::progress::bar(total, "frames");
+    let published = publish_rig(&session, &args.zenoh.prefix, &mut assets, args.rate, &stop, &|d, _| {
+        bar.set_position(d)
+    })?;
+    bar.finish_and_clear();
+    println!("{:<24} {:>10}", "asset", "published");
+    for (asset, n) in &published {
+        println!("{asset:<24} {n:>10}");
+    }
+    Ok(())
+}

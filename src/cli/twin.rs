@@ -1,0 +1,220 @@
+//! `geartwin twin`: the twin node.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::model_args::ModelArgs;
+use super::zenoh_args::{stop_on_signals, ZenohArgs};
+use geartwin::alarm::AlarmEvent;
+use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::parse_duration_s;
+use geartwin::stream::schemas;
+use geartwin::stream::session::{self, Role};
+use geartwin::twin::bank::BankCache;
+use geartwin::twin::node::{NodeConfig, NodeReport, TwinNode};
+use geartwin::twin::settings::TwinSettings;
+
+/// Arguments of `geartwin twin`.
+#[derive(Debug, Args)]
+#[command(after_help = "Subscribes to <prefix>/*/vibration (or the named assets), publishes \
+<prefix>/<asset>/twin, …/diagnosis and …/alarm, takes commands on …/alarm/ack, answers \
+…/status queries and holds the liveliness token <prefix>/@live/<node>. Each alarm change is one \
+line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
+every asset are printed.")]
+pub struct TwinArgs {
+    /// Record every input and output to this MCAP file.
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "record_dir")]
+    record: Option<PathBuf>,
+    /// Record into this folder, one file per rotation (geartwin-<UTC>-<n>.mcap).
+    #[arg(long, value_name = "DIR")]
+    record_dir: Option<PathBuf>,
+    /// Start a new recording file after this many MiB.
+    #[arg(long, value_name = "MIB")]
+    rotate_mib: Option<u64>,
+    /// Start a new recording file after this long, e.g. 1h.
+    #[arg(long, value_name = "DURATION")]
+    rotate_every: Option<String>,
+    /// Stop after this long (default: until Ctrl-C / SIGTERM).
+    #[arg(long, value_name = "DURATION")]
+    duration: Option<String>,
+    /// Monitor only these assets (repeatable); default: every asset seen.
+    #[arg(long = "asset", value_name = "NAME")]
+    assets: Vec<String>,
+    /// Node name (liveliness token and node status key).
+    #[arg(long, default_value = "twin-1")]
+    node: String,
+    /// Diagnosis window (s); the signature bank is measured over the same length.
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    window_s: f64,
+    /// Time between windows (s), at most the window.
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    hop_s: f64,
+    /// Signature cache folder (default: $GEARTWIN_CACHE or ~/.cache/geartwin/signatures).
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
+    /// Frames queued per asset before new ones are dropped (and counted).
+    #[arg(long, default_value_t = 1200)]
+    queue: usize,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// The node's settings from the command line.
+pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
+    let base = args.model.load()?;
+    if !(args.window_s > 0.0 && args.hop_s > 0.0 && args.hop_s <= args.window_s) {
+        anyhow::bail!(
+            "--window-s {} / --hop-s {}: need 0 < hop ≤ window",
+            args.window_s,
+            args.hop_s
+        );
+    }
+    let mut s = TwinSettings {
+        prefix: args.zenoh.prefix.clone(),
+        config_hash: base.hash_hex(),
+        base,
+        window_s: args.window_s,
+        hop_s: args.hop_s,
+        ..TwinSettings::default()
+    };
+    s.signatures.duration_s = args.window_s;
+    if let Some(dir) = &args.cache {
+        s.cache_dir = dir.clone();
+    }
+    Ok(s)
+}
+
+/// Prints one alarm change as one line.
+pub fn alarm_line(e: &AlarmEvent) -> String {
+    format!(
+        "ALARM {:<14} {:>6}/{:<6} {:>24} → {:<24} S = {:.3}  t = {:.1} s  {}",
+        e.asset,
+        e.location.as_str(),
+        e.level.as_str(),
+        e.previous_state.as_str(),
+        e.state.as_str(),
+        e.severity,
+        e.time_ns as f64 * 1e-9,
+        e.reason
+    )
+}
+
+/// Runs `geartwin twin`.
+pub fn run(args: TwinArgs) -> Result<()> {
+    let settings = settings(&args)?;
+    let duration = args
+        .duration
+        .as_deref()
+        .map(parse_duration_s)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    let recorder = match (&args.record, &args.record_dir) {
+        (Some(f), _) => Some(RecordTarget::File(f.clone())),
+        (None, Some(d)) => Some(RecordTarget::Dir(d.clone())),
+        (None, None) => None,
+    }
+    .map(|target| {
+        let mut c = RecorderConfig::new(target);
+        c.rotate_bytes = args.rotate_mib.map(|m| m << 20);
+        c.rotate_interval = args
+            .rotate_every
+            .as_deref()
+            .map(parse_duration_s)
+            .transpose()
+            .map_err(anyhow::Error::msg)?
+            .map(Duration::from_secs_f64);
+        c.metadata = metadata(&settings, &args.node);
+        Recorder::start(c).context("cannot start the recorder")
+    })
+    .transpose()?;
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
+    let mut config = NodeConfig::new(settings, &args.node);
+    config.assets = args.assets.clone();
+    config.queue_capacity = args.queue;
+    config.observer = Some(Arc::new(|e| {
+        if e.schema.name == schemas::ALARM_EVENT.name {
+            if let Ok(event) = serde_json::from_slice::<AlarmEvent>(&e.payload) {
+                println!("{}", alarm_line(&event));
+            }
+        }
+    }));
+    let session = session::open(Role::Node, &args.zenoh.options())?;
+    let sink = recorder
+        .as_ref()
+        .map(|r| Arc::new(r.handle()) as Arc<dyn geartwin::twin::node::RecordSink>);
+    let node = TwinNode::start(session.clone(), config, banks, sink)?;
+    eprintln!(
+        "twin node `{}` running (Ctrl-C to stop){}",
+        args.node,
+        recorder
+            .as_ref()
+            .map(|r| format!("; recording to {}", r.stats().file.display()))
+            .unwrap_or_default()
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let _signals = stop_on_signals(stop.clone())?;
+    let started = Instant::now();
+    while !stop.load(Ordering::SeqCst)
+        && duration.is_none_or(|d| started.elapsed().as_secs_f64() < d)
+    {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let report = node.shutdown();
+    let stats = recorder.map(Recorder::finish).transpose()?;
+    print_report(&report);
+    if let Some(s) = stats {
+        println!(
+            "recorded {} messages ({} dropped) to {}",
+            s.written,
+            s.dropped,
+            s.files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// The metadata record of every recording file.
+pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeMap<String, String> {
+    let mut m = std::collections::BTreeMap::new();
+    m.insert("software_version".into(), geartwin::VERSION.to_string());
+    m.insert("node".into(), node.to_string());
+    m.insert("config_hash".into(), settings.config_hash.clone());
+    m.insert("config_toml".into(), settings.base.to_toml_string());
+    m.insert("window_s".into(), settings.window_s.to_string());
+    m.insert("hop_s".into(), settings.hop_s.to_string());
+    m.insert("prefix".into(), settings.prefix.clone());
+    m
+}
+
+/// The closing table of counts.
+pub fn print_report(report: &NodeReport) {
+    println!(
+        "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "asset", "received", "accepted", "rejected", "lost-gap", "overload", "diagnosed", "recorded"
+    );
+    for (asset, c) in &report.assets {
+        println!(
+            "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            asset, c.received, c.accepted, c.rejected, c.lost_by_gap, c.dropped_overload, c.diagnosed, c.recorded
+        );
+    }
+    if report.node.unknown_asset_frames + report.node.unknown_asset_commands > 0 {
+        println!(
+            "refused: {} frames and {} commands for assets this node does not monitor",
+            report.node.unknown_asset_frames, report.node.unknown_asset_commands
+        );
+    }
+}
