@@ -860,3 +860,55 @@ fn node_statuses_validate() {
     });
     rejects(&v, "null recorder", &valid, |s| s["recorder"] = Value::Null);
 }
+
+/// Everything the node's per-asset pipeline emits, from real rig frames with a defect onset,
+/// through a real signature bank, validates against the schema it is sent with.
+#[test]
+fn everything_the_asset_pipeline_emits_validates() {
+    use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+    use geartwin::twin::asset::AssetPipeline;
+    use geartwin::twin::bank::BankCache;
+    use geartwin::twin::settings::TwinSettings;
+    use std::collections::BTreeMap;
+    use std::sync::Arc;
+
+    let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("signature-cache");
+    let settings = TwinSettings {
+        hop_s: 5.0,
+        cache_dir: cache.clone(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(settings.signatures.clone(), cache));
+    let mut pipeline = AssetPipeline::new("wt01", Arc::new(settings), banks);
+    let mut rig = RigAsset::new(RigSpec {
+        asset: "wt01".into(),
+        base: Config::paper(),
+        sensor: SensorConfig { snr_db: Some(20.0), seed: 3, ..SensorConfig::default() },
+        frame_len: 2560,
+        speed: SpeedProfile::constant(1015.0),
+        defects: vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.5, at_s: 5.0 }],
+        duration_s: 30.0,
+    })
+    .expect("rig");
+    let mut validators: BTreeMap<&str, Validator> = BTreeMap::new();
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut emitted = Vec::new();
+    while let Some(frame) = rig.next_frame().expect("frame") {
+        emitted.extend(pipeline.on_frame(&serde_json::to_vec(&frame).expect("json")));
+    }
+    // A malformed frame and a refused command add log records.
+    emitted.extend(pipeline.on_frame(b"{not json"));
+    emitted.extend(pipeline.on_command(br#"{"asset":"wt01","location":"wheel","level":"alert","user":"x","action":"unshelve"}"#));
+    for e in &emitted {
+        let v = validators.entry(e.schema.name).or_insert_with(|| validator(e.schema));
+        let value: Value = serde_json::from_slice(&e.payload).expect("emitted JSON parses");
+        let errs = errors(v, &value);
+        assert!(errs.is_empty(), "{} on {}: {errs:?}", e.schema.name, e.key);
+        *counts.entry(e.schema.name).or_default() += 1;
+    }
+    for name in ["VibrationFrame", "TwinState", "Diagnosis", "AlarmEvent", "AlarmCommand", "foxglove.Log"] {
+        assert!(counts.get(name).copied().unwrap_or(0) > 0, "no {name} emitted: {counts:?}");
+    }
+    assert_eq!(counts["TwinState"], 300);
+    assert_eq!(counts["Diagnosis"], 5);
+}

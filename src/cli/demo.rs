@@ -227,7 +227,7 @@ fn print_table(seen: &Seen, args: &DemoArgs) {
             .iter()
             .filter(|d| d.window_start_ns as f64 * 1e-9 >= args.onset_s)
             .collect();
-        let last = after.last().or(diags.last());
+        let last = after.last().copied().or(diags.last());
         let (found, sev) = last.and_then(|d| d.defect.as_ref()).map_or(
             ("n/a".to_string(), "n/a".to_string()),
             |e| {

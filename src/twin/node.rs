@@ -86,7 +86,7 @@ impl NodeConfig {
 }
 
 enum Job {
-    Frame(Vec<u8>),
+    Frame(Vec<u8>, Instant),
     Oversize(usize),
     Command(Vec<u8>),
     Stop,
@@ -126,6 +126,7 @@ struct Shared {
     unknown_frames: AtomicU64,
     unknown_commands: AtomicU64,
     started: Instant,
+    latencies: Mutex<Vec<f64>>,
 }
 
 /// A running node. Drop or [`TwinNode::shutdown`] stops it.
@@ -159,6 +160,7 @@ impl TwinNode {
             unknown_frames: AtomicU64::new(0),
             unknown_commands: AtomicU64::new(0),
             started: Instant::now(),
+            latencies: Mutex::new(Vec::new()),
         });
         for asset in &shared.config.assets {
             shared.worker_for(asset);
@@ -173,6 +175,16 @@ impl TwinNode {
     /// The status of every asset now.
     pub fn status(&self) -> NodeStatus {
         self.shared.node_status(None)
+    }
+
+    /// Seconds from the arrival of each window's last frame to its published diagnosis (the
+    /// diagnosis and the signature match included), in the order they happened.
+    pub fn diagnosis_latencies_s(&self) -> Vec<f64> {
+        self.shared
+            .latencies
+            .lock()
+            .map(|l| l.clone())
+            .unwrap_or_default()
     }
 
     /// Stops listening, lets every worker drain its queue, drops the token; returns the counters.
@@ -284,7 +296,7 @@ impl Shared {
         let job = if size > self.config.settings.limits.max_payload_bytes {
             Job::Oversize(size)
         } else {
-            Job::Frame(sample.payload().to_bytes().into_owned())
+            Job::Frame(sample.payload().to_bytes().into_owned(), Instant::now())
         };
         match tx.try_send(job) {
             Ok(()) => {}
@@ -392,13 +404,24 @@ impl Shared {
             for _ in 0..dropped.swap(0, Ordering::Relaxed) {
                 pipeline.count_overload_drop();
             }
+            let mut arrived = None;
             let emitted = match job {
-                Job::Frame(payload) => pipeline.on_frame(&payload),
+                Job::Frame(payload, at) => {
+                    arrived = Some(at);
+                    pipeline.on_frame(&payload)
+                }
                 Job::Oversize(size) => pipeline.on_oversize(size),
                 Job::Command(payload) => pipeline.on_command(&payload),
                 Job::Stop => break,
             };
             self.deliver(&mut pipeline, &emitted);
+            if let Some(at) = arrived {
+                if emitted.iter().any(|e| e.schema.name == schemas::DIAGNOSIS.name) {
+                    if let Ok(mut l) = self.latencies.lock() {
+                        l.push(at.elapsed().as_secs_f64());
+                    }
+                }
+            }
             if let Ok(mut s) = status.lock() {
                 *s = pipeline.status();
             }

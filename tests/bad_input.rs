@@ -1,0 +1,185 @@
+//! Bad input (issue: reliability): each kind of bad frame or command is rejected with an error
+//! that names what was wrong, counted, logged as a `foxglove.Log` record for the MCAP file, and
+//! the asset's pipeline keeps running: good frames after it are still accepted and diagnosed.
+
+mod common;
+
+use std::sync::Arc;
+
+use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::model::Config;
+use geartwin::rig::{RigAsset, RigSpec, SpeedProfile};
+use geartwin::stream::messages::VibrationFrame;
+use geartwin::stream::schemas;
+use geartwin::twin::asset::{AssetPipeline, Emitted};
+use geartwin::twin::bank::BankCache;
+use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::validate::{FrameLimits, FrameValidator, Rejection};
+
+fn frames(n_s: f64) -> Vec<VibrationFrame> {
+    let mut rig = RigAsset::new(RigSpec {
+        asset: "wt01".into(),
+        base: Config::paper(),
+        sensor: SensorConfig { snr_db: Some(20.0), seed: 5, ..SensorConfig::default() },
+        frame_len: 2560,
+        speed: SpeedProfile::constant(1015.0),
+        defects: vec![],
+        duration_s: n_s,
+    })
+    .expect("rig");
+    std::iter::from_fn(|| rig.next_frame().expect("frame")).collect()
+}
+
+fn json(f: &VibrationFrame) -> Vec<u8> {
+    serde_json::to_vec(f).expect("json")
+}
+
+fn logs(out: &[Emitted]) -> Vec<String> {
+    out.iter()
+        .filter(|e| e.schema.name == schemas::FOXGLOVE_LOG.name)
+        .map(|e| {
+            let v: serde_json::Value = serde_json::from_slice(&e.payload).expect("log json");
+            v["message"].as_str().unwrap_or_default().to_string()
+        })
+        .collect()
+}
+
+/// Feeds a bad payload after the good frames so far and asserts it is rejected, counted and
+/// logged with `expect` in the message.
+fn rejected(p: &mut AssetPipeline, payload: &[u8], expect: &str) {
+    let before = p.counters();
+    let out = p.on_frame(payload);
+    let after = p.counters();
+    assert_eq!(after.received, before.received + 1);
+    assert_eq!(after.rejected, before.rejected + 1, "not rejected: {expect}");
+    assert_eq!(after.accepted, before.accepted);
+    let l = logs(&out);
+    assert!(l.iter().any(|m| m.contains(expect)), "log {l:?} lacks {expect:?}");
+    assert!(
+        !out.iter().any(|e| e.schema.name == schemas::VIBRATION_FRAME.name),
+        "a rejected frame must not be recorded as accepted"
+    );
+}
+
+#[test]
+fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on() {
+    let good = frames(22.0);
+    let settings = TwinSettings {
+        hop_s: 10.0,
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
+    for f in &good[..50] {
+        p.on_frame(&json(f));
+    }
+    let last = good[49].clone();
+    let mut next = good[50].clone();
+
+    rejected(&mut p, b"{\"schema_version\": 1, \"asset\": ", "not a VibrationFrame: EOF");
+    rejected(&mut p, br#"{"asset":"wt01","location":"pinion","level":"alert"}"#, "missing field");
+    let mut extra: serde_json::Value = serde_json::to_value(&next).expect("v");
+    extra["gain_db"] = serde_json::json!(3);
+    rejected(&mut p, &serde_json::to_vec(&extra).expect("j"), "unknown field `gain_db`");
+    let mut missing: serde_json::Value = serde_json::to_value(&next).expect("v");
+    missing.as_object_mut().expect("o").remove("tach");
+    rejected(&mut p, &serde_json::to_vec(&missing).expect("j"), "missing field `tach`");
+    // JSON has no NaN: serde writes null, and a huge literal overflows.
+    let mut nan = next.clone();
+    nan.channels[0].samples[7] = f64::NAN;
+    rejected(&mut p, &json(&nan), "invalid type: null, expected f64");
+    let text = String::from_utf8(json(&next)).expect("utf8");
+    let first = next.channels[0].samples[0].to_string();
+    let inf = text.replacen(&first, "1e999", 1);
+    rejected(&mut p, inf.as_bytes(), "not a VibrationFrame");
+    let mut empty = next.clone();
+    empty.channels[0].samples.clear();
+    rejected(&mut p, &json(&empty), "empty frame");
+    let mut no_channels = next.clone();
+    no_channels.channels.clear();
+    rejected(&mut p, &json(&no_channels), "no channels");
+    let oversize = p.on_oversize(64 << 20);
+    assert!(logs(&oversize).iter().any(|m| m.contains("exceeds the limit")));
+    let mut rate = next.clone();
+    rate.sample_rate_hz = 20_000.0;
+    rejected(&mut p, &json(&rate), "sample rate changed mid-stream");
+    let mut chans = next.clone();
+    chans.channels[0].name = "acc_wheel_x_mps2".into();
+    rejected(&mut p, &json(&chans), "channel set changed");
+    rejected(&mut p, &json(&last), "sequence number repeated");
+    let mut back = last.clone();
+    back.sequence -= 3;
+    rejected(&mut p, &json(&back), "going backwards");
+    let mut future = next.clone();
+    future.start_time_ns += 3_600_000_000_000;
+    rejected(&mut p, &json(&future), "timestamp in the future");
+    let mut past = next.clone();
+    past.start_time_ns -= 2_000_000_000;
+    rejected(&mut p, &json(&past), "start time goes backwards");
+    let mut fast = next.clone();
+    fast.tach.pinion_pulse_times_ns = vec![next.start_time_ns + 1_000, next.start_time_ns + 2_000];
+    rejected(&mut p, &json(&fast), "implausible");
+    let mut outside = next.clone();
+    outside.tach.wheel_pulse_times_ns = vec![next.start_time_ns + 500_000_000];
+    rejected(&mut p, &json(&outside), "outside the frame");
+    let mut wrong_asset = next.clone();
+    wrong_asset.asset = "wt02".into();
+    rejected(&mut p, &json(&wrong_asset), "does not match the key's asset");
+
+    // A duplicated pulse is repaired (dropped, logged), the frame accepted.
+    let dup_at = next.tach.pinion_pulse_times_ns.first().copied();
+    if let Some(t) = dup_at {
+        next.tach.pinion_pulse_times_ns.insert(0, t);
+        let out = p.on_frame(&json(&next));
+        assert!(logs(&out).iter().any(|m| m.contains("duplicated pinion tach pulse")));
+    } else {
+        p.on_frame(&json(&next));
+    }
+    // A skipped sequence number is accepted and counted as lost.
+    let out = p.on_frame(&json(&good[53]));
+    assert!(logs(&out).iter().any(|m| m.contains("2 frame(s) lost")));
+    assert_eq!(p.counters().lost_by_gap, 2);
+    // The pipeline goes on: the rest is accepted and diagnosed.
+    let before = p.counters();
+    for f in &good[54..] {
+        p.on_frame(&json(f));
+    }
+    let c = p.counters();
+    assert_eq!(c.accepted - before.accepted, (good.len() - 54) as u64);
+    assert!(c.diagnosed >= 1, "{c:?}");
+    assert_eq!(c.received, c.accepted + c.rejected);
+}
+
+#[test]
+fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
+    let settings = TwinSettings { cache_dir: common::shared_cache(), ..TwinSettings::default() };
+    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
+    let before = p.status();
+    for (payload, expect) in [
+        (&b"not json"[..], "not an AlarmCommand"),
+        (br#"{"asset":"wt01","location":"gearbox","level":"alert","user":"a","action":"acknowledge"}"#, "unknown variant `gearbox`"),
+        (br#"{"asset":"wt09","location":"wheel","level":"alert","user":"a","action":"acknowledge"}"#, "command for asset `wt09`"),
+        (br#"{"asset":"wt01","location":"wheel","level":"alert","user":"a","action":"acknowledge"}"#, "wheel"),
+    ] {
+        let out = p.on_command(payload);
+        let l = logs(&out);
+        assert!(l.iter().any(|m| m.contains("refused") && m.contains(expect)), "{l:?} lacks {expect}");
+        assert!(out.iter().any(|e| e.schema.name == schemas::ALARM_COMMAND.name), "input recorded");
+    }
+    assert_eq!(p.status(), before);
+}
+
+#[test]
+fn limits_reject_oversized_frames_before_decoding() {
+    let limits = FrameLimits { max_payload_bytes: 1000, ..FrameLimits::default() };
+    let mut v = FrameValidator::new("wt01", limits);
+    let f = &frames(0.1)[0];
+    let e = v.accept_payload(&json(f)).expect_err("too large");
+    assert!(matches!(e, Rejection::TooLarge { .. }), "{e}");
+    let limits = FrameLimits { max_samples: 100, ..FrameLimits::default() };
+    let mut v = FrameValidator::new("wt01", limits);
+    let e = v.accept_payload(&json(f)).expect_err("too many samples");
+    assert!(e.to_string().contains("exceed the limit of 100"), "{e}");
+}
