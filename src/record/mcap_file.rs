@@ -1,133 +1,257 @@
-//! Writing and reading MCAP files of JSON messages with `jsonschema` schemas.
+//! Writing one MCAP file of JSON messages with `jsonschema` schemas, and the frame reader of
+//! `diagnose`.
+//!
+//! Every chunk ends with a flush: a chunk is compressed in memory and reaches the file whole,
+//! followed by its message indexes, so the file on disk always ends at a record boundary that the
+//! streaming readers (the `mcap` crate's, Python's non-seeking reader) can read up to.
 
 use std::collections::BTreeMap;
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::BufWriter;
-use std::path::Path;
+use std::io::{BufWriter, Read};
+use std::path::{Path, PathBuf};
 
+pub use super::error::RecordError;
 use crate::stream::keys;
 use crate::stream::messages::{VibrationFrame, VIBRATION_FRAME_NAME, VIBRATION_FRAME_SCHEMA};
-
-/// What can go wrong with a recording.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordError {
-    /// File system.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The error.
-        source: std::io::Error,
-    },
-    /// The MCAP layer.
-    #[error("{path}: MCAP: {message}")]
-    Mcap {
-        /// The file.
-        path: String,
-        /// What the mcap crate said.
-        message: String,
-    },
-    /// A message could not be encoded.
-    #[error("encoding a message: {0}")]
-    Encode(String),
-}
+use crate::stream::schemas::SchemaDef;
 
 /// The 8 bytes every MCAP file starts with.
 pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
+/// The uncompressed size at which a chunk ends (and the file is flushed) by default.
+pub const DEFAULT_CHUNK_BYTES: u64 = 1024 * 1024;
+
+/// The MCAP header's `library` field of every file geartwin writes.
+pub fn library_name() -> String {
+    format!(
+        "geartwin/{} ({})",
+        env!("CARGO_PKG_VERSION"),
+        mcap::LIBRARY_IDENTIFIER
+    )
+}
+
 /// Whether `path` starts with the MCAP magic.
 pub fn is_mcap(path: &Path) -> bool {
-    use std::io::Read;
     let mut head = [0u8; 8];
     File::open(path)
         .and_then(|mut f| f.read_exact(&mut head))
         .is_ok_and(|_| &head == MCAP_MAGIC)
 }
 
-/// An MCAP writer of JSON messages: one schema per message type, one channel per topic,
-/// zstd-compressed chunks.
-pub struct McapRecorder {
-    path: String,
-    writer: mcap::Writer<BufWriter<File>>,
-    schemas: HashMap<&'static str, u16>,
-    channels: HashMap<String, u16>,
+/// One channel of an open file: its id and the next sequence number.
+struct OpenChannel {
+    id: u16,
     sequence: u32,
 }
 
+/// An MCAP writer of JSON messages: one `jsonschema` schema per message type, one channel per
+/// topic (`json` message encoding), zstd-compressed chunks that end at `chunk_bytes` of
+/// messages or at [`McapRecorder::flush`], whichever comes first.
+pub struct McapRecorder {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    /// A second handle on the file, to ask its size.
+    file: File,
+    schemas: HashMap<String, u16>,
+    channels: HashMap<String, OpenChannel>,
+    chunk_bytes: u64,
+    messages: u64,
+    flushed_messages: u64,
+    unflushed_bytes: u64,
+}
+
 impl McapRecorder {
-    /// Creates the file.
+    /// Creates (or replaces) the file, with chunks of [`DEFAULT_CHUNK_BYTES`].
     pub fn create(path: &Path) -> Result<Self, RecordError> {
-        let name = path.display().to_string();
-        let file = File::create(path).map_err(|source| RecordError::Io {
-            path: name.clone(),
-            source,
-        })?;
+        Self::create_with_chunk_bytes(path, DEFAULT_CHUNK_BYTES)
+    }
+
+    /// Creates (or replaces) the file; chunks end once they hold `chunk_bytes` of messages.
+    pub fn create_with_chunk_bytes(path: &Path, chunk_bytes: u64) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|e| RecordError::io(path, e))?;
+        Self::from_file(path, file, chunk_bytes)
+    }
+
+    /// Creates the file, failing if it exists already; chunks as in
+    /// [`Self::create_with_chunk_bytes`].
+    pub fn create_new(path: &Path, chunk_bytes: u64) -> Result<Self, RecordError> {
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(|e| RecordError::io(path, e))?;
+        Self::from_file(path, file, chunk_bytes)
+    }
+
+    fn from_file(path: &Path, file: File, chunk_bytes: u64) -> Result<Self, RecordError> {
+        let probe = file.try_clone().map_err(|e| RecordError::io(path, e))?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
+            .library(library_name())
+            // Chunks end where this type says (chunk_bytes or flush), never inside the writer,
+            // so every chunk end is a flush.
+            .chunk_size(None)
+            // The chunk is built in memory and written whole: the file never holds a
+            // half-written chunk with a placeholder header.
+            .disable_seeking(true)
+            // The caller's thread compresses; no zstd worker threads.
+            .compression_threads(0)
             .create(BufWriter::new(file))
-            .map_err(|e| RecordError::Mcap {
-                path: name.clone(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| RecordError::mcap(path, e))?;
         Ok(McapRecorder {
-            path: name,
+            path: path.to_path_buf(),
             writer,
+            file: probe,
             schemas: HashMap::new(),
             channels: HashMap::new(),
-            sequence: 0,
+            chunk_bytes: chunk_bytes.max(1),
+            messages: 0,
+            flushed_messages: 0,
+            unflushed_bytes: 0,
         })
     }
 
-    fn mcap_err(&self, e: mcap::McapError) -> RecordError {
-        RecordError::Mcap {
-            path: self.path.clone(),
-            message: e.to_string(),
-        }
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 
-    /// Writes one JSON message of schema `schema_name` on `topic` at `log_time_ns`.
+    /// Messages written so far (flushed or not).
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Messages written since the last flush: what a crash now would lose.
+    pub fn unflushed_messages(&self) -> u64 {
+        self.messages - self.flushed_messages
+    }
+
+    /// Message bytes (uncompressed) written since the last flush.
+    pub fn unflushed_bytes(&self) -> u64 {
+        self.unflushed_bytes
+    }
+
+    /// The size of the file on disk now (what has been flushed, and any buffer that went out).
+    pub fn file_len(&self) -> Result<u64, RecordError> {
+        self.file
+            .metadata()
+            .map(|m| m.len())
+            .map_err(|e| RecordError::io(&self.path, e))
+    }
+
+    fn mcap_err(&self, e: mcap::McapError) -> RecordError {
+        RecordError::mcap(&self.path, e)
+    }
+
+    /// Writes a metadata record (it ends the current chunk first).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        let metadata = mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: entries.clone(),
+        };
+        self.writer
+            .write_metadata(&metadata)
+            .map_err(|e| self.mcap_err(e))?;
+        self.flushed_messages = self.messages;
+        self.unflushed_bytes = 0;
+        Ok(())
+    }
+
+    /// Writes one JSON message of schema `schema_name` (JSON Schema text `schema`) on `topic`,
+    /// with the log time as publish time.
     pub fn write_json(
         &mut self,
         topic: &str,
-        schema_name: &'static str,
+        schema_name: &str,
         schema: &str,
         json: &[u8],
         log_time_ns: u64,
     ) -> Result<(), RecordError> {
-        let schema_id = match self.schemas.get(schema_name) {
-            Some(id) => *id,
-            None => {
-                let id = self
-                    .writer
-                    .add_schema(schema_name, "jsonschema", schema.as_bytes())
-                    .map_err(|e| self.mcap_err(e))?;
-                self.schemas.insert(schema_name, id);
-                id
-            }
-        };
-        let channel_id = match self.channels.get(topic) {
-            Some(id) => *id,
-            None => {
-                let id = self
-                    .writer
-                    .add_channel(schema_id, topic, "json", &BTreeMap::new())
-                    .map_err(|e| self.mcap_err(e))?;
-                self.channels.insert(topic.to_string(), id);
-                id
-            }
-        };
-        self.sequence = self.sequence.wrapping_add(1);
+        self.write_message(topic, schema_name, schema, json, log_time_ns, log_time_ns)
+    }
+
+    /// Writes one JSON message of `schema` on `topic`.
+    pub fn write_schema_message(
+        &mut self,
+        topic: &str,
+        schema: &SchemaDef,
+        json: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        self.write_message(
+            topic,
+            schema.name,
+            schema.json,
+            json,
+            log_time_ns,
+            publish_time_ns,
+        )
+    }
+
+    fn channel_for(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+    ) -> Result<&mut OpenChannel, RecordError> {
+        if !self.channels.contains_key(topic) {
+            let schema_id = match self.schemas.get(schema_name) {
+                Some(id) => *id,
+                None => {
+                    let id = self
+                        .writer
+                        .add_schema(schema_name, "jsonschema", schema.as_bytes())
+                        .map_err(|e| self.mcap_err(e))?;
+                    self.schemas.insert(schema_name.to_string(), id);
+                    id
+                }
+            };
+            let id = self
+                .writer
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(|e| self.mcap_err(e))?;
+            self.channels
+                .insert(topic.to_string(), OpenChannel { id, sequence: 0 });
+        }
+        self.channels
+            .get_mut(topic)
+            .ok_or_else(|| RecordError::Encode(format!("channel {topic} vanished")))
+    }
+
+    fn write_message(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+        json: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        let channel = self.channel_for(topic, schema_name, schema)?;
         let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: self.sequence,
+            channel_id: channel.id,
+            sequence: channel.sequence,
             log_time: log_time_ns,
-            publish_time: log_time_ns,
+            publish_time: publish_time_ns,
         };
+        channel.sequence = channel.sequence.wrapping_add(1);
         self.writer
             .write_to_known_channel(&header, json)
-            .map_err(|e| self.mcap_err(e))
+            .map_err(|e| self.mcap_err(e))?;
+        self.messages += 1;
+        // Opcode, length and message header.
+        self.unflushed_bytes += json.len() as u64 + 9 + 22;
+        if self.unflushed_bytes >= self.chunk_bytes {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     /// Writes a vibration frame on `<prefix>/<asset>/vibration`.
@@ -143,15 +267,35 @@ impl McapRecorder {
         )
     }
 
+    /// Ends the current chunk (with its message indexes) and hands every byte to the operating
+    /// system (`mcap::Writer::flush`), so the file is readable up to here if the process dies
+    /// (not a `sync`: a power cut can still lose what the OS holds).
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.writer.flush().map_err(|e| self.mcap_err(e))?;
+        self.flushed_messages = self.messages;
+        self.unflushed_bytes = 0;
+        Ok(())
+    }
+
     /// Writes the summary and index and closes the file.
     pub fn finish(mut self) -> Result<(), RecordError> {
-        self.writer
-            .finish()
-            .map(|_| ())
-            .map_err(|e| RecordError::Mcap {
-                path: self.path.clone(),
-                message: e.to_string(),
-            })
+        self.writer.finish().map_err(|e| self.mcap_err(e))?;
+        // finish() leaves the summary in the BufWriter; into_inner() hands it over and
+        // reports what the last write said.
+        let buffered = self.writer.into_inner();
+        buffered
+            .into_inner()
+            .map_err(|e| RecordError::io(&self.path, e.into_error()))?;
+        Ok(())
+    }
+
+    /// Closes the file as it is on disk, without the summary and without what was written since
+    /// the last flush: for a file whose writes failed. The file stays readable up to its last
+    /// flush.
+    pub fn abandon(self) {
+        let buffered = self.writer.into_inner();
+        // Drop the unwritten buffer rather than try again to write it.
+        let (_file, _unwritten) = buffered.into_parts();
     }
 }
 
@@ -167,40 +311,20 @@ pub struct FrameReading {
 /// Reads every `VibrationFrame` of a recording; a truncated or corrupted file yields what could
 /// be read up to the damage, and the damage is reported in `problems`.
 pub fn read_frames(path: &Path) -> Result<FrameReading, RecordError> {
-    let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
-        path: name.clone(),
-        source,
-    })?;
     let mut out = FrameReading::default();
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| RecordError::Mcap {
-        path: name.clone(),
-        message: e.to_string(),
-    })?;
-    for (i, message) in stream.enumerate() {
-        let message = match message {
-            Ok(m) => m,
-            Err(e) => {
-                out.problems.push(format!(
-                    "after message {i}: {e}; the rest of the file is unreadable"
-                ));
-                break;
+    let mut index = 0u64;
+    let recording = super::reader::scan_recording(path, |message| {
+        if message.schema_name == VIBRATION_FRAME_NAME {
+            match serde_json::from_slice::<VibrationFrame>(&message.data) {
+                Ok(frame) => out.frames.push(frame),
+                Err(e) => out
+                    .problems
+                    .push(format!("message {index} on {}: {e}", message.topic)),
             }
-        };
-        let is_frame = message
-            .channel
-            .schema
-            .as_ref()
-            .is_some_and(|s| s.name == VIBRATION_FRAME_NAME);
-        if !is_frame {
-            continue;
         }
-        match serde_json::from_slice::<VibrationFrame>(&message.data) {
-            Ok(frame) => out.frames.push(frame),
-            Err(e) => out
-                .problems
-                .push(format!("message {i} on {}: {e}", message.channel.topic)),
-        }
-    }
+        index += 1;
+        false
+    })?;
+    out.problems.extend(recording.problems);
     Ok(out)
 }

@@ -1,4 +1,16 @@
 //! MCAP recordings: every message with its JSON schema, readable by the `mcap` crate, Python's
 //! `mcap` and Foxglove (`architecture.md`).
+//!
+//! - [`mcap_file`]: one MCAP file of JSON messages (zstd chunks, flush, finish, abandon);
+//! - [`naming`]: the names of a recording's files and the UTC times in them;
+//! - [`reader`]: reading a recording back, damaged or not;
+//! - [`foxglove`]: `foxglove.Log` messages (alarm events in Foxglove's log panel);
+//! - [`error`]: what goes wrong.
 
+pub mod error;
+pub mod foxglove;
 pub mod mcap_file;
+pub mod naming;
+pub mod reader;
+
+pub use error::RecordError;
