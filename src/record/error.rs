@@ -56,11 +56,15 @@ impl RecordError {
         }
     }
 
-    /// An MCAP-layer error on `path`.
-    pub fn mcap(path: &std::path::Path, error: impl std::fmt::Display) -> Self {
-        RecordError::Mcap {
-            path: path.display().to_string(),
-            message: error.to_string(),
+    /// An MCAP-layer error on `path`; an I/O error underneath becomes [`RecordError::Io`], so
+    /// that its words (`No space left on device`) are kept.
+    pub fn mcap(path: &std::path::Path, error: mcap::McapError) -> Self {
+        match error {
+            mcap::McapError::Io(source) => RecordError::io(path, source),
+            other => RecordError::Mcap {
+                path: path.display().to_string(),
+                message: other.to_string(),
+            },
         }
     }
 }

@@ -59,6 +59,8 @@ pub struct McapRecorder {
     messages: u64,
     flushed_messages: u64,
     unflushed_bytes: u64,
+    /// The file's size after the last flush (or metadata record).
+    flushed_len: u64,
 }
 
 impl McapRecorder {
@@ -110,6 +112,7 @@ impl McapRecorder {
             messages: 0,
             flushed_messages: 0,
             unflushed_bytes: 0,
+            flushed_len: 0,
         })
     }
 
@@ -145,7 +148,7 @@ impl McapRecorder {
         RecordError::mcap(&self.path, e)
     }
 
-    /// Writes a metadata record (it ends the current chunk first).
+    /// Writes a metadata record (it ends the current chunk first) and flushes.
     pub fn write_metadata(
         &mut self,
         name: &str,
@@ -158,9 +161,7 @@ impl McapRecorder {
         self.writer
             .write_metadata(&metadata)
             .map_err(|e| self.mcap_err(e))?;
-        self.flushed_messages = self.messages;
-        self.unflushed_bytes = 0;
-        Ok(())
+        self.flush()
     }
 
     /// Writes one JSON message of schema `schema_name` (JSON Schema text `schema`) on `topic`,
@@ -274,7 +275,13 @@ impl McapRecorder {
         self.writer.flush().map_err(|e| self.mcap_err(e))?;
         self.flushed_messages = self.messages;
         self.unflushed_bytes = 0;
+        self.flushed_len = self.file_len()?;
         Ok(())
+    }
+
+    /// The file's size after the last flush: where a crash now would cut it.
+    pub fn flushed_len(&self) -> u64 {
+        self.flushed_len
     }
 
     /// Writes the summary and index and closes the file.
@@ -289,13 +296,20 @@ impl McapRecorder {
         Ok(())
     }
 
-    /// Closes the file as it is on disk, without the summary and without what was written since
-    /// the last flush: for a file whose writes failed. The file stays readable up to its last
-    /// flush.
+    /// Closes the file without the summary and without what was written since the last flush:
+    /// for a file whose writes failed. Whatever part of a later chunk reached the disk is cut
+    /// off again (which also gives the space back), so the file ends exactly at its last flush
+    /// and reads back as the messages flushed into it.
     pub fn abandon(self) {
         let buffered = self.writer.into_inner();
         // Drop the unwritten buffer rather than try again to write it.
-        let (_file, _unwritten) = buffered.into_parts();
+        let (file, _unwritten) = buffered.into_parts();
+        if let Err(e) = file.set_len(self.flushed_len) {
+            tracing::debug!(
+                "{}: cannot cut back to the last flush: {e}",
+                self.path.display()
+            );
+        }
     }
 }
 

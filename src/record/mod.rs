@@ -2,6 +2,8 @@
 //! `mcap` and Foxglove (`architecture.md`).
 //!
 //! - [`mcap_file`]: one MCAP file of JSON messages (zstd chunks, flush, finish, abandon);
+//! - [`recorder`]: the node's recorder, a background thread with rotation, periodic flush and
+//!   recovery from full disks;
 //! - [`naming`]: the names of a recording's files and the UTC times in them;
 //! - [`reader`]: reading a recording back, damaged or not;
 //! - [`foxglove`]: `foxglove.Log` messages (alarm events in Foxglove's log panel);
@@ -12,5 +14,6 @@ pub mod foxglove;
 pub mod mcap_file;
 pub mod naming;
 pub mod reader;
+pub mod recorder;
 
 pub use error::RecordError;
