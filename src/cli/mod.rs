@@ -7,6 +7,7 @@ mod bifurcate;
 mod csv;
 mod demo;
 mod diagnose;
+mod inspect;
 mod model_args;
 mod progress;
 mod reproduce;
@@ -55,6 +56,8 @@ enum Command {
     Signatures(signatures::SignaturesArgs),
     /// A simulated DAQ record of the model (sensor channels and tachometers) as CSV.
     Acquire(acquire::AcquireArgs),
+    /// A recording's channels, counts, time range, metadata and alarm timeline, finished or not.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -71,6 +74,7 @@ pub fn run() -> ExitCode {
         Command::Baseline(args) => baseline::run(args),
         Command::Signatures(args) => signatures::run(args),
         Command::Acquire(args) => acquire::run(args),
+        Command::Inspect(args) => inspect::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,11 +6,13 @@
 //!   recovery from full disks;
 //! - [`naming`]: the names of a recording's files and the UTC times in them;
 //! - [`reader`]: reading a recording back, damaged or not;
+//! - [`inspect`]: what `geartwin inspect` reports;
 //! - [`foxglove`]: `foxglove.Log` messages (alarm events in Foxglove's log panel);
 //! - [`error`]: what goes wrong.
 
 pub mod error;
 pub mod foxglove;
+pub mod inspect;
 pub mod mcap_file;
 pub mod naming;
 pub mod reader;
