@@ -8,6 +8,7 @@ mod csv;
 mod demo;
 mod demo_offline;
 mod diagnose;
+mod inspect;
 mod model_args;
 mod progress;
 mod replay;
@@ -66,6 +67,8 @@ enum Command {
     Twin(twin::TwinArgs),
     /// Republish a recording over Zenoh, or diagnose it offline and compare with the live run.
     Replay(replay::ReplayArgs),
+    /// A recording's channels, counts, time range, metadata and alarm timeline, finished or not.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -85,6 +88,7 @@ pub fn run() -> ExitCode {
         Command::Rig(args) => rig::run(args),
         Command::Twin(args) => twin::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Inspect(args) => inspect::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -521,3 +521,29 @@ pub fn wall_ns() -> u64 {
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64)
 }
+
+impl RecordSink for crate::record::recorder::RecordHandle {
+    fn record(
+        &self,
+        topic: &str,
+        schema: SchemaDef,
+        payload: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> bool {
+        crate::record::recorder::RecordHandle::record(
+            self,
+            crate::record::recorder::RecordMessage {
+                topic: topic.to_string(),
+                schema,
+                payload: payload.to_vec(),
+                log_time_ns,
+                publish_time_ns,
+            },
+        )
+    }
+
+    fn status(&self) -> Option<RecorderStatus> {
+        Some(self.stats().status())
+    }
+}
