@@ -30,6 +30,14 @@ fn frames(n_s: f64) -> Vec<VibrationFrame> {
     std::iter::from_fn(|| rig.next_frame().expect("frame")).collect()
 }
 
+/// Moves a frame (samples and pulses) in time.
+fn shift(f: &mut VibrationFrame, by_ns: i64) {
+    let mv = |t: &mut u64| *t = t.saturating_add_signed(by_ns);
+    mv(&mut f.start_time_ns);
+    f.tach.pinion_pulse_times_ns.iter_mut().for_each(mv);
+    f.tach.wheel_pulse_times_ns.iter_mut().for_each(mv);
+}
+
 fn json(f: &VibrationFrame) -> Vec<u8> {
     serde_json::to_vec(f).expect("json")
 }
@@ -78,7 +86,7 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     let mut next = good[50].clone();
 
     rejected(&mut p, b"{\"schema_version\": 1, \"asset\": ", "not a VibrationFrame: EOF");
-    rejected(&mut p, br#"{"asset":"wt01","location":"pinion","level":"alert"}"#, "missing field");
+    rejected(&mut p, br#"{"asset":"wt01","location":"pinion","level":"alert"}"#, "unknown field `location`");
     let mut extra: serde_json::Value = serde_json::to_value(&next).expect("v");
     extra["gain_db"] = serde_json::json!(3);
     rejected(&mut p, &serde_json::to_vec(&extra).expect("j"), "unknown field `gain_db`");
@@ -112,10 +120,10 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     back.sequence -= 3;
     rejected(&mut p, &json(&back), "going backwards");
     let mut future = next.clone();
-    future.start_time_ns += 3_600_000_000_000;
+    shift(&mut future, 3_600_000_000_000);
     rejected(&mut p, &json(&future), "timestamp in the future");
     let mut past = next.clone();
-    past.start_time_ns -= 2_000_000_000;
+    shift(&mut past, -2_000_000_000);
     rejected(&mut p, &json(&past), "start time goes backwards");
     let mut fast = next.clone();
     fast.tach.pinion_pulse_times_ns = vec![next.start_time_ns + 1_000, next.start_time_ns + 2_000];

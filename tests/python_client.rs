@@ -85,7 +85,7 @@ fn python_subscribes_and_reads_the_recording() {
     let onset = DefectEvent { gear: DefectGear::Pinion, severity: 0.4, at_s: 0.0 };
     let mut assets = vec![rig("py-healthy", None, 11), rig("py-p40", Some(onset), 12)];
     let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("rig");
-    publish_rig(&rig_session, "geartwin", &mut assets, Rate::Max, &AtomicBool::new(false), &|_, _| {})
+    publish_rig(&rig_session, "geartwin", &mut assets, Rate::Times(10.0), &AtomicBool::new(false), &|_, _| {})
         .expect("publish");
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(120)
@@ -118,7 +118,8 @@ fn python_subscribes_and_reads_the_recording() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let counts: serde_json::Value = serde_json::from_slice(&out.stdout).expect("counts json");
     for (topic, n) in &stats.per_topic {
-        assert_eq!(counts["topics"][topic].as_u64(), Some(*n), "topic {topic}: {counts}");
+        assert_eq!(counts["per_topic"][topic].as_u64(), Some(*n), "topic {topic}: {counts}");
     }
-    assert_eq!(counts["invalid"].as_u64(), Some(0), "{counts}");
+    assert_eq!(counts["messages"].as_u64(), Some(stats.written), "{counts}");
+    assert_eq!(counts["invalid"].as_array().map(Vec::len), Some(0), "{counts}");
 }

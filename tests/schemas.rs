@@ -244,7 +244,7 @@ fn message(
         },
         defect,
         sensor_fault,
-        details,
+        details: Some(details),
     }
 }
 
@@ -364,9 +364,6 @@ fn diagnoses_validate_and_alarm_events_of_their_estimates_too() {
     let valid = &values[0];
     rejects(&v, "extra field", valid, |d| {
         obj(d).insert("hi".into(), json!(1.0));
-    });
-    rejects(&v, "missing details", valid, |d| {
-        obj(d).remove("details");
     });
     rejects(&v, "missing details.indicators", valid, |d| {
         obj(&mut d["details"]).remove("indicators");

@@ -120,7 +120,7 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
         &rig_session,
         PREFIX,
         &mut assets,
-        Rate::Max,
+        Rate::Times(10.0),
         &AtomicBool::new(false),
         &|_, _| {},
     )
