@@ -25,6 +25,7 @@ fn frames(n_s: f64) -> Vec<VibrationFrame> {
         speed: SpeedProfile::constant(1015.0),
         defects: vec![],
         duration_s: n_s,
+        resolution_digits: Some(4),
     })
     .expect("rig");
     std::iter::from_fn(|| rig.next_frame().expect("frame")).collect()

@@ -47,6 +47,7 @@ fn rig(asset: &str, defect: Option<DefectEvent>, seed: u64) -> RigAsset {
         speed: SpeedProfile::constant(1015.0),
         defects: defect.into_iter().collect(),
         duration_s: 30.0,
+        resolution_digits: Some(4),
     })
     .expect("rig")
 }

@@ -885,6 +885,7 @@ fn everything_the_asset_pipeline_emits_validates() {
         speed: SpeedProfile::constant(1015.0),
         defects: vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.5, at_s: 5.0 }],
         duration_s: 30.0,
+        resolution_digits: Some(4),
     })
     .expect("rig");
     let mut validators: BTreeMap<&str, Validator> = BTreeMap::new();

@@ -35,6 +35,7 @@ fn rig(asset: &str, defect: Option<DefectEvent>, duration_s: f64, seed: u64) -> 
         speed: SpeedProfile::constant(Config::paper().operating.pinion_rpm),
         defects: defect.into_iter().collect(),
         duration_s,
+        resolution_digits: Some(4),
     })
     .expect("rig asset")
 }

@@ -132,9 +132,13 @@ pub fn run(args: DemoArgs) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("alarm subscriber: {e}"))?;
     let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
     let stop = AtomicBool::new(false);
+    let mut published = BTreeMap::new();
     for (i, sc) in SCENARIOS.iter().enumerate() {
         let mut assets = vec![rig_asset(&base, sc, &args, i as u64)?];
-        publish_rig(&rig_session, &settings.prefix, &mut assets, args.rate, &stop, &|d, n| {
+        published.extend(publish_rig(&rig_session, &settings.prefix, &mut assets, args.rate, &stop, &|d, n| {
+            if d % 10 != 0 && d != n {
+                return;
+            }
             eprint!(
                 "\r[{}/{}] {:<12} stream {:>5.1} s of {:.0} s{}   ",
                 i + 1,
@@ -144,16 +148,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
                 n as f64 * 0.1,
                 if sc.defect.is_some() && d as f64 * 0.1 >= args.onset_s { "  (defect present)" } else { "" }
             )
-        })?;
+        })?);
     }
     eprint!("\r{:<100}\r", "waiting for the last windows…");
-    let windows = expected_windows(args.scenario_s, settings.window_s, args.hop_s);
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while Instant::now() < deadline
-        && !node.status().assets.iter().all(|a| a.counters.diagnosed >= windows)
-    {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_until_done(&node, &published);
     std::thread::sleep(Duration::from_millis(300));
     let report = node.shutdown();
     let stats = recorder.finish()?;
@@ -191,6 +189,7 @@ fn rig_asset(base: &Config, sc: &Scenario, args: &DemoArgs, i: u64) -> Result<Ri
             .into_iter()
             .collect(),
         duration_s: args.scenario_s,
+        resolution_digits: Some(4),
     })?)
 }
 
@@ -207,11 +206,29 @@ fn collect(seen: &Mutex<Seen>, e: &geartwin::twin::asset::Emitted) {
     }
 }
 
-fn expected_windows(stream_s: f64, window_s: f64, hop_s: f64) -> u64 {
-    if stream_s < window_s {
-        0
-    } else {
-        ((stream_s - window_s) / hop_s + 1e-9).floor() as u64 + 1
+/// Waits until every published frame is accounted for (received, or lost by a sequence gap)
+/// in the node's status — each is processed before its count shows — or nothing has moved for
+/// five seconds (frames lost at the very end leave no gap behind them).
+fn wait_until_done(node: &TwinNode, published: &BTreeMap<String, u64>) {
+    let accounted = |node: &TwinNode| -> BTreeMap<String, u64> {
+        node.status()
+            .assets
+            .iter()
+            .map(|a| (a.asset.clone(), a.counters.received + a.counters.lost_by_gap))
+            .collect()
+    };
+    let mut last = accounted(node);
+    let mut moved = Instant::now();
+    while moved.elapsed() < Duration::from_secs(5) {
+        if published.iter().all(|(a, n)| last.get(a).is_some_and(|m| m >= n)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        let now = accounted(node);
+        if now != last {
+            last = now;
+            moved = Instant::now();
+        }
     }
 }
 

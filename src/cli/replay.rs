@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use super::zenoh_args::ZenohArgs;
 use geartwin::alarm::AlarmEvent;
-use geartwin::record::reader::{read_recording, RecordedMessage};
+use geartwin::record::reader::{read_recording, RecordedMessage, Recording};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
 use geartwin::stream::rig_publisher::Rate;
 use geartwin::stream::schemas;
@@ -82,7 +82,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     if args.publish {
         publish(&args, &inputs)
     } else {
-        diagnose(&args, &recording.messages, &inputs)
+        diagnose(&args, &recording, &inputs)
     }
 }
 
@@ -113,7 +113,8 @@ fn publish(args: &ReplayArgs, inputs: &[&RecordedMessage]) -> Result<()> {
     Ok(())
 }
 
-fn diagnose(args: &ReplayArgs, all: &[RecordedMessage], inputs: &[&RecordedMessage]) -> Result<()> {
+fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage]) -> Result<()> {
+    let all = &recording.messages;
     let base = args.twin.model.load()?;
     let mut settings = geartwin::twin::settings::TwinSettings {
         prefix: args.zenoh.prefix.clone(),
@@ -123,10 +124,9 @@ fn diagnose(args: &ReplayArgs, all: &[RecordedMessage], inputs: &[&RecordedMessa
         hop_s: args.twin.hop_s.unwrap_or(args.twin.window_s),
         ..Default::default()
     };
-    if let Some(meta) = recorded_hop(all) {
-        if args.twin.hop_s.is_none() {
-            settings.hop_s = meta;
-        }
+    // The live run's window and hop, unless given.
+    if let Some(hop) = recorded_setting(recording, "hop_s").filter(|_| args.twin.hop_s.is_none()) {
+        settings.hop_s = hop;
     }
     settings.signatures.duration_s = settings.window_s;
     if let Some(dir) = &args.twin.cache {
@@ -186,9 +186,14 @@ fn diagnose(args: &ReplayArgs, all: &[RecordedMessage], inputs: &[&RecordedMessa
     Ok(())
 }
 
-/// The hop of the live run, from the recording's metadata.
-fn recorded_hop(_all: &[RecordedMessage]) -> Option<f64> {
-    None
+/// A numeric setting of the live run, from the recording's `geartwin` metadata.
+fn recorded_setting(recording: &Recording, key: &str) -> Option<f64> {
+    recording
+        .metadata
+        .iter()
+        .filter(|m| m.name == "geartwin")
+        .find_map(|m| m.entries.get(key))
+        .and_then(|v| v.parse().ok())
 }
 
 /// Prints whether the replay's diagnoses and alarm events equal the recorded ones.

@@ -50,6 +50,9 @@ pub struct RigArgs {
     /// Frame length (ms).
     #[arg(long, default_value_t = 100.0, value_name = "MS")]
     frame_ms: f64,
+    /// ADC resolution: decimals kept in the channel unit (3: steps of 10⁻³ m/s²).
+    #[arg(long, default_value_t = 3, value_name = "DIGITS")]
+    resolution_digits: u32,
     /// DAQ rate (Hz).
     #[arg(long, default_value_t = 25_600.0, value_name = "HZ")]
     fs_hz: f64,
@@ -98,6 +101,7 @@ pub fn run(args: RigArgs) -> Result<()> {
                 speed: speed.clone(),
                 defects: args.defects.clone(),
                 duration_s,
+                resolution_digits: Some(args.resolution_digits),
             })
             .with_context(|| format!("asset {name}"))
         })

@@ -28,6 +28,16 @@ pub struct RigSpec {
     pub defects: Vec<DefectEvent>,
     /// Stream length (s).
     pub duration_s: f64,
+    /// ADC resolution as decimal digits after the point in the channel unit (4: steps of
+    /// 10⁻⁴ m/s², a 24-bit converter over ±800 m/s²); `None` keeps full f64 precision.
+    pub resolution_digits: Option<u32>,
+}
+
+/// Rounds `x` to `digits` decimals so that its JSON text is as short as the ADC word: the
+/// division by a power of ten yields the double nearest the short decimal.
+pub fn quantize(x: f64, digits: u32) -> f64 {
+    let scale = 10f64.powi(digits as i32);
+    (x * scale).round() / scale
 }
 
 /// The condition in force.
@@ -51,6 +61,7 @@ pub struct RigAsset {
     next_index: u64,
     sequence: u64,
     block: SensorBlock,
+    last_wheel_pulse_s: Option<f64>,
 }
 
 impl std::fmt::Debug for RigAsset {
@@ -78,6 +89,7 @@ impl RigAsset {
             next_index: 0,
             sequence: 0,
             block: SensorBlock::default(),
+            last_wheel_pulse_s: None,
             spec,
         })
     }
@@ -135,7 +147,10 @@ impl RigAsset {
                 .map(|(c, s)| FrameChannel {
                     name: c.name().to_string(),
                     unit: c.unit().to_string(),
-                    samples: s.clone(),
+                    samples: match self.spec.resolution_digits {
+                        Some(d) => s.iter().map(|x| quantize(*x, d)).collect(),
+                        None => s.clone(),
+                    },
                 })
                 .collect(),
             tach: FrameTach {
@@ -147,6 +162,9 @@ impl RigAsset {
                 pinion_torque_nm: Some(self.spec.base.load.pinion_torque_nm),
             }),
         };
+        if let Some(t) = frame.tach.wheel_pulse_times_ns.last() {
+            self.last_wheel_pulse_s = Some(*t as f64 * 1e-9);
+        }
         self.next_index += n as u64;
         self.sequence += 1;
         Ok(Some(frame))
@@ -161,8 +179,29 @@ impl RigAsset {
             self.segment_index,
         )?;
         self.condition = condition;
+        self.align_wheel_phase(t_s)?;
         self.segment_rig_s = t_s;
         self.segment_stream_s = self.stream.next_time_s();
+        Ok(())
+    }
+
+    /// Skips the new model's first samples (less than one wheel revolution) so that both shafts
+    /// carry on at the angle they had: the tach stays regular across the change and the defect
+    /// tooth meets the mesh where it did, as on a machine whose condition changes in service.
+    fn align_wheel_phase(&mut self, t_s: f64) -> Result<(), SensorError> {
+        let Some(last) = self.last_wheel_pulse_s else {
+            return Ok(());
+        };
+        let c = &self.spec.base;
+        let wheel_period_s = 60.0 / self.condition.pinion_rpm * f64::from(c.wheel.teeth)
+            / f64::from(c.pinion.teeth);
+        let wanted = (t_s - last).rem_euclid(wheel_period_s);
+        let now = self.stream.next_time_s().rem_euclid(wheel_period_s);
+        let skip_s = (wanted - now).rem_euclid(wheel_period_s);
+        let skip = (skip_s * self.spec.sensor.fs_hz).round() as usize;
+        if skip > 0 {
+            self.stream.next_block_into(skip, &mut self.block)?;
+        }
         Ok(())
     }
 }
@@ -225,6 +264,7 @@ mod tests {
             speed: SpeedProfile::constant(1015.0),
             defects,
             duration_s: 1.0,
+            resolution_digits: Some(4),
         }
     }
 
@@ -239,14 +279,28 @@ mod tests {
         assert_eq!(rig.total_frames(), 10);
         let mut v = FrameValidator::new("a1", FrameLimits::default());
         let mut n = 0;
+        let mut pulses = Vec::new();
         while let Some(f) = rig.next_frame().expect("frame") {
             let json = serde_json::to_vec(&f).expect("json");
             let a = v.accept_payload(&json).expect("valid");
             assert_eq!(a.gap, 0);
             assert_eq!(a.discontinuity, n == 0, "frame {n}");
             assert_eq!(f.start_time_ns, n * 100_000_000);
+            pulses.extend(f.tach.pinion_pulse_times_ns.iter().copied());
             n += 1;
         }
         assert_eq!(n, 10);
+        // The tach stays regular across the onset (within a sample).
+        let period_ns = 60e9 / 1015.0;
+        for w in pulses.windows(2) {
+            let d = (w[1] - w[0]) as f64;
+            assert!((d - period_ns).abs() < 1e9 / 25_600.0, "interval {d} ns");
+        }
+    }
+
+    #[test]
+    fn quantized_samples_print_short() {
+        assert_eq!(serde_json::to_string(&quantize(1.234_567_89, 4)).expect("j"), "1.2346");
+        assert_eq!(serde_json::to_string(&quantize(-0.000_049, 4)).expect("j"), "-0.0");
     }
 }
