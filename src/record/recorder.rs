@@ -18,7 +18,7 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -194,12 +194,30 @@ struct Shared {
     stats: Mutex<RecorderStats>,
     /// Dropped by handles (queue full or recorder gone).
     queue_dropped: AtomicU64,
+    /// Messages handles put on the queue.
+    queued: AtomicU64,
+    /// Messages the thread took off the queue.
+    taken: AtomicU64,
+    /// The thread has ended and dropped the queue: what is still queued is lost.
+    closed: AtomicBool,
 }
 
 impl Shared {
     fn stats(&self) -> MutexGuard<'_, RecorderStats> {
         // The stats stay meaningful even if a thread panicked holding the lock.
         self.stats.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Drops the thread does not see: refused by the queue, and left in it at the end.
+    fn uncounted_drops(&self) -> u64 {
+        let left = if self.closed.load(Ordering::Acquire) {
+            self.queued
+                .load(Ordering::Acquire)
+                .saturating_sub(self.taken.load(Ordering::Acquire))
+        } else {
+            0
+        };
+        self.queue_dropped.load(Ordering::Relaxed) + left
     }
 }
 
@@ -215,7 +233,10 @@ impl RecordHandle {
     /// the queue is full or the recorder has finished.
     pub fn record(&self, message: RecordMessage) -> bool {
         match self.tx.try_send(Command::Message(message)) {
-            Ok(()) => true,
+            Ok(()) => {
+                self.shared.queued.fetch_add(1, Ordering::AcqRel);
+                true
+            }
             Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
                 self.shared.queue_dropped.fetch_add(1, Ordering::Relaxed);
                 false
@@ -226,7 +247,7 @@ impl RecordHandle {
     /// The recorder's counters now.
     pub fn stats(&self) -> RecorderStats {
         let mut stats = self.shared.stats().clone();
-        stats.dropped += self.shared.queue_dropped.load(Ordering::Relaxed);
+        stats.dropped += self.shared.uncounted_drops();
         stats
     }
 }
@@ -256,6 +277,9 @@ impl Recorder {
         let shared = Arc::new(Shared {
             stats: Mutex::new(RecorderStats::default()),
             queue_dropped: AtomicU64::new(0),
+            queued: AtomicU64::new(0),
+            taken: AtomicU64::new(0),
+            closed: AtomicBool::new(false),
         });
         let mut worker = Worker::new(config, Arc::clone(&shared));
         let first = worker.open_next()?;
@@ -434,7 +458,7 @@ impl Worker {
                 tracing::info!(
                     "recording resumes in {} ({} messages dropped so far)",
                     path.display(),
-                    stats.dropped + self.shared.queue_dropped.load(Ordering::Relaxed)
+                    stats.dropped + self.shared.uncounted_drops()
                 );
             }
             stats.file = path.clone();
@@ -444,6 +468,14 @@ impl Worker {
     }
 
     fn run(mut self, rx: Receiver<Command>) -> Result<(), RecordError> {
+        let result = self.serve(&rx);
+        // Messages still queued are lost with the queue; `uncounted_drops` counts them.
+        drop(rx);
+        self.shared.closed.store(true, Ordering::Release);
+        result
+    }
+
+    fn serve(&mut self, rx: &Receiver<Command>) -> Result<(), RecordError> {
         loop {
             let now = Instant::now();
             let command = match self.deadline() {
@@ -452,9 +484,13 @@ impl Worker {
             };
             match command {
                 Ok(Command::Finish) | Err(RecvTimeoutError::Disconnected) => {
-                    // Everything queued behind the finish request is written too.
-                    while let Ok(command) = rx.try_recv() {
-                        self.handle(command);
+                    // What was queued behind the finish request is written too (a queue's
+                    // worth: a producer that keeps sending cannot hold the finish up).
+                    for _ in 0..self.config.queue_capacity {
+                        match rx.try_recv() {
+                            Ok(command) => self.handle(command),
+                            Err(_) => break,
+                        }
                     }
                     return self.close();
                 }
@@ -467,7 +503,10 @@ impl Worker {
 
     fn handle(&mut self, command: Command) {
         match command {
-            Command::Message(message) => self.write(message),
+            Command::Message(message) => {
+                self.shared.taken.fetch_add(1, Ordering::AcqRel);
+                self.write(message)
+            }
             Command::Flush(reply) => {
                 let result = self.flush();
                 let _ = reply.send(result);
@@ -653,6 +692,9 @@ impl Worker {
             if let Some(i) = stats.files.iter().rposition(|p| *p == path) {
                 stats.files.remove(i);
             }
+            if let Some(last) = stats.files.last().cloned() {
+                stats.file = last;
+            }
         }
     }
 
@@ -708,7 +750,111 @@ impl Worker {
         let stats = self.shared.stats();
         RecordError::Incomplete {
             error: stats.error.clone().unwrap_or_default(),
-            dropped: stats.dropped + self.shared.queue_dropped.load(Ordering::Relaxed),
+            dropped: stats.dropped + self.shared.uncounted_drops(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stream::schemas::FOXGLOVE_LOG;
+
+    fn temp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("geartwin-recorder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        dir.join(name)
+    }
+
+    fn log_message(i: u64) -> RecordMessage {
+        RecordMessage {
+            topic: "t/log".into(),
+            schema: FOXGLOVE_LOG,
+            payload: crate::record::foxglove::log_json(
+                crate::record::foxglove::LogLevel::Info,
+                "n",
+                "m",
+                i,
+            ),
+            log_time_ns: i,
+            publish_time_ns: i,
+        }
+    }
+
+    #[test]
+    fn configurations_that_cannot_work_are_refused() {
+        let base = RecorderConfig::new(RecordTarget::File(temp("never.mcap")));
+        let cases: [(&str, fn(&mut RecorderConfig)); 4] = [
+            ("queue_capacity", |c| c.queue_capacity = 0),
+            ("rotate_bytes", |c| c.rotate_bytes = Some(0)),
+            ("rotate_interval", |c| {
+                c.rotate_interval = Some(Duration::ZERO)
+            }),
+            ("retry_interval", |c| c.retry_interval = Duration::ZERO),
+        ];
+        for (what, change) in cases {
+            let mut c = base.clone();
+            change(&mut c);
+            let e = Recorder::start(c).unwrap_err();
+            assert!(e.to_string().contains(what), "{e}");
+        }
+        assert!(!temp("never.mcap").exists());
+        let missing = RecordTarget::File(temp("no/such/dir/x.mcap"));
+        assert!(matches!(
+            Recorder::start(RecorderConfig::new(missing)),
+            Err(RecordError::Io { .. })
+        ));
+    }
+
+    #[test]
+    fn handles_go_to_any_thread() {
+        fn shareable<T: Clone + Send + Sync + 'static>() {}
+        fn movable<T: Send + 'static>() {}
+        shareable::<RecordHandle>();
+        movable::<Recorder>();
+        movable::<RecordMessage>();
+    }
+
+    #[test]
+    fn chunks_are_small_enough_for_size_rotation() {
+        let mut c = RecorderConfig::new(RecordTarget::File(temp("c.mcap")));
+        assert_eq!(c.chunk_bytes(), DEFAULT_CHUNK_BYTES);
+        c.rotate_bytes = Some(64 * 1024);
+        assert_eq!(c.chunk_bytes(), 32 * 1024);
+        c.rotate_bytes = Some(100);
+        assert_eq!(c.chunk_bytes(), 1024);
+        c.rotate_bytes = Some(1 << 40);
+        assert_eq!(c.chunk_bytes(), DEFAULT_CHUNK_BYTES);
+    }
+
+    #[test]
+    fn dropping_the_recorder_finishes_the_file() {
+        let path = temp("dropped.mcap");
+        {
+            let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(path.clone())))
+                .expect("starts");
+            let handle = recorder.handle();
+            for i in 0..10 {
+                assert!(handle.record(log_message(i)));
+            }
+        }
+        let r = crate::record::reader::read_recording(&path).expect("reads");
+        assert!(r.finished, "{:?}", r.problems);
+        assert_eq!(r.message_count, 10);
+    }
+
+    #[test]
+    fn handles_outliving_the_recorder_count_their_messages_as_dropped() {
+        let path = temp("outlived.mcap");
+        let recorder =
+            Recorder::start(RecorderConfig::new(RecordTarget::File(path))).expect("starts");
+        let handle = recorder.handle();
+        assert!(handle.record(log_message(1)));
+        let stats = recorder.finish().expect("finishes");
+        assert_eq!((stats.written, stats.dropped), (1, 0));
+        assert!(!handle.record(log_message(2)));
+        let after = handle.stats();
+        assert_eq!((after.written, after.dropped), (1, 1));
+        assert_eq!(after.status().dropped, 1);
     }
 }
