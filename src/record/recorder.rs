@@ -784,7 +784,8 @@ mod tests {
     #[test]
     fn configurations_that_cannot_work_are_refused() {
         let base = RecorderConfig::new(RecordTarget::File(temp("never.mcap")));
-        let cases: [(&str, fn(&mut RecorderConfig)); 4] = [
+        type Change = fn(&mut RecorderConfig);
+        let cases: [(&str, Change); 4] = [
             ("queue_capacity", |c| c.queue_capacity = 0),
             ("rotate_bytes", |c| c.rotate_bytes = Some(0)),
             ("rotate_interval", |c| {
