@@ -515,6 +515,80 @@ fn a_finished_file_cut_anywhere_reads_what_was_flushed_before_the_cut() {
     }
 }
 
+/// A real kill: a child process records, flushes, says so, keeps recording and is SIGKILLed.
+#[test]
+fn a_killed_recorder_leaves_every_flushed_message() {
+    use std::io::BufRead;
+    let dir = temp_dir("rec-kill");
+    let exe = std::env::current_exe().unwrap();
+    let mut child = Command::new(exe)
+        .args([
+            "--exact",
+            "child_recording_until_killed",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env("GEARTWIN_KILL_CHILD_DIR", &dir)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut flushed = None;
+    for line in std::io::BufReader::new(stdout).lines() {
+        let line = line.unwrap();
+        // The harness prints the test's name on the same line.
+        if let Some((_, n)) = line.split_once("FLUSHED ") {
+            flushed = Some(n.trim().parse::<u64>().unwrap());
+            break;
+        }
+    }
+    let flushed = flushed.expect("the child flushed");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let path = dir.join("killed.mcap");
+    // A chunk that filled up after the flush (a slow kill) may add messages; none is missing.
+    let r = read_recording(&path).unwrap();
+    assert!(r.message_count >= flushed, "{:?}", r.problems);
+    for (i, m) in r.messages.iter().enumerate() {
+        assert_eq!(m.log_time_ns, T0 + i as u64 * 1_000_000);
+    }
+    assert!(!r.finished);
+    assert!(r.metadata_named("geartwin").is_some());
+    let bytes = std::fs::read(&path).unwrap();
+    let (counts, _) = counts_by_topic_mcap_stream(&bytes);
+    assert_eq!(counts.values().sum::<u64>(), r.message_count);
+    if let Some(py) = python_read(&path, true) {
+        assert_eq!(py["messages"], r.message_count);
+    }
+}
+
+/// The child of the test above; does nothing unless started by it.
+#[test]
+fn child_recording_until_killed() {
+    let Some(dir) = std::env::var_os("GEARTWIN_KILL_CHILD_DIR") else {
+        return;
+    };
+    let path = PathBuf::from(dir).join("killed.mcap");
+    let mut c = config(RecordTarget::File(path));
+    c.flush_interval = Duration::from_secs(3600);
+    let recorder = Recorder::start(c).unwrap();
+    let handle = recorder.handle();
+    for i in 0..50 {
+        assert!(handle.record(message(i, 32)));
+    }
+    recorder.flush().unwrap();
+    println!("FLUSHED 50");
+    // Until killed (or, if the parent is gone, for at most 30 s).
+    let until = Instant::now() + Duration::from_secs(30);
+    let mut i = 50;
+    while Instant::now() < until {
+        handle.record(message(i, 0));
+        i += 1;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
 // ---- disk full -------------------------------------------------------------------------------
 
 /// Records messages until the recorder reports an error; then `while_broken` more.
