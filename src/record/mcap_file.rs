@@ -284,15 +284,23 @@ impl McapRecorder {
         self.flushed_len
     }
 
-    /// Writes the summary and index and closes the file.
+    /// Writes the summary and index and closes the file. If that fails the file is left as
+    /// [`Self::abandon`] leaves it: cut back to its last flush.
     pub fn finish(mut self) -> Result<(), RecordError> {
-        self.writer.finish().map_err(|e| self.mcap_err(e))?;
+        if let Err(e) = self.writer.finish() {
+            let error = self.mcap_err(e);
+            self.abandon();
+            return Err(error);
+        }
         // finish() leaves the summary in the BufWriter; into_inner() hands it over and
         // reports what the last write said.
         let buffered = self.writer.into_inner();
-        buffered
-            .into_inner()
-            .map_err(|e| RecordError::io(&self.path, e.into_error()))?;
+        if let Err(e) = buffered.into_inner() {
+            let (error, buffered) = e.into_parts();
+            let (file, _unwritten) = buffered.into_parts();
+            cut_back(&file, self.flushed_len, &self.path);
+            return Err(RecordError::io(&self.path, error));
+        }
         Ok(())
     }
 
@@ -304,12 +312,14 @@ impl McapRecorder {
         let buffered = self.writer.into_inner();
         // Drop the unwritten buffer rather than try again to write it.
         let (file, _unwritten) = buffered.into_parts();
-        if let Err(e) = file.set_len(self.flushed_len) {
-            tracing::debug!(
-                "{}: cannot cut back to the last flush: {e}",
-                self.path.display()
-            );
-        }
+        cut_back(&file, self.flushed_len, &self.path);
+    }
+}
+
+/// Truncates a broken file to `len`, the end of its last flush.
+fn cut_back(file: &File, len: u64, path: &Path) {
+    if let Err(e) = file.set_len(len) {
+        tracing::debug!("{}: cannot cut back to the last flush: {e}", path.display());
     }
 }
 
