@@ -486,7 +486,6 @@ fn a_finished_file_cut_anywhere_reads_what_was_flushed_before_the_cut() {
     }
     recorder.finish().unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    let cut = dir.join("cut.mcap");
     let mut points: Vec<usize> = (8..bytes.len()).step_by(97).collect();
     for (at, _) in &flushes {
         let at = *at as usize;
@@ -494,6 +493,8 @@ fn a_finished_file_cut_anywhere_reads_what_was_flushed_before_the_cut() {
     }
     points.retain(|p| (8..=bytes.len()).contains(p));
     for len in points {
+        // A new file each time: rewriting one in place can wait on writeback (ext4).
+        let cut = dir.join(format!("cut-{len}.mcap"));
         std::fs::write(&cut, &bytes[..len]).unwrap();
         let flushed = flushes
             .iter()
@@ -512,6 +513,7 @@ fn a_finished_file_cut_anywhere_reads_what_was_flushed_before_the_cut() {
         }
         let (counts, _) = counts_by_topic_mcap_stream(&bytes[..len]);
         assert!(counts.values().sum::<u64>() >= flushed, "cut at {len}");
+        let _ = std::fs::remove_file(&cut);
     }
 }
 

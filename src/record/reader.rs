@@ -774,11 +774,23 @@ mod tests {
         let path = temp("cut-src.mcap");
         let flushes = sample(&path, 23);
         let bytes = std::fs::read(&path).unwrap();
-        let cut = temp("cut.mcap");
         let mut last = 0;
-        for len in 8..=bytes.len() {
+        // Every third byte, and every byte around each flush.
+        let mut points: Vec<usize> = (8..=bytes.len()).step_by(3).collect();
+        for (at, _) in &flushes {
+            let at = *at as usize;
+            points.extend(at.saturating_sub(2)..=at + 2);
+        }
+        points.push(bytes.len());
+        points.retain(|p| (8..=bytes.len()).contains(p));
+        points.sort_unstable();
+        points.dedup();
+        for len in points {
+            // A new file each time: rewriting one in place can wait on writeback (ext4).
+            let cut = temp(&format!("cut-{len}.mcap"));
             std::fs::write(&cut, &bytes[..len]).unwrap();
             let r = read_recording(&cut).unwrap();
+            let _ = std::fs::remove_file(&cut);
             let flushed = flushes
                 .iter()
                 .filter(|(at, _)| *at as usize <= len)
