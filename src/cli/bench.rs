@@ -31,6 +31,12 @@ pub struct BenchArgs {
     /// Skip the diagnostics figures (10-s diagnosis, signature bank build).
     #[arg(long)]
     no_diagnostics: bool,
+    /// Instead: the twin node under load, at these asset counts (e.g. 10,20,30), real rate.
+    #[arg(long, value_name = "N,N,…", value_delimiter = ',')]
+    twin: Vec<usize>,
+    /// Stream seconds per load level of --twin.
+    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    twin_seconds: f64,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -38,6 +44,18 @@ pub struct BenchArgs {
 
 /// Runs `geartwin bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
+    if !args.twin.is_empty() {
+        let dir = std::env::temp_dir().join(format!("geartwin-bench-{}", std::process::id()));
+        let levels = super::bench_twin::run(&args.twin, args.twin_seconds, &dir)?;
+        println!(
+            "most assets held in real time: {}",
+            super::bench_twin::most_in_real_time(&levels).map_or("none".into(), |n| n.to_string())
+        );
+        if let Some(path) = args.json {
+            std::fs::write(path, serde_json::to_string_pretty(&levels)? + "\n")?;
+        }
+        return Ok(());
+    }
     let model = GearModel::new(&Config::paper())?;
     let plain = median_of(
         (0..args.repeat.max(1))

@@ -3,6 +3,7 @@
 mod acquire;
 mod baseline;
 mod bench;
+mod bench_twin;
 mod bifurcate;
 mod csv;
 mod demo;
@@ -11,6 +12,7 @@ mod diagnose;
 mod inspect;
 mod model_args;
 mod progress;
+mod record;
 mod replay;
 mod reproduce;
 mod rig;
@@ -65,6 +67,8 @@ enum Command {
     Rig(rig::RigArgs),
     /// The twin node: subscribes, diagnoses, raises alarms, publishes and records.
     Twin(twin::TwinArgs),
+    /// Record any geartwin traffic (a key expression) to MCAP, without a node.
+    Record(record::RecordArgs),
     /// Republish a recording over Zenoh, or diagnose it offline and compare with the live run.
     Replay(replay::ReplayArgs),
     /// A recording's channels, counts, time range, metadata and alarm timeline, finished or not.
@@ -88,6 +92,7 @@ pub fn run() -> ExitCode {
         Command::Rig(args) => rig::run(args),
         Command::Twin(args) => twin::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Record(args) => record::run(args),
         Command::Inspect(args) => inspect::run(args),
     };
     match result {

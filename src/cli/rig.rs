@@ -10,7 +10,7 @@ use super::model_args::ModelArgs;
 use super::zenoh_args::{stop_on_signals, ZenohArgs};
 use geartwin::diagnostics::sensor::SensorConfig;
 use geartwin::rig::{parse_duration_s, DefectEvent, RigAsset, RigSpec, SpeedProfile};
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
+use geartwin::stream::rig_publisher::{publish_rig_with, Congestion, Rate};
 use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.
@@ -53,6 +53,9 @@ pub struct RigArgs {
     /// ADC resolution: decimals kept in the channel unit (3: steps of 10⁻³ m/s²).
     #[arg(long, default_value_t = 3, value_name = "DIGITS")]
     resolution_digits: u32,
+    /// Drop frames when the network is congested (Zenoh's default for data) instead of waiting.
+    #[arg(long)]
+    drop_when_congested: bool,
     /// DAQ rate (Hz).
     #[arg(long, default_value_t = 25_600.0, value_name = "HZ")]
     fs_hz: f64,
@@ -111,9 +114,20 @@ pub fn run(args: RigArgs) -> Result<()> {
     let _signals = stop_on_signals(stop.clone())?;
     let total: u64 = assets.iter().map(RigAsset::total_frames).sum();
     let bar = super::progress::bar(total, "frames");
-    let published = publish_rig(&session, &args.zenoh.prefix, &mut assets, args.rate, &stop, &|d, _| {
-        bar.set_position(d)
-    })?;
+    let congestion = if args.drop_when_congested {
+        Congestion::Drop
+    } else {
+        Congestion::Block
+    };
+    let published = publish_rig_with(
+        &session,
+        &args.zenoh.prefix,
+        &mut assets,
+        args.rate,
+        congestion,
+        &stop,
+        &|d, _| bar.set_position(d),
+    )?;
     bar.finish_and_clear();
     println!("{:<24} {:>10}", "asset", "published");
     for (asset, n) in &published {

@@ -42,8 +42,22 @@ impl std::str::FromStr for Rate {
 /// Frames published per asset.
 pub type Published = BTreeMap<String, u64>;
 
-/// Runs `assets` to their end (or until `stop`), publishing on `<prefix>/<asset>/vibration`;
-/// `progress(done, total)` is called after each tick.
+/// What the rig does when the network cannot take a frame at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Congestion {
+    /// Wait (Zenoh `Block`): one process simulating many DAQs sends a burst of frames every
+    /// tick, which would overflow Zenoh's transmission queue and drop frames that separate DAQs
+    /// would not; blocking spreads the burst. A rig that cannot keep up then falls behind time
+    /// instead (visible in its wall time).
+    #[default]
+    Block,
+    /// Drop (Zenoh's default for data, [`Qos::Frames`]): what a DAQ that must never stall does;
+    /// the node counts every lost frame by sequence number.
+    Drop,
+}
+
+/// Runs `assets` to their end (or until `stop`), publishing on `<prefix>/<asset>/vibration`
+/// with [`Congestion::Block`]; `progress(done, total)` is called after each tick.
 pub fn publish_rig(
     session: &Session,
     prefix: &str,
@@ -52,9 +66,22 @@ pub fn publish_rig(
     stop: &AtomicBool,
     progress: &dyn Fn(u64, u64),
 ) -> Result<Published, SessionError> {
+    publish_rig_with(session, prefix, assets, rate, Congestion::Block, stop, progress)
+}
+
+/// [`publish_rig`] with a chosen congestion behaviour.
+pub fn publish_rig_with(
+    session: &Session,
+    prefix: &str,
+    assets: &mut [RigAsset],
+    rate: Rate,
+    congestion: Congestion,
+    stop: &AtomicBool,
+    progress: &dyn Fn(u64, u64),
+) -> Result<Published, SessionError> {
     let mut published: Published = assets.iter().map(|a| (a.asset().to_string(), 0)).collect();
     let total: u64 = assets.iter().map(RigAsset::total_frames).sum();
-    let publishers = declare_publishers(session, prefix, assets)?;
+    let publishers = declare_publishers(session, prefix, assets, congestion)?;
     wait_for_subscribers(&publishers, Duration::from_secs(10));
     let started = Instant::now();
     let mut done = 0;
@@ -103,7 +130,12 @@ fn declare_publishers(
     session: &Session,
     prefix: &str,
     assets: &[RigAsset],
+    congestion: Congestion,
 ) -> Result<Vec<Publisher<'static>>, SessionError> {
+    let control = match congestion {
+        Congestion::Block => zenoh::qos::CongestionControl::Block,
+        Congestion::Drop => Qos::Frames.congestion_control(),
+    };
     assets
         .iter()
         .map(|a| {
@@ -111,7 +143,7 @@ fn declare_publishers(
             session
                 .declare_publisher(key.clone())
                 .encoding(json_encoding(schemas::VIBRATION_FRAME))
-                .congestion_control(Qos::Frames.congestion_control())
+                .congestion_control(control)
                 .priority(Qos::Frames.priority())
                 .wait()
                 .map_err(|e| SessionError::Io {

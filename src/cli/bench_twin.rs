@@ -1,0 +1,176 @@
+//! `geartwin bench --twin`: how many assets one node holds in real time at 25.6 kHz on this
+//! machine. For each asset count a rig publishes every asset at real rate (1×) over loopback
+//! Zenoh into an in-process node that records everything; one asset develops a pinion defect so
+//! the onset-to-alarm time is measured under load. The rig runs on the same cores, so the
+//! figures are conservative.
+
+use anyhow::Result;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use geartwin::alarm::{AlarmEvent, AlarmState};
+use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::model::{Config, DefectGear};
+use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::stream::rig_publisher::{publish_rig, Rate};
+use geartwin::stream::schemas;
+use geartwin::stream::session::{self, Role, SessionOptions};
+use geartwin::twin::bank::BankCache;
+use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
+use geartwin::twin::predictor::{config_at, OperatingPointSi};
+use geartwin::twin::settings::TwinSettings;
+
+/// One load level's figures.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LoadFigures {
+    /// Assets.
+    pub assets: usize,
+    /// Stream seconds per asset.
+    pub stream_s: f64,
+    /// Wall seconds the rig needed to publish them (≈ stream_s when it kept up).
+    pub rig_wall_s: f64,
+    /// Frames published, received, accepted, lost by gap, dropped on overload, recorded.
+    pub published: u64,
+    /// Frames received.
+    pub received: u64,
+    /// Frames lost by sequence gap.
+    pub lost_by_gap: u64,
+    /// Frames dropped because a queue was full.
+    pub dropped_overload: u64,
+    /// Windows diagnosed.
+    pub diagnosed: u64,
+    /// Messages the recorder wrote / dropped.
+    pub recorded: u64,
+    /// Recorder drops.
+    pub record_dropped: u64,
+    /// Arrival of a window's last frame → its diagnosis published (s): p50, p95, p99, max.
+    pub latency_s: [f64; 4],
+    /// Defect onset → first alarm of the defect asset (s).
+    pub onset_to_alarm_s: Option<f64>,
+    /// Every frame accounted for, none lost, latency below the hop.
+    pub real_time: bool,
+}
+
+/// Runs the load levels.
+pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec<LoadFigures>> {
+    std::fs::create_dir_all(dir)?;
+    let settings = TwinSettings { cache_dir: dir.join("signatures"), ..TwinSettings::default() };
+    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let base = Config::paper();
+    let op = OperatingPointSi { pinion_rpm: base.operating.pinion_rpm, pinion_torque_nm: base.load.pinion_torque_nm };
+    eprintln!("signature bank at {} rpm…", op.pinion_rpm);
+    banks.bank(&config_at(&base, op)).map_err(anyhow::Error::msg)?;
+    let mut out = Vec::new();
+    for &n in levels {
+        eprintln!("{n} assets, {stream_s} s at real rate…");
+        let f = level(n, stream_s, &settings, &banks, dir)?;
+        println!(
+            "  {:>3} assets: published {:>6} received {:>6} lost {:>4} overload {:>4} diagnosed {:>4} \
+             recorded {:>7} (dropped {}) · latency p50 {:.3} s p95 {:.3} s p99 {:.3} s max {:.3} s · \
+             rig {:.1} s for {:.0} s · onset→alarm {} · {}",
+            f.assets, f.published, f.received, f.lost_by_gap, f.dropped_overload, f.diagnosed,
+            f.recorded, f.record_dropped, f.latency_s[0], f.latency_s[1], f.latency_s[2], f.latency_s[3],
+            f.rig_wall_s, f.stream_s,
+            f.onset_to_alarm_s.map_or("none".into(), |t| format!("{t:.1} s")),
+            if f.real_time { "REAL TIME" } else { "falls behind" }
+        );
+        out.push(f);
+    }
+    Ok(out)
+}
+
+fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache>, dir: &std::path::Path) -> Result<LoadFigures> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mcap = dir.join(format!("load-{n}.mcap"));
+    let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone())))?;
+    let alarms: Arc<std::sync::Mutex<Vec<AlarmEvent>>> = Arc::default();
+    let mut config = NodeConfig::new(settings.clone(), "bench");
+    let a = alarms.clone();
+    config.observer = Some(Arc::new(move |e| {
+        if e.schema.name == schemas::ALARM_EVENT.name {
+            if let (Ok(ev), Ok(mut v)) = (serde_json::from_slice::<AlarmEvent>(&e.payload), a.lock()) {
+                v.push(ev);
+            }
+        }
+    }));
+    let node_session = session::open(Role::Node, &SessionOptions::listen_on(&endpoint))?;
+    let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
+    let node = TwinNode::start(node_session, config, banks.clone(), Some(sink))?;
+    let onset_s = 10.0;
+    let base = Config::paper();
+    let mut assets = (0..n)
+        .map(|i| {
+            RigAsset::new(RigSpec {
+                asset: format!("load-{i:03}"),
+                base: base.clone(),
+                sensor: SensorConfig { snr_db: Some(20.0), seed: 1000 + i as u64, ..SensorConfig::default() },
+                frame_len: 2560,
+                speed: SpeedProfile::constant(base.operating.pinion_rpm),
+                defects: if i == 0 {
+                    vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.4, at_s: onset_s }]
+                } else {
+                    vec![]
+                },
+                duration_s: stream_s,
+                resolution_digits: Some(3),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
+    let started = Instant::now();
+    let published = publish_rig(&rig_session, &settings.prefix, &mut assets, Rate::Times(1.0), &AtomicBool::new(false), &|_, _| {})?;
+    let rig_wall_s = started.elapsed().as_secs_f64();
+    let total: u64 = published.values().sum();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let accounted = |node: &TwinNode| -> u64 {
+        node.status().assets.iter().map(|a| a.counters.received + a.counters.lost_by_gap).sum()
+    };
+    while accounted(&node) < total && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let mut latencies = node.diagnosis_latencies_s();
+    let report = node.shutdown();
+    let stats = recorder.finish()?;
+    let _ = std::fs::remove_file(&mcap);
+    latencies.sort_by(f64::total_cmp);
+    let pct = |p: f64| -> f64 {
+        if latencies.is_empty() {
+            return f64::NAN;
+        }
+        latencies[((latencies.len() - 1) as f64 * p).round() as usize]
+    };
+    let sum = |f: fn(&geartwin::stream::messages::AssetCounters) -> u64| -> u64 { report.assets.values().map(f).sum() };
+    let onset_to_alarm_s = alarms.lock().ok().and_then(|v| {
+        v.iter()
+            .find(|e| e.asset == "load-000" && e.state == AlarmState::Unacknowledged)
+            .map(|e| e.time_ns as f64 * 1e-9 - onset_s)
+    });
+    let lost = sum(|c| c.lost_by_gap);
+    let overload = sum(|c| c.dropped_overload);
+    let received = sum(|c| c.received);
+    let latency_s = [pct(0.5), pct(0.95), pct(0.99), latencies.last().copied().unwrap_or(f64::NAN)];
+    Ok(LoadFigures {
+        assets: n,
+        stream_s,
+        rig_wall_s,
+        published: total,
+        received,
+        lost_by_gap: lost,
+        dropped_overload: overload,
+        diagnosed: sum(|c| c.diagnosed),
+        recorded: stats.written,
+        record_dropped: stats.dropped,
+        latency_s,
+        onset_to_alarm_s,
+        real_time: received == total && lost == 0 && overload == 0 && stats.dropped == 0
+            && latency_s[3] < settings.hop_s && rig_wall_s < stream_s * 1.05,
+    })
+}
+
+/// Summary of the levels: the most assets held in real time.
+pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
+    levels.iter().filter(|f| f.real_time).map(|f| f.assets).max()
+}
