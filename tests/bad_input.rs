@@ -20,7 +20,11 @@ fn frames(n_s: f64) -> Vec<VibrationFrame> {
     let mut rig = RigAsset::new(RigSpec {
         asset: "wt01".into(),
         base: Config::paper(),
-        sensor: SensorConfig { snr_db: Some(20.0), seed: 5, ..SensorConfig::default() },
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed: 5,
+            ..SensorConfig::default()
+        },
         frame_len: 2560,
         speed: SpeedProfile::constant(1015.0),
         defects: vec![],
@@ -60,12 +64,20 @@ fn rejected(p: &mut AssetPipeline, payload: &[u8], expect: &str) {
     let out = p.on_frame(payload);
     let after = p.counters();
     assert_eq!(after.received, before.received + 1);
-    assert_eq!(after.rejected, before.rejected + 1, "not rejected: {expect}");
+    assert_eq!(
+        after.rejected,
+        before.rejected + 1,
+        "not rejected: {expect}"
+    );
     assert_eq!(after.accepted, before.accepted);
     let l = logs(&out);
-    assert!(l.iter().any(|m| m.contains(expect)), "log {l:?} lacks {expect:?}");
     assert!(
-        !out.iter().any(|e| e.schema.name == schemas::VIBRATION_FRAME.name),
+        l.iter().any(|m| m.contains(expect)),
+        "log {l:?} lacks {expect:?}"
+    );
+    assert!(
+        !out.iter()
+            .any(|e| e.schema.name == schemas::VIBRATION_FRAME.name),
         "a rejected frame must not be recorded as accepted"
     );
 }
@@ -78,7 +90,10 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
         cache_dir: common::shared_cache(),
         ..TwinSettings::default()
     };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     for f in &good[..50] {
         p.on_frame(&json(f));
@@ -86,14 +101,30 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     let last = good[49].clone();
     let mut next = good[50].clone();
 
-    rejected(&mut p, b"{\"schema_version\": 1, \"asset\": ", "not a VibrationFrame: EOF");
-    rejected(&mut p, br#"{"asset":"wt01","location":"pinion","level":"alert"}"#, "unknown field `location`");
+    rejected(
+        &mut p,
+        b"{\"schema_version\": 1, \"asset\": ",
+        "not a VibrationFrame: EOF",
+    );
+    rejected(
+        &mut p,
+        br#"{"asset":"wt01","location":"pinion","level":"alert"}"#,
+        "unknown field `location`",
+    );
     let mut extra: serde_json::Value = serde_json::to_value(&next).expect("v");
     extra["gain_db"] = serde_json::json!(3);
-    rejected(&mut p, &serde_json::to_vec(&extra).expect("j"), "unknown field `gain_db`");
+    rejected(
+        &mut p,
+        &serde_json::to_vec(&extra).expect("j"),
+        "unknown field `gain_db`",
+    );
     let mut missing: serde_json::Value = serde_json::to_value(&next).expect("v");
     missing.as_object_mut().expect("o").remove("tach");
-    rejected(&mut p, &serde_json::to_vec(&missing).expect("j"), "missing field `tach`");
+    rejected(
+        &mut p,
+        &serde_json::to_vec(&missing).expect("j"),
+        "missing field `tach`",
+    );
     // JSON has no NaN: serde writes null, and a huge literal overflows.
     let mut nan = next.clone();
     nan.channels[0].samples[7] = f64::NAN;
@@ -109,7 +140,9 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     no_channels.channels.clear();
     rejected(&mut p, &json(&no_channels), "no channels");
     let oversize = p.on_oversize(64 << 20);
-    assert!(logs(&oversize).iter().any(|m| m.contains("exceeds the limit")));
+    assert!(logs(&oversize)
+        .iter()
+        .any(|m| m.contains("exceeds the limit")));
     let mut rate = next.clone();
     rate.sample_rate_hz = 20_000.0;
     rejected(&mut p, &json(&rate), "sample rate changed mid-stream");
@@ -134,14 +167,20 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     rejected(&mut p, &json(&outside), "outside the frame");
     let mut wrong_asset = next.clone();
     wrong_asset.asset = "wt02".into();
-    rejected(&mut p, &json(&wrong_asset), "does not match the key's asset");
+    rejected(
+        &mut p,
+        &json(&wrong_asset),
+        "does not match the key's asset",
+    );
 
     // A duplicated pulse is repaired (dropped, logged), the frame accepted.
     let dup_at = next.tach.pinion_pulse_times_ns.first().copied();
     if let Some(t) = dup_at {
         next.tach.pinion_pulse_times_ns.insert(0, t);
         let out = p.on_frame(&json(&next));
-        assert!(logs(&out).iter().any(|m| m.contains("duplicated pinion tach pulse")));
+        assert!(logs(&out)
+            .iter()
+            .any(|m| m.contains("duplicated pinion tach pulse")));
     } else {
         p.on_frame(&json(&next));
     }
@@ -162,8 +201,14 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
 
 #[test]
 fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
-    let settings = TwinSettings { cache_dir: common::shared_cache(), ..TwinSettings::default() };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let settings = TwinSettings {
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     let before = p.status();
     for (payload, expect) in [
@@ -182,12 +227,18 @@ fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
 
 #[test]
 fn limits_reject_oversized_frames_before_decoding() {
-    let limits = FrameLimits { max_payload_bytes: 1000, ..FrameLimits::default() };
+    let limits = FrameLimits {
+        max_payload_bytes: 1000,
+        ..FrameLimits::default()
+    };
     let mut v = FrameValidator::new("wt01", limits);
     let f = &frames(0.1)[0];
     let e = v.accept_payload(&json(f)).expect_err("too large");
     assert!(matches!(e, Rejection::TooLarge { .. }), "{e}");
-    let limits = FrameLimits { max_samples: 100, ..FrameLimits::default() };
+    let limits = FrameLimits {
+        max_samples: 100,
+        ..FrameLimits::default()
+    };
     let mut v = FrameValidator::new("wt01", limits);
     let e = v.accept_payload(&json(f)).expect_err("too many samples");
     assert!(e.to_string().contains("exceed the limit of 100"), "{e}");

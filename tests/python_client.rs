@@ -25,7 +25,10 @@ const PACKAGES: [&str; 3] = ["eclipse-zenoh==1.10.2", "mcap", "jsonschema"];
 
 fn ensure_python_packages() {
     let ok = Command::new("python3")
-        .args(["-c", "import zenoh, mcap, jsonschema; assert zenoh.__version__.startswith('1.10')"])
+        .args([
+            "-c",
+            "import zenoh, mcap, jsonschema; assert zenoh.__version__.startswith('1.10')",
+        ])
         .status()
         .is_ok_and(|s| s.success());
     if !ok {
@@ -42,7 +45,11 @@ fn rig(asset: &str, defect: Option<DefectEvent>, seed: u64) -> RigAsset {
     RigAsset::new(RigSpec {
         asset: asset.into(),
         base: Config::paper(),
-        sensor: SensorConfig { snr_db: Some(20.0), seed, ..SensorConfig::default() },
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed,
+            ..SensorConfig::default()
+        },
         frame_len: 2560,
         speed: SpeedProfile::constant(1015.0),
         defects: defect.into_iter().collect(),
@@ -59,12 +66,27 @@ fn python_subscribes_and_reads_the_recording() {
     let port = common::free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let mcap = dir.join("node.mcap");
-    let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone()))).expect("recorder");
-    let settings = TwinSettings { hop_s: 5.0, cache_dir: common::shared_cache(), ..TwinSettings::default() };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
-    let node_session = session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
+    let recorder =
+        Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone()))).expect("recorder");
+    let settings = TwinSettings {
+        hop_s: 5.0,
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
+    let node_session =
+        session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
-    let node = TwinNode::start(node_session, NodeConfig::new(settings, "py-node"), banks, Some(sink)).expect("node");
+    let node = TwinNode::start(
+        node_session,
+        NodeConfig::new(settings, "py-node"),
+        banks,
+        Some(sink),
+    )
+    .expect("node");
 
     let seen_path = dir.join("seen.json");
     let stop_file = dir.join("stop");
@@ -79,18 +101,36 @@ fn python_subscribes_and_reads_the_recording() {
         .spawn()
         .expect("python client starts");
     let mut line = String::new();
-    BufReader::new(client.stdout.take().expect("stdout")).read_line(&mut line).expect("ready line");
+    BufReader::new(client.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("ready line");
     assert_eq!(line.trim(), "ready");
     std::thread::sleep(Duration::from_millis(500));
 
-    let onset = DefectEvent { gear: DefectGear::Pinion, severity: 0.4, at_s: 0.0 };
+    let onset = DefectEvent {
+        gear: DefectGear::Pinion,
+        severity: 0.4,
+        at_s: 0.0,
+    };
     let mut assets = vec![rig("py-healthy", None, 11), rig("py-p40", Some(onset), 12)];
-    let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("rig");
-    publish_rig(&rig_session, "geartwin", &mut assets, Rate::Times(10.0), &AtomicBool::new(false), &|_, _| {})
-        .expect("publish");
+    let rig_session =
+        session::open(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("rig");
+    publish_rig(
+        &rig_session,
+        "geartwin",
+        &mut assets,
+        Rate::Times(10.0),
+        &AtomicBool::new(false),
+        &|_, _| {},
+    )
+    .expect("publish");
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(120)
-        && !node.status().assets.iter().all(|a| a.counters.diagnosed == 5)
+        && !node
+            .status()
+            .assets
+            .iter()
+            .all(|a| a.counters.diagnosed == 5)
     {
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -106,21 +146,47 @@ fn python_subscribes_and_reads_the_recording() {
     for asset in ["py-healthy", "py-p40"] {
         assert_eq!(report.assets[asset].diagnosed, 5);
         assert_eq!(seen["diagnosis"][asset], 5, "{seen}");
-        let recorded = stats.per_topic.get(&format!("geartwin/{asset}/alarm")).copied().unwrap_or(0);
-        assert_eq!(seen["alarm"][asset].as_u64().unwrap_or(0), recorded, "{seen}");
+        let recorded = stats
+            .per_topic
+            .get(&format!("geartwin/{asset}/alarm"))
+            .copied()
+            .unwrap_or(0);
+        assert_eq!(
+            seen["alarm"][asset].as_u64().unwrap_or(0),
+            recorded,
+            "{seen}"
+        );
     }
-    assert!(seen["alarm"]["py-p40"].as_u64().unwrap_or(0) >= 1, "no alarm for py-p40: {seen}");
+    assert!(
+        seen["alarm"]["py-p40"].as_u64().unwrap_or(0) >= 1,
+        "no alarm for py-p40: {seen}"
+    );
 
     let out = Command::new("python3")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_mcap.py"))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/read_mcap.py"
+        ))
         .arg(&mcap)
         .output()
         .expect("python reader runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let counts: serde_json::Value = serde_json::from_slice(&out.stdout).expect("counts json");
     for (topic, n) in &stats.per_topic {
-        assert_eq!(counts["per_topic"][topic].as_u64(), Some(*n), "topic {topic}: {counts}");
+        assert_eq!(
+            counts["per_topic"][topic].as_u64(),
+            Some(*n),
+            "topic {topic}: {counts}"
+        );
     }
     assert_eq!(counts["messages"].as_u64(), Some(stats.written), "{counts}");
-    assert_eq!(counts["invalid"].as_array().map(Vec::len), Some(0), "{counts}");
+    assert_eq!(
+        counts["invalid"].as_array().map(Vec::len),
+        Some(0),
+        "{counts}"
+    );
 }

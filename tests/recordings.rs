@@ -14,8 +14,16 @@ use geartwin::twin::bank::BankCache;
 use geartwin::twin::offline::{OfflineTwin, RecordedInput};
 use geartwin::twin::settings::TwinSettings;
 
-fn replay(name: &str) -> (Vec<serde_json::Value>, Vec<serde_json::Value>, Vec<AlarmEvent>) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings").join(format!("{name}.mcap"));
+fn replay(
+    name: &str,
+) -> (
+    Vec<serde_json::Value>,
+    Vec<serde_json::Value>,
+    Vec<AlarmEvent>,
+) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("recordings")
+        .join(format!("{name}.mcap"));
     let recording = read_recording(&path).expect("recording reads");
     assert!(recording.problems.is_empty(), "{:?}", recording.problems);
     assert!(recording.finished, "{name} was finished on SIGTERM");
@@ -25,27 +33,46 @@ fn replay(name: &str) -> (Vec<serde_json::Value>, Vec<serde_json::Value>, Vec<Al
         .find_map(|m| m.entries.get("hop_s"))
         .and_then(|v| v.parse().ok())
         .expect("hop_s in the metadata");
-    let settings = TwinSettings { hop_s, cache_dir: common::shared_cache(), ..TwinSettings::default() };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let settings = TwinSettings {
+        hop_s,
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
     let mut twin = OfflineTwin::new(Arc::new(settings), banks);
     let mut inputs: Vec<_> = recording
         .messages
         .iter()
-        .filter(|m| m.schema_name == schemas::VIBRATION_FRAME.name || m.schema_name == schemas::ALARM_COMMAND.name)
+        .filter(|m| {
+            m.schema_name == schemas::VIBRATION_FRAME.name
+                || m.schema_name == schemas::ALARM_COMMAND.name
+        })
         .collect();
     inputs.sort_by_key(|m| (m.log_time_ns, m.sequence));
     let mut replayed = Vec::new();
     for m in inputs {
-        for e in twin.feed(RecordedInput { topic: &m.topic, schema_name: &m.schema_name, data: &m.data }) {
-            if e.schema.name == schemas::DIAGNOSIS.name || e.schema.name == schemas::ALARM_EVENT.name {
-                replayed.push(serde_json::from_slice::<serde_json::Value>(&e.payload).expect("json"));
+        for e in twin.feed(RecordedInput {
+            topic: &m.topic,
+            schema_name: &m.schema_name,
+            data: &m.data,
+        }) {
+            if e.schema.name == schemas::DIAGNOSIS.name
+                || e.schema.name == schemas::ALARM_EVENT.name
+            {
+                replayed
+                    .push(serde_json::from_slice::<serde_json::Value>(&e.payload).expect("json"));
             }
         }
     }
     let recorded: Vec<serde_json::Value> = recording
         .messages
         .iter()
-        .filter(|m| m.schema_name == schemas::DIAGNOSIS.name || m.schema_name == schemas::ALARM_EVENT.name)
+        .filter(|m| {
+            m.schema_name == schemas::DIAGNOSIS.name || m.schema_name == schemas::ALARM_EVENT.name
+        })
         .map(|m| serde_json::from_slice(&m.data).expect("json"))
         .collect();
     let alarms = recording
@@ -71,7 +98,10 @@ fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
         ("healthy", vec![]),
         ("wheel40", vec![(Location::Wheel, "alert")]),
         ("pinion40", vec![(Location::Pinion, "alert")]),
-        ("pinion60", vec![(Location::Pinion, "alert"), (Location::Pinion, "danger")]),
+        (
+            "pinion60",
+            vec![(Location::Pinion, "alert"), (Location::Pinion, "danger")],
+        ),
     ] {
         let (recorded, replayed, alarms) = replay(name);
         assert_eq!(recorded.len(), replayed.len(), "{name}: message count");

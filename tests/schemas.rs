@@ -880,10 +880,18 @@ fn everything_the_asset_pipeline_emits_validates() {
     let mut rig = RigAsset::new(RigSpec {
         asset: "wt01".into(),
         base: Config::paper(),
-        sensor: SensorConfig { snr_db: Some(20.0), seed: 3, ..SensorConfig::default() },
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed: 3,
+            ..SensorConfig::default()
+        },
         frame_len: 2560,
         speed: SpeedProfile::constant(1015.0),
-        defects: vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.5, at_s: 5.0 }],
+        defects: vec![DefectEvent {
+            gear: DefectGear::Pinion,
+            severity: 0.5,
+            at_s: 5.0,
+        }],
         duration_s: 30.0,
         resolution_digits: Some(4),
     })
@@ -896,16 +904,30 @@ fn everything_the_asset_pipeline_emits_validates() {
     }
     // A malformed frame and a refused command add log records.
     emitted.extend(pipeline.on_frame(b"{not json"));
-    emitted.extend(pipeline.on_command(br#"{"asset":"wt01","location":"wheel","level":"alert","user":"x","action":"unshelve"}"#));
+    emitted.extend(pipeline.on_command(
+        br#"{"asset":"wt01","location":"wheel","level":"alert","user":"x","action":"unshelve"}"#,
+    ));
     for e in &emitted {
-        let v = validators.entry(e.schema.name).or_insert_with(|| validator(e.schema));
+        let v = validators
+            .entry(e.schema.name)
+            .or_insert_with(|| validator(e.schema));
         let value: Value = serde_json::from_slice(&e.payload).expect("emitted JSON parses");
         let errs = errors(v, &value);
         assert!(errs.is_empty(), "{} on {}: {errs:?}", e.schema.name, e.key);
         *counts.entry(e.schema.name).or_default() += 1;
     }
-    for name in ["VibrationFrame", "TwinState", "Diagnosis", "AlarmEvent", "AlarmCommand", "foxglove.Log"] {
-        assert!(counts.get(name).copied().unwrap_or(0) > 0, "no {name} emitted: {counts:?}");
+    for name in [
+        "VibrationFrame",
+        "TwinState",
+        "Diagnosis",
+        "AlarmEvent",
+        "AlarmCommand",
+        "foxglove.Log",
+    ] {
+        assert!(
+            counts.get(name).copied().unwrap_or(0) > 0,
+            "no {name} emitted: {counts:?}"
+        );
     }
     assert_eq!(counts["TwinState"], 300);
     assert_eq!(counts["Diagnosis"], 5);

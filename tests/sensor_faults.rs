@@ -17,16 +17,31 @@ use geartwin::twin::settings::TwinSettings;
 
 /// Runs 30 s of a pinion-40 % rig through a pipeline, `spoil` changing each frame's samples.
 fn run(spoil: impl Fn(&mut Vec<f64>, u64)) -> (Vec<DiagnosisMessage>, Vec<AlarmEvent>) {
-    let settings = TwinSettings { hop_s: 5.0, cache_dir: common::shared_cache(), ..TwinSettings::default() };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let settings = TwinSettings {
+        hop_s: 5.0,
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     let mut rig = RigAsset::new(RigSpec {
         asset: "wt01".into(),
         base: Config::paper(),
-        sensor: SensorConfig { snr_db: Some(20.0), seed: 21, ..SensorConfig::default() },
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed: 21,
+            ..SensorConfig::default()
+        },
         frame_len: 2560,
         speed: SpeedProfile::constant(1015.0),
-        defects: vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.4, at_s: 0.0 }],
+        defects: vec![DefectEvent {
+            gear: DefectGear::Pinion,
+            severity: 0.4,
+            at_s: 0.0,
+        }],
         duration_s: 30.0,
         resolution_digits: None,
     })
@@ -46,14 +61,23 @@ fn run(spoil: impl Fn(&mut Vec<f64>, u64)) -> (Vec<DiagnosisMessage>, Vec<AlarmE
 }
 
 fn raised(alarms: &[AlarmEvent]) -> Vec<Location> {
-    alarms.iter().filter(|e| e.state == AlarmState::Unacknowledged).map(|e| e.location).collect()
+    alarms
+        .iter()
+        .filter(|e| e.state == AlarmState::Unacknowledged)
+        .map(|e| e.location)
+        .collect()
 }
 
 #[test]
 fn a_flat_sensor_raises_the_sensor_alarm_and_suppresses_the_damage_alarms() {
     let (diagnoses, alarms) = run(|s, _| s.iter_mut().for_each(|v| *v = 0.25));
     assert_eq!(diagnoses.len(), 5);
-    assert!(diagnoses.iter().all(|d| d.sensor_fault == Some(SensorFault::Flat)), "{diagnoses:?}");
+    assert!(
+        diagnoses
+            .iter()
+            .all(|d| d.sensor_fault == Some(SensorFault::Flat)),
+        "{diagnoses:?}"
+    );
     assert_eq!(raised(&alarms), vec![Location::Sensor], "{alarms:?}");
 }
 
@@ -70,8 +94,13 @@ fn a_noisy_sensor_raises_the_sensor_alarm_and_the_defect_it_hides_raises_nothing
             *v += 17.5 * 8.0 * 3.46 * u; // uniform with RMS 8 × 17.5 m/s²
         }
     });
-    assert!(diagnoses.iter().all(|d| d.sensor_fault == Some(SensorFault::Noisy)), "{:?}",
-        diagnoses.iter().map(|d| d.sensor_fault).collect::<Vec<_>>());
+    assert!(
+        diagnoses
+            .iter()
+            .all(|d| d.sensor_fault == Some(SensorFault::Noisy)),
+        "{:?}",
+        diagnoses.iter().map(|d| d.sensor_fault).collect::<Vec<_>>()
+    );
     assert_eq!(raised(&alarms), vec![Location::Sensor], "{alarms:?}");
 }
 

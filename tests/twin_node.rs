@@ -115,7 +115,10 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
         severity: 0.4,
         at_s: 0.0,
     };
-    let mut assets = vec![rig("healthy", None, 30.0, 1), rig("p40", Some(onset), 30.0, 2)];
+    let mut assets = vec![
+        rig("healthy", None, 30.0, 1),
+        rig("p40", Some(onset), 30.0, 2),
+    ];
     let rig_session = client(port);
     let published = publish_rig(
         &rig_session,
@@ -151,7 +154,10 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
             .any(|e| e.asset == "p40" && e.location == Location::Pinion && e.level == Level::Alert),
         "events: {events:?}"
     );
-    assert!(raised.iter().all(|e| e.asset == "p40"), "healthy alarmed: {events:?}");
+    assert!(
+        raised.iter().all(|e| e.asset == "p40"),
+        "healthy alarmed: {events:?}"
+    );
     let diags: Vec<DiagnosisMessage> = drain(&diagnoses);
     assert_eq!(diags.len(), 10);
     for d in diags.iter().filter(|d| d.asset == "p40") {
@@ -162,11 +168,11 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
 
     // A late joiner gets the current state from the queryable.
     let late = client(port);
-    let replies = late
-        .get(keys::status(PREFIX, "p40"))
-        .wait()
-        .expect("query");
-    let reply = replies.recv_timeout(Duration::from_secs(5)).expect("a reply").expect("some");
+    let replies = late.get(keys::status(PREFIX, "p40")).wait().expect("query");
+    let reply = replies
+        .recv_timeout(Duration::from_secs(5))
+        .expect("a reply")
+        .expect("some");
     let sample = reply.result().expect("ok reply");
     let status: NodeStatus =
         serde_json::from_slice(&sample.payload().to_bytes()).expect("NodeStatus");
@@ -181,28 +187,40 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
     // Acknowledge, then shelve the acknowledged alarm: the state follows the spec.
     let ack = serde_json::json!({"asset": "p40", "location": "pinion", "level": "alert",
         "user": "ana", "action": "acknowledge"});
-    late.put(keys::alarm_ack(PREFIX, "p40"), serde_json::to_vec(&ack).expect("json"))
-        .wait()
-        .expect("ack");
+    late.put(
+        keys::alarm_ack(PREFIX, "p40"),
+        serde_json::to_vec(&ack).expect("json"),
+    )
+    .wait()
+    .expect("ack");
     let state_of = |node: &TwinNode| {
-        node.status().assets.iter().find(|a| a.asset == "p40").and_then(|a| {
-            a.alarms
-                .iter()
-                .find(|x| x.location == Location::Pinion && x.level == Level::Alert)
-                .map(|x| x.state)
-        })
+        node.status()
+            .assets
+            .iter()
+            .find(|a| a.asset == "p40")
+            .and_then(|a| {
+                a.alarms
+                    .iter()
+                    .find(|x| x.location == Location::Pinion && x.level == Level::Alert)
+                    .map(|x| x.state)
+            })
     };
     assert!(wait_until(Duration::from_secs(5), || state_of(&node)
         == Some(AlarmState::Acknowledged)));
     let shelve = serde_json::json!({"asset": "p40", "location": "pinion", "level": "alert",
         "user": "ana", "action": "shelve", "shelve": {"kind": "one_shot"}});
-    late.put(keys::alarm_ack(PREFIX, "p40"), serde_json::to_vec(&shelve).expect("json"))
-        .wait()
-        .expect("shelve");
+    late.put(
+        keys::alarm_ack(PREFIX, "p40"),
+        serde_json::to_vec(&shelve).expect("json"),
+    )
+    .wait()
+    .expect("shelve");
     assert!(wait_until(Duration::from_secs(5), || state_of(&node)
         == Some(AlarmState::Shelved)));
     let events: Vec<AlarmEvent> = drain(&alarms);
-    assert!(events.iter().any(|e| e.state == AlarmState::Acknowledged && e.user.as_deref() == Some("ana")));
+    assert!(events
+        .iter()
+        .any(|e| e.state == AlarmState::Acknowledged && e.user.as_deref() == Some("ana")));
     assert!(events.iter().any(|e| e.state == AlarmState::Shelved));
 
     let report = node.shutdown();
@@ -241,6 +259,8 @@ fn the_liveliness_token_appears_and_goes() {
         .recv_timeout(Duration::from_secs(5))
         .ok()
         .flatten()
-        .is_some_and(|s| s.kind() == zenoh::sample::SampleKind::Delete && s.key_expr().as_str() == key);
+        .is_some_and(|s| {
+            s.kind() == zenoh::sample::SampleKind::Delete && s.key_expr().as_str() == key
+        });
     assert!(gone, "no Delete for {key}");
 }

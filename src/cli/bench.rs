@@ -46,6 +46,14 @@ pub struct BenchArgs {
 pub fn run(args: BenchArgs) -> Result<()> {
     if !args.twin.is_empty() {
         let dir = std::env::temp_dir().join(format!("geartwin-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let (gen, take, window) = super::bench_twin::frame_costs(&dir)?;
+        println!(
+            "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
+            gen * 1e3,
+            take * 1e3,
+            window
+        );
         let levels = super::bench_twin::run(&args.twin, args.twin_seconds, &dir)?;
         println!(
             "most assets held in real time: {}",

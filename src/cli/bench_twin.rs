@@ -1,11 +1,10 @@
 //! `geartwin bench --twin`: how many assets one node holds in real time at 25.6 kHz on this
-//! machine. For each asset count a rig publishes every asset at real rate (1×) over loopback
-//! Zenoh into an in-process node that records everything; one asset develops a pinion defect so
-//! the onset-to-alarm time is measured under load. The rig runs on the same cores, so the
-//! figures are conservative.
+//! machine. For each asset count, simulated DAQs publish every asset at real rate (1×) over
+//! loopback Zenoh into an in-process node that records everything; one asset develops a pinion
+//! defect so the onset-to-alarm time is measured under load. The DAQ streams are simulated once
+//! and replayed under each asset's name, so the node, not the simulation, is what is measured.
 
 use anyhow::Result;
-use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -14,7 +13,6 @@ use geartwin::diagnostics::sensor::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::BankCache;
@@ -56,12 +54,23 @@ pub struct LoadFigures {
 /// Runs the load levels.
 pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
-    let settings = TwinSettings { cache_dir: dir.join("signatures"), ..TwinSettings::default() };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
+    let settings = TwinSettings {
+        cache_dir: dir.join("signatures"),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
     let base = Config::paper();
-    let op = OperatingPointSi { pinion_rpm: base.operating.pinion_rpm, pinion_torque_nm: base.load.pinion_torque_nm };
+    let op = OperatingPointSi {
+        pinion_rpm: base.operating.pinion_rpm,
+        pinion_torque_nm: base.load.pinion_torque_nm,
+    };
     eprintln!("signature bank at {} rpm…", op.pinion_rpm);
-    banks.bank(&config_at(&base, op)).map_err(anyhow::Error::msg)?;
+    banks
+        .bank(&config_at(&base, op))
+        .map_err(anyhow::Error::msg)?;
     let mut out = Vec::new();
     for &n in levels {
         eprintln!("{n} assets, {stream_s} s at real rate…");
@@ -81,8 +90,16 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
     Ok(out)
 }
 
-fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache>, dir: &std::path::Path) -> Result<LoadFigures> {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+fn level(
+    n: usize,
+    stream_s: f64,
+    settings: &TwinSettings,
+    banks: &Arc<BankCache>,
+    dir: &std::path::Path,
+) -> Result<LoadFigures> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let mcap = dir.join(format!("load-{n}.mcap"));
     let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone())))?;
@@ -91,7 +108,9 @@ fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache
     let a = alarms.clone();
     config.observer = Some(Arc::new(move |e| {
         if e.schema.name == schemas::ALARM_EVENT.name {
-            if let (Ok(ev), Ok(mut v)) = (serde_json::from_slice::<AlarmEvent>(&e.payload), a.lock()) {
+            if let (Ok(ev), Ok(mut v)) =
+                (serde_json::from_slice::<AlarmEvent>(&e.payload), a.lock())
+            {
                 v.push(ev);
             }
         }
@@ -100,33 +119,18 @@ fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
     let node = TwinNode::start(node_session, config, banks.clone(), Some(sink))?;
     let onset_s = 10.0;
-    let base = Config::paper();
-    let mut assets = (0..n)
-        .map(|i| {
-            RigAsset::new(RigSpec {
-                asset: format!("load-{i:03}"),
-                base: base.clone(),
-                sensor: SensorConfig { snr_db: Some(20.0), seed: 1000 + i as u64, ..SensorConfig::default() },
-                frame_len: 2560,
-                speed: SpeedProfile::constant(base.operating.pinion_rpm),
-                defects: if i == 0 {
-                    vec![DefectEvent { gear: DefectGear::Pinion, severity: 0.4, at_s: onset_s }]
-                } else {
-                    vec![]
-                },
-                duration_s: stream_s,
-                resolution_digits: Some(3),
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
     let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
     let started = Instant::now();
-    let published = publish_rig(&rig_session, &settings.prefix, &mut assets, Rate::Times(1.0), &AtomicBool::new(false), &|_, _| {})?;
+    let published = publish_prerecorded(&rig_session, &settings.prefix, n, stream_s, onset_s)?;
     let rig_wall_s = started.elapsed().as_secs_f64();
-    let total: u64 = published.values().sum();
+    let total: u64 = published;
     let deadline = Instant::now() + Duration::from_secs(30);
     let accounted = |node: &TwinNode| -> u64 {
-        node.status().assets.iter().map(|a| a.counters.received + a.counters.lost_by_gap).sum()
+        node.status()
+            .assets
+            .iter()
+            .map(|a| a.counters.received + a.counters.lost_by_gap)
+            .sum()
     };
     while accounted(&node) < total && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(100));
@@ -142,7 +146,9 @@ fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache
         }
         latencies[((latencies.len() - 1) as f64 * p).round() as usize]
     };
-    let sum = |f: fn(&geartwin::stream::messages::AssetCounters) -> u64| -> u64 { report.assets.values().map(f).sum() };
+    let sum = |f: fn(&geartwin::stream::messages::AssetCounters) -> u64| -> u64 {
+        report.assets.values().map(f).sum()
+    };
     let onset_to_alarm_s = alarms.lock().ok().and_then(|v| {
         v.iter()
             .find(|e| e.asset == "load-000" && e.state == AlarmState::Unacknowledged)
@@ -151,7 +157,12 @@ fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache
     let lost = sum(|c| c.lost_by_gap);
     let overload = sum(|c| c.dropped_overload);
     let received = sum(|c| c.received);
-    let latency_s = [pct(0.5), pct(0.95), pct(0.99), latencies.last().copied().unwrap_or(f64::NAN)];
+    let latency_s = [
+        pct(0.5),
+        pct(0.95),
+        pct(0.99),
+        latencies.last().copied().unwrap_or(f64::NAN),
+    ];
     Ok(LoadFigures {
         assets: n,
         stream_s,
@@ -165,12 +176,145 @@ fn level(n: usize, stream_s: f64, settings: &TwinSettings, banks: &Arc<BankCache
         record_dropped: stats.dropped,
         latency_s,
         onset_to_alarm_s,
-        real_time: received == total && lost == 0 && overload == 0 && stats.dropped == 0
-            && latency_s[3] < settings.hop_s && rig_wall_s < stream_s * 1.05,
+        real_time: received == total
+            && lost == 0
+            && overload == 0
+            && stats.dropped == 0
+            && latency_s[3] < settings.hop_s
+            && rig_wall_s < stream_s * 1.05,
     })
+}
+
+/// The DAQs of the load test, made cheap so that the node is what is measured: one healthy and
+/// one defective stream are simulated once, and each asset publishes the healthy one (asset 0
+/// the defective one) under its own name, at real rate, with Zenoh `Block`.
+fn publish_prerecorded(
+    session: &zenoh::Session,
+    prefix: &str,
+    n: usize,
+    stream_s: f64,
+    onset_s: f64,
+) -> Result<u64> {
+    use zenoh::Wait;
+    let make = |defects: Vec<DefectEvent>| -> Result<Vec<String>> {
+        let base = Config::paper();
+        let mut rig = RigAsset::new(RigSpec {
+            asset: "TEMPLATE".into(),
+            base: base.clone(),
+            sensor: SensorConfig {
+                snr_db: Some(20.0),
+                seed: 1000,
+                ..SensorConfig::default()
+            },
+            frame_len: 2560,
+            speed: SpeedProfile::constant(base.operating.pinion_rpm),
+            defects,
+            duration_s: stream_s,
+            resolution_digits: Some(3),
+        })?;
+        let mut out = Vec::new();
+        while let Some(f) = rig.next_frame()? {
+            out.push(serde_json::to_string(&f)?);
+        }
+        Ok(out)
+    };
+    let healthy = make(vec![])?;
+    let defective = make(vec![DefectEvent {
+        gear: DefectGear::Pinion,
+        severity: 0.4,
+        at_s: onset_s,
+    }])?;
+    let publishers = (0..n)
+        .map(|i| {
+            session
+                .declare_publisher(geartwin::stream::keys::vibration(
+                    prefix,
+                    &format!("load-{i:03}"),
+                ))
+                .encoding(geartwin::stream::session::json_encoding(
+                    schemas::VIBRATION_FRAME,
+                ))
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("publisher: {e}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    geartwin::stream::rig_publisher::wait_for_subscribers(&publishers, Duration::from_secs(10));
+    let started = Instant::now();
+    let mut published = 0;
+    for k in 0..healthy.len() {
+        let due = Duration::from_secs_f64(k as f64 * 0.1);
+        if let Some(wait) = due.checked_sub(started.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        for (i, p) in publishers.iter().enumerate() {
+            let template = if i == 0 { &defective[k] } else { &healthy[k] };
+            let payload = template.replacen("\"TEMPLATE\"", &format!("\"load-{i:03}\""), 1);
+            p.put(payload.into_bytes())
+                .wait()
+                .map_err(|e| anyhow::anyhow!("put: {e}"))?;
+            published += 1;
+        }
+    }
+    Ok(published)
 }
 
 /// Summary of the levels: the most assets held in real time.
 pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
-    levels.iter().filter(|f| f.real_time).map(|f| f.assets).max()
+    levels
+        .iter()
+        .filter(|f| f.real_time)
+        .map(|f| f.assets)
+        .max()
+}
+
+/// Single-thread cost of one 100-ms frame: the rig producing it, the node's pipeline taking it
+/// (decode, validation, twin prediction, windowing; diagnoses excluded), and of one diagnosed
+/// window (s). Medians over 300 frames.
+pub fn frame_costs(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
+    use geartwin::twin::asset::AssetPipeline;
+    let settings = TwinSettings {
+        hop_s: 10.0,
+        cache_dir: dir.join("signatures"),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
+    let base = Config::paper();
+    let mut rig = RigAsset::new(RigSpec {
+        asset: "cost".into(),
+        base: base.clone(),
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed: 1,
+            ..SensorConfig::default()
+        },
+        frame_len: 2560,
+        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        defects: vec![],
+        duration_s: 30.0,
+        resolution_digits: Some(3),
+    })?;
+    let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
+    let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
+    loop {
+        let t = Instant::now();
+        let Some(frame) = rig.next_frame()? else {
+            break;
+        };
+        let payload = serde_json::to_vec(&frame)?;
+        gen.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let out = pipeline.on_frame(&payload);
+        let dt = t.elapsed().as_secs_f64();
+        if out.iter().any(|e| e.schema.name == schemas::DIAGNOSIS.name) {
+            window.push(dt);
+        } else {
+            take.push(dt);
+        }
+    }
+    let med = |v: &[f64]| geartwin::analysis::stats::median(v);
+    Ok((med(&gen), med(&take), med(&window)))
 }

@@ -33,10 +33,12 @@ use zenoh::Wait;
 
 /// Arguments of `geartwin demo`.
 #[derive(Debug, Args)]
-#[command(after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
+#[command(
+    after_help = "Runs healthy, wheel 40 %, pinion 40 % and pinion 60 % at the article's \
 operating point (1015 rpm, b = 0.05 mm), one after another, through rig → Zenoh → twin → alarm \
 subscriber, and prints a table. The recording (demo.mcap), a severity figure and the signature \
-cache go to DIR. `geartwin demo --offline` runs the earlier model-only demo.")]
+cache go to DIR. `geartwin demo --offline` runs the earlier model-only demo."
+)]
 pub struct DemoArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR", default_value = "geartwin-demo")]
@@ -68,10 +70,26 @@ struct Scenario {
 }
 
 const SCENARIOS: [Scenario; 4] = [
-    Scenario { name: "healthy", label: "healthy", defect: None },
-    Scenario { name: "wheel40", label: "wheel 40 %", defect: Some((DefectGear::Wheel, 0.4)) },
-    Scenario { name: "pinion40", label: "pinion 40 %", defect: Some((DefectGear::Pinion, 0.4)) },
-    Scenario { name: "pinion60", label: "pinion 60 %", defect: Some((DefectGear::Pinion, 0.6)) },
+    Scenario {
+        name: "healthy",
+        label: "healthy",
+        defect: None,
+    },
+    Scenario {
+        name: "wheel40",
+        label: "wheel 40 %",
+        defect: Some((DefectGear::Wheel, 0.4)),
+    },
+    Scenario {
+        name: "pinion40",
+        label: "pinion 40 %",
+        defect: Some((DefectGear::Pinion, 0.4)),
+    },
+    Scenario {
+        name: "pinion60",
+        label: "pinion 60 %",
+        defect: Some((DefectGear::Pinion, 0.6)),
+    },
 ];
 
 #[derive(Default)]
@@ -94,14 +112,22 @@ pub fn run(args: DemoArgs) -> Result<()> {
         cache_dir: args.out.join("signatures"),
         ..TwinSettings::default()
     };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), settings.cache_dir.clone()));
-    eprintln!("building the twin's signature bank at {} rpm (cached in {})…",
-        base.operating.pinion_rpm, settings.cache_dir.display());
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
+    eprintln!(
+        "building the twin's signature bank at {} rpm (cached in {})…",
+        base.operating.pinion_rpm,
+        settings.cache_dir.display()
+    );
     let op = OperatingPointSi {
         pinion_rpm: base.operating.pinion_rpm,
         pinion_torque_nm: base.load.pinion_torque_nm,
     };
-    banks.bank(&config_at(&base, op)).map_err(anyhow::Error::msg)?;
+    banks
+        .bank(&config_at(&base, op))
+        .map_err(anyhow::Error::msg)?;
 
     let endpoint = match &args.endpoint {
         Some(e) => e.clone(),
@@ -135,27 +161,41 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let mut published = BTreeMap::new();
     for (i, sc) in SCENARIOS.iter().enumerate() {
         let mut assets = vec![rig_asset(&base, sc, &args, i as u64)?];
-        published.extend(publish_rig(&rig_session, &settings.prefix, &mut assets, args.rate, &stop, &|d, n| {
-            if d % 10 != 0 && d != n {
-                return;
-            }
-            eprint!(
-                "\r[{}/{}] {:<12} stream {:>5.1} s of {:.0} s{}   ",
-                i + 1,
-                SCENARIOS.len(),
-                sc.label,
-                d as f64 * 0.1,
-                n as f64 * 0.1,
-                if sc.defect.is_some() && d as f64 * 0.1 >= args.onset_s { "  (defect present)" } else { "" }
-            )
-        })?);
+        published.extend(publish_rig(
+            &rig_session,
+            &settings.prefix,
+            &mut assets,
+            args.rate,
+            &stop,
+            &|d, n| {
+                if d % 10 != 0 && d != n {
+                    return;
+                }
+                eprint!(
+                    "\r[{}/{}] {:<12} stream {:>5.1} s of {:.0} s{}   ",
+                    i + 1,
+                    SCENARIOS.len(),
+                    sc.label,
+                    d as f64 * 0.1,
+                    n as f64 * 0.1,
+                    if sc.defect.is_some() && d as f64 * 0.1 >= args.onset_s {
+                        "  (defect present)"
+                    } else {
+                        ""
+                    }
+                )
+            },
+        )?);
     }
     eprint!("\r{:<100}\r", "waiting for the last windows…");
     wait_until_done(&node, &published);
     std::thread::sleep(Duration::from_millis(300));
     let report = node.shutdown();
     let stats = recorder.finish()?;
-    eprintln!("\r{:<100}", format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+    eprintln!(
+        "\r{:<100}",
+        format!("done in {:.1} s", started.elapsed().as_secs_f64())
+    );
     let seen = seen.lock().map_err(|_| anyhow::anyhow!("lock"))?;
     print_table(&seen, &args);
     let figure = severity_figure(&seen, &args)?;
@@ -185,7 +225,11 @@ fn rig_asset(base: &Config, sc: &Scenario, args: &DemoArgs, i: u64) -> Result<Ri
         speed: SpeedProfile::constant(base.operating.pinion_rpm),
         defects: sc
             .defect
-            .map(|(gear, severity)| DefectEvent { gear, severity, at_s: args.onset_s })
+            .map(|(gear, severity)| DefectEvent {
+                gear,
+                severity,
+                at_s: args.onset_s,
+            })
             .into_iter()
             .collect(),
         duration_s: args.scenario_s,
@@ -214,13 +258,21 @@ fn wait_until_done(node: &TwinNode, published: &BTreeMap<String, u64>) {
         node.status()
             .assets
             .iter()
-            .map(|a| (a.asset.clone(), a.counters.received + a.counters.lost_by_gap))
+            .map(|a| {
+                (
+                    a.asset.clone(),
+                    a.counters.received + a.counters.lost_by_gap,
+                )
+            })
             .collect()
     };
     let mut last = accounted(node);
     let mut moved = Instant::now();
     while moved.elapsed() < Duration::from_secs(5) {
-        if published.iter().all(|(a, n)| last.get(a).is_some_and(|m| m >= n)) {
+        if published
+            .iter()
+            .all(|(a, n)| last.get(a).is_some_and(|m| m >= n))
+        {
             return;
         }
         std::thread::sleep(Duration::from_millis(100));
@@ -250,7 +302,10 @@ fn print_table(seen: &Seen, args: &DemoArgs) {
             |e| {
                 (
                     e.location.as_str().to_string(),
-                    format!("{:.3} [{:.2}, {:.2}]", e.severity, e.severity_low, e.severity_high),
+                    format!(
+                        "{:.3} [{:.2}, {:.2}]",
+                        e.severity, e.severity_low, e.severity_high
+                    ),
                 )
             },
         );
@@ -259,15 +314,24 @@ fn print_table(seen: &Seen, args: &DemoArgs) {
             .get(sc.name)
             .and_then(|v| v.iter().find(|e| e.state == AlarmState::Unacknowledged));
         let to_alarm = match (alarm, sc.defect) {
-            (Some(a), Some(_)) => format!("{:.1} s ({})", a.time_ns as f64 * 1e-9 - args.onset_s, a.location.as_str()),
+            (Some(a), Some(_)) => format!(
+                "{:.1} s ({})",
+                a.time_ns as f64 * 1e-9 - args.onset_s,
+                a.location.as_str()
+            ),
             (Some(a), None) => format!("FALSE ALARM ({})", a.location.as_str()),
             (None, Some(_)) => "no alarm".to_string(),
             (None, None) => "none (correct)".to_string(),
         };
-        let (tl, ts) = sc.defect.map_or(("none".to_string(), "-".to_string()), |(g, s)| {
-            (g.as_str().to_string(), format!("{s:.2}"))
-        });
-        println!("{:<12} {:>9} {:>9} │ {:>9} {:>22} {:>16}", sc.label, tl, ts, found, sev, to_alarm);
+        let (tl, ts) = sc
+            .defect
+            .map_or(("none".to_string(), "-".to_string()), |(g, s)| {
+                (g.as_str().to_string(), format!("{s:.2}"))
+            });
+        println!(
+            "{:<12} {:>9} {:>9} │ {:>9} {:>22} {:>16}",
+            sc.label, tl, ts, found, sev, to_alarm
+        );
     }
     println!(
         "\n(severity: the signature match of the last 10-s window, 20 dB SNR; onset → alarm: from \
@@ -288,7 +352,11 @@ fn severity_figure(seen: &Seen, args: &DemoArgs) -> Result<PathBuf> {
                     v.iter()
                         .filter_map(|d| {
                             d.defect.as_ref().map(|e| {
-                                let s = if e.location == DefectGear::None { 0.0 } else { e.severity };
+                                let s = if e.location == DefectGear::None {
+                                    0.0
+                                } else {
+                                    e.severity
+                                };
                                 (d.time_ns as f64 * 1e-9, s)
                             })
                         })
@@ -310,5 +378,7 @@ fn severity_figure(seen: &Seen, args: &DemoArgs) -> Result<PathBuf> {
 }
 
 fn free_port() -> Result<u16> {
-    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port())
 }

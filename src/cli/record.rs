@@ -17,11 +17,13 @@ use zenoh::Wait;
 
 /// Arguments of `geartwin record`.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  geartwin record 'geartwin/**' --out all.mcap\n  geartwin \
+#[command(
+    after_help = "Examples:\n  geartwin record 'geartwin/**' --out all.mcap\n  geartwin \
 record 'geartwin/*/alarm' --out alarms.mcap --duration 1h\n\nEach sample is written on its key \
 with the schema its encoding names (application/json;<Schema>) or, failing that, the schema of \
 its key's last chunk (vibration, twin, diagnosis, alarm, ack, status); others are counted and \
-skipped.")]
+skipped."
+)]
 pub struct RecordArgs {
     /// Key expression to record, e.g. `geartwin/**`.
     keyexpr: String,
@@ -53,10 +55,19 @@ fn schema_of(encoding_schema: Option<&str>, key: &str) -> Option<SchemaDef> {
 
 /// Runs `geartwin record`.
 pub fn run(args: RecordArgs) -> Result<()> {
-    let duration = args.duration.as_deref().map(parse_duration_s).transpose().map_err(anyhow::Error::msg)?;
+    let duration = args
+        .duration
+        .as_deref()
+        .map(parse_duration_s)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
     let mut config = RecorderConfig::new(RecordTarget::File(args.out.clone()));
-    config.metadata.insert("software_version".into(), geartwin::VERSION.into());
-    config.metadata.insert("recorded_keyexpr".into(), args.keyexpr.clone());
+    config
+        .metadata
+        .insert("software_version".into(), geartwin::VERSION.into());
+    config
+        .metadata
+        .insert("recorded_keyexpr".into(), args.keyexpr.clone());
     let recorder = Recorder::start(config).context("cannot start the recorder")?;
     let session = session::open(Role::Client, &args.zenoh.options())?;
     let handle = recorder.handle();
@@ -66,13 +77,19 @@ pub fn run(args: RecordArgs) -> Result<()> {
         .declare_subscriber(&args.keyexpr)
         .callback(move |sample| {
             let key = sample.key_expr().as_str().to_string();
-            let enc = sample.encoding().to_string().split_once(';').map(|(_, s)| s.to_string());
+            let enc = sample
+                .encoding()
+                .to_string()
+                .split_once(';')
+                .map(|(_, s)| s.to_string());
             let Some(schema) = schema_of(enc.as_deref(), &key) else {
                 sk.fetch_add(1, Ordering::Relaxed);
                 return;
             };
             let now = wall_ns();
-            let publish = sample.timestamp().map_or(now, |t| t.get_time().to_duration().as_nanos() as u64);
+            let publish = sample
+                .timestamp()
+                .map_or(now, |t| t.get_time().to_duration().as_nanos() as u64);
             handle.record(RecordMessage {
                 topic: key,
                 schema,
@@ -83,11 +100,17 @@ pub fn run(args: RecordArgs) -> Result<()> {
         })
         .wait()
         .map_err(|e| anyhow::anyhow!("subscriber on `{}`: {e}", args.keyexpr))?;
-    eprintln!("recording `{}` to {} (Ctrl-C to stop)", args.keyexpr, args.out.display());
+    eprintln!(
+        "recording `{}` to {} (Ctrl-C to stop)",
+        args.keyexpr,
+        args.out.display()
+    );
     let stop = Arc::new(AtomicBool::new(false));
     let _signals = stop_on_signals(stop.clone())?;
     let started = Instant::now();
-    while !stop.load(Ordering::SeqCst) && duration.is_none_or(|d| started.elapsed().as_secs_f64() < d) {
+    while !stop.load(Ordering::SeqCst)
+        && duration.is_none_or(|d| started.elapsed().as_secs_f64() < d)
+    {
         std::thread::sleep(Duration::from_millis(100));
     }
     drop(subscriber);

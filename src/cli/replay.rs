@@ -19,10 +19,12 @@ use geartwin::twin::offline::{OfflineTwin, RecordedInput};
 
 /// Arguments of `geartwin replay`.
 #[derive(Debug, Args)]
-#[command(after_help = "--diagnose (the default) runs the node's pipeline over the recorded \
+#[command(
+    after_help = "--diagnose (the default) runs the node's pipeline over the recorded \
 frames and commands and checks that its diagnoses and alarm events equal the recorded ones. \
 --publish puts the recorded frames and commands back on their keys with the original timing \
-(--rate N: N× faster, max: no waiting).")]
+(--rate N: N× faster, max: no waiting)."
+)]
 pub struct ReplayArgs {
     /// The recording.
     file: PathBuf,
@@ -109,7 +111,11 @@ fn publish(args: &ReplayArgs, inputs: &[&RecordedMessage]) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    println!("republished {} messages from {}", inputs.len(), args.file.display());
+    println!(
+        "republished {} messages from {}",
+        inputs.len(),
+        args.file.display()
+    );
     Ok(())
 }
 
@@ -174,7 +180,11 @@ fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage
     bar.finish_and_clear();
     if let Some(r) = recorder {
         let s = r.finish()?;
-        println!("outputs written to {} ({} messages)", s.file.display(), s.written);
+        println!(
+            "outputs written to {} ({} messages)",
+            s.file.display(),
+            s.written
+        );
     }
     for (asset, c) in twin.counters() {
         println!(

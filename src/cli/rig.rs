@@ -15,10 +15,12 @@ use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
+#[command(
+    after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
 --pinion-rpm 1300 --snr-db 15\n\nEach frame goes to <prefix>/<asset>/vibration; a defect or speed \
-change takes effect at the next frame boundary and restarts the model there.")]
+change takes effect at the next frame boundary and restarts the model there."
+)]
 pub struct RigArgs {
     /// Asset name (repeatable).
     #[arg(long = "asset", value_name = "NAME")]
@@ -80,7 +82,9 @@ pub fn run(args: RigArgs) -> Result<()> {
     }
     let frame_len = ((args.frame_ms * 1e-3 * args.fs_hz).round() as usize).max(1);
     let names: Vec<String> = if args.assets.is_empty() {
-        (1..=args.n_assets.max(1)).map(|i| format!("rig-{i:02}")).collect()
+        (1..=args.n_assets.max(1))
+            .map(|i| format!("rig-{i:02}"))
+            .collect()
     } else {
         args.assets.clone()
     };

@@ -20,11 +20,13 @@ use geartwin::twin::settings::TwinSettings;
 
 /// Arguments of `geartwin twin`.
 #[derive(Debug, Args)]
-#[command(after_help = "Subscribes to <prefix>/*/vibration (or the named assets), publishes \
+#[command(
+    after_help = "Subscribes to <prefix>/*/vibration (or the named assets), publishes \
 <prefix>/<asset>/twin, …/diagnosis and …/alarm, takes commands on …/alarm/ack, answers \
 …/status queries and holds the liveliness token <prefix>/@live/<node>. Each alarm change is one \
 line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
-every asset are printed.")]
+every asset are printed."
+)]
 pub struct TwinArgs {
     /// Record every input and output to this MCAP file.
     #[arg(long, value_name = "FILE.mcap", conflicts_with = "record_dir")]
@@ -203,12 +205,26 @@ pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeM
 pub fn print_report(report: &NodeReport) {
     println!(
         "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "asset", "received", "accepted", "rejected", "lost-gap", "overload", "diagnosed", "recorded"
+        "asset",
+        "received",
+        "accepted",
+        "rejected",
+        "lost-gap",
+        "overload",
+        "diagnosed",
+        "recorded"
     );
     for (asset, c) in &report.assets {
         println!(
             "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-            asset, c.received, c.accepted, c.rejected, c.lost_by_gap, c.dropped_overload, c.diagnosed, c.recorded
+            asset,
+            c.received,
+            c.accepted,
+            c.rejected,
+            c.lost_by_gap,
+            c.dropped_overload,
+            c.diagnosed,
+            c.recorded
         );
     }
     if report.node.unknown_asset_frames + report.node.unknown_asset_commands > 0 {

@@ -292,6 +292,11 @@ pub struct SensorConfig {
     pub skip_transient: bool,
     /// Mesh periods of transient to skip; `None` = the model's `sim.transient_mesh_periods`.
     pub transient_mesh_periods: Option<u32>,
+    /// Anti-alias filter length in taps per model step; `None` = the measurement-grade default
+    /// (242, about 2000 taps at 25.6 kHz). The twin's running prediction, which only needs RMS
+    /// and the mesh-frequency amplitude, uses a shorter filter (at least 256 taps).
+    #[serde(default)]
+    pub anti_alias_taps_per_step: Option<f64>,
 }
 
 impl Default for SensorConfig {
@@ -307,6 +312,7 @@ impl Default for SensorConfig {
             speed_fluctuation: None,
             skip_transient: true,
             transient_mesh_periods: None,
+            anti_alias_taps_per_step: None,
         }
     }
 }
@@ -314,6 +320,14 @@ impl Default for SensorConfig {
 impl SensorConfig {
     /// Checks every field and returns the parsed channels.
     pub fn validate(&self) -> Result<Vec<Channel>, SensorError> {
+        if let Some(t) = self.anti_alias_taps_per_step {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(invalid(
+                    "anti_alias_taps_per_step",
+                    format!("must be finite and > 0, got {t}"),
+                ));
+            }
+        }
         if !(self.fs_hz.is_finite() && self.fs_hz > 0.0) {
             return Err(invalid(
                 "fs_hz",
@@ -502,11 +516,12 @@ impl<S: GridSource> DaqResampler<S> {
         fs: f64,
         t0: f64,
         warp: TimeWarp,
+        taps_per_step: f64,
     ) -> Result<Self, SensorError> {
         let ratio = fs * h;
         let steps_per_output = 1.0 / ratio;
         let a = warp.amplitude();
-        let sinc_len = ((SINC_TAPS_PER_STEP * steps_per_output).ceil() as usize)
+        let sinc_len = ((taps_per_step * steps_per_output).ceil() as usize)
             .max(MIN_SINC_LEN)
             .next_multiple_of(8);
         let oversampling = ((1024.0 * ratio).ceil() as usize)
@@ -823,7 +838,10 @@ impl SensorStream {
             forcing.max(wheel_period)
         });
         let source = ModelSource::new(model, channels.clone());
-        let stage = DaqResampler::new(source, channels.len(), h, config.fs_hz, t0, warp)?;
+        let taps = config
+            .anti_alias_taps_per_step
+            .unwrap_or(SINC_TAPS_PER_STEP);
+        let stage = DaqResampler::new(source, channels.len(), h, config.fs_hz, t0, warp, taps)?;
         let n_ch = channels.len();
         let mut stream = SensorStream {
             stage,
@@ -1028,7 +1046,16 @@ mod tests {
     /// Max |y_j − sin(2π f u(t_j))| and RMS of y over `chunks` chunks of a tone at `f`.
     fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
         let t0 = 0.05;
-        let mut r = DaqResampler::new(Tone { h: H, f }, 1, H, DEFAULT_FS_HZ, t0, warp).unwrap();
+        let mut r = DaqResampler::new(
+            Tone { h: H, f },
+            1,
+            H,
+            DEFAULT_FS_HZ,
+            t0,
+            warp,
+            SINC_TAPS_PER_STEP,
+        )
+        .unwrap();
         let (mut max_err, mut sum_sq, mut n) = (0.0f64, 0.0, 0usize);
         for _ in 0..chunks {
             let out = r.next_chunk().unwrap()[0].clone();

@@ -193,8 +193,8 @@ impl RigAsset {
             return Ok(());
         };
         let c = &self.spec.base;
-        let wheel_period_s = 60.0 / self.condition.pinion_rpm * f64::from(c.wheel.teeth)
-            / f64::from(c.pinion.teeth);
+        let wheel_period_s =
+            60.0 / self.condition.pinion_rpm * f64::from(c.wheel.teeth) / f64::from(c.pinion.teeth);
         let wanted = (t_s - last).rem_euclid(wheel_period_s);
         let now = self.stream.next_time_s().rem_euclid(wheel_period_s);
         let skip_s = (wanted - now).rem_euclid(wheel_period_s);
@@ -216,7 +216,11 @@ fn condition_at(spec: &RigSpec, t_s: f64) -> Condition {
         });
     Condition {
         gear,
-        severity: if gear == DefectGear::None { 0.0 } else { severity },
+        severity: if gear == DefectGear::None {
+            0.0
+        } else {
+            severity
+        },
         pinion_rpm: spec.speed.rpm_at(t_s),
     }
 }
@@ -238,7 +242,10 @@ fn start_stream(
         reason: e.to_string(),
     })?;
     let mut sensor = spec.sensor.clone();
-    sensor.seed = spec.sensor.seed.wrapping_add(segment.wrapping_mul(0x9E37_79B9));
+    sensor.seed = spec
+        .sensor
+        .seed
+        .wrapping_add(segment.wrapping_mul(0x9E37_79B9));
     if let Some(n) = noise_rms {
         sensor.snr_db = None;
         sensor.noise_rms = Some(n);
@@ -300,7 +307,13 @@ mod tests {
 
     #[test]
     fn quantized_samples_print_short() {
-        assert_eq!(serde_json::to_string(&quantize(1.234_567_89, 4)).expect("j"), "1.2346");
-        assert_eq!(serde_json::to_string(&quantize(-0.000_049, 4)).expect("j"), "-0.0");
+        assert_eq!(
+            serde_json::to_string(&quantize(1.234_567_89, 4)).expect("j"),
+            "1.2346"
+        );
+        assert_eq!(
+            serde_json::to_string(&quantize(-0.000_049, 4)).expect("j"),
+            "-0.0"
+        );
     }
 }

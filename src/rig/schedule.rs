@@ -34,10 +34,12 @@ impl std::str::FromStr for DefectEvent {
     /// `GEAR:SEVERITY@TIME`, e.g. `pinion:0.4@30s`, `wheel:0.25@1m`, `none:0@90`; time in s
     /// (suffix `s`, `m` or none); `GEAR:SEVERITY` alone starts at 0.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let err = |why: &str| ScheduleError {
+        let err = |why: &str| {
+            ScheduleError {
             what: "--defect",
             given: s.to_string(),
             why: format!("{why}; expected GEAR:SEVERITY[@TIME], e.g. pinion:0.4@30s (GEAR: wheel, pinion or none)"),
+        }
         };
         let (spec, at) = s.split_once('@').unwrap_or((s, "0"));
         let (gear, severity) = spec.split_once(':').ok_or_else(|| err("no `:`"))?;
@@ -47,7 +49,10 @@ impl std::str::FromStr for DefectEvent {
             "none" => DefectGear::None,
             _ => return Err(err("unknown gear")),
         };
-        let severity: f64 = severity.trim().parse().map_err(|_| err("severity is not a number"))?;
+        let severity: f64 = severity
+            .trim()
+            .parse()
+            .map_err(|_| err("severity is not a number"))?;
         if !(0.0..1.0).contains(&severity) {
             return Err(err("severity must be in [0, 1)"));
         }
@@ -125,7 +130,10 @@ impl SpeedProfile {
             let (t, rpm) = line
                 .split_once(',')
                 .ok_or_else(|| format!("line {}: expected `t_s,pinion_rpm`", i + 1))?;
-            let t: f64 = t.trim().parse().map_err(|_| format!("line {}: bad time", i + 1))?;
+            let t: f64 = t
+                .trim()
+                .parse()
+                .map_err(|_| format!("line {}: bad time", i + 1))?;
             let rpm: f64 = rpm
                 .trim()
                 .parse()
@@ -162,13 +170,18 @@ mod tests {
     #[test]
     fn defect_events_parse_and_refuse_clearly() {
         let e: DefectEvent = "pinion:0.4@30s".parse().expect("parse");
-        assert_eq!((e.gear, e.severity, e.at_s), (DefectGear::Pinion, 0.4, 30.0));
+        assert_eq!(
+            (e.gear, e.severity, e.at_s),
+            (DefectGear::Pinion, 0.4, 30.0)
+        );
         let e: DefectEvent = "wheel:0.25@1.5m".parse().expect("parse");
         assert_eq!((e.gear, e.at_s), (DefectGear::Wheel, 90.0));
         let e: DefectEvent = "wheel:0.1".parse().expect("parse");
         assert_eq!(e.at_s, 0.0);
         let bad = "gear:0.4@3s".parse::<DefectEvent>().expect_err("gear");
-        assert!(bad.to_string().contains("unknown gear") && bad.to_string().contains("wheel, pinion"));
+        assert!(
+            bad.to_string().contains("unknown gear") && bad.to_string().contains("wheel, pinion")
+        );
         assert!("pinion:1.2@3s".parse::<DefectEvent>().is_err());
         assert!("pinion:0.2@-3s".parse::<DefectEvent>().is_err());
     }

@@ -5,6 +5,6 @@
 
 pub mod keys;
 pub mod messages;
-pub mod schemas;
 pub mod rig_publisher;
+pub mod schemas;
 pub mod session;

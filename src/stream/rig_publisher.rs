@@ -34,7 +34,9 @@ impl std::str::FromStr for Rate {
         }
         match s.trim_end_matches('x').parse::<f64>() {
             Ok(v) if v.is_finite() && v > 0.0 => Ok(Rate::Times(v)),
-            _ => Err(format!("rate `{s}`: expected a factor > 0 (1 = real time) or `max`")),
+            _ => Err(format!(
+                "rate `{s}`: expected a factor > 0 (1 = real time) or `max`"
+            )),
         }
     }
 }
@@ -66,7 +68,15 @@ pub fn publish_rig(
     stop: &AtomicBool,
     progress: &dyn Fn(u64, u64),
 ) -> Result<Published, SessionError> {
-    publish_rig_with(session, prefix, assets, rate, Congestion::Block, stop, progress)
+    publish_rig_with(
+        session,
+        prefix,
+        assets,
+        rate,
+        Congestion::Block,
+        stop,
+        progress,
+    )
 }
 
 /// [`publish_rig`] with a chosen congestion behaviour.
@@ -110,13 +120,17 @@ pub fn publish_rig_with(
                 std::thread::sleep(wait);
             }
         }
-        for ((payload, publisher), asset) in frames.into_iter().zip(&publishers).zip(assets.iter()) {
+        for ((payload, publisher), asset) in frames.into_iter().zip(&publishers).zip(assets.iter())
+        {
             if let Some(payload) = payload {
-                publisher.put(payload).wait().map_err(|e| SessionError::Io {
-                    what: "put",
-                    key: publisher.key_expr().to_string(),
-                    message: e.to_string(),
-                })?;
+                publisher
+                    .put(payload)
+                    .wait()
+                    .map_err(|e| SessionError::Io {
+                        what: "put",
+                        key: publisher.key_expr().to_string(),
+                        message: e.to_string(),
+                    })?;
                 *published.entry(asset.asset().to_string()).or_default() += 1;
                 done += 1;
             }

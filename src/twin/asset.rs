@@ -12,7 +12,9 @@ use super::predictor::{OperatingPointSi, Predictor};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
 use super::window::{Window, WindowBuffer};
-use crate::alarm::{AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault};
+use crate::alarm::{
+    AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
+};
 use crate::diagnostics::model_signatures::verdict_of;
 use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource, Verdict};
 use crate::diagnostics::sensor::Channel;
@@ -333,11 +335,17 @@ impl AssetPipeline {
             return None;
         }
         let stale = self.predictor.as_ref().is_none_or(|p| {
-            !p.operating_point().close_to(&op, self.settings.operating_tolerance)
+            !p.operating_point()
+                .close_to(&op, self.settings.operating_tolerance)
         });
         if stale {
             let quantized = quantize(op);
-            match Predictor::new(&self.settings.base, quantized, self.channel, frame.sample_rate_hz) {
+            match Predictor::new(
+                &self.settings.base,
+                quantized,
+                self.channel,
+                frame.sample_rate_hz,
+            ) {
                 Ok(p) => self.predictor = Some(p),
                 Err(e) => {
                     tracing::warn!(asset = %self.asset, "twin model: {e}");
@@ -385,8 +393,8 @@ impl AssetPipeline {
         self.rms_ratio_frames = 0;
         self.lost_since_window = 0;
         let op = self.operating_point();
-        let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm)
-            || w.pinion_tach_s.len() < 2;
+        let idle =
+            op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm) || w.pinion_tach_s.len() < 2;
         let (details, defect, bank_rpm) = if idle || fault == Some(SensorFault::Flat) {
             (None, None, None)
         } else {

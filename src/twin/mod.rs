@@ -11,8 +11,8 @@
 //! - [`node`]: the Zenoh node hosting many pipelines;
 //! - [`offline`]: the same pipelines over a recording.
 
-pub mod asset;
 pub mod assembly;
+pub mod asset;
 pub mod bank;
 pub mod node;
 pub mod offline;

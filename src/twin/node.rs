@@ -22,7 +22,9 @@ use super::bank::BankCache;
 use super::settings::TwinSettings;
 use crate::record::foxglove::{log_json, LogLevel};
 use crate::stream::keys;
-use crate::stream::messages::{AssetCounters, AssetStatus, NodeStatus, RecorderStatus, SCHEMA_VERSION};
+use crate::stream::messages::{
+    AssetCounters, AssetStatus, NodeStatus, RecorderStatus, SCHEMA_VERSION,
+};
 use crate::stream::schemas::{self, SchemaDef};
 use crate::stream::session::{json_encoding, put_json, Qos, SessionError};
 
@@ -289,7 +291,10 @@ impl Shared {
             return;
         };
         let Some((tx, dropped)) = self.queue_of(asset, true) else {
-            self.unknown_frame(sample.key_expr().as_str(), "asset not monitored by this node");
+            self.unknown_frame(
+                sample.key_expr().as_str(),
+                "asset not monitored by this node",
+            );
             return;
         };
         let size = sample.payload().len();
@@ -416,7 +421,10 @@ impl Shared {
             };
             self.deliver(&mut pipeline, &emitted);
             if let Some(at) = arrived {
-                if emitted.iter().any(|e| e.schema.name == schemas::DIAGNOSIS.name) {
+                if emitted
+                    .iter()
+                    .any(|e| e.schema.name == schemas::DIAGNOSIS.name)
+                {
                     if let Ok(mut l) = self.latencies.lock() {
                         l.push(at.elapsed().as_secs_f64());
                     }
@@ -437,7 +445,13 @@ impl Shared {
         let mut recorded = 0;
         for e in emitted {
             if e.publish {
-                if let Err(err) = put_json(&self.session, &e.key, e.schema, e.payload.clone(), Qos::Events) {
+                if let Err(err) = put_json(
+                    &self.session,
+                    &e.key,
+                    e.schema,
+                    e.payload.clone(),
+                    Qos::Events,
+                ) {
                     tracing::warn!("{err}");
                 }
             }

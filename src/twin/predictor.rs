@@ -23,7 +23,8 @@ impl OperatingPointSi {
     /// Whether `other` is within `tolerance` (relative) of this point in speed and torque.
     pub fn close_to(&self, other: &Self, tolerance: f64) -> bool {
         let near = |a: f64, b: f64| (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-9);
-        near(self.pinion_rpm, other.pinion_rpm) && near(self.pinion_torque_nm, other.pinion_torque_nm)
+        near(self.pinion_rpm, other.pinion_rpm)
+            && near(self.pinion_torque_nm, other.pinion_torque_nm)
     }
 }
 
@@ -36,6 +37,10 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
     c.defect.severity = 0.0;
     c
 }
+
+/// Anti-alias taps per model step of the prediction (the 256-tap minimum at 25.6 kHz): an
+/// eighth of the measurement filter, ample for RMS and the mesh line (far below cut-off).
+pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
 /// The running twin of one asset.
 pub struct Predictor {
@@ -72,6 +77,7 @@ impl Predictor {
         let sensor = SensorConfig {
             fs_hz,
             channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
+            anti_alias_taps_per_step: Some(PREDICTION_TAPS_PER_STEP),
             ..SensorConfig::default()
         };
         Ok(Self {
@@ -93,7 +99,8 @@ impl Predictor {
         &mut self,
         measured: &[f64],
     ) -> Result<(TwinPrediction, TwinMeasured, TwinResidual), SensorError> {
-        self.stream.next_block_into(measured.len(), &mut self.block)?;
+        self.stream
+            .next_block_into(measured.len(), &mut self.block)?;
         let fs = self.block.fs_hz;
         let acc = &self.block.samples[0];
         let dte = &self.block.samples[1];
@@ -176,7 +183,10 @@ mod tests {
         let mut twin = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("twin");
         let mut truth = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("truth");
         for _ in 0..3 {
-            truth.stream.next_block_into(2560, &mut truth.block).expect("block");
+            truth
+                .stream
+                .next_block_into(2560, &mut truth.block)
+                .expect("block");
             let measured = truth.block.samples[0].clone();
             let (p, m, r) = twin.step(&measured).expect("step");
             assert!((p.acc_rms_mps2 - m.acc_rms_mps2).abs() <= 1e-12 * p.acc_rms_mps2);

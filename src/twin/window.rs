@@ -65,7 +65,14 @@ impl WindowBuffer {
     }
 
     /// Appends one frame's samples (consecutive with the previous ones unless the buffer is empty).
-    pub fn push(&mut self, sequence: u64, start_ns: u64, fs_hz: f64, samples: &[f64], pulses: &[u64]) {
+    pub fn push(
+        &mut self,
+        sequence: u64,
+        start_ns: u64,
+        fs_hz: f64,
+        samples: &[f64],
+        pulses: &[u64],
+    ) {
         if self.samples.is_empty() && self.frames.is_empty() {
             self.origin_ns = start_ns;
             self.first_index = 0;
@@ -141,7 +148,11 @@ mod tests {
             while let Some(win) = w.next_window() {
                 assert_eq!(win.samples.len(), 10);
                 let first = win.samples[0];
-                assert!(win.samples.iter().enumerate().all(|(k, v)| *v == first + k as f64));
+                assert!(win
+                    .samples
+                    .iter()
+                    .enumerate()
+                    .all(|(k, v)| *v == first + k as f64));
                 assert_eq!(win.start_ns, (first as u64) * 1_000_000 / 1000);
                 assert_eq!(win.end_ns - win.start_ns, 10_000);
                 assert!(win.pinion_tach_s.iter().all(|t| (0.0..0.01).contains(t)));
