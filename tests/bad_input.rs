@@ -188,6 +188,18 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     let out = p.on_frame(&json(&good[53]));
     assert!(logs(&out).iter().any(|m| m.contains("2 frame(s) lost")));
     assert_eq!(p.counters().lost_by_gap, 2);
+    // A restarted source (sequence 0 again, its clock from 0) begins a new stream.
+    let out = p.on_frame(&json(&good[0]));
+    assert!(
+        logs(&out)
+            .iter()
+            .any(|m| m.contains("the source restarted")),
+        "{:?}",
+        logs(&out)
+    );
+    for f in &good[1..54] {
+        p.on_frame(&json(f));
+    }
     // The pipeline goes on: the rest is accepted and diagnosed.
     let before = p.counters();
     for f in &good[54..] {
@@ -195,6 +207,7 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     }
     let c = p.counters();
     assert_eq!(c.accepted - before.accepted, (good.len() - 54) as u64);
+    assert_eq!(c.lost_by_gap, 2, "a restart is not a gap");
     assert!(c.diagnosed >= 1, "{c:?}");
     assert_eq!(c.received, c.accepted + c.rejected);
 }

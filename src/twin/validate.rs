@@ -135,7 +135,17 @@ impl FrameValidator {
     /// Validates one decoded frame.
     pub fn accept(&mut self, mut frame: VibrationFrame) -> Result<Accepted, Rejection> {
         self.check_content(&frame)?;
-        let warnings = clean_tach(&mut frame, self.limits.max_shaft_rpm)?;
+        let mut warnings = clean_tach(&mut frame, self.limits.max_shaft_rpm)?;
+        // A source that restarts numbers its frames from 0 again: a new stream, not a reversal.
+        let restarted =
+            frame.sequence == 0 && self.state.as_ref().is_some_and(|s| s.last_sequence > 0);
+        if restarted {
+            warnings.push(format!(
+                "the source restarted (sequence 0 after {}): a new stream begins",
+                self.state.as_ref().map_or(0, |s| s.last_sequence)
+            ));
+            self.state = None;
+        }
         let (gap, discontinuity) = self.check_stream(&frame)?;
         self.remember(&frame);
         Ok(Accepted {
