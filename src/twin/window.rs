@@ -144,7 +144,13 @@ mod tests {
         let mut starts = Vec::new();
         for seq in 0..10u64 {
             let samples: Vec<f64> = (0..3).map(|k| (seq * 3 + k) as f64).collect();
-            w.push(seq, seq * 3_000, 1000.0, &samples, &[seq * 3_000 + 500]);
+            w.push(
+                seq,
+                seq * 3_000_000,
+                1000.0,
+                &samples,
+                &[seq * 3_000_000 + 500_000],
+            );
             while let Some(win) = w.next_window() {
                 assert_eq!(win.samples.len(), 10);
                 let first = win.samples[0];
@@ -153,8 +159,8 @@ mod tests {
                     .iter()
                     .enumerate()
                     .all(|(k, v)| *v == first + k as f64));
-                assert_eq!(win.start_ns, (first as u64) * 1_000_000 / 1000);
-                assert_eq!(win.end_ns - win.start_ns, 10_000);
+                assert_eq!(win.start_ns, (first as u64) * 1_000_000);
+                assert_eq!(win.end_ns - win.start_ns, 10_000_000);
                 assert!(win.pinion_tach_s.iter().all(|t| (0.0..0.01).contains(t)));
                 starts.push(first as u64);
                 w.consumed();
