@@ -322,7 +322,7 @@ fn reproduce_quick_writes_a_report_with_every_table() {
 #[test]
 fn demo_runs_the_four_scenarios() {
     let dir = temp_dir("demo");
-    let out = geartwin(&["demo", "--out", dir.to_str().unwrap()]);
+    let out = geartwin(&["demo", "--offline", "--out", dir.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
