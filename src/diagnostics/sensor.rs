@@ -94,6 +94,10 @@ const CHUNK: usize = 64;
 const SINC_TAPS_PER_STEP: f64 = 242.0;
 /// Shortest filter.
 const MIN_SINC_LEN: usize = 256;
+/// Most model steps per DAQ sample. The filter and its table grow with the ratio (16 · 242
+/// entries per step: 127 MB at this limit), so a DAQ rate far below the model's is refused
+/// rather than allocated.
+const MAX_STEPS_PER_OUTPUT: f64 = 4096.0;
 /// Cutoff relative to the lower of the two Nyquist frequencies, before the fluctuation margin.
 const CUTOFF: f64 = 0.9;
 /// The window of the sinc.
@@ -505,13 +509,22 @@ impl<S: GridSource> DaqResampler<S> {
     ) -> Result<Self, SensorError> {
         let ratio = fs * h;
         let steps_per_output = 1.0 / ratio;
+        if steps_per_output.is_nan() || steps_per_output > MAX_STEPS_PER_OUTPUT {
+            return Err(invalid(
+                "fs_hz",
+                format!(
+                    "{fs} Hz is too low for the model's step of {h:e} s: {steps_per_output:.0} model \
+                     steps per DAQ sample, at most {MAX_STEPS_PER_OUTPUT} (raise the rate or lower \
+                     sim.steps_per_mesh)"
+                ),
+            ));
+        }
         let a = warp.amplitude();
         let sinc_len = ((SINC_TAPS_PER_STEP * steps_per_output).ceil() as usize)
             .max(MIN_SINC_LEN)
             .next_multiple_of(8);
-        let oversampling = ((1024.0 * ratio).ceil() as usize)
-            .next_power_of_two()
-            .clamp(16, 256);
+        let oversampling =
+            ((1024.0 * ratio).ceil().clamp(16.0, 256.0) as usize).next_power_of_two();
         let f_cutoff = CUTOFF / (1.0 + a);
         let params = SincInterpolationParameters::new(sinc_len, WINDOW)
             .f_cutoff(f_cutoff as f32)
@@ -1401,12 +1414,14 @@ mod tests {
             Err(SensorError::UnknownChannel { name, .. }) => format!("channel {name}"),
             other => panic!("expected an error, got {other:?}"),
         };
-        for fs in [0.0, -1.0, f64::NAN] {
+        // 1 Hz and below: far more model steps per sample than the filter may span (the
+        // filter would need gigabytes), refused before anything is allocated.
+        for fs in [0.0, -1.0, f64::NAN, 1.0, 1e-3, 5e-324] {
             let cfg = SensorConfig {
                 fs_hz: fs,
                 ..SensorConfig::default()
             };
-            assert_eq!(field_of(acquire(&model, 0.1, &cfg)), "fs_hz");
+            assert_eq!(field_of(acquire(&model, 0.1, &cfg)), "fs_hz", "{fs}");
         }
         let cfg = SensorConfig {
             channels: vec!["acc_pinion_w_mps2".into()],
