@@ -210,6 +210,12 @@ impl FrameValidator {
                 )));
             }
         }
+        if f.start_time_ns.checked_add(frame_duration_ns(f)).is_none() {
+            return Err(invalid(format!(
+                "{n} samples at {} Hz from {} ns end after the last representable time (2^64 ns)",
+                f.sample_rate_hz, f.start_time_ns
+            )));
+        }
         if let Some(op) = f.operating_point {
             for (name, v) in [
                 ("operating_point.pinion_rpm", op.pinion_rpm),
@@ -260,8 +266,8 @@ impl FrameValidator {
         let frame_ns = frame_duration_ns(f);
         // Lost frames explain a later start; anything else must start where the last one ended.
         let expected = s.next_start_ns.saturating_add(gap.saturating_mul(frame_ns));
-        let slack_ns = (1e9 / f.sample_rate_hz).ceil() as u64 + 1_000;
-        if f.start_time_ns + slack_ns < s.next_start_ns {
+        let slack_ns = ((1e9 / f.sample_rate_hz).ceil() as u64).saturating_add(1_000);
+        if f.start_time_ns.saturating_add(slack_ns) < s.next_start_ns {
             return Err(inconsistent(format!(
                 "start time goes backwards: {} ns, the previous frame ended at {} ns",
                 f.start_time_ns, s.next_start_ns

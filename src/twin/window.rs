@@ -110,7 +110,8 @@ impl WindowBuffer {
     }
 
     fn time_ns(&self, index: u64) -> u64 {
-        self.origin_ns + (index as f64 * 1e9 / self.fs_hz).round() as u64
+        self.origin_ns
+            .saturating_add((index as f64 * 1e9 / self.fs_hz).round() as u64)
     }
 
     fn drop_front(&mut self, n: usize) {
