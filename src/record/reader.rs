@@ -246,6 +246,10 @@ struct Scan<K> {
     /// CRC of the data section so far (magic and every record before data end).
     data_crc: crc32fast::Hasher,
     in_summary: bool,
+    /// Offset of the summary section (just after the data end record), once read.
+    summary_at: Option<u64>,
+    /// CRC of the summary section so far (every record after data end).
+    summary_crc: crc32fast::Hasher,
     saw_footer: bool,
 }
 
@@ -266,6 +270,8 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             pos: MCAP_MAGIC.len() as u64,
             data_crc,
             in_summary: false,
+            summary_at: None,
+            summary_crc: crc32fast::Hasher::new(),
             saw_footer: false,
         }
     }
@@ -410,6 +416,11 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             // The data section CRC covers every byte before the data end record.
             let calculated = self.data_crc.clone().finalize();
             self.in_summary = true;
+            self.summary_at = Some(
+                start
+                    .saturating_add(RECORD_PREFIX)
+                    .saturating_add(data.len() as u64),
+            );
             match mcap::parse_record(opcode, data) {
                 Ok(Record::DataEnd(end)) => {
                     if end.data_section_crc != 0 && end.data_section_crc != calculated {
@@ -427,6 +438,10 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             self.data_crc.update(&[opcode]);
             self.data_crc.update(&(data.len() as u64).to_le_bytes());
             self.data_crc.update(data);
+        } else if opcode != op::FOOTER {
+            self.summary_crc.update(&[opcode]);
+            self.summary_crc.update(&(data.len() as u64).to_le_bytes());
+            self.summary_crc.update(data);
         }
         if opcode == op::CHUNK {
             self.chunk(data, start);
@@ -453,11 +468,47 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             Record::Footer(f) => {
                 self.saw_footer = true;
                 self.out.indexed = f.summary_start != 0;
+                self.check_summary(&f, data, start);
             }
             Record::Unknown { opcode, .. } if opcode < 0x80 => self.problem(format!(
                 "record of unknown opcode 0x{opcode:02x} at byte {start}; skipped"
             )),
             other => self.content_record(other, start),
+        }
+    }
+
+    /// The footer against the summary section read before it: where it starts, and its CRC
+    /// (which covers the summary and the footer up to the CRC field).
+    fn check_summary(&mut self, f: &mcap::records::Footer, data: &[u8], start: u64) {
+        let Some(summary_at) = self.summary_at else {
+            self.problem(format!(
+                "footer at byte {start} without a data end record before it: the data section CRC could not be checked"
+            ));
+            return;
+        };
+        if f.summary_start == 0 && start != summary_at {
+            self.problem(format!(
+                "the footer says there is no summary section, yet {} bytes of records lie between the data end and the footer",
+                start.saturating_sub(summary_at)
+            ));
+        } else if f.summary_start != 0 && f.summary_start != summary_at {
+            self.problem(format!(
+                "the footer puts the summary section at byte {}, it starts at byte {summary_at}",
+                f.summary_start
+            ));
+        }
+        if f.summary_crc != 0 {
+            let mut crc = self.summary_crc.clone();
+            crc.update(&[op::FOOTER]);
+            crc.update(&(data.len() as u64).to_le_bytes());
+            crc.update(&data[..data.len().min(16)]);
+            let calculated = crc.finalize();
+            if calculated != f.summary_crc {
+                self.problem(format!(
+                    "summary section CRC mismatch (the footer says {:08x}, its bytes give {calculated:08x}): the summary changed after it was written",
+                    f.summary_crc
+                ));
+            }
         }
     }
 
@@ -853,6 +904,33 @@ mod tests {
             p.contains("the summary counts 20 messages, 15 were read"),
             "{p}"
         );
+    }
+
+    #[test]
+    fn a_damaged_summary_is_reported() {
+        let path = temp("summary.mcap");
+        sample(&path, 10);
+        let bytes = std::fs::read(&path).unwrap();
+        let footer = mcap::read::footer(&bytes).unwrap();
+        let bad = temp("summary-bad.mcap");
+        // A byte of the first summary record, then the footer's summary start.
+        let mut flipped = bytes.clone();
+        flipped[footer.summary_start as usize + 12] ^= 0x01;
+        std::fs::write(&bad, &flipped).unwrap();
+        let r = read_recording(&bad).unwrap();
+        assert!(r.finished && r.message_count == 10);
+        let p = r.problems.join("\n");
+        assert!(p.contains("summary section CRC mismatch"), "{p}");
+        let mut moved = bytes.clone();
+        let at = bytes.len() - 8 - 20;
+        moved[at] ^= 0x01;
+        std::fs::write(&bad, &moved).unwrap();
+        let p = read_recording(&bad).unwrap().problems.join("\n");
+        assert!(
+            p.contains("the footer puts the summary section at byte"),
+            "{p}"
+        );
+        assert!(p.contains("summary section CRC mismatch"), "{p}");
     }
 
     #[test]
