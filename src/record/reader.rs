@@ -388,16 +388,21 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             );
         }
         // Salvage: decompress what is present of the cut chunk (no CRC to check it by).
-        let mut sent = 0usize;
+        let mut body = Vec::new();
+        if present <= MAX_RECORD_BYTES as u64 {
+            let _ = file.by_ref().take(present).read_to_end(&mut body);
+        }
+        if let Some(why) = plain_chunk_damage(&body) {
+            return format!(
+                "file ends inside a chunk at byte {pos} ({present} of its {declared} bytes present), which is damaged: {why}; {read} messages read before it"
+            );
+        }
+        let mut offset = 0usize;
         let mut fill = |buf: &mut [u8]| -> usize {
-            if sent < prefix.len() {
-                let n = (prefix.len() - sent).min(buf.len());
-                buf[..n].copy_from_slice(&prefix[sent..sent + n]);
-                sent += n;
-                n
-            } else {
-                read_full(file, buf).unwrap_or(0)
-            }
+            let n = buf.len().min(prefix.len() + body.len() - offset);
+            copy_concat(&prefix, &body, offset, &mut buf[..n]);
+            offset += n;
+            n
         };
         let _ = self.chunk_records(pos, &mut fill, false);
         let salvaged = self.out.message_count - read;
@@ -633,6 +638,12 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             ));
             return;
         }
+        if let Some(why) = plain_chunk_damage(data) {
+            self.problem(format!(
+                "chunk at byte {start} is damaged: {why}; all of its messages skipped"
+            ));
+            return;
+        }
         let mut prefix = [0u8; 9];
         prefix[0] = op::CHUNK;
         prefix[1..].copy_from_slice(&(data.len() as u64).to_le_bytes());
@@ -727,6 +738,42 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
         self.out.channels = self.channels.into_values().collect();
         self.out
     }
+}
+
+/// In an uncompressed chunk (its body, or the part of it present), a record that runs past the
+/// records' declared length, in words. The `mcap` reader subtracts each record's length from what
+/// the chunk declares without checking (an overflow panic in debug builds), so such a chunk is
+/// not handed to it. `None` for compressed chunks (their records are read from the decompressed
+/// bytes, which are checked) and for chunks whose header is not all there.
+fn plain_chunk_damage(body: &[u8]) -> Option<String> {
+    let u64_at = |at: usize| Some(u64::from_le_bytes(body.get(at..at + 8)?.try_into().ok()?));
+    let compression = u32::from_le_bytes(body.get(28..32)?.try_into().ok()?);
+    if compression != 0 {
+        return None;
+    }
+    let declared = u64_at(32)?;
+    let records = &body[40..];
+    let mut at = 0u64;
+    while at < declared {
+        let left = declared - at;
+        if left < RECORD_PREFIX {
+            return Some(format!(
+                "its records end {left} bytes into a record header (the chunk declares {declared} bytes of records)"
+            ));
+        }
+        let Some(head) = usize::try_from(at).ok().and_then(|a| records.get(a..a + 9)) else {
+            return None; // cut by the end of the file: what is there is read
+        };
+        let len = u64::from_le_bytes(head[1..].try_into().ok()?);
+        if len > left - RECORD_PREFIX {
+            return Some(format!(
+                "a {} record of {len} bytes at byte {at} of its records runs past their declared {declared} bytes",
+                record_name(head[0])
+            ));
+        }
+        at += RECORD_PREFIX + len;
+    }
+    None
 }
 
 /// Copies `out.len()` bytes of `prefix ++ data` from `offset` into `out`.
