@@ -10,12 +10,12 @@
 //! * `mcap`: [`read_recording`] / [`scan_recording`] on flipped, truncated, spliced and
 //!   length-inflated copies of `recordings/pinion40.mcap`, with the process's memory watched.
 //!
-//! Each proptest block runs `GEARTWIN_FUZZ_CASES` cases (default 64, so that the file takes
+//! Each proptest block runs `GEARTWIN_FUZZ_CASES` cases (default 256, so that the file takes
 //! well under a minute in `cargo test --release`); the MCAP blocks run
 //! `GEARTWIN_FUZZ_MCAP_CASES` (default an eighth of that, at least 8). A long run is one command:
 //!
 //! ```text
-//! GEARTWIN_FUZZ_CASES=100000 GEARTWIN_FUZZ_MCAP_CASES=5000 \
+//! GEARTWIN_FUZZ_CASES=100000 GEARTWIN_FUZZ_MCAP_CASES=4000 \
 //!     cargo test --release --test fuzz -- --nocapture --test-threads 2
 //! ```
 //!

@@ -8,9 +8,9 @@ use std::sync::Mutex;
 use proptest::strategy::Strategy;
 use proptest::test_runner::{Config as ProptestConfig, TestRunner};
 
-/// Cases per proptest block (`GEARTWIN_FUZZ_CASES`, default 64).
+/// Cases per proptest block (`GEARTWIN_FUZZ_CASES`, default 256).
 pub fn cases() -> u32 {
-    env_u32("GEARTWIN_FUZZ_CASES").unwrap_or(64).max(1)
+    env_u32("GEARTWIN_FUZZ_CASES").unwrap_or(256).max(1)
 }
 
 /// Cases per MCAP block (`GEARTWIN_FUZZ_MCAP_CASES`, default an eighth of [`cases`], ≥ 8):
