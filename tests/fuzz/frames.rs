@@ -121,6 +121,16 @@ pub fn check_accepted(a: &Accepted, last: Option<u64>, limits: &FrameLimits) {
             assert_eq!(a.gap, 0, "first frame with a gap");
             assert!(a.discontinuity, "the first frame starts the stream");
         }
+        // A source that numbers from 0 again has restarted: a new stream, said in a warning.
+        Some(last) if f.sequence == 0 && last > 0 => {
+            assert_eq!(a.gap, 0, "a restart is not a gap");
+            assert!(a.discontinuity, "a restart starts a new stream");
+            assert!(
+                a.warnings.iter().any(|w| w.contains("restarted")),
+                "a restart is reported: {:?}",
+                a.warnings
+            );
+        }
         Some(last) => {
             assert!(f.sequence > last, "sequence {} after {last}", f.sequence);
             assert_eq!(a.gap, f.sequence - last - 1, "gap accounting");
