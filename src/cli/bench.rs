@@ -42,27 +42,47 @@ pub struct BenchArgs {
     json: Option<std::path::PathBuf>,
 }
 
+/// `geartwin bench --twin`: single-frame costs, then the node under load at each asset count.
+/// The scratch folder (signature cache, recordings) is removed afterwards.
+fn run_twin_load(args: &BenchArgs) -> Result<()> {
+    let dir = std::env::temp_dir().join(format!("geartwin-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let result = twin_load_in(args, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
+    let (gen, take, window) = super::bench_twin::frame_costs(dir)?;
+    println!(
+        "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
+        gen * 1e3,
+        take * 1e3,
+        window
+    );
+    let levels = super::bench_twin::run(&args.twin, args.twin_seconds, dir)?;
+    let most = super::bench_twin::most_in_real_time(&levels);
+    println!(
+        "most assets held in real time: {}",
+        most.map_or("none".into(), |n| n.to_string())
+    );
+    if let Some(path) = &args.json {
+        let report = serde_json::json!({
+            "rig_frame_s": gen,
+            "node_frame_s": take,
+            "node_window_diagnosis_s": window,
+            "most_assets_in_real_time": most,
+            "levels": levels,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
+    }
+    Ok(())
+}
+
 /// Runs `geartwin bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if !args.twin.is_empty() {
-        let dir = std::env::temp_dir().join(format!("geartwin-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&dir)?;
-        let (gen, take, window) = super::bench_twin::frame_costs(&dir)?;
-        println!(
-            "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
-            gen * 1e3,
-            take * 1e3,
-            window
-        );
-        let levels = super::bench_twin::run(&args.twin, args.twin_seconds, &dir)?;
-        println!(
-            "most assets held in real time: {}",
-            super::bench_twin::most_in_real_time(&levels).map_or("none".into(), |n| n.to_string())
-        );
-        if let Some(path) = args.json {
-            std::fs::write(path, serde_json::to_string_pretty(&levels)? + "\n")?;
-        }
-        return Ok(());
+        return run_twin_load(&args);
     }
     let model = GearModel::new(&Config::paper())?;
     let plain = median_of(

@@ -3,6 +3,9 @@
 //! loopback Zenoh into an in-process node that records everything; one asset develops a pinion
 //! defect so the onset-to-alarm time is measured under load. The DAQ streams are simulated once
 //! and replayed under each asset's name, so the node, not the simulation, is what is measured.
+//! The assets start a fraction of a window apart, as a farm's DAQs do (nothing aligns their
+//! windows), so their diagnoses spread over the hop instead of all falling on one instant. The
+//! process's resident memory is sampled every second to show that it stays flat.
 
 use anyhow::Result;
 use std::sync::Arc;
@@ -27,7 +30,7 @@ pub struct LoadFigures {
     pub assets: usize,
     /// Stream seconds per asset.
     pub stream_s: f64,
-    /// Wall seconds the rig needed to publish them (≈ stream_s when it kept up).
+    /// Wall seconds the DAQs needed to publish them (≈ stream_s when they were not held back).
     pub rig_wall_s: f64,
     /// Frames published, received, accepted, lost by gap, dropped on overload, recorded.
     pub published: u64,
@@ -43,13 +46,30 @@ pub struct LoadFigures {
     pub recorded: u64,
     /// Recorder drops.
     pub record_dropped: u64,
+    /// Vibration frames the recorder wrote.
+    pub recorded_frames: u64,
+    /// Vibration frames found on reading the finished recording back with the `mcap` crate.
+    pub read_back_frames: u64,
     /// Arrival of a window's last frame → its diagnosis published (s): p50, p95, p99, max.
     pub latency_s: [f64; 4],
+    /// How late the DAQs put their frames behind the real-rate schedule (s): p50, p99, max. The
+    /// node shares the machine with them, so a node that cannot keep up shows here first.
+    pub publish_lateness_s: [f64; 3],
+    /// Resident memory of the process (MiB) a quarter of the way through the stream, half way,
+    /// at its end, and the most seen.
+    pub rss_mib: [f64; 4],
     /// Defect onset → first alarm of the defect asset (s).
     pub onset_to_alarm_s: Option<f64>,
-    /// Every frame accounted for, none lost, latency below the hop.
+    /// Every frame accounted for, none lost or dropped, every diagnosis within one hop of its
+    /// window's end, and the DAQs never held back by more than [`MAX_PUBLISH_LATENESS_S`].
     pub real_time: bool,
 }
+
+/// When the defect of asset `load-000` appears (s of its stream).
+const ONSET_S: f64 = 10.0;
+
+/// How far behind its schedule a DAQ may be pushed before the node is said not to keep up (s).
+pub const MAX_PUBLISH_LATENESS_S: f64 = 0.5;
 
 /// Runs the load levels.
 pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec<LoadFigures>> {
@@ -71,16 +91,23 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
     banks
         .bank(&config_at(&base, op))
         .map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "simulating the DAQ streams ({stream_s} s, healthy and pinion 40 % from {ONSET_S} s)…"
+    );
+    let (healthy, defective) = simulate_templates(stream_s, ONSET_S)?;
+    let templates = (healthy.as_slice(), defective.as_slice());
     let mut out = Vec::new();
     for &n in levels {
         eprintln!("{n} assets, {stream_s} s at real rate…");
-        let f = level(n, stream_s, &settings, &banks, dir)?;
+        let f = level(n, stream_s, templates, &settings, &banks, dir)?;
         println!(
             "  {:>3} assets: published {:>6} received {:>6} lost {:>4} overload {:>4} diagnosed {:>4} \
-             recorded {:>7} (dropped {}) · latency p50 {:.3} s p95 {:.3} s p99 {:.3} s max {:.3} s · \
+             recorded {:>7} (frames {}, read back {}, dropped {}) · latency p50 {:.3} s p95 {:.3} s p99 {:.3} s max {:.3} s · \
+             DAQ lateness p99 {:.3} s max {:.3} s · RSS {:.0}/{:.0}/{:.0} MiB (¼, ½, end) · \
              rig {:.1} s for {:.0} s · onset→alarm {} · {}",
             f.assets, f.published, f.received, f.lost_by_gap, f.dropped_overload, f.diagnosed,
-            f.recorded, f.record_dropped, f.latency_s[0], f.latency_s[1], f.latency_s[2], f.latency_s[3],
+            f.recorded, f.recorded_frames, f.read_back_frames, f.record_dropped, f.latency_s[0], f.latency_s[1], f.latency_s[2], f.latency_s[3],
+            f.publish_lateness_s[1], f.publish_lateness_s[2], f.rss_mib[0], f.rss_mib[1], f.rss_mib[2],
             f.rig_wall_s, f.stream_s,
             f.onset_to_alarm_s.map_or("none".into(), |t| format!("{t:.1} s")),
             if f.real_time { "REAL TIME" } else { "falls behind" }
@@ -93,6 +120,7 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
 fn level(
     n: usize,
     stream_s: f64,
+    templates: (&[String], &[String]),
     settings: &TwinSettings,
     banks: &Arc<BankCache>,
     dir: &std::path::Path,
@@ -118,11 +146,18 @@ fn level(
     let node_session = session::open(Role::Node, &SessionOptions::listen_on(&endpoint))?;
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
     let node = TwinNode::start(node_session, config, banks.clone(), Some(sink))?;
-    let onset_s = 10.0;
     let rig_session = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
-    let started = Instant::now();
-    let published = publish_prerecorded(&rig_session, &settings.prefix, n, stream_s, onset_s)?;
-    let rig_wall_s = started.elapsed().as_secs_f64();
+    let memory = RssSampler::start();
+    let daq = publish_prerecorded(
+        &rig_session,
+        &settings.prefix,
+        n,
+        templates,
+        settings.window_s,
+    )?;
+    let rig_wall_s = daq.wall_s;
+    let rss = memory.stop();
+    let published = daq.published;
     let total: u64 = published;
     let deadline = Instant::now() + Duration::from_secs(30);
     let accounted = |node: &TwinNode| -> u64 {
@@ -138,7 +173,11 @@ fn level(
     let mut latencies = node.diagnosis_latencies_s();
     let report = node.shutdown();
     let stats = recorder.finish()?;
-    let _ = std::fs::remove_file(&mcap);
+    let recorded_frames = frames_in(stats.per_topic.iter().map(|(t, n)| (t.as_str(), *n)));
+    let read_back_frames = frames_read_back(&stats.files)?;
+    for f in &stats.files {
+        let _ = std::fs::remove_file(f);
+    }
     latencies.sort_by(f64::total_cmp);
     let pct = |p: f64| -> f64 {
         if latencies.is_empty() {
@@ -152,7 +191,7 @@ fn level(
     let onset_to_alarm_s = alarms.lock().ok().and_then(|v| {
         v.iter()
             .find(|e| e.asset == "load-000" && e.state == AlarmState::Unacknowledged)
-            .map(|e| e.time_ns as f64 * 1e-9 - onset_s)
+            .map(|e| e.time_ns as f64 * 1e-9 - ONSET_S)
     });
     let lost = sum(|c| c.lost_by_gap);
     let overload = sum(|c| c.dropped_overload);
@@ -162,6 +201,17 @@ fn level(
         pct(0.95),
         pct(0.99),
         latencies.last().copied().unwrap_or(f64::NAN),
+    ];
+    let publish_lateness_s = percentiles(daq.lateness_s, [0.5, 0.99, 1.0]);
+    let rss_at = |q: f64| {
+        rss.get(((rss.len().max(1) - 1) as f64 * q).round() as usize)
+            .copied()
+    };
+    let rss_mib = [
+        rss_at(0.25).unwrap_or(f64::NAN),
+        rss_at(0.5).unwrap_or(f64::NAN),
+        rss.last().copied().unwrap_or(f64::NAN),
+        rss.iter().copied().fold(f64::NAN, f64::max),
     ];
     Ok(LoadFigures {
         assets: n,
@@ -173,29 +223,181 @@ fn level(
         dropped_overload: overload,
         diagnosed: sum(|c| c.diagnosed),
         recorded: stats.written,
+        recorded_frames,
+        read_back_frames,
         record_dropped: stats.dropped,
         latency_s,
+        publish_lateness_s,
+        rss_mib,
         onset_to_alarm_s,
         real_time: received == total
+            && recorded_frames == total
+            && read_back_frames == total
             && lost == 0
             && overload == 0
             && stats.dropped == 0
             && latency_s[3] < settings.hop_s
-            && rig_wall_s < stream_s * 1.05,
+            && publish_lateness_s[2] < MAX_PUBLISH_LATENESS_S,
     })
+}
+
+/// Vibration frames among `(topic, count)` pairs.
+fn frames_in<'a>(per_topic: impl Iterator<Item = (&'a str, u64)>) -> u64 {
+    per_topic
+        .filter(|(t, _)| t.ends_with("/vibration"))
+        .map(|(_, n)| n)
+        .sum()
+}
+
+/// Vibration frames in the files of a finished recording, read back.
+fn frames_read_back(files: &[std::path::PathBuf]) -> Result<u64> {
+    let mut frames = 0;
+    for f in files {
+        let recording = geartwin::record::reader::scan_recording(f, |_| false)?;
+        anyhow::ensure!(
+            recording.problems.is_empty(),
+            "{}: {:?}",
+            f.display(),
+            recording.problems
+        );
+        frames += recording
+            .schema_counts
+            .get(schemas::VIBRATION_FRAME.name)
+            .copied()
+            .unwrap_or(0);
+    }
+    Ok(frames)
+}
+
+/// The values of `v` at the quantiles `q` (nearest rank; NaN when empty).
+fn percentiles<const N: usize>(mut v: Vec<f64>, q: [f64; N]) -> [f64; N] {
+    v.sort_by(f64::total_cmp);
+    q.map(|q| {
+        v.get(((v.len().max(1) - 1) as f64 * q).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    })
+}
+
+/// Samples the process's resident memory (`VmRSS`, MiB) once a second on its own thread.
+struct RssSampler {
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    thread: std::thread::JoinHandle<Vec<f64>>,
+}
+
+impl RssSampler {
+    fn start() -> Self {
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut samples = Vec::new();
+            while !s.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Some(mib) = resident_mib() {
+                    samples.push(mib);
+                }
+                std::thread::sleep(Duration::from_secs(1));
+            }
+            samples
+        });
+        Self { stop, thread }
+    }
+
+    fn stop(self) -> Vec<f64> {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.thread.join().unwrap_or_default()
+    }
+}
+
+/// The process's resident set (MiB), from `/proc/self/status`; `None` off Linux.
+fn resident_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+/// What the simulated DAQs did.
+struct DaqRun {
+    published: u64,
+    /// Each put's delay behind its real-rate schedule (s).
+    lateness_s: Vec<f64>,
+    /// Wall time from the first put's schedule to the last put (s).
+    wall_s: f64,
 }
 
 /// The DAQs of the load test, made cheap so that the node is what is measured: one healthy and
 /// one defective stream are simulated once, and each asset publishes the healthy one (asset 0
-/// the defective one) under its own name, at real rate, with Zenoh `Block`.
+/// the defective one) under its own name, at real rate, with Zenoh `Block`. Asset `i` starts
+/// `i/n` of a window late (its first frames are not sent), so the windows of the assets end at
+/// different instants.
 fn publish_prerecorded(
     session: &zenoh::Session,
     prefix: &str,
     n: usize,
-    stream_s: f64,
-    onset_s: f64,
-) -> Result<u64> {
+    templates: (&[String], &[String]),
+    window_s: f64,
+) -> Result<DaqRun> {
     use zenoh::Wait;
+    let (healthy, defective) = templates;
+    let publishers = (0..n)
+        .map(|i| {
+            session
+                .declare_publisher(geartwin::stream::keys::vibration(
+                    prefix,
+                    &format!("load-{i:03}"),
+                ))
+                .encoding(geartwin::stream::session::json_encoding(
+                    schemas::VIBRATION_FRAME,
+                ))
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("publisher: {e}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    geartwin::stream::rig_publisher::wait_for_subscribers(&publishers, Duration::from_secs(10));
+    let frames_per_window = (window_s / FRAME_S).round() as usize;
+    let first_frame = |i: usize| i * frames_per_window / n.max(1);
+    let started = Instant::now();
+    let mut published = 0;
+    let mut lateness_s = Vec::with_capacity(healthy.len() * n);
+    let mut last_progress = Instant::now();
+    for k in 0..healthy.len() {
+        let due = Duration::from_secs_f64(k as f64 * FRAME_S);
+        if let Some(wait) = due.checked_sub(started.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        if last_progress.elapsed() >= Duration::from_secs(60) {
+            last_progress = Instant::now();
+            eprintln!(
+                "  … {:.0} of {:.0} s, {published} frames put, RSS {:.0} MiB",
+                due.as_secs_f64(),
+                healthy.len() as f64 * FRAME_S,
+                resident_mib().unwrap_or(f64::NAN)
+            );
+        }
+        for (i, p) in publishers.iter().enumerate() {
+            if k < first_frame(i) {
+                continue;
+            }
+            let template = if i == 0 { &defective[k] } else { &healthy[k] };
+            let payload = template.replacen("\"TEMPLATE\"", &format!("\"load-{i:03}\""), 1);
+            p.put(payload.into_bytes())
+                .wait()
+                .map_err(|e| anyhow::anyhow!("put: {e}"))?;
+            lateness_s.push(started.elapsed().saturating_sub(due).as_secs_f64());
+            published += 1;
+        }
+    }
+    Ok(DaqRun {
+        published,
+        lateness_s,
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The DAQ streams of the load test, as frame payloads for asset `TEMPLATE`: healthy, and with
+/// a pinion defect of severity 0.4 from `onset_s`.
+fn simulate_templates(stream_s: f64, onset_s: f64) -> Result<(Vec<String>, Vec<String>)> {
     let make = |defects: Vec<DefectEvent>| -> Result<Vec<String>> {
         let base = Config::paper();
         let mut rig = RigAsset::new(RigSpec {
@@ -224,40 +426,11 @@ fn publish_prerecorded(
         severity: 0.4,
         at_s: onset_s,
     }])?;
-    let publishers = (0..n)
-        .map(|i| {
-            session
-                .declare_publisher(geartwin::stream::keys::vibration(
-                    prefix,
-                    &format!("load-{i:03}"),
-                ))
-                .encoding(geartwin::stream::session::json_encoding(
-                    schemas::VIBRATION_FRAME,
-                ))
-                .congestion_control(zenoh::qos::CongestionControl::Block)
-                .wait()
-                .map_err(|e| anyhow::anyhow!("publisher: {e}"))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    geartwin::stream::rig_publisher::wait_for_subscribers(&publishers, Duration::from_secs(10));
-    let started = Instant::now();
-    let mut published = 0;
-    for k in 0..healthy.len() {
-        let due = Duration::from_secs_f64(k as f64 * 0.1);
-        if let Some(wait) = due.checked_sub(started.elapsed()) {
-            std::thread::sleep(wait);
-        }
-        for (i, p) in publishers.iter().enumerate() {
-            let template = if i == 0 { &defective[k] } else { &healthy[k] };
-            let payload = template.replacen("\"TEMPLATE\"", &format!("\"load-{i:03}\""), 1);
-            p.put(payload.into_bytes())
-                .wait()
-                .map_err(|e| anyhow::anyhow!("put: {e}"))?;
-            published += 1;
-        }
-    }
-    Ok(published)
+    Ok((healthy, defective))
 }
+
+/// The length of one DAQ frame (s): 2560 samples at 25.6 kHz.
+const FRAME_S: f64 = 0.1;
 
 /// Summary of the levels: the most assets held in real time.
 pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
