@@ -1,6 +1,6 @@
 //! Faults around the node, over real loopback Zenoh: the rig stops and restarts, the node
-//! restarts while the rig runs, a subscriber stalls. Nothing blocks, gaps and restarts are
-//! reported, diagnoses still flow.
+//! restarts while the rig runs, a subscriber stalls, the recording disk fills up. Nothing
+//! blocks, gaps and restarts are reported, diagnoses and alarms still flow.
 
 mod common;
 
@@ -20,6 +20,15 @@ use geartwin::twin::settings::TwinSettings;
 use zenoh::Wait;
 
 fn rig(asset: &str, duration_s: f64, seed: u64) -> RigAsset {
+    rig_with(asset, duration_s, seed, vec![])
+}
+
+fn rig_with(
+    asset: &str,
+    duration_s: f64,
+    seed: u64,
+    defects: Vec<geartwin::rig::DefectEvent>,
+) -> RigAsset {
     RigAsset::new(RigSpec {
         asset: asset.into(),
         base: Config::paper(),
@@ -30,7 +39,7 @@ fn rig(asset: &str, duration_s: f64, seed: u64) -> RigAsset {
         },
         frame_len: 2560,
         speed: SpeedProfile::constant(1015.0),
-        defects: vec![],
+        defects,
         duration_s,
         resolution_digits: Some(3),
     })
@@ -185,4 +194,191 @@ fn a_stalled_subscriber_does_not_hold_the_node() {
     );
     assert!(started.elapsed() < Duration::from_secs(60));
     assert_eq!(counters(&node, "wt03").accepted, 200);
+}
+
+/// Unmounts on drop.
+struct Mount(std::path::PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Mounts a tmpfs of `size` at `dir`; `None` (with the reason printed) where that is not allowed.
+fn tmpfs(dir: &std::path::Path, size: &str) -> Option<Mount> {
+    std::fs::create_dir_all(dir).expect("mount point");
+    let out = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+        .arg(dir)
+        .output();
+    match out {
+        Ok(o) if o.status.success() => Some(Mount(dir.to_path_buf())),
+        Ok(o) => {
+            eprintln!(
+                "cannot mount a tmpfs: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            None
+        }
+        Err(e) => {
+            eprintln!("cannot run mount: {e}");
+            None
+        }
+    }
+}
+
+/// Writes zeros to `path` until the file system refuses.
+fn fill_disk(path: &std::path::Path) {
+    use std::io::Write;
+    let mut f = std::fs::File::create(path).expect("filler");
+    let block = [0u8; 4096];
+    while f.write_all(&block).is_ok() {}
+    let _ = f.sync_all();
+}
+
+#[test]
+fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes() {
+    use geartwin::alarm::{AlarmEvent, AlarmState, Location};
+    use geartwin::model::DefectGear;
+    use geartwin::record::reader::read_recording;
+    use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+    use geartwin::rig::DefectEvent;
+    use geartwin::twin::node::RecordSink;
+
+    let mnt = common::temp_dir("node-disk-full").join("mnt");
+    let Some(_mount) = tmpfs(&mnt, "4m") else {
+        eprintln!("the node-level full-disk test is skipped (tests/recorder.rs covers the recorder under a file-size limit)");
+        return;
+    };
+    let mut rc = RecorderConfig::new(RecordTarget::File(mnt.join("node.mcap")));
+    rc.flush_interval = Duration::from_millis(100);
+    rc.retry_interval = Duration::from_millis(200);
+    let recorder = Recorder::start(rc).expect("recorder");
+    let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
+
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let settings = TwinSettings {
+        hop_s: 5.0,
+        cache_dir: common::shared_cache(),
+        ..TwinSettings::default()
+    };
+    let banks = Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ));
+    let s = session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
+    let node =
+        TwinNode::start(s, NodeConfig::new(settings, "n-disk"), banks, Some(sink)).expect("node");
+    let observer = client(&endpoint);
+    let alarms = observer
+        .declare_subscriber(keys::alarm("geartwin", "p40"))
+        .wait()
+        .expect("alarm subscriber");
+
+    // The disk is full before the first frame comes.
+    let filler = mnt.join("filler");
+    fill_disk(&filler);
+    let p40 = rig_with(
+        "p40",
+        30.0,
+        7,
+        vec![DefectEvent {
+            gear: DefectGear::Pinion,
+            severity: 0.4,
+            at_s: 0.0,
+        }],
+    );
+    let rig_session = client(&endpoint);
+    let published = publish_rig(
+        &rig_session,
+        "geartwin",
+        &mut [p40],
+        Rate::Times(10.0),
+        &AtomicBool::new(false),
+        &|_, _| {},
+    )
+    .expect("publish");
+    assert_eq!(published["p40"], 300);
+
+    // Diagnosing and alarming go on with the disk full: 5 windows, the pinion alarm raised.
+    assert!(
+        wait_for(Duration::from_secs(120), || counters(&node, "p40")
+            .diagnosed
+            == 5),
+        "{:?}",
+        counters(&node, "p40")
+    );
+    let mut raised = Vec::new();
+    assert!(wait_for(Duration::from_secs(10), || {
+        while let Ok(Some(sample)) = alarms.try_recv() {
+            let e: AlarmEvent =
+                serde_json::from_slice(&sample.payload().to_bytes()).expect("alarm decodes");
+            raised.push(e);
+        }
+        raised
+            .iter()
+            .any(|e| e.location == Location::Pinion && e.state == AlarmState::Unacknowledged)
+    }));
+    // The node reports the full disk in its status and counts what it could not write.
+    let full = |r: &geartwin::stream::messages::RecorderStatus| {
+        r.dropped > 0
+            && r.error
+                .as_deref()
+                .is_some_and(|e| e.contains("No space left"))
+    };
+    assert!(
+        wait_for(Duration::from_secs(5), || node
+            .status()
+            .recorder
+            .is_some_and(|r| full(&r))),
+        "{:?}",
+        node.status().recorder
+    );
+
+    // Space returns: the recorder's next retry opens a new file, what comes now is written, and
+    // the error is cleared.
+    std::fs::remove_file(&filler).expect("free the disk");
+    std::thread::sleep(Duration::from_secs(1));
+    let after = publish_rig(
+        &rig_session,
+        "geartwin",
+        &mut [rig("after", 3.0, 8)],
+        Rate::Times(10.0),
+        &AtomicBool::new(false),
+        &|_, _| {},
+    )
+    .expect("publish after");
+    assert_eq!(after["after"], 30);
+    assert!(wait_for(Duration::from_secs(20), || counters(
+        &node, "after"
+    )
+    .accepted
+        == 30));
+    let report = node.shutdown();
+    let stats = recorder.finish().expect("finish");
+    eprintln!("full-disk node recording: {stats:?}");
+    // (A broken file that held no flushed message is removed and its name used again, so the
+    // recording may be one file or several.)
+    assert_eq!(stats.error, None);
+    let last = read_recording(stats.files.last().expect("a file")).expect("read back");
+    assert!(last.finished, "{:?}", last.problems);
+    let after_frames = last
+        .messages
+        .iter()
+        .filter(|m| m.topic == keys::vibration("geartwin", "after"))
+        .count();
+    assert_eq!(after_frames, 30, "every frame after recovery is recorded");
+    // Every message the node handed in is written or counted as dropped.
+    let handed: u64 = report.assets.values().map(|c| c.recorded).sum();
+    let read_back: u64 = stats
+        .files
+        .iter()
+        .map(|f| read_recording(f).map_or(0, |r| r.message_count))
+        .sum();
+    assert_eq!(read_back, stats.written, "{stats:?}");
+    assert!(
+        stats.written + stats.dropped >= handed,
+        "{stats:?} vs {handed}"
+    );
 }

@@ -613,11 +613,15 @@ fn record_until_error(recorder: &Recorder, next: &mut u64, while_broken: u64) ->
     error
 }
 
-/// Waits until the recorder has no error (a new file works).
-fn wait_for_recovery(recorder: &Recorder) {
+/// Records a message every 20 ms until the recorder has no error (a message was written to a
+/// new file).
+fn wait_for_recovery(recorder: &Recorder, next: &mut u64) {
+    let handle = recorder.handle();
     let deadline = Instant::now() + Duration::from_secs(20);
     while recorder.stats().error.is_some() {
         assert!(Instant::now() < deadline, "recording did not resume");
+        handle.record(message(*next, 64));
+        *next += 1;
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -707,7 +711,7 @@ fn a_full_disk_drops_counts_and_recording_resumes_on_a_tmpfs() {
 
     // Free the space: the next retry opens a new file and recording resumes.
     std::fs::remove_file(&filler).unwrap();
-    wait_for_recovery(&recorder);
+    wait_for_recovery(&recorder, &mut next);
     let handle = recorder.handle();
     for _ in 0..100 {
         assert!(handle.record(message(next, 64)));
@@ -783,7 +787,7 @@ fn child_recording_under_a_file_size_limit() {
     for _ in 0..2 {
         let error = record_until_error(&recorder, &mut next, 50);
         assert!(error.contains("File too large"), "{error}");
-        wait_for_recovery(&recorder);
+        wait_for_recovery(&recorder, &mut next);
     }
     let handle = recorder.handle();
     for _ in 0..20 {

@@ -14,7 +14,8 @@
 //!   the broken file is abandoned as it is on disk (readable up to its last flush; removed if it
 //!   holds no flushed message); what was written since its last flush and everything that
 //!   arrives while recording is impossible is counted as dropped; every `retry_interval` the
-//!   recorder opens the next rotation file, and recording resumes there once that works.
+//!   recorder opens the next rotation file, and recording resumes there once that works; the
+//!   error is cleared when a message has been flushed to the new file.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -168,7 +169,8 @@ pub struct RecorderStats {
     pub dropped: u64,
     /// Messages written per topic.
     pub per_topic: BTreeMap<String, u64>,
-    /// The current write error, while it lasts.
+    /// The current write error, while it lasts: from the failed write until a message has been
+    /// flushed to a new file.
     pub error: Option<String>,
 }
 
@@ -453,13 +455,11 @@ impl Worker {
     fn opened(&mut self, file: OpenFile) {
         let path = file.rec.path().to_path_buf();
         {
+            // The error stays until a message is written here: a file that opens on a full disk
+            // (in the space its abandoned predecessor gave back) has not recovered anything yet.
             let mut stats = self.shared.stats();
-            if stats.error.take().is_some() {
-                tracing::info!(
-                    "recording resumes in {} ({} messages dropped so far)",
-                    path.display(),
-                    stats.dropped + self.shared.uncounted_drops()
-                );
+            if stats.error.is_some() {
+                tracing::debug!("recorder: trying {}", path.display());
             }
             stats.file = path.clone();
             stats.files.push(path);
@@ -623,6 +623,16 @@ impl Worker {
         let State::Open(file) = &self.state else {
             return;
         };
+        {
+            let mut stats = self.shared.stats();
+            if stats.error.take().is_some() {
+                tracing::info!(
+                    "recording resumes in {} ({} messages dropped so far)",
+                    file.rec.path().display(),
+                    stats.dropped + self.shared.uncounted_drops()
+                );
+            }
+        }
         let Some(limit) = self.config.rotate_bytes else {
             return;
         };
