@@ -27,7 +27,8 @@ fn ensure_python_packages() {
     let ok = Command::new("python3")
         .args([
             "-c",
-            "import zenoh, mcap, jsonschema; assert zenoh.__version__.startswith('1.10')",
+            "import importlib.metadata as m, zenoh, mcap, jsonschema; \
+             assert m.version('eclipse-zenoh').startswith('1.10.')",
         ])
         .status()
         .is_ok_and(|s| s.success());
