@@ -11,7 +11,7 @@ use geartwin::alarm::{AlarmEvent, AlarmState, Location};
 use geartwin::record::reader::read_recording;
 use geartwin::stream::schemas;
 use geartwin::twin::bank::BankCache;
-use geartwin::twin::offline::{OfflineTwin, RecordedInput};
+use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
 use geartwin::twin::settings::TwinSettings;
 
 fn replay(
@@ -43,15 +43,7 @@ fn replay(
         settings.cache_dir.clone(),
     ));
     let mut twin = OfflineTwin::new(Arc::new(settings), banks);
-    let mut inputs: Vec<_> = recording
-        .messages
-        .iter()
-        .filter(|m| {
-            m.schema_name == schemas::VIBRATION_FRAME.name
-                || m.schema_name == schemas::ALARM_COMMAND.name
-        })
-        .collect();
-    inputs.sort_by_key(|m| (m.log_time_ns, m.sequence));
+    let inputs = node_inputs(&recording);
     let mut replayed = Vec::new();
     for m in inputs {
         for e in twin.feed(RecordedInput {

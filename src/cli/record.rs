@@ -3,11 +3,10 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
-use super::zenoh_args::{stop_on_signals, ZenohArgs};
+use super::zenoh_args::{wait_until_stopped, ZenohArgs};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::parse_duration_s;
 use geartwin::stream::schemas::{self, SchemaDef};
@@ -105,14 +104,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         args.keyexpr,
         args.out.display()
     );
-    let stop = Arc::new(AtomicBool::new(false));
-    let _signals = stop_on_signals(stop.clone())?;
-    let started = Instant::now();
-    while !stop.load(Ordering::SeqCst)
-        && duration.is_none_or(|d| started.elapsed().as_secs_f64() < d)
-    {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_until_stopped(duration)?;
     drop(subscriber);
     let stats = recorder.finish()?;
     println!(

@@ -15,7 +15,7 @@ use geartwin::stream::rig_publisher::Rate;
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, put_json, Qos, Role};
 use geartwin::twin::bank::BankCache;
-use geartwin::twin::offline::{OfflineTwin, RecordedInput};
+use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
 
 /// Arguments of `geartwin replay`.
 #[derive(Debug, Args)]
@@ -72,15 +72,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     if recording.messages.is_empty() {
         bail!("{}: no message could be read", args.file.display());
     }
-    let mut inputs: Vec<&RecordedMessage> = recording
-        .messages
-        .iter()
-        .filter(|m| {
-            m.schema_name == schemas::VIBRATION_FRAME.name
-                || m.schema_name == schemas::ALARM_COMMAND.name
-        })
-        .collect();
-    inputs.sort_by_key(|m| (m.log_time_ns, m.sequence));
+    let inputs = node_inputs(&recording);
     if args.publish {
         publish(&args, &inputs)
     } else {

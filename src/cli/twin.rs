@@ -3,12 +3,11 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use super::model_args::ModelArgs;
-use super::zenoh_args::{stop_on_signals, ZenohArgs};
+use super::zenoh_args::{wait_until_stopped, ZenohArgs};
 use geartwin::alarm::AlarmEvent;
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::parse_duration_s;
@@ -162,14 +161,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
             .map(|r| format!("; recording to {}", r.stats().file.display()))
             .unwrap_or_default()
     );
-    let stop = Arc::new(AtomicBool::new(false));
-    let _signals = stop_on_signals(stop.clone())?;
-    let started = Instant::now();
-    while !stop.load(Ordering::SeqCst)
-        && duration.is_none_or(|d| started.elapsed().as_secs_f64() < d)
-    {
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_until_stopped(duration)?;
     let report = node.shutdown();
     let stats = recorder.map(Recorder::finish).transpose()?;
     print_report(&report);

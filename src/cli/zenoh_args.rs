@@ -60,3 +60,17 @@ pub fn stop_on_signals(
     });
     Ok(runtime)
 }
+
+/// Blocks until SIGINT or SIGTERM, or until `duration_s` has passed when one is given.
+pub fn wait_until_stopped(duration_s: Option<f64>) -> anyhow::Result<()> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let _signals = stop_on_signals(stop.clone())?;
+    let started = std::time::Instant::now();
+    while !stop.load(Ordering::SeqCst)
+        && duration_s.is_none_or(|d| started.elapsed().as_secs_f64() < d)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    Ok(())
+}

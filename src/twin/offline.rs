@@ -9,8 +9,26 @@ use super::asset::{AssetPipeline, Emitted};
 use super::bank::BankCache;
 use super::settings::TwinSettings;
 use super::validate::asset_of_key;
+use crate::record::reader::{RecordedMessage, Recording};
 use crate::stream::messages::AssetCounters;
 use crate::stream::schemas;
+
+/// True for the schemas a node takes in: vibration frames and alarm commands.
+pub fn is_node_input(schema_name: &str) -> bool {
+    schema_name == schemas::VIBRATION_FRAME.name || schema_name == schemas::ALARM_COMMAND.name
+}
+
+/// The node's inputs in a recording (frames and commands), in the order the live node took them:
+/// by log time, then by the recorder's sequence number.
+pub fn node_inputs(recording: &Recording) -> Vec<&RecordedMessage> {
+    let mut inputs: Vec<&RecordedMessage> = recording
+        .messages
+        .iter()
+        .filter(|m| is_node_input(&m.schema_name))
+        .collect();
+    inputs.sort_by_key(|m| (m.log_time_ns, m.sequence));
+    inputs
+}
 
 /// One recorded input message.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,12 +64,11 @@ impl OfflineTwin {
 
     /// Feeds one recorded message; returns what the pipeline emitted.
     pub fn feed(&mut self, input: RecordedInput<'_>) -> Vec<Emitted> {
-        let is_frame = input.schema_name == schemas::VIBRATION_FRAME.name;
-        let is_command = input.schema_name == schemas::ALARM_COMMAND.name;
-        if !(is_frame || is_command) {
+        if !is_node_input(input.schema_name) {
             self.skipped += 1;
             return Vec::new();
         }
+        let is_frame = input.schema_name == schemas::VIBRATION_FRAME.name;
         let Some(asset) = asset_of_key(&self.settings.prefix, input.topic) else {
             self.skipped += 1;
             return Vec::new();
