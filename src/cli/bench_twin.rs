@@ -95,6 +95,12 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
         "simulating the DAQ streams ({stream_s} s, healthy and pinion 40 % from {ONSET_S} s)…"
     );
     let (healthy, defective) = simulate_templates(stream_s, ONSET_S)?;
+    let held_bytes: usize = healthy.iter().chain(&defective).map(String::len).sum();
+    eprintln!(
+        "  {} frames of DAQ streams held in memory: {:.0} MiB",
+        healthy.len() + defective.len(),
+        held_bytes as f64 / (1024.0 * 1024.0)
+    );
     let templates = (healthy.as_slice(), defective.as_slice());
     let mut out = Vec::new();
     for &n in levels {
@@ -170,7 +176,7 @@ fn level(
     while accounted(&node) < total && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(100));
     }
-    let mut latencies = node.diagnosis_latencies_s();
+    let latencies = node.diagnosis_latencies_s();
     let report = node.shutdown();
     let stats = recorder.finish()?;
     let recorded_frames = frames_in(stats.per_topic.iter().map(|(t, n)| (t.as_str(), *n)));
@@ -178,13 +184,6 @@ fn level(
     for f in &stats.files {
         let _ = std::fs::remove_file(f);
     }
-    latencies.sort_by(f64::total_cmp);
-    let pct = |p: f64| -> f64 {
-        if latencies.is_empty() {
-            return f64::NAN;
-        }
-        latencies[((latencies.len() - 1) as f64 * p).round() as usize]
-    };
     let sum = |f: fn(&geartwin::stream::messages::AssetCounters) -> u64| -> u64 {
         report.assets.values().map(f).sum()
     };
@@ -196,21 +195,13 @@ fn level(
     let lost = sum(|c| c.lost_by_gap);
     let overload = sum(|c| c.dropped_overload);
     let received = sum(|c| c.received);
-    let latency_s = [
-        pct(0.5),
-        pct(0.95),
-        pct(0.99),
-        latencies.last().copied().unwrap_or(f64::NAN),
-    ];
+    let latency_s = percentiles(latencies, [0.5, 0.95, 0.99, 1.0]);
     let publish_lateness_s = percentiles(daq.lateness_s, [0.5, 0.99, 1.0]);
-    let rss_at = |q: f64| {
-        rss.get(((rss.len().max(1) - 1) as f64 * q).round() as usize)
-            .copied()
-    };
+    // The memory samples are in time order: a quarter of the way, half way, the end, the most.
     let rss_mib = [
-        rss_at(0.25).unwrap_or(f64::NAN),
-        rss_at(0.5).unwrap_or(f64::NAN),
-        rss.last().copied().unwrap_or(f64::NAN),
+        at_fraction(&rss, 0.25),
+        at_fraction(&rss, 0.5),
+        at_fraction(&rss, 1.0),
         rss.iter().copied().fold(f64::NAN, f64::max),
     ];
     Ok(LoadFigures {
@@ -272,11 +263,14 @@ fn frames_read_back(files: &[std::path::PathBuf]) -> Result<u64> {
 /// The values of `v` at the quantiles `q` (nearest rank; NaN when empty).
 fn percentiles<const N: usize>(mut v: Vec<f64>, q: [f64; N]) -> [f64; N] {
     v.sort_by(f64::total_cmp);
-    q.map(|q| {
-        v.get(((v.len().max(1) - 1) as f64 * q).round() as usize)
-            .copied()
-            .unwrap_or(f64::NAN)
-    })
+    q.map(|q| at_fraction(&v, q))
+}
+
+/// The element `q` of the way through `v` (0 the first, 1 the last; NaN when empty).
+fn at_fraction(v: &[f64], q: f64) -> f64 {
+    v.get(((v.len().max(1) - 1) as f64 * q).round() as usize)
+        .copied()
+        .unwrap_or(f64::NAN)
 }
 
 /// Samples the process's resident memory (`VmRSS`, MiB) once a second on its own thread.
@@ -399,21 +393,7 @@ fn publish_prerecorded(
 /// a pinion defect of severity 0.4 from `onset_s`.
 fn simulate_templates(stream_s: f64, onset_s: f64) -> Result<(Vec<String>, Vec<String>)> {
     let make = |defects: Vec<DefectEvent>| -> Result<Vec<String>> {
-        let base = Config::paper();
-        let mut rig = RigAsset::new(RigSpec {
-            asset: "TEMPLATE".into(),
-            base: base.clone(),
-            sensor: SensorConfig {
-                snr_db: Some(20.0),
-                seed: 1000,
-                ..SensorConfig::default()
-            },
-            frame_len: 2560,
-            speed: SpeedProfile::constant(base.operating.pinion_rpm),
-            defects,
-            duration_s: stream_s,
-            resolution_digits: Some(3),
-        })?;
+        let mut rig = daq_rig("TEMPLATE", 1000, stream_s, defects)?;
         let mut out = Vec::new();
         while let Some(f) = rig.next_frame()? {
             out.push(serde_json::to_string(&f)?);
@@ -427,6 +407,26 @@ fn simulate_templates(stream_s: f64, onset_s: f64) -> Result<(Vec<String>, Vec<S
         at_s: onset_s,
     }])?;
     Ok((healthy, defective))
+}
+
+/// A simulated DAQ of the bench: the article's gearbox at its pinion speed, 20 dB SNR, 100-ms
+/// frames, 3-digit ADC resolution.
+fn daq_rig(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEvent>) -> Result<RigAsset> {
+    let base = Config::paper();
+    Ok(RigAsset::new(RigSpec {
+        asset: asset.into(),
+        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        base,
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed,
+            ..SensorConfig::default()
+        },
+        frame_len: 2560,
+        defects,
+        duration_s,
+        resolution_digits: Some(3),
+    })?)
 }
 
 /// The length of one DAQ frame (s): 2560 samples at 25.6 kHz.
@@ -455,21 +455,7 @@ pub fn frame_costs(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
         settings.signatures.clone(),
         settings.cache_dir.clone(),
     ));
-    let base = Config::paper();
-    let mut rig = RigAsset::new(RigSpec {
-        asset: "cost".into(),
-        base: base.clone(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed: 1,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(base.operating.pinion_rpm),
-        defects: vec![],
-        duration_s: 30.0,
-        resolution_digits: Some(3),
-    })?;
+    let mut rig = daq_rig("cost", 1, 30.0, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
     loop {
