@@ -6,32 +6,14 @@ mod common;
 
 use std::sync::Arc;
 
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::Config;
-use geartwin::rig::{RigAsset, RigSpec, SpeedProfile};
 use geartwin::stream::messages::VibrationFrame;
 use geartwin::stream::schemas;
 use geartwin::twin::asset::{AssetPipeline, Emitted};
-use geartwin::twin::bank::BankCache;
 use geartwin::twin::settings::TwinSettings;
 use geartwin::twin::validate::{FrameLimits, FrameValidator, Rejection};
 
 fn frames(n_s: f64) -> Vec<VibrationFrame> {
-    let mut rig = RigAsset::new(RigSpec {
-        asset: "wt01".into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed: 5,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(1015.0),
-        defects: vec![],
-        duration_s: n_s,
-        resolution_digits: Some(4),
-    })
-    .expect("rig");
+    let mut rig = common::rig("wt01", 5, n_s, vec![]);
     std::iter::from_fn(|| rig.next_frame().expect("frame")).collect()
 }
 
@@ -85,15 +67,8 @@ fn rejected(p: &mut AssetPipeline, payload: &[u8], expect: &str) {
 #[test]
 fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on() {
     let good = frames(22.0);
-    let settings = TwinSettings {
-        hop_s: 10.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(10.0);
+    let banks = common::banks(&settings);
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     for f in &good[..50] {
         p.on_frame(&json(f));
@@ -214,14 +189,8 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
 
 #[test]
 fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
-    let settings = TwinSettings {
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(TwinSettings::default().hop_s);
+    let banks = common::banks(&settings);
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     let before = p.status();
     for (payload, expect) in [

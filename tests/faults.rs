@@ -8,21 +8,14 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::Config;
-use geartwin::rig::{RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{RigAsset, RigSpec};
 use geartwin::stream::keys;
 use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
-use geartwin::twin::bank::BankCache;
-use geartwin::twin::node::{NodeConfig, TwinNode};
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 use zenoh::Wait;
 
-fn rig(asset: &str, duration_s: f64, seed: u64) -> RigAsset {
-    rig_with(asset, duration_s, seed, vec![])
-}
-
+/// The faults tests' rig: [`common::rig_spec`] with 3-digit ADC resolution.
 fn rig_with(
     asset: &str,
     duration_s: f64,
@@ -30,34 +23,26 @@ fn rig_with(
     defects: Vec<geartwin::rig::DefectEvent>,
 ) -> RigAsset {
     RigAsset::new(RigSpec {
-        asset: asset.into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(1015.0),
-        defects,
-        duration_s,
         resolution_digits: Some(3),
+        ..common::rig_spec(asset, seed, duration_s, defects)
     })
     .expect("rig")
 }
 
-fn node(endpoint: &str, name: &str) -> TwinNode {
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+fn rig(asset: &str, duration_s: f64, seed: u64) -> RigAsset {
+    rig_with(asset, duration_s, seed, vec![])
+}
+
+/// A node listening on `endpoint`, windows every 5 s, recording to `sink` if any.
+fn node_with(endpoint: &str, name: &str, sink: Option<Arc<dyn RecordSink>>) -> TwinNode {
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     let s = session::open(Role::Node, &SessionOptions::listen_on(endpoint)).expect("node session");
-    TwinNode::start(s, NodeConfig::new(settings, name), banks, None).expect("node")
+    TwinNode::start(s, NodeConfig::new(settings, name), banks, sink).expect("node")
+}
+
+fn node(endpoint: &str, name: &str) -> TwinNode {
+    node_with(endpoint, name, None)
 }
 
 fn client(endpoint: &str) -> zenoh::Session {
@@ -71,17 +56,6 @@ fn counters(node: &TwinNode, asset: &str) -> geartwin::stream::messages::AssetCo
         .find(|a| a.asset == asset)
         .map(|a| a.counters)
         .unwrap_or_default()
-}
-
-fn wait_for(timeout: Duration, mut done: impl FnMut() -> bool) -> bool {
-    let t = Instant::now();
-    while t.elapsed() < timeout {
-        if done() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    done()
 }
 
 #[test]
@@ -103,7 +77,7 @@ fn a_rig_that_stops_and_restarts_begins_a_new_stream() {
         drop(s);
         std::thread::sleep(Duration::from_millis(300));
     }
-    assert!(wait_for(Duration::from_secs(10), || counters(
+    assert!(common::wait_until(Duration::from_secs(10), || counters(
         &node, "wt01"
     )
     .received
@@ -133,7 +107,7 @@ fn the_node_restarts_while_the_rig_runs_and_the_rig_never_blocks() {
         .expect("publish");
         (out["wt02"], started.elapsed())
     });
-    assert!(wait_for(Duration::from_secs(10), || counters(
+    assert!(common::wait_until(Duration::from_secs(10), || counters(
         &first, "wt02"
     )
     .received
@@ -186,7 +160,7 @@ fn a_stalled_subscriber_does_not_hold_the_node() {
     .expect("publish");
     // 20 s of stream, 10-s windows every 5 s: 3 diagnoses, produced while the subscriber sleeps.
     assert!(
-        wait_for(Duration::from_secs(60), || counters(&node, "wt03")
+        common::wait_until(Duration::from_secs(60), || counters(&node, "wt03")
             .diagnosed
             == 3),
         "{:?}",
@@ -194,38 +168,6 @@ fn a_stalled_subscriber_does_not_hold_the_node() {
     );
     assert!(started.elapsed() < Duration::from_secs(60));
     assert_eq!(counters(&node, "wt03").accepted, 200);
-}
-
-/// Unmounts on drop.
-struct Mount(std::path::PathBuf);
-
-impl Drop for Mount {
-    fn drop(&mut self) {
-        let _ = std::process::Command::new("umount").arg(&self.0).status();
-    }
-}
-
-/// Mounts a tmpfs of `size` at `dir`; `None` (with the reason printed) where that is not allowed.
-fn tmpfs(dir: &std::path::Path, size: &str) -> Option<Mount> {
-    std::fs::create_dir_all(dir).expect("mount point");
-    let out = std::process::Command::new("mount")
-        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
-        .arg(dir)
-        .output();
-    match out {
-        Ok(o) if o.status.success() => Some(Mount(dir.to_path_buf())),
-        Ok(o) => {
-            eprintln!(
-                "cannot mount a tmpfs: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-            None
-        }
-        Err(e) => {
-            eprintln!("cannot run mount: {e}");
-            None
-        }
-    }
 }
 
 /// Writes zeros to `path` until the file system refuses.
@@ -240,16 +182,19 @@ fn fill_disk(path: &std::path::Path) {
 #[test]
 fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes() {
     use geartwin::alarm::{AlarmEvent, AlarmState, Location};
-    use geartwin::model::DefectGear;
     use geartwin::record::reader::read_recording;
     use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
-    use geartwin::rig::DefectEvent;
-    use geartwin::twin::node::RecordSink;
 
     let mnt = common::temp_dir("node-disk-full").join("mnt");
-    let Some(_mount) = tmpfs(&mnt, "4m") else {
-        eprintln!("the node-level full-disk test is skipped (tests/recorder.rs covers the recorder under a file-size limit)");
-        return;
+    let _mount = match common::tmpfs(&mnt, "4m") {
+        Ok(m) => m,
+        Err(why) => {
+            eprintln!(
+                "cannot mount a tmpfs ({why}): the node-level full-disk test is skipped \
+                 (tests/recorder.rs covers the recorder under a file-size limit)"
+            );
+            return;
+        }
     };
     let mut rc = RecorderConfig::new(RecordTarget::File(mnt.join("node.mcap")));
     rc.flush_interval = Duration::from_millis(100);
@@ -258,18 +203,7 @@ fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes(
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
 
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
-    let s = session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
-    let node =
-        TwinNode::start(s, NodeConfig::new(settings, "n-disk"), banks, Some(sink)).expect("node");
+    let node = node_with(&endpoint, "n-disk", Some(sink));
     let observer = client(&endpoint);
     let alarms = observer
         .declare_subscriber(keys::alarm("geartwin", "p40"))
@@ -279,16 +213,7 @@ fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes(
     // The disk is full before the first frame comes.
     let filler = mnt.join("filler");
     fill_disk(&filler);
-    let p40 = rig_with(
-        "p40",
-        30.0,
-        7,
-        vec![DefectEvent {
-            gear: DefectGear::Pinion,
-            severity: 0.4,
-            at_s: 0.0,
-        }],
-    );
+    let p40 = rig_with("p40", 30.0, 7, vec![common::pinion_defect(0.4, 0.0)]);
     let rig_session = client(&endpoint);
     let published = publish_rig(
         &rig_session,
@@ -303,14 +228,14 @@ fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes(
 
     // Diagnosing and alarming go on with the disk full: 5 windows, the pinion alarm raised.
     assert!(
-        wait_for(Duration::from_secs(120), || counters(&node, "p40")
+        common::wait_until(Duration::from_secs(120), || counters(&node, "p40")
             .diagnosed
             == 5),
         "{:?}",
         counters(&node, "p40")
     );
     let mut raised = Vec::new();
-    assert!(wait_for(Duration::from_secs(10), || {
+    assert!(common::wait_until(Duration::from_secs(10), || {
         while let Ok(Some(sample)) = alarms.try_recv() {
             let e: AlarmEvent =
                 serde_json::from_slice(&sample.payload().to_bytes()).expect("alarm decodes");
@@ -328,7 +253,7 @@ fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes(
                 .is_some_and(|e| e.contains("No space left"))
     };
     assert!(
-        wait_for(Duration::from_secs(5), || node
+        common::wait_until(Duration::from_secs(5), || node
             .status()
             .recorder
             .is_some_and(|r| full(&r))),
@@ -350,7 +275,7 @@ fn a_full_disk_under_a_live_node_is_reported_alarms_go_on_and_recording_resumes(
     )
     .expect("publish after");
     assert_eq!(after["after"], 30);
-    assert!(wait_for(Duration::from_secs(20), || counters(
+    assert!(common::wait_until(Duration::from_secs(20), || counters(
         &node, "after"
     )
     .accepted

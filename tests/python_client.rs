@@ -11,15 +11,12 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::{Config, DefectGear};
+use geartwin::model::DefectGear;
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{DefectEvent, RigAsset};
 use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
-use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
-use geartwin::twin::settings::TwinSettings;
 
 const PACKAGES: [&str; 3] = ["eclipse-zenoh==1.10.2", "mcap", "jsonschema"];
 
@@ -43,21 +40,7 @@ fn ensure_python_packages() {
 }
 
 fn rig(asset: &str, defect: Option<DefectEvent>, seed: u64) -> RigAsset {
-    RigAsset::new(RigSpec {
-        asset: asset.into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(1015.0),
-        defects: defect.into_iter().collect(),
-        duration_s: 30.0,
-        resolution_digits: Some(4),
-    })
-    .expect("rig")
+    common::rig(asset, seed, 30.0, defect.into_iter().collect())
 }
 
 #[test]
@@ -69,15 +52,8 @@ fn python_subscribes_and_reads_the_recording() {
     let mcap = dir.join("node.mcap");
     let recorder =
         Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone()))).expect("recorder");
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     let node_session =
         session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());

@@ -644,38 +644,19 @@ fn check_accounting(stats: &RecorderStats, handed_in: u64) {
     assert_eq!(total, stats.written, "{stats:?}");
 }
 
-/// Unmounts on drop.
-struct Mount(PathBuf);
-
-impl Drop for Mount {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg(&self.0).status();
-    }
-}
-
 #[test]
 fn a_full_disk_drops_counts_and_recording_resumes_on_a_tmpfs() {
     let dir = temp_dir("rec-tmpfs").join("mnt");
-    std::fs::create_dir_all(&dir).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
-        .arg(&dir)
-        .output();
-    match &mounted {
-        Ok(o) if o.status.success() => {}
-        other => {
+    let _mount = match common::tmpfs(&dir, "256k") {
+        Ok(m) => m,
+        Err(why) => {
             eprintln!(
-                "cannot mount a tmpfs here ({}): the tmpfs disk-full test is skipped; \
-                 the file-size-limit test covers the same path",
-                match other {
-                    Ok(o) => String::from_utf8_lossy(&o.stderr).trim().to_string(),
-                    Err(e) => e.to_string(),
-                }
+                "cannot mount a tmpfs here ({why}): the tmpfs disk-full test is skipped; \
+                 the file-size-limit test covers the same path"
             );
             return;
         }
-    }
-    let _mount = Mount(dir.clone());
+    };
     let path = dir.join("rec.mcap");
     let mut c = config(RecordTarget::File(path.clone()));
     c.flush_interval = Duration::from_millis(20);

@@ -10,9 +10,7 @@ use std::sync::Arc;
 use geartwin::alarm::{AlarmEvent, AlarmState, Location};
 use geartwin::record::reader::read_recording;
 use geartwin::stream::schemas;
-use geartwin::twin::bank::BankCache;
 use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
-use geartwin::twin::settings::TwinSettings;
 
 fn replay(
     name: &str,
@@ -33,15 +31,8 @@ fn replay(
         .find_map(|m| m.entries.get("hop_s"))
         .and_then(|v| v.parse().ok())
         .expect("hop_s in the metadata");
-    let settings = TwinSettings {
-        hop_s,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(hop_s);
+    let banks = common::banks(&settings);
     let mut twin = OfflineTwin::new(Arc::new(settings), banks);
     let inputs = node_inputs(&recording);
     let mut replayed = Vec::new();

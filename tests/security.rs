@@ -21,19 +21,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex, OnceLock};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::{Config, DefectGear};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::RigAsset;
 use geartwin::stream::keys;
 use geartwin::stream::messages::{DiagnosisMessage, NodeStatus};
 use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
-use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, TwinNode};
-use geartwin::twin::settings::TwinSettings;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::Sample;
 use zenoh::{Session, Wait};
@@ -190,7 +186,7 @@ fn assert_refused(what: &str, c: zenoh::Config) {
     match zenoh::open(c).wait() {
         Err(e) => eprintln!("{what}: refused as expected: {e}"),
         Ok(s) => {
-            let linked = wait_until(Duration::from_secs(2), || {
+            let linked = common::wait_until(Duration::from_secs(2), || {
                 s.info().routers_zid().wait().next().is_some()
                     || s.info().peers_zid().wait().next().is_some()
             });
@@ -216,37 +212,12 @@ fn assert_refused(what: &str, c: zenoh::Config) {
 // Rig, node, helpers (as tests/twin_node.rs).
 
 fn rig(asset: &str, duration_s: f64) -> RigAsset {
-    RigAsset::new(RigSpec {
-        asset: asset.into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed: 7,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(Config::paper().operating.pinion_rpm),
-        defects: vec![DefectEvent {
-            gear: DefectGear::Pinion,
-            severity: 0.4,
-            at_s: 0.0,
-        }],
-        duration_s,
-        resolution_digits: Some(4),
-    })
-    .expect("rig asset")
+    common::rig(asset, 7, duration_s, vec![common::pinion_defect(0.4, 0.0)])
 }
 
 fn start_node(session: &Session, name: &str) -> TwinNode {
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     TwinNode::start(
         session.clone(),
         NodeConfig::new(settings, name),
@@ -254,17 +225,6 @@ fn start_node(session: &Session, name: &str) -> TwinNode {
         None,
     )
     .expect("node")
-}
-
-fn wait_until(timeout: Duration, mut done: impl FnMut() -> bool) -> bool {
-    let started = Instant::now();
-    while started.elapsed() < timeout {
-        if done() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    done()
 }
 
 fn decode_all<T: serde::de::DeserializeOwned>(sub: &zenoh::pubsub::Subscriber<Fifo>) -> Vec<T> {
@@ -389,7 +349,7 @@ fn viewers_read_operators_command(
     // At least 90 % of the frames taken (a lost last frame shows in no counter), three windows
     // diagnosed, and the pinion defect has raised an alarm (k-of-n 3 of 5 over 5-s hops).
     assert!(
-        wait_until(Duration::from_secs(60), || {
+        common::wait_until(Duration::from_secs(60), || {
             counters().is_some_and(|c| {
                 c.received >= published * 9 / 10 && c.rejected == 0 && c.diagnosed >= 3
             }) && raised().is_some()
@@ -402,7 +362,7 @@ fn viewers_read_operators_command(
     // The viewer reads: diagnoses, the status reply, the liveliness token.
     let mut seen: Vec<DiagnosisMessage> = Vec::new();
     assert!(
-        wait_until(Duration::from_secs(10), || {
+        common::wait_until(Duration::from_secs(10), || {
             seen.extend(decode_all::<DiagnosisMessage>(&diagnoses));
             !seen.is_empty()
         }),
@@ -465,7 +425,7 @@ fn viewers_read_operators_command(
         .wait()
         .expect("operator ack");
     assert!(
-        wait_until(Duration::from_secs(10), || alarm_state(
+        common::wait_until(Duration::from_secs(10), || alarm_state(
             node, asset, location, level
         ) == Some(
             AlarmState::Acknowledged
@@ -478,7 +438,7 @@ fn viewers_read_operators_command(
         .wait()
         .expect("operator shelve");
     assert!(
-        wait_until(Duration::from_secs(10), || alarm_state(
+        common::wait_until(Duration::from_secs(10), || alarm_state(
             node, asset, location, level
         ) == Some(AlarmState::Shelved)),
         "the operator's shelve did not reach the node: {:?}",
@@ -492,7 +452,7 @@ fn viewers_read_operators_command(
     assert_eq!(users, ["operator", "operator"], "commands seen by the node");
     let mut events: Vec<AlarmEvent> = Vec::new();
     assert!(
-        wait_until(Duration::from_secs(5), || {
+        common::wait_until(Duration::from_secs(5), || {
             events.extend(decode_all::<AlarmEvent>(&alarms));
             events.iter().any(|e| e.state == AlarmState::Shelved)
         }),
@@ -638,7 +598,7 @@ fn the_router_enforces_the_same_roles_for_a_node_behind_it() {
     // The node authenticates to the router as `geartwin-node` and trusts it by its certificate.
     let router_zid = router.info().zid().wait();
     assert!(
-        wait_until(Duration::from_secs(20), || node_session
+        common::wait_until(Duration::from_secs(20), || node_session
             .info()
             .routers_zid()
             .wait()

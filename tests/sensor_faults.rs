@@ -6,44 +6,19 @@ mod common;
 use std::sync::Arc;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Location, SensorFault};
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::{Config, DefectGear};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{RigAsset, RigSpec};
 use geartwin::stream::messages::DiagnosisMessage;
 use geartwin::stream::schemas;
 use geartwin::twin::asset::AssetPipeline;
-use geartwin::twin::bank::BankCache;
-use geartwin::twin::settings::TwinSettings;
 
 /// Runs 30 s of a pinion-40 % rig through a pipeline, `spoil` changing each frame's samples.
 fn run(spoil: impl Fn(&mut Vec<f64>, u64)) -> (Vec<DiagnosisMessage>, Vec<AlarmEvent>) {
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     let mut rig = RigAsset::new(RigSpec {
-        asset: "wt01".into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed: 21,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(1015.0),
-        defects: vec![DefectEvent {
-            gear: DefectGear::Pinion,
-            severity: 0.4,
-            at_s: 0.0,
-        }],
-        duration_s: 30.0,
         resolution_digits: None,
+        ..common::rig_spec("wt01", 21, 30.0, vec![common::pinion_defect(0.4, 0.0)])
     })
     .expect("rig");
     let (mut diagnoses, mut alarms) = (Vec::new(), Vec::new());

@@ -4,59 +4,30 @@
 mod common;
 
 use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
-use geartwin::diagnostics::sensor::SensorConfig;
-use geartwin::model::{Config, DefectGear};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::model::DefectGear;
+use geartwin::rig::{DefectEvent, RigAsset};
 use geartwin::stream::keys;
 use geartwin::stream::messages::{DiagnosisMessage, NodeStatus};
 use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
-use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, TwinNode};
-use geartwin::twin::settings::TwinSettings;
 use zenoh::Wait;
 
 const PREFIX: &str = "geartwin";
 
 fn rig(asset: &str, defect: Option<DefectEvent>, duration_s: f64, seed: u64) -> RigAsset {
-    RigAsset::new(RigSpec {
-        asset: asset.into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(Config::paper().operating.pinion_rpm),
-        defects: defect.into_iter().collect(),
-        duration_s,
-        resolution_digits: Some(4),
-    })
-    .expect("rig asset")
-}
-
-fn settings() -> TwinSettings {
-    TwinSettings {
-        hop_s: 5.0,
-        cache_dir: common::shared_cache(),
-        ..TwinSettings::default()
-    }
+    common::rig(asset, seed, duration_s, defect.into_iter().collect())
 }
 
 fn start_node(port: u16, name: &str) -> (TwinNode, zenoh::Session) {
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let session =
         session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
-    let settings = settings();
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     let node = TwinNode::start(
         session.clone(),
         NodeConfig::new(settings, name),
@@ -73,17 +44,6 @@ fn client(port: u16) -> zenoh::Session {
         &SessionOptions::connect_to(&format!("tcp/127.0.0.1:{port}")),
     )
     .expect("client session")
-}
-
-fn wait_until(timeout: Duration, mut done: impl FnMut() -> bool) -> bool {
-    let started = Instant::now();
-    while started.elapsed() < timeout {
-        if done() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    done()
 }
 
 fn drain<T: serde::de::DeserializeOwned>(
@@ -132,7 +92,7 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
     assert_eq!(published["healthy"], 300);
     assert_eq!(published["p40"], 300);
     // 30 s of stream, 10-s windows every 5 s: 5 windows per asset.
-    let all_diagnosed = wait_until(Duration::from_secs(120), || {
+    let all_diagnosed = common::wait_until(Duration::from_secs(120), || {
         node.status()
             .assets
             .iter()
@@ -205,8 +165,11 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
                     .map(|x| x.state)
             })
     };
-    assert!(wait_until(Duration::from_secs(5), || state_of(&node)
-        == Some(AlarmState::Acknowledged)));
+    assert!(common::wait_until(Duration::from_secs(5), || state_of(
+        &node
+    ) == Some(
+        AlarmState::Acknowledged
+    )));
     let shelve = serde_json::json!({"asset": "p40", "location": "pinion", "level": "alert",
         "user": "ana", "action": "shelve", "shelve": {"kind": "one_shot"}});
     late.put(
@@ -215,8 +178,11 @@ fn a_pinion_defect_raises_the_pinion_alarm_and_a_healthy_asset_none() {
     )
     .wait()
     .expect("shelve");
-    assert!(wait_until(Duration::from_secs(5), || state_of(&node)
-        == Some(AlarmState::Shelved)));
+    assert!(common::wait_until(Duration::from_secs(5), || state_of(
+        &node
+    ) == Some(
+        AlarmState::Shelved
+    )));
     let events: Vec<AlarmEvent> = drain(&alarms);
     assert!(events
         .iter()
@@ -234,7 +200,7 @@ fn the_liveliness_token_appears_and_goes() {
     let (node, _s) = start_node(port, "node-live");
     let watcher = client(port);
     let key = keys::liveliness(PREFIX, "node-live");
-    let present = wait_until(Duration::from_secs(5), || {
+    let present = common::wait_until(Duration::from_secs(5), || {
         let replies = watcher
             .liveliness()
             .get(keys::all_liveliness(PREFIX))

@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests that drive the `geartwin` binary.
+//! Helpers shared by the integration tests: the `geartwin` binary, temporary folders and ports,
+//! the simulated gearbox, the twin's settings, polling, tmpfs mounts.
 
 #![allow(dead_code)]
 
@@ -34,4 +35,103 @@ pub fn shared_cache() -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("signature-cache");
     std::fs::create_dir_all(&dir).expect("cache dir");
     dir
+}
+
+// ---- the simulated gearbox and the node, as the Zenoh and pipeline tests use them -------------
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::model::{Config, DefectGear};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::twin::bank::BankCache;
+use geartwin::twin::settings::TwinSettings;
+
+/// A rig asset of the article's gearbox at its pinion speed (1015 rpm), 20 dB SNR, 100-ms
+/// frames, 4-digit ADC resolution; change fields with `..rig_spec(…)` where a test needs to.
+pub fn rig_spec(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEvent>) -> RigSpec {
+    let base = Config::paper();
+    RigSpec {
+        asset: asset.into(),
+        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        base,
+        sensor: SensorConfig {
+            snr_db: Some(20.0),
+            seed,
+            ..SensorConfig::default()
+        },
+        frame_len: 2560,
+        defects,
+        duration_s,
+        resolution_digits: Some(4),
+    }
+}
+
+/// The rig asset of [`rig_spec`].
+pub fn rig(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEvent>) -> RigAsset {
+    RigAsset::new(rig_spec(asset, seed, duration_s, defects)).expect("rig asset")
+}
+
+/// A pinion defect of `severity` appearing at `at_s`.
+pub fn pinion_defect(severity: f64, at_s: f64) -> DefectEvent {
+    DefectEvent {
+        gear: DefectGear::Pinion,
+        severity,
+        at_s,
+    }
+}
+
+/// The twin's default settings with windows every `hop_s` and the tests' shared signature cache.
+pub fn twin_settings(hop_s: f64) -> TwinSettings {
+    TwinSettings {
+        hop_s,
+        cache_dir: shared_cache(),
+        ..TwinSettings::default()
+    }
+}
+
+/// The signature banks of `settings`.
+pub fn banks(settings: &TwinSettings) -> Arc<BankCache> {
+    Arc::new(BankCache::new(
+        settings.signatures.clone(),
+        settings.cache_dir.clone(),
+    ))
+}
+
+/// Polls `done` every 50 ms until it holds or `timeout` passes; its last answer.
+pub fn wait_until(timeout: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let started = Instant::now();
+    while started.elapsed() < timeout {
+        if done() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    done()
+}
+
+/// A tmpfs mounted for a test; unmounted on drop.
+pub struct Mount(PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Mounts a tmpfs of `size` (as `mount -o size=` takes it) at `dir`; `Err` with the reason
+/// where this machine does not allow it.
+pub fn tmpfs(dir: &std::path::Path, size: &str) -> Result<Mount, String> {
+    std::fs::create_dir_all(dir).expect("mount point");
+    let out = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+        .arg(dir)
+        .output()
+        .map_err(|e| format!("cannot run mount: {e}"))?;
+    if out.status.success() {
+        Ok(Mount(dir.to_path_buf()))
+    } else {
+        Err(String::from_utf8_lossy(&out.stderr).trim().to_string())
+    }
 }
