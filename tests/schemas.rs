@@ -4,6 +4,8 @@
 //! of an alarm node driven through its states, every operator command, and constructed twin and
 //! node states. Negative checks prove the schemas reject what the Rust types reject.
 
+mod common;
+
 use geartwin::alarm::{
     AlarmCommand, AlarmConfig, AlarmEvent, AlarmInput, AlarmNode, AlarmState, CommandAction,
     Evidence, Level, Location, Operating, SensorFault, ShelveRequest,
@@ -535,15 +537,7 @@ fn alarm_events_validate(estimates: &[DefectEstimate]) {
     for (i, e) in events.iter().enumerate() {
         values.push(check(&v, &format!("event {i} ({})", e.reason), e));
     }
-    for state in [
-        AlarmState::Normal,
-        AlarmState::Unacknowledged,
-        AlarmState::Acknowledged,
-        AlarmState::ReturnedUnacknowledged,
-        AlarmState::Shelved,
-        AlarmState::Suppressed,
-        AlarmState::OutOfService,
-    ] {
+    for state in AlarmState::ALL {
         assert!(
             events.iter().any(|e| e.state == state),
             "no event into {state}"
@@ -862,40 +856,14 @@ fn node_statuses_validate() {
 /// through a real signature bank, validates against the schema it is sent with.
 #[test]
 fn everything_the_asset_pipeline_emits_validates() {
-    use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
     use geartwin::twin::asset::AssetPipeline;
-    use geartwin::twin::bank::BankCache;
-    use geartwin::twin::settings::TwinSettings;
     use std::collections::BTreeMap;
     use std::sync::Arc;
 
-    let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("signature-cache");
-    let settings = TwinSettings {
-        hop_s: 5.0,
-        cache_dir: cache.clone(),
-        ..TwinSettings::default()
-    };
-    let banks = Arc::new(BankCache::new(settings.signatures.clone(), cache));
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
     let mut pipeline = AssetPipeline::new("wt01", Arc::new(settings), banks);
-    let mut rig = RigAsset::new(RigSpec {
-        asset: "wt01".into(),
-        base: Config::paper(),
-        sensor: SensorConfig {
-            snr_db: Some(20.0),
-            seed: 3,
-            ..SensorConfig::default()
-        },
-        frame_len: 2560,
-        speed: SpeedProfile::constant(1015.0),
-        defects: vec![DefectEvent {
-            gear: DefectGear::Pinion,
-            severity: 0.5,
-            at_s: 5.0,
-        }],
-        duration_s: 30.0,
-        resolution_digits: Some(4),
-    })
-    .expect("rig");
+    let mut rig = common::rig("wt01", 3, 30.0, vec![common::pinion_defect(0.5, 5.0)]);
     let mut validators: BTreeMap<&str, Validator> = BTreeMap::new();
     let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
     let mut emitted = Vec::new();

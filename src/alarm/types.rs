@@ -134,6 +134,17 @@ pub enum AlarmState {
 }
 
 impl AlarmState {
+    /// Every state, in declaration order.
+    pub const ALL: [AlarmState; 7] = [
+        AlarmState::Normal,
+        AlarmState::Unacknowledged,
+        AlarmState::Acknowledged,
+        AlarmState::ReturnedUnacknowledged,
+        AlarmState::Shelved,
+        AlarmState::Suppressed,
+        AlarmState::OutOfService,
+    ];
+
     /// The snake_case wire word.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -160,15 +171,7 @@ mod tests {
 
     #[test]
     fn wire_words_match_serde() {
-        for s in [
-            AlarmState::Normal,
-            AlarmState::Unacknowledged,
-            AlarmState::Acknowledged,
-            AlarmState::ReturnedUnacknowledged,
-            AlarmState::Shelved,
-            AlarmState::Suppressed,
-            AlarmState::OutOfService,
-        ] {
+        for s in AlarmState::ALL {
             let json = serde_json::to_string(&s).expect("serialise");
             assert_eq!(json, format!("\"{}\"", s.as_str()));
         }
