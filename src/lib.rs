@@ -5,6 +5,8 @@
 //! - [`model`]: the nonlinear 8-DOF helical gear pair (physics only, no I/O);
 //! - [`analysis`]: Poincaré sections, spectra, Lyapunov exponents, the 0-1 test, regimes and
 //!   bifurcation sweeps over the model;
+//! - [`drivetrain`]: the description of a gearbox (shafts, stages, bearings, tach) and its
+//!   kinematics;
 //! - [`diagnostics`]: from a vibration signal to indicators, sidebands and health (state
 //!   detection and health assessment);
 //! - [`stream`]: key expressions and message types (one per schema in `schemas/`);
@@ -19,6 +21,7 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 pub mod alarm;
 pub mod analysis;
 pub mod diagnostics;
+pub mod drivetrain;
 pub mod model;
 pub mod plot;
 pub mod record;

@@ -5,9 +5,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
-use super::diagnose::load_baseline;
 use super::signal_args::SignalArgs;
 use geartwin::diagnostics::baseline::BaselineConfig;
+use geartwin::diagnostics::drivetrain::{drivetrain_windows, DrivetrainConfig, DrivetrainSpec};
+use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainLearnConfig};
 use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
 use geartwin::diagnostics::pipeline::{window_features, PipelineConfig, Windowing};
 
@@ -38,7 +39,8 @@ Example (SpectraQuest): geartwin baseline learn h30hz0.csv.gz h30hz10.csv.gz --f
 --pinion-teeth 32 --wheel-teeth 80 --windows 8 --out baseline.json"
 )]
 pub struct LearnArgs {
-    /// Healthy records (CSV or gzip CSV with a header line).
+    /// Healthy records (CSV or gzip CSV with a header line, .mat, WAV, TDMS, MCAP). With
+    /// --gearbox, a record whose speed cannot be established is reported and left out.
     #[arg(value_name = "FILES", required = true, num_args = 1..)]
     files: Vec<PathBuf>,
     #[command(flatten)]
@@ -87,6 +89,9 @@ fn learn(args: LearnArgs) -> Result<()> {
     if args.windows == 0 {
         bail!("--windows must be at least 1");
     }
+    if args.signal.wants_drivetrain() {
+        return learn_drivetrain(&args);
+    }
     if !(args.load_nm.is_empty()
         || args.load_nm.len() == 1
         || args.load_nm.len() == args.files.len())
@@ -103,12 +108,7 @@ fn learn(args: LearnArgs) -> Result<()> {
     for (i, path) in args.files.iter().enumerate() {
         let loaded = args.signal.load(path)?;
         let mut input = args.signal.input(&loaded, &loaded.samples);
-        input.load_nm = args
-            .load_nm
-            .get(i)
-            .or(args.load_nm.first())
-            .copied()
-            .or(loaded.load_nm);
+        input.load_nm = load_of(&args, i, loaded.load_nm);
         let w = window_features(&input, &cfg, Windowing::Count(args.windows))
             .with_context(|| format!("analysing {}", path.display()))?;
         eprintln!(
@@ -153,8 +153,134 @@ fn learn(args: LearnArgs) -> Result<()> {
     Ok(())
 }
 
+/// The load label of file `i` (--load-nm, one for all or one per file), else the file's own.
+fn load_of(args: &LearnArgs, i: usize, file_load: Option<f64>) -> Option<f64> {
+    args.load_nm
+        .get(i)
+        .or(args.load_nm.first())
+        .copied()
+        .or(file_load)
+}
+
+/// `baseline learn --gearbox …`: windows of every record through the drivetrain diagnosis; a
+/// record whose speed cannot be established is reported and left out, the others learned.
+fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
+    let dt = args.signal.drivetrain()?;
+    let spec = DrivetrainSpec::from_drivetrain(&dt);
+    let cfg = DrivetrainConfig::default();
+    let mut all = Vec::new();
+    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    let (mut sources, mut skipped, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
+    let mut fs = None;
+    let progress = super::progress::bar(args.files.len() as u64, "records");
+    for (i, path) in args.files.iter().enumerate() {
+        progress.inc(1);
+        let loaded = match args.signal.load(path) {
+            Ok(l) => l,
+            Err(e) => {
+                progress.suspend(|| eprintln!("{}: left out: {e:#}", path.display()));
+                skipped.push(format!("{}: {e:#}", path.display()));
+                continue;
+            }
+        };
+        let mut input = args.signal.drivetrain_input(&loaded, &dt);
+        input.load_nm = load_of(args, i, loaded.load_nm);
+        if fs.is_some_and(|f: f64| (f - input.fs_hz).abs() > 1e-6 * f) {
+            bail!(
+                "{}: sample rate {} Hz differs from the first record's {} Hz",
+                path.display(),
+                input.fs_hz,
+                fs.unwrap_or_default()
+            );
+        }
+        fs = Some(input.fs_hz);
+        match drivetrain_windows(&input, &spec, &cfg, i, Windowing::Count(args.windows)) {
+            Ok((w, n, r)) => {
+                let lo = w.iter().map(|x| x.reference_hz).fold(f64::MAX, f64::min);
+                let hi = w.iter().map(|x| x.reference_hz).fold(f64::MIN, f64::max);
+                progress.suspend(|| {
+                    eprintln!(
+                        "{}: {} windows, {} {lo:.4}–{hi:.4} Hz",
+                        path.display(),
+                        w.len(),
+                        spec.reference_shaft
+                    )
+                });
+                lengths.push(loaded.samples.len() / args.windows);
+                all.extend(w);
+                names = n;
+                roles = r;
+                sources.push(path.display().to_string());
+            }
+            Err(e) => {
+                progress.suspend(|| eprintln!("{}: left out: {e}", path.display()));
+                skipped.push(format!("{}: {e}", path.display()));
+            }
+        }
+    }
+    progress.finish_and_clear();
+    let Some(fs) = fs.filter(|_| !lengths.is_empty()) else {
+        bail!(
+            "no record could be used ({} left out):\n  {}",
+            skipped.len(),
+            skipped.join("\n  ")
+        );
+    };
+    lengths.sort_unstable();
+    let window_s = lengths[lengths.len() / 2] as f64 / fs;
+    let learn_cfg = DrivetrainLearnConfig {
+        min_windows: args.min_windows,
+        ..DrivetrainLearnConfig::default()
+    };
+    let n_skipped = skipped.len();
+    let set = DrivetrainBaseline::learn(
+        &all, names, roles, spec, fs, window_s, sources, skipped, &learn_cfg,
+    )?;
+    std::fs::write(&args.out, serde_json::to_string_pretty(&set)? + "\n")
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    println!(
+        "drivetrain baseline: {} windows from {} records ({n_skipped} left out), {} bin(s): {}; \
+         window {:.3} s, {} features, alarm at |z| ≥ {:.2} → {}",
+        all.len(),
+        set.sources.len(),
+        set.bins.len(),
+        set.describe_bins(),
+        set.window_s,
+        set.feature_names.len(),
+        set.z_limit()?,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn show_drivetrain(path: &std::path::Path, set: &DrivetrainBaseline) -> Result<()> {
+    println!(
+        "{} (format {} v{}): fs {} Hz, window {:.3} s, reference shaft `{}`",
+        path.display(),
+        set.format,
+        set.version,
+        set.fs_hz,
+        set.window_s,
+        set.drivetrain.reference_shaft
+    );
+    println!("sources: {}", set.sources.join(", "));
+    for s in &set.skipped {
+        println!("left out: {s}");
+    }
+    println!(
+        "features ({}), alarm at |z| >= {:.2}; bins: {}",
+        set.feature_names.len(),
+        set.z_limit()?,
+        set.describe_bins()
+    );
+    Ok(())
+}
+
 fn show(args: ShowArgs) -> Result<()> {
-    let set = load_baseline(&args.file)?;
+    let set = match super::diagnose::load_any_baseline(&args.file)? {
+        super::diagnose::AnyBaseline::Stage(s) => s,
+        super::diagnose::AnyBaseline::Drivetrain(d) => return show_drivetrain(&args.file, &d),
+    };
     println!(
         "{} (format {} v{}): fs {} Hz, pinion {} / wheel {} teeth, window {:.3} s",
         args.file.display(),

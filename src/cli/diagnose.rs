@@ -6,6 +6,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 
 use super::signal_args::SignalArgs;
+use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DRIVETRAIN_BASELINE_FORMAT};
 use geartwin::diagnostics::health::BaselineSet;
 use geartwin::diagnostics::pipeline::{diagnose_with_traces, Diagnosis, PipelineConfig};
 use geartwin::diagnostics::Indicators;
@@ -21,20 +22,24 @@ teeth). For the SpectraQuest data:\n  geartwin diagnose h30hz0.csv.gz --fs 12800
 and the output says so (speed_estimated = true). Without --baseline the verdict is `unknown`."
 )]
 pub struct DiagnoseArgs {
-    /// The record: CSV or gzip CSV with a header line.
+    /// The record: CSV or gzip CSV with a header line, MATLAB .mat (v5/v7), WAV, NI TDMS, or
+    /// an MCAP recording of VibrationFrames (the format is told from the first bytes).
     #[arg(value_name = "INPUT")]
-    input: PathBuf,
+    pub(crate) input: PathBuf,
     #[command(flatten)]
-    signal: SignalArgs,
-    /// Healthy baseline learned with `geartwin baseline learn` (gives HI and verdict).
+    pub(crate) signal: SignalArgs,
+    /// Healthy baseline learned with `geartwin baseline learn` (gives HI and verdict; with
+    /// --gearbox also the suspect gear).
     #[arg(long, value_name = "FILE")]
     baseline: Option<PathBuf>,
     /// Write the diagnosis as JSON to stdout (and nothing else to stdout).
     #[arg(long)]
     json: bool,
-    /// Write figures (PNG and SVG): spectrum with sidebands, TSA of each shaft, Poincaré cloud.
+    /// Write figures (PNG and SVG): spectrum with sidebands, TSA of each shaft, Poincaré cloud;
+    /// with --gearbox: spectrum with mesh, sideband and bearing marks, envelope spectrum, TSA of
+    /// the suspect gear.
     #[arg(long, value_name = "DIR")]
-    figures: Option<PathBuf>,
+    pub(crate) figures: Option<PathBuf>,
     /// Analyse only the first S seconds of the record [default: all of it]. The health
     /// indicator always uses windows of the baseline's own length inside that span.
     #[arg(long, value_name = "S")]
@@ -49,7 +54,7 @@ pub struct DiagnoseArgs {
     /// Pinion torque of the record (N·m), when known (MCAP frames may state it): a baseline
     /// learned with loads compares only within the same load bin.
     #[arg(long, value_name = "NM")]
-    load_nm: Option<f64>,
+    pub(crate) load_nm: Option<f64>,
     /// The model observable the signal measures (a `simulate` time-series column such as
     /// acc_pinion_x_mps2) [default: the column name when it is one, else acc_pinion_x_mps2].
     #[arg(long, value_name = "NAME")]
@@ -66,9 +71,39 @@ pub struct DiagnoseArgs {
 pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
     let n = span(&args, loaded.samples.len(), loaded.fs(&args.signal))?;
+    let baseline = args
+        .baseline
+        .as_deref()
+        .map(load_any_baseline)
+        .transpose()?;
+    let drivetrain_baseline = match &baseline {
+        Some(AnyBaseline::Drivetrain(b)) => Some(b),
+        _ => None,
+    };
+    if args.signal.wants_drivetrain() || drivetrain_baseline.is_some() {
+        if args.twin {
+            bail!("--twin takes one stage: leave out --gearbox/--tach-ppr/a second --column");
+        }
+        if matches!(baseline, Some(AnyBaseline::Stage(_))) {
+            bail!(
+                "this baseline was learned for one stage; with --gearbox (or several --column, or \
+                 --tach-ppr) learn it with the same options: geartwin baseline learn --gearbox …"
+            );
+        }
+        let g = super::diagnose_drivetrain::run(&args, &loaded, n, drivetrain_baseline)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&g)?);
+        } else {
+            super::diagnose_drivetrain::print_summary(&args.input, &g);
+        }
+        return Ok(());
+    }
+    let baseline = match baseline {
+        Some(AnyBaseline::Stage(b)) => Some(b),
+        _ => None,
+    };
     let mut input = args.signal.input(&loaded, &loaded.samples[..n]);
     input.load_nm = args.load_nm.or(loaded.load_nm);
-    let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let (mut d, traces) =
         diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
             .with_context(|| format!("diagnosing {}", args.input.display()))?;
@@ -171,6 +206,31 @@ fn span(args: &DiagnoseArgs, len: usize, fs_hz: f64) -> Result<usize> {
     Ok(n)
 }
 
+/// A baseline of either kind.
+pub enum AnyBaseline {
+    /// One stage (`geartwin-baseline`).
+    Stage(BaselineSet),
+    /// A drivetrain (`geartwin-drivetrain-baseline`).
+    Drivetrain(DrivetrainBaseline),
+}
+
+/// Reads a baseline file of either kind (told by its `format`).
+pub fn load_any_baseline(path: &Path) -> Result<AnyBaseline> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read baseline {}", path.display()))?;
+    let is_drivetrain = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_string))
+        .is_some_and(|f| f == DRIVETRAIN_BASELINE_FORMAT);
+    if is_drivetrain {
+        DrivetrainBaseline::from_json(&text)
+            .map(AnyBaseline::Drivetrain)
+            .map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
+    } else {
+        load_baseline(path).map(AnyBaseline::Stage)
+    }
+}
+
 /// Reads and checks a baseline file.
 pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
     let text = std::fs::read_to_string(path)
@@ -178,7 +238,8 @@ pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
     BaselineSet::from_json(&text).map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
 }
 
-fn file_title(path: &Path, column: &str) -> String {
+/// "file [column]" for figure titles.
+pub fn file_title(path: &Path, column: &str) -> String {
     let name = path.file_name().map_or_else(
         || path.display().to_string(),
         |n| n.to_string_lossy().into_owned(),

@@ -5,17 +5,29 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::Path;
 
-use geartwin::diagnostics::input::{read_columns, ColumnSelector};
+use geartwin::diagnostics::drivetrain::{ChannelInput, DrivetrainInput, ReferenceSpeed};
+use geartwin::diagnostics::input::{read_signal_file, ColumnSelector};
 use geartwin::diagnostics::pipeline::{SignalInput, SpeedSource};
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
+use geartwin::drivetrain::Drivetrain;
 
 /// Signal options (defaults: the wind-turbine high-speed stage; for the SpectraQuest rig pass
 /// `--fs 12800 --pinion-teeth 32 --wheel-teeth 80`).
 #[derive(Debug, Clone, Args)]
 pub struct SignalArgs {
-    /// Column with the vibration signal [default: the first column].
-    #[arg(long, value_name = "NAME")]
-    pub column: Option<String>,
+    /// Column (CSV), variable (MATLAB) or channel (WAV, TDMS) with a vibration signal [default:
+    /// the first]. Repeat it for several sensors of one machine in one diagnosis
+    /// (`--column input_accel --column output_accel`).
+    #[arg(long = "column", value_name = "NAME")]
+    pub columns: Vec<String>,
+    /// Drivetrain file (shafts, stages, bearings, tach; see `gearboxes/`): every stage and gear
+    /// is diagnosed and the damaged gear named as the file names it. Without it
+    /// --pinion-teeth/--wheel-teeth describe one stage.
+    #[arg(long, value_name = "FILE.toml")]
+    pub gearbox: Option<std::path::PathBuf>,
+    /// Tach pulses per revolution of its shaft (overrides the drivetrain file's `[tach]`).
+    #[arg(long, value_name = "N")]
+    pub tach_ppr: Option<u32>,
     /// Sample rate (Hz).
     #[arg(long, value_name = "HZ", default_value_t = 25_600.0)]
     pub fs: f64,
@@ -29,19 +41,22 @@ pub struct SignalArgs {
     /// is estimated from the spectrum (mesh line, harmonics, ±shaft sidebands).
     #[arg(long, value_name = "F", conflicts_with = "tach_column")]
     pub shaft_hz: Option<f64>,
-    /// Column with the pinion shaft's once-per-revolution tach as a pulse train (a voltage
-    /// channel sampled like the signal, not a list of times): pulses are its rising edges
-    /// through the mid-level (min + max)/2, with hysteresis, interpolated between samples.
+    /// Column with the tach as a pulse train (a voltage channel sampled like the signal, not a
+    /// list of times): pulses are its rising edges through the mid-level (min + max)/2, with
+    /// hysteresis, interpolated between samples. Once per revolution of the pinion shaft unless
+    /// --tach-ppr or the drivetrain file's `[tach]` say otherwise.
     #[arg(long, value_name = "NAME")]
     pub tach_column: Option<String>,
 }
 
 /// A signal read from a file.
 pub struct LoadedSignal {
-    /// The vibration samples.
+    /// The vibration samples (the first channel).
     pub samples: Vec<f64>,
     /// The column they came from.
     pub column: String,
+    /// Further channels (--column repeated): name and samples.
+    pub others: Vec<(String, Vec<f64>)>,
     /// Tach pulse times (s, sample 0 at 0), if a tach column was given or the file carries them.
     pub tach: Option<Vec<f64>>,
     /// The sample rate the file states (MCAP frames), overriding --fs.
@@ -81,24 +96,38 @@ impl SignalArgs {
         if geartwin::record::mcap_file::is_mcap(path) {
             return self.load_mcap(path, None);
         }
-        let mut select = vec![ColumnSelector::from_option(self.column.as_deref())];
+        let mut select: Vec<ColumnSelector> = if self.columns.is_empty() {
+            vec![ColumnSelector::First]
+        } else {
+            self.columns
+                .iter()
+                .cloned()
+                .map(ColumnSelector::Named)
+                .collect()
+        };
         if let Some(t) = &self.tach_column {
             select.push(ColumnSelector::Named(t.clone()));
         }
-        let mut cols = read_columns(path, &select)?;
-        let tach = match cols.get(1) {
-            Some(t) => Some(
-                pulse_train_rising_edges(&t.values, self.fs, 0.0)
-                    .with_context(|| format!("{}: tach column `{}`", path.display(), t.name))?,
-            ),
+        let file = read_signal_file(path, &select)?;
+        let fs = file.fs_hz.unwrap_or(self.fs);
+        let mut cols = file.columns;
+        let tach = match self.tach_column {
+            Some(_) => {
+                let t = cols.pop().context("tach column missing")?;
+                Some(
+                    pulse_train_rising_edges(&t.values, fs, 0.0)
+                        .with_context(|| format!("{}: tach column `{}`", path.display(), t.name))?,
+                )
+            }
             None => None,
         };
-        let first = cols.swap_remove(0);
+        let first = cols.remove(0);
         Ok(LoadedSignal {
             samples: first.values,
             column: first.name,
+            others: cols.into_iter().map(|c| (c.name, c.values)).collect(),
             tach,
-            fs_hz: None,
+            fs_hz: file.fs_hz,
             load_nm: None,
         })
     }
@@ -109,7 +138,7 @@ impl SignalArgs {
         for p in &reading.problems {
             eprintln!("warning: {}: {p}", path.display());
         }
-        let a = geartwin::twin::assembly::assemble(&reading.frames, asset, self.column.as_deref())
+        let a = geartwin::twin::assembly::assemble(&reading.frames, asset, self.first_column())
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         for p in &a.problems {
             eprintln!("warning: {}: {p}", path.display());
@@ -119,10 +148,69 @@ impl SignalArgs {
         Ok(LoadedSignal {
             samples: a.samples,
             column: a.channel,
+            others: Vec::new(),
             tach,
             fs_hz: Some(a.fs_hz),
             load_nm: a.load_nm,
         })
+    }
+
+    /// The first --column, if any.
+    pub fn first_column(&self) -> Option<&str> {
+        self.columns.first().map(String::as_str)
+    }
+
+    /// Whether the drivetrain path applies: a drivetrain file, a tach with several pulses per
+    /// revolution, or several channels.
+    pub fn wants_drivetrain(&self) -> bool {
+        self.gearbox.is_some() || self.tach_ppr.is_some() || self.columns.len() > 1
+    }
+
+    /// The drivetrain: the file's, else the one-stage shorthand; --tach-ppr overrides the
+    /// file's pulses per revolution (on the file's tach shaft, else the reference shaft).
+    pub fn drivetrain(&self) -> Result<Drivetrain> {
+        let dt = match &self.gearbox {
+            Some(p) => Drivetrain::load(p)?,
+            None => Drivetrain::try_one_stage(self.pinion_teeth, self.wheel_teeth)?,
+        };
+        let Some(ppr) = self.tach_ppr else {
+            return Ok(dt);
+        };
+        let shaft = dt
+            .tach()
+            .map_or(dt.reference_shaft().to_string(), |t| t.shaft.clone());
+        Ok(dt.with_tach(&shaft, ppr)?)
+    }
+
+    /// The drivetrain input of a loaded signal (all its channels).
+    pub fn drivetrain_input<'a>(
+        &self,
+        signal: &'a LoadedSignal,
+        dt: &Drivetrain,
+    ) -> DrivetrainInput<'a> {
+        let mut channels = vec![ChannelInput {
+            name: signal.column.clone(),
+            samples: &signal.samples,
+        }];
+        channels.extend(signal.others.iter().map(|(n, v)| ChannelInput {
+            name: n.clone(),
+            samples: v,
+        }));
+        let speed = match (&signal.tach, self.shaft_hz) {
+            (Some(t), _) => ReferenceSpeed::Tach {
+                pulses_s: t.clone(),
+                pulses_per_rev: dt.tach().map_or(1, |t| t.pulses_per_rev as usize),
+            },
+            (None, Some(f)) => ReferenceSpeed::Given(f),
+            (None, None) => ReferenceSpeed::Estimate,
+        };
+        DrivetrainInput {
+            channels,
+            fs_hz: signal.fs(self),
+            t0_s: 0.0,
+            speed,
+            load_nm: signal.load_nm,
+        }
     }
 
     /// The pipeline input for (a prefix of) a loaded signal.

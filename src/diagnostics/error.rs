@@ -129,6 +129,12 @@ pub enum DiagError {
         /// Upper search bound.
         hi_hz: f64,
     },
+    /// The speed could not be established from the spectrum (or the tach contradicts it).
+    #[error("speed not established: {reason}")]
+    SpeedNotEstablished {
+        /// What was found and why it is not enough.
+        reason: String,
+    },
     /// No whole revolution could be resampled.
     #[error("no complete revolution of the signal lies between valid tach pulses")]
     NoRevolutions,

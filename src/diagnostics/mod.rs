@@ -15,6 +15,10 @@
 //! defect-severity bank and estimate.
 
 pub mod baseline;
+pub mod drivetrain;
+pub mod drivetrain_baseline;
+pub mod drivetrain_speed;
+pub mod envelope;
 pub mod error;
 pub mod features;
 mod fft;

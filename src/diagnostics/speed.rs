@@ -64,7 +64,7 @@ pub struct SpeedEstimate {
 }
 
 /// Piecewise-linear noise floor: medians of consecutive blocks, interpolated between centres.
-fn noise_floor(a: &[f64], block: usize) -> Vec<f64> {
+pub(crate) fn noise_floor(a: &[f64], block: usize) -> Vec<f64> {
     let tiny = a.iter().fold(0.0f64, |m, &v| m.max(v)) * 1e-12 + f64::MIN_POSITIVE;
     let mut scratch = Vec::with_capacity(block);
     let meds: Vec<f64> = a
@@ -88,7 +88,7 @@ fn noise_floor(a: &[f64], block: usize) -> Vec<f64> {
 }
 
 /// ln max(1, max S over bins c ± w), 0 outside the spectrum.
-fn log_peak(s: &[f64], c: f64, w: f64) -> f64 {
+pub(crate) fn log_peak(s: &[f64], c: f64, w: f64) -> f64 {
     let lo = (c - w).floor().max(0.0) as usize;
     let hi = ((c + w).ceil() as usize).min(s.len().saturating_sub(1));
     if lo > hi {

@@ -39,6 +39,7 @@
 //! ```
 
 pub mod diagnosis;
+pub mod drivetrain;
 pub mod figures;
 
 mod coord;

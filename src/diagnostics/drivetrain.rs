@@ -1,0 +1,1151 @@
+//! Diagnosis of a whole drivetrain from one or more vibration channels: the reference speed
+//! (tach with any pulses per revolution, given, or the multi-stage tacholess comb), every
+//! stage's TSA indicators and sideband families of both its gears, the envelope spectrum with
+//! the bearings' fault-frequency levels, and the feature vector the drivetrain baseline
+//! ([`super::drivetrain_baseline`]) learns and judges.
+//!
+//! The kinematics come as plain numbers ([`DrivetrainSpec`]: every frequency a multiple of the
+//! reference shaft speed), so this module stays pure; `crate::drivetrain` turns a drivetrain file
+//! into a spec.
+//!
+//! Per parallel stage the single-stage front end of [`super::pipeline::analyse`] runs with that
+//! stage's teeth and its pinion shaft's speed (with a tach: the pinion shaft's pulses derived from
+//! the reference pulses through the kinematics, so speed changes within a record are tracked);
+//! a planetary stage has no shaft-synchronous TSA of its planets, so only its Hann-spectrum
+//! sidebands at each member's fault frequency are measured.
+//!
+//! Features (natural logs of positive levels, per channel `c`):
+//! * `c/<stage>/mesh<h>`: carrier of mesh harmonic h = 1, 2;
+//! * `c/<gear>/sidebands`: √(Σ_h Σ_{k=1..3} A(h f_m ± k f_g)²), the gear's own sideband family
+//!   around the usable mesh harmonics — a damaged tooth modulates the mesh once per revolution of
+//!   its own gear. Parallel stages: read at orders h·Z ± k of the TSA of the gear's own shaft
+//!   (exact bins; only that shaft's synchronous content). Planetary members: the Hann spectrum
+//!   at spacing f_g = their fault frequency;
+//! * mesh carriers of parallel stages come from the pinion shaft's TSA (order h·Z_p);
+//! * `c/<bearing>/<ftf|bpfo|bpfi|bsf>`: envelope-spectrum level at that fault frequency (±2 %);
+//! * `c/rms`: the signal RMS.
+
+use super::drivetrain_speed::{
+    coverage_at, estimate_reference_speed, DrivetrainSpeedConfig, DrivetrainSpeedEstimate,
+    StageLines,
+};
+use super::envelope::{envelope_spectrum, strongest_band, EnvelopeSpectrum};
+use super::error::{check_finite, check_positive, DiagError, DiagResult};
+use super::indicators::{IndicatorEnsembles, Indicators};
+use super::pipeline::{
+    analyse, derive_wheel_pulses, Diagnosis, PipelineConfig, SignalInput, SpeedSource, Traces,
+};
+use super::sidebands::{mesh_sidebands, AmplitudeSpectrum, SidebandReport};
+use super::tach::{validate_pulses, Gap, TachConfig, ValidatedTach};
+use crate::drivetrain::{Drivetrain, Gearing};
+pub use crate::drivetrain::{GearRole, StageKind};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Sidebands per side in a gear's family feature.
+pub const FAMILY_SIDEBANDS: usize = 3;
+/// Relative search half-width of a bearing fault line in the envelope spectrum.
+pub const BEARING_TOLERANCE: f64 = 0.02;
+
+/// One gear as the diagnosis needs it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GearSpec {
+    /// Name, exactly as the drivetrain file names it.
+    pub name: String,
+    /// Its role in the stage.
+    pub role: GearRole,
+    /// The shaft it is on (none for planets and a fixed ring).
+    pub shaft: Option<String>,
+    /// Teeth.
+    pub teeth: usize,
+    /// Its shaft's speed / reference speed (planets: spin relative to the carrier).
+    pub shaft_ratio: f64,
+    /// Its local-fault frequency / reference speed: the spacing of its sideband family.
+    pub fault_ratio: f64,
+}
+
+/// One stage as the diagnosis needs it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageSpec {
+    /// Name, as in the drivetrain file.
+    pub name: String,
+    /// Parallel or planetary.
+    pub kind: StageKind,
+    /// Mesh frequency / reference speed.
+    pub mesh_ratio: f64,
+    /// Its gears (parallel: pinion then wheel).
+    pub gears: Vec<GearSpec>,
+}
+
+/// One rolling bearing: its shaft and fault frequencies as multiples of the *shaft* speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BearingSpec {
+    /// Name, as in the drivetrain file.
+    pub name: String,
+    /// Its shaft.
+    pub shaft: String,
+    /// Shaft speed / reference speed.
+    pub shaft_ratio: f64,
+    /// Fundamental train (cage) frequency / shaft speed.
+    pub ftf: f64,
+    /// Ball pass frequency, outer race / shaft speed.
+    pub bpfo: f64,
+    /// Ball pass frequency, inner race / shaft speed.
+    pub bpfi: f64,
+    /// Ball spin frequency / shaft speed.
+    pub bsf: f64,
+}
+
+/// One shaft.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShaftSpec {
+    /// Name.
+    pub name: String,
+    /// Speed / reference speed.
+    pub ratio: f64,
+}
+
+/// The kinematics of a drivetrain, every frequency a multiple of the reference shaft speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainSpec {
+    /// The shaft the speed refers to (the tach's shaft).
+    pub reference_shaft: String,
+    /// All shafts.
+    pub shafts: Vec<ShaftSpec>,
+    /// All stages.
+    pub stages: Vec<StageSpec>,
+    /// All bearings.
+    pub bearings: Vec<BearingSpec>,
+    /// Index of the stage the single-stage report (and the twin) describes: a parallel stage
+    /// (none in an all-planetary drivetrain).
+    pub twin_stage: Option<usize>,
+}
+
+impl DrivetrainSpec {
+    /// The kinematics of a drivetrain file as multiples of its reference shaft's speed.
+    pub fn from_drivetrain(dt: &Drivetrain) -> Self {
+        let stages = dt
+            .stages()
+            .iter()
+            .zip(dt.stage_frequencies(1.0))
+            .map(|(st, fr)| StageSpec {
+                name: st.name.clone(),
+                kind: st.kind(),
+                mesh_ratio: fr.mesh_frequency_hz,
+                gears: fr
+                    .gears
+                    .iter()
+                    .map(|g| GearSpec {
+                        name: g.name.clone(),
+                        role: g.role,
+                        shaft: g.shaft.clone(),
+                        teeth: g.teeth,
+                        shaft_ratio: g.shaft_hz,
+                        fault_ratio: g.fault_frequency_hz,
+                    })
+                    .filter(|g| g.fault_ratio > 0.0)
+                    .collect(),
+            })
+            .collect();
+        let bearings = dt
+            .bearing_frequencies(1.0)
+            .into_iter()
+            .filter(|b| b.shaft_hz > 0.0)
+            .map(|b| BearingSpec {
+                name: b.name,
+                shaft: b.shaft,
+                shaft_ratio: b.shaft_hz,
+                ftf: b.ftf_hz / b.shaft_hz,
+                bpfo: b.bpfo_hz / b.shaft_hz,
+                bpfi: b.bpfi_hz / b.shaft_hz,
+                bsf: b.bsf_hz / b.shaft_hz,
+            })
+            .collect();
+        let twin = dt.twin_stage().map(|t| t.name.clone());
+        Self {
+            reference_shaft: dt.reference_shaft().to_string(),
+            shafts: dt
+                .shaft_speeds_hz(1.0)
+                .into_iter()
+                .map(|s| ShaftSpec {
+                    name: s.name,
+                    ratio: s.speed_hz,
+                })
+                .collect(),
+            twin_stage: dt.stages().iter().position(|s| {
+                Some(&s.name) == twin.as_ref() && matches!(s.gearing, Gearing::Parallel { .. })
+            }),
+            stages,
+            bearings,
+        }
+    }
+
+    /// The lines each stage predicts, for the tacholess comb.
+    pub fn stage_lines(&self) -> Vec<StageLines> {
+        self.stages
+            .iter()
+            .map(|s| StageLines {
+                name: s.name.clone(),
+                mesh_ratio: s.mesh_ratio,
+                sideband_ratios: s.gears.iter().map(|g| g.fault_ratio).collect(),
+            })
+            .collect()
+    }
+
+    /// Every gear with the index of its stage.
+    pub fn gears(&self) -> impl Iterator<Item = (usize, &GearSpec)> {
+        self.stages
+            .iter()
+            .enumerate()
+            .flat_map(|(i, s)| s.gears.iter().map(move |g| (i, g)))
+    }
+
+    /// Structural checks: at least one stage, positive ratios, a parallel twin stage.
+    pub fn check(&self) -> DiagResult<()> {
+        let bad = |reason: String| DiagError::InvalidParameter {
+            name: "drivetrain",
+            reason,
+        };
+        if self.stages.is_empty() {
+            return Err(bad("no stage".into()));
+        }
+        for s in &self.stages {
+            let ratios = s.gears.iter().flat_map(|g| [g.shaft_ratio, g.fault_ratio]);
+            if !(s.mesh_ratio > 0.0 && ratios.clone().all(|r| r.is_finite() && r > 0.0)) {
+                return Err(bad(format!("stage `{}` has a non-positive ratio", s.name)));
+            }
+        }
+        match self.twin_stage.map(|i| self.stages.get(i)) {
+            None => Ok(()),
+            Some(Some(s)) if s.kind == StageKind::Parallel && s.gears.len() == 2 => Ok(()),
+            Some(_) => Err(bad("the twin stage must be a parallel stage".into())),
+        }
+    }
+}
+
+/// Where the reference speed comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ReferenceSpeed {
+    /// Tach pulses (s) on the reference shaft, `pulses_per_rev` per revolution.
+    Tach {
+        /// Pulse times (s, on the samples' clock).
+        pulses_s: Vec<f64>,
+        /// Pulses per revolution of the reference shaft.
+        pulses_per_rev: usize,
+    },
+    /// A known constant reference speed (Hz).
+    Given(f64),
+    /// Estimated from the spectrum.
+    Estimate,
+    /// Estimated, searching only this reference speed range (Hz).
+    EstimateInRange(f64, f64),
+}
+
+/// One channel of a record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelInput<'a> {
+    /// Its name (column, variable, channel).
+    pub name: String,
+    /// Uniform samples.
+    pub samples: &'a [f64],
+}
+
+/// A record of one drivetrain: channels sampled together, and the speed source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrivetrainInput<'a> {
+    /// The channels, all of one length.
+    pub channels: Vec<ChannelInput<'a>>,
+    /// Sample rate (Hz).
+    pub fs_hz: f64,
+    /// Time of sample 0 (s).
+    pub t0_s: f64,
+    /// The speed source.
+    pub speed: ReferenceSpeed,
+    /// Load (N·m, or the unit the user learns baselines with), when known.
+    pub load_nm: Option<f64>,
+}
+
+/// How the reference speed was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceSpeedKind {
+    /// Validated tach pulses.
+    Tachometer,
+    /// Given by the caller.
+    Given,
+    /// The multi-stage spectral comb.
+    SpectralComb,
+}
+
+/// The resolved speed of a record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedSpeed {
+    /// Mean reference shaft speed (Hz).
+    pub reference_hz: f64,
+    /// Where it came from.
+    pub kind: ReferenceSpeedKind,
+    /// The tacholess estimate's evidence.
+    pub estimate: Option<DrivetrainSpeedEstimate>,
+    /// Once-per-revolution pulses of the reference shaft (tach only).
+    pub reference_pulses: Option<ValidatedTach>,
+    /// Gaps in the tach pulse train.
+    pub tach_gaps: Vec<Gap>,
+}
+
+/// Settings of the drivetrain diagnosis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainConfig {
+    /// The single-stage front end (Poincaré features are not used here).
+    pub pipeline: PipelineConfig,
+    /// The tacholess comb.
+    pub speed: DrivetrainSpeedConfig,
+    /// Relative half-width of a window's speed search around its record's estimate.
+    pub window_search: f64,
+    /// Width of the envelope band as a share of fs.
+    pub envelope_band_share: f64,
+}
+
+impl Default for DrivetrainConfig {
+    /// Default front end without Poincaré features, default comb, ±1 % window search, envelope
+    /// band fs/16.
+    fn default() -> Self {
+        Self {
+            pipeline: PipelineConfig {
+                poincare: None,
+                ..PipelineConfig::default()
+            },
+            speed: DrivetrainSpeedConfig::default(),
+            window_search: 0.01,
+            envelope_band_share: 1.0 / 16.0,
+        }
+    }
+}
+
+fn check_channels(input: &DrivetrainInput) -> DiagResult<usize> {
+    let first = input.channels.first().ok_or(DiagError::Empty {
+        what: "channels (give at least one)",
+    })?;
+    let n = first.samples.len();
+    for c in &input.channels {
+        check_finite(c.samples, "signal")?;
+        if c.samples.len() != n {
+            return Err(DiagError::LengthMismatch {
+                what: "channels of one record",
+                expected: n,
+                got: c.samples.len(),
+            });
+        }
+    }
+    check_positive(input.fs_hz, "fs_hz")?;
+    Ok(n)
+}
+
+/// Once-per-revolution pulses from a tach with `ppr` pulses per revolution: the raw train is
+/// validated (gaps counted), every pulse numbered (missing ones included) and every ppr-th kept.
+fn once_per_rev(pulses: &[f64], ppr: usize) -> DiagResult<(ValidatedTach, Vec<Gap>)> {
+    if ppr == 0 {
+        return Err(DiagError::InvalidParameter {
+            name: "pulses_per_rev",
+            reason: "must be at least 1".into(),
+        });
+    }
+    let base = TachConfig::default();
+    let raw_cfg = TachConfig {
+        min_shaft_hz: base.min_shaft_hz * ppr as f64,
+        max_shaft_hz: base.max_shaft_hz * ppr as f64,
+        ..base
+    };
+    let raw = validate_pulses(pulses, &raw_cfg)?;
+    let mut kept = Vec::new();
+    let mut index = 0usize;
+    for (k, &t) in raw.times_s().iter().enumerate() {
+        if index % ppr == 0 {
+            kept.push(t);
+        }
+        index += 1 + raw
+            .gaps()
+            .iter()
+            .find(|g| g.index == k)
+            .map_or(0, |g| g.missing);
+    }
+    let rev = validate_pulses(&kept, &base)?;
+    Ok((rev, raw.gaps().to_vec()))
+}
+
+fn mean_speed(p: &ValidatedTach) -> f64 {
+    let t = p.times_s();
+    let missing: usize = p.gaps().iter().map(|g| g.missing).sum();
+    (t.len() - 1 + missing) as f64 / (t[t.len() - 1] - t[0])
+}
+
+/// The tacholess estimate on every channel; the one that explains most lines wins.
+fn estimate_on_channels(
+    input: &DrivetrainInput,
+    lines: &[StageLines],
+    range: Option<(f64, f64)>,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<DrivetrainSpeedEstimate> {
+    let mut best: Option<DrivetrainSpeedEstimate> = None;
+    let mut first_err = None;
+    for c in &input.channels {
+        match estimate_reference_speed(c.samples, input.fs_hz, lines, range, &cfg.speed) {
+            Ok(e) if best.as_ref().is_none_or(|b| e.coverage > b.coverage) => best = Some(e),
+            Ok(_) => {}
+            Err(e) => first_err = first_err.or(Some(e)),
+        }
+    }
+    best.ok_or_else(|| first_err.unwrap_or(DiagError::Empty { what: "channels" }))
+}
+
+/// A tach speed the spectrum contradicts is an error naming both speeds and the likely
+/// pulses-per-revolution, never a silent wrong speed.
+fn check_tach_against_spectrum(
+    input: &DrivetrainInput,
+    lines: &[StageLines],
+    tach_hz: f64,
+    ppr: usize,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<()> {
+    let mut cov: f64 = 0.0;
+    for c in &input.channels {
+        cov = cov.max(coverage_at(
+            c.samples,
+            input.fs_hz,
+            lines,
+            tach_hz,
+            &cfg.speed,
+        )?);
+    }
+    if cov >= cfg.speed.min_coverage {
+        return Ok(());
+    }
+    let Ok(e) = estimate_on_channels(input, lines, None, cfg) else {
+        return Ok(());
+    };
+    let ratio = e.reference_hz / tach_hz;
+    if (ratio - 1.0).abs() < 0.02 {
+        return Ok(());
+    }
+    Err(DiagError::SpeedNotEstablished {
+        reason: format!(
+            "the tach ({ppr} pulse(s) per revolution) gives {tach_hz:.4} Hz, which explains only \
+             {:.0} % of the drivetrain's mesh and sideband lines, while the spectrum says \
+             {:.4} Hz ({:.0} % of its lines): {ratio:.3} × the tach's speed, as if the tach had \
+             {:.2} pulses per revolution; check pulses_per_rev and the tach's shaft",
+            100.0 * cov,
+            e.reference_hz,
+            100.0 * e.coverage,
+            ppr as f64 / ratio
+        ),
+    })
+}
+
+/// Resolves the reference shaft speed of a record (module docs). A tach speed is checked against
+/// the spectrum ([`check_tach_against_spectrum`]) when `check_tach` is set: on whole records, not
+/// on their short windows, whose spectra resolve too few lines to contradict a tach.
+pub fn resolve_reference_speed(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    cfg: &DrivetrainConfig,
+    check_tach: bool,
+) -> DiagResult<ResolvedSpeed> {
+    check_channels(input)?;
+    spec.check()?;
+    let lines = spec.stage_lines();
+    match &input.speed {
+        ReferenceSpeed::Tach {
+            pulses_s,
+            pulses_per_rev,
+        } => {
+            let n = input.channels[0].samples.len();
+            let end = input.t0_s + n as f64 / input.fs_hz;
+            let inside: Vec<f64> = pulses_s
+                .iter()
+                .copied()
+                .filter(|t| *t >= input.t0_s && *t <= end)
+                .collect();
+            let (rev, gaps) = once_per_rev(&inside, *pulses_per_rev)?;
+            let f = mean_speed(&rev);
+            if check_tach {
+                check_tach_against_spectrum(input, &lines, f, *pulses_per_rev, cfg)?;
+            }
+            Ok(ResolvedSpeed {
+                reference_hz: f,
+                kind: ReferenceSpeedKind::Tachometer,
+                estimate: None,
+                reference_pulses: Some(rev),
+                tach_gaps: gaps,
+            })
+        }
+        ReferenceSpeed::Given(f) => {
+            check_positive(*f, "reference speed")?;
+            Ok(ResolvedSpeed {
+                reference_hz: *f,
+                kind: ReferenceSpeedKind::Given,
+                estimate: None,
+                reference_pulses: None,
+                tach_gaps: Vec::new(),
+            })
+        }
+        ReferenceSpeed::Estimate | ReferenceSpeed::EstimateInRange(..) => {
+            let range = match input.speed {
+                ReferenceSpeed::EstimateInRange(a, b) => Some((a, b)),
+                _ => None,
+            };
+            let e = estimate_on_channels(input, &lines, range, cfg)?;
+            Ok(ResolvedSpeed {
+                reference_hz: e.reference_hz,
+                kind: ReferenceSpeedKind::SpectralComb,
+                estimate: Some(e),
+                reference_pulses: None,
+                tach_gaps: Vec::new(),
+            })
+        }
+    }
+}
+
+/// A shaft and its speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShaftReport {
+    /// Name.
+    pub name: String,
+    /// Speed (Hz).
+    pub speed_hz: f64,
+}
+
+/// One gear's measurements on one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GearChannel {
+    /// The channel.
+    pub column: String,
+    /// Indicators of its shaft's TSA (parallel stages), spec names.
+    pub indicators: Option<Indicators>,
+    /// Its sideband family (Hann spectrum, spacing its fault frequency).
+    pub sidebands: SidebandReport,
+    /// √(Σ A²) of the family's ±1..3 sidebands over the harmonics.
+    pub sideband_rms: f64,
+}
+
+/// One gear of a stage report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GearReport {
+    /// Name, as in the drivetrain file.
+    pub name: String,
+    /// Role in the stage.
+    pub role: GearRole,
+    /// Its shaft.
+    pub shaft: Option<String>,
+    /// Teeth.
+    pub teeth: usize,
+    /// Its shaft's speed (Hz; planets: spin relative to the carrier).
+    pub shaft_hz: f64,
+    /// Its local-fault frequency (Hz).
+    pub fault_frequency_hz: f64,
+    /// Measurements per channel.
+    pub channels: Vec<GearChannel>,
+}
+
+/// Mesh-harmonic carriers of a stage on one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageChannel {
+    /// The channel.
+    pub column: String,
+    /// Carrier amplitude of mesh harmonics 1, 2, … (Hann spectrum).
+    pub mesh_harmonics: Vec<f64>,
+}
+
+/// One stage of a drivetrain diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageReport {
+    /// Name.
+    pub name: String,
+    /// Parallel or planetary.
+    pub kind: StageKind,
+    /// Mesh frequency (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Mesh carriers per channel.
+    pub channels: Vec<StageChannel>,
+    /// Both (all) gears with their indicators and sideband families.
+    pub gears: Vec<GearReport>,
+}
+
+/// Envelope levels of one bearing on one channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BearingLevels {
+    /// Envelope amplitude at FTF (±2 %).
+    pub ftf: f64,
+    /// … at BPFO.
+    pub bpfo: f64,
+    /// … at BPFI.
+    pub bpfi: f64,
+    /// … at BSF.
+    pub bsf: f64,
+}
+
+/// Envelope levels of one bearing on one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BearingChannel {
+    /// The channel.
+    pub column: String,
+    /// The levels.
+    pub levels: BearingLevels,
+}
+
+/// One bearing of a drivetrain diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BearingReport {
+    /// Name.
+    pub name: String,
+    /// Its shaft.
+    pub shaft: String,
+    /// Its shaft's speed (Hz).
+    pub shaft_hz: f64,
+    /// Fundamental train frequency (Hz).
+    pub ftf_hz: f64,
+    /// Ball pass frequency, outer race (Hz).
+    pub bpfo_hz: f64,
+    /// Ball pass frequency, inner race (Hz).
+    pub bpfi_hz: f64,
+    /// Ball spin frequency (Hz).
+    pub bsf_hz: f64,
+    /// Envelope levels per channel.
+    pub channels: Vec<BearingChannel>,
+}
+
+/// The demodulation band of one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvelopeReport {
+    /// The channel.
+    pub column: String,
+    /// Band-pass limits (Hz).
+    pub band_hz: (f64, f64),
+}
+
+/// Everything measured on one record (or window) of a drivetrain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrivetrainAnalysis {
+    /// Reference speed and its source.
+    pub speed: ResolvedSpeed,
+    /// Every shaft's speed.
+    pub shafts: Vec<ShaftReport>,
+    /// Every stage.
+    pub stages: Vec<StageReport>,
+    /// Every bearing.
+    pub bearings: Vec<BearingReport>,
+    /// Demodulation band per channel.
+    pub envelope: Vec<EnvelopeReport>,
+    /// Feature names (module docs), in order.
+    pub feature_names: Vec<String>,
+    /// Feature values.
+    pub features: Vec<f64>,
+    /// Which part of the drivetrain each feature describes.
+    pub feature_roles: Vec<FeatureRole>,
+    /// The single-stage diagnosis of the twin stage on the first channel (none without a
+    /// parallel stage).
+    pub twin_stage: Option<Diagnosis>,
+    /// Hann amplitude spectrum of the first channel (Hz), for figures.
+    pub spectrum: AmplitudeSpectrum,
+    /// Envelope spectra per channel, for figures.
+    pub envelope_spectra: Vec<EnvelopeSpectrum>,
+    /// Spectrum and TSAs of each parallel stage on the first channel (None: planetary), for
+    /// figures (the TSA of a suspect gear).
+    pub stage_traces: Vec<Option<Traces>>,
+}
+
+/// What a feature describes: the evidence behind a suspect gear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum FeatureRole {
+    /// Mesh carrier `harmonic` of stage `stage`.
+    Stage {
+        /// Stage index.
+        stage: usize,
+        /// Mesh harmonic (1-based).
+        harmonic: usize,
+    },
+    /// The sideband family of gear `gear` of stage `stage`.
+    Gear {
+        /// Stage index.
+        stage: usize,
+        /// Gear index in the stage.
+        gear: usize,
+    },
+    /// An envelope level of bearing `bearing`.
+    Bearing {
+        /// Bearing index.
+        bearing: usize,
+    },
+    /// The overall signal level.
+    Signal,
+}
+
+/// The pulses of a shaft turning `ratio` × the reference, from the reference's pulses.
+fn shaft_pulses(reference: &ValidatedTach, ratio: f64) -> Vec<f64> {
+    derive_wheel_pulses(reference, 1.0 / ratio)
+}
+
+fn family_rms(r: &SidebandReport) -> f64 {
+    r.harmonics
+        .iter()
+        .flat_map(|h| {
+            let side = |v: &'_ [f64]| v.iter().take(FAMILY_SIDEBANDS).copied().collect::<Vec<_>>();
+            side(&h.lower).into_iter().chain(side(&h.upper))
+        })
+        .map(|a| a * a)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Accumulates the feature vector.
+#[derive(Default)]
+struct Features {
+    names: Vec<String>,
+    values: Vec<f64>,
+    roles: Vec<FeatureRole>,
+}
+
+impl Features {
+    fn push(&mut self, name: String, level: f64, role: FeatureRole) -> DiagResult<()> {
+        if !(level.is_finite() && level > 0.0) {
+            return Err(DiagError::InvalidParameter {
+                name: "feature",
+                reason: format!("`{name}` is {level}, not a positive level"),
+            });
+        }
+        self.names.push(name);
+        self.values.push(level.ln());
+        self.roles.push(role);
+        Ok(())
+    }
+}
+
+/// One parallel stage on one channel: the single-stage front end at its pinion shaft's speed.
+fn parallel_stage(
+    input: &DrivetrainInput,
+    samples: &[f64],
+    stage: &StageSpec,
+    speed: &ResolvedSpeed,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<(Diagnosis, Traces)> {
+    let (pinion, wheel) = (&stage.gears[0], &stage.gears[1]);
+    let source = match &speed.reference_pulses {
+        Some(p) => SpeedSource::Tach(shaft_pulses(p, pinion.shaft_ratio)),
+        None => SpeedSource::ShaftHz(speed.reference_hz * pinion.shaft_ratio),
+    };
+    let si = SignalInput {
+        samples,
+        fs_hz: input.fs_hz,
+        t0_s: input.t0_s,
+        pinion_teeth: pinion.teeth,
+        wheel_teeth: wheel.teeth,
+        speed: source,
+        load_nm: input.load_nm,
+    };
+    analyse(
+        &si,
+        &cfg.pipeline,
+        &mut IndicatorEnsembles::default(),
+        &mut IndicatorEnsembles::default(),
+    )
+}
+
+/// Mesh harmonics (≤ wanted) whose outermost family sideband stays below 0.45·fs.
+fn usable(mesh: f64, spacing: f64, fs: f64, wanted: usize) -> usize {
+    (1..=wanted)
+        .take_while(|&h| h as f64 * mesh + FAMILY_SIDEBANDS as f64 * spacing < 0.45 * fs)
+        .count()
+}
+
+/// The sideband family of a gear from the Hann spectrum.
+fn gear_family(
+    spec: &AmplitudeSpectrum,
+    mesh_hz: f64,
+    spacing_hz: f64,
+    fs: f64,
+    wanted: usize,
+) -> DiagResult<SidebandReport> {
+    let n_h = usable(mesh_hz, spacing_hz, fs, wanted).max(1);
+    mesh_sidebands(spec, mesh_hz, spacing_hz, n_h, FAMILY_SIDEBANDS)
+}
+
+struct ChannelStage {
+    carriers: Vec<f64>,
+    gears: Vec<GearChannel>,
+    single: Option<(Diagnosis, Traces)>,
+}
+
+/// A gear's sideband family from its own shaft's TSA order spectrum (exact bins: orders
+/// h·Z ± k), reported in Hz: the TSA keeps only what is synchronous with that shaft, so a line of
+/// another shaft cannot pass for this gear's sideband, and speed drift cannot smear it.
+///
+/// Orders shared with another gear on the same shaft (`others`: their teeth; h·Z a multiple of
+/// Z') are left out: such a line belongs to both meshes and is evidence for neither (on the
+/// PHM 2009 idler shaft the 96-tooth gear's mesh orders are all harmonics of the 48-tooth
+/// pinion's). A gear whose every order is shared keeps them all.
+fn tsa_family(
+    tsa: &[f64],
+    teeth: usize,
+    others: &[usize],
+    mesh_hz: f64,
+    shaft_hz: f64,
+    fs: f64,
+    wanted: usize,
+) -> DiagResult<SidebandReport> {
+    let spec = AmplitudeSpectrum::from_tsa(tsa, 1)?;
+    let max_order = spec.max_freq();
+    let n_h = (1..=wanted)
+        .take_while(|&h| {
+            let top = (h * teeth + FAMILY_SIDEBANDS) as f64;
+            top < max_order && h as f64 * mesh_hz + FAMILY_SIDEBANDS as f64 * shaft_hz < 0.45 * fs
+        })
+        .count()
+        .max(1);
+    let mut r = mesh_sidebands(&spec, teeth as f64, 1.0, n_h, FAMILY_SIDEBANDS)?;
+    let unique = |h: &super::sidebands::HarmonicSidebands| {
+        others.iter().all(|z| (h.harmonic * teeth) % z != 0)
+    };
+    if r.harmonics.iter().any(unique) {
+        r.harmonics.retain(unique);
+    }
+    r.mesh_freq = mesh_hz;
+    r.shaft_freq = shaft_hz;
+    Ok(r)
+}
+
+/// Whether every mesh order of gear `g` (h·Z, h = 1..=3) is shared with another gear on its
+/// shaft, so that its sideband family is evidence for that gear as much as for `g`.
+pub fn family_is_shared(spec: &DrivetrainSpec, g: &GearSpec) -> bool {
+    let others = same_shaft_teeth(spec, g);
+    !others.is_empty() && (1..=3).all(|h| others.iter().any(|z| (h * g.teeth) % z == 0))
+}
+
+/// Teeth of the other gears on `g`'s shaft.
+fn same_shaft_teeth(spec: &DrivetrainSpec, g: &GearSpec) -> Vec<usize> {
+    spec.gears()
+        .filter(|(_, o)| o.shaft.is_some() && o.shaft == g.shaft && o.name != g.name)
+        .map(|(_, o)| o.teeth)
+        .collect()
+}
+
+fn stage_on_channel(
+    input: &DrivetrainInput,
+    ch: &ChannelInput,
+    spec_hann: &AmplitudeSpectrum,
+    spec_all: &DrivetrainSpec,
+    stage: &StageSpec,
+    speed: &ResolvedSpeed,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<ChannelStage> {
+    let f = speed.reference_hz;
+    let mesh = stage.mesh_ratio * f;
+    let wanted = cfg.pipeline.sideband_harmonics;
+    let single = match stage.kind {
+        StageKind::Parallel => Some(parallel_stage(input, ch.samples, stage, speed, cfg)?),
+        StageKind::Planetary => None,
+    };
+    let mut gears = Vec::new();
+    for (k, g) in stage.gears.iter().enumerate() {
+        let (family, indicators) = match (&single, k) {
+            (Some((d, t)), 0 | 1) => {
+                let tsa = if k == 0 { &t.tsa_pinion } else { &t.tsa_wheel };
+                let ind = if k == 0 {
+                    d.indicators
+                } else {
+                    d.indicators_wheel
+                };
+                let others = same_shaft_teeth(spec_all, g);
+                let fam = tsa_family(
+                    tsa,
+                    g.teeth,
+                    &others,
+                    mesh,
+                    g.shaft_ratio * f,
+                    input.fs_hz,
+                    wanted,
+                )?;
+                (fam, Some(ind))
+            }
+            _ => (
+                gear_family(spec_hann, mesh, g.fault_ratio * f, input.fs_hz, wanted)?,
+                None,
+            ),
+        };
+        gears.push(GearChannel {
+            column: ch.name.clone(),
+            indicators,
+            sideband_rms: family_rms(&family),
+            sidebands: family,
+        });
+    }
+    let carriers = match &single {
+        Some((_, t)) => {
+            let sp = AmplitudeSpectrum::from_tsa(&t.tsa_pinion, 1)?;
+            let z = stage.gears[0].teeth;
+            (1..=wanted)
+                .take_while(|h| {
+                    ((h * z) as f64) < sp.max_freq() && *h as f64 * mesh < 0.45 * input.fs_hz
+                })
+                .map(|h| sp.line_amplitude((h * z) as f64))
+                .collect::<DiagResult<Vec<f64>>>()?
+        }
+        None => gears[0]
+            .sidebands
+            .harmonics
+            .iter()
+            .map(|h| h.carrier)
+            .collect(),
+    };
+    Ok(ChannelStage {
+        carriers,
+        gears,
+        single,
+    })
+}
+
+fn bearing_levels(env: &EnvelopeSpectrum, b: &BearingSpec, f_ref: f64) -> BearingLevels {
+    let fs = b.shaft_ratio * f_ref;
+    let at = |m: f64| env.level_near(m * fs, BEARING_TOLERANCE);
+    BearingLevels {
+        ftf: at(b.ftf),
+        bpfo: at(b.bpfo),
+        bpfi: at(b.bpfi),
+        bsf: at(b.bsf),
+    }
+}
+
+/// Analyses a record whose speed is resolved: stages, bearings, envelope, features.
+pub fn analyse_drivetrain(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    speed: ResolvedSpeed,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<DrivetrainAnalysis> {
+    check_channels(input)?;
+    spec.check()?;
+    let f = speed.reference_hz;
+    let mut stages: Vec<StageReport> = spec
+        .stages
+        .iter()
+        .map(|s| StageReport {
+            name: s.name.clone(),
+            kind: s.kind,
+            mesh_frequency_hz: s.mesh_ratio * f,
+            channels: Vec::new(),
+            gears: s
+                .gears
+                .iter()
+                .map(|g| GearReport {
+                    name: g.name.clone(),
+                    role: g.role,
+                    shaft: g.shaft.clone(),
+                    teeth: g.teeth,
+                    shaft_hz: g.shaft_ratio * f,
+                    fault_frequency_hz: g.fault_ratio * f,
+                    channels: Vec::new(),
+                })
+                .collect(),
+        })
+        .collect();
+    let mut bearings: Vec<BearingReport> = spec
+        .bearings
+        .iter()
+        .map(|b| {
+            let fs = b.shaft_ratio * f;
+            BearingReport {
+                name: b.name.clone(),
+                shaft: b.shaft.clone(),
+                shaft_hz: fs,
+                ftf_hz: b.ftf * fs,
+                bpfo_hz: b.bpfo * fs,
+                bpfi_hz: b.bpfi * fs,
+                bsf_hz: b.bsf * fs,
+                channels: Vec::new(),
+            }
+        })
+        .collect();
+    let mut feats = Features::default();
+    let mut envelope = Vec::new();
+    let mut envelope_spectra = Vec::new();
+    let mut twin: Option<Diagnosis> = None;
+    let mut first_spectrum = None;
+    let mut stage_traces = vec![None; spec.stages.len()];
+    for (ci, ch) in input.channels.iter().enumerate() {
+        let mean = ch.samples.iter().sum::<f64>() / ch.samples.len() as f64;
+        let centred: Vec<f64> = ch.samples.iter().map(|v| v - mean).collect();
+        let hann = AmplitudeSpectrum::from_time_signal(&centred, input.fs_hz, 1)?;
+        if ci == 0 {
+            first_spectrum = Some(hann.clone());
+        }
+        for (si, st) in spec.stages.iter().enumerate() {
+            let cs = stage_on_channel(input, ch, &hann, spec, st, &speed, cfg)?;
+            for (h, c) in cs.carriers.iter().take(2).enumerate() {
+                let name = format!("{}/{}/mesh{}", ch.name, st.name, h + 1);
+                let role = FeatureRole::Stage {
+                    stage: si,
+                    harmonic: h + 1,
+                };
+                feats.push(name, *c, role)?;
+            }
+            for (gi, g) in cs.gears.iter().enumerate() {
+                let name = format!("{}/{}/sidebands", ch.name, st.gears[gi].name);
+                let role = FeatureRole::Gear {
+                    stage: si,
+                    gear: gi,
+                };
+                feats.push(name, g.sideband_rms, role)?;
+            }
+            stages[si].channels.push(StageChannel {
+                column: ch.name.clone(),
+                mesh_harmonics: cs.carriers,
+            });
+            for (gi, g) in cs.gears.into_iter().enumerate() {
+                stages[si].gears[gi].channels.push(g);
+            }
+            if ci == 0 {
+                stage_traces[si] = cs.single.as_ref().map(|(_, t)| t.clone());
+                if Some(si) == spec.twin_stage {
+                    twin = cs.single.map(|(d, _)| d);
+                }
+            }
+        }
+        let band = strongest_band(&centred, input.fs_hz, cfg.envelope_band_share * input.fs_hz)?;
+        let env = envelope_spectrum(&centred, input.fs_hz, band)?;
+        for (bi, b) in spec.bearings.iter().enumerate() {
+            let levels = bearing_levels(&env, b, f);
+            for (what, v) in [
+                ("ftf", levels.ftf),
+                ("bpfo", levels.bpfo),
+                ("bpfi", levels.bpfi),
+                ("bsf", levels.bsf),
+            ] {
+                let name = format!("{}/{}/{what}", ch.name, b.name);
+                feats.push(name, v, FeatureRole::Bearing { bearing: bi })?;
+            }
+            bearings[bi].channels.push(BearingChannel {
+                column: ch.name.clone(),
+                levels,
+            });
+        }
+        let rms = (centred.iter().map(|v| v * v).sum::<f64>() / centred.len() as f64).sqrt();
+        feats.push(format!("{}/rms", ch.name), rms, FeatureRole::Signal)?;
+        envelope.push(EnvelopeReport {
+            column: ch.name.clone(),
+            band_hz: band,
+        });
+        envelope_spectra.push(env);
+    }
+    let spectrum = first_spectrum.ok_or(DiagError::Empty { what: "channels" })?;
+    let shafts = spec
+        .shafts
+        .iter()
+        .map(|s| ShaftReport {
+            name: s.name.clone(),
+            speed_hz: s.ratio * f,
+        })
+        .collect();
+    Ok(DrivetrainAnalysis {
+        speed,
+        shafts,
+        stages,
+        bearings,
+        envelope,
+        feature_names: feats.names,
+        features: feats.values,
+        feature_roles: feats.roles,
+        twin_stage: twin,
+        spectrum,
+        envelope_spectra,
+        stage_traces,
+    })
+}
+
+/// Resolves the speed and analyses the record.
+pub fn diagnose_drivetrain(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    cfg: &DrivetrainConfig,
+) -> DiagResult<DrivetrainAnalysis> {
+    let speed = resolve_reference_speed(input, spec, cfg, true)?;
+    analyse_drivetrain(input, spec, speed, cfg)
+}
+
+/// The feature vector of one window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainWindow {
+    /// Which record (run) it came from (index in the caller's list).
+    pub run: usize,
+    /// Start (s).
+    pub start_s: f64,
+    /// Reference shaft speed of the window (Hz).
+    pub reference_hz: f64,
+    /// Load label of the record.
+    pub load_nm: Option<f64>,
+    /// Feature values (names: [`DrivetrainAnalysis::feature_names`]).
+    pub values: Vec<f64>,
+}
+
+/// Cuts the record into `count` windows of equal length (or windows of `length` samples) and
+/// analyses each on its own, in parallel; a tacholess window searches ±`window_search` around the record's
+/// speed. Returns the windows and the feature names.
+pub fn drivetrain_windows(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    cfg: &DrivetrainConfig,
+    run: usize,
+    window: super::pipeline::Windowing,
+) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
+    let n = check_channels(input)?;
+    let record = resolve_reference_speed(input, spec, cfg, true)?;
+    let ranges = super::pipeline::windows(n, window)?;
+    // The record established the speed; a short window's spectrum resolves too few lines for
+    // the coverage test, so a window only refines it within ±window_search.
+    let wcfg = DrivetrainConfig {
+        speed: DrivetrainSpeedConfig {
+            min_coverage: 0.0,
+            ..cfg.speed
+        },
+        ..*cfg
+    };
+    let analysed = ranges
+        .into_par_iter()
+        .map(|r| {
+            let speed = match &input.speed {
+                ReferenceSpeed::Estimate | ReferenceSpeed::EstimateInRange(..) => {
+                    let f = record.reference_hz;
+                    let s = cfg.window_search;
+                    ReferenceSpeed::EstimateInRange(f * (1.0 - s), f * (1.0 + s))
+                }
+                other => other.clone(),
+            };
+            let wi = DrivetrainInput {
+                channels: input
+                    .channels
+                    .iter()
+                    .map(|c| ChannelInput {
+                        name: c.name.clone(),
+                        samples: &c.samples[r.clone()],
+                    })
+                    .collect(),
+                t0_s: input.t0_s + r.start as f64 / input.fs_hz,
+                speed,
+                ..input.clone()
+            };
+            let ws = resolve_reference_speed(&wi, spec, &wcfg, false)?;
+            Ok((wi.t0_s, analyse_drivetrain(&wi, spec, ws, &wcfg)?))
+        })
+        .collect::<DiagResult<Vec<_>>>()?;
+    let mut out = Vec::new();
+    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    for (start_s, a) in analysed {
+        out.push(DrivetrainWindow {
+            run,
+            start_s,
+            reference_hz: a.speed.reference_hz,
+            load_nm: input.load_nm,
+            values: a.features,
+        });
+        names = a.feature_names;
+        roles = a.feature_roles;
+    }
+    Ok((out, names, roles))
+}

@@ -1,0 +1,613 @@
+//! The healthy baseline of a drivetrain: per operating bin (reference speed, and load where it
+//! is known) the mean and spread of every drivetrain feature ([`super::drivetrain`]), the health
+//! indicator of a record, and the gear it points to.
+//!
+//! Few healthy runs of a few seconds are what users have, so the spread is modelled rather than
+//! taken from a covariance that needs thousands of windows:
+//! * within a run, windows scatter with the pooled within-run SD s_w;
+//! * runs of one machine at one operating point differ by more than their windows do (mounting,
+//!   temperature, a slightly different speed): the between-run SD s_b from the run means where
+//!   there are ≥ 2 runs, s_b² = max(0, var(run means) − s_w²/n), and in every case at least the
+//!   repeatability τ of vibration line levels between runs ([`DrivetrainLearnConfig::tau_ln`],
+//!   1.5 dB by default) — a baseline from one run cannot know s_b, and without τ it would alarm
+//!   on the next healthy run (the PHM 2009 healthy repeats differ by up to 2.7 dB on a mesh line);
+//! * a record's value of a feature is the median over its windows, so its own noise is
+//!   π/2 · s_w²/m for m windows.
+//!
+//! z_i = (x_i − μ_i)/σ_i with σ_i² = τ² + s_b² + s_w²(π/(2m) + 1/N). The alarm limit accounts
+//! for how many features are tested: z_lim = Φ⁻¹(1 − α/(2p)) (Bonferroni over p features, α = 1 %
+//! per healthy record by default), and HI = max_i |z_i| / z_lim, so HI = 1 is the alarm level
+//! whatever the number of channels, stages and bearings. healthy < 1 ≤ alert < 2 ≤ danger.
+//!
+//! Bins: windows are grouped by load label, then by speed (a new group where the speed exceeds
+//! the group's first by > 2 %). A bin covers its speeds widened by δ on both sides, δ sized by
+//! what the features do over speed: δ = τ / g, g the 90th percentile over features of
+//! |Δμ_i / Δ ln f| between neighbouring bins (with one bin, g = 2: acceleration line levels of a
+//! constant displacement grow as f²), clamped to 2–10 %, and never past the geometric midpoint
+//! of the next bin. A record no bin covers is `unknown`.
+//!
+//! The suspect (when the verdict is alert or danger): a damaged tooth is a local fault that
+//! modulates the mesh once per revolution of its own gear, so the evidence for a gear is the
+//! largest rise z⁺ (positive z, any channel) of its own sideband family (spacing its own shaft's
+//! speed, around its own stage's mesh, at the orders no other gear on its shaft shares); a gear
+//! whose every order is shared with another gear of its shaft (the PHM 2009 idler's 96-tooth
+//! gear against its 48-tooth pinion) splits that evidence, ½·z⁺. Mesh-carrier levels change
+//! with load, wear, eccentricity and misalignment as much as with a damaged tooth, and they tell
+//! the stage, not the gear: they decide only when no gear's sidebands rose (the stage whose
+//! carriers, at harmonics no other stage shares, rose most; its gear with the larger sideband
+//! deviation). Falls are not evidence of damage (they count in the health indicator only).
+
+use super::baseline::chi2_quantile;
+use super::drivetrain::{family_is_shared, DrivetrainSpec, DrivetrainWindow, FeatureRole};
+use super::error::{DiagError, DiagResult};
+use super::pipeline::Verdict;
+use crate::analysis::stats::median;
+use serde::{Deserialize, Serialize};
+
+/// Format tag of drivetrain baseline files.
+pub const DRIVETRAIN_BASELINE_FORMAT: &str = "geartwin-drivetrain-baseline";
+/// Current version of that format.
+pub const DRIVETRAIN_BASELINE_VERSION: u32 = 1;
+
+/// Settings of [`DrivetrainBaseline::learn`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainLearnConfig {
+    /// Run-to-run repeatability of a log level (ln units; 0.173 = 1.5 dB).
+    pub tau_ln: f64,
+    /// False-alarm probability per healthy record.
+    pub alpha: f64,
+    /// Relative speed step that starts a new bin.
+    pub speed_cluster: f64,
+    /// Smallest and largest relative half-width of a bin's speed range.
+    pub half_width: (f64, f64),
+    /// Growth of log levels with log speed assumed with a single bin.
+    pub prior_slope: f64,
+    /// Fewest windows a bin may be learned from.
+    pub min_windows: usize,
+}
+
+impl Default for DrivetrainLearnConfig {
+    /// τ = 1.5 dB, α = 1 %, 2 % speed steps, half-widths 2–10 %, prior slope 2, ≥ 4 windows.
+    fn default() -> Self {
+        Self {
+            tau_ln: 1.5 / 20.0 * std::f64::consts::LN_10,
+            alpha: 0.01,
+            speed_cluster: 0.02,
+            half_width: (0.02, 0.10),
+            prior_slope: 2.0,
+            min_windows: 4,
+        }
+    }
+}
+
+/// One operating bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OperatingBin {
+    /// Lowest reference speed covered (Hz).
+    pub reference_hz_min: f64,
+    /// Highest reference speed covered (Hz).
+    pub reference_hz_max: f64,
+    /// Median reference speed of its windows (Hz).
+    pub reference_hz: f64,
+    /// Load it was learned at (none: any).
+    pub load_nm: Option<f64>,
+    /// Windows learned from.
+    pub n_windows: usize,
+    /// Runs (records) learned from.
+    pub n_runs: usize,
+    /// Mean of every feature.
+    pub mean: Vec<f64>,
+    /// Pooled within-run SD.
+    pub within_sd: Vec<f64>,
+    /// Between-run SD (0 with one run).
+    pub between_sd: Vec<f64>,
+}
+
+/// A healthy baseline of one drivetrain (module docs), saved as versioned JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainBaseline {
+    /// [`DRIVETRAIN_BASELINE_FORMAT`].
+    pub format: String,
+    /// [`DRIVETRAIN_BASELINE_VERSION`].
+    pub version: u32,
+    /// Sample rate (Hz).
+    pub fs_hz: f64,
+    /// Window length (s).
+    pub window_s: f64,
+    /// The kinematics it was learned with.
+    pub drivetrain: DrivetrainSpec,
+    /// Feature names.
+    pub feature_names: Vec<String>,
+    /// What each feature describes.
+    pub feature_roles: Vec<FeatureRole>,
+    /// Learning settings.
+    pub learn: DrivetrainLearnConfig,
+    /// Training records used.
+    pub sources: Vec<String>,
+    /// Records left out, with the reason.
+    #[serde(default)]
+    pub skipped: Vec<String>,
+    /// The bins, by load then speed.
+    pub bins: Vec<OperatingBin>,
+}
+
+/// A feature's deviation from the baseline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureDeviation {
+    /// Feature name.
+    pub feature: String,
+    /// Change of the level against the baseline mean (dB).
+    pub change_db: f64,
+    /// Standardised deviation z.
+    pub z: f64,
+}
+
+/// The gear the evidence points to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Suspect {
+    /// The gear, as the drivetrain file names it.
+    pub gear: String,
+    /// Its shaft.
+    pub shaft: Option<String>,
+    /// Its stage.
+    pub stage: String,
+    /// The features that point to it, largest |z| first.
+    pub evidence: Vec<FeatureDeviation>,
+}
+
+/// The assessment of a record against a drivetrain baseline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrivetrainHealth {
+    /// healthy / alert / danger / unknown.
+    pub verdict: Verdict,
+    /// max |z| / z_lim (absent when unknown).
+    pub health_indicator: Option<f64>,
+    /// Why.
+    pub reason: String,
+    /// The alarm limit on |z|.
+    pub z_limit: f64,
+    /// Speed range (Hz) of the bin used.
+    pub bin_reference_hz: Option<(f64, f64)>,
+    /// Windows of the record judged.
+    pub windows: usize,
+    /// The largest deviations, largest |z| first (at most 12).
+    pub deviations: Vec<FeatureDeviation>,
+    /// The suspect gear (none when healthy or unknown).
+    pub suspect: Option<Suspect>,
+}
+
+fn sd(v: &[f64], mean: f64) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+fn group_by<'a>(
+    mut wins: Vec<&'a DrivetrainWindow>,
+    key: impl Fn(&DrivetrainWindow) -> f64,
+    same: impl Fn(f64, f64) -> bool,
+) -> Vec<Vec<&'a DrivetrainWindow>> {
+    wins.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    let mut out: Vec<Vec<&DrivetrainWindow>> = Vec::new();
+    for w in wins {
+        match out.last_mut() {
+            Some(g) if same(key(g[0]), key(w)) => g.push(w),
+            _ => out.push(vec![w]),
+        }
+    }
+    out
+}
+
+/// Loads within 10 % (at least 1 unit) are one load bin; unlabelled windows form their own.
+fn same_load(a: Option<f64>, b: Option<f64>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(x), Some(y)) => (x - y).abs() <= 0.1 * x.abs().max(1.0),
+        _ => false,
+    }
+}
+
+fn learn_bin(group: &[&DrivetrainWindow], p: usize) -> OperatingBin {
+    let mut runs: Vec<usize> = group.iter().map(|w| w.run).collect();
+    runs.sort_unstable();
+    runs.dedup();
+    let (mut mean, mut within, mut between) = (vec![0.0; p], vec![0.0; p], vec![0.0; p]);
+    for i in 0..p {
+        let per_run: Vec<Vec<f64>> = runs
+            .iter()
+            .map(|r| {
+                group
+                    .iter()
+                    .filter(|w| w.run == *r)
+                    .map(|w| w.values[i])
+                    .collect()
+            })
+            .collect();
+        let run_means: Vec<f64> = per_run
+            .iter()
+            .map(|v| v.iter().sum::<f64>() / v.len() as f64)
+            .collect();
+        let grand = run_means.iter().sum::<f64>() / run_means.len() as f64;
+        let (ss, dof) = per_run
+            .iter()
+            .zip(&run_means)
+            .fold((0.0, 0usize), |acc, (v, m)| {
+                let s: f64 = v.iter().map(|x| (x - m).powi(2)).sum();
+                (acc.0 + s, acc.1 + v.len().saturating_sub(1))
+            });
+        let sw = if dof > 0 {
+            (ss / dof as f64).sqrt()
+        } else {
+            0.0
+        };
+        let per = group.len() as f64 / runs.len() as f64;
+        let sb2 = sd(&run_means, grand).powi(2) - sw * sw / per;
+        mean[i] = grand;
+        within[i] = sw;
+        between[i] = if runs.len() >= 2 {
+            sb2.max(0.0).sqrt()
+        } else {
+            0.0
+        };
+    }
+    let speeds: Vec<f64> = group.iter().map(|w| w.reference_hz).collect();
+    let lo = speeds.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = speeds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    OperatingBin {
+        reference_hz_min: lo,
+        reference_hz_max: hi,
+        reference_hz: median(&speeds),
+        load_nm: group[0].load_nm,
+        n_windows: group.len(),
+        n_runs: runs.len(),
+        mean,
+        within_sd: within,
+        between_sd: between,
+    }
+}
+
+/// 90th percentile over features of |Δμ/Δ ln f| between two bins.
+fn level_slope(a: &OperatingBin, b: &OperatingBin) -> f64 {
+    let dl = (b.reference_hz / a.reference_hz).ln().abs().max(1e-6);
+    let mut g: Vec<f64> = a
+        .mean
+        .iter()
+        .zip(&b.mean)
+        .map(|(x, y)| (y - x).abs() / dl)
+        .collect();
+    g.sort_by(f64::total_cmp);
+    g[((g.len() as f64 * 0.9) as usize).min(g.len() - 1)]
+}
+
+/// Widens the bins of one load group (sorted by speed) as the module docs say.
+fn size_bins(bins: &mut [OperatingBin], cfg: &DrivetrainLearnConfig) {
+    let n = bins.len();
+    let slopes: Vec<f64> = (0..n)
+        .map(|k| {
+            let near: Vec<f64> = [k.checked_sub(1), (k + 1 < n).then_some(k + 1)]
+                .into_iter()
+                .flatten()
+                .map(|j| level_slope(&bins[k], &bins[j]))
+                .collect();
+            near.into_iter().fold(f64::NAN, f64::max)
+        })
+        .collect();
+    let (lo_w, hi_w) = cfg.half_width;
+    let raw: Vec<(f64, f64)> = bins
+        .iter()
+        .zip(&slopes)
+        .map(|(b, g)| {
+            let g = if g.is_finite() { *g } else { cfg.prior_slope };
+            let d = (cfg.tau_ln / g.max(1e-9)).clamp(lo_w, hi_w);
+            (
+                b.reference_hz_min * (1.0 - d),
+                b.reference_hz_max * (1.0 + d),
+            )
+        })
+        .collect();
+    for k in 0..n {
+        let (mut lo, mut hi) = raw[k];
+        if k > 0 {
+            lo = lo.max((bins[k - 1].reference_hz_max * bins[k].reference_hz_min).sqrt());
+        }
+        if k + 1 < n {
+            hi = hi.min((bins[k].reference_hz_max * bins[k + 1].reference_hz_min).sqrt());
+        }
+        bins[k].reference_hz_min = lo;
+        bins[k].reference_hz_max = hi;
+    }
+}
+
+impl DrivetrainBaseline {
+    /// Learns the bins from healthy windows (module docs).
+    #[allow(clippy::too_many_arguments)]
+    pub fn learn(
+        windows: &[DrivetrainWindow],
+        feature_names: Vec<String>,
+        feature_roles: Vec<FeatureRole>,
+        drivetrain: DrivetrainSpec,
+        fs_hz: f64,
+        window_s: f64,
+        sources: Vec<String>,
+        skipped: Vec<String>,
+        cfg: &DrivetrainLearnConfig,
+    ) -> DiagResult<Self> {
+        let p = feature_names.len();
+        if windows.is_empty() || p == 0 {
+            return Err(DiagError::Empty {
+                what: "healthy windows (every record was left out)",
+            });
+        }
+        if let Some(w) = windows.iter().find(|w| w.values.len() != p) {
+            return Err(DiagError::LengthMismatch {
+                what: "window features",
+                expected: p,
+                got: w.values.len(),
+            });
+        }
+        let mut bins = Vec::new();
+        let loads = group_by(
+            windows.iter().collect(),
+            |w| w.load_nm.unwrap_or(f64::NEG_INFINITY),
+            |a, b| same_load(a.is_finite().then_some(a), b.is_finite().then_some(b)),
+        );
+        for group in loads {
+            let speeds = group_by(
+                group,
+                |w| w.reference_hz,
+                |first, x| x <= first * (1.0 + cfg.speed_cluster),
+            );
+            let mut these = Vec::new();
+            for g in speeds {
+                if g.len() < cfg.min_windows {
+                    return Err(DiagError::TooShort {
+                        what: "healthy windows in an operating bin (add records or windows)",
+                        need: cfg.min_windows,
+                        got: g.len(),
+                    });
+                }
+                these.push(learn_bin(&g, p));
+            }
+            size_bins(&mut these, cfg);
+            bins.extend(these);
+        }
+        Ok(Self {
+            format: DRIVETRAIN_BASELINE_FORMAT.into(),
+            version: DRIVETRAIN_BASELINE_VERSION,
+            fs_hz,
+            window_s,
+            drivetrain,
+            feature_names,
+            feature_roles,
+            learn: *cfg,
+            sources,
+            skipped,
+            bins,
+        })
+    }
+
+    /// Reads a baseline file's text, refusing another format or version.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let b: Self =
+            serde_json::from_str(text).map_err(|e| format!("not a drivetrain baseline: {e}"))?;
+        if b.format != DRIVETRAIN_BASELINE_FORMAT || b.version != DRIVETRAIN_BASELINE_VERSION {
+            return Err(format!(
+                "format {} v{}, expected {DRIVETRAIN_BASELINE_FORMAT} v{DRIVETRAIN_BASELINE_VERSION}",
+                b.format, b.version
+            ));
+        }
+        Ok(b)
+    }
+
+    /// The bins, described for messages.
+    pub fn describe_bins(&self) -> String {
+        self.bins
+            .iter()
+            .map(|b| {
+                let load = b.load_nm.map_or(String::new(), |l| format!(" at load {l}"));
+                format!(
+                    "{:.3}–{:.3} Hz{load} ({} runs)",
+                    b.reference_hz_min, b.reference_hz_max, b.n_runs
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The bin covering a reference speed and load, if any.
+    pub fn bin_for(&self, reference_hz: f64, load: Option<f64>) -> Option<&OperatingBin> {
+        self.bins.iter().find(|b| {
+            reference_hz >= b.reference_hz_min
+                && reference_hz <= b.reference_hz_max
+                && (b.load_nm.is_none() || same_load(b.load_nm, load))
+        })
+    }
+
+    /// The alarm limit on |z| for this baseline's number of features.
+    pub fn z_limit(&self) -> DiagResult<f64> {
+        let p = self.feature_names.len().max(1) as f64;
+        Ok(chi2_quantile(1, 1.0 - self.learn.alpha / p)?.sqrt())
+    }
+
+    /// Judges the windows of one record (module docs).
+    pub fn assess(
+        &self,
+        windows: &[DrivetrainWindow],
+        feature_names: &[String],
+    ) -> DiagResult<DrivetrainHealth> {
+        let z_limit = self.z_limit()?;
+        if feature_names != self.feature_names.as_slice() {
+            let missing: Vec<&String> = self
+                .feature_names
+                .iter()
+                .filter(|n| !feature_names.contains(n))
+                .take(5)
+                .collect();
+            return Err(DiagError::InvalidParameter {
+                name: "baseline",
+                reason: format!(
+                    "the record's features differ from the baseline's (channels, drivetrain or \
+                     bearings changed?); missing for example: {missing:?}"
+                ),
+            });
+        }
+        let speed = median(&windows.iter().map(|w| w.reference_hz).collect::<Vec<_>>());
+        let load = windows.first().and_then(|w| w.load_nm);
+        let unknown = |reason: String| DrivetrainHealth {
+            verdict: Verdict::Unknown,
+            health_indicator: None,
+            reason,
+            z_limit,
+            bin_reference_hz: None,
+            windows: windows.len(),
+            deviations: Vec::new(),
+            suspect: None,
+        };
+        let Some(bin) = self.bin_for(speed, load) else {
+            let l = load.map_or(" (load not given)".to_string(), |l| format!(" at load {l}"));
+            return Ok(unknown(format!(
+                "reference speed {speed:.4} Hz{l} is outside every baseline bin: {}",
+                self.describe_bins()
+            )));
+        };
+        let m = windows.len().max(1) as f64;
+        let tau = self.learn.tau_ln;
+        let devs: Vec<FeatureDeviation> = (0..self.feature_names.len())
+            .map(|i| {
+                let x = median(&windows.iter().map(|w| w.values[i]).collect::<Vec<_>>());
+                let sw = bin.within_sd[i];
+                let var = tau * tau
+                    + bin.between_sd[i].powi(2)
+                    + sw * sw * (std::f64::consts::FRAC_PI_2 / m + 1.0 / bin.n_windows as f64);
+                let d = x - bin.mean[i];
+                FeatureDeviation {
+                    feature: self.feature_names[i].clone(),
+                    change_db: d * 20.0 / std::f64::consts::LN_10,
+                    z: d / var.sqrt(),
+                }
+            })
+            .collect();
+        let hi = devs.iter().map(|d| d.z.abs()).fold(0.0, f64::max) / z_limit;
+        let verdict = Verdict::from_hi(hi);
+        let suspect = if verdict == Verdict::Healthy {
+            None
+        } else {
+            self.suspect(&devs)
+        };
+        let mut sorted = devs.clone();
+        sorted.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
+        sorted.truncate(12);
+        let top = &sorted[0];
+        let load_text = bin
+            .load_nm
+            .map_or(String::new(), |l| format!(" at load {l}"));
+        Ok(DrivetrainHealth {
+            verdict,
+            health_indicator: Some(hi),
+            reason: format!(
+                "HI {hi:.2} = max |z| / {z_limit:.2} over {} features, {} window(s), against the \
+                 healthy bin {:.3}–{:.3} Hz{load_text} ({} runs, {} windows); largest: {} \
+                 ({:+.1} dB, z {:+.1})",
+                devs.len(),
+                windows.len(),
+                bin.reference_hz_min,
+                bin.reference_hz_max,
+                bin.n_runs,
+                bin.n_windows,
+                top.feature,
+                top.change_db,
+                top.z
+            ),
+            z_limit,
+            bin_reference_hz: Some((bin.reference_hz_min, bin.reference_hz_max)),
+            windows: windows.len(),
+            deviations: sorted,
+            suspect,
+        })
+    }
+
+    /// The suspect gear (module docs).
+    fn suspect(&self, devs: &[FeatureDeviation]) -> Option<Suspect> {
+        let spec = &self.drivetrain;
+        let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
+            self.feature_roles
+                .iter()
+                .zip(devs)
+                .filter(|(r, _)| keep(r))
+                .map(|(_, d)| d.z.max(0.0))
+                .fold(0.0, f64::max)
+        };
+        let pick = |c: Vec<(usize, usize, f64)>| {
+            c.into_iter()
+                .filter(|x| x.2 > 0.0)
+                .max_by(|a, b| a.2.total_cmp(&b.2))
+        };
+        let mut own_scores = Vec::new();
+        for (s, st) in spec.stages.iter().enumerate() {
+            for (g, gear) in st.gears.iter().enumerate() {
+                let own = rises(&|r| *r == FeatureRole::Gear { stage: s, gear: g });
+                let share = if family_is_shared(spec, gear) {
+                    0.5
+                } else {
+                    1.0
+                };
+                own_scores.push((s, g, share * own));
+            }
+        }
+        // No gear's sidebands rose: the stage whose own mesh carriers rose most, and its gear
+        // with the larger sideband deviation.
+        let by_carrier = || {
+            let mut c = Vec::new();
+            for (s, st) in spec.stages.iter().enumerate() {
+                let carrier = rises(&|r| match r {
+                    FeatureRole::Stage { stage, harmonic } => {
+                        *stage == s && unique_mesh_line(spec, s, *harmonic)
+                    }
+                    _ => false,
+                });
+                for g in 0..st.gears.len() {
+                    let own = self
+                        .feature_roles
+                        .iter()
+                        .zip(devs)
+                        .filter(|(r, _)| **r == FeatureRole::Gear { stage: s, gear: g })
+                        .map(|(_, d)| d.z)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    c.push((s, g, carrier + 1e-3 * own.tanh()));
+                }
+            }
+            c
+        };
+        let best = pick(own_scores).or_else(|| pick(by_carrier()));
+        let (s, g, _) = best?;
+        let gear = &spec.stages[s].gears[g];
+        let mut evidence: Vec<FeatureDeviation> = self
+            .feature_roles
+            .iter()
+            .zip(devs)
+            .filter(|(r, _)| match r {
+                FeatureRole::Gear { stage, gear } => (*stage, *gear) == (s, g),
+                FeatureRole::Stage { stage, .. } => *stage == s,
+                _ => false,
+            })
+            .map(|(_, d)| d.clone())
+            .collect();
+        evidence.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
+        Some(Suspect {
+            gear: gear.name.clone(),
+            shaft: gear.shaft.clone(),
+            stage: spec.stages[s].name.clone(),
+            evidence,
+        })
+    }
+}
+
+/// Whether mesh harmonic `h` of stage `s` is a line of that stage alone: not within 0.5 % of a
+/// harmonic (1..=6) of another stage's mesh, where it would be evidence for neither.
+fn unique_mesh_line(spec: &DrivetrainSpec, s: usize, h: usize) -> bool {
+    let f = h as f64 * spec.stages[s].mesh_ratio;
+    spec.stages.iter().enumerate().all(|(t, other)| {
+        t == s || (1..=6).all(|k| (k as f64 * other.mesh_ratio - f).abs() > 0.005 * f)
+    })
+}
