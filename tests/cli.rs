@@ -359,3 +359,136 @@ fn demo_runs_the_four_scenarios() {
         "{table}"
     );
 }
+
+#[test]
+fn gearbox_file_sets_the_twin_stage_teeth_of_the_model_commands() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let article = root.join("gearboxes/article-stage.toml");
+    let spur = root.join("gearboxes/phm09-spur.toml");
+    let dir = temp_dir("gearbox");
+    let acquire = |name: &str, extra: &[&str]| {
+        let out_file = dir.join(name);
+        let mut args = vec![
+            "acquire",
+            "--duration-s",
+            "2",
+            "--out",
+            out_file.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        (geartwin(&args), out_file)
+    };
+    // "(P pinion and W wheel pulses)" of acquire's summary line.
+    let pulses = |stdout: &[u8]| -> (f64, f64) {
+        let text = String::from_utf8_lossy(stdout).to_string();
+        let inner = text.split('(').nth(1).expect("pulse counts");
+        let words: Vec<&str> = inner.split_whitespace().collect();
+        (words[0].parse().unwrap(), words[3].parse().unwrap())
+    };
+
+    // The article stage is the paper preset: the same model, byte for byte.
+    let (plain, plain_csv) = acquire("plain.csv", &[]);
+    assert!(plain.status.success(), "{plain:?}");
+    let (with, with_csv) = acquire("article.csv", &["--gearbox", article.to_str().unwrap()]);
+    assert!(with.status.success(), "{with:?}");
+    let err = String::from_utf8_lossy(&with.stderr);
+    assert!(
+        err.contains(&format!(
+            "twin stage `helical stage`: pinion 25T (25 teeth) → wheel 100T (100 teeth) from {}",
+            article.display()
+        )),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&plain_csv).unwrap(),
+        std::fs::read(&with_csv).unwrap(),
+        "the article stage must give the paper preset's model"
+    );
+    let (p, w) = pulses(&plain.stdout);
+    assert!((w - p * 25.0 / 100.0).abs() <= 1.0, "{p} / {w}");
+
+    // PHM09 spur: the twin stage is 32 → 96 teeth, the wheel turns at a third of the pinion.
+    let (spur_out, _) = acquire("spur.csv", &["--gearbox", spur.to_str().unwrap()]);
+    assert!(spur_out.status.success(), "{spur_out:?}");
+    let err = String::from_utf8_lossy(&spur_out.stderr);
+    assert!(
+        err.contains(
+            "twin stage `stage 1`: input pinion 32T (32 teeth) → idler gear 96T (96 teeth)"
+        ),
+        "{err}"
+    );
+    let (p, w) = pulses(&spur_out.stdout);
+    assert!((w - p * 32.0 / 96.0).abs() <= 1.0, "{p} / {w}");
+
+    // Explicit teeth that agree are fine; teeth that disagree are an error naming both values.
+    let (agree, _) = acquire(
+        "agree.csv",
+        &[
+            "--gearbox",
+            spur.to_str().unwrap(),
+            "--set",
+            "wheel.teeth=96",
+        ],
+    );
+    assert!(agree.status.success(), "{agree:?}");
+    let (clash, _) = acquire(
+        "clash.csv",
+        &[
+            "--gearbox",
+            spur.to_str().unwrap(),
+            "--set",
+            "pinion.teeth=25",
+        ],
+    );
+    let err = String::from_utf8_lossy(&clash.stderr);
+    assert!(
+        !clash.status.success()
+            && err.contains("pinion.teeth=25")
+            && err.contains("32 teeth")
+            && err.contains("phm09-spur.toml"),
+        "{err}"
+    );
+
+    // An all-planetary drivetrain has no stage the twin can model.
+    let planetary = dir.join("planetary.toml");
+    std::fs::write(
+        &planetary,
+        r#"[[shafts]]
+name = "sun shaft"
+[[shafts]]
+name = "rotor"
+
+[[stages]]
+name = "planetary"
+kind = "planetary"
+sun = { name = "sun 21T", shaft = "sun shaft", teeth = 21 }
+planet = { name = "planet 39T", teeth = 39 }
+ring = { name = "ring 99T", teeth = 99 }
+carrier = { name = "carrier", shaft = "rotor" }
+planets = 3
+"#,
+    )
+    .unwrap();
+    for args in [
+        vec![
+            "signatures",
+            "build",
+            "--gearbox",
+            planetary.to_str().unwrap(),
+        ],
+        vec![
+            "rig",
+            "--duration",
+            "1s",
+            "--gearbox",
+            planetary.to_str().unwrap(),
+        ],
+    ] {
+        let out = geartwin(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("planetary.toml") && err.contains("parallel"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -6,7 +6,7 @@ use flate2::{write::GzEncoder, Compression};
 use std::io::Write;
 use std::path::PathBuf;
 
-use super::model_args::ModelArgs;
+use super::model_args::{GearboxArg, ModelArgs};
 use geartwin::diagnostics::sensor::{acquire, SensorConfig, SpeedFluctuation};
 use geartwin::model::GearModel;
 
@@ -19,13 +19,17 @@ const PULSE_DUTY: f64 = 0.1;
     after_help = "Columns: t_s, the chosen channels (names as in simulate's timeseries), \
 and tach_pinion_v / tach_wheel_v: once-per-revolution pulse trains (0 → 1 V) whose rising edge \
 crosses 0.5 V exactly at the revolution instant, as a DAQ records a tach. `geartwin diagnose \
-FILE --tach-column tach_pinion_v` reads them back.\n\nExample: geartwin acquire --set \
+FILE --tach-column tach_pinion_v` reads them back.\n\n--gearbox FILE.toml takes the pinion \
+and wheel teeth from the drivetrain file's twin stage (e.g. gearboxes/phm09-spur.toml: 32 → 96 \
+teeth).\n\nExample: geartwin acquire --set \
 defect.gear=pinion --set defect.severity=0.33 --set operating.pinion_rpm=1100 --snr-db 20 \
 --duration-s 10 --out pinion33.csv.gz"
 )]
 pub struct AcquireArgs {
     #[command(flatten)]
     model: ModelArgs,
+    #[command(flatten)]
+    gearbox: GearboxArg,
     /// Asset id of the frames (MCAP output).
     #[arg(long, default_value = "gearbox-1")]
     asset: String,
@@ -58,7 +62,7 @@ pub struct AcquireArgs {
 
 /// Runs `geartwin acquire`.
 pub fn run(args: AcquireArgs) -> Result<()> {
-    let config = args.model.load()?;
+    let config = args.gearbox.load(&args.model)?;
     let model = GearModel::new(&config)?;
     let sensor = SensorConfig {
         fs_hz: args.fs,

@@ -22,7 +22,7 @@ pub struct BaselineArgs {
 #[derive(Debug, Subcommand)]
 enum BaselineCommand {
     /// Learn a healthy baseline from healthy records (each split into windows).
-    Learn(LearnArgs),
+    Learn(Box<LearnArgs>),
     /// Print a baseline file: setup, features and speed bins.
     Show(ShowArgs),
 }
@@ -80,7 +80,7 @@ pub struct ShowArgs {
 /// Runs `geartwin baseline …`.
 pub fn run(args: BaselineArgs) -> Result<()> {
     match args.command {
-        BaselineCommand::Learn(a) => learn(a),
+        BaselineCommand::Learn(a) => learn(*a),
         BaselineCommand::Show(a) => show(a),
     }
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use super::model_args::ModelArgs;
+use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{stop_on_signals, ZenohArgs};
 use geartwin::diagnostics::sensor::SensorConfig;
 use geartwin::rig::{parse_duration_s, DefectEvent, RigAsset, RigSpec, SpeedProfile};
@@ -18,7 +18,8 @@ use geartwin::stream::session::{self, Role};
 #[command(
     after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
---pinion-rpm 1300 --snr-db 15\n\nEach frame goes to <prefix>/<asset>/vibration; a defect or speed \
+--pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n\n\
+--gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\nEach frame goes to <prefix>/<asset>/vibration; a defect or speed \
 change takes effect at the next frame boundary and restarts the model there."
 )]
 pub struct RigArgs {
@@ -64,13 +65,15 @@ pub struct RigArgs {
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
+    gearbox: GearboxArg,
+    #[command(flatten)]
     zenoh: ZenohArgs,
 }
 
 /// Runs `geartwin rig`.
 pub fn run(args: RigArgs) -> Result<()> {
     let duration_s = parse_duration_s(&args.duration).map_err(anyhow::Error::msg)?;
-    let base = args.model.load()?;
+    let base = args.gearbox.load(&args.model)?;
     let speed = match (&args.speed_profile, args.pinion_rpm) {
         (Some(path), _) => SpeedProfile::from_file(path)?,
         (None, Some(rpm)) if rpm > 0.0 && rpm.is_finite() => SpeedProfile::constant(rpm),

@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
-use super::model_args::ModelArgs;
+use super::model_args::{GearboxArg, ModelArgs};
 use super::progress::bar;
 use geartwin::diagnostics::model_signatures::{
     cached_bank, default_cache_dir, evaluate, SignatureSetup,
@@ -73,11 +73,14 @@ operating.pinion_rpm, torque load.pinion_torque_nm), the healthy signature over 
 and the wheel and pinion curves over S = 0.1 … 0.8 (refined where the dynamics bifurcate), each \
 from a simulated sensor record through the same front end as measured data. It is cached under a \
 key of the configuration hash and the operating point.\n\nExample: geartwin signatures build \
---set operating.pinion_rpm=1100"
+--set operating.pinion_rpm=1100\n\n--gearbox FILE.toml builds the bank of the drivetrain file's \
+twin stage (its pinion and wheel teeth; the configuration hash, and so the cache key, follows)."
 )]
 pub struct BuildArgs {
     #[command(flatten)]
     model: ModelArgs,
+    #[command(flatten)]
+    gearbox: GearboxArg,
     #[command(flatten)]
     measurement: MeasurementArgs,
 }
@@ -91,9 +94,15 @@ pub struct ShowArgs {
 
 /// Arguments of `geartwin signatures evaluate`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "--gearbox FILE.toml evaluates the twin of the drivetrain file's twin stage (its \
+pinion and wheel teeth)."
+)]
 pub struct EvaluateArgs {
     #[command(flatten)]
     model: ModelArgs,
+    #[command(flatten)]
+    gearbox: GearboxArg,
     #[command(flatten)]
     measurement: MeasurementArgs,
     /// Pinion speeds (rpm), comma-separated.
@@ -117,7 +126,7 @@ pub fn run(args: SignaturesArgs) -> Result<()> {
 }
 
 fn build(args: BuildArgs) -> Result<()> {
-    let config = args.model.load()?;
+    let config = args.gearbox.load(&args.model)?;
     let setup = args.measurement.setup();
     let progress = bar(2 * setup.severities.len() as u64 + 4, "signatures");
     let started = std::time::Instant::now();
@@ -192,7 +201,7 @@ fn print_bank(bank: &SignatureBank) {
 }
 
 fn run_evaluate(args: EvaluateArgs) -> Result<()> {
-    let base = args.model.load()?;
+    let base = args.gearbox.load(&args.model)?;
     let setup = args.measurement.setup();
     let per_speed = 2 * setup.severities.len() as u64 + 4 + 2 + 2 * args.severities.len() as u64;
     let progress = bar(per_speed * args.rpm.len() as u64, "evaluate");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use super::model_args::ModelArgs;
+use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{wait_until_stopped, ZenohArgs};
 use geartwin::alarm::AlarmEvent;
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
@@ -24,7 +24,8 @@ use geartwin::twin::settings::TwinSettings;
 <prefix>/<asset>/twin, …/diagnosis and …/alarm, takes commands on …/alarm/ack, answers \
 …/status queries and holds the liveliness token <prefix>/@live/<node>. Each alarm change is one \
 line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
-every asset are printed."
+every asset are printed.\n\n--gearbox FILE.toml: the twin models the drivetrain file's twin \
+stage (its pinion and wheel teeth); the signature bank and the configuration hash follow."
 )]
 pub struct TwinArgs {
     /// Record every input and output to this MCAP file.
@@ -63,12 +64,14 @@ pub struct TwinArgs {
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
+    gearbox: GearboxArg,
+    #[command(flatten)]
     zenoh: ZenohArgs,
 }
 
 /// The node's settings from the command line.
 pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
-    let base = args.model.load()?;
+    let base = args.gearbox.load(&args.model)?;
     if !(args.window_s > 0.0 && args.hop_s > 0.0 && args.hop_s <= args.window_s) {
         anyhow::bail!(
             "--window-s {} / --hop-s {}: need 0 < hop ≤ window",

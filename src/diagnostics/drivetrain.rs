@@ -398,7 +398,11 @@ fn estimate_on_channels(
 }
 
 /// A tach speed the spectrum contradicts is an error naming both speeds and the likely
-/// pulses-per-revolution, never a silent wrong speed.
+/// pulses-per-revolution, never a silent wrong speed: the tacholess comb runs on the record,
+/// and where it finds a speed more than 2 % away that explains more of the drivetrain's lines
+/// than the tach's speed does, the tach is refused. (Coverage alone cannot tell: a tach with
+/// 1/10 of its pulses per revolution gives 10× the speed, whose lines fall on shaft harmonics
+/// that a real spectrum is full of.)
 fn check_tach_against_spectrum(
     input: &DrivetrainInput,
     lines: &[StageLines],
@@ -406,6 +410,13 @@ fn check_tach_against_spectrum(
     ppr: usize,
     cfg: &DrivetrainConfig,
 ) -> DiagResult<()> {
+    let Ok(e) = estimate_on_channels(input, lines, None, cfg) else {
+        return Ok(());
+    };
+    let ratio = e.reference_hz / tach_hz;
+    if (ratio - 1.0).abs() < 0.02 {
+        return Ok(());
+    }
     let mut cov: f64 = 0.0;
     for c in &input.channels {
         cov = cov.max(coverage_at(
@@ -416,22 +427,15 @@ fn check_tach_against_spectrum(
             &cfg.speed,
         )?);
     }
-    if cov >= cfg.speed.min_coverage {
-        return Ok(());
-    }
-    let Ok(e) = estimate_on_channels(input, lines, None, cfg) else {
-        return Ok(());
-    };
-    let ratio = e.reference_hz / tach_hz;
-    if (ratio - 1.0).abs() < 0.02 {
+    if cov >= e.coverage {
         return Ok(());
     }
     Err(DiagError::SpeedNotEstablished {
         reason: format!(
-            "the tach ({ppr} pulse(s) per revolution) gives {tach_hz:.4} Hz, which explains only \
+            "the tach ({ppr} pulse(s) per revolution) gives {tach_hz:.4} Hz, which explains \
              {:.0} % of the drivetrain's mesh and sideband lines, while the spectrum says \
              {:.4} Hz ({:.0} % of its lines): {ratio:.3} × the tach's speed, as if the tach had \
-             {:.2} pulses per revolution; check pulses_per_rev and the tach's shaft",
+             {:.1} pulses per revolution; check pulses_per_rev and the tach's shaft",
             100.0 * cov,
             e.reference_hz,
             100.0 * e.coverage,
@@ -1148,4 +1152,185 @@ pub fn drivetrain_windows(
         roles = a.feature_roles;
     }
     Ok((out, names, roles))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use std::f64::consts::PI;
+
+    const FS: f64 = 20_000.0;
+    const F_IN: f64 = 29.9;
+
+    fn spec() -> DrivetrainSpec {
+        let toml = r#"
+            [[shafts]]
+            name = "input"
+            [[shafts]]
+            name = "idler"
+            [[shafts]]
+            name = "output"
+            [[stages]]
+            name = "stage 1"
+            pinion = { name = "input pinion 32T", shaft = "input", teeth = 32 }
+            wheel = { name = "idler gear 96T", shaft = "idler", teeth = 96 }
+            [[stages]]
+            name = "stage 2"
+            pinion = { name = "idler pinion 48T", shaft = "idler", teeth = 48 }
+            wheel = { name = "output gear 80T", shaft = "output", teeth = 80 }
+            [[bearings]]
+            name = "input bearing"
+            shaft = "input"
+            balls = 8
+            ball_diameter_m = 0.0079375
+            pitch_diameter_m = 0.0335026
+            [tach]
+            shaft = "input"
+            pulses_per_rev = 10
+        "#;
+        DrivetrainSpec::from_drivetrain(&Drivetrain::from_toml_str(toml).unwrap())
+    }
+
+    /// Both meshes (harmonics 1..3) and a sideband family ±1..3 × f_in of amplitude `a` around
+    /// every stage-1 harmonic (a damaged input pinion), 1 % noise; tach pulses 10 per rev.
+    fn signal(a: f64, secs: f64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let g = Normal::new(0.0, 0.01).unwrap();
+        let (m1, m2) = (32.0 * F_IN, 16.0 * F_IN);
+        let x = (0..(secs * FS) as usize)
+            .map(|i| {
+                let t = i as f64 / FS;
+                let c = |f: f64, amp: f64| amp * (2.0 * PI * f * t + 0.3 * f).cos();
+                let mut v = 0.0;
+                for h in 1..=3 {
+                    let hf = h as f64;
+                    v += c(hf * m1, 1.0 / hf) + c(hf * m2, 0.5 / hf);
+                    for k in 1..=3 {
+                        let kf = k as f64 * F_IN;
+                        v += c(hf * m1 - kf, a) + c(hf * m1 + kf, a);
+                    }
+                }
+                v + g.sample(&mut rng)
+            })
+            .collect();
+        let pulses = (0..(secs * F_IN * 10.0) as usize)
+            .map(|k| k as f64 / (10.0 * F_IN))
+            .collect();
+        (x, pulses)
+    }
+
+    fn input<'a>(x: &'a [f64], pulses: &[f64]) -> DrivetrainInput<'a> {
+        DrivetrainInput {
+            channels: vec![ChannelInput {
+                name: "acc".into(),
+                samples: x,
+            }],
+            fs_hz: FS,
+            t0_s: 0.0,
+            speed: ReferenceSpeed::Tach {
+                pulses_s: pulses.to_vec(),
+                pulses_per_rev: 10,
+            },
+            load_nm: None,
+        }
+    }
+
+    /// The damaged pinion's own family reads its sideband amplitude exactly (TSA order bins:
+    /// √(2 sides × 3 sidebands × 3 harmonics) · a); the idler gear's family (ratio 3) reads only
+    /// the pinion's first sidebands, which fall on its own third ones (h·96 ± 3 idler orders =
+    /// h·32 ± 1 input orders: √(2 × 3) · a, the limit of attribution at an integer ratio); the
+    /// stage-2 gears read nothing; the shafts' speeds follow the kinematics from a 10-pulse tach.
+    #[test]
+    fn a_gear_family_is_read_from_its_own_shaft() {
+        let (x, p) = signal(0.05, 4.0);
+        let a = diagnose_drivetrain(&input(&x, &p), &spec(), &DrivetrainConfig::default()).unwrap();
+        assert!((a.shafts[1].speed_hz - F_IN / 3.0).abs() < 1e-6);
+        assert!((a.shafts[2].speed_hz - F_IN / 5.0).abs() < 1e-6);
+        let fam = |s: usize, g: usize| a.stages[s].gears[g].channels[0].sideband_rms;
+        let want = 0.05 * (18.0f64).sqrt();
+        assert!(
+            (fam(0, 0) - want).abs() < 0.02 * want,
+            "{} vs {want}",
+            fam(0, 0)
+        );
+        let idler = 0.05 * 6f64.sqrt();
+        assert!(
+            (fam(0, 1) - idler).abs() < 0.02 * idler,
+            "{} vs {idler}",
+            fam(0, 1)
+        );
+        for (s, g) in [(1, 0), (1, 1)] {
+            assert!(fam(s, g) < 0.1 * want, "stage {s} gear {g}: {}", fam(s, g));
+        }
+        // Mesh carriers from the pinion TSA: the first is stage 2's second harmonic too, in
+        // phase (0.5/2 + 1); the second is stage 1's own.
+        let c = &a.stages[0].channels[0].mesh_harmonics;
+        assert!(
+            (c[0] - 1.25).abs() < 0.01 && (c[1] - 0.5).abs() < 0.01,
+            "{c:?}"
+        );
+        assert!(a
+            .feature_names
+            .iter()
+            .any(|n| n == "acc/input pinion 32T/sidebands"));
+        assert!(a
+            .feature_names
+            .iter()
+            .any(|n| n == "acc/input bearing/bpfo"));
+        assert_eq!(a.features.len(), a.feature_roles.len());
+    }
+
+    /// The 96-tooth idler gear shares every mesh order with the 48-tooth pinion on its shaft;
+    /// the pinion keeps only its odd harmonics (48, 144), which are its own.
+    #[test]
+    fn shared_orders_are_left_out_of_a_family() {
+        let s = spec();
+        let gear = |n: &str| s.gears().find(|(_, g)| g.name == n).unwrap().1.clone();
+        assert!(family_is_shared(&s, &gear("idler gear 96T")));
+        assert!(!family_is_shared(&s, &gear("idler pinion 48T")));
+        assert!(!family_is_shared(&s, &gear("input pinion 32T")));
+        let (x, p) = signal(0.0, 2.0);
+        let a = diagnose_drivetrain(&input(&x, &p), &s, &DrivetrainConfig::default()).unwrap();
+        let h: Vec<usize> = a.stages[1].gears[0].channels[0]
+            .sidebands
+            .harmonics
+            .iter()
+            .map(|h| h.harmonic)
+            .collect();
+        assert_eq!(h, vec![1, 3]);
+    }
+
+    /// Windows: the requested count, each with the full feature vector and the record's run.
+    #[test]
+    fn windows_carry_every_feature() {
+        let (x, p) = signal(0.02, 2.0);
+        let (w, names, roles) = drivetrain_windows(
+            &input(&x, &p),
+            &spec(),
+            &DrivetrainConfig::default(),
+            3,
+            super::super::pipeline::Windowing::Count(4),
+        )
+        .unwrap();
+        assert_eq!(w.len(), 4);
+        assert!(w
+            .iter()
+            .all(|w| w.run == 3 && w.values.len() == names.len()));
+        assert_eq!(names.len(), roles.len());
+        assert!(w.iter().all(|w| (w.reference_hz - F_IN).abs() < 1e-3));
+    }
+
+    #[test]
+    fn channels_of_different_lengths_are_an_error() {
+        let (x, p) = signal(0.0, 1.0);
+        let mut i = input(&x, &p);
+        i.channels.push(ChannelInput {
+            name: "short".into(),
+            samples: &x[..100],
+        });
+        let e = diagnose_drivetrain(&i, &spec(), &DrivetrainConfig::default()).unwrap_err();
+        assert!(matches!(e, DiagError::LengthMismatch { .. }), "{e}");
+    }
 }

@@ -183,11 +183,11 @@ fn sd(v: &[f64], mean: f64) -> f64 {
     (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
 
-fn group_by<'a>(
-    mut wins: Vec<&'a DrivetrainWindow>,
+fn group_by(
+    mut wins: Vec<&DrivetrainWindow>,
     key: impl Fn(&DrivetrainWindow) -> f64,
     same: impl Fn(f64, f64) -> bool,
-) -> Vec<Vec<&'a DrivetrainWindow>> {
+) -> Vec<Vec<&DrivetrainWindow>> {
     wins.sort_by(|a, b| key(a).total_cmp(&key(b)));
     let mut out: Vec<Vec<&DrivetrainWindow>> = Vec::new();
     for w in wins {
@@ -610,4 +610,194 @@ fn unique_mesh_line(spec: &DrivetrainSpec, s: usize, h: usize) -> bool {
     spec.stages.iter().enumerate().all(|(t, other)| {
         t == s || (1..=6).all(|k| (k as f64 * other.mesh_ratio - f).abs() > 0.005 * f)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnostics::drivetrain::{DrivetrainSpec, GearSpec, StageSpec};
+    use crate::drivetrain::{GearRole, StageKind};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    fn gear(name: &str, shaft: &str, teeth: usize, ratio: f64, role: GearRole) -> GearSpec {
+        GearSpec {
+            name: name.into(),
+            role,
+            shaft: Some(shaft.into()),
+            teeth,
+            shaft_ratio: ratio,
+            fault_ratio: ratio,
+        }
+    }
+
+    /// One stage 20/50: features mesh1, pinion sidebands, wheel sidebands.
+    fn spec() -> DrivetrainSpec {
+        DrivetrainSpec {
+            reference_shaft: "in".into(),
+            shafts: Vec::new(),
+            stages: vec![StageSpec {
+                name: "s".into(),
+                kind: StageKind::Parallel,
+                mesh_ratio: 20.0,
+                gears: vec![
+                    gear("pinion 20T", "in", 20, 1.0, GearRole::Pinion),
+                    gear("wheel 50T", "out", 50, 0.4, GearRole::Wheel),
+                ],
+            }],
+            bearings: Vec::new(),
+            twin_stage: Some(0),
+        }
+    }
+
+    fn roles() -> Vec<FeatureRole> {
+        vec![
+            FeatureRole::Stage {
+                stage: 0,
+                harmonic: 1,
+            },
+            FeatureRole::Gear { stage: 0, gear: 0 },
+            FeatureRole::Gear { stage: 0, gear: 1 },
+        ]
+    }
+
+    fn names() -> Vec<String> {
+        ["mesh1", "pinion", "wheel"].map(String::from).to_vec()
+    }
+
+    /// `n` windows of run `run` at `hz`: level `offset` + N(0, 0.05) on each feature.
+    fn run(run: usize, hz: f64, offset: [f64; 3], n: usize, seed: u64) -> Vec<DrivetrainWindow> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let g = Normal::new(0.0, 0.05).unwrap();
+        (0..n)
+            .map(|k| DrivetrainWindow {
+                run,
+                start_s: k as f64,
+                reference_hz: hz,
+                load_nm: None,
+                values: offset.iter().map(|o| o + g.sample(&mut rng)).collect(),
+            })
+            .collect()
+    }
+
+    fn learn(w: &[DrivetrainWindow]) -> DrivetrainBaseline {
+        DrivetrainBaseline::learn(
+            w,
+            names(),
+            roles(),
+            spec(),
+            1000.0,
+            1.0,
+            Vec::new(),
+            Vec::new(),
+            &DrivetrainLearnConfig::default(),
+        )
+        .unwrap()
+    }
+
+    /// A second run 1 dB off (within the repeatability τ) is healthy; one whose pinion family
+    /// rose 12 dB is an alarm with the pinion named and its evidence first.
+    #[test]
+    fn a_healthy_repeat_passes_and_a_rise_names_its_gear() {
+        let b = learn(&run(0, 30.0, [0.0; 3], 8, 1));
+        let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
+        let repeat = run(1, 30.1, [db(1.0), db(-1.0), db(1.0)], 8, 2);
+        let h = b.assess(&repeat, &names()).unwrap();
+        assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
+        assert!(h.suspect.is_none());
+        let damaged = run(2, 30.0, [db(2.0), db(12.0), db(1.0)], 8, 3);
+        let h = b.assess(&damaged, &names()).unwrap();
+        assert!(
+            matches!(h.verdict, Verdict::Alert | Verdict::Danger),
+            "{}",
+            h.reason
+        );
+        let s = h.suspect.unwrap();
+        assert_eq!(s.gear, "pinion 20T");
+        assert_eq!(s.evidence[0].feature, "pinion");
+        assert!(
+            (s.evidence[0].change_db - 12.0).abs() < 1.0,
+            "{:?}",
+            s.evidence
+        );
+    }
+
+    /// z uses τ, the between-run and the within-run spread: with σ_w = 0.05, one window per
+    /// record and 8 baseline windows, σ² = τ² + σ_w²(π/2 + 1/8) (σ_b = 0 with one run).
+    #[test]
+    fn z_follows_the_documented_spread() {
+        let w = run(0, 30.0, [0.0; 3], 8, 4);
+        let b = learn(&w);
+        let sw = b.bins[0].within_sd[1];
+        let test = vec![DrivetrainWindow {
+            values: vec![0.0, b.bins[0].mean[1] + 1.0, 0.0],
+            ..w[0].clone()
+        }];
+        let h = b.assess(&test, &names()).unwrap();
+        let tau = b.learn.tau_ln;
+        let want = 1.0 / (tau * tau + sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125)).sqrt();
+        let got = h
+            .deviations
+            .iter()
+            .find(|d| d.feature == "pinion")
+            .unwrap()
+            .z;
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+        // Bonferroni over 3 features at α = 1 %: z_lim = Φ⁻¹(1 − 0.01/6) = 2.935.
+        assert!((h.z_limit - 2.935).abs() < 2e-3, "{}", h.z_limit);
+    }
+
+    /// Bins: one bin gets the prior slope (±8.6 %); two bins 30 % apart are sized by their
+    /// level slope and never overlap; a speed between them, or a load no bin holds, is unknown.
+    #[test]
+    fn bins_cover_what_the_features_allow() {
+        let one = learn(&run(0, 30.0, [0.0; 3], 8, 5));
+        let d = one.learn.tau_ln / one.learn.prior_slope;
+        assert!((one.bins[0].reference_hz_min - 30.0 * (1.0 - d)).abs() < 1e-9);
+        assert!(one.bin_for(29.4, None).is_some() && one.bin_for(27.0, None).is_none());
+        let mut w = run(0, 30.0, [0.0; 3], 8, 6);
+        w.extend(run(1, 40.0, [1.0; 3], 8, 7));
+        let two = learn(&w);
+        assert_eq!(two.bins.len(), 2);
+        assert!(two.bins[0].reference_hz_max <= two.bins[1].reference_hz_min);
+        let h = two.assess(&run(2, 35.0, [0.5; 3], 4, 8), &names()).unwrap();
+        assert_eq!(h.verdict, Verdict::Unknown);
+        assert!(
+            h.reason.contains("outside every baseline bin"),
+            "{}",
+            h.reason
+        );
+        let mut loaded = run(0, 30.0, [0.0; 3], 8, 9);
+        loaded.iter_mut().for_each(|w| w.load_nm = Some(100.0));
+        let b = learn(&loaded);
+        let mut other = run(1, 30.0, [0.0; 3], 4, 10);
+        other.iter_mut().for_each(|w| w.load_nm = Some(150.0));
+        assert_eq!(
+            b.assess(&other, &names()).unwrap().verdict,
+            Verdict::Unknown
+        );
+    }
+
+    /// Two runs that differ more than their windows scatter give a between-run spread, so a
+    /// third run like them passes where a one-run baseline would be stricter.
+    #[test]
+    fn between_run_spread_is_learned_from_several_runs() {
+        let mut w = run(0, 30.0, [0.0; 3], 8, 11);
+        w.extend(run(1, 30.0, [0.6; 3], 8, 12));
+        let b = learn(&w);
+        assert!(b.bins[0].between_sd[1] > 0.3, "{:?}", b.bins[0].between_sd);
+        assert_eq!(b.bins[0].n_runs, 2);
+        let h = b.assess(&run(2, 30.0, [0.9; 3], 8, 13), &names()).unwrap();
+        assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
+    }
+
+    #[test]
+    fn another_feature_list_is_an_error() {
+        let b = learn(&run(0, 30.0, [0.0; 3], 8, 14));
+        let w = run(1, 30.0, [0.0; 3], 4, 15);
+        assert!(b.assess(&w, &["x".to_string()]).is_err());
+        let text = serde_json::to_string(&b).unwrap();
+        assert_eq!(DrivetrainBaseline::from_json(&text).unwrap(), b);
+        assert!(DrivetrainBaseline::from_json("{\"format\": \"x\"}").is_err());
+    }
 }

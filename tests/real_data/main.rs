@@ -14,6 +14,8 @@ use geartwin::diagnostics::pipeline::{
 };
 use std::path::PathBuf;
 
+mod drivetrains;
+
 const FS: f64 = 12_800.0;
 const LOADS: [u32; 5] = [0, 10, 20, 30, 40];
 /// Windows per training file (each ~0.9–1.1 s).

@@ -1,0 +1,550 @@
+//! Every real record in `../shared/data/` through the drivetrain diagnosis with the shipped
+//! drivetrain files (`gearboxes/`): the speed of every shaft, healthy runs without alarms in
+//! leave-one-run-out, and every faulty run alarmed with the damaged gear named exactly as the
+//! drivetrain file names it.
+//!
+//! PHM Society 2009 gearbox (`phm09-gearbox/`, `labels.json`: the challenge's answer key and the
+//! tach speed of every run): two channels (input- and output-side accelerometers), a 10-pulse
+//! tach on the input shaft. SpectraQuest (`spectraquest-gfd/`): channel a1, no tach, the load in
+//! per cent as the load label.
+//!
+//! The data are read from `$GEARTWIN_DATA_DIR` or `<crate>/../shared/data/`; without them the
+//! tests fail when `CI` is set and are skipped with a message otherwise.
+
+use geartwin::diagnostics::drivetrain::{
+    diagnose_drivetrain, drivetrain_windows, ChannelInput, DrivetrainConfig, DrivetrainInput,
+    DrivetrainSpec, DrivetrainWindow, FeatureRole, ReferenceSpeed,
+};
+use geartwin::diagnostics::drivetrain_baseline::{
+    DrivetrainBaseline, DrivetrainHealth, DrivetrainLearnConfig,
+};
+use geartwin::diagnostics::input::{read_signal_file, ColumnSelector};
+use geartwin::diagnostics::pipeline::{Verdict, Windowing};
+use geartwin::diagnostics::tach::pulse_train_rising_edges;
+use geartwin::drivetrain::Drivetrain;
+use std::path::{Path, PathBuf};
+
+const PHM_FS: f64 = 200_000.0 / 3.0;
+const WINDOWS: usize = 8;
+
+fn data_dir(sub: &str, probe: &str) -> Option<PathBuf> {
+    let candidates = [
+        std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
+        Some(PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data"
+        ))),
+    ];
+    let found = candidates
+        .into_iter()
+        .flatten()
+        .map(|p| p.join(sub))
+        .find(|p| p.join(probe).is_file());
+    if found.is_none() {
+        let msg = format!("no {sub} data (set GEARTWIN_DATA_DIR to the folder holding it)");
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        println!("SKIPPED: {msg}");
+    }
+    found
+}
+
+fn gearbox(name: &str) -> (Drivetrain, DrivetrainSpec) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("gearboxes")
+        .join(name);
+    let dt = Drivetrain::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let spec = DrivetrainSpec::from_drivetrain(&dt);
+    (dt, spec)
+}
+
+/// One record: its channels, tach pulses and labels.
+struct Record {
+    file: String,
+    channels: Vec<(String, Vec<f64>)>,
+    tach: Option<Vec<f64>>,
+    fs_hz: f64,
+    load: Option<f64>,
+    healthy: bool,
+    /// Tach speed of the reference shaft from the labels (PHM) or the README (SpectraQuest).
+    reference_hz: Option<f64>,
+    /// The configuration (spur / helical / spectraquest).
+    config: String,
+    /// Mesh frequencies of the stages from the labels (PHM).
+    mesh_hz: Vec<f64>,
+}
+
+impl Record {
+    fn input(&self, use_tach: bool) -> DrivetrainInput<'_> {
+        let speed = match (&self.tach, use_tach) {
+            (Some(t), true) => ReferenceSpeed::Tach {
+                pulses_s: t.clone(),
+                pulses_per_rev: 10,
+            },
+            _ => ReferenceSpeed::Estimate,
+        };
+        DrivetrainInput {
+            channels: self
+                .channels
+                .iter()
+                .map(|(n, v)| ChannelInput {
+                    name: n.clone(),
+                    samples: v,
+                })
+                .collect(),
+            fs_hz: self.fs_hz,
+            t0_s: 0.0,
+            speed,
+            load_nm: self.load,
+        }
+    }
+}
+
+fn phm_records(dir: &Path) -> Vec<Record> {
+    let labels: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("labels.json")).unwrap()).unwrap();
+    let mut out = Vec::new();
+    for l in labels.as_array().unwrap() {
+        let file = l["file"].as_str().unwrap().to_string();
+        let select: Vec<ColumnSelector> = ["input_accel", "output_accel", "tach"]
+            .iter()
+            .map(|c| ColumnSelector::Named(c.to_string()))
+            .collect();
+        let mut cols = read_signal_file(&dir.join(&file), &select)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .columns;
+        let tach = cols.pop().unwrap();
+        let pulses = pulse_train_rising_edges(&tach.values, PHM_FS, 0.0).unwrap();
+        out.push(Record {
+            config: if file.starts_with("spur") {
+                "spur".into()
+            } else {
+                "helical".into()
+            },
+            file,
+            channels: cols.into_iter().map(|c| (c.name, c.values)).collect(),
+            tach: Some(pulses),
+            fs_hz: PHM_FS,
+            load: None,
+            healthy: l["healthy"].as_bool().unwrap(),
+            reference_hz: l["input_shaft_hz_from_tach"].as_f64(),
+            mesh_hz: ["stage1", "stage2"]
+                .iter()
+                .map(|s| l["stages"][s]["gmf_hz"].as_f64().unwrap())
+                .collect(),
+        });
+    }
+    out
+}
+
+fn spectraquest_records(dir: &Path) -> Vec<Record> {
+    let mut out = Vec::new();
+    for class in ["h", "b"] {
+        for load in [0u32, 10, 20, 30, 40] {
+            let file = format!("{class}30hz{load}.csv.gz");
+            let col = read_signal_file(&dir.join(&file), &[ColumnSelector::Named("a1".into())])
+                .unwrap_or_else(|e| panic!("{e}"))
+                .columns
+                .remove(0);
+            out.push(Record {
+                file,
+                channels: vec![(col.name, col.values)],
+                tach: None,
+                fs_hz: 12_800.0,
+                load: Some(load as f64),
+                healthy: class == "h",
+                reference_hz: (load == 0).then_some(952.1 / 32.0),
+                config: "spectraquest".into(),
+                mesh_hz: Vec::new(),
+            });
+        }
+    }
+    out
+}
+
+/// The damaged gear of a faulty PHM run, as the drivetrain files name it (labels.json).
+fn expected_gear(file: &str) -> Option<&'static str> {
+    if file.starts_with("spur2") {
+        Some("input pinion 32T")
+    } else if file.starts_with("helical2") || file.starts_with("helical5") {
+        Some("idler pinion 24T")
+    } else {
+        None
+    }
+}
+
+/// Windows of every record, computed once.
+struct Windows {
+    per_record: Vec<Vec<DrivetrainWindow>>,
+    names: Vec<String>,
+    roles: Vec<FeatureRole>,
+}
+
+fn windows_of(records: &[Record], spec: &DrivetrainSpec, use_tach: bool) -> Windows {
+    let cfg = DrivetrainConfig::default();
+    let mut per_record = Vec::new();
+    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    for (i, r) in records.iter().enumerate() {
+        let (w, n, ro) =
+            drivetrain_windows(&r.input(use_tach), spec, &cfg, i, Windowing::Count(WINDOWS))
+                .unwrap_or_else(|e| panic!("{}: {e}", r.file));
+        per_record.push(w);
+        names = n;
+        roles = ro;
+    }
+    Windows {
+        per_record,
+        names,
+        roles,
+    }
+}
+
+fn learn(
+    w: &Windows,
+    train: &[usize],
+    spec: &DrivetrainSpec,
+    records: &[Record],
+) -> DrivetrainBaseline {
+    let wins: Vec<DrivetrainWindow> = train
+        .iter()
+        .flat_map(|&i| w.per_record[i].clone())
+        .collect();
+    let len = records[train[0]].channels[0].1.len() / WINDOWS;
+    DrivetrainBaseline::learn(
+        &wins,
+        w.names.clone(),
+        w.roles.clone(),
+        spec.clone(),
+        records[train[0]].fs_hz,
+        len as f64 / records[train[0]].fs_hz,
+        train.iter().map(|&i| records[i].file.clone()).collect(),
+        Vec::new(),
+        &DrivetrainLearnConfig::default(),
+    )
+    .unwrap()
+}
+
+struct Row {
+    file: String,
+    verdict: Verdict,
+    hi: Option<f64>,
+    suspect: Option<String>,
+}
+
+fn print_rows(title: &str, rows: &[Row]) {
+    println!("\n{title}");
+    println!("{:<28} {:>8} {:>6}  suspect", "record", "verdict", "HI");
+    for r in rows {
+        println!(
+            "{:<28} {:>8} {:>6}  {}",
+            r.file,
+            format!("{:?}", r.verdict).to_lowercase(),
+            r.hi.map_or("-".into(), |h| format!("{h:.2}")),
+            r.suspect.as_deref().unwrap_or("-")
+        );
+    }
+}
+
+fn row(r: &Record, h: &DrivetrainHealth) -> Row {
+    Row {
+        file: r.file.clone(),
+        verdict: h.verdict,
+        hi: h.health_indicator,
+        suspect: h.suspect.as_ref().map(|s| s.gear.clone()),
+    }
+}
+
+/// Leave-one-run-out over one PHM configuration: every healthy run against the other healthy
+/// runs, every faulty run against all healthy runs.
+fn phm_leave_one_run_out(records: &[Record], config: &str, use_tach: bool) -> Vec<Row> {
+    let (_, spec) = gearbox(&format!("phm09-{config}.toml"));
+    let idx: Vec<usize> = (0..records.len())
+        .filter(|&i| records[i].config == config)
+        .collect();
+    let subset: Vec<&Record> = idx.iter().map(|&i| &records[i]).collect();
+    let owned: Vec<Record> = subset
+        .iter()
+        .map(|r| Record {
+            file: r.file.clone(),
+            channels: r.channels.clone(),
+            tach: r.tach.clone(),
+            fs_hz: r.fs_hz,
+            load: r.load,
+            healthy: r.healthy,
+            reference_hz: r.reference_hz,
+            config: r.config.clone(),
+            mesh_hz: r.mesh_hz.clone(),
+        })
+        .collect();
+    let w = windows_of(&owned, &spec, use_tach);
+    let mut rows = Vec::new();
+    for (i, r) in owned.iter().enumerate() {
+        let train: Vec<usize> = (0..owned.len())
+            .filter(|&j| j != i && owned[j].healthy)
+            .collect();
+        let b = learn(&w, &train, &spec, &owned);
+        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        rows.push(row(r, &h));
+    }
+    rows
+}
+
+fn check_phm_rows(rows: &[Row], records: &[Record]) {
+    for r in rows {
+        let healthy = records.iter().find(|x| x.file == r.file).unwrap().healthy;
+        if healthy {
+            assert!(
+                matches!(r.verdict, Verdict::Healthy | Verdict::Unknown),
+                "{}: healthy run alarmed: {:?} HI {:?}",
+                r.file,
+                r.verdict,
+                r.hi
+            );
+        } else {
+            assert!(
+                matches!(r.verdict, Verdict::Alert | Verdict::Danger),
+                "{}: faulty run not alarmed: {:?} HI {:?}",
+                r.file,
+                r.verdict,
+                r.hi
+            );
+            assert_eq!(
+                r.suspect.as_deref(),
+                expected_gear(&r.file),
+                "{}: suspect",
+                r.file
+            );
+        }
+    }
+    // Runs with a healthy repeat at their speed are judged (not unknown).
+    for r in rows.iter().filter(|r| r.file.contains("30hz_High")) {
+        assert_ne!(r.verdict, Verdict::Unknown, "{}", r.file);
+    }
+}
+
+/// Speed of every shaft of every record, with the tach and without: the input shaft within
+/// 0.05 % of the labels' tach speed, the others through the kinematics.
+#[test]
+fn phm_speed_of_every_shaft_with_and_without_tach() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records = phm_records(&dir);
+    println!(
+        "record                        tach: input idler output | tacholess: input (lines found)"
+    );
+    for r in &records {
+        let (dt, spec) = gearbox(&format!("phm09-{}.toml", r.config));
+        let cfg = DrivetrainConfig::default();
+        let want = r.reference_hz.unwrap();
+        let with = diagnose_drivetrain(&r.input(true), &spec, &cfg).unwrap();
+        let without = diagnose_drivetrain(&r.input(false), &spec, &cfg).unwrap();
+        let e = without.speed.estimate.as_ref().unwrap();
+        println!(
+            "{:<28} {:>8.4} {:>7.4} {:>7.4} | {:>8.4} ({}/{})",
+            r.file,
+            with.shafts[0].speed_hz,
+            with.shafts[1].speed_hz,
+            with.shafts[2].speed_hz,
+            without.shafts[0].speed_hz,
+            e.lines_found,
+            e.lines_predicted
+        );
+        for a in [&with, &without] {
+            let f = a.shafts[0].speed_hz;
+            assert!((f - want).abs() / want < 5e-4, "{}: {f} vs {want}", r.file);
+            for s in &a.shafts {
+                let ratio = dt.shaft_ratio(&s.name).unwrap();
+                assert!((s.speed_hz - ratio * f).abs() < 1e-9 * f, "{}", s.name);
+            }
+        }
+        for (st, want) in with.stages.iter().zip(&r.mesh_hz) {
+            let got = st.mesh_frequency_hz;
+            assert!(
+                (got - want).abs() / want < 5e-4,
+                "{}: {got} vs {want}",
+                st.name
+            );
+        }
+    }
+}
+
+/// The tach with the wrong pulses per revolution is reported with both speeds, not run as a
+/// wrong speed (nor a NaN feature).
+#[test]
+fn phm_tach_with_wrong_pulses_per_revolution_is_reported() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records = phm_records(&dir);
+    let r = &records[0];
+    let (_, spec) = gearbox(&format!("phm09-{}.toml", r.config));
+    let mut input = r.input(true);
+    input.speed = ReferenceSpeed::Tach {
+        pulses_s: r.tach.clone().unwrap(),
+        pulses_per_rev: 1,
+    };
+    let Err(err) = diagnose_drivetrain(&input, &spec, &DrivetrainConfig::default()) else {
+        panic!("a tach read with 1 pulse per revolution (10× the speed) was accepted");
+    };
+    let msg = err.to_string();
+    assert!(
+        msg.contains("pulses per revolution") && msg.contains("as if the tach had 10.0 pulses"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn phm_spur_leave_one_run_out_names_the_damaged_gear() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records = phm_records(&dir);
+    let rows = phm_leave_one_run_out(&records, "spur", true);
+    print_rows("PHM 2009 spur, tach, leave-one-run-out", &rows);
+    check_phm_rows(&rows, &records);
+}
+
+#[test]
+fn phm_helical_leave_one_run_out_names_the_damaged_gear() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records = phm_records(&dir);
+    let rows = phm_leave_one_run_out(&records, "helical", true);
+    print_rows("PHM 2009 helical, tach, leave-one-run-out", &rows);
+    check_phm_rows(&rows, &records);
+}
+
+/// Tacholess, the same folds: healthy runs never alarmed and faulty runs always alarmed (the
+/// suspect is printed; without a tach the spur 2 run's two faults are within the windows'
+/// speed scatter of each other and the eccentric idler pinion can come first).
+#[test]
+fn phm_tacholess_leave_one_run_out_alarms_faulty_runs_only() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records = phm_records(&dir);
+    for config in ["spur", "helical"] {
+        let rows = phm_leave_one_run_out(&records, config, false);
+        print_rows(&format!("PHM 2009 {config}, tacholess"), &rows);
+        for r in &rows {
+            let healthy = records.iter().find(|x| x.file == r.file).unwrap().healthy;
+            let alarmed = matches!(r.verdict, Verdict::Alert | Verdict::Danger);
+            assert_eq!(alarmed, !healthy, "{}: {:?} {:?}", r.file, r.verdict, r.hi);
+        }
+    }
+}
+
+/// A bin learned from the 29.9-Hz runs covers the same machine at 29.4 Hz (the challenge's
+/// nominal 30-Hz runs turn at 29.4–29.9 Hz), and nothing at 35 Hz.
+#[test]
+fn phm_speed_bins_cover_the_nominal_speed_range() {
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records: Vec<Record> = phm_records(&dir)
+        .into_iter()
+        .filter(|r| r.file.starts_with("spur1_30hz"))
+        .collect();
+    let (_, spec) = gearbox("phm09-spur.toml");
+    let w = windows_of(&records, &spec, true);
+    let b = learn(&w, &[0, 1], &spec, &records);
+    assert!(b.bin_for(29.4, None).is_some(), "{}", b.describe_bins());
+    assert!(b.bin_for(35.0, None).is_none(), "{}", b.describe_bins());
+}
+
+/// SpectraQuest: tacholess speed on every record through both stages (952.1 Hz mesh at 0 %
+/// load); healthy records left out one load at a time are never alarmed (with the load given,
+/// a load no bin holds is `unknown`; without it, the interior loads are healthy); every broken
+/// record is alarmed against the healthy records.
+#[test]
+fn spectraquest_speed_and_leave_one_load_out() {
+    let Some(dir) = data_dir("spectraquest-gfd", "h30hz0.csv.gz") else {
+        return;
+    };
+    let records = spectraquest_records(&dir);
+    let (_, spec) = gearbox("spectraquest.toml");
+    let cfg = DrivetrainConfig::default();
+    for r in &records {
+        let a = diagnose_drivetrain(&r.input(false), &spec, &cfg).unwrap();
+        let mesh = a.stages[0].mesh_frequency_hz;
+        let tol = if r.reference_hz.is_some() { 1e-3 } else { 5e-3 };
+        assert!(
+            (mesh - 952.1).abs() / 952.1 < tol,
+            "{}: mesh {mesh}",
+            r.file
+        );
+        assert!((a.stages[1].mesh_frequency_hz - 0.6 * mesh).abs() < 1e-9 * mesh);
+    }
+    let w = windows_of(&records, &spec, false);
+    let healthy: Vec<usize> = (0..records.len()).filter(|&i| records[i].healthy).collect();
+    let mut rows = Vec::new();
+    for &i in &healthy {
+        let train: Vec<usize> = healthy.iter().copied().filter(|&j| j != i).collect();
+        let b = learn(&w, &train, &spec, &records);
+        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        assert_eq!(
+            h.verdict,
+            Verdict::Unknown,
+            "{}: {}",
+            records[i].file,
+            h.reason
+        );
+        // Without load labels the loads share one speed bin; the interior loads are healthy.
+        let unlabelled: Vec<DrivetrainWindow> = train
+            .iter()
+            .flat_map(|&j| w.per_record[j].clone())
+            .map(|mut x| {
+                x.load_nm = None;
+                x
+            })
+            .collect();
+        let b2 = DrivetrainBaseline::learn(
+            &unlabelled,
+            w.names.clone(),
+            w.roles.clone(),
+            spec.clone(),
+            12_800.0,
+            b.window_s,
+            Vec::new(),
+            Vec::new(),
+            &DrivetrainLearnConfig::default(),
+        )
+        .unwrap();
+        let test: Vec<DrivetrainWindow> = w.per_record[i]
+            .iter()
+            .cloned()
+            .map(|mut x| {
+                x.load_nm = None;
+                x
+            })
+            .collect();
+        let h2 = b2.assess(&test, &w.names).unwrap();
+        let load = records[i].load.unwrap();
+        if load > 0.0 && load < 40.0 {
+            assert_eq!(
+                h2.verdict,
+                Verdict::Healthy,
+                "{}: {}",
+                records[i].file,
+                h2.reason
+            );
+        }
+        rows.push(row(&records[i], &h2));
+    }
+    let b = learn(&w, &healthy, &spec, &records);
+    for i in (0..records.len()).filter(|&i| !records[i].healthy) {
+        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        assert!(
+            matches!(h.verdict, Verdict::Alert | Verdict::Danger),
+            "{}: {}",
+            records[i].file,
+            h.reason
+        );
+        rows.push(row(&records[i], &h));
+    }
+    print_rows(
+        "SpectraQuest a1, tacholess: healthy left out (no load labels), broken vs all healthy (load labels)",
+        &rows,
+    );
+}
