@@ -245,3 +245,188 @@ fn diagnose_real_record_when_present() {
     assert_eq!(v["verdict"], "unknown");
     assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 952.1).abs() / 952.1 < 5e-3);
 }
+
+fn phm_dir() -> Option<PathBuf> {
+    let base = std::env::var_os("GEARTWIN_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data")));
+    let dir = base.join("phm09-gearbox");
+    if !dir.join("labels.json").is_file() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no data at {}",
+            dir.display()
+        );
+        println!("SKIPPED: no {}", dir.display());
+        return None;
+    }
+    Some(dir)
+}
+
+const PHM: [&str; 8] = [
+    "--fs",
+    "66666.667",
+    "--column",
+    "input_accel",
+    "--column",
+    "output_accel",
+    "--tach-column",
+    "tach",
+];
+
+/// The drivetrain commands as a user runs them: `baseline learn --gearbox` on healthy runs,
+/// `diagnose --gearbox --baseline --json` on a faulty one: every shaft's speed, every stage with
+/// both gears, the bearings, the verdict and the suspect gear named as the file names it; then
+/// figures; and a healthy repeat with its own baseline left out is healthy.
+#[test]
+fn drivetrain_learn_and_diagnose_through_the_binary() {
+    let Some(d) = phm_dir() else { return };
+    let dir = temp_dir("drivetrain");
+    let gearbox = concat!(env!("CARGO_MANIFEST_DIR"), "/gearboxes/phm09-helical.toml");
+    let file = |n: &str| d.join(n).to_str().unwrap().to_string();
+    let baseline = dir.join("helical.json");
+    let mut args = vec![
+        "baseline".to_string(),
+        "learn".into(),
+        file("helical1_30hz_High_1.csv.gz"),
+        file("helical1_40hz_High_1.csv.gz"),
+        "--gearbox".into(),
+        gearbox.into(),
+        "--out".into(),
+        baseline.to_str().unwrap().into(),
+    ];
+    args.extend(PHM.iter().map(|s| s.to_string()));
+    let out = geartwin(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let shown = geartwin(&["baseline", "show", baseline.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&shown.stdout);
+    assert!(
+        text.contains("geartwin-drivetrain-baseline") && text.contains("bins"),
+        "{text}"
+    );
+
+    let diag = |name: &str, extra: &[&str]| {
+        let f = file(name);
+        let mut a = vec!["diagnose", f.as_str(), "--gearbox", gearbox, "--json"];
+        a.extend_from_slice(&PHM);
+        a.extend_from_slice(&["--baseline", baseline.to_str().unwrap()]);
+        a.extend_from_slice(extra);
+        json_of(&geartwin(&a))
+    };
+    let figures = dir.join("fig");
+    let v = diag(
+        "helical2_30hz_High_1.csv.gz",
+        &["--figures", figures.to_str().unwrap()],
+    );
+    let names: Vec<&str> = v["shafts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["input", "idler", "output"]);
+    let input_hz = v["shafts"][0]["speed_hz"].as_f64().unwrap();
+    assert!((input_hz - 29.91).abs() < 0.02, "{input_hz}");
+    assert!((v["shafts"][2]["speed_hz"].as_f64().unwrap() - input_hz / 5.0).abs() < 1e-9);
+    assert_eq!(v["stages"].as_array().unwrap().len(), 2);
+    assert!((v["stages"][1]["mesh_frequency_hz"].as_f64().unwrap() - 8.0 * input_hz).abs() < 1e-6);
+    let gear = &v["stages"][1]["gears"][0];
+    assert_eq!(gear["name"], "idler pinion 24T");
+    assert!(gear["channels"][0]["indicators"]["kurtosis"].is_number());
+    let b = &v["bearings"][0];
+    for k in ["name", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "channels"] {
+        assert!(!b[k].is_null(), "bearing key {k}");
+    }
+    assert!(
+        ["alert", "danger"].contains(&v["verdict"].as_str().unwrap()),
+        "{}",
+        v["verdict_reason"]
+    );
+    assert_eq!(v["suspect"]["gear"], "idler pinion 24T");
+    assert_eq!(v["suspect"]["shaft"], "idler");
+    assert_eq!(v["suspect"]["stage"], "stage 2");
+    assert!(!v["suspect"]["evidence"].as_array().unwrap().is_empty());
+    // The single-stage keys are still there.
+    assert_keys(&v);
+    for f in ["spectrum", "envelope", "tsa_suspect"] {
+        for ext in ["png", "svg"] {
+            let p = figures.join(format!("{f}.{ext}"));
+            assert!(
+                std::fs::metadata(&p)
+                    .map(|m| m.len() > 1000)
+                    .unwrap_or(false),
+                "{}",
+                p.display()
+            );
+        }
+    }
+    let healthy = diag("helical1_30hz_High_2.csv.gz", &[]);
+    assert_eq!(
+        healthy["verdict"], "healthy",
+        "{}",
+        healthy["verdict_reason"]
+    );
+    assert!(healthy["suspect"].is_null());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A record whose speed cannot be established is reported and left out of the baseline, the
+/// others learned; an unknown MATLAB variable lists the variables found.
+#[test]
+fn baseline_learn_leaves_out_what_it_cannot_use() {
+    let Some(d) = phm_dir() else { return };
+    let dir = temp_dir("leave-out");
+    let noise = dir.join("noise.csv");
+    let mut text = String::from("input_accel,output_accel\n");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let g = Normal::new(0.0, 1.0).unwrap();
+    for _ in 0..100_000 {
+        text.push_str(&format!("{},{}\n", g.sample(&mut rng), g.sample(&mut rng)));
+    }
+    std::fs::write(&noise, text).unwrap();
+    let gearbox = concat!(env!("CARGO_MANIFEST_DIR"), "/gearboxes/phm09-spur.toml");
+    let out_file = dir.join("b.json");
+    let good = d.join("spur1_30hz_High_1.csv.gz");
+    let out = geartwin(&[
+        "baseline",
+        "learn",
+        noise.to_str().unwrap(),
+        good.to_str().unwrap(),
+        "--gearbox",
+        gearbox,
+        "--fs",
+        "66666.667",
+        "--column",
+        "input_accel",
+        "--column",
+        "output_accel",
+        "--out",
+        out_file.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("noise.csv: left out: speed not established"),
+        "{err}"
+    );
+    let set: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
+    assert_eq!(set["sources"].as_array().unwrap().len(), 1);
+    assert_eq!(set["skipped"].as_array().unwrap().len(), 1);
+
+    let mat = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/formats/mat_v5_compressed.mat"
+    );
+    let out = geartwin(&["diagnose", mat, "--column", "nope"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("nope") && err.contains("a1"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

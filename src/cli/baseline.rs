@@ -109,8 +109,15 @@ fn learn(args: LearnArgs) -> Result<()> {
         let loaded = args.signal.load(path)?;
         let mut input = args.signal.input(&loaded, &loaded.samples);
         input.load_nm = load_of(&args, i, loaded.load_nm);
-        let w = window_features(&input, &cfg, Windowing::Count(args.windows))
-            .with_context(|| format!("analysing {}", path.display()))?;
+        // A record that cannot be analysed (its speed not established, say) is reported and left
+        // out; the others are learned.
+        let w = match window_features(&input, &cfg, Windowing::Count(args.windows)) {
+            Ok(w) => w,
+            Err(e) => {
+                eprintln!("{}: left out: {e}", path.display());
+                continue;
+            }
+        };
         eprintln!(
             "{}: {} windows, pinion shaft {:.4}–{:.4} Hz",
             path.display(),
@@ -120,6 +127,9 @@ fn learn(args: LearnArgs) -> Result<()> {
         );
         lengths.push(loaded.samples.len() / args.windows);
         all.extend(w);
+    }
+    if lengths.is_empty() {
+        bail!("no record could be used (each is listed above with the reason)");
     }
     lengths.sort_unstable();
     let setup = BaselineSetup {

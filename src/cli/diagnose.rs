@@ -46,7 +46,8 @@ pub struct DiagnoseArgs {
     window_s: Option<f64>,
     /// Use the model-based layer (digital twin): the signature bank of the measured operating
     /// point (speed from the tach or the spectrum; the model from --preset/--config/--set) gives
-    /// the defect location and severity with a confidence band.
+    /// the defect location and severity with a confidence band. With --gearbox the twin models
+    /// the file's twin stage (its teeth set the model's); the other stages stay model-free.
     #[arg(long)]
     twin: bool,
     #[command(flatten)]
@@ -81,16 +82,19 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
         _ => None,
     };
     if args.signal.wants_drivetrain() || drivetrain_baseline.is_some() {
-        if args.twin {
-            bail!("--twin takes one stage: leave out --gearbox/--tach-ppr/a second --column");
-        }
         if matches!(baseline, Some(AnyBaseline::Stage(_))) {
             bail!(
                 "this baseline was learned for one stage; with --gearbox (or several --column, or \
                  --tach-ppr) learn it with the same options: geartwin baseline learn --gearbox …"
             );
         }
-        let g = super::diagnose_drivetrain::run(&args, &loaded, n, drivetrain_baseline)?;
+        let mut g = super::diagnose_drivetrain::run(&args, &loaded, n, drivetrain_baseline)?;
+        if args.twin {
+            let Some(d) = g.diagnosis.as_mut() else {
+                bail!("--twin: the drivetrain has no parallel stage for the twin to model");
+            };
+            apply_twin(&args, &loaded.column, loaded.fs(&args.signal), n, d)?;
+        }
         if args.json {
             println!("{}", serde_json::to_string_pretty(&g)?);
         } else {
@@ -141,14 +145,19 @@ fn apply_twin(
         cached_bank, default_cache_dir, estimate_defect, observable, verdict_of, SignatureSetup,
     };
     use geartwin::diagnostics::pipeline::Verdict;
-    let config = args.model.load()?;
+    // With a drivetrain file the model takes its twin stage's teeth (as the model commands do).
+    let gearbox = super::model_args::GearboxArg {
+        gearbox: args.signal.gearbox.clone(),
+    };
+    let config = gearbox.load(&args.model)?;
     let (zp, zw) = (config.pinion.teeth as usize, config.wheel.teeth as usize);
-    if (zp, zw) != (args.signal.pinion_teeth, args.signal.wheel_teeth) {
+    if (zp, zw) != (d.pinion_teeth, d.wheel_teeth) {
         bail!(
-            "--twin: the model has {zp} pinion and {zw} wheel teeth but the signal options say \
-             --pinion-teeth {} --wheel-teeth {}; make them agree",
-            args.signal.pinion_teeth,
-            args.signal.wheel_teeth
+            "--twin: the model has {zp} pinion and {zw} wheel teeth but the signal's stage has \
+             {} and {} (--pinion-teeth/--wheel-teeth or the drivetrain file's twin stage); make \
+             them agree",
+            d.pinion_teeth,
+            d.wheel_teeth
         );
     }
     let name = match &args.observable {

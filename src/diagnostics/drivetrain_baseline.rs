@@ -35,7 +35,9 @@
 //! with load, wear, eccentricity and misalignment as much as with a damaged tooth, and they tell
 //! the stage, not the gear: they decide only when no gear's sidebands rose (the stage whose
 //! carriers, at harmonics no other stage shares, rose most; its gear with the larger sideband
-//! deviation). Falls are not evidence of damage (they count in the health indicator only).
+//! deviation). Falls are not evidence of damage (they count in the health indicator only). A
+//! gear is named only on evidence of at least half the alarm limit: an alarm raised by a
+//! bearing's envelope lines alone names no gear (`suspect` null; the deviations say what rose).
 
 use super::baseline::chi2_quantile;
 use super::drivetrain::{family_is_shared, DrivetrainSpec, DrivetrainWindow, FeatureRole};
@@ -493,7 +495,7 @@ impl DrivetrainBaseline {
         let suspect = if verdict == Verdict::Healthy {
             None
         } else {
-            self.suspect(&devs)
+            self.suspect(&devs, 0.5 * z_limit)
         };
         let mut sorted = devs.clone();
         sorted.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
@@ -528,7 +530,7 @@ impl DrivetrainBaseline {
     }
 
     /// The suspect gear (module docs).
-    fn suspect(&self, devs: &[FeatureDeviation]) -> Option<Suspect> {
+    fn suspect(&self, devs: &[FeatureDeviation], min_evidence: f64) -> Option<Suspect> {
         let spec = &self.drivetrain;
         let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
             self.feature_roles
@@ -540,7 +542,7 @@ impl DrivetrainBaseline {
         };
         let pick = |c: Vec<(usize, usize, f64)>| {
             c.into_iter()
-                .filter(|x| x.2 > 0.0)
+                .filter(|x| x.2 >= min_evidence)
                 .max_by(|a, b| a.2.total_cmp(&b.2))
         };
         let mut own_scores = Vec::new();
