@@ -36,7 +36,14 @@ Windows are grouped into pinion-speed bins (--bin-width-pct), each bin gets a sh
 Mahalanobis baseline scaled so that HI = 1 is the alarm level. The baseline's window length is \
 the median window length; `diagnose --baseline` cuts records into windows of that length.\n\n\
 Example (SpectraQuest): geartwin baseline learn h30hz0.csv.gz h30hz10.csv.gz --fs 12800 \
---pinion-teeth 32 --wheel-teeth 80 --windows 8 --out baseline.json"
+--pinion-teeth 32 --wheel-teeth 80 --windows 8 --out baseline.json\n\n\
+With --gearbox (or several --column, or --tach-ppr) the baseline is the drivetrain's: per \
+operating bin (speed, and load with --load-nm) every stage, gear and bearing feature with its \
+within-run and between-run spread and a 1.5-dB run-to-run repeatability; bins sized by how fast \
+the features change with speed; --bin-width-pct, --margin-pct and --alarm-quantile do not apply. \
+Example (PHM 2009): geartwin baseline learn spur1_30hz_High_1.csv.gz spur1_30hz_High_2.csv.gz \
+--gearbox gearboxes/phm09-spur.toml --fs 66666.667 --column input_accel --column output_accel \
+--tach-column tach --out spur.json"
 )]
 pub struct LearnArgs {
     /// Healthy records (CSV or gzip CSV with a header line, .mat, WAV, TDMS, MCAP). With

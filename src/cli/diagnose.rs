@@ -15,11 +15,16 @@ use geartwin::plot::diagnosis::diagnosis_figures;
 /// Arguments of `geartwin diagnose`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "INPUT is a CSV or gzip CSV (detected by its first bytes) with a header \
-line. Defaults are the wind-turbine high-speed stage (fs 25 600 Hz, pinion 25 teeth, wheel 100 \
-teeth). For the SpectraQuest data:\n  geartwin diagnose h30hz0.csv.gz --fs 12800 --pinion-teeth 32 \
---wheel-teeth 80\n\nWithout --shaft-hz or --tach-column the speed is estimated from the spectrum \
-and the output says so (speed_estimated = true). Without --baseline the verdict is `unknown`."
+    after_help = "INPUT is a CSV or gzip CSV with a header line, a MATLAB .mat, a WAV, an NI \
+TDMS file or an MCAP recording (told apart by the first bytes; the sample rate comes from the \
+file where it states one). Defaults are the wind-turbine high-speed stage (fs 25 600 Hz, pinion \
+25 teeth, wheel 100 teeth). For the SpectraQuest data:\n  geartwin diagnose h30hz0.csv.gz --fs \
+12800 --pinion-teeth 32 --wheel-teeth 80\n\nA whole drivetrain (every shaft, stage, gear and \
+bearing; with a baseline, the suspect gear named as the file names it):\n  geartwin diagnose \
+spur2_30hz_High_1.csv.gz --gearbox gearboxes/phm09-spur.toml --fs 66666.667 --column input_accel \
+--column output_accel --tach-column tach --baseline spur.json\n\nWithout --shaft-hz or \
+--tach-column the speed is estimated from the spectrum and the output says so (speed_estimated = \
+true). Without --baseline the verdict is `unknown`."
 )]
 pub struct DiagnoseArgs {
     /// The record: CSV or gzip CSV with a header line, MATLAB .mat (v5/v7), WAV, NI TDMS, or
