@@ -448,7 +448,16 @@ fn check_finite(path: &Path, format: FileFormat, columns: &[Column]) -> Result<(
 /// Shared helpers of the format tests.
 #[cfg(test)]
 mod test_util {
+    use super::ColumnSelector;
     use std::path::PathBuf;
+
+    /// Selectors for these signal names.
+    pub(super) fn named(names: &[&str]) -> Vec<ColumnSelector> {
+        names
+            .iter()
+            .map(|n| ColumnSelector::Named(n.to_string()))
+            .collect()
+    }
 
     /// A committed fixture in `tests/fixtures/formats/`.
     pub(super) fn fixture(name: &str) -> PathBuf {

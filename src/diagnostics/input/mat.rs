@@ -376,15 +376,8 @@ fn columns_of(
 #[cfg(test)]
 mod tests {
     use super::super::read_signal_file;
-    use super::super::test_util::{assert_quantised, fixture, sine, temp, truncated};
+    use super::super::test_util::{assert_quantised, fixture, named, sine, temp, truncated};
     use super::*;
-
-    fn named(names: &[&str]) -> Vec<ColumnSelector> {
-        names
-            .iter()
-            .map(|n| ColumnSelector::Named(n.to_string()))
-            .collect()
-    }
 
     #[test]
     fn reads_uncompressed_and_compressed_scipy_files() {

@@ -451,15 +451,8 @@ fn sample_rate(path: &Path, chosen: &[&Channel]) -> Result<Option<f64>, InputErr
 #[cfg(test)]
 mod tests {
     use super::super::read_signal_file;
-    use super::super::test_util::{assert_quantised, fixture, sine, truncated};
+    use super::super::test_util::{assert_quantised, fixture, named, sine, truncated};
     use super::*;
-
-    fn named(names: &[&str]) -> Vec<ColumnSelector> {
-        names
-            .iter()
-            .map(|n| ColumnSelector::Named(n.to_string()))
-            .collect()
-    }
 
     #[test]
     fn reads_nptdms_file_across_segments() {

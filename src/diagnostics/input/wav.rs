@@ -97,16 +97,9 @@ fn samples(wav: &mut Wav, n: usize) -> Result<Vec<Vec<f64>>, hound::Error> {
 #[cfg(test)]
 mod tests {
     use super::super::read_signal_file;
-    use super::super::test_util::{assert_quantised, fixture, sine, temp, truncated};
+    use super::super::test_util::{assert_quantised, fixture, named, sine, temp, truncated};
     use super::*;
     use hound::{WavSpec, WavWriter};
-
-    fn named(names: &[&str]) -> Vec<ColumnSelector> {
-        names
-            .iter()
-            .map(|n| ColumnSelector::Named(n.to_string()))
-            .collect()
-    }
 
     #[test]
     fn reads_python_wave_i16_stereo() {
