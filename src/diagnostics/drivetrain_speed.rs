@@ -285,11 +285,10 @@ pub fn estimate_reference_speed(
         let (s, found, n) = evaluate(f, lines, m_max, &w, h);
         (s, found, n, found as f64 / n.max(1) as f64)
     };
-    let chosen = best;
-    let (score, found, predicted, coverage) = coverage_of(chosen);
+    let (score, found, predicted, coverage) = coverage_of(best);
     let runner = [
-        best_in(lo, chosen * 0.97, lines, m_max, &w, h),
-        best_in(chosen * 1.03, hi, lines, m_max, &w, h),
+        best_in(lo, best * 0.97, lines, m_max, &w, h),
+        best_in(best * 1.03, hi, lines, m_max, &w, h),
     ]
     .into_iter()
     .flatten()
@@ -298,7 +297,7 @@ pub fn estimate_reference_speed(
     if coverage < cfg.min_coverage {
         return Err(DiagError::SpeedNotEstablished {
             reason: format!(
-                "the best candidate, reference shaft {chosen:.4} Hz, explains only {found} of its \
+                "the best candidate, reference shaft {best:.4} Hz, explains only {found} of its \
                  {predicted} predicted mesh and sideband lines ({:.0} %, need {:.0} %); the next \
                  best farther than 3 % is {:.4} Hz (score {:.1} vs {score:.1}); give the speed \
                  (--shaft-hz) or a tach",
@@ -309,7 +308,7 @@ pub fn estimate_reference_speed(
             ),
         });
     }
-    let (reference_hz, carriers_refined) = refine(chosen, lines, &w, h);
+    let (reference_hz, carriers_refined) = refine(best, lines, &w, h);
     Ok(DrivetrainSpeedEstimate {
         reference_hz,
         mesh_frequencies_hz: lines.iter().map(|l| l.mesh_ratio * reference_hz).collect(),
