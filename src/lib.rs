@@ -20,9 +20,12 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 pub mod alarm;
 pub mod analysis;
+pub mod daq;
 pub mod diagnostics;
 pub mod drivetrain;
+pub mod input;
 pub mod model;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod record;
 pub mod rig;

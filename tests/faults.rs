@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use geartwin::rig::publisher::{publish_rig, Rate};
 use geartwin::rig::{RigAsset, RigSpec};
 use geartwin::stream::keys;
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 use zenoh::Wait;

@@ -101,7 +101,7 @@ fn a_truncated_recording_gives_what_it_holds() {
     let bytes = std::fs::read(&file).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).unwrap();
-    let reading = geartwin::record::mcap_file::read_frames(&cut).unwrap();
+    let reading = geartwin::record::reader::read_frames(&cut).unwrap();
     assert!(
         !reading.frames.is_empty() && reading.frames.len() < 4,
         "{}",
@@ -131,9 +131,7 @@ fn assembly_reports_gaps_repeats_and_bad_samples() {
     ])
     .status
     .success());
-    let mut frames = geartwin::record::mcap_file::read_frames(&file)
-        .unwrap()
-        .frames;
+    let mut frames = geartwin::record::reader::read_frames(&file).unwrap().frames;
     frames[3].channels[0].samples[10] = f64::NAN;
     let repeated = frames[1].clone();
     frames.insert(2, repeated);

@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 
 use geartwin::model::DefectGear;
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::publisher::{publish_rig, Rate};
 use geartwin::rig::{DefectEvent, RigAsset};
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 

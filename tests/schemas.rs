@@ -10,15 +10,12 @@ use geartwin::alarm::{
     AlarmCommand, AlarmConfig, AlarmEvent, AlarmInput, AlarmNode, AlarmState, CommandAction,
     Evidence, Level, Location, Operating, SensorFault, ShelveRequest,
 };
+use geartwin::daq::{acquire, SensorConfig, SensorRecord};
 use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
-use geartwin::diagnostics::model_signatures::{
-    build_bank, estimate_defect, record_input, verdict_of, SignatureSetup,
-};
 use geartwin::diagnostics::pipeline::{
-    diagnose, window_features, Diagnosis, PipelineConfig, SignalInput, SpeedSource, Verdict,
-    Windowing,
+    diagnose, window_features, PipelineConfig, SignalInput, SpeedSource, Windowing,
 };
-use geartwin::diagnostics::sensor::{acquire, SensorConfig, SensorRecord};
+use geartwin::diagnostics::report::{Diagnosis, Verdict};
 use geartwin::diagnostics::signatures::DefectEstimate;
 use geartwin::model::{Config, DefectGear, GearModel};
 use geartwin::stream::messages::{
@@ -28,6 +25,9 @@ use geartwin::stream::messages::{
 };
 use geartwin::stream::schemas::{self, SchemaDef};
 use geartwin::twin::assembly::frames_from_record;
+use geartwin::twin::signatures::{
+    build_bank, estimate_defect, record_input, verdict_of, SignatureSetup,
+};
 use jsonschema::Validator;
 use serde::Serialize;
 use serde_json::{json, Value};

@@ -2,8 +2,8 @@
 //! operating points and severities that are not on the bank's grid, both gears, SNR 20 dB, noise
 //! seeds the bank never saw.
 
-use geartwin::diagnostics::model_signatures::{evaluate, SignatureSetup};
 use geartwin::model::{Config, DefectGear};
+use geartwin::twin::signatures::{evaluate, SignatureSetup};
 
 #[test]
 fn location_and_severity_off_the_grid() {

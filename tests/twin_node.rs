@@ -8,10 +8,10 @@ use std::time::Duration;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
 use geartwin::model::DefectGear;
+use geartwin::rig::publisher::{publish_rig, Rate};
 use geartwin::rig::{DefectEvent, RigAsset};
 use geartwin::stream::keys;
 use geartwin::stream::messages::{DiagnosisMessage, NodeStatus};
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::node::{NodeConfig, TwinNode};
 use zenoh::Wait;

@@ -107,7 +107,7 @@ impl Default for LocationLimits {
 pub const SEVERITY_ALERT: f64 = 0.2;
 /// Default danger limit on the model-based severity S.
 pub const SEVERITY_DANGER: f64 = 0.5;
-/// Alert limit on the normalised health indicator (as [`crate::diagnostics::pipeline::Verdict`]).
+/// Alert limit on the normalised health indicator (as [`crate::diagnostics::report::Verdict`]).
 pub const HI_ALERT: f64 = 1.0;
 /// Danger limit on the normalised health indicator.
 pub const HI_DANGER: f64 = 2.0;

@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use super::model_args::{GearboxArg, ModelArgs};
-use geartwin::diagnostics::sensor::{acquire, SensorConfig, SpeedFluctuation};
+use geartwin::daq::{acquire, SensorConfig, SpeedFluctuation};
 use geartwin::model::GearModel;
 
 /// Share of a revolution a tach pulse stays high.
@@ -132,7 +132,7 @@ pub fn run(args: AcquireArgs) -> Result<()> {
 /// Writes the record as 1-s `VibrationFrame`s of asset `--asset` into an MCAP file.
 fn write_mcap(
     args: &AcquireArgs,
-    record: &geartwin::diagnostics::sensor::SensorRecord,
+    record: &geartwin::daq::SensorRecord,
     config: &geartwin::model::Config,
 ) -> Result<()> {
     use geartwin::record::mcap_file::McapRecorder;

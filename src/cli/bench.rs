@@ -195,9 +195,9 @@ fn speed_sweep_seconds(points: usize) -> Result<f64> {
 /// (median wall time of diagnosing a 10-s, 25.6-kHz record with its tach on one thread,
 /// wall time of building the default signature bank at 1015 rpm on all threads).
 fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
-    use geartwin::diagnostics::model_signatures::{build_bank, record_input, SignatureSetup};
+    use geartwin::daq::acquire;
     use geartwin::diagnostics::pipeline::diagnose;
-    use geartwin::diagnostics::sensor::acquire;
+    use geartwin::twin::signatures::{build_bank, record_input, SignatureSetup};
     let config = Config::paper();
     let model = GearModel::new(&config)?;
     let setup = SignatureSetup::default();

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use geartwin::alarm::{AlarmEvent, AlarmState};
-use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
@@ -348,7 +348,7 @@ fn publish_prerecorded(
                 .map_err(|e| anyhow::anyhow!("publisher: {e}"))
         })
         .collect::<Result<Vec<_>>>()?;
-    geartwin::stream::rig_publisher::wait_for_subscribers(&publishers, Duration::from_secs(10));
+    geartwin::rig::publisher::wait_for_subscribers(&publishers, Duration::from_secs(10));
     let frames_per_window = (window_s / FRAME_S).round() as usize;
     let first_frame = |i: usize| i * frames_per_window / n.max(1);
     let started = Instant::now();

@@ -15,14 +15,14 @@ use std::time::{Duration, Instant};
 
 use super::twin::{alarm_line, metadata};
 use geartwin::alarm::{AlarmEvent, AlarmState};
-use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::plot::{line_chart, ChartSpec, Series};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::publisher::{publish_rig, Rate};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
 use geartwin::stream::keys;
 use geartwin::stream::messages::DiagnosisMessage;
-use geartwin::stream::rig_publisher::{publish_rig, Rate};
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::BankCache;

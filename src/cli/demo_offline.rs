@@ -10,11 +10,10 @@ use std::time::Instant;
 use super::simulate::dte_spectrum;
 use geartwin::analysis::article::{operating_point_findings, SCENARIOS};
 use geartwin::analysis::{simulate, RunPlan};
-use geartwin::diagnostics::model_signatures::{
-    cached_bank, estimate_defect, simulated_diagnosis, SignatureSetup,
-};
 use geartwin::model::{Config, GearModel};
 use geartwin::plot::figures::simulation_figures;
+use geartwin::twin::bank::cached_bank;
+use geartwin::twin::signatures::{estimate_defect, simulated_diagnosis, SignatureSetup};
 
 /// Arguments of `geartwin demo`.
 #[derive(Debug, Args)]

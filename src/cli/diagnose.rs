@@ -2,76 +2,17 @@
 //! Poincaré features and, with a baseline, the health indicator and verdict.
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
-use std::path::{Path, PathBuf};
 
-use super::signal_args::SignalArgs;
+use std::path::Path;
+
+use super::diagnose_args::file_title;
+pub use super::diagnose_args::DiagnoseArgs;
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DRIVETRAIN_BASELINE_FORMAT};
 use geartwin::diagnostics::health::BaselineSet;
-use geartwin::diagnostics::pipeline::{diagnose_with_traces, Diagnosis, PipelineConfig};
+use geartwin::diagnostics::pipeline::{diagnose_with_traces, PipelineConfig};
+use geartwin::diagnostics::report::Diagnosis;
 use geartwin::diagnostics::Indicators;
 use geartwin::plot::diagnosis::diagnosis_figures;
-
-/// Arguments of `geartwin diagnose`.
-#[derive(Debug, Args)]
-#[command(
-    after_help = "INPUT is a CSV or gzip CSV with a header line, a MATLAB .mat, a WAV, an NI \
-TDMS file or an MCAP recording (told apart by the first bytes; the sample rate comes from the \
-file where it states one). Defaults are the wind-turbine high-speed stage (fs 25 600 Hz, pinion \
-25 teeth, wheel 100 teeth). For the SpectraQuest data:\n  geartwin diagnose h30hz0.csv.gz --fs \
-12800 --pinion-teeth 32 --wheel-teeth 80\n\nA whole drivetrain (every shaft, stage, gear and \
-bearing; with a baseline, the suspect gear named as the file names it):\n  geartwin diagnose \
-spur2_30hz_High_1.csv.gz --gearbox gearboxes/phm09-spur.toml --fs 66666.667 --column input_accel \
---column output_accel --tach-column tach --baseline spur.json\n\nWithout --shaft-hz or \
---tach-column the speed is estimated from the spectrum and the output says so (speed_estimated = \
-true). Without --baseline the verdict is `unknown`."
-)]
-pub struct DiagnoseArgs {
-    /// The record: CSV or gzip CSV with a header line, MATLAB .mat (v5/v7), WAV, NI TDMS, or
-    /// an MCAP recording of VibrationFrames (the format is told from the first bytes).
-    #[arg(value_name = "INPUT")]
-    pub(crate) input: PathBuf,
-    #[command(flatten)]
-    pub(crate) signal: SignalArgs,
-    /// Healthy baseline learned with `geartwin baseline learn` (gives HI and verdict; with
-    /// --gearbox also the suspect gear).
-    #[arg(long, value_name = "FILE")]
-    baseline: Option<PathBuf>,
-    /// Write the diagnosis as JSON to stdout (and nothing else to stdout).
-    #[arg(long)]
-    json: bool,
-    /// Write figures (PNG and SVG): spectrum with sidebands, TSA of each shaft, Poincaré cloud;
-    /// with --gearbox: spectrum with mesh, sideband and bearing marks, envelope spectrum, TSA of
-    /// the suspect gear.
-    #[arg(long, value_name = "DIR")]
-    pub(crate) figures: Option<PathBuf>,
-    /// Analyse only the first S seconds of the record [default: all of it]. The health
-    /// indicator always uses windows of the baseline's own length inside that span.
-    #[arg(long, value_name = "S")]
-    window_s: Option<f64>,
-    /// Use the model-based layer (digital twin): the signature bank of the measured operating
-    /// point (speed from the tach or the spectrum; the model from --preset/--config/--set) gives
-    /// the defect location and severity with a confidence band. With --gearbox the twin models
-    /// the file's twin stage (its teeth set the model's); the other stages stay model-free.
-    #[arg(long)]
-    twin: bool,
-    #[command(flatten)]
-    model: super::model_args::ModelArgs,
-    /// Pinion torque of the record (N·m), when known (MCAP frames may state it): a baseline
-    /// learned with loads compares only within the same load bin.
-    #[arg(long, value_name = "NM")]
-    pub(crate) load_nm: Option<f64>,
-    /// The model observable the signal measures (a `simulate` time-series column such as
-    /// acc_pinion_x_mps2) [default: the column name when it is one, else acc_pinion_x_mps2].
-    #[arg(long, value_name = "NAME")]
-    observable: Option<String>,
-    /// Signal-to-noise ratio assumed for the twin's simulated signatures (dB).
-    #[arg(long, default_value_t = 20.0, value_name = "DB")]
-    twin_snr_db: f64,
-    /// Signature cache folder [default: $GEARTWIN_CACHE or ~/.cache/geartwin/signatures].
-    #[arg(long, value_name = "DIR")]
-    cache_dir: Option<PathBuf>,
-}
 
 /// Runs `geartwin diagnose`.
 pub fn run(args: DiagnoseArgs) -> Result<()> {
@@ -146,10 +87,9 @@ fn apply_twin(
     d: &mut Diagnosis,
 ) -> Result<()> {
     let duration_s = samples as f64 / fs_hz;
-    use geartwin::diagnostics::model_signatures::{
-        cached_bank, default_cache_dir, estimate_defect, observable, verdict_of, SignatureSetup,
-    };
-    use geartwin::diagnostics::pipeline::Verdict;
+    use geartwin::diagnostics::report::Verdict;
+    use geartwin::twin::bank::{cached_bank, default_cache_dir};
+    use geartwin::twin::signatures::{estimate_defect, observable, verdict_of, SignatureSetup};
     // With a drivetrain file the model takes its twin stage's teeth (as the model commands do).
     let gearbox = super::model_args::GearboxArg {
         gearbox: args.signal.gearbox.clone(),
@@ -173,7 +113,7 @@ fn apply_twin(
     if observable(&name).is_none() {
         bail!(
             "--observable {name}: not a model observable; allowed: {}",
-            geartwin::diagnostics::sensor::Channel::ALL
+            geartwin::daq::Channel::ALL
                 .iter()
                 .map(|c| c.name())
                 .collect::<Vec<_>>()
@@ -250,15 +190,6 @@ pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read baseline {}", path.display()))?;
     BaselineSet::from_json(&text).map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
-}
-
-/// "file [column]" for figure titles.
-pub fn file_title(path: &Path, column: &str) -> String {
-    let name = path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    format!("{name} [{column}]")
 }
 
 /// Reads one indicator.

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
 
-use super::diagnose::DiagnoseArgs;
+use super::diagnose_args::{file_title, DiagnoseArgs};
 use super::signal_args::LoadedSignal;
 use geartwin::diagnostics::drivetrain::{
     diagnose_drivetrain, drivetrain_windows, BearingReport, DrivetrainAnalysis, DrivetrainConfig,
@@ -14,7 +14,8 @@ use geartwin::diagnostics::drivetrain::{
 };
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use geartwin::diagnostics::drivetrain_speed::DrivetrainSpeedEstimate;
-use geartwin::diagnostics::pipeline::{Diagnosis, SpeedKind, Verdict, Windowing};
+use geartwin::diagnostics::pipeline::Windowing;
+use geartwin::diagnostics::report::{Diagnosis, SpeedKind, Verdict};
 use geartwin::drivetrain::Drivetrain;
 
 /// The JSON of `diagnose --gearbox … --json`: the single-stage keys of the twin stage (first
@@ -94,7 +95,7 @@ pub fn run(
             .as_ref()
             .and_then(|h| h.suspect.as_ref())
             .map(|s| s.gear.as_str());
-        let title = super::diagnose::file_title(&args.input, &loaded.column);
+        let title = file_title(&args.input, &loaded.column);
         let files = geartwin::plot::drivetrain::drivetrain_figures(dir, &a, suspect, &title)
             .with_context(|| format!("writing figures into {}", dir.display()))?;
         eprintln!(

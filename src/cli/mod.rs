@@ -9,6 +9,7 @@ mod csv;
 mod demo;
 mod demo_offline;
 mod diagnose;
+mod diagnose_args;
 mod diagnose_drivetrain;
 mod inspect;
 mod model_args;

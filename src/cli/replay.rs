@@ -11,7 +11,7 @@ use super::zenoh_args::ZenohArgs;
 use geartwin::alarm::AlarmEvent;
 use geartwin::record::reader::{read_recording, RecordedMessage, Recording};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
-use geartwin::stream::rig_publisher::Rate;
+use geartwin::rig::publisher::Rate;
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, put_json, Qos, Role};
 use geartwin::twin::bank::BankCache;

@@ -8,9 +8,9 @@ use std::sync::Arc;
 
 use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{stop_on_signals, ZenohArgs};
-use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::daq::SensorConfig;
+use geartwin::rig::publisher::{publish_rig_with, Congestion, Rate};
 use geartwin::rig::{parse_duration_s, DefectEvent, RigAsset, RigSpec, SpeedProfile};
-use geartwin::stream::rig_publisher::{publish_rig_with, Congestion, Rate};
 use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.

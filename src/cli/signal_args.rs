@@ -6,10 +6,10 @@ use clap::Args;
 use std::path::Path;
 
 use geartwin::diagnostics::drivetrain::{ChannelInput, DrivetrainInput, ReferenceSpeed};
-use geartwin::diagnostics::input::{read_signal_file, ColumnSelector};
 use geartwin::diagnostics::pipeline::{SignalInput, SpeedSource};
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
+use geartwin::input::{read_signal_file, ColumnSelector};
 
 /// Signal options (defaults: the wind-turbine high-speed stage; for the SpectraQuest rig pass
 /// `--fs 12800 --pinion-teeth 32 --wheel-teeth 80`).
@@ -93,7 +93,7 @@ impl SignalArgs {
     /// `VibrationFrame`s (channel from --column, asset from `asset`, tach from the frames).
     pub fn load(&self, path: &Path) -> Result<LoadedSignal> {
         self.check()?;
-        if geartwin::record::mcap_file::is_mcap(path) {
+        if geartwin::record::reader::is_mcap(path) {
             return self.load_mcap(path, None);
         }
         let mut select: Vec<ColumnSelector> = if self.columns.is_empty() {
@@ -134,7 +134,7 @@ impl SignalArgs {
 
     /// Reads one asset's frames of an MCAP recording into a continuous signal.
     pub fn load_mcap(&self, path: &Path, asset: Option<&str>) -> Result<LoadedSignal> {
-        let reading = geartwin::record::mcap_file::read_frames(path)?;
+        let reading = geartwin::record::reader::read_frames(path)?;
         for p in &reading.problems {
             eprintln!("warning: {}: {p}", path.display());
         }

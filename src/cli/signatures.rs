@@ -6,11 +6,10 @@ use std::path::PathBuf;
 
 use super::model_args::{GearboxArg, ModelArgs};
 use super::progress::bar;
-use geartwin::diagnostics::model_signatures::{
-    cached_bank, default_cache_dir, evaluate, SignatureSetup,
-};
 use geartwin::diagnostics::signatures::SignatureBank;
 use geartwin::model::DefectGear;
+use geartwin::twin::bank::{cached_bank, default_cache_dir};
+use geartwin::twin::signatures::{evaluate, SignatureSetup};
 
 /// Arguments of `geartwin signatures`.
 #[derive(Debug, Args)]

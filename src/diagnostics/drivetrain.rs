@@ -32,9 +32,8 @@ use super::drivetrain_speed::{
 use super::envelope::{envelope_spectrum, strongest_band, EnvelopeSpectrum};
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
 use super::indicators::{IndicatorEnsembles, Indicators};
-use super::pipeline::{
-    analyse, derive_wheel_pulses, Diagnosis, PipelineConfig, SignalInput, SpeedSource, Traces,
-};
+use super::pipeline::{analyse, derive_wheel_pulses, PipelineConfig, SignalInput, SpeedSource};
+use super::report::{Diagnosis, Traces};
 use super::sidebands::{mesh_sidebands, AmplitudeSpectrum, SidebandReport};
 use super::tach::{validate_pulses, Gap, TachConfig, ValidatedTach};
 use crate::drivetrain::{Drivetrain, Gearing};

@@ -42,7 +42,7 @@
 use super::baseline::chi2_quantile;
 use super::drivetrain::{family_is_shared, DrivetrainSpec, DrivetrainWindow, FeatureRole};
 use super::error::{DiagError, DiagResult};
-use super::pipeline::Verdict;
+use super::report::Verdict;
 use crate::analysis::stats::median;
 use serde::{Deserialize, Serialize};
 

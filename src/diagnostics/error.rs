@@ -174,28 +174,3 @@ pub(crate) fn check_positive(v: f64, name: &'static str) -> DiagResult<()> {
         })
     }
 }
-
-/// What can go wrong when the simulated data-acquisition system of
-/// [`crate::diagnostics::sensor`] is set up or run.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum SensorError {
-    /// A [`crate::diagnostics::sensor::SensorConfig`] field (or an argument) out of its domain.
-    #[error("invalid sensor setting `{field}`: {reason}")]
-    InvalidSetting {
-        /// The field or argument, e.g. `fs_hz` or `duration_s`.
-        field: &'static str,
-        /// Why it is invalid, with the value found.
-        reason: String,
-    },
-    /// A channel name that the sensor model does not have.
-    #[error("unknown channel `{name}` in `channels`; known channels: {known}")]
-    UnknownChannel {
-        /// The name as given.
-        name: String,
-        /// The names that exist.
-        known: String,
-    },
-    /// The resampler (rubato) refused its construction or a processing call.
-    #[error("resampler: {0}")]
-    Resampler(String),
-}

@@ -17,7 +17,7 @@
 //! variance.
 
 use super::error::{DiagError, DiagResult};
-use super::pipeline::Diagnosis;
+use super::report::Diagnosis;
 use super::sidebands::SidebandReport;
 
 /// One feature: its name and how it is read from a [`Diagnosis`] (before the logarithm).

@@ -17,7 +17,7 @@
 use super::baseline::{BaselineConfig, HealthyBaseline};
 use super::error::{DiagError, DiagResult};
 use super::features::feature_names;
-use super::pipeline::WindowFeatures;
+use super::report::WindowFeatures;
 use serde::{Deserialize, Serialize};
 
 /// Format tag of baseline files.

@@ -24,12 +24,11 @@ pub mod features;
 mod fft;
 pub mod health;
 pub mod indicators;
-pub mod input;
-pub mod model_signatures;
+
 pub mod order;
 pub mod pipeline;
 pub mod poincare;
-pub mod sensor;
+pub mod report;
 pub mod sidebands;
 pub mod signals;
 pub mod signatures;

@@ -330,74 +330,6 @@ impl SignatureBank {
     }
 }
 
-/// Reading or writing a cached bank failed.
-#[derive(Debug, thiserror::Error)]
-pub enum BankCacheError {
-    /// File system.
-    #[error("signature cache {path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The error.
-        source: std::io::Error,
-    },
-    /// Not a bank of this version.
-    #[error(
-        "signature cache {path} is not a version-{} bank: {message}",
-        SignatureBank::VERSION
-    )]
-    Format {
-        /// The file.
-        path: String,
-        /// What the parser said.
-        message: String,
-    },
-}
-
-impl SignatureBank {
-    /// The cached bank for `key` in `dir`, if one exists with exactly that key.
-    pub fn load_cached(
-        dir: &std::path::Path,
-        key: &BankKey,
-    ) -> Result<Option<SignatureBank>, BankCacheError> {
-        let path = dir.join(key.file_name());
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => {
-                return Err(BankCacheError::Io {
-                    path: path.display().to_string(),
-                    source,
-                })
-            }
-        };
-        let bank: SignatureBank =
-            serde_json::from_str(&text).map_err(|e| BankCacheError::Format {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            })?;
-        Ok((bank.version == Self::VERSION && bank.key == *key).then_some(bank))
-    }
-
-    /// Writes the bank into `dir` under its key's file name (atomically: temp file, then rename).
-    pub fn store(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, BankCacheError> {
-        let path = dir.join(self.key.file_name());
-        let io = |source| BankCacheError::Io {
-            path: path.display().to_string(),
-            source,
-        };
-        std::fs::create_dir_all(dir).map_err(io)?;
-        let tmp = path.with_extension("json.tmp");
-        let text = serde_json::to_string_pretty(self).map_err(|e| BankCacheError::Format {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        std::fs::write(&tmp, text).map_err(io)?;
-        std::fs::rename(&tmp, &path).map_err(io)?;
-        Ok(path)
-    }
-}
-
 /// The grid a bank stores: 0 first, then the positive severities, ascending, without repeats.
 pub fn severity_grid(severities: &[f64]) -> Vec<f64> {
     let mut grid: Vec<f64> = std::iter::once(0.0)
@@ -457,7 +389,7 @@ fn noise_scale(healthy_runs: &[Vec<f64>], mean: &[f64], curves: &[DefectCurve]) 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A synthetic extractor with known curves: feature 0 grows with a wheel defect, feature 1
@@ -477,7 +409,8 @@ mod tests {
         ])
     }
 
-    fn bank() -> SignatureBank {
+    /// A bank over the synthetic extractor (also used by the disk-cache tests of the twin).
+    pub(crate) fn bank() -> SignatureBank {
         let grid: Vec<f64> = (0..=8).map(|i| i as f64 / 10.0).collect();
         SignatureBank::build(
             &Config::paper(),
@@ -518,30 +451,6 @@ mod tests {
         assert_eq!(e.location, DefectGear::None, "{e:?}");
         let e = bank.estimate(&[50.0, -40.0, 10.0]);
         assert!(e.outside_bank, "{e:?}");
-    }
-
-    #[test]
-    fn the_cache_returns_the_bank_only_for_its_key() {
-        let dir = std::env::temp_dir().join(format!("geartwin-bank-{}", std::process::id()));
-        let bank = bank();
-        bank.store(&dir).unwrap();
-        let back = SignatureBank::load_cached(&dir, &bank.key)
-            .unwrap()
-            .unwrap();
-        assert_eq!(back.healthy, bank.healthy);
-        let other = BankKey::new(
-            &Config::paper()
-                .with_override("load.pinion_torque_nm=500")
-                .unwrap(),
-            &bank.key.severities,
-        );
-        assert!(SignatureBank::load_cached(&dir, &other).unwrap().is_none());
-        std::fs::write(dir.join(bank.key.file_name()), "{").unwrap();
-        assert!(matches!(
-            SignatureBank::load_cached(&dir, &bank.key),
-            Err(BankCacheError::Format { .. })
-        ));
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{line_chart, scatter_chart, spectrum_chart, ChartSpec, Marker, PlotError, Series};
-use crate::diagnostics::pipeline::{Diagnosis, Traces};
+use crate::diagnostics::report::{Diagnosis, Traces};
 
 /// Decades shown below the spectrum's highest peak.
 const SPECTRUM_DECADES: f64 = 5.0;

@@ -16,7 +16,7 @@ use crate::diagnostics::drivetrain::{
     FAMILY_SIDEBANDS,
 };
 use crate::diagnostics::envelope::EnvelopeSpectrum;
-use crate::diagnostics::pipeline::Traces;
+use crate::diagnostics::report::Traces;
 use crate::diagnostics::sidebands::AmplitudeSpectrum;
 
 /// Decades shown below the spectrum's highest peak.

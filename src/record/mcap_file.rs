@@ -1,5 +1,4 @@
-//! Writing one MCAP file of JSON messages with `jsonschema` schemas, and the frame reader of
-//! `diagnose`.
+//! Writing one MCAP file of JSON messages with `jsonschema` schemas.
 //!
 //! Every chunk ends with a flush: a chunk is compressed in memory and reaches the file whole,
 //! followed by its message indexes, so the file on disk always ends at a record boundary that the
@@ -8,16 +7,13 @@
 use std::collections::BTreeMap;
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{BufWriter, Read};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 pub use super::error::RecordError;
 use crate::stream::keys;
 use crate::stream::messages::{VibrationFrame, VIBRATION_FRAME_NAME, VIBRATION_FRAME_SCHEMA};
 use crate::stream::schemas::SchemaDef;
-
-/// The 8 bytes every MCAP file starts with.
-pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// The uncompressed size at which a chunk ends (and the file is flushed) by default.
 pub const DEFAULT_CHUNK_BYTES: u64 = 1024 * 1024;
@@ -29,14 +25,6 @@ pub fn library_name() -> String {
         env!("CARGO_PKG_VERSION"),
         mcap::LIBRARY_IDENTIFIER
     )
-}
-
-/// Whether `path` starts with the MCAP magic.
-pub fn is_mcap(path: &Path) -> bool {
-    let mut head = [0u8; 8];
-    File::open(path)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok_and(|_| &head == MCAP_MAGIC)
 }
 
 /// One channel of an open file: its id and the next sequence number.
@@ -321,34 +309,4 @@ fn cut_back(file: &File, len: u64, path: &Path) {
     if let Err(e) = file.set_len(len) {
         tracing::debug!("{}: cannot cut back to the last flush: {e}", path.display());
     }
-}
-
-/// Frames read from a recording, with what could not be read.
-#[derive(Debug, Default)]
-pub struct FrameReading {
-    /// Every vibration frame that decoded, in file order.
-    pub frames: Vec<VibrationFrame>,
-    /// One line per message or part of the file that could not be read.
-    pub problems: Vec<String>,
-}
-
-/// Reads every `VibrationFrame` of a recording; a truncated or corrupted file yields what could
-/// be read up to the damage, and the damage is reported in `problems`.
-pub fn read_frames(path: &Path) -> Result<FrameReading, RecordError> {
-    let mut out = FrameReading::default();
-    let mut index = 0u64;
-    let recording = super::reader::scan_recording(path, |message| {
-        if message.schema_name == VIBRATION_FRAME_NAME {
-            match serde_json::from_slice::<VibrationFrame>(&message.data) {
-                Ok(frame) => out.frames.push(frame),
-                Err(e) => out
-                    .problems
-                    .push(format!("message {index} on {}: {e}", message.topic)),
-            }
-        }
-        index += 1;
-        false
-    })?;
-    out.problems.extend(recording.problems);
-    Ok(out)
 }

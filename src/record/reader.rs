@@ -17,7 +17,8 @@ use mcap::records::{op, Record};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::error::RecordError;
-use super::mcap_file::MCAP_MAGIC;
+use crate::stream::messages::{VibrationFrame, VIBRATION_FRAME_NAME};
+
 use crate::stream::schemas;
 
 /// The largest record or decompressed chunk read; anything declaring more is reported and
@@ -185,7 +186,7 @@ pub fn scan_recording(
             "{file_len} bytes, shorter than the MCAP magic: not an MCAP recording"
         )));
     }
-    if &head != MCAP_MAGIC {
+    if head[..] != *mcap::MAGIC {
         return Err(not_mcap(
             "no MCAP magic at the start: not an MCAP recording",
         ));
@@ -256,7 +257,7 @@ struct Scan<K> {
 impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
     fn new(path: &Path, file_len: u64, keep: K) -> Self {
         let mut data_crc = crc32fast::Hasher::new();
-        data_crc.update(MCAP_MAGIC);
+        data_crc.update(mcap::MAGIC);
         Scan {
             keep,
             out: Recording {
@@ -267,7 +268,7 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
             schemas: BTreeMap::new(),
             channels: BTreeMap::new(),
             orphans: BTreeMap::new(),
-            pos: MCAP_MAGIC.len() as u64,
+            pos: mcap::MAGIC.len() as u64,
             data_crc,
             in_summary: false,
             summary_at: None,
@@ -789,6 +790,44 @@ fn copy_concat(prefix: &[u8], data: &[u8], offset: usize, out: &mut [u8]) {
     out[written..].copy_from_slice(&data[data_offset..data_offset + rest]);
 }
 
+/// Whether `path` starts with the MCAP magic.
+pub fn is_mcap(path: &Path) -> bool {
+    let mut head = [0u8; 8];
+    File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|_| head[..] == *mcap::MAGIC)
+}
+
+/// Frames read from a recording, with what could not be read.
+#[derive(Debug, Default)]
+pub struct FrameReading {
+    /// Every vibration frame that decoded, in file order.
+    pub frames: Vec<VibrationFrame>,
+    /// One line per message or part of the file that could not be read.
+    pub problems: Vec<String>,
+}
+
+/// Reads every `VibrationFrame` of a recording; a truncated or corrupted file yields what could
+/// be read up to the damage, and the damage is reported in `problems`.
+pub fn read_frames(path: &Path) -> Result<FrameReading, RecordError> {
+    let mut out = FrameReading::default();
+    let mut index = 0u64;
+    let recording = scan_recording(path, |message| {
+        if message.schema_name == VIBRATION_FRAME_NAME {
+            match serde_json::from_slice::<VibrationFrame>(&message.data) {
+                Ok(frame) => out.frames.push(frame),
+                Err(e) => out
+                    .problems
+                    .push(format!("message {index} on {}: {e}", message.topic)),
+            }
+        }
+        index += 1;
+        false
+    })?;
+    out.problems.extend(recording.problems);
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1029,10 +1068,10 @@ mod tests {
         let path = temp("huge.mcap");
         let cases: Vec<Vec<u8>> = vec![
             // A chunk claiming 2^64-1 bytes.
-            [&MCAP_MAGIC[..], &[op::CHUNK], &u64::MAX.to_le_bytes()].concat(),
+            [mcap::MAGIC, &[op::CHUNK], &u64::MAX.to_le_bytes()].concat(),
             // A header claiming 2^40 bytes.
             [
-                &MCAP_MAGIC[..],
+                mcap::MAGIC,
                 &[op::HEADER],
                 &(1u64 << 40).to_le_bytes(),
                 b"abc",
@@ -1050,7 +1089,7 @@ mod tests {
                 body.extend_from_slice(&8u64.to_le_bytes());
                 body.extend_from_slice(&[0u8; 8]);
                 [
-                    &MCAP_MAGIC[..],
+                    mcap::MAGIC,
                     &[op::CHUNK],
                     &(body.len() as u64).to_le_bytes(),
                     &body,
@@ -1064,7 +1103,7 @@ mod tests {
                 body.extend_from_slice(&0u32.to_le_bytes());
                 body.extend_from_slice(&u64::MAX.to_le_bytes());
                 [
-                    &MCAP_MAGIC[..],
+                    mcap::MAGIC,
                     &[op::CHUNK],
                     &(body.len() as u64).to_le_bytes(),
                     &body,
@@ -1087,7 +1126,7 @@ mod tests {
         #[test]
         fn garbage_after_the_magic_never_panics(tail in proptest::collection::vec(any::<u8>(), 0..2000)) {
             let path = temp("garbage.mcap");
-            std::fs::write(&path, [&MCAP_MAGIC[..], &tail].concat()).unwrap();
+            std::fs::write(&path, [mcap::MAGIC, &tail].concat()).unwrap();
             let r = read_recording(&path).unwrap();
             prop_assert!(r.bytes_read <= r.file_len);
         }

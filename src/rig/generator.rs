@@ -4,8 +4,8 @@
 //! mesh and tach phase jump once at the change, as after a real stop and start.
 
 use super::schedule::{DefectEvent, SpeedProfile};
-use crate::diagnostics::error::SensorError;
-use crate::diagnostics::sensor::{SensorBlock, SensorConfig, SensorStream};
+use crate::daq::SensorError;
+use crate::daq::{SensorBlock, SensorConfig, SensorStream};
 use crate::model::{Config, DefectGear, GearModel};
 use crate::stream::messages::{
     s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame, SCHEMA_VERSION,

@@ -2,9 +2,12 @@
 //! produces through the DAQ model, frame by frame, as a real DAQ would publish it.
 //!
 //! - [`schedule`]: defect events and speed profiles;
-//! - [`generator`]: one asset's frames.
+//! - [`generator`]: one asset's frames;
+//! - [`publisher`]: publishing the assets' frames on Zenoh in real time (or as fast as possible).
 
 pub mod generator;
+#[cfg(feature = "zenoh")]
+pub mod publisher;
 pub mod schedule;
 
 pub use generator::{RigAsset, RigSpec};

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::alarm::{AlarmState, Level, Location};
-use crate::diagnostics::pipeline::{Diagnosis, Verdict};
+use crate::diagnostics::report::{Diagnosis, Verdict};
 use crate::diagnostics::signatures::DefectEstimate;
 
 /// The JSON Schema of [`VibrationFrame`], as written to MCAP and Zenoh encodings.

@@ -5,6 +5,6 @@
 
 pub mod keys;
 pub mod messages;
-pub mod rig_publisher;
 pub mod schemas;
+#[cfg(feature = "zenoh")]
 pub mod session;

@@ -1,7 +1,7 @@
 //! Frame assembly and validation (the manipulation layer of `architecture.md`): frames of one
 //! asset → one continuous record, with every gap, repeat and inconsistency reported.
 
-use crate::diagnostics::sensor::SensorRecord;
+use crate::daq::SensorRecord;
 use crate::stream::messages::{
     ns_to_s, s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame,
 };

@@ -15,9 +15,9 @@ use super::window::{Window, WindowBuffer};
 use crate::alarm::{
     AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
 };
-use crate::diagnostics::model_signatures::verdict_of;
-use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource, Verdict};
-use crate::diagnostics::sensor::Channel;
+use crate::daq::Channel;
+use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
+use crate::diagnostics::report::Verdict;
 use crate::diagnostics::signatures::SignatureBank;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
 use crate::stream::keys;
@@ -26,6 +26,7 @@ use crate::stream::messages::{
     TwinState, SCHEMA_VERSION,
 };
 use crate::stream::schemas::{self, SchemaDef};
+use crate::twin::signatures::verdict_of;
 
 /// One message the pipeline produced: published on `key` (unless `publish` is false) and recorded.
 #[derive(Debug, Clone, PartialEq)]
@@ -443,7 +444,7 @@ impl AssetPipeline {
         w: &OwnedWindow,
         op: Option<OperatingPointSi>,
     ) -> (
-        Option<crate::diagnostics::pipeline::Diagnosis>,
+        Option<crate::diagnostics::report::Diagnosis>,
         Option<crate::diagnostics::signatures::DefectEstimate>,
         Option<f64>,
     ) {

@@ -6,8 +6,8 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use crate::diagnostics::model_signatures::{cached_bank, SignatureSetup};
-use crate::diagnostics::signatures::SignatureBank;
+use super::signatures::{build_bank, SignatureSetup};
+use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank};
 use crate::model::Config;
 
 /// A bank or why there is none.
@@ -55,5 +55,136 @@ impl BankCache {
             cached_bank(config, &self.setup, &self.dir, &|| {}).map(|(bank, _)| Arc::new(bank))
         })
         .clone()
+    }
+}
+
+/// Reading or writing a cached bank failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BankCacheError {
+    /// File system.
+    #[error("signature cache {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Not a bank of this version.
+    #[error(
+        "signature cache {path} is not a version-{} bank: {message}",
+        SignatureBank::VERSION
+    )]
+    Format {
+        /// The file.
+        path: String,
+        /// What the parser said.
+        message: String,
+    },
+}
+
+/// The disk cache of banks: one JSON file per [`BankKey`], in the folder the twin names.
+impl SignatureBank {
+    /// The cached bank for `key` in `dir`, if one exists with exactly that key.
+    pub fn load_cached(
+        dir: &std::path::Path,
+        key: &BankKey,
+    ) -> Result<Option<SignatureBank>, BankCacheError> {
+        let path = dir.join(key.file_name());
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => {
+                return Err(BankCacheError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })
+            }
+        };
+        let bank: SignatureBank =
+            serde_json::from_str(&text).map_err(|e| BankCacheError::Format {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+        Ok((bank.version == Self::VERSION && bank.key == *key).then_some(bank))
+    }
+
+    /// Writes the bank into `dir` under its key's file name (atomically: temp file, then rename).
+    pub fn store(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, BankCacheError> {
+        let path = dir.join(self.key.file_name());
+        let io = |source| BankCacheError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_string_pretty(self).map_err(|e| BankCacheError::Format {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        std::fs::write(&tmp, text).map_err(io)?;
+        std::fs::rename(&tmp, &path).map_err(io)?;
+        Ok(path)
+    }
+}
+
+/// The bank for `config` from `cache_dir` if one with the same key is there, else built and
+/// stored. Returns the bank and whether it came from the cache.
+pub fn cached_bank(
+    config: &Config,
+    setup: &SignatureSetup,
+    cache_dir: &std::path::Path,
+    progress: &(dyn Fn() + Sync),
+) -> Result<(SignatureBank, bool), String> {
+    let key = BankKey::new(config, &severity_grid(&setup.severities));
+    if let Some(bank) = SignatureBank::load_cached(cache_dir, &key).map_err(|e| e.to_string())? {
+        return Ok((bank, true));
+    }
+    let bank = build_bank(config, setup, progress).map_err(|e| e.to_string())?;
+    bank.store(cache_dir).map_err(|e| e.to_string())?;
+    Ok((bank, false))
+}
+
+/// The default signature cache: `$GEARTWIN_CACHE`, else `$XDG_CACHE_HOME/geartwin/signatures`,
+/// else `$HOME/.cache/geartwin/signatures`, else `.geartwin-cache` in the working folder.
+pub fn default_cache_dir() -> std::path::PathBuf {
+    use std::path::PathBuf;
+    if let Some(dir) = std::env::var_os("GEARTWIN_CACHE") {
+        return PathBuf::from(dir);
+    }
+    if let Some(dir) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(dir).join("geartwin/signatures");
+    }
+    if let Some(home) = std::env::var_os("HOME") {
+        return PathBuf::from(home).join(".cache/geartwin/signatures");
+    }
+    PathBuf::from(".geartwin-cache")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cache_returns_the_bank_only_for_its_key() {
+        let dir = std::env::temp_dir().join(format!("geartwin-bank-{}", std::process::id()));
+        let bank = crate::diagnostics::signatures::tests::bank();
+        bank.store(&dir).unwrap();
+        let back = SignatureBank::load_cached(&dir, &bank.key)
+            .unwrap()
+            .unwrap();
+        assert_eq!(back.healthy, bank.healthy);
+        let other = BankKey::new(
+            &Config::paper()
+                .with_override("load.pinion_torque_nm=500")
+                .unwrap(),
+            &bank.key.severities,
+        );
+        assert!(SignatureBank::load_cached(&dir, &other).unwrap().is_none());
+        std::fs::write(dir.join(bank.key.file_name()), "{").unwrap();
+        assert!(matches!(
+            SignatureBank::load_cached(&dir, &bank.key),
+            Err(BankCacheError::Format { .. })
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

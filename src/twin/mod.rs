@@ -5,7 +5,8 @@
 //! - [`assembly`]: frames of a recording → one continuous record (offline tools);
 //! - [`window`]: the sliding analysis window;
 //! - [`predictor`]: the healthy model in step with the stream (TwinState);
-//! - [`bank`]: signature banks per operating point, shared by the assets;
+//! - [`signatures`]: the model runs through the DAQ model and the front end that make a bank;
+//! - [`bank`]: signature banks per operating point, shared by the assets, and their disk cache;
 //! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
 //! - [`settings`]: what every pipeline shares;
 //! - [`node`]: the Zenoh node hosting many pipelines;
@@ -14,9 +15,11 @@
 pub mod assembly;
 pub mod asset;
 pub mod bank;
+#[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;
 pub mod predictor;
 pub mod settings;
+pub mod signatures;
 pub mod validate;
 pub mod window;

@@ -5,8 +5,8 @@
 
 use std::f64::consts::PI;
 
-use crate::diagnostics::error::SensorError;
-use crate::diagnostics::sensor::{Channel, SensorBlock, SensorConfig, SensorStream};
+use crate::daq::SensorError;
+use crate::daq::{Channel, SensorBlock, SensorConfig, SensorStream};
 use crate::model::{Config, DefectGear, GearModel};
 use crate::stream::messages::{TwinMeasured, TwinPrediction, TwinResidual};
 

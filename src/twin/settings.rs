@@ -2,11 +2,12 @@
 
 use std::path::PathBuf;
 
+use super::bank::default_cache_dir;
+use super::signatures::SignatureSetup;
 use super::validate::FrameLimits;
 use crate::alarm::AlarmConfig;
-use crate::diagnostics::model_signatures::{default_cache_dir, SignatureSetup};
+use crate::daq::Channel;
 use crate::diagnostics::pipeline::PipelineConfig;
-use crate::diagnostics::sensor::Channel;
 use crate::model::Config;
 use crate::stream::keys::DEFAULT_PREFIX;
 

@@ -42,7 +42,7 @@ pub fn shared_cache() -> PathBuf {
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use geartwin::diagnostics::sensor::SensorConfig;
+use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
 use geartwin::twin::bank::BankCache;

@@ -18,10 +18,11 @@ use geartwin::diagnostics::drivetrain::{
 use geartwin::diagnostics::drivetrain_baseline::{
     DrivetrainBaseline, DrivetrainHealth, DrivetrainLearnConfig,
 };
-use geartwin::diagnostics::input::{read_signal_file, ColumnSelector};
-use geartwin::diagnostics::pipeline::{Verdict, Windowing};
+use geartwin::diagnostics::pipeline::Windowing;
+use geartwin::diagnostics::report::Verdict;
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
+use geartwin::input::{read_signal_file, ColumnSelector};
 use std::path::{Path, PathBuf};
 
 const PHM_FS: f64 = 200_000.0 / 3.0;

@@ -7,11 +7,11 @@
 //! are skipped with a message otherwise.
 
 use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
-use geartwin::diagnostics::input::read_column;
 use geartwin::diagnostics::pipeline::{
-    diagnose, window_features, Diagnosis, PipelineConfig, SignalInput, SpeedSource, WindowFeatures,
-    Windowing,
+    diagnose, window_features, PipelineConfig, SignalInput, SpeedSource, Windowing,
 };
+use geartwin::diagnostics::report::{Diagnosis, WindowFeatures};
+use geartwin::input::read_column;
 use std::path::PathBuf;
 
 mod drivetrains;

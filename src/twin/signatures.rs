@@ -6,9 +6,11 @@
 //! noise at the configured SNR, tach pulses) and diagnosed by [`pipeline::diagnose`] with the
 //! pinion tach as speed source. [`estimate_defect`] runs one observation against a bank.
 
-use super::pipeline::{diagnose, Diagnosis, PipelineConfig, SignalInput, SpeedSource};
-use super::sensor::{self, Channel, SensorConfig};
-use super::signatures::{DefectEstimate, SignatureBank, SignatureError};
+use crate::daq::{self as sensor, Channel, SensorConfig};
+use crate::diagnostics::features::feature_names;
+use crate::diagnostics::pipeline::{diagnose, PipelineConfig, SignalInput, SpeedSource};
+use crate::diagnostics::report::Diagnosis;
+use crate::diagnostics::signatures::{DefectEstimate, SignatureBank, SignatureError};
 use crate::model::{Config, GearModel};
 
 /// How each signature is measured and which severities the bank holds.
@@ -105,31 +107,11 @@ pub fn build_bank(
     SignatureBank::build(
         config,
         &setup.severities,
-        super::features::feature_names(),
+        feature_names(),
         &setup.noise_seeds,
         |c, seed| simulated_features(c, seed, setup),
         progress,
     )
-}
-
-/// The bank for `config` from `cache_dir` if one with the same key is there, else built and
-/// stored. Returns the bank and whether it came from the cache.
-pub fn cached_bank(
-    config: &Config,
-    setup: &SignatureSetup,
-    cache_dir: &std::path::Path,
-    progress: &(dyn Fn() + Sync),
-) -> Result<(SignatureBank, bool), String> {
-    let key = super::signatures::BankKey::new(
-        config,
-        &super::signatures::severity_grid(&setup.severities),
-    );
-    if let Some(bank) = SignatureBank::load_cached(cache_dir, &key).map_err(|e| e.to_string())? {
-        return Ok((bank, true));
-    }
-    let bank = build_bank(config, setup, progress).map_err(|e| e.to_string())?;
-    bank.store(cache_dir).map_err(|e| e.to_string())?;
-    Ok((bank, false))
 }
 
 /// Locates and sizes the defect of a diagnosed record against a bank.
@@ -215,8 +197,8 @@ pub fn evaluate(
 
 /// Verdict of the model-based layer: healthy with no defect located, danger from S ≥ 0.5, alert
 /// below that, unknown when the observation lies outside the bank.
-pub fn verdict_of(estimate: &DefectEstimate) -> super::pipeline::Verdict {
-    use super::pipeline::Verdict;
+pub fn verdict_of(estimate: &DefectEstimate) -> crate::diagnostics::report::Verdict {
+    use crate::diagnostics::report::Verdict;
     if estimate.outside_bank {
         Verdict::Unknown
     } else if estimate.location == crate::model::DefectGear::None {
@@ -230,19 +212,3 @@ pub fn verdict_of(estimate: &DefectEstimate) -> super::pipeline::Verdict {
 
 /// Severity from which a located defect is `danger`.
 pub const DANGER_SEVERITY: f64 = 0.5;
-
-/// The default signature cache: `$GEARTWIN_CACHE`, else `$XDG_CACHE_HOME/geartwin/signatures`,
-/// else `$HOME/.cache/geartwin/signatures`, else `.geartwin-cache` in the working folder.
-pub fn default_cache_dir() -> std::path::PathBuf {
-    use std::path::PathBuf;
-    if let Some(dir) = std::env::var_os("GEARTWIN_CACHE") {
-        return PathBuf::from(dir);
-    }
-    if let Some(dir) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(dir).join("geartwin/signatures");
-    }
-    if let Some(home) = std::env::var_os("HOME") {
-        return PathBuf::from(home).join(".cache/geartwin/signatures");
-    }
-    PathBuf::from(".geartwin-cache")
-}

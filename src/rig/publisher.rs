@@ -10,10 +10,10 @@ use rayon::prelude::*;
 use zenoh::pubsub::Publisher;
 use zenoh::{Session, Wait};
 
-use super::keys;
-use super::schemas;
-use super::session::{json_encoding, Qos, SessionError};
-use crate::rig::RigAsset;
+use super::RigAsset;
+use crate::stream::keys;
+use crate::stream::schemas;
+use crate::stream::session::{json_encoding, Qos, SessionError};
 
 /// How fast the rig runs.
 #[derive(Debug, Clone, Copy, PartialEq)]

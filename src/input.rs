@@ -1,5 +1,5 @@
-//! Reading measured signals (the one I/O module of `crate::diagnostics`; everything else is
-//! pure): CSV or gzip CSV with a header line ([`read_columns`], [`read_column`]), and, through
+//! Reading measured signals, the file edge in front of the pure [`crate::diagnostics`] core:
+//! CSV or gzip CSV with a header line ([`read_columns`], [`read_column`]), and, through
 //! [`read_signal_file`], also MATLAB `.mat` v5/v7, WAV and NI TDMS files.
 //!
 //! # Format detection

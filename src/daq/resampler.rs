@@ -1,0 +1,301 @@
+//! The anti-aliased resampler from the model grid onto the DAQ grid: rubato's asynchronous
+//! windowed-sinc resampler with its delay compensated (see [`super`], "Resampler delay").
+
+use std::fmt;
+
+use rubato::audioadapter_buffers::direct::SequentialSliceOfVecs;
+use rubato::{
+    Adjustable, Async, FixedAsync, Resampler, SincInterpolationParameters, SincInterpolationType,
+    WindowFunction,
+};
+use serde::Serialize;
+
+use super::channel::Channel;
+use super::error::invalid;
+use super::error::SensorError;
+use super::warp::TimeWarp;
+use crate::model::excitation::Clock;
+use crate::model::{GearModel, State};
+
+/// DAQ samples per resampler call (rubato chunk, fixed output size).
+pub(super) const CHUNK: usize = 64;
+/// Filter length in model samples per DAQ sample (2048 taps at 216.5 kHz → 25.6 kHz).
+pub(super) const SINC_TAPS_PER_STEP: f64 = 242.0;
+/// Shortest filter.
+pub(super) const MIN_SINC_LEN: usize = 256;
+/// Most model steps per DAQ sample. The filter and its table grow with the ratio (16 · 242
+/// entries per step: 127 MB at this limit), so a DAQ rate far below the model's is refused
+/// rather than allocated.
+pub(super) const MAX_STEPS_PER_OUTPUT: f64 = 4096.0;
+/// Cutoff relative to the lower of the two Nyquist frequencies, before the fluctuation margin.
+pub(super) const CUTOFF: f64 = 0.9;
+/// The window of the sinc.
+pub(super) const WINDOW: WindowFunction = WindowFunction::BlackmanHarris2;
+
+pub(super) fn resampler_error(e: impl fmt::Display) -> SensorError {
+    SensorError::Resampler(e.to_string())
+}
+
+/// The anti-alias resampler's settings as built.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ResamplerInfo {
+    /// The model grid's rate 1/h (Hz).
+    pub input_rate_hz: f64,
+    /// The DAQ rate (Hz).
+    pub output_rate_hz: f64,
+    /// Windowed-sinc length L in model samples.
+    pub sinc_len: usize,
+    /// Sub-sample positions F of the tabulated sinc (linear interpolation between them).
+    pub oversampling: usize,
+    /// −6 dB cutoff (Hz of model time; physical at the mean speed).
+    pub cutoff_hz: f64,
+    /// DAQ samples discarded at the start while the filter fills.
+    pub warmup_samples: usize,
+}
+
+/// Consecutive samples on the model grid t_n = n h, for the resampler.
+pub(super) trait GridSource {
+    /// Prepares to deliver grid sample `first` next (`first` may be negative).
+    fn start_at(&mut self, first: i64);
+    /// Writes the next `n` grid samples (indices `first`, `first + 1`, …) of every channel into
+    /// `buf[c][..n]`.
+    fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize);
+}
+
+/// The gear model as a grid source: the state, its clock, the channels.
+pub(super) struct ModelSource {
+    model: GearModel,
+    x: State,
+    clock: Clock,
+    next_step: u64,
+    channels: Vec<Channel>,
+    /// The channels at t = 0, held for negative grid indices.
+    hold: Vec<f64>,
+}
+
+impl ModelSource {
+    pub(super) fn new(model: GearModel, channels: Vec<Channel>) -> Self {
+        let x = model.initial_state();
+        let clock = model.clock_at_step(0);
+        let obs = model.to_si(&model.observe(&x, &clock));
+        let hold = channels.iter().map(|c| c.value(&obs)).collect();
+        ModelSource {
+            model,
+            x,
+            clock,
+            next_step: 0,
+            channels,
+            hold,
+        }
+    }
+}
+
+impl GridSource for ModelSource {
+    fn start_at(&mut self, first: i64) {
+        let target = first.max(0) as u64;
+        while self.next_step < target {
+            self.model.step(&mut self.x, &mut self.clock);
+            self.next_step += 1;
+        }
+    }
+
+    fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize) {
+        for i in 0..n {
+            if first + (i as i64) < 0 {
+                for (b, v) in buf.iter_mut().zip(&self.hold) {
+                    b[i] = *v;
+                }
+                continue;
+            }
+            debug_assert_eq!(first + i as i64, self.next_step as i64);
+            let obs = self.model.step(&mut self.x, &mut self.clock);
+            self.next_step += 1;
+            let si = self.model.to_si(&obs);
+            for (b, c) in buf.iter_mut().zip(&self.channels) {
+                b[i] = c.value(&si);
+            }
+        }
+    }
+}
+
+/// rubato's asynchronous sinc resampler from the model grid to DAQ times t0 + j/f_s (physical),
+/// with the exact delay compensation and the time warp of the module docs.
+pub(super) struct DaqResampler<S: GridSource> {
+    source: S,
+    rs: Async<f64>,
+    warp: TimeWarp,
+    h: f64,
+    fs: f64,
+    t0: f64,
+    /// rubato outputs discarded at the start (whole chunks).
+    warmup: u64,
+    /// Grid index of rubato's input frame 0.
+    grid_origin: i64,
+    /// Input position of an output relative to rubato's index: L/2 − 1 + 1/F.
+    tap_offset: f64,
+    /// Grid samples fed so far.
+    consumed: u64,
+    /// Mirror of rubato's `last_index` (its index relative to the next input chunk).
+    last_index: f64,
+    /// rubato outputs produced so far.
+    produced: u64,
+    inbuf: Vec<Vec<f64>>,
+    outbuf: Vec<Vec<f64>>,
+    pub(super) info: ResamplerInfo,
+}
+
+impl<S: GridSource> DaqResampler<S> {
+    /// A resampler from the grid of step `h` (s) to `fs` (Hz) whose first kept output is at
+    /// physical time `t0`.
+    pub(super) fn new(
+        source: S,
+        n_channels: usize,
+        h: f64,
+        fs: f64,
+        t0: f64,
+        warp: TimeWarp,
+        taps_per_step: f64,
+    ) -> Result<Self, SensorError> {
+        let ratio = fs * h;
+        let steps_per_output = 1.0 / ratio;
+        if steps_per_output.is_nan() || steps_per_output > MAX_STEPS_PER_OUTPUT {
+            return Err(invalid(
+                "fs_hz",
+                format!(
+                    "{fs} Hz is too low for the model's step of {h:e} s: {steps_per_output:.0} model \
+                     steps per DAQ sample, at most {MAX_STEPS_PER_OUTPUT} (raise the rate or lower \
+                     sim.steps_per_mesh)"
+                ),
+            ));
+        }
+        let a = warp.amplitude();
+        let sinc_len = ((taps_per_step * steps_per_output).ceil() as usize)
+            .max(MIN_SINC_LEN)
+            .next_multiple_of(8);
+        let oversampling =
+            ((1024.0 * ratio).ceil().clamp(16.0, 256.0) as usize).next_power_of_two();
+        let f_cutoff = CUTOFF / (1.0 + a);
+        let params = SincInterpolationParameters::new(sinc_len, WINDOW)
+            .f_cutoff(f_cutoff as f32)
+            .oversampling_factor(oversampling)
+            .interpolation(SincInterpolationType::Linear);
+        let max_relative = 1.1 / (1.0 - a);
+        let rs = Async::<f64>::new_sinc(
+            ratio,
+            max_relative,
+            &params,
+            CHUNK,
+            n_channels,
+            FixedAsync::Output,
+        )
+        .map_err(resampler_error)?;
+        let tap_offset = sinc_len as f64 / 2.0 - 1.0 + 1.0 / oversampling as f64;
+        let last_index = -(sinc_len as f64 - 1.0);
+        // Whole chunks until the filter no longer reaches rubato's zero-filled start.
+        let min_step = steps_per_output * (1.0 - a);
+        let needed = ((sinc_len as f64 + 2.0) / min_step).ceil() as usize;
+        let warmup = (needed.div_ceil(CHUNK).max(1) * CHUNK) as u64;
+        let cutoff_hz = f_cutoff * 0.5 * fs.min(1.0 / h);
+        let info = ResamplerInfo {
+            input_rate_hz: 1.0 / h,
+            output_rate_hz: fs,
+            sinc_len,
+            oversampling,
+            cutoff_hz,
+            warmup_samples: warmup as usize,
+        };
+        let mut me = DaqResampler {
+            inbuf: vec![vec![0.0; rs.input_frames_max()]; n_channels],
+            outbuf: vec![vec![0.0; CHUNK]; n_channels],
+            source,
+            rs,
+            warp,
+            h,
+            fs,
+            t0,
+            warmup,
+            grid_origin: 0,
+            tap_offset,
+            consumed: 0,
+            last_index,
+            produced: 0,
+            info,
+        };
+        // Choose the grid origin so that rubato's first step is about one output step long.
+        let u_before = warp.model_time(me.output_time(-1));
+        me.grid_origin = (u_before / h - tap_offset + (sinc_len as f64 - 1.0)).round() as i64;
+        me.source.start_at(me.grid_origin);
+        Ok(me)
+    }
+
+    /// Physical time of rubato output k (k < warmup: before t0).
+    pub(super) fn output_time(&self, k: i64) -> f64 {
+        self.t0 + (k - self.warmup as i64) as f64 / self.fs
+    }
+
+    /// rubato's (global) input index at which output k must be taken.
+    pub(super) fn ideal_index(&self, k: i64) -> f64 {
+        let u = self.warp.model_time(self.output_time(k));
+        u / self.h - self.grid_origin as f64 - self.tap_offset
+    }
+
+    /// Resamples one chunk into `outbuf` (outputs `produced .. produced + CHUNK`).
+    pub(super) fn process_chunk(&mut self) -> Result<(), SensorError> {
+        let n = CHUNK as f64;
+        let ks = self.produced as i64;
+        let ke = ks + CHUNK as i64 - 1;
+        let end = self.ideal_index(ke) - self.consumed as f64;
+        let advance = end - self.last_index;
+        let first_step = self.ideal_index(ks) - self.ideal_index(ks - 1);
+        let last_step = self.ideal_index(ke) - self.ideal_index(ke - 1);
+        // Steps σ_j = σ_a + j·inc, j = 1..N (rubato's ramp), following the wanted steps' slope
+        // and summing exactly to the wanted advance.
+        let inc = (last_step - first_step) / (n - 1.0);
+        let sigma_a = (advance - inc * n * (n + 1.0) / 2.0) / n;
+        let sigma_b = sigma_a + n * inc;
+        let (ra, rb) = (1.0 / sigma_a, 1.0 / sigma_b);
+        self.rs
+            .set_resample_ratio(ra, false)
+            .map_err(resampler_error)?;
+        self.rs
+            .set_resample_ratio(rb, true)
+            .map_err(resampler_error)?;
+        let n_in = self.rs.input_frames_next();
+        let first = self.grid_origin + self.consumed as i64;
+        self.source.fill(first, &mut self.inbuf, n_in);
+        let n_ch = self.inbuf.len();
+        let input = SequentialSliceOfVecs::new(&self.inbuf, n_ch, n_in).map_err(resampler_error)?;
+        let mut output = SequentialSliceOfVecs::new_mut(&mut self.outbuf, n_ch, CHUNK)
+            .map_err(resampler_error)?;
+        let (used, made) = self
+            .rs
+            .process_into_buffer(&input, &mut output, None)
+            .map_err(resampler_error)?;
+        if used != n_in || made != CHUNK {
+            return Err(SensorError::Resampler(format!(
+                "expected {n_in} frames in and {CHUNK} out, got {used} and {made}"
+            )));
+        }
+        // Mirror rubato's index arithmetic (same operations, same rounding).
+        let increment = (1.0 / rb - 1.0 / ra) / n;
+        let mut step = 1.0 / ra;
+        let mut idx = self.last_index;
+        for _ in 0..CHUNK {
+            step += increment;
+            idx += step;
+        }
+        self.last_index = idx - n_in as f64;
+        self.consumed += n_in as u64;
+        self.produced += CHUNK as u64;
+        Ok(())
+    }
+
+    /// The next chunk of kept samples (`CHUNK` per channel, consecutive DAQ samples from t0 on).
+    pub(super) fn next_chunk(&mut self) -> Result<&[Vec<f64>], SensorError> {
+        while self.produced < self.warmup {
+            self.process_chunk()?;
+        }
+        self.process_chunk()?;
+        Ok(&self.outbuf)
+    }
+}

@@ -1,0 +1,298 @@
+//! [`SensorStream`]: the model, its clock and the resampler state, yielding consecutive
+//! [`SensorBlock`]s; and the one-shot [`acquire`].
+
+use std::fmt;
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+
+use super::channel::Channel;
+use super::config::SensorConfig;
+use super::error::invalid;
+use super::error::SensorError;
+use super::record::{SensorBlock, SensorRecord};
+use super::resampler::{DaqResampler, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP};
+use super::warp::TimeWarp;
+use crate::model::GearModel;
+
+/// Next tach pulse of one shaft: pulse m is at model time m · period.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Tach {
+    period_s: f64,
+    next: i64,
+}
+
+impl Tach {
+    /// The first pulse at or after physical time t0.
+    pub(super) fn new(period_s: f64, t0: f64, warp: &TimeWarp) -> Self {
+        let mut t = Tach {
+            period_s,
+            next: (warp.model_time(t0) / period_s).ceil() as i64,
+        };
+        while t.time(t.next - 1, warp) >= t0 {
+            t.next -= 1;
+        }
+        while t.time(t.next, warp) < t0 {
+            t.next += 1;
+        }
+        t
+    }
+
+    pub(super) fn time(&self, m: i64, warp: &TimeWarp) -> f64 {
+        warp.physical_time(m as f64 * self.period_s)
+    }
+
+    /// Appends the pulses before `end` to `out`.
+    pub(super) fn collect_before(&mut self, end: f64, warp: &TimeWarp, out: &mut Vec<f64>) {
+        loop {
+            let t = self.time(self.next, warp);
+            if t >= end {
+                break;
+            }
+            out.push(t);
+            self.next += 1;
+        }
+    }
+}
+
+/// The simulated DAQ as a stream: owns the model state, its clock and the resampler state, and
+/// yields consecutive blocks of DAQ samples with the tach pulses that fall inside them.
+pub struct SensorStream {
+    stage: DaqResampler<ModelSource>,
+    channels: Vec<Channel>,
+    fs: f64,
+    t0: f64,
+    warp: TimeWarp,
+    /// Clean samples resampled but not yet emitted: `queue[c][head..]`.
+    queue: Vec<Vec<f64>>,
+    head: usize,
+    emitted: u64,
+    noise_rms: Vec<f64>,
+    noisy: bool,
+    rng: StdRng,
+    pinion: Tach,
+    wheel: Tach,
+}
+
+impl fmt::Debug for SensorStream {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SensorStream")
+            .field("channels", &self.channels)
+            .field("fs_hz", &self.fs)
+            .field("t0_s", &self.t0)
+            .field("emitted", &self.emitted)
+            .field("noise_rms", &self.noise_rms)
+            .field("resampler", &self.stage.info)
+            .finish()
+    }
+}
+
+impl SensorStream {
+    /// Sets up the DAQ on `model` (run from its initial state): checks `config`, runs the
+    /// transient (when skipped), primes the anti-alias filter and, for `snr_db`, resamples the
+    /// calibration window to fix the noise level.
+    pub fn new(model: GearModel, config: &SensorConfig) -> Result<Self, SensorError> {
+        let channels = config.validate()?;
+        let warp = TimeWarp(config.speed_fluctuation);
+        let spm = model.steps_per_mesh();
+        let h = model.derived.step_s;
+        let mesh_period = model.derived.speeds.mesh_period_s;
+        let transient = u64::from(
+            config
+                .transient_mesh_periods
+                .unwrap_or(model.config.sim.transient_mesh_periods),
+        );
+        let t0 = if config.skip_transient {
+            warp.physical_time(model.time_s(transient * spm))
+        } else {
+            0.0
+        };
+        let pinion_period = f64::from(model.config.pinion.teeth) * mesh_period;
+        let wheel_period = f64::from(model.config.wheel.teeth) * mesh_period;
+        let calibration_s = config.snr_window_s.unwrap_or_else(|| {
+            let forcing = f64::from(model.derived.forcing_mesh_periods) * mesh_period;
+            forcing.max(wheel_period)
+        });
+        let source = ModelSource::new(model, channels.clone());
+        let taps = config
+            .anti_alias_taps_per_step
+            .unwrap_or(SINC_TAPS_PER_STEP);
+        let stage = DaqResampler::new(source, channels.len(), h, config.fs_hz, t0, warp, taps)?;
+        let n_ch = channels.len();
+        let mut stream = SensorStream {
+            stage,
+            fs: config.fs_hz,
+            t0,
+            warp,
+            queue: vec![Vec::new(); n_ch],
+            head: 0,
+            emitted: 0,
+            noise_rms: config.noise_rms.clone().unwrap_or_else(|| vec![0.0; n_ch]),
+            noisy: false,
+            rng: StdRng::seed_from_u64(config.seed),
+            pinion: Tach::new(pinion_period, t0, &warp),
+            wheel: Tach::new(wheel_period, t0, &warp),
+            channels,
+        };
+        if let Some(snr_db) = config.snr_db {
+            let window = ((calibration_s * config.fs_hz).ceil() as usize).max(2);
+            stream.fill_queue(window)?;
+            let scale = 10f64.powf(-snr_db / 10.0);
+            for (rms, q) in stream.noise_rms.iter_mut().zip(&stream.queue) {
+                *rms = (variance(&q[..window]) * scale).sqrt();
+            }
+        }
+        stream.noisy = stream.noise_rms.iter().any(|r| *r > 0.0);
+        Ok(stream)
+    }
+
+    /// The recorded channels, in block order.
+    pub fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+
+    /// Sampling rate (Hz).
+    pub fn fs_hz(&self) -> f64 {
+        self.fs
+    }
+
+    /// Time (s) of the stream's sample 0.
+    pub fn t0_s(&self) -> f64 {
+        self.t0
+    }
+
+    /// Time (s) of the next sample to be emitted.
+    pub fn next_time_s(&self) -> f64 {
+        self.t0 + self.emitted as f64 / self.fs
+    }
+
+    /// Samples emitted so far (per channel).
+    pub fn samples_emitted(&self) -> u64 {
+        self.emitted
+    }
+
+    /// The noise RMS added to each channel (fixed at construction).
+    pub fn noise_rms(&self) -> &[f64] {
+        &self.noise_rms
+    }
+
+    /// The resampler as built.
+    pub fn resampler_info(&self) -> ResamplerInfo {
+        self.stage.info
+    }
+
+    /// The next `n` samples per channel.
+    pub fn next_block(&mut self, n: usize) -> Result<SensorBlock, SensorError> {
+        let mut block = SensorBlock::default();
+        self.next_block_into(n, &mut block)?;
+        Ok(block)
+    }
+
+    /// As [`SensorStream::next_block`], reusing `block`'s vectors (no allocation once their
+    /// capacities have settled).
+    pub fn next_block_into(
+        &mut self,
+        n: usize,
+        block: &mut SensorBlock,
+    ) -> Result<(), SensorError> {
+        self.fill_queue(n)?;
+        let n_ch = self.channels.len();
+        block.first_index = self.emitted;
+        block.t0_s = self.next_time_s();
+        block.fs_hz = self.fs;
+        block.channels.clear();
+        block.channels.extend_from_slice(&self.channels);
+        block.samples.resize_with(n_ch, Vec::new);
+        for (out, q) in block.samples.iter_mut().zip(&self.queue) {
+            out.clear();
+            out.extend_from_slice(&q[self.head..self.head + n]);
+        }
+        if self.noisy {
+            for j in 0..n {
+                for (out, rms) in block.samples.iter_mut().zip(&self.noise_rms) {
+                    let z: f64 = self.rng.sample(StandardNormal);
+                    out[j] += rms * z;
+                }
+            }
+        }
+        self.head += n;
+        self.emitted += n as u64;
+        let end = self.next_time_s();
+        block.pinion_tach_s.clear();
+        block.wheel_tach_s.clear();
+        self.pinion
+            .collect_before(end, &self.warp, &mut block.pinion_tach_s);
+        self.wheel
+            .collect_before(end, &self.warp, &mut block.wheel_tach_s);
+        Ok(())
+    }
+
+    /// Makes at least `n` clean samples wait in the queue.
+    pub(super) fn fill_queue(&mut self, n: usize) -> Result<(), SensorError> {
+        if self.queue[0].len() - self.head >= n {
+            return Ok(());
+        }
+        if self.head > 0 {
+            for q in &mut self.queue {
+                q.drain(..self.head);
+            }
+            self.head = 0;
+        }
+        while self.queue[0].len() < n {
+            let chunk = self.stage.next_chunk()?;
+            for (q, c) in self.queue.iter_mut().zip(chunk) {
+                q.extend_from_slice(c);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Variance (mean removed, 1/N) by two passes.
+pub(super) fn variance(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
+}
+
+/// Records `duration_s` seconds (round(duration_s · f_s) samples per channel) of `model` from its
+/// initial state through the DAQ of `config`; the concatenation of [`SensorStream`] blocks.
+pub fn acquire(
+    model: &GearModel,
+    duration_s: f64,
+    config: &SensorConfig,
+) -> Result<SensorRecord, SensorError> {
+    if !(duration_s.is_finite() && duration_s >= 0.0) {
+        return Err(invalid(
+            "duration_s",
+            format!("must be finite and >= 0, got {duration_s}"),
+        ));
+    }
+    let mut stream = SensorStream::new(model.clone(), config)?;
+    let total = (duration_s * stream.fs).round() as usize;
+    let n_ch = stream.channels.len();
+    let mut record = SensorRecord {
+        fs_hz: stream.fs,
+        t0_s: stream.t0,
+        channels: stream.channels.clone(),
+        samples: vec![Vec::with_capacity(total); n_ch],
+        pinion_tach_s: Vec::new(),
+        wheel_tach_s: Vec::new(),
+        noise_rms: stream.noise_rms.clone(),
+        resampler: stream.stage.info,
+    };
+    let mut block = SensorBlock::default();
+    let mut left = total;
+    while left > 0 {
+        let n = left.min(16 * CHUNK);
+        stream.next_block_into(n, &mut block)?;
+        for (r, b) in record.samples.iter_mut().zip(&block.samples) {
+            r.extend_from_slice(b);
+        }
+        record.pinion_tach_s.extend_from_slice(&block.pinion_tach_s);
+        record.wheel_tach_s.extend_from_slice(&block.wheel_tach_s);
+        left -= n;
+    }
+    Ok(record)
+}

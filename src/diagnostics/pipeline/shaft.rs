@@ -1,0 +1,127 @@
+//! Steps 2–4 of the front end for one shaft: order tracking, TSA, indicators, and the Hann
+//! spectrum's carriers, sidebands and broadband level.
+
+use super::*;
+use crate::diagnostics::error::{DiagError, DiagResult};
+use crate::diagnostics::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
+use crate::diagnostics::order::{
+    order_track, AngleModel, AngleSignal, Interpolator, OrderTrackConfig,
+};
+use crate::diagnostics::report::*;
+use crate::diagnostics::sidebands::{
+    broadband_level, gear_lines, mesh_sidebands, AmplitudeSpectrum,
+};
+use crate::diagnostics::signals::GearOrders;
+use crate::diagnostics::tach::ValidatedTach;
+use crate::diagnostics::tsa::tsa_of;
+
+/// Samples per revolution Z·m: m a multiple of 4 with Z·m·f ≥ fs and Z·m ≥ `min_spr`.
+pub fn samples_per_rev(teeth: usize, shaft_hz: f64, fs_hz: f64, min_spr: usize) -> usize {
+    let need = (fs_hz / shaft_hz)
+        .ceil()
+        .max(min_spr as f64)
+        .max(8.0 * teeth as f64);
+    let m = (need / teeth as f64).ceil() as usize;
+    teeth * m.div_ceil(4) * 4
+}
+
+/// One shaft's order tracking, TSA and indicators.
+pub(super) struct ShaftResult {
+    pub(super) indicators: Indicators,
+    /// (μ2, μ4) of the residual signal r, for NA4* against a frozen baseline.
+    pub(super) residual: (f64, f64),
+    pub(super) tsa: Vec<f64>,
+    pub(super) info: TsaInfo,
+    pub(super) angle: AngleSignal,
+}
+
+pub(super) fn analyse_shaft(
+    input: &SignalInput,
+    tach: &ValidatedTach,
+    teeth: usize,
+    cfg: &PipelineConfig,
+    ens: &mut IndicatorEnsembles,
+) -> DiagResult<ShaftResult> {
+    let spr = samples_per_rev(
+        teeth,
+        tach.median_shaft_hz(),
+        input.fs_hz,
+        cfg.min_samples_per_rev,
+    );
+    let ot = OrderTrackConfig {
+        samples_per_rev: spr,
+        interpolator: Interpolator::WindowedSinc { half_width: 16 },
+        angle_model: AngleModel::Cubic,
+    };
+    let angle = order_track(input.samples, input.fs_hz, input.t0_s, tach, &ot)?;
+    let tsa = tsa_of(&angle, None)?;
+    let gear = GearOrders {
+        teeth,
+        shaft_harmonics: cfg.shaft_harmonics,
+        mesh_harmonics: None,
+        revs_per_block: 1,
+    };
+    let indicators = compute_indicators(&tsa.signal, &gear, ens)?;
+    let r = crate::diagnostics::signals::separate(&tsa.signal, &gear)?.residual;
+    let m = crate::diagnostics::indicators::central_moments(&r, "residual")?;
+    Ok(ShaftResult {
+        indicators,
+        residual: (m.m2, m.m4),
+        info: TsaInfo {
+            revolutions: tsa.n_averages,
+            samples_per_rev: spr,
+        },
+        tsa: tsa.signal,
+        angle,
+    })
+}
+
+/// Mesh harmonics (≤ `wanted`) whose outermost sideband stays below 0.45·fs.
+pub(super) fn usable_harmonics(
+    mesh: f64,
+    shaft: f64,
+    n_sb: usize,
+    fs: f64,
+    wanted: usize,
+) -> usize {
+    (1..=wanted)
+        .take_while(|&h| h as f64 * mesh + n_sb as f64 * shaft < 0.45 * fs)
+        .count()
+}
+
+/// Spectrum, sideband families of both shafts and the broadband level.
+pub(super) fn spectral_part(
+    input: &SignalInput,
+    f_p: f64,
+    cfg: &PipelineConfig,
+) -> DiagResult<(AmplitudeSpectrum, ShaftSidebands, BroadbandLevel, f64)> {
+    let x = input.samples;
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let centred: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    let signal_rms = (centred.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+    let spec = AmplitudeSpectrum::from_time_signal(&centred, input.fs_hz, 1)?;
+    let f_m = f_p * input.pinion_teeth as f64;
+    let f_w = f_m / input.wheel_teeth as f64;
+    let n_sb = cfg.sidebands_per_side;
+    let n_h = usable_harmonics(f_m, f_p.max(f_w), n_sb, input.fs_hz, cfg.sideband_harmonics);
+    if n_h == 0 || f_m - n_sb as f64 * f_p.max(f_w) <= 0.0 {
+        return Err(DiagError::OutOfBand {
+            freq: f_m + n_sb as f64 * f_p,
+            max: 0.45 * input.fs_hz,
+        });
+    }
+    let sidebands = ShaftSidebands {
+        pinion: mesh_sidebands(&spec, f_m, f_p, n_h, n_sb)?,
+        wheel: mesh_sidebands(&spec, f_m, f_w, n_h, n_sb)?,
+    };
+    let lines = gear_lines(f_m, &[f_p, f_w], n_h, n_sb, 5);
+    let band = (0.5 * f_w, 0.45 * input.fs_hz);
+    let bb = broadband_level(&spec, &lines, cfg.broadband_exclusion_bins, band)?;
+    let broadband = BroadbandLevel {
+        median: bb.median,
+        rms: bb.rms,
+        n_bins: bb.n_bins,
+        band_hz: band,
+    };
+    Ok((spec, sidebands, broadband, signal_rms))
+}

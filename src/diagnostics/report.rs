@@ -1,0 +1,231 @@
+//! The report types of the single-stage front end: a [`Diagnosis`] and its parts, the
+//! [`Traces`] for figures and the [`WindowFeatures`] baselines learn from. Types only: the
+//! computations that fill them are in [`super::pipeline`].
+
+use crate::diagnostics::indicators::Indicators;
+use crate::diagnostics::poincare::PoincareFeatures;
+use crate::diagnostics::sidebands::{AmplitudeSpectrum, SidebandReport};
+use crate::diagnostics::speed::SpeedEstimate;
+use crate::diagnostics::tach::Gap;
+use serde::{Deserialize, Serialize};
+
+/// Schema tag of the [`Diagnosis`] JSON.
+pub const DIAGNOSIS_SCHEMA: &str = "geartwin.diagnosis/1";
+
+/// How the speed of a [`Diagnosis`] was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeedKind {
+    /// From validated tach pulses.
+    Tachometer,
+    /// Given by the caller.
+    Given,
+    /// Estimated from the spectrum (tacholess).
+    SpectralMeshComb,
+}
+
+/// TSA bookkeeping of one shaft.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TsaInfo {
+    /// Revolutions averaged.
+    pub revolutions: usize,
+    /// Samples per revolution.
+    pub samples_per_rev: usize,
+}
+
+/// TSA bookkeeping of both shafts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TsaSummary {
+    /// Pinion shaft.
+    pub pinion: TsaInfo,
+    /// Wheel shaft.
+    pub wheel: TsaInfo,
+}
+
+/// Sideband families of both shafts around the mesh harmonics (Hann spectrum, Hz).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShaftSidebands {
+    /// Spacing f_p: a pinion defect modulates at the pinion speed.
+    pub pinion: SidebandReport,
+    /// Spacing f_w: a wheel defect modulates at the wheel speed.
+    pub wheel: SidebandReport,
+}
+
+/// Broadband level between the stage's discrete lines (Hann spectrum).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BroadbandLevel {
+    /// Median amplitude of the bins away from every line.
+    pub median: f64,
+    /// √(mean A²) of those bins.
+    pub rms: f64,
+    /// Bins used.
+    pub n_bins: usize,
+    /// Band (Hz): f_w/2 … 0.45·fs.
+    pub band_hz: (f64, f64),
+}
+
+/// Health verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// HI < 1.
+    Healthy,
+    /// 1 ≤ HI < 2.
+    Alert,
+    /// HI ≥ 2.
+    Danger,
+    /// No baseline, or the speed is outside every baseline bin.
+    Unknown,
+}
+
+impl Verdict {
+    /// healthy below HI 1.0, alert from 1.0, danger from 2.0.
+    pub fn from_hi(hi: f64) -> Self {
+        if hi >= 2.0 {
+            Self::Danger
+        } else if hi >= 1.0 {
+            Self::Alert
+        } else {
+            Self::Healthy
+        }
+    }
+}
+
+/// Central moments of the residual signal of both shafts' TSA.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResidualMoments {
+    /// μ2 of the pinion residual.
+    pub pinion_m2: f64,
+    /// μ4 of the pinion residual.
+    pub pinion_m4: f64,
+    /// μ2 of the wheel residual.
+    pub wheel_m2: f64,
+    /// μ4 of the wheel residual.
+    pub wheel_m4: f64,
+}
+
+/// NA4 with a frozen (healthy-baseline) denominator, both shafts (`diagnostics.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Na4Star {
+    /// Pinion shaft.
+    pub pinion: f64,
+    /// Wheel shaft.
+    pub wheel: f64,
+}
+
+/// The feature vector of the baseline (names from [`crate::diagnostics::features`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureValues {
+    /// Names, in order.
+    pub names: Vec<String>,
+    /// Values, in order.
+    pub values: Vec<f64>,
+}
+
+/// The health assessment against a baseline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HealthAssessment {
+    /// Shaft-speed range (Hz) of the bin used.
+    pub bin_shaft_hz: (f64, f64),
+    /// Window length (s) of the baseline.
+    pub window_s: f64,
+    /// HI of each window, in time order.
+    pub window_hi: Vec<f64>,
+    /// HI of a typical healthy window, √(p/χ²_p(q)).
+    pub typical_healthy_hi: f64,
+}
+
+/// The diagnosis of one signal. JSON keys are the field names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// [`DIAGNOSIS_SCHEMA`].
+    pub schema: String,
+    /// Samples analysed.
+    pub n_samples: usize,
+    /// Sample rate (Hz).
+    pub fs_hz: f64,
+    /// Record length (s).
+    pub duration_s: f64,
+    /// Pinion teeth.
+    pub pinion_teeth: usize,
+    /// Wheel teeth.
+    pub wheel_teeth: usize,
+    /// f_m = Z_p·f_p (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Pinion shaft speed f_p (Hz).
+    pub shaft_hz: f64,
+    /// Wheel shaft speed f_w = f_m/Z_w (Hz).
+    pub wheel_shaft_hz: f64,
+    /// True when the speed was estimated from the spectrum (no tach, no given speed).
+    pub speed_estimated: bool,
+    /// How the speed was obtained.
+    pub speed_source: SpeedKind,
+    /// Details of the tacholess estimate.
+    pub speed_estimate: Option<SpeedEstimate>,
+    /// Gaps (missing pulses) of the pinion tach.
+    pub tach_gaps: Vec<Gap>,
+    /// TSA bookkeeping.
+    pub tsa: TsaSummary,
+    /// Indicators of the pinion-shaft TSA (spec names, lower case).
+    pub indicators: Indicators,
+    /// Indicators of the wheel-shaft TSA.
+    pub indicators_wheel: Indicators,
+    /// Sideband families of both shafts.
+    pub sidebands: ShaftSidebands,
+    /// Broadband level between lines.
+    pub broadband: BroadbandLevel,
+    /// RMS of the mean-removed signal.
+    pub signal_rms: f64,
+    /// Poincaré features (`None` when disabled).
+    pub poincare: Option<PoincareFeatures>,
+    /// The baseline feature vector of this signal.
+    pub features: FeatureValues,
+    /// Median window HI against the baseline (absent without one or out of its bins).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub health_indicator: Option<f64>,
+    /// Details of the assessment (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub health: Option<HealthAssessment>,
+    /// healthy / alert / danger / unknown.
+    pub verdict: Verdict,
+    /// Why the verdict is what it is.
+    pub verdict_reason: String,
+    /// Model-based defect estimate: always `None` here (hook for the twin).
+    pub defect: Option<crate::diagnostics::signatures::DefectEstimate>,
+    /// (μ2, μ4) of the residual r of the pinion and of the wheel TSA.
+    pub residual_moments: ResidualMoments,
+    /// NA4* = μ4(r) / (μ2 of the healthy baseline's residuals)², median over the baseline's
+    /// windows; present with a baseline that holds residual variances.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub na4_star: Option<Na4Star>,
+}
+
+/// Angle-domain traces for figures (not part of the JSON).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traces {
+    /// Hann amplitude spectrum of the signal (Hz).
+    pub spectrum: AmplitudeSpectrum,
+    /// Pinion-shaft TSA (one revolution).
+    pub tsa_pinion: Vec<f64>,
+    /// Wheel-shaft TSA (one revolution).
+    pub tsa_wheel: Vec<f64>,
+    /// Poincaré section points (x(θ), x(θ + quarter mesh period)).
+    pub section: Vec<[f64; 2]>,
+}
+
+/// Shaft speed and feature vector of one window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowFeatures {
+    /// Start of the window (s).
+    pub start_s: f64,
+    /// Pinion shaft speed of the window (Hz).
+    pub shaft_hz: f64,
+    /// The feature vector ([`crate::diagnostics::features::FEATURES`]).
+    pub values: Vec<f64>,
+    /// Residual moments of the window's TSAs (for NA4* baselines).
+    #[serde(default)]
+    pub residual: ResidualMoments,
+    /// The record's load label (N·m), when known.
+    #[serde(default)]
+    pub load_nm: Option<f64>,
+}
