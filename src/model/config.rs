@@ -1,12 +1,20 @@
 //! The model configuration: the TOML sections and keys of `gear-model.md`, presets, file loading and
 //! `--set section.key=value` overrides.
 //!
-//! One loader for every command. Loading goes preset → file → overrides, each layer checked against
-//! [`SCHEMA`] before anything is deserialised, so an error always names the key, what was found and
-//! what is allowed.
+//! One loader for every command. Loading goes preset → file → overrides, merged as TOML tables,
+//! then deserialised once into [`Config`]. Serde is the one description of the format: the structs
+//! name the sections and keys (and refuse any other), the enums spell the words, and
+//! [`Config::sections`] and the error messages take both from serde. What serde cannot know, the
+//! range a number may take, is declared once per key in the `allowed_keys!` list below; relations
+//! between keys are [`Config::validate`]. Every error names the key (`section.key`), what was
+//! found and what is allowed.
 
-use serde::{Deserialize, Serialize};
+use serde::de::{self, DeserializeOwned, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
+use serde_path_to_error::Segment;
+use std::fmt;
 use std::path::Path;
+use std::sync::OnceLock;
 use toml::{Table, Value};
 
 use super::error::ConfigError;
@@ -66,8 +74,10 @@ pub enum Projection {
 }
 
 /// The transverse contact ratio: derived from the geometry, or given.
+///
+/// `expecting` replaces serde's "did not match any variant of untagged enum" with what is allowed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "\"auto\" or a number ≥ 1")]
 pub enum ContactRatio {
     /// A given value of ε_α.
     Value(f64),
@@ -318,7 +328,7 @@ impl Config {
         }
     }
 
-    /// Loads preset → optional TOML file → `section.key=value` overrides, checking every layer.
+    /// Loads preset → optional TOML file → `section.key=value` overrides, checking the result.
     pub fn load(
         preset: Preset,
         file: Option<&Path>,
@@ -334,12 +344,12 @@ impl Config {
                 origin: path.display().to_string(),
                 message: e.to_string(),
             })?;
-            merge_file_layer(&mut table, layer)?;
+            merge_layer(&mut table, layer)?;
         }
         for assignment in overrides {
             apply_override(&mut table, assignment)?;
         }
-        Config::from_checked_table(table)
+        Config::from_merged(table)
     }
 
     /// Parses a whole TOML document over the `paper` defaults (keys it does not name keep them).
@@ -349,8 +359,8 @@ impl Config {
             origin: "TOML text".into(),
             message: e.to_string(),
         })?;
-        merge_file_layer(&mut table, layer)?;
-        Config::from_checked_table(table)
+        merge_layer(&mut table, layer)?;
+        Config::from_merged(table)
     }
 
     /// Applies one `section.key=value` override to this configuration.
@@ -364,7 +374,7 @@ impl Config {
         for assignment in assignments {
             apply_override(&mut table, assignment.as_ref())?;
         }
-        Config::from_checked_table(table)
+        Config::from_merged(table)
     }
 
     /// The configuration as a TOML table (the shape of the file format).
@@ -392,15 +402,60 @@ impl Config {
         format!("{hash:016x}")
     }
 
-    fn from_checked_table(table: Table) -> Result<Self, ConfigError> {
-        let config: Config = Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| ConfigError::Internal(e.to_string()))?;
+    /// Every section of the file format with its keys, each sorted by name (a TOML table's order).
+    ///
+    /// Derived from the `paper` defaults serialised to a TOML table, so it is serde's own view of
+    /// the structs: a field added to a struct is a key here without another list to update (a
+    /// unit test then asks for its range in `allowed_keys!`).
+    pub fn sections() -> &'static [Section] {
+        static SECTIONS: OnceLock<Vec<Section>> = OnceLock::new();
+        SECTIONS.get_or_init(|| {
+            // The defaults always serialise (a unit test says so); were they not to, every error
+            // would list no allowed names rather than the loader panicking.
+            let table = Config::paper().to_table().unwrap_or_default();
+            table
+                .iter()
+                .map(|(name, body)| Section {
+                    name: name.clone(),
+                    keys: body
+                        .as_table()
+                        .map(|t| t.keys().cloned().collect())
+                        .unwrap_or_default(),
+                })
+                .collect()
+        })
+    }
+
+    /// Deserialises the merged layers once, then checks each key's range, its spelling and the
+    /// relations between keys, in that order (each check may rely on the ones before it).
+    fn from_merged(table: Table) -> Result<Self, ConfigError> {
+        // `toml::Value` deserialises by value; the table is kept to quote what was written.
+        let config: Config = serde_path_to_error::deserialize(Value::Table(table.clone()))
+            .map_err(|e| deserialise_error(&table, &e))?;
+        if let Some(entry) = config.entries().into_iter().find(|e| e.refused.is_some()) {
+            let written = written(&table, entry.section, entry.key).map(quote);
+            return Err(entry.into_error(written));
+        }
+        check_spelling(&table, &config)?;
         config.validate()?;
         Ok(config)
     }
 
+    /// Checks every key against its range (the `allowed_keys!` lists), for a configuration built
+    /// in code rather than loaded; the loader runs the same check.
+    pub fn check_values(&self) -> Result<(), ConfigError> {
+        match self.entries().into_iter().find(|e| e.refused.is_some()) {
+            Some(entry) => Err(entry.into_error(None)),
+            None => Ok(()),
+        }
+    }
+
     /// Checks relations between keys that one key's range cannot express.
+    ///
+    /// Not the ranges of single keys ([`Config::check_values`]): `GearModel::new` calls this on
+    /// configurations that code has changed (a speed, a torque), and keeps accepting what it
+    /// accepted before. The one range checked here is the contact ratio's, because the model
+    /// relies on this check alone for it.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let te = &self.transmission_error;
         if te.amplitudes_m.len() != te.phases_rad.len() {
@@ -428,335 +483,522 @@ impl Config {
                 ),
             });
         }
-        if let ContactRatio::Value(eps) = self.mesh.contact_ratio {
-            if !(eps.is_finite() && eps >= 1.0) {
-                return Err(ConfigError::Invalid {
-                    key: "mesh.contact_ratio".into(),
-                    value: eps.to_string(),
-                    allowed: "\"auto\" or a number ≥ 1".into(),
-                });
-            }
+        let ratio = self.mesh.contact_ratio;
+        if !AutoOrAtLeastOne.allows(&ratio) {
+            return Err(ConfigError::Invalid {
+                key: "mesh.contact_ratio".into(),
+                value: value_text(&ratio),
+                allowed: AutoOrAtLeastOne.describe(&ratio),
+            });
         }
         Ok(())
     }
+
+    /// Every key with what it allows, section by section.
+    fn entries(&self) -> Vec<Entry> {
+        let mut walk = Walk::default();
+        // `stringify!` makes each section's name the field's, which is serde's name for it.
+        macro_rules! walk_sections {
+            ($($section:ident),+) => {
+                $(
+                    walk.section = stringify!($section);
+                    self.$section.keys(&mut walk);
+                )+
+            };
+        }
+        walk_sections!(
+            wheel,
+            pinion,
+            geometry,
+            mesh,
+            transmission_error,
+            bearings,
+            load,
+            operating,
+            defect,
+            sim
+        );
+        walk.entries
+    }
+
+    /// What `section.key` allows, in words, if it is a key.
+    fn describe(section: &str, key: &str) -> Option<String> {
+        Config::paper()
+            .entries()
+            .into_iter()
+            .find(|e| e.section == section && e.key == key)
+            .map(|e| e.allowed)
+    }
 }
 
-/// What a key's value may be.
+/// One section of the file format and its keys (see [`Config::sections`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Section {
+    /// The section's name, `[name]` in a file.
+    pub name: String,
+    /// Its keys.
+    pub keys: Vec<String>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// What each key allows beyond its type
+
+/// What one key accepts beyond what its type already refuses, and how to say so.
+trait Allowed<T> {
+    /// Whether `value` is allowed.
+    fn allows(&self, value: &T) -> bool;
+    /// The allowed values, in words; `value` only lends the shape of its type (an array's length).
+    fn describe(&self, value: &T) -> String;
+}
+
+/// A finite number from `min` to `max`; `min_open` leaves `min` itself out.
 #[derive(Debug, Clone, Copy)]
-pub enum KeyKind {
-    /// A finite float in [min, max] (integers are accepted and widened).
-    Float { min: f64, max: f64, min_open: bool },
-    /// An integer in [min, max].
-    Int { min: i64, max: i64 },
-    /// Exactly `len` finite floats, each ≥ `min`.
-    FloatArray { len: usize, min: f64 },
-    /// Any number of finite floats.
-    FloatList,
-    /// One of the words.
-    Word(&'static [&'static str]),
-    /// `"auto"` or a float.
-    AutoOrFloat,
+struct Number {
+    min: f64,
+    max: f64,
+    min_open: bool,
 }
 
-impl KeyKind {
-    /// The allowed values, in words.
-    pub fn describe(&self) -> String {
-        match self {
-            KeyKind::Float { min, max, min_open } => {
-                let lo = if *min_open { "(" } else { "[" };
-                let hi = if max.is_infinite() {
-                    "∞)".to_string()
-                } else {
-                    format!("{max}]")
-                };
-                format!("a number in {lo}{min}, {hi}")
-            }
-            KeyKind::Int { min, max } => format!("an integer in [{min}, {max}]"),
-            KeyKind::FloatArray { len, min } => format!("an array of {len} numbers ≥ {min}"),
-            KeyKind::FloatList => "an array of numbers".into(),
-            KeyKind::Word(words) => format!("one of: {}", words.join(", ")),
-            KeyKind::AutoOrFloat => "\"auto\" or a number ≥ 1".into(),
+impl Number {
+    /// Any finite number.
+    const ANY: Number = Number::closed(f64::NEG_INFINITY, f64::INFINITY);
+    /// A finite number > 0 (masses, stiffnesses, speeds: zero makes the model singular).
+    const POSITIVE: Number = Number {
+        min: 0.0,
+        max: f64::INFINITY,
+        min_open: true,
+    };
+    /// A finite number ≥ 0.
+    const NON_NEGATIVE: Number = Number::closed(0.0, f64::INFINITY);
+
+    /// A finite number in [min, max].
+    const fn closed(min: f64, max: f64) -> Number {
+        Number {
+            min,
+            max,
+            min_open: false,
         }
     }
 }
 
-const POSITIVE: KeyKind = KeyKind::Float {
-    min: 0.0,
-    max: f64::INFINITY,
-    min_open: true,
-};
-const NON_NEGATIVE: KeyKind = KeyKind::Float {
-    min: 0.0,
-    max: f64::INFINITY,
-    min_open: false,
-};
-const ANY_FLOAT: KeyKind = KeyKind::Float {
-    min: f64::NEG_INFINITY,
-    max: f64::INFINITY,
-    min_open: false,
-};
-
-const GEAR_KEYS: &[(&str, KeyKind)] = &[
-    ("teeth", KeyKind::Int { min: 5, max: 1000 }),
-    ("mass_kg", POSITIVE),
-    ("inertia_kgm2", POSITIVE),
-    ("eccentricity_m", NON_NEGATIVE),
-    (
-        "bearing_stiffness_npm",
-        KeyKind::FloatArray { len: 3, min: 1.0 },
-    ),
-];
-
-/// Every section, its keys and what each may hold: the single description of the file format.
-pub const SCHEMA: &[(&str, &[(&str, KeyKind)])] = &[
-    ("wheel", GEAR_KEYS),
-    ("pinion", GEAR_KEYS),
-    (
-        "geometry",
-        &[
-            ("normal_module_m", POSITIVE),
-            (
-                "helix_angle_deg",
-                KeyKind::Float {
-                    min: 0.0,
-                    max: 45.0,
-                    min_open: false,
-                },
-            ),
-            (
-                "normal_pressure_angle_deg",
-                KeyKind::Float {
-                    min: 10.0,
-                    max: 35.0,
-                    min_open: false,
-                },
-            ),
-            (
-                "centre_line_angle_deg",
-                KeyKind::Float {
-                    min: -360.0,
-                    max: 360.0,
-                    min_open: false,
-                },
-            ),
-            ("face_width_m", POSITIVE),
-        ],
-    ),
-    (
-        "mesh",
-        &[
-            ("mean_stiffness_npm", POSITIVE),
-            (
-                "damping_ratio",
-                KeyKind::Float {
-                    min: 0.0,
-                    max: 1.0,
-                    min_open: false,
-                },
-            ),
-            (
-                "stiffness",
-                KeyKind::Word(&["fourier", "rectangular", "helical"]),
-            ),
-            (
-                "harmonics",
-                KeyKind::Int {
-                    min: 0,
-                    max: 10_000,
-                },
-            ),
-            ("contact_ratio", KeyKind::AutoOrFloat),
-            ("backlash_m", NON_NEGATIVE),
-            ("projection", KeyKind::Word(&["seed", "consistent"])),
-        ],
-    ),
-    (
-        "transmission_error",
-        &[
-            ("mean_m", ANY_FLOAT),
-            ("amplitudes_m", KeyKind::FloatList),
-            ("phases_rad", KeyKind::FloatList),
-        ],
-    ),
-    (
-        "bearings",
-        &[(
-            "damping_ratio",
-            KeyKind::Float {
-                min: 0.0,
-                max: 1.0,
-                min_open: false,
-            },
-        )],
-    ),
-    (
-        "load",
-        &[
-            ("pinion_torque_nm", NON_NEGATIVE),
-            ("gravity_mps2", ANY_FLOAT),
-        ],
-    ),
-    ("operating", &[("pinion_rpm", POSITIVE)]),
-    (
-        "defect",
-        &[
-            ("gear", KeyKind::Word(&["none", "wheel", "pinion"])),
-            (
-                "severity",
-                KeyKind::Float {
-                    min: 0.0,
-                    max: 0.999_999,
-                    min_open: false,
-                },
-            ),
-            ("tooth", KeyKind::Int { min: 0, max: 999 }),
-        ],
-    ),
-    (
-        "sim",
-        &[
-            (
-                "steps_per_mesh",
-                KeyKind::Int {
-                    min: 4,
-                    max: 1 << 16,
-                },
-            ),
-            (
-                "transient_mesh_periods",
-                KeyKind::Int {
-                    min: 0,
-                    max: 10_000_000,
-                },
-            ),
-            (
-                "record_mesh_periods",
-                KeyKind::Int {
-                    min: 1,
-                    max: 10_000_000,
-                },
-            ),
-            ("characteristic_length_m", POSITIVE),
-        ],
-    ),
-];
-
-fn section_keys(section: &str) -> Result<&'static [(&'static str, KeyKind)], ConfigError> {
-    SCHEMA
-        .iter()
-        .find(|(name, _)| *name == section)
-        .map(|(_, keys)| *keys)
-        .ok_or_else(|| ConfigError::UnknownSection {
-            section: section.to_string(),
-            allowed: SCHEMA
-                .iter()
-                .map(|(n, _)| *n)
-                .collect::<Vec<_>>()
-                .join(", "),
-        })
-}
-
-fn key_kind(section: &str, key: &str) -> Result<KeyKind, ConfigError> {
-    let keys = section_keys(section)?;
-    keys.iter()
-        .find(|(name, _)| *name == key)
-        .map(|(_, kind)| *kind)
-        .ok_or_else(|| ConfigError::UnknownKey {
-            key: format!("{section}.{key}"),
-            allowed: keys.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-        })
-}
-
-/// Checks `value` against the key's kind and returns it in canonical form (integers widened to
-/// floats where floats are expected).
-fn check_value(section: &str, key: &str, value: Value) -> Result<Value, ConfigError> {
-    let kind = key_kind(section, key)?;
-    let invalid = |value: &Value| ConfigError::Invalid {
-        key: format!("{section}.{key}"),
-        value: value.to_string(),
-        allowed: kind.describe(),
-    };
-    let as_float = |v: &Value| match v {
-        Value::Float(f) => Some(*f),
-        Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    };
-    let floats = |v: &Value| -> Option<Vec<f64>> {
-        v.as_array()?
-            .iter()
-            .map(as_float)
-            .collect::<Option<Vec<_>>>()
-    };
-    match kind {
-        KeyKind::Float { min, max, min_open } => {
-            let f = as_float(&value).ok_or_else(|| invalid(&value))?;
-            let above = if min_open { f > min } else { f >= min };
-            if f.is_finite() && above && f <= max {
-                Ok(Value::Float(f))
-            } else {
-                Err(invalid(&value))
-            }
-        }
-        KeyKind::Int { min, max } => match value {
-            Value::Integer(i) if (min..=max).contains(&i) => Ok(value),
-            _ => Err(invalid(&value)),
-        },
-        KeyKind::FloatArray { len, min } => match floats(&value) {
-            Some(v) if v.len() == len && v.iter().all(|f| f.is_finite() && *f >= min) => {
-                Ok(Value::Array(v.into_iter().map(Value::Float).collect()))
-            }
-            _ => Err(invalid(&value)),
-        },
-        KeyKind::FloatList => match floats(&value) {
-            Some(v) if v.iter().all(|f| f.is_finite()) => {
-                Ok(Value::Array(v.into_iter().map(Value::Float).collect()))
-            }
-            _ => Err(invalid(&value)),
-        },
-        KeyKind::Word(words) => match &value {
-            Value::String(s) if words.contains(&s.as_str()) => Ok(value),
-            _ => Err(invalid(&value)),
-        },
-        KeyKind::AutoOrFloat => match &value {
-            Value::String(s) if s == "auto" => Ok(value),
-            _ => match as_float(&value) {
-                Some(f) if f.is_finite() && f >= 1.0 => Ok(Value::Float(f)),
-                _ => Err(invalid(&value)),
-            },
-        },
-    }
-}
-
-fn set_checked(
-    table: &mut Table,
-    section: &str,
-    key: &str,
-    value: Value,
-) -> Result<(), ConfigError> {
-    let value = check_value(section, key, value)?;
-    match table.get_mut(section) {
-        Some(Value::Table(inner)) => {
-            inner.insert(key.to_string(), value);
-            Ok(())
-        }
-        _ => Err(ConfigError::Internal(format!(
-            "defaults lack section [{section}]"
-        ))),
-    }
-}
-
-fn merge_file_layer(table: &mut Table, layer: Table) -> Result<(), ConfigError> {
-    for (section, body) in layer {
-        section_keys(&section)?;
-        let Value::Table(body) = body else {
-            return Err(ConfigError::Invalid {
-                key: section.clone(),
-                value: body.to_string(),
-                allowed: format!("a table [{section}]"),
-            });
+impl Allowed<f64> for Number {
+    fn allows(&self, f: &f64) -> bool {
+        let above = if self.min_open {
+            *f > self.min
+        } else {
+            *f >= self.min
         };
-        for (key, value) in body {
-            set_checked(table, &section, &key, value)?;
+        f.is_finite() && above && *f <= self.max
+    }
+
+    fn describe(&self, _: &f64) -> String {
+        let lo = if self.min_open { "(" } else { "[" };
+        let hi = if self.max.is_infinite() {
+            "∞)".to_string()
+        } else {
+            format!("{}]", self.max)
+        };
+        format!("a number in {lo}{}, {hi}", self.min)
+    }
+}
+
+/// An integer in [min, max].
+#[derive(Debug, Clone, Copy)]
+struct Integer {
+    min: u32,
+    max: u32,
+}
+
+impl Allowed<u32> for Integer {
+    fn allows(&self, i: &u32) -> bool {
+        (self.min..=self.max).contains(i)
+    }
+
+    fn describe(&self, _: &u32) -> String {
+        format!("an integer in [{}, {}]", self.min, self.max)
+    }
+}
+
+/// An array of finite numbers, each ≥ `min`; a fixed-size array has its type's length too.
+#[derive(Debug, Clone, Copy)]
+struct Each {
+    min: f64,
+}
+
+impl Each {
+    /// Finite numbers, any number of them.
+    const FINITE: Each = Each {
+        min: f64::NEG_INFINITY,
+    };
+
+    fn allows_all(&self, values: &[f64]) -> bool {
+        values.iter().all(|f| f.is_finite() && *f >= self.min)
+    }
+
+    fn text(&self, len: Option<usize>) -> String {
+        let count = len.map_or(String::new(), |n| format!("{n} "));
+        let bound = if self.min == f64::NEG_INFINITY {
+            String::new()
+        } else {
+            format!(" ≥ {}", self.min)
+        };
+        format!("an array of {count}numbers{bound}")
+    }
+}
+
+impl<const N: usize> Allowed<[f64; N]> for Each {
+    fn allows(&self, values: &[f64; N]) -> bool {
+        self.allows_all(values)
+    }
+
+    fn describe(&self, _: &[f64; N]) -> String {
+        self.text(Some(N))
+    }
+}
+
+impl Allowed<Vec<f64>> for Each {
+    fn allows(&self, values: &Vec<f64>) -> bool {
+        self.allows_all(values)
+    }
+
+    fn describe(&self, _: &Vec<f64>) -> String {
+        self.text(None)
+    }
+}
+
+/// One of the words of an enum, as serde spells them: deserialisation already refused any other,
+/// so this only says which they are.
+#[derive(Debug, Clone, Copy)]
+struct Words;
+
+impl<E: DeserializeOwned> Allowed<E> for Words {
+    fn allows(&self, _: &E) -> bool {
+        true
+    }
+
+    fn describe(&self, _: &E) -> String {
+        format!("one of: {}", variants::<E>().join(", "))
+    }
+}
+
+/// `"auto"` or a finite number ≥ 1 (a contact ratio below 1 means no continuous contact).
+#[derive(Debug, Clone, Copy)]
+struct AutoOrAtLeastOne;
+
+impl Allowed<ContactRatio> for AutoOrAtLeastOne {
+    fn allows(&self, ratio: &ContactRatio) -> bool {
+        match ratio {
+            ContactRatio::Auto(_) => true,
+            ContactRatio::Value(eps) => eps.is_finite() && *eps >= 1.0,
+        }
+    }
+
+    fn describe(&self, _: &ContactRatio) -> String {
+        "\"auto\" or a number ≥ 1".into()
+    }
+}
+
+/// One key of a section with what it allows and, if its value is refused, that value.
+#[derive(Debug)]
+struct Entry {
+    section: &'static str,
+    key: &'static str,
+    allowed: String,
+    refused: Option<String>,
+}
+
+impl Entry {
+    /// The error for a refused value; `written` quotes it as the layers wrote it, if known.
+    fn into_error(self, written: Option<String>) -> ConfigError {
+        ConfigError::Invalid {
+            key: format!("{}.{}", self.section, self.key),
+            value: written.or(self.refused).unwrap_or_default(),
+            allowed: self.allowed,
+        }
+    }
+}
+
+/// Collects the [`Entry`] of every key (see [`Config::entries`]).
+#[derive(Debug, Default)]
+struct Walk {
+    section: &'static str,
+    entries: Vec<Entry>,
+}
+
+impl Walk {
+    fn key<T: Serialize, R: Allowed<T>>(&mut self, key: &'static str, value: &T, rule: &R) {
+        self.entries.push(Entry {
+            section: self.section,
+            key,
+            allowed: rule.describe(value),
+            refused: (!rule.allows(value)).then(|| value_text(value)),
+        });
+    }
+}
+
+/// A section struct whose keys have rules.
+trait Keys {
+    /// Adds every key of the section to `walk`.
+    fn keys(&self, walk: &mut Walk);
+}
+
+/// `Type { key: rule, … }`: what each key of a section allows. The key's name is the field's
+/// (`stringify!`), which is also serde's name for it (no field is renamed), and the compiler
+/// checks that each rule fits its field's type; a unit test checks that the keys listed are
+/// exactly the keys serde writes.
+macro_rules! allowed_keys {
+    ($($section:ty { $($key:ident: $rule:expr),+ $(,)? })+) => {
+        $(
+            impl Keys for $section {
+                fn keys(&self, walk: &mut Walk) {
+                    $( walk.key(stringify!($key), &self.$key, &$rule); )+
+                }
+            }
+        )+
+    };
+}
+
+allowed_keys! {
+    GearConfig {
+        teeth: Integer { min: 5, max: 1000 },
+        mass_kg: Number::POSITIVE,
+        inertia_kgm2: Number::POSITIVE,
+        eccentricity_m: Number::NON_NEGATIVE,
+        bearing_stiffness_npm: Each { min: 1.0 },
+    }
+    GeometryConfig {
+        normal_module_m: Number::POSITIVE,
+        helix_angle_deg: Number::closed(0.0, 45.0),
+        normal_pressure_angle_deg: Number::closed(10.0, 35.0),
+        centre_line_angle_deg: Number::closed(-360.0, 360.0),
+        face_width_m: Number::POSITIVE,
+    }
+    MeshConfig {
+        mean_stiffness_npm: Number::POSITIVE,
+        damping_ratio: Number::closed(0.0, 1.0),
+        stiffness: Words,
+        harmonics: Integer { min: 0, max: 10_000 },
+        contact_ratio: AutoOrAtLeastOne,
+        backlash_m: Number::NON_NEGATIVE,
+        projection: Words,
+    }
+    TransmissionErrorConfig {
+        mean_m: Number::ANY,
+        amplitudes_m: Each::FINITE,
+        phases_rad: Each::FINITE,
+    }
+    BearingsConfig {
+        damping_ratio: Number::closed(0.0, 1.0),
+    }
+    LoadConfig {
+        pinion_torque_nm: Number::NON_NEGATIVE,
+        gravity_mps2: Number::ANY,
+    }
+    OperatingConfig {
+        pinion_rpm: Number::POSITIVE,
+    }
+    DefectConfig {
+        gear: Words,
+        severity: Number::closed(0.0, 0.999_999),
+        tooth: Integer { min: 0, max: 999 },
+    }
+    SimConfig {
+        steps_per_mesh: Integer { min: 4, max: 1 << 16 },
+        transient_mesh_periods: Integer { min: 0, max: 10_000_000 },
+        record_mesh_periods: Integer { min: 1, max: 10_000_000 },
+        characteristic_length_m: Number::POSITIVE,
+    }
+}
+
+/// A value as TOML writes it, for error messages.
+fn value_text<T: Serialize>(value: &T) -> String {
+    Value::try_from(value).map_or_else(|e| e.to_string(), |v| quote(&v))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Words of an enum, from serde
+
+/// Why [`VariantProbe`] stopped: the variant names serde asked for, or none.
+#[derive(Debug)]
+struct Variants(&'static [&'static str]);
+
+impl fmt::Display for Variants {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "variants: {}", self.0.join(", "))
+    }
+}
+
+impl std::error::Error for Variants {}
+
+impl de::Error for Variants {
+    fn custom<T: fmt::Display>(_: T) -> Self {
+        Variants(&[])
+    }
+}
+
+/// A deserialiser with no data: a derived enum asks it for an enum and names its variants (with
+/// serde's renames applied), which it hands back as its error.
+struct VariantProbe;
+
+impl<'de> Deserializer<'de> for VariantProbe {
+    type Error = Variants;
+
+    fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Variants> {
+        Err(Variants(&[]))
+    }
+
+    fn deserialize_enum<V: Visitor<'de>>(
+        self,
+        _: &'static str,
+        variants: &'static [&'static str],
+        _: V,
+    ) -> Result<V::Value, Variants> {
+        Err(Variants(variants))
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map struct identifier
+        ignored_any
+    }
+}
+
+/// The words serde accepts for the enum `E` (none if `E` is not a derived enum).
+fn variants<E: DeserializeOwned>() -> &'static [&'static str] {
+    match E::deserialize(VariantProbe) {
+        Err(Variants(words)) => words,
+        Ok(_) => &[],
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Layers and errors
+
+/// `value` as written in a file, for error messages (toml's `Display` of a bare date-time
+/// shows its serde encoding, `{ "$__toml_private_datetime" = … }`).
+fn quote(value: &Value) -> String {
+    match value {
+        Value::Datetime(d) => d.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// The value at `section.key` in the merged layers.
+fn written<'t>(table: &'t Table, section: &str, key: &str) -> Option<&'t Value> {
+    table.get(section)?.as_table()?.get(key)
+}
+
+/// Turns serde's error into the loader's: the path says which section and key (the first two
+/// names of it; deeper names, such as an array element, belong to that key), the section list
+/// says whether they exist, and the key's rule says what it allows.
+///
+/// Unknown names are recognised by the path, not by parsing serde's message: a name serde
+/// stopped at that [`Config::sections`] does not have is the unknown one.
+fn deserialise_error(
+    table: &Table,
+    e: &serde_path_to_error::Error<toml::de::Error>,
+) -> ConfigError {
+    let names: Vec<&str> = e
+        .path()
+        .iter()
+        .map_while(|segment| match segment {
+            Segment::Map { key } => Some(key.as_str()),
+            _ => None,
+        })
+        .collect();
+    let serde_says = || {
+        let message = e.inner().to_string();
+        message.lines().next().unwrap_or_default().to_string()
+    };
+    let sections = Config::sections();
+    let Some(&section) = names.first() else {
+        return ConfigError::Internal(format!("the configuration as a whole: {}", serde_says()));
+    };
+    let Some(known) = sections.iter().find(|s| s.name == section) else {
+        return ConfigError::UnknownSection {
+            section: section.to_string(),
+            allowed: join(sections.iter().map(|s| s.name.as_str())),
+        };
+    };
+    let Some(&key) = names.get(1) else {
+        return ConfigError::Invalid {
+            key: section.to_string(),
+            value: table.get(section).map(quote).unwrap_or_default(),
+            allowed: format!("a table [{section}]"),
+        };
+    };
+    if !known.keys.iter().any(|k| k == key) {
+        return ConfigError::UnknownKey {
+            key: format!("{section}.{key}"),
+            allowed: join(known.keys.iter().map(String::as_str)),
+        };
+    }
+    ConfigError::Invalid {
+        key: format!("{section}.{key}"),
+        value: written(table, section, key).map(quote).unwrap_or_default(),
+        allowed: Config::describe(section, key).unwrap_or_else(serde_says),
+    }
+}
+
+fn join<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    names.collect::<Vec<_>>().join(", ")
+}
+
+/// Refuses a value that serde accepts in a spelling the file format does not have (an enum word
+/// written as a table, `stiffness = { fourier = {} }`, which the TOML deserialiser takes as that
+/// word): every key must read as the configuration writes it back. Integers where numbers are
+/// expected are the one difference allowed.
+fn check_spelling(table: &Table, config: &Config) -> Result<(), ConfigError> {
+    let canonical = config.to_table()?;
+    for (section, body) in &canonical {
+        for (key, value) in body.as_table().into_iter().flatten() {
+            let Some(raw) = written(table, section, key) else {
+                continue;
+            };
+            if !same_value(raw, value) {
+                return Err(ConfigError::Invalid {
+                    key: format!("{section}.{key}"),
+                    value: quote(raw),
+                    allowed: Config::describe(section, key)
+                        .unwrap_or_else(|| format!("a value written as {value}")),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether `raw` (as written) and `canonical` (as serialised) are the same value.
+fn same_value(raw: &Value, canonical: &Value) -> bool {
+    match (raw, canonical) {
+        (Value::Integer(i), Value::Float(f)) => *i as f64 == *f,
+        (Value::Float(a), Value::Float(b)) => a == b || (a.is_nan() && b.is_nan()),
+        (Value::Array(a), Value::Array(b)) => {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same_value(x, y))
+        }
+        (a, b) => a == b,
+    }
+}
+
+/// Merges one layer (a file, or one override) over `table`, key by key within each section.
+///
+/// Names are not checked here: an unknown one is kept, and deserialisation names it. What is
+/// checked is the one thing serde would let through: a known section given as something other
+/// than a table (derived structs also deserialise from an array of their values, in order).
+fn merge_layer(table: &mut Table, layer: Table) -> Result<(), ConfigError> {
+    for (section, body) in layer {
+        match (table.get_mut(&section), body) {
+            (Some(Value::Table(base)), Value::Table(body)) => base.extend(body),
+            (Some(_), body) => {
+                return Err(ConfigError::Invalid {
+                    allowed: format!("a table [{section}]"),
+                    key: section,
+                    value: quote(&body),
+                })
+            }
+            (None, body) => {
+                table.insert(section, body);
+            }
         }
     }
     Ok(())
@@ -770,7 +1012,11 @@ fn apply_override(table: &mut Table, assignment: &str) -> Result<(), ConfigError
     let (path, raw) = assignment.split_once('=').ok_or_else(malformed)?;
     let (section, key) = path.trim().split_once('.').ok_or_else(malformed)?;
     let value = parse_override_value(raw.trim());
-    set_checked(table, section.trim(), key.trim(), value)
+    let body = Table::from_iter([(key.trim().to_string(), value)]);
+    merge_layer(
+        table,
+        Table::from_iter([(section.trim().to_string(), Value::Table(body))]),
+    )
 }
 
 fn parse_override_value(raw: &str) -> Value {
@@ -885,6 +1131,233 @@ mod tests {
         assert!(matches!(e, ConfigError::Parse { .. }));
         let c = Config::from_toml_str("[mesh]\nbacklash_m = 0\n").unwrap();
         assert_eq!(c.mesh.backlash_m, 0.0);
+    }
+
+    /// The message of the error that loading `overrides` over `paper` gives.
+    fn refusal(overrides: &[&str]) -> ConfigError {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Config::load(Preset::Paper, None, &overrides).unwrap_err()
+    }
+
+    #[test]
+    fn sections_are_serdes_view_of_the_structs() {
+        let sections = Config::sections();
+        assert_eq!(sections.len(), 10);
+        let mesh = sections.iter().find(|s| s.name == "mesh").unwrap();
+        assert_eq!(
+            mesh.keys,
+            [
+                "backlash_m",
+                "contact_ratio",
+                "damping_ratio",
+                "harmonics",
+                "mean_stiffness_npm",
+                "projection",
+                "stiffness"
+            ]
+        );
+    }
+
+    #[test]
+    fn every_key_serde_knows_has_a_rule_and_no_other() {
+        let mut ruled: Vec<String> = Config::paper()
+            .entries()
+            .iter()
+            .map(|e| format!("{}.{}", e.section, e.key))
+            .collect();
+        let mut known: Vec<String> = Config::sections()
+            .iter()
+            .flat_map(|s| s.keys.iter().map(move |k| format!("{}.{k}", s.name)))
+            .collect();
+        ruled.sort();
+        known.sort();
+        assert_eq!(ruled, known);
+        Config::paper().check_values().unwrap();
+        Preset::Rated.config().check_values().unwrap();
+    }
+
+    #[test]
+    fn enum_words_come_from_serde() {
+        assert_eq!(
+            variants::<StiffnessModel>(),
+            ["fourier", "rectangular", "helical"]
+        );
+        assert_eq!(variants::<Projection>(), ["seed", "consistent"]);
+        assert_eq!(variants::<DefectGear>(), ["none", "wheel", "pinion"]);
+        assert!(variants::<f64>().is_empty());
+    }
+
+    #[test]
+    fn an_unknown_key_lists_the_keys_of_its_section() {
+        match refusal(&["sim.stepz=3"]) {
+            ConfigError::UnknownKey { key, allowed } => {
+                assert_eq!(key, "sim.stepz");
+                assert_eq!(
+                    allowed,
+                    "characteristic_length_m, record_mesh_periods, steps_per_mesh, \
+                     transient_mesh_periods"
+                );
+            }
+            other => panic!("{other}"),
+        }
+        match Config::from_toml_str("[wheel]\nteeth = 90\nmas_kg = 1.0\n").unwrap_err() {
+            ConfigError::UnknownKey { key, allowed } => {
+                assert_eq!(key, "wheel.mas_kg");
+                assert!(allowed.contains("mass_kg") && allowed.contains("teeth"));
+            }
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn an_unknown_section_lists_the_sections() {
+        for e in [
+            refusal(&["meshh.stiffness=fourier"]),
+            Config::from_toml_str("[meshh]\nstiffness = \"fourier\"\n").unwrap_err(),
+            Config::from_toml_str("meshh = 1\n").unwrap_err(),
+        ] {
+            match e {
+                ConfigError::UnknownSection { section, allowed } => {
+                    assert_eq!(section, "meshh");
+                    assert!(allowed.contains("mesh") && allowed.contains("transmission_error"));
+                }
+                other => panic!("{other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_wrong_word_lists_the_words() {
+        for set in [
+            "mesh.projection=exact",
+            "mesh.projection=3",
+            "mesh.projection=[]",
+        ] {
+            assert_eq!(
+                refusal(&[set]).to_string(),
+                format!(
+                    "invalid value for `mesh.projection`: {}; allowed: one of: seed, consistent",
+                    parse_override_value(set.split_once('=').unwrap().1)
+                ),
+                "{set}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_out_of_range_value_names_the_key_and_the_range() {
+        let cases = [
+            (
+                "geometry.helix_angle_deg=50",
+                "invalid value for `geometry.helix_angle_deg`: 50; allowed: a number in [0, 45]",
+            ),
+            (
+                "wheel.mass_kg=0",
+                "invalid value for `wheel.mass_kg`: 0; allowed: a number in (0, ∞)",
+            ),
+            (
+                "pinion.teeth=4",
+                "invalid value for `pinion.teeth`: 4; allowed: an integer in [5, 1000]",
+            ),
+            (
+                "pinion.bearing_stiffness_npm=[1e8, 0.5, 1e8]",
+                "invalid value for `pinion.bearing_stiffness_npm`: [100000000.0, 0.5, 100000000.0]; \
+                 allowed: an array of 3 numbers ≥ 1",
+            ),
+            (
+                "transmission_error.mean_m=nan",
+                "invalid value for `transmission_error.mean_m`: nan; allowed: a number in [-inf, ∞)",
+            ),
+            (
+                "load.gravity_mps2=inf",
+                "invalid value for `load.gravity_mps2`: inf; allowed: a number in [-inf, ∞)",
+            ),
+            (
+                "mesh.contact_ratio=0.5",
+                "invalid value for `mesh.contact_ratio`: 0.5; allowed: \"auto\" or a number ≥ 1",
+            ),
+        ];
+        for (set, expect) in cases {
+            assert_eq!(refusal(&[set]).to_string(), expect, "{set}");
+        }
+    }
+
+    #[test]
+    fn a_wrong_type_names_the_key_what_was_found_and_what_is_allowed() {
+        let cases = [
+            (
+                "operating.pinion_rpm=fast",
+                "invalid value for `operating.pinion_rpm`: \"fast\"; allowed: a number in (0, ∞)",
+            ),
+            (
+                "sim.steps_per_mesh=4294967296",
+                "invalid value for `sim.steps_per_mesh`: 4294967296; allowed: an integer in [4, 65536]",
+            ),
+            (
+                "defect.tooth=-1",
+                "invalid value for `defect.tooth`: -1; allowed: an integer in [0, 999]",
+            ),
+            (
+                "transmission_error.phases_rad=0",
+                "invalid value for `transmission_error.phases_rad`: 0; allowed: an array of numbers",
+            ),
+            (
+                "mesh.contact_ratio=true",
+                "invalid value for `mesh.contact_ratio`: true; allowed: \"auto\" or a number ≥ 1",
+            ),
+        ];
+        for (set, expect) in cases {
+            assert_eq!(refusal(&[set]).to_string(), expect, "{set}");
+        }
+        let e = Config::from_toml_str("[mesh]\nharmonics = 1979-05-27\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `mesh.harmonics`: 1979-05-27; allowed: an integer in [0, 10000]"
+        );
+    }
+
+    #[test]
+    fn an_error_deep_in_a_value_names_its_key() {
+        let e = refusal(&["wheel.bearing_stiffness_npm=[1e8, \"a\", 1e8]"]);
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `wheel.bearing_stiffness_npm`: [100000000.0, \"a\", 100000000.0]; \
+             allowed: an array of 3 numbers ≥ 1"
+        );
+        let e = Config::from_toml_str("[transmission_error]\namplitudes_m = [1e-6, [2e-6]]\n")
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("invalid value for `transmission_error.amplitudes_m`"),
+            "{e}"
+        );
+        let e = Config::from_toml_str("[mesh.sub]\nx = 1\n").unwrap_err();
+        assert!(
+            matches!(&e, ConfigError::UnknownKey { key, .. } if key == "mesh.sub"),
+            "{e}"
+        );
+        let e = refusal(&["mesh.sub.x=1"]);
+        assert!(
+            matches!(&e, ConfigError::UnknownKey { key, .. } if key == "mesh.sub.x"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn only_the_file_formats_spellings_are_accepted() {
+        let e = Config::from_toml_str("[mesh]\nstiffness = { fourier = {} }\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid value for `mesh.stiffness`: { fourier = {} }; \
+             allowed: one of: fourier, rectangular, helical"
+        );
+        let e = Config::from_toml_str(
+            "mesh = [5.52e8, 0.07, \"fourier\", 3, \"auto\", 5e-5, \"seed\"]\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("a table [mesh]"), "{e}");
+        let c = Config::from_toml_str("[operating]\npinion_rpm = 1200\n").unwrap();
+        assert_eq!(c.operating.pinion_rpm, 1200.0);
     }
 
     #[test]

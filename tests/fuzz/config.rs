@@ -3,12 +3,22 @@
 
 use std::sync::OnceLock;
 
-use geartwin::model::config::SCHEMA;
+use geartwin::model::config::Section;
 use geartwin::model::{Config, ConfigError, GearModel, Preset};
 use proptest::prelude::*;
 
 use crate::mutate::{apply_bytes, byte_mut, ByteMut};
 use crate::support::{self, guard, run, tally};
+
+/// The sections and keys of the file format, as serde knows them.
+fn sections() -> &'static [Section] {
+    Config::sections()
+}
+
+/// The section called `name`, if the format has one.
+fn section(name: &str) -> Option<&'static Section> {
+    sections().iter().find(|s| s.name == name)
+}
 
 /// Keys of one section that a relation check may name when another key of it changed.
 fn related(named: &str, error_key: &str) -> bool {
@@ -43,21 +53,27 @@ pub fn check_error(e: &ConfigError, named: Option<&str>) {
             if let Some(n) = named {
                 assert_eq!(key, n, "the unknown key is the one set");
             }
-            let section = key.split_once('.').map_or(key.as_str(), |(s, _)| s);
+            let (name, unknown) = key.split_once('.').unwrap_or((key.as_str(), ""));
+            let known = section(name).unwrap_or_else(|| panic!("{key}: a known section"));
             assert!(
-                SCHEMA.iter().any(|(s, _)| *s == section),
-                "{key}: a known section"
+                !known.keys.iter().any(|k| k == unknown),
+                "{key}: the key exists"
+            );
+            assert_eq!(
+                allowed,
+                &known.keys.join(", "),
+                "the allowed keys are the section's"
             );
         }
-        ConfigError::UnknownSection { section, allowed } => {
-            assert!(text.contains(section.as_str()), "{text}");
+        ConfigError::UnknownSection {
+            section: section_name,
+            allowed,
+        } => {
+            assert!(text.contains(section_name.as_str()), "{text}");
             assert!(allowed.contains("mesh"));
-            assert!(
-                !SCHEMA.iter().any(|(s, _)| s == section),
-                "{section} exists"
-            );
+            assert!(section(section_name).is_none(), "{section_name} exists");
             if let Some(n) = named {
-                assert_eq!(n.split_once('.').map_or(n, |(s, _)| s), section);
+                assert_eq!(n.split_once('.').map_or(n, |(s, _)| s), section_name);
             }
         }
         ConfigError::Invalid { key, allowed, .. } => {
@@ -82,6 +98,8 @@ pub fn check_error(e: &ConfigError, named: Option<&str>) {
 /// model or is refused as physically impossible.
 pub fn check_config(c: &Config) {
     c.validate().expect("an accepted configuration validates");
+    c.check_values()
+        .expect("an accepted configuration is within every key's range");
     let text = c.to_toml_string();
     let back = Config::from_toml_str(&text)
         .unwrap_or_else(|e| panic!("an accepted configuration does not load back: {e}\n{text}"));
@@ -120,13 +138,13 @@ pub fn build_model(c: &Config) {
 // ---------------------------------------------------------------------------------------------
 // Generators
 
-/// Every `section.key` of the schema.
+/// Every `section.key` of the file format.
 fn schema_keys() -> &'static [(&'static str, &'static str)] {
     static K: OnceLock<Vec<(&'static str, &'static str)>> = OnceLock::new();
     K.get_or_init(|| {
-        SCHEMA
+        sections()
             .iter()
-            .flat_map(|(s, keys)| keys.iter().map(move |(k, _)| (*s, *k)))
+            .flat_map(|s| s.keys.iter().map(move |k| (s.name.as_str(), k.as_str())))
             .collect()
     })
 }
@@ -292,8 +310,8 @@ fn name() -> impl Strategy<Value = (&'static str, &'static str)> {
         12 => (0..keys.len()).prop_map(move |i| keys[i]),
         1 => ((0..UNKNOWN_SECTIONS.len()), (0..keys.len()))
             .prop_map(move |(s, k)| (UNKNOWN_SECTIONS[s], keys[k].1)),
-        1 => ((0..SCHEMA.len()), (0..UNKNOWN_KEYS.len()))
-            .prop_map(|(s, k)| (SCHEMA[s].0, UNKNOWN_KEYS[k])),
+        1 => ((0..sections().len()), (0..UNKNOWN_KEYS.len()))
+            .prop_map(|(s, k)| (sections()[s].name.as_str(), UNKNOWN_KEYS[k])),
     ]
 }
 
@@ -320,8 +338,8 @@ enum LineMut {
 
 fn line_mut() -> impl Strategy<Value = LineMut> {
     let header = prop_oneof![
-        (0..SCHEMA.len()).prop_map(|i| format!("[{}]", SCHEMA[i].0)),
-        (0..SCHEMA.len()).prop_map(|i| format!("[[{}]]", SCHEMA[i].0)),
+        (0..sections().len()).prop_map(|i| format!("[{}]", sections()[i].name)),
+        (0..sections().len()).prop_map(|i| format!("[[{}]]", sections()[i].name)),
         (0..UNKNOWN_SECTIONS.len()).prop_map(|i| format!("[{}]", UNKNOWN_SECTIONS[i])),
         Just("[mesh.sub]".to_string()),
         Just("[]".to_string()),
