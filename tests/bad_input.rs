@@ -189,7 +189,7 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
 
 #[test]
 fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
-    let settings = common::twin_settings(TwinSettings::default().hop_s);
+    let settings = common::twin_settings(TwinSettings::default().hop_s());
     let banks = common::banks(&settings);
     let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
     let before = p.status();

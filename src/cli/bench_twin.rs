@@ -21,7 +21,7 @@ use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 use geartwin::twin::predictor::{config_at, OperatingPointSi};
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
 
 /// One load level's figures.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -74,13 +74,13 @@ pub const MAX_PUBLISH_LATENESS_S: f64 = 0.5;
 /// Runs the load levels.
 pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
-    let settings = TwinSettings {
+    let settings = TwinSettings::new(TwinOptions {
         cache_dir: dir.join("signatures"),
-        ..TwinSettings::default()
-    };
+        ..TwinOptions::default()
+    })?;
     let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ));
     let base = Config::paper();
     let op = OperatingPointSi {
@@ -156,10 +156,10 @@ fn level(
     let memory = RssSampler::start();
     let daq = publish_prerecorded(
         &rig_session,
-        &settings.prefix,
+        &settings.prefix(),
         n,
         templates,
-        settings.window_s,
+        settings.window_s(),
     )?;
     let rig_wall_s = daq.wall_s;
     let rss = memory.stop();
@@ -227,7 +227,7 @@ fn level(
             && lost == 0
             && overload == 0
             && stats.dropped == 0
-            && latency_s[3] < settings.hop_s
+            && latency_s[3] < settings.hop_s()
             && publish_lateness_s[2] < MAX_PUBLISH_LATENESS_S,
     })
 }
@@ -446,14 +446,14 @@ pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
 /// window (s). Medians over 300 frames.
 pub fn frame_costs(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
     use geartwin::twin::asset::AssetPipeline;
-    let settings = TwinSettings {
+    let settings = TwinSettings::new(TwinOptions {
         hop_s: 10.0,
         cache_dir: dir.join("signatures"),
-        ..TwinSettings::default()
-    };
+        ..TwinOptions::default()
+    })?;
     let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ));
     let mut rig = daq_rig("cost", 1, 30.0, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);

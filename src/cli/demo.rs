@@ -28,7 +28,7 @@ use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 use geartwin::twin::predictor::{config_at, OperatingPointSi};
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
 use zenoh::Wait;
 
 /// Arguments of `geartwin demo`.
@@ -107,19 +107,19 @@ pub fn run(args: DemoArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let started = Instant::now();
     let base = Config::paper();
-    let settings = TwinSettings {
+    let settings = TwinSettings::new(TwinOptions {
         hop_s: args.hop_s,
         cache_dir: args.out.join("signatures"),
-        ..TwinSettings::default()
-    };
+        ..TwinOptions::default()
+    })?;
     let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ));
     eprintln!(
         "building the twin's signature bank at {} rpm (cached in {})…",
         base.operating.pinion_rpm,
-        settings.cache_dir.display()
+        settings.cache_dir().display()
     );
     let op = OperatingPointSi {
         pinion_rpm: base.operating.pinion_rpm,
@@ -147,7 +147,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     let client = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
     let _alarm_subscriber = client
-        .declare_subscriber(keys::every_asset(&settings.prefix, "alarm"))
+        .declare_subscriber(keys::every_asset(&settings.prefix(), "alarm"))
         .callback(|sample| {
             if let Ok(e) = serde_json::from_slice::<AlarmEvent>(&sample.payload().to_bytes()) {
                 eprint!("\r{:<100}\r", "");
@@ -163,7 +163,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         let mut assets = vec![rig_asset(&base, sc, &args, i as u64)?];
         published.extend(publish_rig(
             &rig_session,
-            &settings.prefix,
+            &settings.prefix(),
             &mut assets,
             args.rate,
             &stop,

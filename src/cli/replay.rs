@@ -3,6 +3,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use geartwin::twin::settings::{TwinOptions as NodeOptions, TwinSettings};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -114,25 +115,28 @@ fn publish(args: &ReplayArgs, inputs: &[&RecordedMessage]) -> Result<()> {
 fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage]) -> Result<()> {
     let all = &recording.messages;
     let base = args.twin.model.load()?;
-    let mut settings = geartwin::twin::settings::TwinSettings {
+    // The live run's hop, unless given.
+    let hop_s = args
+        .twin
+        .hop_s
+        .or_else(|| recorded_setting(recording, "hop_s"))
+        .unwrap_or(args.twin.window_s);
+    let defaults = NodeOptions::default();
+    let settings = TwinSettings::new(NodeOptions {
         prefix: args.zenoh.prefix.clone(),
-        config_hash: base.hash_hex(),
         base,
         window_s: args.twin.window_s,
-        hop_s: args.twin.hop_s.unwrap_or(args.twin.window_s),
-        ..Default::default()
-    };
-    // The live run's window and hop, unless given.
-    if let Some(hop) = recorded_setting(recording, "hop_s").filter(|_| args.twin.hop_s.is_none()) {
-        settings.hop_s = hop;
-    }
-    settings.signatures.duration_s = settings.window_s;
-    if let Some(dir) = &args.twin.cache {
-        settings.cache_dir = dir.clone();
-    }
+        hop_s,
+        cache_dir: args
+            .twin
+            .cache
+            .clone()
+            .unwrap_or(defaults.cache_dir.clone()),
+        ..defaults
+    })?;
     let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ));
     let mut twin = OfflineTwin::new(Arc::new(settings), banks);
     let mut recorder = args

@@ -15,7 +15,7 @@ use geartwin::stream::schemas;
 use geartwin::stream::session::{self, Role};
 use geartwin::twin::bank::BankCache;
 use geartwin::twin::node::{NodeConfig, NodeReport, TwinNode};
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
 
 /// Arguments of `geartwin twin`.
 #[derive(Debug, Args)]
@@ -72,26 +72,16 @@ pub struct TwinArgs {
 /// The node's settings from the command line.
 pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
     let base = args.gearbox.load(&args.model)?;
-    if !(args.window_s > 0.0 && args.hop_s > 0.0 && args.hop_s <= args.window_s) {
-        anyhow::bail!(
-            "--window-s {} / --hop-s {}: need 0 < hop ≤ window",
-            args.window_s,
-            args.hop_s
-        );
-    }
-    let mut s = TwinSettings {
+    let defaults = TwinOptions::default();
+    TwinSettings::new(TwinOptions {
         prefix: args.zenoh.prefix.clone(),
-        config_hash: base.hash_hex(),
         base,
         window_s: args.window_s,
         hop_s: args.hop_s,
-        ..TwinSettings::default()
-    };
-    s.signatures.duration_s = args.window_s;
-    if let Some(dir) = &args.cache {
-        s.cache_dir = dir.clone();
-    }
-    Ok(s)
+        cache_dir: args.cache.clone().unwrap_or(defaults.cache_dir.clone()),
+        ..defaults
+    })
+    .map_err(|e| anyhow::anyhow!("--window-s {} / --hop-s {}: {e}", args.window_s, args.hop_s))
 }
 
 /// Prints one alarm change as one line.
@@ -138,8 +128,8 @@ pub fn run(args: TwinArgs) -> Result<()> {
     })
     .transpose()?;
     let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ));
     let mut config = NodeConfig::new(settings, &args.node);
     config.assets = args.assets.clone();
@@ -188,11 +178,11 @@ pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeM
     let mut m = std::collections::BTreeMap::new();
     m.insert("software_version".into(), geartwin::VERSION.to_string());
     m.insert("node".into(), node.to_string());
-    m.insert("config_hash".into(), settings.config_hash.clone());
-    m.insert("config_toml".into(), settings.base.to_toml_string());
-    m.insert("window_s".into(), settings.window_s.to_string());
-    m.insert("hop_s".into(), settings.hop_s.to_string());
-    m.insert("prefix".into(), settings.prefix.clone());
+    m.insert("config_hash".into(), settings.config_hash().to_string());
+    m.insert("config_toml".into(), settings.base().to_toml_string());
+    m.insert("window_s".into(), settings.window_s().to_string());
+    m.insert("hop_s".into(), settings.hop_s().to_string());
+    m.insert("prefix".into(), settings.prefix().to_string());
     m
 }
 

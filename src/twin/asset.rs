@@ -80,19 +80,19 @@ impl std::fmt::Debug for AssetPipeline {
 impl AssetPipeline {
     /// A pipeline for `asset`.
     pub fn new(asset: &str, settings: Arc<TwinSettings>, banks: Arc<BankCache>) -> Self {
-        let fs = settings.fs_hz;
-        let len = (settings.window_s * fs).round() as usize;
-        let hop = (settings.hop_s * fs).round() as usize;
+        let fs = settings.fs_hz();
+        let len = (settings.window_s() * fs).round() as usize;
+        let hop = (settings.hop_s() * fs).round() as usize;
         Self {
             asset: asset.to_string(),
-            validator: FrameValidator::new(asset, settings.limits),
+            validator: FrameValidator::new(asset, settings.limits()),
             window: WindowBuffer::new(len, hop),
             window_fs_hz: fs,
             predictor: None,
-            alarms: AlarmNode::new(settings.alarm).unwrap_or_else(|_| {
-                // Settings are validated when they are built; the defaults always are.
-                AlarmNode::new(crate::alarm::AlarmConfig::default()).expect("default alarm config")
-            }),
+            // TwinSettings::new refused every alarm config that AlarmNode::new would refuse,
+            // and the settings cannot change after it.
+            alarms: AlarmNode::new(settings.alarm().clone())
+                .expect("TwinSettings::new validated the alarm config"),
             bank: None,
             counters: AssetCounters::default(),
             latest: None,
@@ -105,7 +105,7 @@ impl AssetPipeline {
             rms_ratio_db_sum: 0.0,
             rms_ratio_frames: 0,
             lost_since_window: 0,
-            channel: settings.channel,
+            channel: settings.channel(),
             settings,
             banks,
         }
@@ -172,7 +172,7 @@ impl AssetPipeline {
         let mut out = Vec::new();
         let rejection = Rejection::TooLarge {
             bytes,
-            limit: self.settings.limits.max_payload_bytes,
+            limit: self.settings.limits().max_payload_bytes,
         };
         self.on_rejected(&rejection, &[], &mut out);
         out
@@ -180,7 +180,7 @@ impl AssetPipeline {
 
     /// One payload from `<prefix>/<asset>/alarm/ack`.
     pub fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
-        let key = keys::alarm_ack(&self.settings.prefix, &self.asset);
+        let key = keys::alarm_ack(&self.settings.prefix(), &self.asset);
         let mut out = vec![Emitted {
             key: key.clone(),
             schema: schemas::ALARM_COMMAND,
@@ -293,8 +293,8 @@ impl AssetPipeline {
     }
 
     fn resize_window(&mut self, fs_hz: f64) {
-        let len = (self.settings.window_s * fs_hz).round() as usize;
-        let hop = (self.settings.hop_s * fs_hz).round() as usize;
+        let len = (self.settings.window_s() * fs_hz).round() as usize;
+        let hop = (self.settings.hop_s() * fs_hz).round() as usize;
         self.window = WindowBuffer::new(len, hop);
         self.window_fs_hz = fs_hz;
     }
@@ -322,7 +322,7 @@ impl AssetPipeline {
             pinion_rpm: rpm,
             pinion_torque_nm: self
                 .torque_nm
-                .unwrap_or(self.settings.base.load.pinion_torque_nm),
+                .unwrap_or(self.settings.base().load.pinion_torque_nm),
         })
     }
 
@@ -332,17 +332,17 @@ impl AssetPipeline {
         samples: &[f64],
     ) -> Option<Emitted> {
         let op = self.operating_point()?;
-        if op.pinion_rpm < self.settings.idle_rpm {
+        if op.pinion_rpm < self.settings.idle_rpm() {
             return None;
         }
         let stale = self.predictor.as_ref().is_none_or(|p| {
             !p.operating_point()
-                .close_to(&op, self.settings.operating_tolerance)
+                .close_to(&op, self.settings.operating_tolerance())
         });
         if stale {
             let quantized = quantize(op);
             match Predictor::new(
-                &self.settings.base,
+                &self.settings.base(),
                 quantized,
                 self.channel,
                 frame.sample_rate_hz,
@@ -373,7 +373,7 @@ impl AssetPipeline {
             measured,
             residual,
         };
-        let key = keys::twin(&self.settings.prefix, &self.asset);
+        let key = keys::twin(&self.settings.prefix(), &self.asset);
         Some(self.emitted(key, schemas::TWIN_STATE, &state, frame.start_time_ns, true))
     }
 
@@ -394,8 +394,8 @@ impl AssetPipeline {
         self.rms_ratio_frames = 0;
         self.lost_since_window = 0;
         let op = self.operating_point();
-        let idle =
-            op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm) || w.pinion_tach_s.len() < 2;
+        let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm())
+            || w.pinion_tach_s.len() < 2;
         let (details, defect, bank_rpm) = if idle || fault == Some(SensorFault::Flat) {
             (None, None, None)
         } else {
@@ -431,7 +431,7 @@ impl AssetPipeline {
             verdict,
             defect: defect.clone(),
         });
-        let key = keys::diagnosis(&self.settings.prefix, &self.asset);
+        let key = keys::diagnosis(&self.settings.prefix(), &self.asset);
         out.push(self.emitted(key, schemas::DIAGNOSIS, &message, w.end_ns, true));
         let input = self.alarm_input(&message, idle, fault);
         for event in self.alarms.evaluate(&self.asset, &input) {
@@ -448,7 +448,7 @@ impl AssetPipeline {
         Option<crate::diagnostics::signatures::DefectEstimate>,
         Option<f64>,
     ) {
-        let base = &self.settings.base;
+        let base = &self.settings.base();
         let input = SignalInput {
             samples: &w.samples,
             fs_hz: w.fs_hz,
@@ -458,7 +458,7 @@ impl AssetPipeline {
             speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
             load_nm: op.map(|o| o.pinion_torque_nm),
         };
-        let mut details = match diagnose(&input, &self.settings.pipeline, None) {
+        let mut details = match diagnose(&input, &self.settings.pipeline(), None) {
             Ok(d) => d,
             Err(e) => {
                 tracing::warn!(asset = %self.asset, "window {} not diagnosed: {e}", self.window_index);
@@ -477,12 +477,12 @@ impl AssetPipeline {
         let current = self
             .bank
             .as_ref()
-            .filter(|(at, _)| at.close_to(&op, self.settings.operating_tolerance));
+            .filter(|(at, _)| at.close_to(&op, self.settings.operating_tolerance()));
         if let Some(b) = current {
             return Some(b.clone());
         }
         let at = quantize(op);
-        let config = super::predictor::config_at(&self.settings.base, at);
+        let config = super::predictor::config_at(&self.settings.base(), at);
         match self.banks.bank(&config) {
             Ok(bank) => {
                 self.bank = Some((at, bank));
@@ -500,15 +500,15 @@ impl AssetPipeline {
     fn sensor_fault(&self, samples: &[f64]) -> Option<SensorFault> {
         let (_, rms) = super::predictor::mean_rms(samples);
         let repeats = samples.windows(2).filter(|p| p[0] == p[1]).count();
-        if rms <= self.settings.flat_rms || repeats * 2 > samples.len() {
+        if rms <= self.settings.flat_rms() || repeats * 2 > samples.len() {
             return Some(SensorFault::Flat);
         }
         if self.rms_ratio_frames > 0
-            && self.rms_ratio_db_sum / f64::from(self.rms_ratio_frames) > self.settings.noisy_db
+            && self.rms_ratio_db_sum / f64::from(self.rms_ratio_frames) > self.settings.noisy_db()
         {
             return Some(SensorFault::Noisy);
         }
-        let window_frames = (self.settings.window_s / 0.1).max(1.0);
+        let window_frames = (self.settings.window_s() / 0.1).max(1.0);
         if self.lost_since_window as f64 > 0.1 * window_frames {
             return Some(SensorFault::Missing);
         }
@@ -550,17 +550,17 @@ impl AssetPipeline {
                 .defect
                 .as_ref()
                 .map_or(json!(null), |d| serde_json::to_value(d).unwrap_or_default()),
-            config_hash: self.settings.config_hash.clone(),
+            config_hash: self.settings.config_hash().to_string(),
             software_version: crate::VERSION.to_string(),
         };
         input
     }
 
     fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
-        let key = keys::alarm(&self.settings.prefix, &self.asset);
+        let key = keys::alarm(&self.settings.prefix(), &self.asset);
         out.push(self.emitted(key, schemas::ALARM_EVENT, event, event.time_ns, true));
         out.push(Emitted {
-            key: keys::log(&self.settings.prefix, &self.asset),
+            key: keys::log(&self.settings.prefix(), &self.asset),
             schema: schemas::FOXGLOVE_LOG,
             payload: alarm_log(event),
             time_ns: event.time_ns,
@@ -570,7 +570,7 @@ impl AssetPipeline {
 
     fn input_record(&self, payload: &[u8], time_ns: u64) -> Emitted {
         Emitted {
-            key: keys::vibration(&self.settings.prefix, &self.asset),
+            key: keys::vibration(&self.settings.prefix(), &self.asset),
             schema: schemas::VIBRATION_FRAME,
             payload: payload.to_vec(),
             time_ns,
@@ -580,7 +580,7 @@ impl AssetPipeline {
 
     fn log(&self, level: LogLevel, message: &str) -> Emitted {
         Emitted {
-            key: keys::log(&self.settings.prefix, &self.asset),
+            key: keys::log(&self.settings.prefix(), &self.asset),
             schema: schemas::FOXGLOVE_LOG,
             payload: log_json(level, &self.asset, message, self.stream_time_ns),
             time_ns: self.stream_time_ns,

@@ -230,7 +230,7 @@ impl Drop for TwinNode {
 }
 
 fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
-    let prefix = shared.config.settings.prefix.clone();
+    let prefix = shared.config.settings.prefix().to_string();
     let session = &shared.session;
     let io = |what: &'static str, key: &str| {
         let key = key.to_string();
@@ -285,7 +285,7 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
 
 impl Shared {
     fn route_frame(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
-        let prefix = &self.config.settings.prefix;
+        let prefix = &self.config.settings.prefix();
         let Some(asset) = super::validate::asset_of_key(prefix, sample.key_expr().as_str()) else {
             self.unknown_frame(sample.key_expr().as_str(), "malformed asset in the key");
             return;
@@ -298,7 +298,7 @@ impl Shared {
             return;
         };
         let size = sample.payload().len();
-        let job = if size > self.config.settings.limits.max_payload_bytes {
+        let job = if size > self.config.settings.limits().max_payload_bytes {
             Job::Oversize(size)
         } else {
             Job::Frame(sample.payload().to_bytes().into_owned(), Instant::now())
@@ -313,7 +313,7 @@ impl Shared {
     }
 
     fn route_command(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
-        let prefix = &self.config.settings.prefix;
+        let prefix = &self.config.settings.prefix();
         let asset = super::validate::asset_of_key(prefix, sample.key_expr().as_str());
         let Some((tx, _)) = asset.and_then(|a| self.queue_of(a, false)) else {
             self.unknown_commands.fetch_add(1, Ordering::Relaxed);
@@ -341,7 +341,7 @@ impl Shared {
             let now = wall_ns();
             let topic = format!(
                 "{}/log",
-                keys::node_status(&self.config.settings.prefix, &self.config.node_name)
+                keys::node_status(&self.config.settings.prefix(), &self.config.node_name)
                     .trim_end_matches("/status")
             );
             let payload = log_json(LogLevel::Warning, &self.config.node_name, message, now);
@@ -485,7 +485,7 @@ impl Shared {
             schema_version: SCHEMA_VERSION,
             node: self.config.node_name.clone(),
             software_version: crate::VERSION.to_string(),
-            config_hash: self.config.settings.config_hash.clone(),
+            config_hash: self.config.settings.config_hash().to_string(),
             time_ns: wall_ns(),
             uptime_s: self.started.elapsed().as_secs_f64(),
             assets,
@@ -494,7 +494,7 @@ impl Shared {
     }
 
     fn answer_status(&self, query: &zenoh::query::Query) {
-        let prefix = &self.config.settings.prefix;
+        let prefix = &self.config.settings.prefix();
         let names: Vec<String> = self
             .workers
             .lock()
@@ -513,7 +513,7 @@ impl Shared {
     }
 
     fn answer_node_status(&self, query: &zenoh::query::Query) {
-        let key = keys::node_status(&self.config.settings.prefix, &self.config.node_name);
+        let key = keys::node_status(&self.config.settings.prefix(), &self.config.node_name);
         self.reply(query, &key, &self.node_status(None));
     }
 

@@ -1,30 +1,39 @@
-//! The node's settings: one struct every asset pipeline shares.
+//! The node's settings: one validated struct every asset pipeline shares.
+//!
+//! A caller fills [`TwinOptions`] (every field has a sane default) and gets [`TwinSettings`] only
+//! through [`TwinSettings::new`], which checks every value and derives the rest: the window of
+//! the signature records equals the diagnosis window (features of a window and of the bank's
+//! records compare only at equal length), the bank measures the monitored channel at the node's
+//! DAQ rate, and the configuration hash that every alarm's evidence carries is the hash of the
+//! gearbox model. The derived fields are private, so no caller restates them and none can drift.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
 
 use super::bank::default_cache_dir;
 use super::signatures::SignatureSetup;
 use super::validate::FrameLimits;
-use crate::alarm::AlarmConfig;
+use crate::alarm::{AlarmConfig, AlarmError};
 use crate::daq::Channel;
 use crate::diagnostics::pipeline::PipelineConfig;
 use crate::model::Config;
 use crate::stream::keys::DEFAULT_PREFIX;
 
-/// How the node diagnoses.
+/// What a caller of the node chooses. [`TwinSettings::new`] validates it.
 #[derive(Debug, Clone)]
-pub struct TwinSettings {
+pub struct TwinOptions {
     /// Key prefix (`geartwin`).
     pub prefix: String,
     /// The gearbox model (geometry, mesh, bearings); speed and torque come from the stream.
     pub base: Config,
-    /// The monitored channel (the bank's channel).
+    /// The monitored channel (the bank measures the same one).
     pub channel: Channel,
     /// DAQ rate the windows are sized for (Hz); a stream at another rate is resized.
     pub fs_hz: f64,
-    /// Diagnosis window (s); equal to the bank's record length so features compare.
+    /// Diagnosis window (s); the bank's records have the same length.
     pub window_s: f64,
-    /// Time between windows (s), ≤ `window_s`.
+    /// Time between windows (s), 0 < hop ≤ `window_s`.
     pub hop_s: f64,
     /// Frame limits.
     pub limits: FrameLimits,
@@ -32,7 +41,8 @@ pub struct TwinSettings {
     pub alarm: AlarmConfig,
     /// The front end (Poincaré features on).
     pub pipeline: PipelineConfig,
-    /// How signatures are measured.
+    /// How signatures are measured; its record length, channel and rate are set from the
+    /// window, channel and rate above.
     pub signatures: SignatureSetup,
     /// Signature cache folder.
     pub cache_dir: PathBuf,
@@ -44,28 +54,18 @@ pub struct TwinSettings {
     pub flat_rms: f64,
     /// A window whose RMS exceeds the healthy twin's by more than this is a noisy sensor (dB).
     pub noisy_db: f64,
-    /// Hash of the configuration (evidence of every alarm).
-    pub config_hash: String,
 }
 
-impl Default for TwinSettings {
+impl Default for TwinOptions {
     /// The paper's gearbox, `acc_pinion_x_mps2` at 25.6 kHz, 10-s windows every 10 s, default
     /// limits and alarms, the default signature setup and cache, idle below 60 rpm, 1 % speed
     /// tolerance, flat below 1 µm/s², noisy above +12 dB.
     fn default() -> Self {
         let signatures = SignatureSetup::default();
-        let base = Config::paper();
-        let channel = signatures
-            .sensor
-            .channels
-            .first()
-            .and_then(|c| c.parse().ok())
-            .unwrap_or(Channel::AccPinionX);
         Self {
             prefix: DEFAULT_PREFIX.to_string(),
-            config_hash: base.hash_hex(),
-            base,
-            channel,
+            base: Config::paper(),
+            channel: Channel::AccPinionX,
             fs_hz: signatures.sensor.fs_hz,
             window_s: signatures.duration_s,
             hop_s: signatures.duration_s,
@@ -79,5 +79,258 @@ impl Default for TwinSettings {
             flat_rms: 1e-6,
             noisy_db: 12.0,
         }
+    }
+}
+
+/// Settings that [`TwinSettings::new`] refused: the option, the value and what is allowed.
+#[derive(Debug, Error)]
+pub enum SettingsError {
+    /// A number out of its domain.
+    #[error("twin setting `{option}` = {value}: {allowed}")]
+    OutOfRange {
+        /// The option (the [`TwinOptions`] field, as the command line names it).
+        option: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// The alarm configuration is invalid.
+    #[error("twin setting `alarm`: {0}")]
+    Alarm(#[from] AlarmError),
+}
+
+/// How the node diagnoses: validated [`TwinOptions`] and what follows from them.
+#[derive(Debug, Clone)]
+pub struct TwinSettings {
+    options: TwinOptions,
+    config_hash: String,
+}
+
+impl Default for TwinSettings {
+    /// [`TwinSettings::new`] of the default [`TwinOptions`], which are valid.
+    fn default() -> Self {
+        let options = TwinOptions::default();
+        let config_hash = options.base.hash_hex();
+        Self {
+            options: Self::derive(options),
+            config_hash,
+        }
+    }
+}
+
+impl TwinSettings {
+    /// Checks `options` (window, hop, rate, thresholds, alarm limits) and derives the
+    /// signature setup (record length = window, channel, rate) and the configuration hash.
+    pub fn new(options: TwinOptions) -> Result<Self, SettingsError> {
+        let positive = |option: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(SettingsError::OutOfRange {
+                    option,
+                    value,
+                    allowed: "a finite number > 0".into(),
+                })
+            }
+        };
+        positive("window_s", options.window_s)?;
+        positive("hop_s", options.hop_s)?;
+        positive("fs_hz", options.fs_hz)?;
+        positive("flat_rms", options.flat_rms)?;
+        positive("noisy_db", options.noisy_db)?;
+        positive("operating_tolerance", options.operating_tolerance)?;
+        if options.hop_s > options.window_s {
+            return Err(SettingsError::OutOfRange {
+                option: "hop_s",
+                value: options.hop_s,
+                allowed: format!("0 < hop_s ≤ window_s ({} s)", options.window_s),
+            });
+        }
+        if !(options.idle_rpm.is_finite() && options.idle_rpm >= 0.0) {
+            return Err(SettingsError::OutOfRange {
+                option: "idle_rpm",
+                value: options.idle_rpm,
+                allowed: "a finite number ≥ 0".into(),
+            });
+        }
+        options.alarm.validate()?;
+        let config_hash = options.base.hash_hex();
+        Ok(Self {
+            options: Self::derive(options),
+            config_hash,
+        })
+    }
+
+    /// The signature setup follows the window, the channel and the rate.
+    fn derive(mut options: TwinOptions) -> TwinOptions {
+        options.signatures.duration_s = options.window_s;
+        options.signatures.sensor.fs_hz = options.fs_hz;
+        options.signatures = options.signatures.with_channel(options.channel.name());
+        options
+    }
+
+    /// The options these settings were made from (with the derived signature setup).
+    pub fn options(&self) -> &TwinOptions {
+        &self.options
+    }
+
+    /// Key prefix (`geartwin`).
+    pub fn prefix(&self) -> &str {
+        &self.options.prefix
+    }
+    /// The gearbox model.
+    pub fn base(&self) -> &Config {
+        &self.options.base
+    }
+    /// The monitored channel.
+    pub fn channel(&self) -> Channel {
+        self.options.channel
+    }
+    /// DAQ rate the windows are sized for (Hz).
+    pub fn fs_hz(&self) -> f64 {
+        self.options.fs_hz
+    }
+    /// Diagnosis window (s), also the bank's record length.
+    pub fn window_s(&self) -> f64 {
+        self.options.window_s
+    }
+    /// Time between windows (s).
+    pub fn hop_s(&self) -> f64 {
+        self.options.hop_s
+    }
+    /// Frame limits.
+    pub fn limits(&self) -> FrameLimits {
+        self.options.limits
+    }
+    /// Alarm limits (validated).
+    pub fn alarm(&self) -> &AlarmConfig {
+        &self.options.alarm
+    }
+    /// The front end.
+    pub fn pipeline(&self) -> &PipelineConfig {
+        &self.options.pipeline
+    }
+    /// How signatures are measured (record length = window).
+    pub fn signatures(&self) -> &SignatureSetup {
+        &self.options.signatures
+    }
+    /// Signature cache folder.
+    pub fn cache_dir(&self) -> &Path {
+        &self.options.cache_dir
+    }
+    /// Below this pinion speed the machine is idle (rpm).
+    pub fn idle_rpm(&self) -> f64 {
+        self.options.idle_rpm
+    }
+    /// Relative move of the operating point after which the twin and bank follow it.
+    pub fn operating_tolerance(&self) -> f64 {
+        self.options.operating_tolerance
+    }
+    /// Flat-sensor RMS threshold (channel unit).
+    pub fn flat_rms(&self) -> f64 {
+        self.options.flat_rms
+    }
+    /// Noisy-sensor threshold above the healthy twin's RMS (dB).
+    pub fn noisy_db(&self) -> f64 {
+        self.options.noisy_db
+    }
+    /// Hash of the gearbox model (evidence of every alarm).
+    pub fn config_hash(&self) -> &str {
+        &self.config_hash
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bank_follows_the_window_channel_and_rate() {
+        let s = TwinSettings::new(TwinOptions {
+            window_s: 4.0,
+            hop_s: 2.0,
+            fs_hz: 12_800.0,
+            channel: Channel::AccWheelY,
+            ..TwinOptions::default()
+        })
+        .expect("valid");
+        assert_eq!(s.signatures().duration_s, 4.0);
+        assert_eq!(s.signatures().sensor.fs_hz, 12_800.0);
+        assert_eq!(
+            s.signatures().sensor.channels,
+            vec![Channel::AccWheelY.name()]
+        );
+        assert_eq!(s.config_hash(), Config::paper().hash_hex());
+    }
+
+    #[test]
+    fn the_default_is_what_new_makes_of_the_default_options() {
+        let d = TwinSettings::default();
+        let n = TwinSettings::new(TwinOptions::default()).expect("valid");
+        assert_eq!(format!("{d:?}"), format!("{n:?}"));
+    }
+
+    #[test]
+    fn a_hop_longer_than_the_window_is_refused() {
+        let e = TwinSettings::new(TwinOptions {
+            window_s: 2.0,
+            hop_s: 3.0,
+            ..TwinOptions::default()
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("hop_s"), "{e}");
+        assert!(e.to_string().contains("≤ window_s"), "{e}");
+    }
+
+    #[test]
+    fn non_positive_or_nan_numbers_name_their_option() {
+        for (name, options) in [
+            (
+                "window_s",
+                TwinOptions {
+                    window_s: 0.0,
+                    ..TwinOptions::default()
+                },
+            ),
+            (
+                "hop_s",
+                TwinOptions {
+                    hop_s: f64::NAN,
+                    ..TwinOptions::default()
+                },
+            ),
+            (
+                "fs_hz",
+                TwinOptions {
+                    fs_hz: -1.0,
+                    ..TwinOptions::default()
+                },
+            ),
+            (
+                "idle_rpm",
+                TwinOptions {
+                    idle_rpm: -5.0,
+                    ..TwinOptions::default()
+                },
+            ),
+        ] {
+            let e = TwinSettings::new(options).unwrap_err();
+            assert!(e.to_string().contains(&format!("`{name}`")), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_invalid_alarm_config_is_an_error_not_the_defaults() {
+        let alarm = AlarmConfig {
+            max_shelve_s: 0,
+            ..AlarmConfig::default()
+        };
+        let e = TwinSettings::new(TwinOptions {
+            alarm,
+            ..TwinOptions::default()
+        })
+        .unwrap_err();
+        assert!(matches!(e, SettingsError::Alarm(_)), "{e}");
     }
 }

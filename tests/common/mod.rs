@@ -46,7 +46,7 @@ use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
 use geartwin::twin::bank::BankCache;
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
 
 /// A rig asset of the article's gearbox at its pinion speed (1015 rpm), 20 dB SNR, 100-ms
 /// frames, 4-digit ADC resolution; change fields with `..rig_spec(…)` where a test needs to.
@@ -84,18 +84,19 @@ pub fn pinion_defect(severity: f64, at_s: f64) -> DefectEvent {
 
 /// The twin's default settings with windows every `hop_s` and the tests' shared signature cache.
 pub fn twin_settings(hop_s: f64) -> TwinSettings {
-    TwinSettings {
+    TwinSettings::new(TwinOptions {
         hop_s,
         cache_dir: shared_cache(),
-        ..TwinSettings::default()
-    }
+        ..TwinOptions::default()
+    })
+    .expect("valid twin settings")
 }
 
 /// The signature banks of `settings`.
 pub fn banks(settings: &TwinSettings) -> Arc<BankCache> {
     Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
+        settings.signatures().clone(),
+        settings.cache_dir().to_path_buf(),
     ))
 }
 

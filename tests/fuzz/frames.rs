@@ -9,7 +9,8 @@ use geartwin::stream::messages::{
 use geartwin::stream::schemas;
 use geartwin::twin::asset::{AssetPipeline, Emitted};
 use geartwin::twin::bank::BankCache;
-use geartwin::twin::settings::TwinSettings;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
+use geartwin::twin::signatures::SignatureSetup;
 use geartwin::twin::validate::{
     frame_duration_ns, Accepted, FrameLimits, FrameValidator, Rejection,
 };
@@ -552,23 +553,24 @@ impl Source {
 /// Settings of a pipeline for fuzzing: the paper's gearbox, with the twin's integration made
 /// cheap (64 steps per mesh, no transient) and signature banks that fail at once, so that a
 /// frame which reaches the twin or a diagnosis costs microseconds rather than a bank build.
-pub fn cheap_settings(dir: &std::path::Path) -> TwinSettings {
-    let mut s = TwinSettings {
+pub fn cheap_options(dir: &std::path::Path) -> TwinOptions {
+    let mut s = TwinOptions {
         cache_dir: dir.to_path_buf(),
-        ..TwinSettings::default()
+        ..TwinOptions::default()
     };
     s.base.sim.steps_per_mesh = 64;
     s.base.sim.transient_mesh_periods = 0;
-    s.signatures.duration_s = -1.0;
     s
 }
 
 /// A pipeline for [`ASSET`] with `settings`.
 pub fn pipeline(settings: TwinSettings) -> AssetPipeline {
-    let banks = Arc::new(BankCache::new(
-        settings.signatures.clone(),
-        settings.cache_dir.clone(),
-    ));
+    // Records of negative length: every bank build fails at once.
+    let failing = SignatureSetup {
+        duration_s: -1.0,
+        ..settings.signatures().clone()
+    };
+    let banks = Arc::new(BankCache::new(failing, settings.cache_dir().to_path_buf()));
     AssetPipeline::new(ASSET, Arc::new(settings), banks)
 }
 
@@ -579,7 +581,7 @@ fn pipeline_dir() -> &'static std::path::Path {
 
 /// A pipeline with cheap settings in this process's temp folder.
 pub fn cheap_pipeline() -> AssetPipeline {
-    pipeline(cheap_settings(pipeline_dir()))
+    pipeline(TwinSettings::new(cheap_options(pipeline_dir())).expect("valid settings"))
 }
 
 /// What every output of the pipeline must be: keyed, JSON where it is not the input itself.
@@ -625,10 +627,13 @@ pub fn pipeline_frame(p: &mut AssetPipeline, payload: &[u8]) {
 
 /// A pipeline whose alarms exist: one idle window of 50 samples at 1 kHz was diagnosed.
 pub fn pipeline_with_alarms() -> AssetPipeline {
-    let mut settings = cheap_settings(pipeline_dir());
-    settings.fs_hz = 1_000.0;
-    settings.window_s = 0.05;
-    settings.hop_s = 0.05;
+    let settings = TwinSettings::new(TwinOptions {
+        fs_hz: 1_000.0,
+        window_s: 0.05,
+        hop_s: 0.05,
+        ..cheap_options(pipeline_dir())
+    })
+    .expect("valid settings");
     let mut p = pipeline(settings);
     let spec = FrameSpec {
         asset_other: false,
