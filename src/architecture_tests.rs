@@ -121,7 +121,10 @@ fn named_paths(module: &str, is_dir_module: bool, code: &str) -> Vec<String> {
         };
         out.push(join(&path));
         if i < bytes.len() && bytes[i] == '{' {
-            let close = bytes[i..].iter().position(|&c| c == '}').map_or(bytes.len(), |k| i + k);
+            let close = bytes[i..]
+                .iter()
+                .position(|&c| c == '}')
+                .map_or(bytes.len(), |k| i + k);
             let group: String = bytes[i + 1..close].iter().collect();
             for item in group.split(',') {
                 let first = item.trim().split([' ', '{']).next().unwrap_or("");
@@ -194,7 +197,11 @@ fn modules_import_only_from_lower_layers() {
             }
         }
     }
-    assert!(wrong.is_empty(), "imports against the layering:\n{}", wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "imports against the layering:\n{}",
+        wrong.join("\n")
+    );
 }
 
 #[test]
@@ -223,8 +230,14 @@ fn the_checker_sees_imports() {
     // The checker itself: a path through `super` and a group resolve to their modules.
     let code = "use super::{report::Diagnosis, tach::Gap};\nuse crate::model::Config;";
     let paths = named_paths("diagnostics::pipeline", true, code);
-    assert!(paths.contains(&"diagnostics::report::Diagnosis".to_string()), "{paths:?}");
-    assert!(paths.contains(&"diagnostics::tach::Gap".to_string()), "{paths:?}");
+    assert!(
+        paths.contains(&"diagnostics::report::Diagnosis".to_string()),
+        "{paths:?}"
+    );
+    assert!(
+        paths.contains(&"diagnostics::tach::Gap".to_string()),
+        "{paths:?}"
+    );
     assert!(paths.contains(&"model::Config".to_string()), "{paths:?}");
     let graph = import_graph();
     assert!(graph["diagnostics::pipeline"].contains("diagnostics::report"));
