@@ -143,5 +143,5 @@ fn assembly_reports_gaps_repeats_and_bad_samples() {
     assert_eq!(a.frames_used, 3, "frames 0, 1, 2 form the longest run");
     assert_eq!(a.samples.len(), 3 * 25_600);
     let err = assemble(&frames, Some("nope"), None).unwrap_err();
-    assert!(err.contains("gearbox-1"), "{err}");
+    assert!(err.to_string().contains("gearbox-1"), "{err}");
 }

@@ -88,9 +88,7 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
         pinion_torque_nm: base.load.pinion_torque_nm,
     };
     eprintln!("signature bank at {} rpm…", op.pinion_rpm);
-    banks
-        .bank(&config_at(&base, op))
-        .map_err(anyhow::Error::msg)?;
+    banks.bank(&config_at(&base, op))?;
     eprintln!(
         "simulating the DAQ streams ({stream_s} s, healthy and pinion 40 % from {ONSET_S} s)…"
     );

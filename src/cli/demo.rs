@@ -125,9 +125,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         pinion_rpm: base.operating.pinion_rpm,
         pinion_torque_nm: base.load.pinion_torque_nm,
     };
-    banks
-        .bank(&config_at(&base, op))
-        .map_err(anyhow::Error::msg)?;
+    banks.bank(&config_at(&base, op))?;
 
     let endpoint = match &args.endpoint {
         Some(e) => e.clone(),

@@ -70,8 +70,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     );
     let setup = SignatureSetup::default();
     let cache = args.out.join("signatures");
-    let (bank, _) =
-        cached_bank(&Config::paper(), &setup, &cache, &|| {}).map_err(anyhow::Error::msg)?;
+    let (bank, _) = cached_bank(&Config::paper(), &setup, &cache, &|| {})?;
     let mut found = Vec::new();
     for (i, scenario) in scenarios.iter().enumerate() {
         eprint!(
@@ -81,7 +80,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             scenario.label()
         );
         let config = scenario.configure(&Config::paper())?;
-        let d = simulated_diagnosis(&config, 500 + i as u64, &setup).map_err(anyhow::Error::msg)?;
+        let d = simulated_diagnosis(&config, 500 + i as u64, &setup)?;
         found.push(estimate_defect(&bank, &d));
     }
     eprintln!(

@@ -129,8 +129,7 @@ fn apply_twin(
     setup.duration_s = duration_s.clamp(2.0, 10.0);
     let cache = args.cache_dir.clone().unwrap_or_else(default_cache_dir);
     let progress = super::progress::bar(2 * setup.severities.len() as u64 + 4, "signatures");
-    let (bank, _) =
-        cached_bank(&config, &setup, &cache, &|| progress.inc(1)).map_err(anyhow::Error::msg)?;
+    let (bank, _) = cached_bank(&config, &setup, &cache, &|| progress.inc(1))?;
     progress.finish_and_clear();
     let estimate = estimate_defect(&bank, d);
     if d.verdict == Verdict::Unknown {

@@ -54,12 +54,7 @@ fn schema_of(encoding_schema: Option<&str>, key: &str) -> Option<SchemaDef> {
 
 /// Runs `geartwin record`.
 pub fn run(args: RecordArgs) -> Result<()> {
-    let duration = args
-        .duration
-        .as_deref()
-        .map(parse_duration_s)
-        .transpose()
-        .map_err(anyhow::Error::msg)?;
+    let duration = args.duration.as_deref().map(parse_duration_s).transpose()?;
     let mut config = RecorderConfig::new(RecordTarget::File(args.out.clone()));
     config
         .metadata

@@ -72,7 +72,7 @@ pub struct RigArgs {
 
 /// Runs `geartwin rig`.
 pub fn run(args: RigArgs) -> Result<()> {
-    let duration_s = parse_duration_s(&args.duration).map_err(anyhow::Error::msg)?;
+    let duration_s = parse_duration_s(&args.duration)?;
     let base = args.gearbox.load(&args.model)?;
     let speed = match (&args.speed_profile, args.pinion_rpm) {
         (Some(path), _) => SpeedProfile::from_file(path)?,

@@ -131,8 +131,7 @@ fn build(args: BuildArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let (bank, cached) = cached_bank(&config, &setup, &args.measurement.cache(), &|| {
         progress.inc(1)
-    })
-    .map_err(anyhow::Error::msg)?;
+    })?;
     progress.finish_and_clear();
     let path = args.measurement.cache().join(bank.key.file_name());
     println!(
@@ -211,8 +210,7 @@ fn run_evaluate(args: EvaluateArgs) -> Result<()> {
         &[7001, 7002],
         &setup,
         &|| progress.inc(1),
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     progress.finish_and_clear();
     println!(
         "{:>7} {:>7} {:>5} → {:>7} {:>7} {:>17} {:>7}",

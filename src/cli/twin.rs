@@ -112,12 +112,7 @@ pub fn alarm_line(e: &AlarmEvent) -> String {
 /// Runs `geartwin twin`.
 pub fn run(args: TwinArgs) -> Result<()> {
     let settings = settings(&args)?;
-    let duration = args
-        .duration
-        .as_deref()
-        .map(parse_duration_s)
-        .transpose()
-        .map_err(anyhow::Error::msg)?;
+    let duration = args.duration.as_deref().map(parse_duration_s).transpose()?;
     let recorder = match (&args.record, &args.record_dir) {
         (Some(f), _) => Some(RecordTarget::File(f.clone())),
         (None, Some(d)) => Some(RecordTarget::Dir(d.clone())),
@@ -130,8 +125,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
             .rotate_every
             .as_deref()
             .map(parse_duration_s)
-            .transpose()
-            .map_err(anyhow::Error::msg)?
+            .transpose()?
             .map(Duration::from_secs_f64);
         c.metadata = metadata(&settings, &args.node);
         Recorder::start(c).context("cannot start the recorder")

@@ -136,16 +136,20 @@ pub struct DefectEstimate {
     pub distance_chi2: f64,
 }
 
-/// A bank-building failure from the caller's feature extractor.
+/// A bank-building failure: the caller's feature extractor failed on one run. The extractor's
+/// own error is kept as the [`source`](std::error::Error::source) (downcast it to the caller's
+/// error type to inspect it).
 #[derive(Debug, thiserror::Error)]
-#[error("signature for {gear:?} S = {severity}: {message}")]
+#[error("signature for {gear:?} S = {severity}: {source}")]
 pub struct SignatureError {
     /// Location being built.
     pub gear: DefectGear,
     /// Severity being built.
     pub severity: f64,
-    /// What went wrong.
-    pub message: String,
+    /// Noise seed of the failed run.
+    pub seed: u64,
+    /// What the extractor returned.
+    pub source: Box<dyn std::error::Error + Send + Sync + 'static>,
 }
 
 fn healthy(config: &Config) -> Config {
@@ -173,7 +177,8 @@ impl SignatureBank {
     /// signature by more than [`REFINE_MEAN_CHI2`] per feature (a bifurcation, a jump), the
     /// interval is halved again, down to [`MIN_SEVERITY_STEP`]. Every midpoint run joins its
     /// curve. `extract(config, seed)` returns the feature vector; `progress` is called per run.
-    pub fn build<F>(
+    /// The first extractor failure ends the build as a [`SignatureError`] naming the run.
+    pub fn build<F, E>(
         config: &Config,
         severities: &[f64],
         feature_names: Vec<String>,
@@ -182,7 +187,8 @@ impl SignatureBank {
         progress: &(dyn Fn() + Sync),
     ) -> Result<Self, SignatureError>
     where
-        F: Fn(&Config, u64) -> Result<Vec<f64>, String> + Sync,
+        F: Fn(&Config, u64) -> Result<Vec<f64>, E> + Sync,
+        E: std::error::Error + Send + Sync + 'static,
     {
         let grid = severity_grid(severities);
         let seeds: Vec<u64> = if noise_seeds.is_empty() {
@@ -196,10 +202,11 @@ impl SignatureBank {
                 jobs.par_iter()
                     .map(|&(gear, severity, seed)| {
                         let features = extract(&with_defect(config, gear, severity), seed)
-                            .map_err(|message| SignatureError {
+                            .map_err(|e| SignatureError {
                                 gear,
                                 severity,
-                                message,
+                                seed,
+                                source: Box::new(e),
                             })?;
                         progress();
                         Ok(features)
@@ -394,7 +401,7 @@ pub(crate) mod tests {
 
     /// A synthetic extractor with known curves: feature 0 grows with a wheel defect, feature 1
     /// with a pinion defect, feature 2 with either; seeds add a small deterministic jitter.
-    fn synthetic(config: &Config, seed: u64) -> Result<Vec<f64>, String> {
+    fn synthetic(config: &Config, seed: u64) -> Result<Vec<f64>, std::convert::Infallible> {
         let s = config.defect.severity;
         let jitter = 1e-3 * ((seed as f64) * 1.7).sin();
         let (w, p) = match config.defect.gear {
@@ -441,6 +448,37 @@ pub(crate) mod tests {
             assert!(e.severity_low <= s && s <= e.severity_high, "{e:?}");
             assert!(!e.outside_bank);
         }
+    }
+
+    #[test]
+    fn an_extractor_failure_names_the_run_and_keeps_its_error() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("no pinion today")]
+        struct Refused;
+        let err = SignatureBank::build(
+            &Config::paper(),
+            &[0.0, 0.5],
+            vec!["a".into()],
+            &[7],
+            |c: &Config, _| {
+                if c.defect.gear == DefectGear::Pinion {
+                    Err(Refused)
+                } else {
+                    Ok(vec![c.defect.severity])
+                }
+            },
+            &|| {},
+        )
+        .expect_err("the pinion runs fail");
+        assert_eq!(
+            (err.gear, err.severity, err.seed),
+            (DefectGear::Pinion, 0.5, 7)
+        );
+        assert!(err.source.downcast_ref::<Refused>().is_some());
+        assert_eq!(
+            err.to_string(),
+            "signature for Pinion S = 0.5: no pinion today"
+        );
     }
 
     #[test]

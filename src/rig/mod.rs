@@ -11,4 +11,7 @@ pub mod publisher;
 pub mod schedule;
 
 pub use generator::{RigAsset, RigSpec};
-pub use schedule::{parse_duration_s, DefectEvent, SpeedProfile};
+pub use schedule::{
+    parse_duration_s, DefectEvent, DefectEventProblem, DurationError, ProfileError, ScheduleError,
+    SpeedProfile,
+};

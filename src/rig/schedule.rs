@@ -5,16 +5,115 @@ use std::path::Path;
 
 use crate::model::DefectGear;
 
-/// A rig argument that does not parse.
+/// A rig argument that does not parse: the argument, the text given, what is wrong and what is
+/// allowed.
+#[derive(Debug, thiserror::Error)]
+pub enum ScheduleError {
+    /// A `--defect` event that is not `GEAR:SEVERITY[@TIME]`.
+    #[error(
+        "--defect `{given}`: {problem}; expected GEAR:SEVERITY[@TIME], e.g. pinion:0.4@30s \
+         (GEAR: wheel, pinion or none)"
+    )]
+    Defect {
+        /// The event as given.
+        given: String,
+        /// What is wrong with it.
+        problem: DefectEventProblem,
+    },
+    /// The `--speed-profile` file could not be read.
+    #[error("--speed-profile `{path}`: {source}")]
+    ProfileRead {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The `--speed-profile` file is not a profile.
+    #[error("--speed-profile `{path}`: {source}")]
+    Profile {
+        /// The file.
+        path: String,
+        /// What is wrong with its text.
+        source: ProfileError,
+    },
+}
+
+/// What is wrong with a `GEAR:SEVERITY[@TIME]` defect event.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{what} `{given}`: {why}")]
-pub struct ScheduleError {
-    /// Which argument.
-    pub what: &'static str,
-    /// What was given.
-    pub given: String,
-    /// What is wrong and what is allowed.
-    pub why: String,
+pub enum DefectEventProblem {
+    /// There is no `:` between gear and severity.
+    #[error("no `:`")]
+    NoColon,
+    /// The gear is not `wheel`, `pinion` or `none`.
+    #[error("unknown gear")]
+    UnknownGear,
+    /// The severity is not a number.
+    #[error("severity is not a number")]
+    SeverityNotANumber,
+    /// The severity is outside [0, 1).
+    #[error("severity must be in [0, 1)")]
+    SeverityOutOfRange,
+    /// The time after `@` is not a duration.
+    #[error(transparent)]
+    Time(#[from] DurationError),
+}
+
+/// A duration (`30s`, `2m`, `1.5h`, `45`) that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DurationError {
+    /// The text is not a number with an optional unit `ms`, `s`, `m` or `h`.
+    #[error("`{text}` is not a duration (e.g. 30s, 2m, 1.5h)")]
+    NotADuration {
+        /// The text given.
+        text: String,
+    },
+    /// The number is negative or not finite.
+    #[error("`{text}` must be a finite duration ≥ 0")]
+    OutOfRange {
+        /// The text given.
+        text: String,
+    },
+}
+
+/// What is wrong with the CSV text of a speed profile (lines counted from 1).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ProfileError {
+    /// A line without the `,` between time and speed.
+    #[error("line {line}: expected `t_s,pinion_rpm`")]
+    NoComma {
+        /// The line.
+        line: usize,
+    },
+    /// A time that is not a number.
+    #[error("line {line}: bad time")]
+    BadTime {
+        /// The line.
+        line: usize,
+    },
+    /// A speed that is not a number.
+    #[error("line {line}: bad speed")]
+    BadSpeed {
+        /// The line.
+        line: usize,
+    },
+    /// A negative or non-finite time, or a speed that is not finite and positive.
+    #[error("line {line}: need t ≥ 0 and rpm > 0")]
+    OutOfRange {
+        /// The line.
+        line: usize,
+    },
+    /// A time not after the previous step's.
+    #[error("line {line}: times must increase")]
+    NotIncreasing {
+        /// The line.
+        line: usize,
+    },
+    /// No step at all.
+    #[error("no `t_s,pinion_rpm` line")]
+    Empty,
+    /// The first step is after t = 0, so the speed before it is unknown.
+    #[error("the first step must be at t = 0")]
+    LateStart,
 }
 
 /// From `at_s` on, the gear carries a defect of this severity (a later event replaces it).
@@ -34,29 +133,28 @@ impl std::str::FromStr for DefectEvent {
     /// `GEAR:SEVERITY@TIME`, e.g. `pinion:0.4@30s`, `wheel:0.25@1m`, `none:0@90`; time in s
     /// (suffix `s`, `m` or none); `GEAR:SEVERITY` alone starts at 0.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let err = |why: &str| {
-            ScheduleError {
-            what: "--defect",
+        let err = |problem| ScheduleError::Defect {
             given: s.to_string(),
-            why: format!("{why}; expected GEAR:SEVERITY[@TIME], e.g. pinion:0.4@30s (GEAR: wheel, pinion or none)"),
-        }
+            problem,
         };
         let (spec, at) = s.split_once('@').unwrap_or((s, "0"));
-        let (gear, severity) = spec.split_once(':').ok_or_else(|| err("no `:`"))?;
+        let (gear, severity) = spec
+            .split_once(':')
+            .ok_or_else(|| err(DefectEventProblem::NoColon))?;
         let gear = match gear.trim() {
             "wheel" => DefectGear::Wheel,
             "pinion" => DefectGear::Pinion,
             "none" => DefectGear::None,
-            _ => return Err(err("unknown gear")),
+            _ => return Err(err(DefectEventProblem::UnknownGear)),
         };
         let severity: f64 = severity
             .trim()
             .parse()
-            .map_err(|_| err("severity is not a number"))?;
+            .map_err(|_| err(DefectEventProblem::SeverityNotANumber))?;
         if !(0.0..1.0).contains(&severity) {
-            return Err(err("severity must be in [0, 1)"));
+            return Err(err(DefectEventProblem::SeverityOutOfRange));
         }
-        let at_s = parse_duration_s(at).map_err(|why| err(&why))?;
+        let at_s = parse_duration_s(at).map_err(|e| err(e.into()))?;
         Ok(Self {
             gear,
             severity,
@@ -66,7 +164,7 @@ impl std::str::FromStr for DefectEvent {
 }
 
 /// `30s`, `2m`, `1.5h`, `45` (seconds) → seconds.
-pub fn parse_duration_s(text: &str) -> Result<f64, String> {
+pub fn parse_duration_s(text: &str) -> Result<f64, DurationError> {
     let t = text.trim();
     let (number, scale) = if let Some(v) = t.strip_suffix("ms") {
         (v, 1e-3)
@@ -82,9 +180,13 @@ pub fn parse_duration_s(text: &str) -> Result<f64, String> {
     let v: f64 = number
         .trim()
         .parse()
-        .map_err(|_| format!("`{text}` is not a duration (e.g. 30s, 2m, 1.5h)"))?;
+        .map_err(|_| DurationError::NotADuration {
+            text: text.to_string(),
+        })?;
     if !(v.is_finite() && v >= 0.0) {
-        return Err(format!("`{text}` must be a finite duration ≥ 0"));
+        return Err(DurationError::OutOfRange {
+            text: text.to_string(),
+        });
     }
     Ok(v * scale)
 }
@@ -106,49 +208,47 @@ impl SpeedProfile {
 
     /// A CSV file of `t_s,pinion_rpm` lines (a header line and `#` comments are skipped).
     pub fn from_file(path: &Path) -> Result<Self, ScheduleError> {
-        let given = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScheduleError {
-            what: "--speed-profile",
-            given: given.clone(),
-            why: e.to_string(),
+        let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::ProfileRead {
+            path: path.display().to_string(),
+            source,
         })?;
-        Self::parse(&text).map_err(|why| ScheduleError {
-            what: "--speed-profile",
-            given,
-            why,
+        Self::parse(&text).map_err(|source| ScheduleError::Profile {
+            path: path.display().to_string(),
+            source,
         })
     }
 
     /// Parses the CSV text of [`SpeedProfile::from_file`].
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, ProfileError> {
         let mut steps = Vec::new();
         for (i, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() || line.starts_with('#') || (i == 0 && line.starts_with('t')) {
                 continue;
             }
+            let n = i + 1;
             let (t, rpm) = line
                 .split_once(',')
-                .ok_or_else(|| format!("line {}: expected `t_s,pinion_rpm`", i + 1))?;
+                .ok_or(ProfileError::NoComma { line: n })?;
             let t: f64 = t
                 .trim()
                 .parse()
-                .map_err(|_| format!("line {}: bad time", i + 1))?;
+                .map_err(|_| ProfileError::BadTime { line: n })?;
             let rpm: f64 = rpm
                 .trim()
                 .parse()
-                .map_err(|_| format!("line {}: bad speed", i + 1))?;
+                .map_err(|_| ProfileError::BadSpeed { line: n })?;
             if !(t.is_finite() && t >= 0.0 && rpm.is_finite() && rpm > 0.0) {
-                return Err(format!("line {}: need t ≥ 0 and rpm > 0", i + 1));
+                return Err(ProfileError::OutOfRange { line: n });
             }
             if steps.last().is_some_and(|(t0, _)| *t0 >= t) {
-                return Err(format!("line {}: times must increase", i + 1));
+                return Err(ProfileError::NotIncreasing { line: n });
             }
             steps.push((t, rpm));
         }
         match steps.first() {
-            None => Err("no `t_s,pinion_rpm` line".into()),
-            Some((t, _)) if *t > 0.0 => Err("the first step must be at t = 0".into()),
+            None => Err(ProfileError::Empty),
+            Some((t, _)) if *t > 0.0 => Err(ProfileError::LateStart),
             Some(_) => Ok(Self { steps }),
         }
     }
@@ -182,8 +282,30 @@ mod tests {
         assert!(
             bad.to_string().contains("unknown gear") && bad.to_string().contains("wheel, pinion")
         );
-        assert!("pinion:1.2@3s".parse::<DefectEvent>().is_err());
-        assert!("pinion:0.2@-3s".parse::<DefectEvent>().is_err());
+        assert!(matches!(
+            "pinion:1.2@3s".parse::<DefectEvent>(),
+            Err(ScheduleError::Defect {
+                problem: DefectEventProblem::SeverityOutOfRange,
+                ..
+            })
+        ));
+        let bad = "pinion:0.2@-3s".parse::<DefectEvent>().expect_err("time");
+        assert!(matches!(
+            &bad,
+            ScheduleError::Defect {
+                problem: DefectEventProblem::Time(DurationError::OutOfRange { .. }),
+                ..
+            }
+        ));
+        assert_eq!(
+            bad.to_string(),
+            "--defect `pinion:0.2@-3s`: `-3s` must be a finite duration ≥ 0; expected \
+             GEAR:SEVERITY[@TIME], e.g. pinion:0.4@30s (GEAR: wheel, pinion or none)"
+        );
+        assert_eq!(
+            parse_duration_s("3q").expect_err("unit").to_string(),
+            "`3q` is not a duration (e.g. 30s, 2m, 1.5h)"
+        );
     }
 
     #[test]
@@ -192,7 +314,19 @@ mod tests {
         assert_eq!(p.rpm_at(0.0), 1000.0);
         assert_eq!(p.rpm_at(15.0), 1200.0);
         assert_eq!(p.rpm_at(99.0), 900.0);
-        assert!(SpeedProfile::parse("5,1000\n").is_err());
-        assert!(SpeedProfile::parse("0,1000\n0,1200\n").is_err());
+        assert_eq!(
+            SpeedProfile::parse("5,1000\n"),
+            Err(ProfileError::LateStart)
+        );
+        assert_eq!(
+            SpeedProfile::parse("0,1000\n0,1200\n"),
+            Err(ProfileError::NotIncreasing { line: 2 })
+        );
+        assert_eq!(
+            SpeedProfile::parse("0,1000\n5;1200\n")
+                .expect_err("comma")
+                .to_string(),
+            "line 2: expected `t_s,pinion_rpm`"
+        );
     }
 }

@@ -6,6 +6,36 @@ use crate::stream::messages::{
     ns_to_s, s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame,
 };
 
+/// Why frames could not be assembled into a record.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AssemblyError {
+    /// The asset asked for has no frames; the assets that have some are listed.
+    #[error("no frames of asset `{asset}`; assets: {}", .assets.join(", "))]
+    UnknownAsset {
+        /// The asset asked for.
+        asset: String,
+        /// The assets present, sorted.
+        assets: Vec<String>,
+    },
+    /// No asset was asked for and there are no frames at all.
+    #[error("the recording holds no vibration frames")]
+    NoFrames,
+    /// No asset was asked for and the frames are of several.
+    #[error("several assets, choose one with --asset: {}", .assets.join(", "))]
+    SeveralAssets {
+        /// The assets present, sorted.
+        assets: Vec<String>,
+    },
+    /// Every frame of the asset was rejected; each rejection is listed.
+    #[error("no usable frame of asset `{asset}`: {}", .problems.join("; "))]
+    NoUsableFrame {
+        /// The asset.
+        asset: String,
+        /// Why each frame was rejected (frame sequence numbers named).
+        problems: Vec<String>,
+    },
+}
+
 /// Cuts a sensor record into frames of `frame_len` samples (the last may be shorter).
 pub fn frames_from_record(
     record: &SensorRecord,
@@ -81,24 +111,23 @@ pub fn assemble(
     frames: &[VibrationFrame],
     asset: Option<&str>,
     channel: Option<&str>,
-) -> Result<Assembled, String> {
+) -> Result<Assembled, AssemblyError> {
     let assets: std::collections::BTreeSet<&str> =
         frames.iter().map(|f| f.asset.as_str()).collect();
     let asset = match asset {
         Some(a) if assets.contains(a) => a,
         Some(a) => {
-            return Err(format!(
-                "no frames of asset `{a}`; assets: {}",
-                join(&assets)
-            ))
+            return Err(AssemblyError::UnknownAsset {
+                asset: a.to_string(),
+                assets: names(&assets),
+            })
         }
         None if assets.len() == 1 => assets.iter().next().copied().unwrap_or_default(),
-        None if assets.is_empty() => return Err("the recording holds no vibration frames".into()),
+        None if assets.is_empty() => return Err(AssemblyError::NoFrames),
         None => {
-            return Err(format!(
-                "several assets, choose one with --asset: {}",
-                join(&assets)
-            ))
+            return Err(AssemblyError::SeveralAssets {
+                assets: names(&assets),
+            })
         }
     };
     let mine: Vec<&VibrationFrame> = frames.iter().filter(|f| f.asset == asset).collect();
@@ -180,16 +209,14 @@ pub fn assemble(
     let mut best = runs
         .into_iter()
         .max_by_key(|r| r.samples.len())
-        .ok_or_else(|| {
-            format!(
-                "no usable frame of asset `{asset}`: {}",
-                problems.join("; ")
-            )
+        .ok_or_else(|| AssemblyError::NoUsableFrame {
+            asset: asset.to_string(),
+            problems: problems.clone(),
         })?;
     best.problems = problems;
     Ok(best)
 }
 
-fn join(set: &std::collections::BTreeSet<&str>) -> String {
-    set.iter().copied().collect::<Vec<_>>().join(", ")
+fn names(set: &std::collections::BTreeSet<&str>) -> Vec<String> {
+    set.iter().map(|s| s.to_string()).collect()
 }

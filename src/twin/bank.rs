@@ -7,11 +7,24 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use super::signatures::{build_bank, SignatureSetup};
-use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank};
+use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank, SignatureError};
 use crate::model::Config;
 
-/// A bank or why there is none.
-pub type BankResult = Result<Arc<SignatureBank>, String>;
+/// A bank or why there is none; both are shared by every asset that asks for the same operating
+/// point, hence the [`Arc`]s.
+pub type BankResult = Result<Arc<SignatureBank>, Arc<BankError>>;
+
+/// Why there is no signature bank for an operating point.
+#[derive(Debug, thiserror::Error)]
+pub enum BankError {
+    /// The cached bank could not be read, or the new bank could not be stored.
+    #[error(transparent)]
+    Cache(#[from] BankCacheError),
+    /// Building the bank failed: one of its simulated runs (named, with the run's error as the
+    /// source).
+    #[error(transparent)]
+    Build(#[from] SignatureError),
+}
 
 /// The banks of a node.
 #[derive(Debug)]
@@ -37,13 +50,16 @@ impl BankCache {
     }
 
     /// The bank of `config`'s operating point: from memory, from the disk cache, or built now
-    /// (callers asking for the same point meanwhile wait for this one build).
+    /// (callers asking for the same point meanwhile wait for this one build). A failure is kept
+    /// too: the point is not built again.
     pub fn bank(&self, config: &Config) -> BankResult {
         let slot = {
+            // The map only ever gains empty slots, so a panic elsewhere cannot leave it
+            // inconsistent: a poisoned lock is taken over.
             let mut banks = self
                 .banks
                 .lock()
-                .map_err(|_| "bank cache lock poisoned".to_string())?;
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             banks.entry(config.hash_hex()).or_default().clone()
         };
         slot.get_or_init(|| {
@@ -52,7 +68,9 @@ impl BankCache {
                 pinion_torque_nm = config.load.pinion_torque_nm,
                 "signature bank for a new operating point"
             );
-            cached_bank(config, &self.setup, &self.dir, &|| {}).map(|(bank, _)| Arc::new(bank))
+            cached_bank(config, &self.setup, &self.dir, &|| {})
+                .map(|(bank, _)| Arc::new(bank))
+                .map_err(Arc::new)
         })
         .clone()
     }
@@ -61,7 +79,8 @@ impl BankCache {
 /// Reading or writing a cached bank failed.
 #[derive(Debug, thiserror::Error)]
 pub enum BankCacheError {
-    /// File system.
+    /// The file system refused: reading the file (other than its absence), creating the folder,
+    /// writing the temporary file or renaming it.
     #[error("signature cache {path}: {source}")]
     Io {
         /// The file.
@@ -69,16 +88,24 @@ pub enum BankCacheError {
         /// The error.
         source: std::io::Error,
     },
-    /// Not a bank of this version.
+    /// The cached file is not JSON of a bank of this version.
     #[error(
-        "signature cache {path} is not a version-{} bank: {message}",
+        "signature cache {path} is not a version-{} bank: {source}",
         SignatureBank::VERSION
     )]
     Format {
         /// The file.
         path: String,
         /// What the parser said.
-        message: String,
+        source: serde_json::Error,
+    },
+    /// The bank could not be encoded as JSON for storing.
+    #[error("signature cache {path}: cannot encode the bank: {source}")]
+    Encode {
+        /// The file it was to be stored in.
+        path: String,
+        /// What the encoder said.
+        source: serde_json::Error,
     },
 }
 
@@ -101,9 +128,9 @@ impl SignatureBank {
             }
         };
         let bank: SignatureBank =
-            serde_json::from_str(&text).map_err(|e| BankCacheError::Format {
+            serde_json::from_str(&text).map_err(|source| BankCacheError::Format {
                 path: path.display().to_string(),
-                message: e.to_string(),
+                source,
             })?;
         Ok((bank.version == Self::VERSION && bank.key == *key).then_some(bank))
     }
@@ -117,9 +144,9 @@ impl SignatureBank {
         };
         std::fs::create_dir_all(dir).map_err(io)?;
         let tmp = path.with_extension("json.tmp");
-        let text = serde_json::to_string_pretty(self).map_err(|e| BankCacheError::Format {
+        let text = serde_json::to_string_pretty(self).map_err(|source| BankCacheError::Encode {
             path: path.display().to_string(),
-            message: e.to_string(),
+            source,
         })?;
         std::fs::write(&tmp, text).map_err(io)?;
         std::fs::rename(&tmp, &path).map_err(io)?;
@@ -134,13 +161,13 @@ pub fn cached_bank(
     setup: &SignatureSetup,
     cache_dir: &std::path::Path,
     progress: &(dyn Fn() + Sync),
-) -> Result<(SignatureBank, bool), String> {
+) -> Result<(SignatureBank, bool), BankError> {
     let key = BankKey::new(config, &severity_grid(&setup.severities));
-    if let Some(bank) = SignatureBank::load_cached(cache_dir, &key).map_err(|e| e.to_string())? {
+    if let Some(bank) = SignatureBank::load_cached(cache_dir, &key)? {
         return Ok((bank, true));
     }
-    let bank = build_bank(config, setup, progress).map_err(|e| e.to_string())?;
-    bank.store(cache_dir).map_err(|e| e.to_string())?;
+    let bank = build_bank(config, setup, progress)?;
+    bank.store(cache_dir)?;
     Ok((bank, false))
 }
 

@@ -6,12 +6,33 @@
 //! noise at the configured SNR, tach pulses) and diagnosed by [`pipeline::diagnose`] with the
 //! pinion tach as speed source. [`estimate_defect`] runs one observation against a bank.
 
-use crate::daq::{self as sensor, Channel, SensorConfig};
+use crate::daq::{self as sensor, Channel, SensorConfig, SensorError};
+use crate::diagnostics::error::DiagError;
 use crate::diagnostics::features::feature_names;
 use crate::diagnostics::pipeline::{diagnose, PipelineConfig, SignalInput, SpeedSource};
 use crate::diagnostics::report::Diagnosis;
 use crate::diagnostics::signatures::{DefectEstimate, SignatureBank, SignatureError};
-use crate::model::{Config, GearModel};
+use crate::model::{Config, ConfigError, GearModel};
+
+/// A simulated signature run (or the accuracy study of many) that failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SignatureRunError {
+    /// The configuration does not make a model, or an operating-point override is refused.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The simulated DAQ refused its settings or failed to acquire.
+    #[error(transparent)]
+    Sensor(#[from] SensorError),
+    /// The setup's sensor measures no channel, so there is nothing to diagnose.
+    #[error("the sensor has no channel")]
+    NoChannel,
+    /// The front end failed on the simulated record.
+    #[error(transparent)]
+    Diagnosis(#[from] DiagError),
+    /// A run while building a bank failed (the study builds one bank per speed).
+    #[error(transparent)]
+    Bank(#[from] SignatureError),
+}
 
 /// How each signature is measured and which severities the bank holds.
 #[derive(Debug, Clone)]
@@ -61,15 +82,15 @@ pub fn simulated_diagnosis(
     config: &Config,
     seed: u64,
     setup: &SignatureSetup,
-) -> Result<Diagnosis, String> {
-    let model = GearModel::new(config).map_err(|e| e.to_string())?;
+) -> Result<Diagnosis, SignatureRunError> {
+    let model = GearModel::new(config)?;
     let sensor = SensorConfig {
         seed,
         ..setup.sensor.clone()
     };
-    let record = sensor::acquire(&model, setup.duration_s, &sensor).map_err(|e| e.to_string())?;
-    let input = record_input(&record, config).ok_or("the sensor has no channel")?;
-    diagnose(&input, &setup.pipeline, None).map_err(|e| e.to_string())
+    let record = sensor::acquire(&model, setup.duration_s, &sensor)?;
+    let input = record_input(&record, config).ok_or(SignatureRunError::NoChannel)?;
+    Ok(diagnose(&input, &setup.pipeline, None)?)
 }
 
 /// The front end's input for the first channel of a simulated record, with the pinion tach as
@@ -94,11 +115,12 @@ pub fn simulated_features(
     config: &Config,
     seed: u64,
     setup: &SignatureSetup,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<f64>, SignatureRunError> {
     simulated_diagnosis(config, seed, setup).map(|d| d.features.values)
 }
 
-/// Builds the bank of `config`'s operating point (its defect section is ignored).
+/// Builds the bank of `config`'s operating point (its defect section is ignored). A failed run's
+/// [`SignatureRunError`] is the [`SignatureError`]'s source.
 pub fn build_bank(
     config: &Config,
     setup: &SignatureSetup,
@@ -155,15 +177,13 @@ pub fn evaluate(
     healthy_seeds: &[u64],
     setup: &SignatureSetup,
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<EvaluationCase>, String> {
+) -> Result<Vec<EvaluationCase>, SignatureRunError> {
     use crate::model::DefectGear;
     use rayon::prelude::*;
     let mut cases = Vec::new();
     for &rpm in speeds_rpm {
-        let at = base
-            .with_override(&format!("operating.pinion_rpm={rpm}"))
-            .map_err(|e| e.to_string())?;
-        let bank = build_bank(&at, setup, progress).map_err(|e| e.to_string())?;
+        let at = base.with_override(&format!("operating.pinion_rpm={rpm}"))?;
+        let bank = build_bank(&at, setup, progress)?;
         let mut jobs: Vec<(DefectGear, f64, u64)> = healthy_seeds
             .iter()
             .map(|&s| (DefectGear::None, 0.0, s))
@@ -173,7 +193,7 @@ pub fn evaluate(
                 jobs.push((gear, s, 9_000 + i as u64));
             }
         }
-        let found: Result<Vec<EvaluationCase>, String> = jobs
+        let found: Result<Vec<EvaluationCase>, SignatureRunError> = jobs
             .par_iter()
             .map(|&(gear, s, seed)| {
                 let mut c = at.clone();
