@@ -8,6 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Location};
+use geartwin::record::migrate::{migrate_recording, upgrade_message};
 use geartwin::record::reader::read_recording;
 use geartwin::stream::schemas;
 use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
@@ -56,7 +57,12 @@ fn replay(
         .filter(|m| {
             m.schema_name == schemas::DIAGNOSIS.name || m.schema_name == schemas::ALARM_EVENT.name
         })
-        .map(|m| serde_json::from_slice(&m.data).expect("json"))
+        .map(|m| {
+            let mut v = serde_json::from_slice(&m.data).expect("json");
+            // Recordings older than issue 14 spell the speed source `SpectralMeshComb`.
+            upgrade_message(&m.schema_name, &mut v);
+            v
+        })
         .collect();
     let alarms = recording
         .messages
@@ -92,5 +98,62 @@ fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
             assert_eq!(r, p, "{name}: message {i} differs");
         }
         assert_eq!(raised(&alarms), expected, "{name}");
+    }
+}
+
+const RECORDINGS: [&str; 4] = ["healthy", "wheel40", "pinion40", "pinion60"];
+
+fn recording_path(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("recordings")
+        .join(format!("{name}.mcap"))
+}
+
+/// The committed recordings carry today's schemas (migrated by
+/// `migrate_the_committed_recordings`), so a Foxglove or Python reader validates them against
+/// the words geartwin writes now.
+#[test]
+fn recordings_carry_the_current_schemas() {
+    for name in RECORDINGS {
+        let recording = read_recording(&recording_path(name)).expect("read");
+        assert!(!recording.schemas.is_empty());
+        for s in &recording.schemas {
+            let ours = schemas::by_name(&s.name).expect("one of ours");
+            assert!(
+                s.data == ours.json.as_bytes(),
+                "{name}.mcap: schema {} is not schemas/{}.json; run `cargo test --test \
+                 recordings -- --ignored migrate_the_committed_recordings`",
+                s.name,
+                s.name
+            );
+        }
+    }
+}
+
+/// Rewrites `recordings/*.mcap` in today's schemas and words (issue 14: the speed source's
+/// `SpectralMeshComb`); run by hand after a schema change that re-making the recordings
+/// (`recordings/make.sh`) need not follow. Every message keeps its topic, times and bytes
+/// unless it needed upgrading.
+#[test]
+#[ignore = "rewrites the committed recordings"]
+fn migrate_the_committed_recordings() {
+    for name in RECORDINGS {
+        let path = recording_path(name);
+        let tmp = path.with_extension("mcap.migrating");
+        let _ = std::fs::remove_file(&tmp);
+        let before = read_recording(&path).expect("read");
+        let m = migrate_recording(&path, &tmp).expect("migrate");
+        let after = read_recording(&tmp).expect("read the migrated file");
+        assert_eq!(m.messages, before.messages.len() as u64);
+        assert_eq!(after.messages.len(), before.messages.len());
+        for (a, b) in after.messages.iter().zip(&before.messages) {
+            assert_eq!(
+                (&a.topic, &a.schema_name, a.log_time_ns, a.publish_time_ns),
+                (&b.topic, &b.schema_name, b.log_time_ns, b.publish_time_ns)
+            );
+        }
+        assert_eq!(after.metadata, before.metadata);
+        std::fs::rename(&tmp, &path).expect("replace");
+        println!("{name}: {m:?}");
     }
 }

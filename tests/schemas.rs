@@ -405,8 +405,10 @@ fn diagnoses_validate_and_alarm_events_of_their_estimates_too() {
     rejects(&v, "half an NA4*", baseline, |d| {
         obj(&mut d["details"]["na4_star"]).remove("wheel");
     });
-    rejects(&v, "snake-case estimate source", tacholess, |d| {
-        d["details"]["speed_estimate"]["source"] = json!("spectral_mesh_comb")
+    // The word before issue 14: Rust still reads it, but today's schema describes today's wire
+    // (old recordings carry the schema they were written with).
+    rejects(&v, "the old PascalCase estimate source", tacholess, |d| {
+        d["details"]["speed_estimate"]["source"] = json!("SpectralMeshComb")
     });
     rejects(&v, "a gap of no pulse", gap, |d| {
         d["details"]["tach_gaps"][0]["missing"] = json!(0)

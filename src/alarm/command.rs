@@ -9,6 +9,7 @@ use super::types::{Level, Location};
 
 /// How long a shelve lasts (both capped at the maximum shelve time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ShelveRequest {
     /// Until the condition next returns to normal (or the maximum shelve time).
@@ -22,6 +23,7 @@ pub enum ShelveRequest {
 
 /// The action of a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(tag = "action", rename_all = "snake_case")]
 pub enum CommandAction {
     /// Acknowledge an unacknowledged or returned-unacknowledged alarm.
@@ -54,6 +56,7 @@ impl CommandAction {
 
 /// One operator command for one alarm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct AlarmCommand {
     /// Asset.
     pub asset: String,

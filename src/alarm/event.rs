@@ -8,6 +8,7 @@ use super::types::{AlarmState, Level, Location};
 
 /// One alarm state change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct AlarmEvent {
     /// Asset (turbine) name.
     pub asset: String,

@@ -8,6 +8,7 @@ use crate::model::config::DefectGear;
 
 /// Why the sensor cannot be trusted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum SensorFault {
     /// Flat (stuck) signal.
@@ -44,6 +45,7 @@ pub enum Operating {
 
 /// The evidence of an event: what the alarm was fed when it changed.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(default)]
 pub struct Evidence {
     /// Features of the record (indicators, sidebands, Poincaré features).

@@ -9,6 +9,7 @@ use crate::model::config::DefectGear;
 
 /// Where an alarm points: a defect location or the sensor itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum Location {
     /// Damage on the wheel (gear 1).
@@ -52,6 +53,7 @@ impl fmt::Display for Location {
 
 /// Alarm level (the priority of ISA-18.2 §10): `alert` is the early warning, `danger` the action limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum Level {
     /// Early warning.
@@ -114,6 +116,7 @@ impl fmt::Display for AlarmKey {
 /// service over suppressed over shelved. The hidden state is kept and shows again when the cover
 /// goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum AlarmState {
     /// Inactive and acknowledged.

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use super::zenoh_args::ZenohArgs;
 use geartwin::alarm::AlarmEvent;
+use geartwin::record::migrate::upgrade_message;
 use geartwin::record::reader::{read_recording, RecordedMessage, Recording};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::publisher::Rate;
@@ -205,6 +206,11 @@ fn compare_with_recording(all: &[RecordedMessage], produced: &[(String, Vec<u8>)
             .iter()
             .filter(|m| m.schema_name == name)
             .filter_map(|m| serde_json::from_slice(&m.data).ok())
+            // Old recordings spell some words as schema 1 first did; compare in today's words.
+            .map(|mut v| {
+                upgrade_message(name, &mut v);
+                v
+            })
             .collect();
         if recorded.is_empty() {
             continue;

@@ -224,6 +224,7 @@ pub fn na4_frozen(r: &[f64], baseline_variance: f64) -> DiagResult<f64> {
 
 /// The indicator vector of one TSA record (field names are the spec's, lower case).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct Indicators {
     /// √(mean x²) of the TSA.
     pub rms: f64,

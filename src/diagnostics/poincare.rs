@@ -71,6 +71,7 @@ impl Default for PoincareConfig {
 
 /// Outcome of the surrogate-data test.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct SurrogateTest {
     /// Normalised nearest-neighbour prediction error of the section series.
     pub prediction_error: f64,
@@ -84,6 +85,7 @@ pub struct SurrogateTest {
 
 /// Poincaré features of one record (module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct PoincareFeatures {
     /// Section points (one per mesh period).
     pub n_points: usize,
@@ -117,6 +119,7 @@ pub struct PoincareFeatures {
 /// fixed mesh phase, delay-embedded by a quarter mesh period. Period-1 motion with eccentricity
 /// or a defect shows as one cluster here, while the mesh section shows a loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct ForcingSection {
     /// Section points (revolutions of the wheel in the record).
     pub n_points: usize,

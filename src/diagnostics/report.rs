@@ -14,6 +14,7 @@ pub const DIAGNOSIS_SCHEMA: &str = "geartwin.diagnosis/1";
 
 /// How the speed of a [`Diagnosis`] was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum SpeedKind {
     /// From validated tach pulses.
@@ -26,6 +27,7 @@ pub enum SpeedKind {
 
 /// TSA bookkeeping of one shaft.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct TsaInfo {
     /// Revolutions averaged.
     pub revolutions: usize,
@@ -35,6 +37,7 @@ pub struct TsaInfo {
 
 /// TSA bookkeeping of both shafts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct TsaSummary {
     /// Pinion shaft.
     pub pinion: TsaInfo,
@@ -44,6 +47,7 @@ pub struct TsaSummary {
 
 /// Sideband families of both shafts around the mesh harmonics (Hann spectrum, Hz).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct ShaftSidebands {
     /// Spacing f_p: a pinion defect modulates at the pinion speed.
     pub pinion: SidebandReport,
@@ -53,6 +57,7 @@ pub struct ShaftSidebands {
 
 /// Broadband level between the stage's discrete lines (Hann spectrum).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct BroadbandLevel {
     /// Median amplitude of the bins away from every line.
     pub median: f64,
@@ -66,6 +71,7 @@ pub struct BroadbandLevel {
 
 /// Health verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
     /// HI < 1.
@@ -93,6 +99,7 @@ impl Verdict {
 
 /// Central moments of the residual signal of both shafts' TSA.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct ResidualMoments {
     /// μ2 of the pinion residual.
     pub pinion_m2: f64,
@@ -106,6 +113,7 @@ pub struct ResidualMoments {
 
 /// NA4 with a frozen (healthy-baseline) denominator, both shafts (`diagnostics.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct Na4Star {
     /// Pinion shaft.
     pub pinion: f64,
@@ -115,6 +123,7 @@ pub struct Na4Star {
 
 /// The feature vector of the baseline (names from [`crate::diagnostics::features`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct FeatureValues {
     /// Names, in order.
     pub names: Vec<String>,
@@ -124,6 +133,7 @@ pub struct FeatureValues {
 
 /// The health assessment against a baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct HealthAssessment {
     /// Shaft-speed range (Hz) of the bin used.
     pub bin_shaft_hz: (f64, f64),
@@ -137,6 +147,7 @@ pub struct HealthAssessment {
 
 /// The diagnosis of one signal. JSON keys are the field names.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct Diagnosis {
     /// [`DIAGNOSIS_SCHEMA`].
     pub schema: String,

@@ -51,6 +51,7 @@ pub struct Peak {
 
 /// Carrier and sideband amplitudes around one mesh harmonic.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct HarmonicSidebands {
     /// Harmonic number h (carrier at h·f_m).
     pub harmonic: usize,
@@ -64,6 +65,7 @@ pub struct HarmonicSidebands {
 
 /// Sidebands of one shaft around the mesh harmonics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct SidebandReport {
     /// Mesh frequency f_m (spectrum unit).
     pub mesh_freq: f64,

@@ -121,6 +121,7 @@ pub struct SignatureBank {
 
 /// Where and how bad: the model-based estimate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct DefectEstimate {
     /// `none`, `wheel` or `pinion`.
     pub location: DefectGear,

@@ -21,11 +21,21 @@ use super::sidebands::AmplitudeSpectrum;
 use serde::{Deserialize, Serialize};
 
 /// How a speed was obtained (carried into outputs, so "estimated" is never mistaken for "measured").
+///
+/// Written in snake_case like every other enum of the messages (`tachometer`,
+/// `spectral_mesh_comb`). Messages written before that change carry the Rust variant names
+/// (`Tachometer`, `SpectralMeshComb`); the aliases read those too, so old recordings replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
 pub enum SpeedSource {
     /// From a validated tachometer.
+    // Old spelling, read for one schema version only: drop the alias in the next schema version.
+    #[serde(alias = "Tachometer")]
     Tachometer,
     /// Estimated from the mesh line and its harmonics (no tachometer).
+    // Old spelling, read for one schema version only: drop the alias in the next schema version.
+    #[serde(alias = "SpectralMeshComb")]
     SpectralMeshComb,
 }
 
@@ -50,6 +60,7 @@ impl Default for SpeedConfig {
 
 /// A tacholess speed estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct SpeedEstimate {
     /// Mesh frequency f_m (Hz).
     pub mesh_frequency_hz: f64,

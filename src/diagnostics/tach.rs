@@ -40,6 +40,7 @@ impl Default for TachConfig {
 
 /// One reported gap: the interval between pulses `index` and `index + 1` is too long.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct Gap {
     /// Index (into the pulse list) of the last pulse before the gap.
     pub index: usize,

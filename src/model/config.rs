@@ -153,6 +153,7 @@ pub struct OperatingConfig {
 
 /// Which gear carries the defective tooth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum DefectGear {
     /// No defect.

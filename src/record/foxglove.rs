@@ -41,14 +41,18 @@ impl LogLevel {
     }
 }
 
+/// `foxglove.Log`'s `timestamp` (crate-visible so the schema test can derive its shape).
 #[derive(Serialize)]
-struct Time {
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+pub(crate) struct Time {
     sec: u64,
     nsec: u32,
 }
 
+/// One `foxglove.Log` message as written (crate-visible so the schema test can derive its shape).
 #[derive(Serialize)]
-struct Log<'a> {
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+pub(crate) struct Log<'a> {
     timestamp: Time,
     level: u8,
     message: &'a str,

@@ -214,7 +214,9 @@ impl McapRecorder {
             .ok_or_else(|| RecordError::Encode(format!("channel {topic} vanished")))
     }
 
-    fn write_message(
+    /// Writes one JSON message of schema `schema_name` (JSON Schema text `schema`) on `topic`
+    /// with its own log and publish times (a migrated recording keeps both).
+    pub fn write_message(
         &mut self,
         topic: &str,
         schema_name: &str,

@@ -6,6 +6,7 @@
 //!   recovery from full disks;
 //! - [`naming`]: the names of a recording's files and the UTC times in them;
 //! - [`reader`]: reading a recording back, damaged or not;
+//! - [`migrate`]: old wire words of recorded messages rewritten to the current ones;
 //! - [`inspect`]: what `geartwin inspect` reports;
 //! - [`foxglove`]: `foxglove.Log` messages (alarm events in Foxglove's log panel);
 //! - [`error`]: what goes wrong.
@@ -14,6 +15,7 @@ pub mod error;
 pub mod foxglove;
 pub mod inspect;
 pub mod mcap_file;
+pub mod migrate;
 pub mod naming;
 pub mod reader;
 pub mod recorder;

@@ -16,6 +16,7 @@ pub const SCHEMA_VERSION: u32 = 1;
 
 /// One block of samples of one asset (`schemas/VibrationFrame.json`, version 1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct VibrationFrame {
     /// Always 1.
@@ -39,6 +40,7 @@ pub struct VibrationFrame {
 
 /// One channel of a frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FrameChannel {
     /// Name, e.g. `acc_pinion_x_mps2`.
@@ -51,6 +53,7 @@ pub struct FrameChannel {
 
 /// Once-per-revolution pulses of both shafts (ns).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FrameTach {
     /// Pinion shaft.
@@ -61,6 +64,7 @@ pub struct FrameTach {
 
 /// The operating point of a frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OperatingPoint {
     /// Pinion speed (rpm).
@@ -75,6 +79,7 @@ pub struct OperatingPoint {
 /// operating point, what was measured, and the residual between them. Amplitudes at the mesh
 /// frequency are compared, not samples: the model's mesh phase is not the machine's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TwinState {
     /// Always [`SCHEMA_VERSION`].
@@ -103,6 +108,7 @@ pub struct TwinState {
 
 /// The model's prediction over one frame (healthy gears, the measured operating point).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TwinPrediction {
     /// Mean dynamic transmission error (m).
@@ -121,6 +127,7 @@ pub struct TwinPrediction {
 
 /// The measured frame, reduced as the prediction is.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TwinMeasured {
     /// RMS about the mean.
@@ -131,6 +138,7 @@ pub struct TwinMeasured {
 
 /// Measured against predicted.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TwinResidual {
     /// Measured − predicted mesh amplitude.
@@ -142,6 +150,7 @@ pub struct TwinResidual {
 
 /// `Diagnosis` (`schemas/Diagnosis.json`): one diagnosed window of one asset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct DiagnosisMessage {
     /// Always [`SCHEMA_VERSION`].
@@ -179,6 +188,7 @@ pub struct DiagnosisMessage {
 
 /// `NodeStatus` (`schemas/NodeStatus.json`): what a late joiner or a supervisor needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct NodeStatus {
     /// Always [`SCHEMA_VERSION`].
@@ -202,6 +212,7 @@ pub struct NodeStatus {
 
 /// One asset in a [`NodeStatus`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AssetStatus {
     /// Asset id.
@@ -218,6 +229,7 @@ pub struct AssetStatus {
 /// Counters of one asset's input, so that every frame is accounted for:
 /// `received = accepted + rejected`; `lost_by_gap` counts sequence numbers that never came.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AssetCounters {
     /// Frames received on the vibration key.
@@ -238,6 +250,7 @@ pub struct AssetCounters {
 
 /// The latest diagnosis in brief.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LatestDiagnosis {
     /// Its time (ns).
@@ -251,6 +264,7 @@ pub struct LatestDiagnosis {
 
 /// One alarm's state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AlarmStatus {
     /// `wheel`, `pinion` or `sensor`.
@@ -263,6 +277,7 @@ pub struct AlarmStatus {
 
 /// The recorder in a [`NodeStatus`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RecorderStatus {
     /// The file being written.

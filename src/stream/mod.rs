@@ -6,5 +6,8 @@
 pub mod keys;
 pub mod messages;
 pub mod schemas;
+// Unit tests only: compares `schemas/*.json` with the shapes schemars derives from the types.
+#[cfg(test)]
+mod schema_agreement;
 #[cfg(feature = "zenoh")]
 pub mod session;
