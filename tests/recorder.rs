@@ -94,6 +94,7 @@ fn message(i: u64, samples: usize) -> RecordMessage {
                 uptime_s: i as f64,
                 assets: vec![],
                 recorder: Some(RecorderStats::default().status()),
+                counters: Default::default(),
             };
             RecordMessage::json("geartwin/@node/test-node/status", NODE_STATUS, &status, t).unwrap()
         }

@@ -20,8 +20,8 @@ use geartwin::diagnostics::signatures::DefectEstimate;
 use geartwin::model::{Config, DefectGear, GearModel};
 use geartwin::stream::messages::{
     s_to_ns, AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis,
-    NodeStatus, OperatingPoint, RecorderStatus, TwinMeasured, TwinPrediction, TwinResidual,
-    TwinState, SCHEMA_VERSION,
+    NodeCounters, NodeStatus, OperatingPoint, RecorderStatus, TwinMeasured, TwinPrediction,
+    TwinResidual, TwinState, SCHEMA_VERSION,
 };
 use geartwin::stream::schemas::{self, SchemaDef};
 use geartwin::twin::assembly::frames_from_record;
@@ -758,6 +758,10 @@ fn node_statuses_validate() {
         rejected: 2,
         lost_by_gap: 1,
         dropped_overload: 0,
+        dropped_byte_budget: 3,
+        dropped_commands: 1,
+        prediction_failures: 4,
+        serialize_failures: 0,
         diagnosed: 11,
         recorded: 150,
     };
@@ -786,6 +790,7 @@ fn node_statuses_validate() {
                     defect: Some(defect),
                 }),
                 alarms: states.clone(),
+                prediction_error: Some("twin model at 1015 rpm, 2500 N·m: invalid setting".into()),
             },
             AssetStatus {
                 asset: "wt08".into(),
@@ -796,12 +801,14 @@ fn node_statuses_validate() {
                     defect: None,
                 }),
                 alarms: Vec::new(),
+                prediction_error: None,
             },
             AssetStatus {
                 asset: "wt09".into(),
                 counters: AssetCounters::default(),
                 latest: None,
                 alarms: states,
+                prediction_error: None,
             },
         ],
         recorder: Some(RecorderStatus {
@@ -810,6 +817,12 @@ fn node_statuses_validate() {
             dropped: 3,
             error: Some("No space left on device (os error 28)".into()),
         }),
+        counters: NodeCounters {
+            unknown_asset_frames: 7,
+            unknown_asset_commands: 1,
+            worker_spawn_failures: 2,
+            serialize_failures: 0,
+        },
     };
     let valid = check(&v, "full status", &full);
     let mut quiet = full.clone();
@@ -830,6 +843,28 @@ fn node_statuses_validate() {
     });
     rejects(&v, "missing counter", &valid, |s| {
         obj(&mut s["assets"][0]["counters"]).remove("rejected");
+    });
+    for counter in [
+        "dropped_byte_budget",
+        "dropped_commands",
+        "prediction_failures",
+        "serialize_failures",
+    ] {
+        rejects(&v, counter, &valid, |s| {
+            obj(&mut s["assets"][0]["counters"]).remove(counter);
+        });
+    }
+    rejects(&v, "missing node counters", &valid, |s| {
+        obj(s).remove("counters");
+    });
+    rejects(&v, "missing worker_spawn_failures", &valid, |s| {
+        obj(&mut s["counters"]).remove("worker_spawn_failures");
+    });
+    rejects(&v, "extra node counter", &valid, |s| {
+        obj(&mut s["counters"]).insert("late".into(), json!(0));
+    });
+    rejects(&v, "number prediction_error", &valid, |s| {
+        s["assets"][0]["prediction_error"] = json!(1)
     });
     rejects(&v, "missing assets", &valid, |s| {
         obj(s).remove("assets");

@@ -61,6 +61,9 @@ pub struct TwinArgs {
     /// Frames queued per asset before new ones are dropped (and counted).
     #[arg(long, default_value_t = 1200)]
     queue: usize,
+    /// Payload bytes queued per asset before new frames are dropped (and counted), in MiB.
+    #[arg(long, default_value_t = 64, value_name = "MIB")]
+    queue_mib: usize,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -144,6 +147,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
     let mut config = NodeConfig::new(settings, &args.node);
     config.assets = args.assets.clone();
     config.queue_capacity = args.queue;
+    config.queue_bytes = args.queue_mib.saturating_mul(1 << 20);
     config.observer = Some(Arc::new(|e| {
         if e.schema.name == schemas::ALARM_EVENT.name {
             if let Ok(event) = serde_json::from_slice::<AlarmEvent>(&e.payload) {
@@ -199,25 +203,33 @@ pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeM
 /// The closing table of counts.
 pub fn print_report(report: &NodeReport) {
     println!(
-        "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "asset",
         "received",
         "accepted",
         "rejected",
         "lost-gap",
         "overload",
+        "bytes",
+        "commands",
+        "twin-err",
+        "ser-err",
         "diagnosed",
         "recorded"
     );
     for (asset, c) in &report.assets {
         println!(
-            "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
             asset,
             c.received,
             c.accepted,
             c.rejected,
             c.lost_by_gap,
             c.dropped_overload,
+            c.dropped_byte_budget,
+            c.dropped_commands,
+            c.prediction_failures,
+            c.serialize_failures,
             c.diagnosed,
             c.recorded
         );
@@ -226,6 +238,12 @@ pub fn print_report(report: &NodeReport) {
         println!(
             "refused: {} frames and {} commands for assets this node does not monitor",
             report.node.unknown_asset_frames, report.node.unknown_asset_commands
+        );
+    }
+    if report.node.worker_spawn_failures + report.node.serialize_failures > 0 {
+        println!(
+            "failed: {} asset worker starts, {} status replies not serialised",
+            report.node.worker_spawn_failures, report.node.serialize_failures
         );
     }
 }

@@ -198,6 +198,24 @@ pub struct NodeStatus {
     /// The recorder, when recording.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recorder: Option<RecorderStatus>,
+    /// Node-wide counters: inputs for no asset and failures of the node itself.
+    #[serde(default)]
+    pub counters: NodeCounters,
+}
+
+/// Node-wide counters of a [`NodeStatus`]: what belongs to no asset pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeCounters {
+    /// Frames for an asset the node does not monitor, or on a malformed key.
+    pub unknown_asset_frames: u64,
+    /// Commands for an asset the node does not know.
+    pub unknown_asset_commands: u64,
+    /// Asset worker threads that could not be started (the asset is not registered; each
+    /// failed attempt counts).
+    pub worker_spawn_failures: u64,
+    /// Node messages (status replies) not sent because they could not be serialised.
+    pub serialize_failures: u64,
 }
 
 /// One asset in a [`NodeStatus`].
@@ -213,10 +231,15 @@ pub struct AssetStatus {
     pub latest: Option<LatestDiagnosis>,
     /// Every alarm with its state.
     pub alarms: Vec<AlarmStatus>,
+    /// Why the twin's latest prediction failed, while it fails (absent when it runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prediction_error: Option<String>,
 }
 
 /// Counters of one asset's input, so that every frame is accounted for:
 /// `received = accepted + rejected`; `lost_by_gap` counts sequence numbers that never came.
+/// Frames dropped by the node (`dropped_overload`, `dropped_byte_budget`) are received and
+/// rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AssetCounters {
@@ -230,6 +253,18 @@ pub struct AssetCounters {
     pub lost_by_gap: u64,
     /// Frames dropped because the asset's queue was full (the node fell behind).
     pub dropped_overload: u64,
+    /// Frames dropped because the asset's queue held its byte budget.
+    #[serde(default)]
+    pub dropped_byte_budget: u64,
+    /// Alarm commands dropped because the asset's queue was full (each logged as an error).
+    #[serde(default)]
+    pub dropped_commands: u64,
+    /// Frames the twin could not predict (model or DAQ model error; no `TwinState` for them).
+    #[serde(default)]
+    pub prediction_failures: u64,
+    /// Messages of this asset not published or recorded because they could not be serialised.
+    #[serde(default)]
+    pub serialize_failures: u64,
     /// Windows diagnosed.
     pub diagnosed: u64,
     /// Messages of this asset handed to the recorder.

@@ -64,7 +64,8 @@ pub struct AssetPipeline {
     frame_op_rpm: Option<f64>,
     rms_ratio_db_sum: f64,
     rms_ratio_frames: u32,
-    lost_since_window: u64,
+    lost_since_window_s: f64,
+    prediction_error: Option<String>,
     channel: Channel,
 }
 
@@ -104,7 +105,8 @@ impl AssetPipeline {
             frame_op_rpm: None,
             rms_ratio_db_sum: 0.0,
             rms_ratio_frames: 0,
-            lost_since_window: 0,
+            lost_since_window_s: 0.0,
+            prediction_error: None,
             channel: settings.channel,
             settings,
             banks,
@@ -128,6 +130,24 @@ impl AssetPipeline {
         self.counters.dropped_overload += 1;
     }
 
+    /// Counts a frame the node dropped before it reached the pipeline because the asset's queue
+    /// held its byte budget.
+    pub fn count_byte_budget_drop(&mut self) {
+        self.counters.received += 1;
+        self.counters.rejected += 1;
+        self.counters.dropped_byte_budget += 1;
+    }
+
+    /// Counts an alarm command the node dropped because the asset's queue was full.
+    pub fn count_command_drop(&mut self) {
+        self.counters.dropped_commands += 1;
+    }
+
+    /// Counts a message that could not be serialised (or came out empty) and was not sent.
+    pub fn count_serialize_failure(&mut self) {
+        self.counters.serialize_failures += 1;
+    }
+
     /// Counts `n` messages of this asset handed to the recorder.
     pub fn count_recorded(&mut self, n: u64) {
         self.counters.recorded += n;
@@ -149,6 +169,7 @@ impl AssetPipeline {
                     state,
                 })
                 .collect(),
+            prediction_error: self.prediction_error.clone(),
         }
     }
 
@@ -252,7 +273,10 @@ impl AssetPipeline {
         };
         self.counters.accepted += 1;
         self.counters.lost_by_gap += gap;
-        self.lost_since_window += gap;
+        // Lost frames are taken to be as long as the one that follows them (the validator
+        // expects its start time on that assumption).
+        let frame_s = frame.channels[index].samples.len() as f64 / frame.sample_rate_hz;
+        self.lost_since_window_s += gap as f64 * frame_s;
         for w in &warnings {
             out.push(self.log(LogLevel::Warning, w));
         }
@@ -275,9 +299,7 @@ impl AssetPipeline {
         self.stream_time_ns = frame.start_time_ns;
         self.update_operating_point(&frame);
         let samples = &frame.channels[index].samples;
-        if let Some(state) = self.twin_state(&frame, samples) {
-            out.push(state);
-        }
+        self.twin_state(&frame, samples, out);
         self.window.push(
             frame.sequence,
             frame.start_time_ns,
@@ -330,10 +352,13 @@ impl AssetPipeline {
         &mut self,
         frame: &crate::stream::messages::VibrationFrame,
         samples: &[f64],
-    ) -> Option<Emitted> {
-        let op = self.operating_point()?;
+        out: &mut Vec<Emitted>,
+    ) {
+        let Some(op) = self.operating_point() else {
+            return;
+        };
         if op.pinion_rpm < self.settings.idle_rpm {
-            return None;
+            return;
         }
         let stale = self.predictor.as_ref().is_none_or(|p| {
             !p.operating_point()
@@ -349,15 +374,34 @@ impl AssetPipeline {
             ) {
                 Ok(p) => self.predictor = Some(p),
                 Err(e) => {
-                    tracing::warn!(asset = %self.asset, "twin model: {e}");
                     self.predictor = None;
-                    return None;
+                    let why = format!(
+                        "twin model at {} rpm, {} N·m: {e}",
+                        quantized.pinion_rpm, quantized.pinion_torque_nm
+                    );
+                    self.prediction_failed(frame.sequence, why, out);
+                    return;
                 }
             }
         }
-        let predictor = self.predictor.as_mut()?;
+        let Some(predictor) = self.predictor.as_mut() else {
+            return;
+        };
         let run_op = predictor.operating_point();
-        let (predicted, measured, residual) = predictor.step(samples).ok()?;
+        let (predicted, measured, residual) = match predictor.step(samples) {
+            Ok(step) => step,
+            Err(e) => {
+                self.prediction_failed(frame.sequence, format!("twin prediction: {e}"), out);
+                return;
+            }
+        };
+        if self.prediction_error.take().is_some() {
+            tracing::info!(asset = %self.asset, "twin prediction runs again at frame {}", frame.sequence);
+            out.push(self.log(
+                LogLevel::Info,
+                &format!("twin prediction runs again at frame {}", frame.sequence),
+            ));
+        }
         self.rms_ratio_db_sum += residual.rms_ratio_db;
         self.rms_ratio_frames += 1;
         let state = TwinState {
@@ -374,7 +418,33 @@ impl AssetPipeline {
             residual,
         };
         let key = keys::twin(&self.settings.prefix, &self.asset);
-        Some(self.emitted(key, schemas::TWIN_STATE, &state, frame.start_time_ns, true))
+        self.push_json(
+            out,
+            key,
+            schemas::TWIN_STATE,
+            &state,
+            frame.start_time_ns,
+            true,
+        );
+    }
+
+    /// Counts a frame the twin could not predict; logs (and records a log) when the failure
+    /// starts or its reason changes, so that a persistent failure does not flood the log.
+    fn prediction_failed(&mut self, sequence: u64, why: String, out: &mut Vec<Emitted>) {
+        self.counters.prediction_failures += 1;
+        if self.prediction_error.as_deref() != Some(why.as_str()) {
+            tracing::warn!(
+                asset = %self.asset,
+                frame = sequence,
+                failures = self.counters.prediction_failures,
+                "no twin state: {why}"
+            );
+            out.push(self.log(
+                LogLevel::Warning,
+                &format!("frame {sequence}: no twin state: {why}"),
+            ));
+            self.prediction_error = Some(why);
+        }
     }
 
     fn diagnose_due_windows(&mut self, out: &mut Vec<Emitted>) {
@@ -392,7 +462,7 @@ impl AssetPipeline {
         let fault = self.sensor_fault(&w.samples);
         self.rms_ratio_db_sum = 0.0;
         self.rms_ratio_frames = 0;
-        self.lost_since_window = 0;
+        self.lost_since_window_s = 0.0;
         let op = self.operating_point();
         let idle =
             op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm) || w.pinion_tach_s.len() < 2;
@@ -432,7 +502,7 @@ impl AssetPipeline {
             defect: defect.clone(),
         });
         let key = keys::diagnosis(&self.settings.prefix, &self.asset);
-        out.push(self.emitted(key, schemas::DIAGNOSIS, &message, w.end_ns, true));
+        self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
         let input = self.alarm_input(&message, idle, fault);
         for event in self.alarms.evaluate(&self.asset, &input) {
             self.emit_alarm(&event, out);
@@ -496,7 +566,9 @@ impl AssetPipeline {
     }
 
     /// Flat: (almost) no variation or mostly repeated samples. Noisy: the window's RMS is far
-    /// above the healthy twin's prediction. Missing: many frames lost since the last window.
+    /// above the healthy twin's prediction. Missing: more than [`MISSING_FRACTION`] of the
+    /// window's time lost by sequence gaps since the last window, each lost frame as long as the
+    /// frames received (samples / sample rate).
     fn sensor_fault(&self, samples: &[f64]) -> Option<SensorFault> {
         let (_, rms) = super::predictor::mean_rms(samples);
         let repeats = samples.windows(2).filter(|p| p[0] == p[1]).count();
@@ -508,8 +580,7 @@ impl AssetPipeline {
         {
             return Some(SensorFault::Noisy);
         }
-        let window_frames = (self.settings.window_s / 0.1).max(1.0);
-        if self.lost_since_window as f64 > 0.1 * window_frames {
+        if self.lost_since_window_s > MISSING_FRACTION * self.settings.window_s {
             return Some(SensorFault::Missing);
         }
         None
@@ -558,7 +629,7 @@ impl AssetPipeline {
 
     fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
         let key = keys::alarm(&self.settings.prefix, &self.asset);
-        out.push(self.emitted(key, schemas::ALARM_EVENT, event, event.time_ns, true));
+        self.push_json(out, key, schemas::ALARM_EVENT, event, event.time_ns, true);
         out.push(Emitted {
             key: keys::log(&self.settings.prefix, &self.asset),
             schema: schemas::FOXGLOVE_LOG,
@@ -588,23 +659,49 @@ impl AssetPipeline {
         }
     }
 
-    fn emitted<T: serde::Serialize>(
-        &self,
+    /// Pushes `value` as JSON onto `out`; a value that cannot be serialised is counted and
+    /// logged, never sent as an empty payload.
+    fn push_json<T: serde::Serialize>(
+        &mut self,
+        out: &mut Vec<Emitted>,
         key: String,
         schema: SchemaDef,
         value: &T,
         time_ns: u64,
         publish: bool,
-    ) -> Emitted {
-        Emitted {
-            key,
-            schema,
-            payload: serde_json::to_vec(value).unwrap_or_default(),
-            time_ns,
-            publish,
+    ) {
+        match serde_json::to_vec(value) {
+            Ok(payload) => out.push(Emitted {
+                key,
+                schema,
+                payload,
+                time_ns,
+                publish,
+            }),
+            Err(e) => {
+                self.counters.serialize_failures += 1;
+                tracing::error!(
+                    asset = %self.asset,
+                    %key,
+                    schema = schema.name,
+                    failures = self.counters.serialize_failures,
+                    "message not sent: it cannot be serialised: {e}"
+                );
+                out.push(self.log(
+                    LogLevel::Error,
+                    &format!(
+                        "{} on `{key}` not sent: it cannot be serialised: {e}",
+                        schema.name
+                    ),
+                ));
+            }
         }
     }
 }
+
+/// A window is `missing` when sequence gaps since the previous one lost more than this fraction
+/// of its length.
+pub const MISSING_FRACTION: f64 = 0.1;
 
 /// The bank and twin grid: speed to 1 rpm, torque to 1 N·m, so that nearby measurements share
 /// one cached bank.
@@ -636,5 +733,145 @@ impl From<&Window<'_>> for OwnedWindow {
             pinion_tach_s: w.pinion_tach_s.to_vec(),
             frame_sequences: w.frame_sequences,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stream::messages::{FrameChannel, FrameTach, VibrationFrame};
+
+    fn pipeline(settings: TwinSettings) -> AssetPipeline {
+        let banks = Arc::new(BankCache::new(
+            settings.signatures.clone(),
+            std::env::temp_dir(),
+        ));
+        AssetPipeline::new("wt01", Arc::new(settings), banks)
+    }
+
+    /// Frame `sequence` of `n` samples at 1 kHz on `channel`, each frame as long as the others.
+    fn frame(channel: Channel, sequence: u64, n: usize, op: Option<OperatingPoint>) -> Vec<u8> {
+        let fs = 1000.0;
+        let start = sequence * n as u64 * 1_000_000;
+        let samples = (0..n)
+            .map(|k| ((sequence as usize * n + k) as f64 * 0.37).sin())
+            .collect();
+        let f = VibrationFrame {
+            schema_version: SCHEMA_VERSION,
+            asset: "wt01".into(),
+            sequence,
+            start_time_ns: start,
+            sample_rate_hz: fs,
+            channels: vec![FrameChannel {
+                name: channel.name().into(),
+                unit: channel.unit().into(),
+                samples,
+            }],
+            tach: FrameTach::default(),
+            operating_point: op,
+        };
+        serde_json::to_vec(&f).expect("json")
+    }
+
+    fn diagnoses(out: &[Emitted]) -> Vec<DiagnosisMessage> {
+        out.iter()
+            .filter(|e| e.schema.name == schemas::DIAGNOSIS.name)
+            .map(|e| serde_json::from_slice(&e.payload).expect("diagnosis"))
+            .collect()
+    }
+
+    /// Sends `sequences` of `n`-sample frames and returns the diagnoses.
+    fn run(n: usize, sequences: impl Iterator<Item = u64>) -> (Vec<DiagnosisMessage>, u64) {
+        let mut p = pipeline(TwinSettings::default());
+        let mut out = Vec::new();
+        for s in sequences {
+            out.extend(p.on_frame(&frame(p.channel, s, n, None)));
+        }
+        assert_eq!(p.counters().rejected, 0, "{:?}", p.counters());
+        (diagnoses(&out), p.counters().lost_by_gap)
+    }
+
+    #[test]
+    fn missing_frames_are_measured_in_time_of_the_frames_received() {
+        // 1-s frames, 10-s windows: 2 frames lost are 20 % of the window (a 100-ms frame
+        // length would make them 2 % of it).
+        let (d, lost) = run(1000, (0..3).chain(5..15));
+        assert_eq!(lost, 2);
+        assert_eq!(d.len(), 1);
+        assert_eq!(d[0].sensor_fault, Some(SensorFault::Missing), "{:?}", d[0]);
+        // 20-ms frames: 20 frames lost are 0.4 s, 4 % of the window (not 20 % of it).
+        let (d, lost) = run(20, (0..3).chain(23..523));
+        assert_eq!(lost, 20);
+        assert_eq!(d.len(), 1);
+        assert_eq!(d[0].sensor_fault, None, "{:?}", d[0]);
+        // 20-ms frames: 60 lost are 1.2 s, 12 %.
+        let (d, _) = run(20, (0..3).chain(63..563));
+        assert_eq!(d[0].sensor_fault, Some(SensorFault::Missing));
+    }
+
+    #[test]
+    fn a_failing_twin_is_counted_logged_once_and_shown_in_the_status() {
+        // The monitored channel is the twin's own DTE channel: the DAQ model refuses it twice.
+        let settings = TwinSettings {
+            channel: Channel::Dte,
+            ..TwinSettings::default()
+        };
+        let mut p = pipeline(settings);
+        let op = Some(OperatingPoint {
+            pinion_rpm: Some(1015.0),
+            pinion_torque_nm: Some(2500.0),
+        });
+        let mut out = Vec::new();
+        for s in 0..5 {
+            out.extend(p.on_frame(&frame(Channel::Dte, s, 100, op)));
+        }
+        let c = p.counters();
+        assert_eq!((c.accepted, c.prediction_failures), (5, 5), "{c:?}");
+        assert!(out
+            .iter()
+            .all(|e| e.schema.name != schemas::TWIN_STATE.name));
+        let logs: Vec<String> = out
+            .iter()
+            .filter(|e| e.schema.name == schemas::FOXGLOVE_LOG.name)
+            .map(|e| String::from_utf8_lossy(&e.payload).into_owned())
+            .filter(|l| l.contains("no twin state"))
+            .collect();
+        assert_eq!(
+            logs.len(),
+            1,
+            "logged when it starts, not per frame: {logs:?}"
+        );
+        let why = p.status().prediction_error.expect("the status says why");
+        assert!(why.contains("twin model at 1015 rpm"), "{why}");
+    }
+
+    struct Unserialisable;
+
+    impl serde::Serialize for Unserialisable {
+        fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+            Err(serde::ser::Error::custom("refuses"))
+        }
+    }
+
+    #[test]
+    fn a_message_that_cannot_be_serialised_is_counted_and_logged_not_sent_empty() {
+        let mut p = pipeline(TwinSettings::default());
+        let mut out = Vec::new();
+        let key = keys::diagnosis("geartwin", "wt01");
+        p.push_json(
+            &mut out,
+            key.clone(),
+            schemas::DIAGNOSIS,
+            &Unserialisable,
+            0,
+            true,
+        );
+        assert_eq!(p.counters().serialize_failures, 1);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].schema.name, schemas::FOXGLOVE_LOG.name);
+        assert!(!out[0].publish && !out[0].payload.is_empty());
+        p.push_json(&mut out, key, schemas::DIAGNOSIS, &p.status(), 0, true);
+        assert_eq!(p.counters().serialize_failures, 1);
+        assert!(out.iter().all(|e| !e.payload.is_empty()));
     }
 }

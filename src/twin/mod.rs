@@ -9,12 +9,14 @@
 //! - [`bank`]: signature banks per operating point, shared by the assets, and their disk cache;
 //! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
 //! - [`settings`]: what every pipeline shares;
+//! - [`latency`]: the node's diagnosis latencies in bounded memory;
 //! - [`node`]: the Zenoh node hosting many pipelines;
 //! - [`offline`]: the same pipelines over a recording.
 
 pub mod assembly;
 pub mod asset;
 pub mod bank;
+pub mod latency;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;

@@ -2,13 +2,15 @@
 //! what the pipelines emit with the QoS of its kind, hands everything to the recorder, answers the
 //! status queryable and holds the liveliness token (`architecture.md`, "Zenoh key expressions").
 //!
-//! The Zenoh callbacks only route: they copy the payload into the asset's bounded queue (or count
-//! it dropped when the queue is full, or refuse it unread when it is larger than the frame limit),
-//! so a slow asset never blocks the session or the others. Each worker drains its queue in order
-//! before it stops, so nothing accepted is lost on shutdown.
+//! The Zenoh callbacks only route, and never block: they copy the payload into the asset's
+//! bounded queue (or count it dropped when the queue holds its frames or its byte budget, or
+//! refuse it unread when it is larger than the frame limit), so a slow asset never blocks the
+//! session or the others. Alarm commands share the queue, with room of their own beyond the
+//! frames; one that finds no room is dropped, counted and logged as an error. Each worker drains
+//! its queue in order before it stops, so nothing accepted is lost on shutdown.
 
 use std::collections::{BTreeMap, HashMap};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -19,9 +21,11 @@ use zenoh::{Session, Wait};
 
 use super::asset::{AssetPipeline, Emitted};
 use super::bank::BankCache;
+use super::latency::LatencyWindow;
 use super::settings::TwinSettings;
 use crate::record::foxglove::{log_json, LogLevel};
 use crate::stream::keys;
+pub use crate::stream::messages::NodeCounters;
 use crate::stream::messages::{
     AssetCounters, AssetStatus, NodeStatus, RecorderStatus, SCHEMA_VERSION,
 };
@@ -60,6 +64,9 @@ pub struct NodeConfig {
     pub assets: Vec<String>,
     /// Frames queued per asset before new ones are dropped (and counted).
     pub queue_capacity: usize,
+    /// Payload bytes queued per asset before new frames are dropped (and counted in
+    /// `dropped_byte_budget`); a frame is always let into an empty queue.
+    pub queue_bytes: usize,
     /// Called with every emitted message.
     pub observer: Option<Observer>,
 }
@@ -70,22 +77,33 @@ impl std::fmt::Debug for NodeConfig {
             .field("node_name", &self.node_name)
             .field("assets", &self.assets)
             .field("queue_capacity", &self.queue_capacity)
+            .field("queue_bytes", &self.queue_bytes)
             .finish()
     }
 }
 
 impl NodeConfig {
-    /// A node named `node_name` with `settings`, discovering assets, 1200 frames of queue.
+    /// A node named `node_name` with `settings`, discovering assets, queues of 1200 frames and
+    /// [`DEFAULT_QUEUE_BYTES`].
     pub fn new(settings: TwinSettings, node_name: &str) -> Self {
         Self {
             settings: Arc::new(settings),
             node_name: node_name.to_string(),
             assets: Vec::new(),
             queue_capacity: 1200,
+            queue_bytes: DEFAULT_QUEUE_BYTES,
             observer: None,
         }
     }
 }
+
+/// The default byte budget of an asset's queue: 64 MiB (1200 frames of 0.1 s at 25.6 kHz, one
+/// channel, are ≈ 60 MB of JSON).
+pub const DEFAULT_QUEUE_BYTES: usize = 64 << 20;
+
+/// Slots of an asset's queue that frames never take, so that operators' alarm commands find room
+/// while frames back up.
+pub const COMMAND_HEADROOM: usize = 64;
 
 enum Job {
     Frame(Vec<u8>, Instant),
@@ -94,20 +112,143 @@ enum Job {
     Stop,
 }
 
-struct Worker {
+impl Job {
+    /// What the job holds of the queue: (frames, bytes).
+    fn held(&self) -> (usize, usize) {
+        match self {
+            Job::Frame(p, _) => (1, p.len()),
+            Job::Oversize(_) => (1, 0),
+            Job::Command(_) | Job::Stop => (0, 0),
+        }
+    }
+}
+
+/// Why a job was not queued.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Refused {
+    /// The queue holds its frames (or is full).
+    Frames,
+    /// The queue holds its byte budget.
+    Bytes,
+    /// No room for a command.
+    Commands,
+    /// The worker is gone.
+    Closed,
+}
+
+/// What an asset's queue holds, and what it dropped that its worker has not counted yet.
+#[derive(Debug, Default)]
+struct QueueState {
+    frames: AtomicUsize,
+    bytes: AtomicUsize,
+    dropped_overload: AtomicU64,
+    dropped_bytes: AtomicU64,
+    dropped_commands: AtomicU64,
+}
+
+impl QueueState {
+    /// The worker took `job` off the queue.
+    fn release(&self, job: &Job) {
+        let (frames, bytes) = job.held();
+        self.frames.fetch_sub(frames, Ordering::AcqRel);
+        self.bytes.fetch_sub(bytes, Ordering::AcqRel);
+    }
+}
+
+/// The sending side of an asset's queue: bounded in frames and in bytes, never blocking.
+#[derive(Clone)]
+struct AssetQueue {
     tx: SyncSender<Job>,
-    dropped: Arc<AtomicU64>,
+    state: Arc<QueueState>,
+    max_frames: usize,
+    max_bytes: usize,
+}
+
+impl AssetQueue {
+    /// A queue of `max_frames` frames (at least 1) and `max_bytes` payload bytes, with
+    /// [`COMMAND_HEADROOM`] more slots for commands.
+    fn new(max_frames: usize, max_bytes: usize) -> (Self, Receiver<Job>) {
+        let max_frames = max_frames.max(1);
+        let (tx, rx) = sync_channel(max_frames + COMMAND_HEADROOM);
+        let queue = Self {
+            tx,
+            state: Arc::new(QueueState::default()),
+            max_frames,
+            max_bytes,
+        };
+        (queue, rx)
+    }
+
+    /// Queues a frame (or an oversize notice) unless the queue holds its frames or its bytes;
+    /// a refused frame is counted for the worker.
+    fn offer_frame(&self, job: Job) -> Result<(), Refused> {
+        let (_, bytes) = job.held();
+        let st = &self.state;
+        if st.frames.fetch_add(1, Ordering::AcqRel) >= self.max_frames {
+            st.frames.fetch_sub(1, Ordering::AcqRel);
+            st.dropped_overload.fetch_add(1, Ordering::Relaxed);
+            return Err(Refused::Frames);
+        }
+        let held = st.bytes.fetch_add(bytes, Ordering::AcqRel);
+        if held > 0 && held.saturating_add(bytes) > self.max_bytes {
+            st.bytes.fetch_sub(bytes, Ordering::AcqRel);
+            st.frames.fetch_sub(1, Ordering::AcqRel);
+            st.dropped_bytes.fetch_add(1, Ordering::Relaxed);
+            return Err(Refused::Bytes);
+        }
+        match self.tx.try_send(job) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                st.bytes.fetch_sub(bytes, Ordering::AcqRel);
+                st.frames.fetch_sub(1, Ordering::AcqRel);
+                match e {
+                    TrySendError::Full(_) => {
+                        st.dropped_overload.fetch_add(1, Ordering::Relaxed);
+                        Err(Refused::Frames)
+                    }
+                    TrySendError::Disconnected(_) => Err(Refused::Closed),
+                }
+            }
+        }
+    }
+
+    /// Queues an alarm command without waiting; one that finds no room is counted.
+    fn offer_command(&self, payload: Vec<u8>) -> Result<(), Refused> {
+        match self.tx.try_send(Job::Command(payload)) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => {
+                self.state.dropped_commands.fetch_add(1, Ordering::Relaxed);
+                Err(Refused::Commands)
+            }
+            Err(TrySendError::Disconnected(_)) => Err(Refused::Closed),
+        }
+    }
+}
+
+struct Worker {
+    queue: AssetQueue,
     status: Arc<Mutex<AssetStatus>>,
     thread: Option<JoinHandle<AssetCounters>>,
 }
 
-/// Node-wide counters of inputs that belong to no asset pipeline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct NodeCounters {
-    /// Frames for an asset the node does not monitor, or on a malformed key.
-    pub unknown_asset_frames: u64,
-    /// Commands for an asset the node does not know.
-    pub unknown_asset_commands: u64,
+/// Registers the worker `spawn` starts for `asset` in `workers`; when it cannot start, counts
+/// the failure in `failures`, logs it as an error and registers nothing.
+fn register_worker<'a, W>(
+    workers: &'a mut HashMap<String, W>,
+    asset: &str,
+    failures: &AtomicU64,
+    spawn: impl FnOnce() -> std::io::Result<W>,
+) -> std::io::Result<&'a W> {
+    match spawn() {
+        Ok(w) => Ok(workers.entry(asset.to_string()).or_insert(w)),
+        Err(e) => {
+            let n = failures.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_power_of_two() {
+                tracing::error!(%asset, failures = n, "the asset's worker thread did not start: {e}; the asset is not monitored");
+            }
+            Err(e)
+        }
+    }
 }
 
 /// Per-asset and node counters at shutdown.
@@ -127,8 +268,10 @@ struct Shared {
     workers: Mutex<HashMap<String, Worker>>,
     unknown_frames: AtomicU64,
     unknown_commands: AtomicU64,
+    spawn_failures: AtomicU64,
+    serialize_failures: AtomicU64,
     started: Instant,
-    latencies: Mutex<Vec<f64>>,
+    latencies: Mutex<LatencyWindow>,
 }
 
 /// A running node. Drop or [`TwinNode::shutdown`] stops it.
@@ -161,17 +304,34 @@ impl TwinNode {
             workers: Mutex::new(HashMap::new()),
             unknown_frames: AtomicU64::new(0),
             unknown_commands: AtomicU64::new(0),
+            spawn_failures: AtomicU64::new(0),
+            serialize_failures: AtomicU64::new(0),
             started: Instant::now(),
-            latencies: Mutex::new(Vec::new()),
+            latencies: Mutex::new(LatencyWindow::default()),
         });
-        for asset in &shared.config.assets {
-            shared.worker_for(asset);
-        }
-        let declarations = declare(&shared)?;
-        Ok(Self {
+        let mut node = Self {
             shared,
-            declarations: Some(declarations),
-        })
+            declarations: None,
+        };
+        let assets = node.shared.config.assets.clone();
+        for asset in &assets {
+            if let Err(e) = node.shared.worker_for(asset) {
+                node.stop();
+                return Err(SessionError::Io {
+                    what: "asset worker thread",
+                    key: asset.clone(),
+                    message: e.to_string(),
+                });
+            }
+        }
+        match declare(&node.shared) {
+            Ok(d) => node.declarations = Some(d),
+            Err(e) => {
+                node.stop();
+                return Err(e);
+            }
+        }
+        Ok(node)
     }
 
     /// The status of every asset now.
@@ -180,8 +340,14 @@ impl TwinNode {
     }
 
     /// Seconds from the arrival of each window's last frame to its published diagnosis (the
-    /// diagnosis and the signature match included), in the order they happened.
+    /// diagnosis and the signature match included), in the order they happened: the latest
+    /// [`super::latency::DEFAULT_LATENCY_WINDOW`] of them.
     pub fn diagnosis_latencies_s(&self) -> Vec<f64> {
+        self.diagnosis_latencies().recent()
+    }
+
+    /// The diagnosis latencies: the latest ones, and the count and maximum since the start.
+    pub fn diagnosis_latencies(&self) -> LatencyWindow {
         self.shared
             .latencies
             .lock()
@@ -203,7 +369,8 @@ impl TwinNode {
             Err(_) => Vec::new(),
         };
         for (asset, mut worker) in workers {
-            let _ = worker.tx.send(Job::Stop);
+            // The worker drains its queue, so the stop finds room; it waits here, in no callback.
+            let _ = worker.queue.tx.send(Job::Stop);
             if let Some(thread) = worker.thread.take() {
                 match thread.join() {
                     Ok(counters) => {
@@ -213,10 +380,7 @@ impl TwinNode {
                 }
             }
         }
-        report.node = NodeCounters {
-            unknown_asset_frames: self.shared.unknown_frames.load(Ordering::Relaxed),
-            unknown_asset_commands: self.shared.unknown_commands.load(Ordering::Relaxed),
-        };
+        report.node = self.shared.node_counters();
         report
     }
 }
@@ -286,16 +450,19 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
 impl Shared {
     fn route_frame(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
         let prefix = &self.config.settings.prefix;
-        let Some(asset) = super::validate::asset_of_key(prefix, sample.key_expr().as_str()) else {
-            self.unknown_frame(sample.key_expr().as_str(), "malformed asset in the key");
+        let key = sample.key_expr().as_str();
+        let Some(asset) = super::validate::asset_of_key(prefix, key) else {
+            self.unknown_frame(key, "malformed asset in the key");
             return;
         };
-        let Some((tx, dropped)) = self.queue_of(asset, true) else {
-            self.unknown_frame(
-                sample.key_expr().as_str(),
-                "asset not monitored by this node",
-            );
-            return;
+        let queue = match self.queue_of(asset, true) {
+            Lookup::Found(q) => q,
+            Lookup::Unknown => {
+                self.unknown_frame(key, "asset not monitored by this node");
+                return;
+            }
+            // Counted and logged where the spawn failed.
+            Lookup::SpawnFailed => return,
         };
         let size = sample.payload().len();
         let job = if size > self.config.settings.limits.max_payload_bytes {
@@ -303,29 +470,67 @@ impl Shared {
         } else {
             Job::Frame(sample.payload().to_bytes().into_owned(), Instant::now())
         };
-        match tx.try_send(job) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) => {
-                dropped.fetch_add(1, Ordering::Relaxed);
+        match queue.offer_frame(job) {
+            Ok(()) | Err(Refused::Commands) => {}
+            Err(Refused::Frames) => {
+                let n = queue.state.dropped_overload.load(Ordering::Relaxed);
+                if n.is_power_of_two() {
+                    tracing::warn!(%asset, %key, dropped = n, "frame dropped: the asset's queue holds {} frames", queue.max_frames);
+                }
             }
-            Err(TrySendError::Disconnected(_)) => {}
+            Err(Refused::Bytes) => {
+                let n = queue.state.dropped_bytes.load(Ordering::Relaxed);
+                if n.is_power_of_two() {
+                    tracing::warn!(%asset, %key, dropped = n, bytes = size, "frame dropped: the asset's queue holds its byte budget of {} bytes", queue.max_bytes);
+                }
+            }
+            Err(Refused::Closed) => {
+                tracing::error!(%asset, %key, "frame dropped: the asset's worker has stopped");
+            }
         }
     }
 
     fn route_command(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
         let prefix = &self.config.settings.prefix;
-        let asset = super::validate::asset_of_key(prefix, sample.key_expr().as_str());
-        let Some((tx, _)) = asset.and_then(|a| self.queue_of(a, false)) else {
+        let key = sample.key_expr().as_str();
+        let asset = super::validate::asset_of_key(prefix, key);
+        let found = asset.map(|a| self.queue_of(a, false));
+        let (Some(asset), Some(Lookup::Found(queue))) = (asset, found) else {
             self.unknown_commands.fetch_add(1, Ordering::Relaxed);
-            tracing::warn!(key = %sample.key_expr(), "alarm command for an unknown asset");
-            self.record_node_log(&format!(
-                "alarm command on `{}` refused: unknown asset",
-                sample.key_expr()
-            ));
+            tracing::warn!(%key, "alarm command for an unknown asset");
+            self.record_node_log(
+                LogLevel::Warning,
+                &format!("alarm command on `{key}` refused: unknown asset"),
+            );
             return;
         };
-        // Commands are never dropped: they wait for room in the queue.
-        let _ = tx.send(Job::Command(sample.payload().to_bytes().into_owned()));
+        let payload = sample.payload().to_bytes().into_owned();
+        let head: String = String::from_utf8_lossy(&payload[..payload.len().min(240)]).into();
+        // Never block in a Zenoh callback: a command that finds no room is dropped, and said so.
+        match queue.offer_command(payload) {
+            Ok(()) => {}
+            Err(Refused::Closed) => {
+                tracing::error!(%asset, %key, command = %head, "alarm command dropped: the asset's worker has stopped");
+                self.record_node_log(
+                    LogLevel::Error,
+                    &format!("alarm command on `{key}` dropped, the asset's worker has stopped; send it again: {head}"),
+                );
+            }
+            Err(_) => {
+                let n = queue.state.dropped_commands.load(Ordering::Relaxed);
+                tracing::error!(
+                    %asset,
+                    %key,
+                    command = %head,
+                    dropped = n,
+                    "alarm command dropped: the asset's queue is full; the operator must send it again"
+                );
+                self.record_node_log(
+                    LogLevel::Error,
+                    &format!("alarm command on `{key}` dropped, the asset's queue is full; send it again: {head}"),
+                );
+            }
+        }
     }
 
     fn unknown_frame(&self, key: &str, why: &str) {
@@ -333,10 +538,13 @@ impl Shared {
         if n.is_power_of_two() || n == 0 {
             tracing::warn!(%key, "frame refused: {why} ({} so far)", n + 1);
         }
-        self.record_node_log(&format!("frame on `{key}` refused: {why}"));
+        self.record_node_log(
+            LogLevel::Warning,
+            &format!("frame on `{key}` refused: {why}"),
+        );
     }
 
-    fn record_node_log(&self, message: &str) {
+    fn record_node_log(&self, level: LogLevel, message: &str) {
         if let Some(r) = &self.recorder {
             let now = wall_ns();
             let topic = format!(
@@ -344,70 +552,82 @@ impl Shared {
                 keys::node_status(&self.config.settings.prefix, &self.config.node_name)
                     .trim_end_matches("/status")
             );
-            let payload = log_json(LogLevel::Warning, &self.config.node_name, message, now);
-            r.record(&topic, schemas::FOXGLOVE_LOG, &payload, now, now);
-        }
-    }
-
-    /// The queue of `asset`, creating its worker when the node discovers assets (`create`).
-    fn queue_of(
-        self: &Arc<Self>,
-        asset: &str,
-        create: bool,
-    ) -> Option<(SyncSender<Job>, Arc<AtomicU64>)> {
-        let mut workers = self.workers.lock().ok()?;
-        if let Some(w) = workers.get(asset) {
-            return Some((w.tx.clone(), w.dropped.clone()));
-        }
-        let discover = self.config.assets.is_empty();
-        if !(create && discover) {
-            return None;
-        }
-        let worker = self.spawn_worker(asset);
-        let handles = (worker.tx.clone(), worker.dropped.clone());
-        workers.insert(asset.to_string(), worker);
-        Some(handles)
-    }
-
-    fn worker_for(self: &Arc<Self>, asset: &str) {
-        if let Ok(mut workers) = self.workers.lock() {
-            if !workers.contains_key(asset) {
-                let w = self.spawn_worker(asset);
-                workers.insert(asset.to_string(), w);
+            let payload = log_json(level, &self.config.node_name, message, now);
+            if !payload.is_empty() {
+                r.record(&topic, schemas::FOXGLOVE_LOG, &payload, now, now);
             }
         }
     }
 
-    fn spawn_worker(self: &Arc<Self>, asset: &str) -> Worker {
-        let (tx, rx) = sync_channel(self.config.queue_capacity.max(1));
-        let dropped = Arc::new(AtomicU64::new(0));
+    /// The queue of `asset`, creating its worker when the node discovers assets (`create`).
+    fn queue_of(self: &Arc<Self>, asset: &str, create: bool) -> Lookup {
+        let Ok(mut workers) = self.workers.lock() else {
+            return Lookup::Unknown;
+        };
+        if let Some(w) = workers.get(asset) {
+            return Lookup::Found(w.queue.clone());
+        }
+        let discover = self.config.assets.is_empty();
+        if !(create && discover) {
+            return Lookup::Unknown;
+        }
+        match register_worker(&mut workers, asset, &self.spawn_failures, || {
+            self.spawn_worker(asset)
+        }) {
+            Ok(w) => Lookup::Found(w.queue.clone()),
+            Err(e) => {
+                self.record_node_log(
+                    LogLevel::Error,
+                    &format!("asset `{asset}` not monitored: its worker thread did not start: {e}"),
+                );
+                Lookup::SpawnFailed
+            }
+        }
+    }
+
+    fn worker_for(self: &Arc<Self>, asset: &str) -> std::io::Result<()> {
+        let Ok(mut workers) = self.workers.lock() else {
+            return Err(std::io::Error::other("the worker table is poisoned"));
+        };
+        if workers.contains_key(asset) {
+            return Ok(());
+        }
+        register_worker(&mut workers, asset, &self.spawn_failures, || {
+            self.spawn_worker(asset)
+        })
+        .map(|_| ())
+    }
+
+    fn spawn_worker(self: &Arc<Self>, asset: &str) -> std::io::Result<Worker> {
+        let (queue, rx) = AssetQueue::new(self.config.queue_capacity, self.config.queue_bytes);
         let pipeline = AssetPipeline::new(asset, self.config.settings.clone(), self.banks.clone());
         let status = Arc::new(Mutex::new(pipeline.status()));
         let s = self.clone();
-        let (d, st) = (dropped.clone(), status.clone());
+        let (qs, st) = (queue.state.clone(), status.clone());
         let thread = std::thread::Builder::new()
             .name(format!("asset-{asset}"))
-            .spawn(move || s.run_worker(pipeline, &rx, &d, &st))
-            .ok();
+            .spawn(move || s.run_worker(pipeline, &rx, &qs, &st))?;
         tracing::info!(%asset, "monitoring a new asset");
-        Worker {
-            tx,
-            dropped,
+        Ok(Worker {
+            queue,
             status,
-            thread,
-        }
+            thread: Some(thread),
+        })
     }
 
     fn run_worker(
         &self,
         mut pipeline: AssetPipeline,
         rx: &Receiver<Job>,
-        dropped: &AtomicU64,
+        queue: &QueueState,
         status: &Mutex<AssetStatus>,
     ) -> AssetCounters {
         while let Ok(job) = rx.recv() {
-            for _ in 0..dropped.swap(0, Ordering::Relaxed) {
-                pipeline.count_overload_drop();
+            queue.release(&job);
+            if count_drops(&mut pipeline, queue) {
+                if let Ok(mut s) = status.lock() {
+                    *s = pipeline.status();
+                }
             }
             let mut arrived = None;
             let emitted = match job {
@@ -434,9 +654,7 @@ impl Shared {
                 *s = pipeline.status();
             }
         }
-        for _ in 0..dropped.swap(0, Ordering::Relaxed) {
-            pipeline.count_overload_drop();
-        }
+        count_drops(&mut pipeline, queue);
         pipeline.counters()
     }
 
@@ -444,6 +662,12 @@ impl Shared {
         let now = wall_ns();
         let mut recorded = 0;
         for e in emitted {
+            if e.payload.is_empty() {
+                // Nothing is ever sent empty (a message that could not be serialised).
+                pipeline.count_serialize_failure();
+                tracing::error!(asset = pipeline.asset(), key = %e.key, schema = e.schema.name, "empty payload not sent");
+                continue;
+            }
             if e.publish {
                 if let Err(err) = put_json(
                     &self.session,
@@ -467,6 +691,15 @@ impl Shared {
         pipeline.count_recorded(recorded);
     }
 
+    fn node_counters(&self) -> NodeCounters {
+        NodeCounters {
+            unknown_asset_frames: self.unknown_frames.load(Ordering::Relaxed),
+            unknown_asset_commands: self.unknown_commands.load(Ordering::Relaxed),
+            worker_spawn_failures: self.spawn_failures.load(Ordering::Relaxed),
+            serialize_failures: self.serialize_failures.load(Ordering::Relaxed),
+        }
+    }
+
     fn node_status(&self, asset: Option<&str>) -> NodeStatus {
         let assets = self
             .workers
@@ -475,7 +708,11 @@ impl Shared {
                 let mut v: Vec<AssetStatus> = w
                     .iter()
                     .filter(|(name, _)| asset.is_none_or(|a| a == name.as_str()))
-                    .filter_map(|(_, worker)| worker.status.lock().ok().map(|s| s.clone()))
+                    .filter_map(|(_, worker)| {
+                        let mut s = worker.status.lock().ok()?.clone();
+                        pending_drops(&mut s.counters, &worker.queue.state);
+                        Some(s)
+                    })
                     .collect();
                 v.sort_by(|a, b| a.asset.cmp(&b.asset));
                 v
@@ -490,6 +727,7 @@ impl Shared {
             uptime_s: self.started.elapsed().as_secs_f64(),
             assets,
             recorder: self.recorder.as_ref().and_then(|r| r.status()),
+            counters: self.node_counters(),
         }
     }
 
@@ -518,7 +756,19 @@ impl Shared {
     }
 
     fn reply(&self, query: &zenoh::query::Query, key: &str, status: &NodeStatus) {
-        let payload = serde_json::to_vec(status).unwrap_or_default();
+        let payload = match json_payload(status, &self.serialize_failures, key) {
+            Ok(p) => p,
+            Err(e) => {
+                // The querier hears why instead of waiting for its timeout.
+                if let Err(e) = query
+                    .reply_err(format!("status on `{key}` could not be serialised: {e}"))
+                    .wait()
+                {
+                    tracing::warn!(%key, "status error reply failed: {e}");
+                }
+                return;
+            }
+        };
         if let Err(e) = query
             .reply(key, payload)
             .encoding(json_encoding(schemas::NODE_STATUS))
@@ -527,6 +777,53 @@ impl Shared {
             tracing::warn!(%key, "status reply failed: {e}");
         }
     }
+}
+
+/// The result of looking up an asset's queue.
+enum Lookup {
+    Found(AssetQueue),
+    Unknown,
+    SpawnFailed,
+}
+
+/// Counts into `pipeline` the drops the callbacks made since the last call; true if any.
+fn count_drops(pipeline: &mut AssetPipeline, queue: &QueueState) -> bool {
+    let overload = queue.dropped_overload.swap(0, Ordering::AcqRel);
+    let bytes = queue.dropped_bytes.swap(0, Ordering::AcqRel);
+    let commands = queue.dropped_commands.swap(0, Ordering::AcqRel);
+    for _ in 0..overload {
+        pipeline.count_overload_drop();
+    }
+    for _ in 0..bytes {
+        pipeline.count_byte_budget_drop();
+    }
+    for _ in 0..commands {
+        pipeline.count_command_drop();
+    }
+    overload + bytes + commands > 0
+}
+
+/// Adds to `c` the drops the callbacks made that the worker has not counted yet.
+fn pending_drops(c: &mut AssetCounters, queue: &QueueState) {
+    let overload = queue.dropped_overload.load(Ordering::Acquire);
+    let bytes = queue.dropped_bytes.load(Ordering::Acquire);
+    c.received += overload + bytes;
+    c.rejected += overload + bytes;
+    c.dropped_overload += overload;
+    c.dropped_byte_budget += bytes;
+    c.dropped_commands += queue.dropped_commands.load(Ordering::Acquire);
+}
+
+/// `value` as JSON; a failure is counted in `failures` and logged with `key`, never sent empty.
+fn json_payload<T: serde::Serialize>(
+    value: &T,
+    failures: &AtomicU64,
+    key: &str,
+) -> Result<Vec<u8>, serde_json::Error> {
+    serde_json::to_vec(value).inspect_err(|e| {
+        let n = failures.fetch_add(1, Ordering::Relaxed) + 1;
+        tracing::error!(%key, failures = n, "message not sent: it cannot be serialised: {e}");
+    })
 }
 
 /// Wall-clock time (ns since the Unix epoch).
@@ -559,5 +856,136 @@ impl RecordSink for crate::record::recorder::RecordHandle {
 
     fn status(&self) -> Option<RecorderStatus> {
         Some(self.stats().status())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(bytes: usize) -> Job {
+        Job::Frame(vec![b'x'; bytes], Instant::now())
+    }
+
+    #[test]
+    fn a_command_on_a_full_queue_is_dropped_and_counted_without_blocking() {
+        let (queue, rx) = AssetQueue::new(2, usize::MAX);
+        // Frames fill their share, commands the headroom; nobody drains the queue.
+        assert_eq!(queue.offer_frame(frame(10)), Ok(()));
+        assert_eq!(queue.offer_frame(frame(10)), Ok(()));
+        assert_eq!(queue.offer_frame(frame(10)), Err(Refused::Frames));
+        for _ in 0..COMMAND_HEADROOM {
+            assert_eq!(
+                queue.offer_command(b"{}".to_vec()),
+                Ok(()),
+                "commands have room"
+            );
+        }
+        let started = Instant::now();
+        assert_eq!(queue.offer_command(b"{}".to_vec()), Err(Refused::Commands));
+        assert!(started.elapsed() < std::time::Duration::from_millis(100));
+        assert_eq!(queue.state.dropped_commands.load(Ordering::Relaxed), 1);
+        assert_eq!(queue.state.dropped_overload.load(Ordering::Relaxed), 1);
+        // Once the worker takes a job, the next command finds room.
+        let job = rx.recv().expect("job");
+        queue.state.release(&job);
+        assert_eq!(queue.offer_command(b"{}".to_vec()), Ok(()));
+        drop(rx);
+        assert_eq!(queue.offer_command(b"{}".to_vec()), Err(Refused::Closed));
+    }
+
+    #[test]
+    fn frames_are_bounded_in_bytes_and_the_byte_drops_counted() {
+        let (queue, rx) = AssetQueue::new(1000, 1000);
+        assert_eq!(queue.offer_frame(frame(400)), Ok(()));
+        assert_eq!(queue.offer_frame(frame(400)), Ok(()));
+        // 800 held: 300 more would exceed the budget, 200 fit.
+        assert_eq!(queue.offer_frame(frame(300)), Err(Refused::Bytes));
+        assert_eq!(queue.offer_frame(frame(200)), Ok(()));
+        assert_eq!(
+            queue.offer_frame(Job::Oversize(1 << 30)),
+            Ok(()),
+            "a notice holds no bytes"
+        );
+        assert_eq!(queue.state.bytes.load(Ordering::Relaxed), 1000);
+        assert_eq!(queue.state.frames.load(Ordering::Relaxed), 4);
+        assert_eq!(queue.state.dropped_bytes.load(Ordering::Relaxed), 1);
+        assert_eq!(queue.state.dropped_overload.load(Ordering::Relaxed), 0);
+        for job in rx.try_iter() {
+            queue.state.release(&job);
+        }
+        assert_eq!(queue.state.bytes.load(Ordering::Relaxed), 0);
+        assert_eq!(queue.state.frames.load(Ordering::Relaxed), 0);
+        // An empty queue always takes a frame, however large, so the asset moves on.
+        assert_eq!(queue.offer_frame(frame(5000)), Ok(()));
+        assert_eq!(queue.offer_frame(frame(1)), Err(Refused::Bytes));
+        assert_eq!(queue.state.dropped_bytes.load(Ordering::Relaxed), 2);
+    }
+
+    #[test]
+    fn the_drops_reach_the_asset_counters() {
+        let settings = Arc::new(TwinSettings::default());
+        let banks = Arc::new(BankCache::new(
+            settings.signatures.clone(),
+            std::env::temp_dir(),
+        ));
+        let mut pipeline = AssetPipeline::new("wt01", settings, banks);
+        let q = QueueState::default();
+        q.dropped_overload.store(2, Ordering::Relaxed);
+        q.dropped_bytes.store(3, Ordering::Relaxed);
+        q.dropped_commands.store(1, Ordering::Relaxed);
+        let mut pending = pipeline.counters();
+        pending_drops(&mut pending, &q);
+        assert!(count_drops(&mut pipeline, &q));
+        let c = pipeline.counters();
+        assert_eq!(
+            pending, c,
+            "the status shows the drops before the worker counts them"
+        );
+        assert_eq!(
+            (
+                c.received,
+                c.rejected,
+                c.dropped_overload,
+                c.dropped_byte_budget,
+                c.dropped_commands
+            ),
+            (5, 5, 2, 3, 1)
+        );
+        assert!(!count_drops(&mut pipeline, &q), "counted once");
+    }
+
+    #[test]
+    fn an_asset_whose_worker_does_not_start_is_not_registered() {
+        let mut workers: HashMap<String, u32> = HashMap::new();
+        let failures = AtomicU64::new(0);
+        let r = register_worker(&mut workers, "wt01", &failures, || {
+            Err(std::io::Error::other("no threads left"))
+        });
+        assert_eq!(r.expect_err("fails").to_string(), "no threads left");
+        assert!(workers.is_empty());
+        assert_eq!(failures.load(Ordering::Relaxed), 1);
+        let r = register_worker(&mut workers, "wt01", &failures, || Ok(7));
+        assert_eq!(r.ok(), Some(&7));
+        assert_eq!(workers.get("wt01"), Some(&7));
+        assert_eq!(failures.load(Ordering::Relaxed), 1);
+    }
+
+    struct Unserialisable;
+
+    impl serde::Serialize for Unserialisable {
+        fn serialize<S: serde::Serializer>(&self, _: S) -> Result<S::Ok, S::Error> {
+            Err(serde::ser::Error::custom("refuses"))
+        }
+    }
+
+    #[test]
+    fn a_payload_that_cannot_be_serialised_is_counted_not_sent_empty() {
+        let failures = AtomicU64::new(0);
+        assert!(json_payload(&Unserialisable, &failures, "geartwin/wt01/status").is_err());
+        assert_eq!(failures.load(Ordering::Relaxed), 1);
+        let p = json_payload(&NodeCounters::default(), &failures, "k").expect("serialises");
+        assert!(!p.is_empty());
+        assert_eq!(failures.load(Ordering::Relaxed), 1);
     }
 }
