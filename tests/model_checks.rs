@@ -1,13 +1,14 @@
 //! The eight checks of `gear-model.md` that any correct implementation passes.
 
 use geartwin::analysis::clusters::{cluster_points, ClusterOptions};
+use geartwin::analysis::fft::forward_real_half;
 use geartwin::analysis::regime::detect_period;
 use geartwin::analysis::{simulate, RunPlan};
 use geartwin::model::linear::LinearSystem;
 use geartwin::model::mesh::backlash;
 use geartwin::model::torsional::TorsionalReduction;
 use geartwin::model::{Config, Derived, GearModel, State};
-use rustfft::{num_complex::Complex, FftPlanner};
+use rustfft::num_complex::Complex;
 use std::f64::consts::PI;
 
 fn config(sets: &[&str]) -> Config {
@@ -122,15 +123,14 @@ fn static_equilibrium_is_reached() {
 /// parabolic interpolation of the log amplitude.
 fn spectral_peaks(signal: &[f64], fs: f64, threshold: f64) -> Vec<f64> {
     let n = signal.len();
-    let mut buf: Vec<Complex<f64>> = signal
+    let windowed: Vec<f64> = signal
         .iter()
         .enumerate()
-        .map(|(i, v)| {
-            let w = 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos();
-            Complex::new(v * w, 0.0)
-        })
+        .map(|(i, v)| v * (0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos()))
         .collect();
-    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    // The crate's cached real FFT (bins 0..=n/2); only bins below n/2 are used.
+    let mut buf = Vec::new();
+    forward_real_half(&windowed, &mut buf);
     let amp: Vec<f64> = buf[..n / 2].iter().map(|c| c.norm()).collect();
     let max = amp.iter().cloned().fold(0.0, f64::max);
     (2..amp.len() - 2)

@@ -249,7 +249,7 @@ pub fn off_comb_energy_fraction(spectrum: &AmplitudeSpectrum, f0: f64) -> f64 {
     let df = spectrum.bin_width();
     let (mut total, mut off) = (0.0, 0.0);
     for (f, a) in spectrum
-        .frequencies
+        .frequencies()
         .iter()
         .zip(&spectrum.amplitudes)
         .skip(1)

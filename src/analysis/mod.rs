@@ -8,6 +8,7 @@ pub mod article;
 pub mod bifurcation;
 pub mod clusters;
 pub mod correlation_dim;
+pub mod fft;
 pub mod lyapunov;
 pub mod poincare;
 pub mod regime;

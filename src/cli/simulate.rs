@@ -161,7 +161,7 @@ fn write_outputs(
     write_timeseries(&dir.join("timeseries.csv"), sim)?;
     let max_hz = SPECTRUM_MESH_HARMONICS * model.derived.speeds.mesh_hz;
     let rows: Vec<[f64; 2]> = spectrum
-        .frequencies
+        .frequencies()
         .iter()
         .zip(&spectrum.amplitudes)
         .take_while(|(f, _)| **f <= max_hz)
@@ -241,7 +241,7 @@ fn write_acceleration_spectrum(
         .map(|ch| analyzer.amplitude_spectrum(ch, fs, &SpectrumOptions::default()))
         .collect::<Result<Vec<_>, _>>()
         .context("spectra of the accelerations")?;
-    let freqs = &spectra[0].frequencies;
+    let freqs = spectra[0].frequencies();
     let rows: Vec<Vec<f64>> = (0..freqs.len())
         .take_while(|&k| freqs[k] <= max_hz)
         .map(|k| {

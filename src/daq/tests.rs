@@ -253,8 +253,8 @@ fn tach_follows_the_speed_fluctuation() {
 
 #[test]
 fn order_tracking_with_the_tach_removes_the_fluctuation() {
+    use crate::analysis::spectrum::AmplitudeSpectrum;
     use crate::diagnostics::order::{order_track, OrderTrackConfig};
-    use crate::diagnostics::sidebands::AmplitudeSpectrum as LineSpectrum;
     use crate::diagnostics::tach::{validate_pulses, TachConfig};
     use crate::diagnostics::tsa::tsa_of;
     let model = paper_model(&[]);
@@ -265,7 +265,7 @@ fn order_tracking_with_the_tach_removes_the_fluctuation() {
         let angle =
             order_track(x, rec.fs_hz, rec.t0_s, &tach, &OrderTrackConfig::default()).unwrap();
         let tsa = tsa_of(&angle, None).unwrap();
-        let spec = LineSpectrum::from_tsa(&tsa.signal, 1).unwrap();
+        let spec = AmplitudeSpectrum::from_tsa(&tsa.signal, 1).unwrap();
         (spec.amplitudes[25], rec)
     };
     let (steady, _) = mesh_order_amplitude(&SensorConfig::default());

@@ -34,8 +34,9 @@ use super::error::{check_finite, check_positive, DiagError, DiagResult};
 use super::indicators::{IndicatorEnsembles, Indicators};
 use super::pipeline::{analyse, derive_wheel_pulses, PipelineConfig, SignalInput, SpeedSource};
 use super::report::{Diagnosis, Traces};
-use super::sidebands::{mesh_sidebands, AmplitudeSpectrum, SidebandReport};
+use super::sidebands::{mesh_sidebands, SidebandReport};
 use super::tach::{validate_pulses, Gap, TachConfig, ValidatedTach};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use crate::drivetrain::{Drivetrain, Gearing};
 pub use crate::drivetrain::{GearRole, StageKind};
 use rayon::prelude::*;
@@ -888,7 +889,7 @@ fn stage_on_channel(
                 .take_while(|h| {
                     ((h * z) as f64) < sp.max_freq() && *h as f64 * mesh < 0.45 * input.fs_hz
                 })
-                .map(|h| sp.line_amplitude((h * z) as f64))
+                .map(|h| sp.line_amplitude((h * z) as f64).map_err(DiagError::from))
                 .collect::<DiagResult<Vec<f64>>>()?
         }
         None => gears[0]

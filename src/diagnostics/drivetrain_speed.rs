@@ -27,8 +27,8 @@
 //!    candidates: no speed is better than a confident wrong one.
 
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
-use super::sidebands::AmplitudeSpectrum;
 use super::speed::{log_peak, noise_floor};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use serde::{Deserialize, Serialize};
 
 /// Whitened level (S = A / floor) from which a predicted line counts as found (≈ 9.5 dB).
@@ -238,11 +238,11 @@ fn refine(f: f64, lines: &[StageLines], w: &Whitened, harmonics: usize) -> (f64,
             let Ok(p) = w.spec.peak_near(c, (0.5 * h as f64 + 1.0) * res) else {
                 continue;
             };
-            let bin = ((p.freq / res).round() as usize).min(w.s.len() - 1);
+            let bin = ((p.interpolated_frequency / res).round() as usize).min(w.s.len() - 1);
             let snr = w.s[bin];
-            if snr >= 10.0 && (p.freq / order - f).abs() < 2.0 * res / order {
+            if snr >= 10.0 && (p.interpolated_frequency / order - f).abs() < 2.0 * res / order {
                 let wt = (order * snr).powi(2);
-                num += wt * p.freq / order;
+                num += wt * p.interpolated_frequency / order;
                 den += wt;
                 used += 1;
             }

@@ -11,8 +11,8 @@
 //! transient enters the envelope.
 
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
-use super::fft::{forward_real, inverse_in_place};
-use super::sidebands::AmplitudeSpectrum;
+use crate::analysis::fft::{forward_real, inverse_in_place};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 

@@ -4,6 +4,7 @@
 //! went wrong and, where it applies, *where* (sample or pulse index, frequency range), so that a
 //! caller can report a sensor fault instead of a meaningless indicator.
 
+use crate::analysis::spectrum::SpectrumError;
 use thiserror::Error;
 
 /// Result alias used throughout `crate::diagnostics`.
@@ -150,6 +151,37 @@ pub enum DiagError {
         /// Cholesky pivot that failed.
         index: usize,
     },
+}
+
+/// Spectrum errors in the diagnostics' terms (the spectrum lives in `crate::analysis`, which
+/// cannot know this type). Fields are carried over; the input is named "spectrum input".
+impl From<SpectrumError> for DiagError {
+    fn from(e: SpectrumError) -> Self {
+        const WHAT: &str = "spectrum input";
+        match e {
+            SpectrumError::TooShort(got) => DiagError::TooShort {
+                what: WHAT,
+                need: 2,
+                got,
+            },
+            SpectrumError::RecordTooShort { got: 0, .. } => DiagError::Empty { what: WHAT },
+            SpectrumError::RecordTooShort { need, got } => DiagError::TooShort {
+                what: WHAT,
+                need,
+                got,
+            },
+            SpectrumError::InvalidSampleRate(v) => DiagError::InvalidParameter {
+                name: "fs_hz",
+                reason: format!("must be finite and > 0, got {v}"),
+            },
+            SpectrumError::NonFinite { index } => DiagError::NonFinite { what: WHAT, index },
+            SpectrumError::InvalidParameter { name, reason } => DiagError::InvalidParameter {
+                name,
+                reason: reason.into(),
+            },
+            SpectrumError::OutOfBand { freq, max } => DiagError::OutOfBand { freq, max },
+        }
+    }
 }
 
 /// Returns `Err(Empty)` for an empty slice and `Err(NonFinite)` at the first NaN/inf.

@@ -6,8 +6,9 @@
 //! [`DiagError::Empty`]. No function panics or returns NaN on finite input.
 
 use super::error::{check_finite, DiagError, DiagResult};
-use super::sidebands::{mesh_sidebands, AmplitudeSpectrum};
+use super::sidebands::mesh_sidebands;
 use super::signals::{separate, GearOrders};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use serde::{Deserialize, Serialize};
 
 /// Central moments of a signal.
@@ -287,7 +288,7 @@ pub fn compute_indicators(
     let report = mesh_sidebands(&spec, z, 1.0, 1, n_sb)?;
     let first = &report.harmonics[0];
     let mesh_sum = (1..=n_h)
-        .map(|h| spec.line_amplitude(z * h as f64))
+        .map(|h| spec.line_amplitude(z * h as f64).map_err(DiagError::from))
         .sum::<DiagResult<f64>>()?;
     let rms_x = rms(tsa)?;
     for (y, what) in [

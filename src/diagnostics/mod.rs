@@ -21,7 +21,6 @@ pub mod drivetrain_speed;
 pub mod envelope;
 pub mod error;
 pub mod features;
-mod fft;
 pub mod health;
 pub mod indicators;
 

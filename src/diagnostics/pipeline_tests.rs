@@ -3,11 +3,11 @@
 
 use super::indicators::{compute_indicators, IndicatorEnsembles};
 use super::order::{order_track, AngleModel, Interpolator, OrderTrackConfig};
-use super::sidebands::AmplitudeSpectrum;
 use super::signals::GearOrders;
 use super::speed::{estimate_speed, SpeedConfig};
 use super::tach::{synthetic_pulses, validate_pulses, TachConfig};
 use super::tsa::tsa_of;
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::f64::consts::PI;

@@ -1,5 +1,11 @@
 //! Poincaré structure of a measured signal (spec "Poincaré structure from measured signals").
 //!
+//! The sections themselves (which samples, delay coordinates) are the crate's one definition in
+//! [`crate::analysis::poincare`], shared with the model; this module turns the section clouds of
+//! measured angle-domain signals into diagnostic features. It differs from the model's sections
+//! only in coordinates: a measured record has one scalar, not the state, hence the delay
+//! embedding.
+//!
 //! Section: the angle-resampled signal a(θ) of the pinion shaft, with `m` samples per mesh period
 //! (`samples_per_rev = Z·m`), is sampled once per mesh period at a fixed mesh phase (the start of
 //! each mesh period after the revolution's pulse), and embedded with a delay of a quarter mesh
@@ -32,9 +38,10 @@
 //! estimators.
 
 use super::error::{DiagError, DiagResult};
-use super::fft::{forward_real, inverse_real};
 use crate::analysis::clusters::{cluster_points, ClusterOptions};
 use crate::analysis::correlation_dim::{correlation_dimension_points, CorrelationDimOptions};
+use crate::analysis::fft::{forward_real, inverse_real};
+use crate::analysis::poincare::delay_section;
 use crate::analysis::zero_one::zero_one_test;
 use rand::{Rng, SeedableRng};
 use rustfft::num_complex::Complex;
@@ -140,15 +147,8 @@ pub fn forcing_section(
     samples_per_mesh_period: usize,
     _cfg: &PoincareConfig,
 ) -> Option<ForcingSection> {
-    let rev = samples_per_rev.max(1);
     let delay = ((samples_per_mesh_period as f64) / 4.0).round() as usize;
-    let pts: Vec<[f64; 2]> = (0..wheel_angle.len() / rev)
-        .filter_map(|k| {
-            wheel_angle
-                .get(k * rev + delay)
-                .map(|&y| [wheel_angle[k * rev], y])
-        })
-        .collect();
+    let pts = delay_section(wheel_angle, samples_per_rev, delay);
     if pts.len() < 3 {
         return None;
     }
@@ -185,13 +185,7 @@ fn cloud_radius(pts: &[[f64; 2]]) -> f64 {
 pub fn mesh_section(angle: &[f64], samples_per_mesh_period: usize) -> (Vec<[f64; 2]>, usize) {
     let m = samples_per_mesh_period.max(1);
     let delay = ((m as f64) / 4.0).round() as usize;
-    let pts = (0..angle.len() / m)
-        .filter_map(|k| {
-            let i = k * m;
-            angle.get(i + delay).map(|&y| [angle[i], y])
-        })
-        .collect();
-    (pts, delay)
+    (delay_section(angle, m, delay), delay)
 }
 
 /// Poincaré features of the angle-domain signal `angle` with `m` samples per mesh period.

@@ -2,9 +2,10 @@
 //! [`Traces`] for figures and the [`WindowFeatures`] baselines learn from. Types only: the
 //! computations that fill them are in [`super::pipeline`].
 
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use crate::diagnostics::indicators::Indicators;
 use crate::diagnostics::poincare::PoincareFeatures;
-use crate::diagnostics::sidebands::{AmplitudeSpectrum, SidebandReport};
+use crate::diagnostics::sidebands::SidebandReport;
 use crate::diagnostics::speed::SpeedEstimate;
 use crate::diagnostics::tach::Gap;
 use serde::{Deserialize, Serialize};

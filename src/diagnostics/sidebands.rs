@@ -1,9 +1,6 @@
-//! Amplitude-correct spectra, mesh-harmonic sidebands and the broadband level between lines.
-//!
-//! Amplitude scaling (single-sided, peak amplitude): A_k = c·|X_k| · 2 / Σ_n w_n for 0 < k < N/2,
-//! and |X_k| / Σ w_n at DC (and at Nyquist for even N), X the DFT of w·x. A sine of amplitude A
-//! exactly on bin k therefore reads A at bin k, for both windows (Σ w = N for the rectangular window,
-//! N/2 for the periodic Hann window w_n = 0.5 − 0.5 cos(2πn/N)).
+//! Mesh-harmonic sidebands and the broadband level between lines, read from the crate's one
+//! amplitude spectrum ([`crate::analysis::spectrum::AmplitudeSpectrum`]; its module docs give the
+//! scaling `A_k = 2|X_k|/Σw`).
 //!
 //! * Order spectrum of a TSA ([`AmplitudeSpectrum::from_tsa`]): rectangular window — the TSA is one
 //!   period of an (integer-revolution) periodic signal, so every order line is exactly on a bin
@@ -12,42 +9,9 @@
 //!   (`oversample` interpolated bins per natural bin); line amplitudes are corrected for scalloping
 //!   by interpolating the peak (see [`AmplitudeSpectrum::peak_near`]).
 
-use super::error::{check_finite, check_positive, DiagError, DiagResult};
-use super::fft::forward_in_place;
-use rustfft::num_complex::Complex;
+use super::error::{check_positive, DiagError, DiagResult};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
-
-/// Window applied before the DFT.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Window {
-    /// No window (exact-bin TSA order spectra).
-    Rectangular,
-    /// Periodic Hann.
-    Hann,
-}
-
-/// A single-sided, amplitude-correct spectrum.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct AmplitudeSpectrum {
-    /// Peak amplitude per bin, bins 0..=N_fft/2.
-    pub amplitudes: Vec<f64>,
-    /// Bin spacing in the spectrum's unit (Hz for time spectra, orders for TSA spectra).
-    pub resolution: f64,
-    /// Window used.
-    pub window: Window,
-    /// Zero-padding factor: DFT bins per natural (1/record length) bin.
-    pub oversample: usize,
-}
-
-/// An interpolated spectral peak.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Peak {
-    /// Peak frequency (unit of the spectrum).
-    pub freq: f64,
-    /// Peak amplitude (scalloping-corrected for Hann).
-    pub amplitude: f64,
-}
 
 /// Carrier and sideband amplitudes around one mesh harmonic.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -82,156 +46,6 @@ pub struct Broadband {
     pub rms: f64,
     /// Number of bins used.
     pub n_bins: usize,
-}
-
-/// Single-sided amplitudes from a full complex spectrum, scaled by 1/Σw (×2 off DC/Nyquist).
-fn single_sided(spec: &[Complex<f64>], sum_w: f64) -> Vec<f64> {
-    let n = spec.len();
-    (0..=n / 2)
-        .map(|k| {
-            let a = spec[k].norm() / sum_w;
-            if k == 0 || 2 * k == n {
-                a
-            } else {
-                2.0 * a
-            }
-        })
-        .collect()
-}
-
-impl AmplitudeSpectrum {
-    /// Order spectrum of a TSA spanning `revs_per_block` revolutions: rectangular window,
-    /// resolution 1/R orders, A_k = 2|X_k|/N.
-    pub fn from_tsa(tsa: &[f64], revs_per_block: usize) -> DiagResult<Self> {
-        check_finite(tsa, "TSA")?;
-        if revs_per_block == 0 {
-            return Err(DiagError::InvalidParameter {
-                name: "revs_per_block",
-                reason: "must be >= 1".into(),
-            });
-        }
-        let mut buf: Vec<Complex<f64>> = tsa.iter().map(|&v| Complex::new(v, 0.0)).collect();
-        forward_in_place(&mut buf);
-        Ok(Self {
-            amplitudes: single_sided(&buf, tsa.len() as f64),
-            resolution: 1.0 / revs_per_block as f64,
-            window: Window::Rectangular,
-            oversample: 1,
-        })
-    }
-
-    /// Hann-windowed amplitude spectrum of a time signal sampled at `fs_hz`, zero-padded to
-    /// `oversample`·N points (1 = none). Resolution fs/(oversample·N) Hz; A_k = 2|X_k|/Σw, Σw = N/2.
-    pub fn from_time_signal(x: &[f64], fs_hz: f64, oversample: usize) -> DiagResult<Self> {
-        check_finite(x, "signal")?;
-        check_positive(fs_hz, "fs_hz")?;
-        if x.len() < 4 || oversample == 0 {
-            return Err(DiagError::TooShort {
-                what: "signal (and oversample >= 1)",
-                need: 4,
-                got: x.len(),
-            });
-        }
-        let n = x.len();
-        let n_fft = n * oversample;
-        let mut buf = vec![Complex::new(0.0, 0.0); n_fft];
-        let mut sum_w = 0.0;
-        for (i, (b, &v)) in buf.iter_mut().zip(x).enumerate() {
-            let w = 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos();
-            sum_w += w;
-            *b = Complex::new(w * v, 0.0);
-        }
-        forward_in_place(&mut buf);
-        Ok(Self {
-            amplitudes: single_sided(&buf, sum_w),
-            resolution: fs_hz / n_fft as f64,
-            window: Window::Hann,
-            oversample,
-        })
-    }
-
-    /// Highest frequency represented (Nyquist), in the spectrum's unit.
-    pub fn max_freq(&self) -> f64 {
-        (self.amplitudes.len() - 1) as f64 * self.resolution
-    }
-
-    fn nearest_bin(&self, f: f64) -> DiagResult<usize> {
-        let b = (f / self.resolution).round();
-        if !(f.is_finite() && b >= 0.0 && (b as usize) < self.amplitudes.len()) {
-            return Err(DiagError::OutOfBand {
-                freq: f,
-                max: self.max_freq(),
-            });
-        }
-        Ok(b as usize)
-    }
-
-    /// Largest bin within `f ± search` (spectrum unit), refined to sub-bin accuracy:
-    /// * Hann, no padding: exact two-bin ratio method — with α = A_{k±1}/A_k (larger neighbour),
-    ///   δ = ±(2α − 1)/(α + 1) and A = A_k · πδ(1 − δ²)/sin(πδ) (Hann kernel |W(δ)| =
-    ///   |sinc δ| / (1 − δ²)).
-    /// * Hann zero-padded: parabola through the log-amplitudes of the three top bins (Gaussian
-    ///   interpolation), amplitude = exp of the parabola's vertex.
-    /// * Rectangular (exact-bin TSA spectra): the bin itself, no correction.
-    pub fn peak_near(&self, f: f64, search: f64) -> DiagResult<Peak> {
-        let lo = self.nearest_bin((f - search).max(0.0))?;
-        let hi = self.nearest_bin((f + search).min(self.max_freq()))?;
-        let k = (lo..=hi)
-            .max_by(|&a, &b| self.amplitudes[a].total_cmp(&self.amplitudes[b]))
-            .ok_or(DiagError::OutOfBand {
-                freq: f,
-                max: self.max_freq(),
-            })?;
-        let (delta, amp) = self.refine(k);
-        Ok(Peak {
-            freq: (k as f64 + delta) * self.resolution,
-            amplitude: amp,
-        })
-    }
-
-    /// Sub-bin offset and corrected amplitude of the local maximum at bin k.
-    fn refine(&self, k: usize) -> (f64, f64) {
-        let a = &self.amplitudes;
-        let ak = a[k];
-        if self.window == Window::Rectangular || k == 0 || k + 1 >= a.len() || ak <= 0.0 {
-            return (0.0, ak);
-        }
-        let (am, ap) = (a[k - 1], a[k + 1]);
-        if self.oversample == 1 {
-            let (alpha, sign) = if ap > am {
-                (ap / ak, 1.0)
-            } else {
-                (am / ak, -1.0)
-            };
-            let d = ((2.0 * alpha - 1.0) / (alpha + 1.0)).clamp(0.0, 0.5);
-            let gain = if d < 1e-9 {
-                1.0
-            } else {
-                (PI * d).sin() / (PI * d * (1.0 - d * d))
-            };
-            (sign * d, ak / gain)
-        } else {
-            let floor = f64::MIN_POSITIVE;
-            let (lm, l0, lp) = (am.max(floor).ln(), ak.ln(), ap.max(floor).ln());
-            let den = lm - 2.0 * l0 + lp;
-            if den >= 0.0 {
-                return (0.0, ak);
-            }
-            let d = (0.5 * (lm - lp) / den).clamp(-0.5, 0.5);
-            (d, (l0 - 0.25 * (lm - lp) * d).exp())
-        }
-    }
-
-    /// Amplitude of the line at `f`: the bin at `f` for exact-bin (rectangular) spectra, the
-    /// interpolated peak within ±1 natural bin for Hann spectra.
-    pub fn line_amplitude(&self, f: f64) -> DiagResult<f64> {
-        match self.window {
-            Window::Rectangular => Ok(self.amplitudes[self.nearest_bin(f)?]),
-            Window::Hann => Ok(self
-                .peak_near(f, self.resolution * self.oversample as f64)?
-                .amplitude),
-        }
-    }
 }
 
 /// Carrier and ±1..=n_sidebands sideband amplitudes (spacing `shaft_freq`) around mesh harmonics
@@ -352,6 +166,7 @@ pub fn broadband_level(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     /// Carrier at mesh order Z with ±1, ±2 sidebands of chosen amplitudes, in a one-rev TSA.
     fn modulated_tsa(n: usize, z: usize, carrier: f64, sb: [(f64, f64); 2]) -> Vec<f64> {
@@ -395,10 +210,13 @@ mod tests {
             let spec = AmplitudeSpectrum::from_time_signal(&x, fs, os).unwrap();
             let p = spec.peak_near(f0, 2.0).unwrap();
             assert!(
-                (p.amplitude - 1.7).abs() < 0.01 * 1.7,
+                (p.interpolated_amplitude - 1.7).abs() < 0.01 * 1.7,
                 "f0 {f0} os {os}: {p:?}"
             );
-            assert!((p.freq - f0).abs() < 0.02, "f0 {f0}: {p:?}");
+            assert!(
+                (p.interpolated_frequency - f0).abs() < 0.02,
+                "f0 {f0}: {p:?}"
+            );
             if os == 1 && f0 == 100.0 {
                 assert!(
                     (spec.amplitudes[100] - 1.7).abs() < 1e-9,

@@ -13,7 +13,7 @@
 //! component and would otherwise inflate RMS(regular) in ER.
 
 use super::error::{check_finite, DiagError, DiagResult};
-use super::fft::{forward_real, inverse_in_place, inverse_real};
+use crate::analysis::fft::{forward_real, inverse_in_place, inverse_real};
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 

@@ -17,7 +17,7 @@
 //!    The shaft speed is f/Z.
 
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
-use super::sidebands::AmplitudeSpectrum;
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use serde::{Deserialize, Serialize};
 
 /// How a speed was obtained (carried into outputs, so "estimated" is never mistaken for "measured").
@@ -201,14 +201,14 @@ fn refine(
             break;
         }
         let p = spec.peak_near(hf * f0, (0.5 * hf + 1.0) * res)?;
-        let bin = ((p.freq / res).round() as usize).min(s.len() - 1);
+        let bin = ((p.interpolated_frequency / res).round() as usize).min(s.len() - 1);
         let snr = s[bin];
         if h == 1 {
             snr1 = snr;
         }
         if snr >= 10.0 || h == 1 {
             let w = hf * hf * snr * snr;
-            num += w * p.freq / hf;
+            num += w * p.interpolated_frequency / hf;
             den += w;
             used += 1;
         }

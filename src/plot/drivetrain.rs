@@ -11,13 +11,13 @@
 use std::path::{Path, PathBuf};
 
 use super::{line_chart, spectrum_chart, ChartSpec, Marker, PlotError, Series, SeriesStyle};
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use crate::diagnostics::drivetrain::{
     BearingReport, DrivetrainAnalysis, GearReport, GearRole, ShaftReport, StageKind, StageReport,
     FAMILY_SIDEBANDS,
 };
 use crate::diagnostics::envelope::EnvelopeSpectrum;
 use crate::diagnostics::report::Traces;
-use crate::diagnostics::sidebands::AmplitudeSpectrum;
 
 /// Decades shown below the spectrum's highest peak.
 const SPECTRUM_DECADES: f64 = 5.0;
@@ -356,7 +356,7 @@ pub fn drivetrain_figures(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnostics::sidebands::Window;
+    use crate::analysis::spectrum::Window;
 
     /// A fresh folder under the system temp dir, unique per test and process, removed on drop
     /// unless `GEARTWIN_KEEP_PLOTS` is set.

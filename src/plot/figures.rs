@@ -90,7 +90,7 @@ pub fn simulation_figures(
         .png,
     );
     let mesh_hz = model.derived.speeds.mesh_hz;
-    let max_hz = (6.0 * mesh_hz).min(spectrum.frequencies.last().copied().unwrap_or(0.0));
+    let max_hz = (6.0 * mesh_hz).min(spectrum.max_freq());
     let spec_series = spectrum_series(spectrum, max_hz);
     let peak = spec_series
         .points
@@ -161,7 +161,7 @@ fn spectrum_series(spectrum: &AmplitudeSpectrum, max_hz: f64) -> Series {
     Series::line(
         "DTE",
         spectrum
-            .frequencies
+            .frequencies()
             .iter()
             .zip(&spectrum.amplitudes)
             .skip(1)

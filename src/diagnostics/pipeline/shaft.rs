@@ -2,15 +2,14 @@
 //! spectrum's carriers, sidebands and broadband level.
 
 use super::*;
+use crate::analysis::spectrum::AmplitudeSpectrum;
 use crate::diagnostics::error::{DiagError, DiagResult};
 use crate::diagnostics::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
 use crate::diagnostics::order::{
     order_track, AngleModel, AngleSignal, Interpolator, OrderTrackConfig,
 };
 use crate::diagnostics::report::*;
-use crate::diagnostics::sidebands::{
-    broadband_level, gear_lines, mesh_sidebands, AmplitudeSpectrum,
-};
+use crate::diagnostics::sidebands::{broadband_level, gear_lines, mesh_sidebands};
 use crate::diagnostics::signals::GearOrders;
 use crate::diagnostics::tach::ValidatedTach;
 use crate::diagnostics::tsa::tsa_of;
