@@ -154,7 +154,7 @@ fn level(
     let memory = RssSampler::start();
     let daq = publish_prerecorded(
         &rig_session,
-        &settings.prefix(),
+        settings.prefix(),
         n,
         templates,
         settings.window_s(),

@@ -145,7 +145,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     let client = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
     let _alarm_subscriber = client
-        .declare_subscriber(keys::every_asset(&settings.prefix(), "alarm"))
+        .declare_subscriber(keys::every_asset(settings.prefix(), "alarm"))
         .callback(|sample| {
             if let Ok(e) = serde_json::from_slice::<AlarmEvent>(&sample.payload().to_bytes()) {
                 eprint!("\r{:<100}\r", "");
@@ -161,7 +161,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         let mut assets = vec![rig_asset(&base, sc, &args, i as u64)?];
         published.extend(publish_rig(
             &rig_session,
-            &settings.prefix(),
+            settings.prefix(),
             &mut assets,
             args.rate,
             &stop,

@@ -45,7 +45,7 @@ impl SensorBlock {
     }
 }
 
-/// A whole acquisition (see [`acquire`]).
+/// A whole acquisition (see [`super::acquire`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorRecord {
     /// Sampling rate (Hz).

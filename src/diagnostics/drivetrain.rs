@@ -445,7 +445,7 @@ fn check_tach_against_spectrum(
 }
 
 /// Resolves the reference shaft speed of a record (module docs). A tach speed is checked against
-/// the spectrum ([`check_tach_against_spectrum`]) when `check_tach` is set: on whole records, not
+/// the spectrum (`check_tach_against_spectrum`) when `check_tach` is set: on whole records, not
 /// on their short windows, whose spectra resolve too few lines to contradict a tach.
 pub fn resolve_reference_speed(
     input: &DrivetrainInput,

@@ -9,10 +9,11 @@
 //! [`error::DiagError`].
 //!
 //! [`pipeline::diagnose`] runs the whole chain on one signal (with [`poincare`] features and,
-//! given a [`health::BaselineSet`], the health indicator over the [`features`] vector);
-//! [`input`] reads CSV / gzip CSV signals. [`sensor`] is the simulated DAQ on the model
-//! (channels, tach, anti-aliased resampling, noise); [`signatures`] holds the model-based
-//! defect-severity bank and estimate.
+//! given a [`health::BaselineSet`], the health indicator over the [`features`] vector), filling
+//! the types of [`report`]; [`drivetrain`] does the same for a whole gearbox of several stages.
+//! [`signatures`] holds the model-based defect-severity bank and the estimate against it (the
+//! model runs that fill a bank are in [`crate::twin::signatures`], files are read by
+//! [`crate::input`], the simulated DAQ is [`crate::daq`]).
 
 pub mod baseline;
 pub mod drivetrain;

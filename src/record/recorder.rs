@@ -37,8 +37,8 @@ use crate::stream::schemas::SchemaDef;
 /// The name of the metadata record at the start of every file.
 pub const METADATA_NAME: &str = "geartwin";
 
-/// Keys of the `geartwin` metadata record. The caller provides [`CONFIG`], [`CONFIG_HASH`] and
-/// [`NODE`] in [`RecorderConfig::metadata`]; the recorder adds the others (the first two only if
+/// Keys of the `geartwin` metadata record. The caller provides [`CONFIG`](metadata_keys::CONFIG),
+/// [`CONFIG_HASH`](metadata_keys::CONFIG_HASH) and [`NODE`](metadata_keys::NODE) in [`RecorderConfig::metadata`]; the recorder adds the others (the first two only if
 /// the caller did not).
 pub mod metadata_keys {
     /// The software version (`CARGO_PKG_VERSION` unless given).

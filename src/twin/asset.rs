@@ -92,7 +92,7 @@ impl AssetPipeline {
             predictor: None,
             // TwinSettings::new refused every alarm config that AlarmNode::new would refuse,
             // and the settings cannot change after it.
-            alarms: AlarmNode::new(settings.alarm().clone())
+            alarms: AlarmNode::new(*settings.alarm())
                 .expect("TwinSettings::new validated the alarm config"),
             bank: None,
             counters: AssetCounters::default(),
@@ -201,7 +201,7 @@ impl AssetPipeline {
 
     /// One payload from `<prefix>/<asset>/alarm/ack`.
     pub fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
-        let key = keys::alarm_ack(&self.settings.prefix(), &self.asset);
+        let key = keys::alarm_ack(self.settings.prefix(), &self.asset);
         let mut out = vec![Emitted {
             key: key.clone(),
             schema: schemas::ALARM_COMMAND,
@@ -367,7 +367,7 @@ impl AssetPipeline {
         if stale {
             let quantized = quantize(op);
             match Predictor::new(
-                &self.settings.base(),
+                self.settings.base(),
                 quantized,
                 self.channel,
                 frame.sample_rate_hz,
@@ -417,7 +417,7 @@ impl AssetPipeline {
             measured,
             residual,
         };
-        let key = keys::twin(&self.settings.prefix(), &self.asset);
+        let key = keys::twin(self.settings.prefix(), &self.asset);
         self.push_json(
             out,
             key,
@@ -501,7 +501,7 @@ impl AssetPipeline {
             verdict,
             defect: defect.clone(),
         });
-        let key = keys::diagnosis(&self.settings.prefix(), &self.asset);
+        let key = keys::diagnosis(self.settings.prefix(), &self.asset);
         self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
         let input = self.alarm_input(&message, idle, fault);
         for event in self.alarms.evaluate(&self.asset, &input) {
@@ -518,7 +518,7 @@ impl AssetPipeline {
         Option<crate::diagnostics::signatures::DefectEstimate>,
         Option<f64>,
     ) {
-        let base = &self.settings.base();
+        let base = self.settings.base();
         let input = SignalInput {
             samples: &w.samples,
             fs_hz: w.fs_hz,
@@ -528,7 +528,7 @@ impl AssetPipeline {
             speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
             load_nm: op.map(|o| o.pinion_torque_nm),
         };
-        let mut details = match diagnose(&input, &self.settings.pipeline(), None) {
+        let mut details = match diagnose(&input, self.settings.pipeline(), None) {
             Ok(d) => d,
             Err(e) => {
                 tracing::warn!(asset = %self.asset, "window {} not diagnosed: {e}", self.window_index);
@@ -552,7 +552,7 @@ impl AssetPipeline {
             return Some(b.clone());
         }
         let at = quantize(op);
-        let config = super::predictor::config_at(&self.settings.base(), at);
+        let config = super::predictor::config_at(self.settings.base(), at);
         match self.banks.bank(&config) {
             Ok(bank) => {
                 self.bank = Some((at, bank));
@@ -628,10 +628,10 @@ impl AssetPipeline {
     }
 
     fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
-        let key = keys::alarm(&self.settings.prefix(), &self.asset);
+        let key = keys::alarm(self.settings.prefix(), &self.asset);
         self.push_json(out, key, schemas::ALARM_EVENT, event, event.time_ns, true);
         out.push(Emitted {
-            key: keys::log(&self.settings.prefix(), &self.asset),
+            key: keys::log(self.settings.prefix(), &self.asset),
             schema: schemas::FOXGLOVE_LOG,
             payload: alarm_log(event),
             time_ns: event.time_ns,
@@ -641,7 +641,7 @@ impl AssetPipeline {
 
     fn input_record(&self, payload: &[u8], time_ns: u64) -> Emitted {
         Emitted {
-            key: keys::vibration(&self.settings.prefix(), &self.asset),
+            key: keys::vibration(self.settings.prefix(), &self.asset),
             schema: schemas::VIBRATION_FRAME,
             payload: payload.to_vec(),
             time_ns,
@@ -651,7 +651,7 @@ impl AssetPipeline {
 
     fn log(&self, level: LogLevel, message: &str) -> Emitted {
         Emitted {
-            key: keys::log(&self.settings.prefix(), &self.asset),
+            key: keys::log(self.settings.prefix(), &self.asset),
             schema: schemas::FOXGLOVE_LOG,
             payload: log_json(level, &self.asset, message, self.stream_time_ns),
             time_ns: self.stream_time_ns,

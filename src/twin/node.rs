@@ -449,7 +449,7 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
 
 impl Shared {
     fn route_frame(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
-        let prefix = &self.config.settings.prefix();
+        let prefix = self.config.settings.prefix();
         let key = sample.key_expr().as_str();
         let Some(asset) = super::validate::asset_of_key(prefix, key) else {
             self.unknown_frame(key, "malformed asset in the key");
@@ -491,7 +491,7 @@ impl Shared {
     }
 
     fn route_command(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
-        let prefix = &self.config.settings.prefix();
+        let prefix = self.config.settings.prefix();
         let key = sample.key_expr().as_str();
         let asset = super::validate::asset_of_key(prefix, key);
         let found = asset.map(|a| self.queue_of(a, false));
@@ -549,7 +549,7 @@ impl Shared {
             let now = wall_ns();
             let topic = format!(
                 "{}/log",
-                keys::node_status(&self.config.settings.prefix(), &self.config.node_name)
+                keys::node_status(self.config.settings.prefix(), &self.config.node_name)
                     .trim_end_matches("/status")
             );
             let payload = log_json(level, &self.config.node_name, message, now);
@@ -732,7 +732,7 @@ impl Shared {
     }
 
     fn answer_status(&self, query: &zenoh::query::Query) {
-        let prefix = &self.config.settings.prefix();
+        let prefix = self.config.settings.prefix();
         let names: Vec<String> = self
             .workers
             .lock()
@@ -751,7 +751,7 @@ impl Shared {
     }
 
     fn answer_node_status(&self, query: &zenoh::query::Query) {
-        let key = keys::node_status(&self.config.settings.prefix(), &self.config.node_name);
+        let key = keys::node_status(self.config.settings.prefix(), &self.config.node_name);
         self.reply(query, &key, &self.node_status(None));
     }
 

@@ -69,7 +69,7 @@ impl OfflineTwin {
             return Vec::new();
         }
         let is_frame = input.schema_name == schemas::VIBRATION_FRAME.name;
-        let Some(asset) = asset_of_key(&self.settings.prefix(), input.topic) else {
+        let Some(asset) = asset_of_key(self.settings.prefix(), input.topic) else {
             self.skipped += 1;
             return Vec::new();
         };

@@ -3,7 +3,7 @@
 //!
 //! [`simulated_features`] is the feature extractor [`SignatureBank::build`] calls: the model at
 //! the operating point with one defect, acquired by [`sensor::acquire`] (anti-aliased DAQ rate,
-//! noise at the configured SNR, tach pulses) and diagnosed by [`pipeline::diagnose`] with the
+//! noise at the configured SNR, tach pulses) and diagnosed by [`diagnose`] with the
 //! pinion tach as speed source. [`estimate_defect`] runs one observation against a bank.
 
 use crate::daq::{self as sensor, Channel, SensorConfig, SensorError};
