@@ -55,6 +55,28 @@ fn modules(root: &Path) -> BTreeMap<String, PathBuf> {
         }
         out.insert(name, f);
     }
+    // Modules that exist only in test builds (`#[cfg(test)] mod x;` in their parent) are tests.
+    let test_only: Vec<String> = out
+        .iter()
+        .flat_map(|(name, file)| {
+            let text = std::fs::read_to_string(file).unwrap_or_default();
+            let lines: Vec<&str> = text.lines().map(str::trim).collect();
+            let name = name.clone();
+            lines
+                .windows(2)
+                .filter(|w| w[0] == "#[cfg(test)]")
+                .filter_map(|w| {
+                    w[1].strip_prefix("mod ")?
+                        .strip_suffix(';')
+                        .map(String::from)
+                })
+                .map(|child| format!("{name}::{child}"))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    for m in test_only {
+        out.remove(&m);
+    }
     out
 }
 
