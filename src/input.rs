@@ -16,16 +16,21 @@
 //!
 //! # CSV
 //!
-//! * The first line is the header: comma-separated column names (surrounding whitespace, double
-//!   quotes and a UTF-8 byte-order mark are stripped). A first line whose fields are all numbers
-//!   is refused, since treating it as a header would silently drop a data row.
+//! * Fields are comma-separated with RFC 4180 quoting (the `csv` crate): a quoted field may hold
+//!   commas (`"a,b"`), a quoted number (`"1.5"`) is a number, and surrounding whitespace is
+//!   dropped. Lines end in `\n` or `\r\n`.
+//! * The first line is the header: the column names (surrounding whitespace, double quotes and a
+//!   UTF-8 byte-order mark are stripped). A first line whose fields are all numbers is refused,
+//!   since treating it as a header would silently drop a data row.
 //! * Columns are selected by name ([`ColumnSelector::Named`]) or as the first column
 //!   ([`ColumnSelector::First`]). A missing name lists the available ones.
-//! * Every data row must have every selected column, and every selected value must parse as a
-//!   finite number: a non-numeric, NaN or infinite value is an error that names the file, the
-//!   first offending line (1-based, the header is line 1), the value, and how many bad values the
-//!   file holds in total. Nothing is dropped or interpolated silently; empty lines are errors too
-//!   (the final newline of the file is not a line).
+//! * Every data row has as many fields as the header: one that lacks a selected column is
+//!   [`InputError::ShortRow`], any other ragged row [`InputError::Format`], both with the line.
+//! * Every selected value must parse as a finite number: a non-numeric, NaN or infinite value is
+//!   an error that names the file, the first offending line (1-based, the header is line 1), the
+//!   value, and how many bad values the file holds in total. Nothing is dropped or interpolated
+//!   silently; empty and whitespace-only lines are errors too (the final newline of the file is
+//!   not a line).
 //! * A CSV file states no sample rate ([`SignalFile::fs_hz`] is `None`).
 //!
 //! # MAT (`.mat` v5 and v7, compressed or not)

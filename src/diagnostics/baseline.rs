@@ -15,7 +15,10 @@
 //! records the estimated mean and Σ make healthy D² somewhat heavier-tailed than χ²_p.
 
 use super::error::{DiagError, DiagResult};
+use nalgebra::linalg::Cholesky;
+use nalgebra::{DMatrix, DMatrixView, DVector};
 use serde::{Deserialize, Serialize};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 /// Settings of [`HealthyBaseline::fit`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -147,30 +150,27 @@ fn ledoit_wolf(z: &[Vec<f64>], p: usize) -> f64 {
     }
 }
 
-/// In-place Cholesky A = L Lᵀ of a row-major p×p symmetric matrix (lower triangle returned).
-fn cholesky(a: &mut [f64], p: usize) -> DiagResult<()> {
-    for j in 0..p {
-        let mut d = a[j * p + j];
-        for k in 0..j {
-            d -= a[j * p + k] * a[j * p + k];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return Err(DiagError::NotPositiveDefinite { index: j });
-        }
-        let d = d.sqrt();
-        a[j * p + j] = d;
-        for i in j + 1..p {
-            let mut v = a[i * p + j];
-            for k in 0..j {
-                v -= a[i * p + k] * a[j * p + k];
-            }
-            a[i * p + j] = v / d;
-        }
-        for k in j + 1..p {
-            a[j * p + k] = 0.0;
+/// Lower Cholesky factor L of the symmetric p×p matrix Σ = L Lᵀ, returned row-major (the layout
+/// of [`HealthyBaseline::chol`], kept so that saved baselines still load).
+///
+/// A Σ that is not positive definite is [`DiagError::NotPositiveDefinite`] with the first pivot
+/// that is not positive (or NaN): that index tells which feature is (numerically) a combination
+/// of the earlier ones.
+fn cholesky(sigma: DMatrix<f64>) -> DiagResult<Vec<f64>> {
+    match Cholesky::new(sigma.clone()) {
+        // Column-major Lᵀ is row-major L.
+        Some(c) => Ok(c.unpack().transpose().as_slice().to_vec()),
+        None => {
+            // nalgebra says only "not positive definite"; the unchecked factorisation runs the
+            // same elimination, so its first diagonal entry that is not > 0 (0 or the NaN of
+            // √negative; earlier pivots are untouched by later ones) is the failed pivot.
+            let l = Cholesky::new_unchecked(sigma).unpack_dirty();
+            let index = (0..l.nrows())
+                .find(|&j| l[(j, j)].is_nan() || l[(j, j)] <= 0.0)
+                .unwrap_or(l.nrows().saturating_sub(1));
+            Err(DiagError::NotPositiveDefinite { index })
         }
     }
-    Ok(())
 }
 
 impl HealthyBaseline {
@@ -206,21 +206,21 @@ impl HealthyBaseline {
             None => ledoit_wolf(&z, p),
         };
         let n1 = (samples.len() - 1) as f64;
-        let mut sigma = vec![0.0; p * p];
+        let mut sigma = DMatrix::<f64>::zeros(p, p);
         for zi in &z {
             for a in 0..p {
                 for b in 0..p {
-                    sigma[a * p + b] += (1.0 - lambda) * zi[a] * zi[b] / n1;
+                    sigma[(a, b)] += (1.0 - lambda) * zi[a] * zi[b] / n1;
                 }
             }
         }
-        (0..p).for_each(|a| sigma[a * p + a] += lambda);
-        cholesky(&mut sigma, p)?;
+        (0..p).for_each(|a| sigma[(a, a)] += lambda);
+        let chol = cholesky(sigma)?;
         let threshold_d2 = chi2_quantile(p, cfg.alarm_quantile)?;
         Ok(Self {
             mean,
             std,
-            chol: sigma,
+            chol,
             shrinkage: lambda,
             n_samples: samples.len(),
             alarm_quantile: cfg.alarm_quantile,
@@ -255,15 +255,26 @@ impl HealthyBaseline {
             .collect())
     }
 
-    /// Squared Mahalanobis distance D² = ‖L⁻¹ z‖² (forward substitution, whitened distance).
+    /// Squared Mahalanobis distance D² = zᵀ Σ⁻¹ z = ‖L⁻¹ z‖² (one triangular solve: the whitened
+    /// distance, never an explicit inverse).
     pub fn mahalanobis_sq(&self, x: &[f64]) -> DiagResult<f64> {
-        let mut y = self.z_scores(x)?;
+        let z = DVector::from_vec(self.z_scores(x)?);
         let p = self.dim();
-        for i in 0..p {
-            let s: f64 = (0..i).map(|k| self.chol[i * p + k] * y[k]).sum();
-            y[i] = (y[i] - s) / self.chol[i * p + i];
+        // `chol` is public and deserialised, so its shape is checked rather than trusted.
+        if self.chol.len() != p * p {
+            return Err(DiagError::LengthMismatch {
+                what: "baseline Cholesky factor",
+                expected: p * p,
+                got: self.chol.len(),
+            });
         }
-        Ok(y.iter().map(|v| v * v).sum())
+        // The row-major L read column-major is U = Lᵀ, so L y = z is Uᵀ y = z.
+        let u = DMatrixView::from_slice(&self.chol, p, p);
+        let y = u.tr_solve_upper_triangular(&z).ok_or_else(|| {
+            let index = (0..p).find(|&j| u[(j, j)] == 0.0).unwrap_or(0);
+            DiagError::NotPositiveDefinite { index }
+        })?;
+        Ok(y.norm_squared())
     }
 
     /// HI = √(D² / χ²_p(q)); 1.0 is the alarm threshold (module docs).
@@ -277,91 +288,30 @@ impl HealthyBaseline {
     }
 }
 
-/// ln Γ(x), x > 0 (Lanczos, g = 7, 9 terms; ~1e-15 relative).
-fn ln_gamma(x: f64) -> f64 {
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let s = C[0] + (1..9).map(|i| C[i] / (x + i as f64)).sum::<f64>();
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + s.ln()
-}
-
-/// Regularised lower incomplete gamma P(a, x) (series for x < a + 1, Lentz continued fraction
-/// for Q otherwise; Numerical Recipes §6.2).
-fn gamma_p(a: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    let ln_pre = -x + a * x.ln() - ln_gamma(a);
-    if x < a + 1.0 {
-        let (mut term, mut sum, mut ap) = (1.0 / a, 1.0 / a, a);
-        for _ in 0..1000 {
-            ap += 1.0;
-            term *= x / ap;
-            sum += term;
-            if term.abs() < sum.abs() * 1e-16 {
-                break;
-            }
-        }
-        (sum.ln() + ln_pre).exp().min(1.0)
-    } else {
-        let tiny = 1e-300;
-        let mut b = x + 1.0 - a;
-        let (mut c, mut d) = (1.0 / tiny, 1.0 / b);
-        let mut h = d;
-        for i in 1..1000 {
-            let an = -(i as f64) * (i as f64 - a);
-            b += 2.0;
-            d = an * d + b;
-            d = if d.abs() < tiny { tiny } else { d };
-            c = b + an / c;
-            c = if c.abs() < tiny { tiny } else { c };
-            d = 1.0 / d;
-            let del = d * c;
-            h *= del;
-            if (del - 1.0).abs() < 1e-16 {
-                break;
-            }
-        }
-        (1.0 - (ln_pre.exp() * h)).max(0.0)
-    }
-}
-
-/// q-quantile of χ² with `dof` degrees of freedom: solves P(dof/2, x/2) = q by bisection.
+/// q-quantile of χ² with `dof` degrees of freedom (statrs's `inverse_cdf`).
+///
+/// statrs 0.18 brackets, bisects and finishes with Newton steps on its regularised incomplete
+/// gamma; against a Newton polish on the survival function it agrees to 3e-12 relative for
+/// dof 1–200 and q up to 1 − 1e-6, so no polish is added here (the unit test holds it to the
+/// published tables).
 pub fn chi2_quantile(dof: usize, q: f64) -> DiagResult<f64> {
+    let invalid = || DiagError::InvalidParameter {
+        name: "chi2 quantile",
+        reason: format!("need dof >= 1 and 0 < q < 1, got {dof}, {q}"),
+    };
+    // Checked here, not left to statrs: its inverse_cdf panics outside [0, 1] and returns the
+    // support's ends (0, ∞) at q = 0 and 1, which are no threshold.
     if dof == 0 || !(q > 0.0 && q < 1.0) {
-        return Err(DiagError::InvalidParameter {
-            name: "chi2 quantile",
-            reason: format!("need dof >= 1 and 0 < q < 1, got {dof}, {q}"),
-        });
+        return Err(invalid());
     }
-    let a = dof as f64 / 2.0;
-    let (mut lo, mut hi) = (0.0, dof as f64 + 10.0 * (2.0 * dof as f64).sqrt() + 50.0);
-    while gamma_p(a, hi / 2.0) < q {
-        hi *= 2.0;
+    let x = ChiSquared::new(dof as f64)
+        .map_err(|_| invalid())?
+        .inverse_cdf(q);
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid())
     }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if gamma_p(a, mid / 2.0) < q {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo < 1e-12 * hi {
-            break;
-        }
-    }
-    Ok(0.5 * (lo + hi))
 }
 
 #[cfg(test)]
@@ -370,21 +320,110 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 
+    /// Published 7-digit table values to 1e-6 relative, and 12-digit references (SciPy's
+    /// `chi2.ppf`, an independent implementation) to 1e-10. χ²₀.₉₉₉(50) is 86.660815; 86.660803,
+    /// seen quoted, is 1.4e-7 off.
     #[test]
     fn chi2_quantiles_match_tables() {
         for (dof, q, want) in [
             (1, 0.95, 3.841_459),
-            (5, 0.999, 20.515_01),
-            (10, 0.99, 23.209_25),
-            (13, 0.999, 34.528_18),
+            (1, 0.99, 6.634_897),
+            (5, 0.999, 20.515_006),
+            (10, 0.95, 18.307_038),
+            (10, 0.99, 23.209_251),
+            (13, 0.999, 34.528_179),
+            (21, 0.99, 38.932_173),
+            (50, 0.999, 86.660_815),
         ] {
             let got = chi2_quantile(dof, q).unwrap();
             assert!(
-                (got - want).abs() < 1e-4,
+                ((got - want) / want).abs() < 1e-6,
+                "chi2({dof}, {q}) = {got}, want {want}"
+            );
+        }
+        for (dof, q, want) in [
+            (1, 0.99, 6.634_896_601_021),
+            (3, 0.999, 16.266_236_196_238),
+            (21, 0.99, 38.932_172_683_516),
+            (50, 0.999, 86.660_815_190_403),
+        ] {
+            let got = chi2_quantile(dof, q).unwrap();
+            assert!(
+                ((got - want) / want).abs() < 1e-10,
                 "chi2({dof}, {q}) = {got}, want {want}"
             );
         }
         assert!(chi2_quantile(0, 0.9).is_err());
+        assert!(chi2_quantile(3, 1.0).is_err());
+        assert!(chi2_quantile(3, f64::NAN).is_err());
+    }
+
+    /// A hand-checked 3×3: Σ = L Lᵀ with L = [[2, 0, 0], [1, 1, 0], [0.2, 0.4, 0.5]] and
+    /// x = L (1, 2, 2) = (2, 3, 2), so D² = xᵀ Σ⁻¹ x = ‖(1, 2, 2)‖² = 9.
+    #[test]
+    fn mahalanobis_of_a_known_spd_matrix() {
+        let sigma = DMatrix::from_row_slice(3, 3, &[4.0, 2.0, 0.4, 2.0, 2.0, 0.6, 0.4, 0.6, 0.45]);
+        let chol = cholesky(sigma).unwrap();
+        let want_l = [2.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.2, 0.4, 0.5];
+        for (got, want) in chol.iter().zip(want_l) {
+            assert!((got - want).abs() < 1e-15, "{chol:?}");
+        }
+        let bl = HealthyBaseline {
+            mean: vec![0.0; 3],
+            std: vec![1.0; 3],
+            chol,
+            shrinkage: 0.0,
+            n_samples: 10,
+            alarm_quantile: 0.999,
+            threshold_d2: chi2_quantile(3, 0.999).unwrap(),
+        };
+        let d2 = bl.mahalanobis_sq(&[2.0, 3.0, 2.0]).unwrap();
+        assert!((d2 - 9.0).abs() < 1e-13, "D² = {d2}");
+        // χ²₀.₉₉₉(3) = 16.266236.
+        let hi = bl.health_indicator(&[2.0, 3.0, 2.0]).unwrap();
+        assert!(
+            (hi - (9.0f64 / 16.266_236).sqrt()).abs() < 1e-7,
+            "HI = {hi}"
+        );
+        // A factor of the wrong shape (a hand-edited file) is an error, not a panic.
+        let bad = HealthyBaseline {
+            chol: vec![1.0; 4],
+            ..bl
+        };
+        assert!(bad.mahalanobis_sq(&[2.0, 3.0, 2.0]).is_err());
+    }
+
+    #[test]
+    fn indefinite_covariance_names_the_failed_pivot() {
+        // Eigenvalues 3 and −1: the second pivot is 1 − 4 < 0.
+        let sigma = DMatrix::from_row_slice(3, 3, &[1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(
+            cholesky(sigma).unwrap_err(),
+            DiagError::NotPositiveDefinite { index: 1 }
+        );
+        // Singular (third = first + second) fails at the third pivot, exactly 0 here.
+        let sigma = DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 2.0]);
+        assert_eq!(
+            cholesky(sigma).unwrap_err(),
+            DiagError::NotPositiveDefinite { index: 2 }
+        );
+        let sigma = DMatrix::from_row_slice(2, 2, &[f64::NAN, 0.0, 0.0, 1.0]);
+        assert_eq!(
+            cholesky(sigma).unwrap_err(),
+            DiagError::NotPositiveDefinite { index: 0 }
+        );
+        // Through fit: λ = 0 with two identical features.
+        let train: Vec<Vec<f64>> = (0..10)
+            .map(|i| vec![i as f64, i as f64, (i * i % 7) as f64])
+            .collect();
+        let cfg = BaselineConfig {
+            shrinkage: Some(0.0),
+            ..BaselineConfig::default()
+        };
+        assert!(matches!(
+            HealthyBaseline::fit(&train, &cfg).unwrap_err(),
+            DiagError::NotPositiveDefinite { .. }
+        ));
     }
 
     /// Correlated 5-feature "healthy" vectors: x = m + A g, plus an optional shift.

@@ -235,7 +235,6 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
-    use std::io::{BufRead, BufReader};
     use std::path::PathBuf;
 
     #[test]
@@ -291,19 +290,12 @@ mod tests {
             .find(|p| p.join("spectraquest-gfd").is_dir())
     }
 
-    /// Column `col` of a gzip CSV with a header line.
-    fn read_gz_column(path: &std::path::Path, col: usize) -> Vec<f64> {
-        let f = std::fs::File::open(path).expect("open data file");
-        let r = BufReader::new(flate2::read::GzDecoder::new(f));
-        r.lines()
-            .skip(1)
-            .map(|l| l.expect("read line"))
-            .filter_map(|l| {
-                l.split(',')
-                    .nth(col)
-                    .and_then(|v| v.trim().parse::<f64>().ok())
-            })
-            .collect()
+    /// The first column (a1) of a gzip CSV with a header line, through the crate's own reader, so
+    /// that a bad value fails the test instead of being dropped.
+    fn read_gz_column(path: &std::path::Path) -> Vec<f64> {
+        crate::input::read_column(path, None)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .values
     }
 
     /// Real SpectraQuest data (healthy, 0 % load), channel a1: input 29.754 Hz, mesh 952.1 Hz.
@@ -313,7 +305,7 @@ mod tests {
             println!("SKIPPED: no spectraquest-gfd data directory (set GEARTWIN_DATA_DIR)");
             return;
         };
-        let x = read_gz_column(&dir.join("spectraquest-gfd/h30hz0.csv.gz"), 0);
+        let x = read_gz_column(&dir.join("spectraquest-gfd/h30hz0.csv.gz"));
         assert!(x.len() > 80_000, "read {} samples", x.len());
         let est = estimate_speed(&x, 12_800.0, 32, None, &SpeedConfig::default()).unwrap();
         println!("h30hz0 a1: {est:?}");
@@ -335,10 +327,8 @@ mod tests {
         for load in [0, 10, 20, 30, 40] {
             let mut mesh = [0.0; 2];
             for (i, class) in ["h", "b"].iter().enumerate() {
-                let x = read_gz_column(
-                    &dir.join(format!("spectraquest-gfd/{class}30hz{load}.csv.gz")),
-                    0,
-                );
+                let x =
+                    read_gz_column(&dir.join(format!("spectraquest-gfd/{class}30hz{load}.csv.gz")));
                 mesh[i] = estimate_speed(&x, 12_800.0, 32, None, &SpeedConfig::default())
                     .unwrap()
                     .mesh_frequency_hz;
