@@ -81,6 +81,40 @@ fn raised(alarms: &[AlarmEvent]) -> Vec<(Location, &'static str)> {
         .collect()
 }
 
+/// Equal JSON, numbers to 1e-9 relative: the recordings were made before the FFTs moved to
+/// realfft (issue 14), whose round-off differs in the last digits; every word, count and
+/// structure must still be identical.
+fn close(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> bool {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => match (x.as_f64(), y.as_f64()) {
+            (Some(x), Some(y)) => {
+                let ok = (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) || x == y;
+                if !ok {
+                    eprintln!("{path}: {x} vs {y}");
+                }
+                ok
+            }
+            _ => x == y,
+        },
+        (Value::Array(x), Value::Array(y)) => {
+            x.len() == y.len()
+                && x.iter()
+                    .zip(y)
+                    .enumerate()
+                    .all(|(i, (x, y))| close(x, y, &format!("{path}[{i}]")))
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            x.len() == y.len()
+                && x.iter().all(|(k, v)| {
+                    y.get(k)
+                        .is_some_and(|w| close(v, w, &format!("{path}.{k}")))
+                })
+        }
+        _ => a == b,
+    }
+}
+
 #[test]
 fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
     for (name, expected) in [
@@ -95,7 +129,10 @@ fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
         let (recorded, replayed, alarms) = replay(name);
         assert_eq!(recorded.len(), replayed.len(), "{name}: message count");
         for (i, (r, p)) in recorded.iter().zip(&replayed).enumerate() {
-            assert_eq!(r, p, "{name}: message {i} differs");
+            assert!(
+                close(r, p, "$"),
+                "{name}: message {i} differs\n  recorded: {r}\n  replayed: {p}"
+            );
         }
         assert_eq!(raised(&alarms), expected, "{name}");
     }
