@@ -64,6 +64,9 @@ pub struct Coefficients {
     pub omega_wheel: f64,
     /// Ω_p = ω2 / ω_n.
     pub omega_pinion: f64,
+    /// n / n̄: the transmission error's rate dE/dτ is tabulated at the configured speed n̄ and
+    /// scales with the speed (1 at constant speed; see [`super::operation`]).
+    pub error_rate_scale: f64,
 }
 
 impl Coefficients {
@@ -112,6 +115,7 @@ impl Coefficients {
             ecc_pinion: config.pinion.eccentricity_m / bc,
             omega_wheel: derived.speeds.wheel_rad_s / wn,
             omega_pinion: derived.speeds.pinion_rad_s / wn,
+            error_rate_scale: 1.0,
         }
     }
 
@@ -129,7 +133,7 @@ impl Coefficients {
         v += s
             * (self.ecc_pinion * self.omega_pinion * f.sin_pinion
                 - self.ecc_wheel * self.omega_wheel * f.sin_wheel)
-            - f.error_rate;
+            - f.error_rate * self.error_rate_scale;
         (p, v)
     }
 

@@ -95,13 +95,7 @@ impl Excitation {
                 ]
             })
             .collect();
-        let defect = DefectWindow::from_config(config).map(|w| {
-            let counter = match config.defect.gear {
-                super::config::DefectGear::Wheel => DefectGearCounter::Wheel,
-                _ => DefectGearCounter::Pinion,
-            };
-            (counter, w)
-        });
+        let defect = defect_of(config);
         Excitation {
             half_steps_per_mesh: hpm,
             wheel_teeth: config.wheel.teeth,
@@ -111,6 +105,11 @@ impl Excitation {
             pinion: rotation_table(hpm, config.pinion.teeth),
             defect,
         }
+    }
+
+    /// Replaces the defect window by `config`'s (the tables of the healthy mesh stay).
+    pub fn set_defect(&mut self, config: &Config) {
+        self.defect = defect_of(config);
     }
 
     /// Moves the clock on by one half step (h/2).
@@ -169,6 +168,16 @@ impl Excitation {
             sin_pinion,
         }
     }
+}
+
+fn defect_of(config: &Config) -> Option<(DefectGearCounter, DefectWindow)> {
+    DefectWindow::from_config(config).map(|w| {
+        let counter = match config.defect.gear {
+            super::config::DefectGear::Wheel => DefectGearCounter::Wheel,
+            _ => DefectGearCounter::Pinion,
+        };
+        (counter, w)
+    })
 }
 
 /// cos and sin of a gear's angle ω t = 2π j / (2 spm Z) over one revolution.

@@ -5,6 +5,7 @@
 //! - [`mesh`]: stiffness waves, transmission error, backlash and the defect window;
 //! - [`excitation`]: those excitations tabulated on the integration grid;
 //! - [`eom`]: the non-dimensional equations of motion and their Jacobian;
+//! - [`operation`]: speed and torque over time (varying operation);
 //! - [`rk4`]: the classical Runge–Kutta scheme;
 //! - [`system`]: the gear pair as one integrable system, with its tangent twin;
 //! - [`torsional`]: the 1-DOF torsional reduction (parametric resonance);
@@ -18,6 +19,7 @@ pub mod error;
 pub mod excitation;
 pub mod linear;
 pub mod mesh;
+pub mod operation;
 pub mod params;
 pub mod rk4;
 pub mod system;
@@ -25,6 +27,7 @@ pub mod torsional;
 
 pub use config::{Config, DefectGear, Preset};
 pub use eom::{State, STATE_LEN};
+pub use operation::{OperatingProfile, OperatingRow, OperatingSample};
 pub use error::ConfigError;
 pub use params::Derived;
 pub use system::{GearModel, Observation, ObservationSi};

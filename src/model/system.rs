@@ -44,6 +44,21 @@ pub struct GearModel {
     /// Coefficients of the non-dimensional equations.
     pub coefficients: Coefficients,
     excitation: Excitation,
+    /// The RK4 step h_τ at the current speed (the configured one until
+    /// [`GearModel::set_operating`]).
+    step_tau: f64,
+    /// The speed-dependent coefficients at the configured operating point.
+    nominal: Nominal,
+}
+
+/// The coefficients that [`GearModel::set_operating`] scales, at the configured point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Nominal {
+    step_tau: f64,
+    omega_wheel: f64,
+    omega_pinion: f64,
+    load: f64,
+    pinion_torque_nm: f64,
 }
 
 impl GearModel {
@@ -51,12 +66,67 @@ impl GearModel {
     pub fn new(config: &Config) -> Result<Self, ConfigError> {
         config.validate()?;
         let derived = Derived::from_config(config)?;
+        let coefficients = Coefficients::new(config, &derived);
+        let nominal = Nominal {
+            step_tau: derived.step_tau,
+            omega_wheel: coefficients.omega_wheel,
+            omega_pinion: coefficients.omega_pinion,
+            load: coefficients.load,
+            pinion_torque_nm: config.load.pinion_torque_nm,
+        };
         Ok(GearModel {
-            coefficients: Coefficients::new(config, &derived),
             excitation: Excitation::new(config, &derived),
+            coefficients,
+            step_tau: derived.step_tau,
+            nominal,
             derived,
             config: config.clone(),
         })
+    }
+
+    /// Moves the operating point (varying operation, [`super::operation`]): the pinion speed
+    /// becomes `speed_ratio` times the configured one and the pinion torque `pinion_torque_nm`.
+    /// The excitation tables stay indexed by mesh angle, so the step h_τ follows the speed
+    /// (h̄_τ / ratio), as do Ω_w, Ω_p and the transmission error's rate; the load term follows
+    /// the torque. At ratio 1 and the configured torque every coefficient is the configured one
+    /// bit for bit.
+    pub fn set_operating(&mut self, speed_ratio: f64, pinion_torque_nm: f64) {
+        let n = &self.nominal;
+        let torque_ratio = if n.pinion_torque_nm == pinion_torque_nm {
+            1.0
+        } else if n.pinion_torque_nm > 0.0 {
+            pinion_torque_nm / n.pinion_torque_nm
+        } else {
+            f64::NAN
+        };
+        let c = &mut self.coefficients;
+        c.omega_wheel = n.omega_wheel * speed_ratio;
+        c.omega_pinion = n.omega_pinion * speed_ratio;
+        c.error_rate_scale = speed_ratio;
+        c.load = if torque_ratio.is_nan() {
+            // A model configured at zero torque: the load term from its definition.
+            pinion_torque_nm
+                / (self.derived.geometry.pinion_base_radius_m
+                    * self.config.mesh.mean_stiffness_npm
+                    * self.config.sim.characteristic_length_m)
+        } else {
+            n.load * torque_ratio
+        };
+        self.step_tau = n.step_tau / speed_ratio;
+    }
+
+    /// The current RK4 step h_τ (dimensionless).
+    pub fn step_tau(&self) -> f64 {
+        self.step_tau
+    }
+
+    /// Gives the configured defect gear a defect of `severity` from the next step on (`none`
+    /// or severity 0 heals it); the tooth is the configured one. The rig uses it for a defect
+    /// that appears in service.
+    pub fn set_defect(&mut self, gear: super::config::DefectGear, severity: f64) {
+        self.config.defect.gear = gear;
+        self.config.defect.severity = severity;
+        self.excitation.set_defect(&self.config);
     }
 
     /// Steps per mesh period.
@@ -96,7 +166,7 @@ impl GearModel {
     /// One RK4 step of h = T_m / steps_per_mesh; returns the observation at the step's start.
     #[inline]
     pub fn step(&self, x: &mut State, clock: &mut Clock) -> Observation {
-        let h = self.derived.step_tau;
+        let h = self.step_tau;
         let c = &self.coefficients;
         let f0 = self.excitation.at(clock);
         let (k1, mesh) = c.derivative(x, &f0);
@@ -121,7 +191,7 @@ impl GearModel {
         tangents: &mut [State; K],
         clock: &mut Clock,
     ) -> Observation {
-        let h = self.derived.step_tau;
+        let h = self.step_tau;
         let c = &self.coefficients;
         let f0 = self.excitation.at(clock);
         let (k1, m1) = c.derivative(x, &f0);
