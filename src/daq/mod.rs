@@ -81,7 +81,7 @@ pub use config::SensorConfig;
 pub use error::SensorError;
 pub use record::{SensorBlock, SensorRecord};
 pub use resampler::ResamplerInfo;
-pub use stream::{acquire, SensorStream};
+pub use stream::{acquire, acquire_with_operation, SensorStream};
 pub use warp::SpeedFluctuation;
 
 /// The default DAQ sampling rate (Hz).
@@ -90,5 +90,7 @@ pub const DEFAULT_FS_HZ: f64 = 25_600.0;
 /// The default channel: pinion-housing radial acceleration along x.
 pub const DEFAULT_CHANNEL: &str = "acc_pinion_x_mps2";
 
+#[cfg(test)]
+mod operation_tests;
 #[cfg(test)]
 mod tests;

@@ -13,9 +13,11 @@ use serde::Serialize;
 use super::channel::Channel;
 use super::error::invalid;
 use super::error::SensorError;
-use super::warp::TimeWarp;
+use std::sync::Arc;
+
+use super::warp::{ProfileWarp, TimeWarp};
 use crate::model::excitation::Clock;
-use crate::model::{GearModel, State};
+use crate::model::{DefectGear, GearModel, State};
 
 /// DAQ samples per resampler call (rubato chunk, fixed output size).
 pub(super) const CHUNK: usize = 64;
@@ -62,7 +64,8 @@ pub(super) trait GridSource {
     fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize);
 }
 
-/// The gear model as a grid source: the state, its clock, the channels.
+/// The gear model as a grid source: the state, its clock, the channels, and what the
+/// operation changes on the way (speed and torque per step, defects at their steps).
 pub(super) struct ModelSource {
     model: GearModel,
     x: State,
@@ -71,14 +74,26 @@ pub(super) struct ModelSource {
     channels: Vec<Channel>,
     /// The channels at t = 0, held for negative grid indices.
     hold: Vec<f64>,
+    /// The profile the model's speed and torque follow, step by step.
+    profile: Option<Arc<ProfileWarp>>,
+    /// Defect changes as (first step, gear, severity), latest first.
+    defect_changes: Vec<(u64, DefectGear, f64)>,
 }
 
 impl ModelSource {
-    pub(super) fn new(model: GearModel, channels: Vec<Channel>) -> Self {
+    /// The model from its initial state; `warp` sets its speed and torque per step when it is
+    /// a profile; `defect_changes` are (first step, gear, severity).
+    pub(super) fn new(
+        model: GearModel,
+        channels: Vec<Channel>,
+        warp: &TimeWarp,
+        mut defect_changes: Vec<(u64, DefectGear, f64)>,
+    ) -> Self {
         let x = model.initial_state();
         let clock = model.clock_at_step(0);
         let obs = model.to_si(&model.observe(&x, &clock));
         let hold = channels.iter().map(|c| c.value(&obs)).collect();
+        defect_changes.sort_by(|a, b| b.0.cmp(&a.0));
         ModelSource {
             model,
             x,
@@ -86,7 +101,33 @@ impl ModelSource {
             next_step: 0,
             channels,
             hold,
+            profile: match warp {
+                TimeWarp::Profile(p) => Some(p.clone()),
+                _ => None,
+            },
+            defect_changes,
         }
+    }
+
+    /// One RK4 step from grid index `next_step`, at the operating point and with the defect
+    /// in force at its start.
+    #[inline]
+    fn advance(&mut self) -> crate::model::Observation {
+        if let Some(p) = &self.profile {
+            let u = self.next_step as f64 * self.model.derived.step_s;
+            let (ratio, torque) = p.operating_at(p.physical_time(u));
+            self.model.set_operating(ratio, torque);
+        }
+        while let Some(&(at, gear, severity)) = self.defect_changes.last() {
+            if at > self.next_step {
+                break;
+            }
+            self.model.set_defect(gear, severity);
+            self.defect_changes.pop();
+        }
+        let obs = self.model.step(&mut self.x, &mut self.clock);
+        self.next_step += 1;
+        obs
     }
 }
 
@@ -94,8 +135,7 @@ impl GridSource for ModelSource {
     fn start_at(&mut self, first: i64) {
         let target = first.max(0) as u64;
         while self.next_step < target {
-            self.model.step(&mut self.x, &mut self.clock);
-            self.next_step += 1;
+            self.advance();
         }
     }
 
@@ -108,8 +148,7 @@ impl GridSource for ModelSource {
                 continue;
             }
             debug_assert_eq!(first + i as i64, self.next_step as i64);
-            let obs = self.model.step(&mut self.x, &mut self.clock);
-            self.next_step += 1;
+            let obs = self.advance();
             let si = self.model.to_si(&obs);
             for (b, c) in buf.iter_mut().zip(&self.channels) {
                 b[i] = c.value(&si);
@@ -222,7 +261,7 @@ impl<S: GridSource> DaqResampler<S> {
             info,
         };
         // Choose the grid origin so that rubato's first step is about one output step long.
-        let u_before = warp.model_time(me.output_time(-1));
+        let u_before = me.warp.model_time(me.output_time(-1));
         me.grid_origin = (u_before / h - tap_offset + (sinc_len as f64 - 1.0)).round() as i64;
         me.source.start_at(me.grid_origin);
         Ok(me)

@@ -13,8 +13,8 @@ use super::error::invalid;
 use super::error::SensorError;
 use super::record::{SensorBlock, SensorRecord};
 use super::resampler::{DaqResampler, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP};
-use super::warp::TimeWarp;
-use crate::model::GearModel;
+use super::warp::{ProfileWarp, TimeWarp};
+use crate::model::{GearModel, Operation};
 
 /// Next tach pulse of one shaft: pulse m is at model time m · period.
 #[derive(Debug, Clone, Copy)]
@@ -93,8 +93,22 @@ impl SensorStream {
     /// transient (when skipped), primes the anti-alias filter and, for `snr_db`, resamples the
     /// calibration window to fix the noise level.
     pub fn new(model: GearModel, config: &SensorConfig) -> Result<Self, SensorError> {
+        Self::with_operation(model, config, &Operation::default())
+    }
+
+    /// As [`SensorStream::new`], with the machine doing what `operation` says over time: its
+    /// speed and torque follow the profile (model time is the shaft angle, the dynamics follow
+    /// step by step: see [`crate::model::operation`]), and defects appear at their times. Times
+    /// of the operation count from the stream's sample 0 (the end of the skipped transient,
+    /// which runs at the profile's first point). The model should be configured at the
+    /// profile's first point (its initial state is that point's static one); the speed must
+    /// stay within ±50 % of the configured one.
+    pub fn with_operation(
+        model: GearModel,
+        config: &SensorConfig,
+        operation: &Operation,
+    ) -> Result<Self, SensorError> {
         let channels = config.validate()?;
-        let warp = TimeWarp(config.speed_fluctuation);
         let spm = model.steps_per_mesh();
         let h = model.derived.step_s;
         let mesh_period = model.derived.speeds.mesh_period_s;
@@ -103,23 +117,71 @@ impl SensorStream {
                 .transient_mesh_periods
                 .unwrap_or(model.config.sim.transient_mesh_periods),
         );
-        let t0 = if config.skip_transient {
-            warp.physical_time(model.time_s(transient * spm))
+        let transient_u = if config.skip_transient {
+            model.time_s(transient * spm)
         } else {
             0.0
         };
+        let warp = match &operation.profile {
+            None => TimeWarp::fluctuation(config.speed_fluctuation),
+            Some(_) if config.speed_fluctuation.is_some() => {
+                return Err(invalid(
+                    "speed_fluctuation",
+                    "a speed fluctuation and an operating profile cannot be combined (put the \
+                     fluctuation into the profile)"
+                        .to_string(),
+                ))
+            }
+            Some(p) => {
+                let w = ProfileWarp::new(p.clone(), model.config.operating.pinion_rpm, transient_u);
+                if w.amplitude() >= 0.5 {
+                    return Err(invalid(
+                        "operating profile",
+                        format!(
+                            "speeds {:?} rpm are more than ±50 % from the model's {} rpm",
+                            p.rpm_range(),
+                            model.config.operating.pinion_rpm
+                        ),
+                    ));
+                }
+                TimeWarp::Profile(std::sync::Arc::new(w))
+            }
+        };
+        let t0 = if config.skip_transient {
+            warp.physical_time(transient_u)
+        } else {
+            0.0
+        };
+        let defect_changes = operation
+            .defect_changes
+            .iter()
+            .map(|c| {
+                let u = warp.model_time(t0 + c.at_s);
+                ((u / h).ceil().max(0.0) as u64, c.gear, c.severity)
+            })
+            .collect();
         let pinion_period = f64::from(model.config.pinion.teeth) * mesh_period;
         let wheel_period = f64::from(model.config.wheel.teeth) * mesh_period;
         let calibration_s = config.snr_window_s.unwrap_or_else(|| {
             let forcing = f64::from(model.derived.forcing_mesh_periods) * mesh_period;
             forcing.max(wheel_period)
         });
-        let source = ModelSource::new(model, channels.clone());
+        let source = ModelSource::new(model, channels.clone(), &warp, defect_changes);
         let taps = config
             .anti_alias_taps_per_step
             .unwrap_or(SINC_TAPS_PER_STEP);
-        let stage = DaqResampler::new(source, channels.len(), h, config.fs_hz, t0, warp, taps)?;
+        let stage = DaqResampler::new(
+            source,
+            channels.len(),
+            h,
+            config.fs_hz,
+            t0,
+            warp.clone(),
+            taps,
+        )?;
         let n_ch = channels.len();
+        let pinion = Tach::new(pinion_period, t0, &warp);
+        let wheel = Tach::new(wheel_period, t0, &warp);
         let mut stream = SensorStream {
             stage,
             fs: config.fs_hz,
@@ -131,8 +193,8 @@ impl SensorStream {
             noise_rms: config.noise_rms.clone().unwrap_or_else(|| vec![0.0; n_ch]),
             noisy: false,
             rng: StdRng::seed_from_u64(config.seed),
-            pinion: Tach::new(pinion_period, t0, &warp),
-            wheel: Tach::new(wheel_period, t0, &warp),
+            pinion,
+            wheel,
             channels,
         };
         if let Some(snr_db) = config.snr_db {
@@ -263,13 +325,24 @@ pub fn acquire(
     duration_s: f64,
     config: &SensorConfig,
 ) -> Result<SensorRecord, SensorError> {
+    acquire_with_operation(model, duration_s, config, &Operation::default())
+}
+
+/// As [`acquire`], with the machine doing what `operation` says (see
+/// [`SensorStream::with_operation`]).
+pub fn acquire_with_operation(
+    model: &GearModel,
+    duration_s: f64,
+    config: &SensorConfig,
+    operation: &Operation,
+) -> Result<SensorRecord, SensorError> {
     if !(duration_s.is_finite() && duration_s >= 0.0) {
         return Err(invalid(
             "duration_s",
             format!("must be finite and >= 0, got {duration_s}"),
         ));
     }
-    let mut stream = SensorStream::new(model.clone(), config)?;
+    let mut stream = SensorStream::with_operation(model.clone(), config, operation)?;
     let total = (duration_s * stream.fs).round() as usize;
     let n_ch = stream.channels.len();
     let mut record = SensorRecord {

@@ -36,7 +36,7 @@ fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
         H,
         DEFAULT_FS_HZ,
         t0,
-        warp,
+        warp.clone(),
         SINC_TAPS_PER_STEP,
     )
     .unwrap();
@@ -58,7 +58,7 @@ fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
 fn pass_band_tone_keeps_amplitude_and_timing() {
     let mut worst = 0.0f64;
     for f in [50.0, 422.916_666, 1000.0, 3000.0, 6000.0, 9000.0, 10_000.0] {
-        let (err, _) = tone_through_resampler(f, TimeWarp(None), 40);
+        let (err, _) = tone_through_resampler(f, TimeWarp::Identity, 40);
         eprintln!("pass band {f:>9.3} Hz: max |error| = {err:.3e} of unit amplitude");
         // An amplitude error ε or a timing error δ shows as ε or 2πfδ: 0.5 % covers both.
         assert!(err < 5e-3, "{f} Hz: {err}");
@@ -66,7 +66,7 @@ fn pass_band_tone_keeps_amplitude_and_timing() {
     }
     // Far better than asked: the pass band is flat and the delay compensation exact.
     assert!(worst < 1e-4, "{worst}");
-    let (err, _) = tone_through_resampler(10_500.0, TimeWarp(None), 40);
+    let (err, _) = tone_through_resampler(10_500.0, TimeWarp::Identity, 40);
     eprintln!("pass band edge 10500 Hz: max |error| = {err:.3e}");
 }
 
@@ -75,7 +75,7 @@ fn tones_above_the_output_nyquist_are_attenuated_60_db() {
     for f in [
         12_900.0, 13_500.0, 15_000.0, 20_000.0, 25_000.0, 51_200.0, 100_000.0,
     ] {
-        let (_, rms) = tone_through_resampler(f, TimeWarp(None), 40);
+        let (_, rms) = tone_through_resampler(f, TimeWarp::Identity, 40);
         let att_db = 20.0 * (rms * 2f64.sqrt()).log10();
         eprintln!("stop band {f:>8.0} Hz: {att_db:.1} dB");
         assert!(att_db < -60.0, "{f} Hz: {att_db} dB");
@@ -84,12 +84,12 @@ fn tones_above_the_output_nyquist_are_attenuated_60_db() {
 
 #[test]
 fn warped_tone_lands_on_the_warped_times() {
-    let warp = TimeWarp(Some(SpeedFluctuation {
+    let warp = TimeWarp::Fluctuation(SpeedFluctuation {
         amplitude_fraction: 0.05,
         period_s: 0.2,
-    }));
+    });
     for f in [422.916_666, 2000.0, 8000.0] {
-        let (err, _) = tone_through_resampler(f, warp, 60);
+        let (err, _) = tone_through_resampler(f, warp.clone(), 60);
         let timing_ns = err / (2.0 * PI * f) * 1e9;
         eprintln!("warped tone {f:>9.3} Hz: max |error| = {err:.3e} (≈ {timing_ns:.1} ns)");
         // A 5 % fluctuation over 0.2 s (fast): the steered positions stay within 20 ns of

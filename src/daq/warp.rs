@@ -3,7 +3,11 @@
 
 use std::f64::consts::PI;
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
+
+use crate::model::OperatingProfile;
 
 use super::error::invalid;
 use super::error::SensorError;
@@ -63,18 +67,166 @@ impl SpeedFluctuation {
     }
 }
 
-/// Physical time ↔ model time, the identity without a fluctuation.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct TimeWarp(pub(super) Option<SpeedFluctuation>);
+/// Physical time ↔ model time: the identity at constant speed, the quasi-static
+/// [`SpeedFluctuation`], or an operating profile ([`ProfileWarp`]) whose speed the model's
+/// dynamics follow too.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) enum TimeWarp {
+    /// Constant speed: model time is physical time.
+    Identity,
+    /// The sinusoidal fluctuation, kinematic only.
+    Fluctuation(SpeedFluctuation),
+    /// An operating profile (speed and torque over time).
+    Profile(Arc<ProfileWarp>),
+}
 
 impl TimeWarp {
+    /// The fluctuation's warp, or the identity.
+    pub(super) fn fluctuation(f: Option<SpeedFluctuation>) -> Self {
+        f.map_or(TimeWarp::Identity, TimeWarp::Fluctuation)
+    }
     pub(super) fn model_time(&self, t_s: f64) -> f64 {
-        self.0.map_or(t_s, |f| f.model_time(t_s))
+        match self {
+            TimeWarp::Identity => t_s,
+            TimeWarp::Fluctuation(f) => f.model_time(t_s),
+            TimeWarp::Profile(p) => p.model_time(t_s),
+        }
     }
     pub(super) fn physical_time(&self, u_s: f64) -> f64 {
-        self.0.map_or(u_s, |f| f.physical_time(u_s))
+        match self {
+            TimeWarp::Identity => u_s,
+            TimeWarp::Fluctuation(f) => f.physical_time(u_s),
+            TimeWarp::Profile(p) => p.physical_time(u_s),
+        }
     }
+    /// The largest |n/n̄ − 1|.
     pub(super) fn amplitude(&self) -> f64 {
-        self.0.map_or(0.0, |f| f.amplitude_fraction)
+        match self {
+            TimeWarp::Identity => 0.0,
+            TimeWarp::Fluctuation(f) => f.amplitude_fraction,
+            TimeWarp::Profile(p) => p.amplitude,
+        }
+    }
+}
+
+/// One piece of a [`ProfileWarp`]: from physical time `t_s` on the speed ratio is
+/// r(t) = 1 + dev + slope (t − t_s), and model time is u = t + δ(t) with
+/// δ(t) = δ_s + dev (t − t_s) + slope (t − t_s)² / 2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Piece {
+    t_s: f64,
+    u_s: f64,
+    delta_s: f64,
+    dev: f64,
+    slope: f64,
+}
+
+impl Piece {
+    /// δ at `dt` after the piece's start. Kept as the deviation from the identity so that a
+    /// constant profile at the model's own speed gives u = t exactly (δ ≡ 0).
+    fn delta(&self, dt: f64) -> f64 {
+        self.delta_s + self.dev * dt + 0.5 * self.slope * dt * dt
+    }
+}
+
+/// The time warp of an [`OperatingProfile`] on a model configured at `nominal_rpm`: model time
+/// is the pinion angle over the configured speed, u(t) = ∫₀ᵗ n(t')/n̄ dt', exact for the
+/// piecewise-linear profile (piecewise quadratic), and inverted in closed form. The profile's
+/// time 0 is physical time `origin_s` (the end of the skipped transient); before it the speed
+/// is the profile's first. The torque is read from the profile at the same time.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ProfileWarp {
+    profile: OperatingProfile,
+    origin_s: f64,
+    pieces: Vec<Piece>,
+    amplitude: f64,
+}
+
+impl ProfileWarp {
+    /// The warp whose profile time 0 is reached at model time `origin_u_s` (the transient runs
+    /// at the profile's first speed before it).
+    pub(crate) fn new(profile: OperatingProfile, nominal_rpm: f64, origin_u_s: f64) -> Self {
+        let ratio = |rpm: f64| if rpm == nominal_rpm { 1.0 } else { rpm / nominal_rpm };
+        let rows = profile.rows();
+        let r_first = ratio(rows[0].pinion_rpm);
+        let dev_first = r_first - 1.0;
+        let origin_s = if dev_first == 0.0 {
+            origin_u_s
+        } else {
+            origin_u_s / r_first
+        };
+        let mut pieces = vec![Piece {
+            t_s: 0.0,
+            u_s: 0.0,
+            delta_s: 0.0,
+            dev: dev_first,
+            slope: 0.0,
+        }];
+        let mut push = |t: f64, dev: f64, slope: f64| {
+            let last = *pieces.last().expect("one piece");
+            let delta_s = last.delta(t - last.t_s);
+            pieces.push(Piece {
+                t_s: t,
+                u_s: t + delta_s,
+                delta_s,
+                dev,
+                slope,
+            });
+        };
+        for (k, row) in rows.iter().enumerate() {
+            let t = origin_s + row.t_s;
+            let dev = ratio(row.pinion_rpm) - 1.0;
+            let slope = match rows.get(k + 1) {
+                Some(next) if next.t_s > row.t_s => {
+                    (ratio(next.pinion_rpm) - 1.0 - dev) / (next.t_s - row.t_s)
+                }
+                _ => 0.0,
+            };
+            push(t, dev, slope);
+        }
+        let amplitude = rows
+            .iter()
+            .map(|r| (ratio(r.pinion_rpm) - 1.0).abs())
+            .fold(0.0, f64::max);
+        ProfileWarp {
+            profile,
+            origin_s,
+            pieces,
+            amplitude,
+        }
+    }
+
+    fn piece_at_time(&self, t_s: f64) -> &Piece {
+        let k = self.pieces.partition_point(|p| p.t_s <= t_s);
+        &self.pieces[k.saturating_sub(1)]
+    }
+
+    pub(crate) fn model_time(&self, t_s: f64) -> f64 {
+        let p = self.piece_at_time(t_s);
+        t_s + p.delta(t_s - p.t_s)
+    }
+
+    pub(crate) fn physical_time(&self, u_s: f64) -> f64 {
+        let k = self.pieces.partition_point(|p| p.u_s <= u_s);
+        let p = &self.pieces[k.saturating_sub(1)];
+        let w = u_s - p.u_s;
+        let r0 = 1.0 + p.dev;
+        // r0 Δ + slope Δ²/2 = u − u_s, the root that is continuous at slope → 0.
+        let disc = (r0 * r0 + 2.0 * p.slope * w).max(0.0);
+        let dt = 2.0 * w / (r0 + disc.sqrt());
+        u_s - p.delta(dt)
+    }
+
+    /// The speed ratio n/n̄ and the torque (N·m) at physical time `t_s`.
+    pub(crate) fn operating_at(&self, t_s: f64) -> (f64, f64) {
+        let p = self.piece_at_time(t_s);
+        let ratio = 1.0 + p.dev + p.slope * (t_s - p.t_s);
+        let torque = self.profile.at(t_s - self.origin_s).pinion_torque_nm;
+        (ratio, torque)
+    }
+
+    /// The largest |n/n̄ − 1| over the profile.
+    pub(crate) fn amplitude(&self) -> f64 {
+        self.amplitude
     }
 }

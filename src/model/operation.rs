@@ -19,6 +19,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::config::DefectGear;
+
 /// One row of a profile: from `t_s` on the speed and torque move linearly to the next row's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OperatingRow {
@@ -214,6 +216,27 @@ impl OperatingProfile {
     }
 }
 
+/// A defect that appears, changes or heals (`none`) at a time of the profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DefectChange {
+    /// Time (s) since the start of the stream.
+    pub at_s: f64,
+    /// The gear (`none` heals the gearbox).
+    pub gear: DefectGear,
+    /// Severity S from then on.
+    pub severity: f64,
+}
+
+/// What the machine does over time: its speed and torque, and defects that appear in service.
+/// The default is the configured operating point throughout, with the configured defect.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Operation {
+    /// Speed and torque over time; `None` holds the configured point.
+    pub profile: Option<OperatingProfile>,
+    /// Defect changes, in any order.
+    pub defect_changes: Vec<DefectChange>,
+}
+
 fn sample(r: &OperatingRow) -> OperatingSample {
     OperatingSample {
         pinion_rpm: r.pinion_rpm,
@@ -267,7 +290,7 @@ mod tests {
             OperatingProfile::new(vec![]),
             Err(OperatingProfileError::Empty)
         );
-        let e = OperatingProfile::new(vec![row(0.0, 1000.0, 1.0), row(-1.0, 1000.0, 1.0)])
+        let e = OperatingProfile::new(vec![row(1.0, 1000.0, 1.0), row(0.5, 1000.0, 1.0)])
             .unwrap_err();
         assert!(matches!(e, OperatingProfileError::Decreasing { row: 1, .. }));
         let e = OperatingProfile::new(vec![row(0.0, 0.0, 1.0)]).unwrap_err();
