@@ -15,7 +15,7 @@ use geartwin::alarm::{AlarmEvent, AlarmState};
 use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec};
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::BankCache;
@@ -413,7 +413,10 @@ fn daq_rig(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEvent>) -
     let base = Config::paper();
     Ok(RigAsset::new(RigSpec {
         asset: asset.into(),
-        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        profile: geartwin::model::OperatingProfile::constant(
+            base.operating.pinion_rpm,
+            base.load.pinion_torque_nm,
+        ),
         base,
         sensor: SensorConfig {
             snr_db: Some(20.0),

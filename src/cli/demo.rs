@@ -20,7 +20,7 @@ use geartwin::model::{Config, DefectGear};
 use geartwin::plot::{line_chart, ChartSpec, Series};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::publisher::{publish_rig, Rate};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec};
 use geartwin::stream::keys;
 use geartwin::stream::messages::DiagnosisMessage;
 use geartwin::stream::schemas;
@@ -220,7 +220,10 @@ fn rig_asset(base: &Config, sc: &Scenario, args: &DemoArgs, i: u64) -> Result<Ri
             ..SensorConfig::default()
         },
         frame_len: 2560,
-        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        profile: geartwin::model::OperatingProfile::constant(
+            base.operating.pinion_rpm,
+            base.load.pinion_torque_nm,
+        ),
         defects: sc
             .defect
             .map(|(gear, severity)| DefectEvent {

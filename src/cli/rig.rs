@@ -9,8 +9,9 @@ use std::sync::Arc;
 use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{stop_on_signals, ZenohArgs};
 use geartwin::daq::SensorConfig;
+use geartwin::model::OperatingProfile;
 use geartwin::rig::publisher::{publish_rig_with, Congestion, Rate};
-use geartwin::rig::{parse_duration_s, DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{parse_duration_s, profile_from_file, DefectEvent, RigAsset, RigSpec};
 use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.
@@ -19,8 +20,14 @@ use geartwin::stream::session::{self, Role};
     after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
 --pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n\n\
---gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\nEach frame goes to <prefix>/<asset>/vibration; a defect or speed \
-change takes effect at the next frame boundary and restarts the model there."
+--gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\n\
+--speed-profile FILE: CSV rows `t_s,pinion_rpm[,pinion_torque_nm]` (a header line and # comments \
+are skipped), linearly interpolated between rows, held before the first and after the last; two \
+rows at the same time make a step. Without the torque column the torque is the configuration's \
+load.pinion_torque_nm. The model follows speed and torque step by step (mesh-angle integration); \
+each frame carries the frame's mean speed and torque as its operating point, as a CMS gets them \
+from the turbine controller.\n\nEach frame goes to <prefix>/<asset>/vibration; a defect appears \
+at its time in the running model (no restart: shaft angles, tach and noise carry on)."
 )]
 pub struct RigArgs {
     /// Asset name (repeatable).
@@ -32,7 +39,7 @@ pub struct RigArgs {
     /// Constant pinion speed (rpm); default: the model configuration's.
     #[arg(long, value_name = "RPM")]
     pinion_rpm: Option<f64>,
-    /// Speed profile: CSV of `t_s,pinion_rpm` steps (first at 0).
+    /// Operating profile: CSV of `t_s,pinion_rpm[,pinion_torque_nm]` rows, linear between rows.
     #[arg(long, value_name = "FILE", conflicts_with = "pinion_rpm")]
     speed_profile: Option<PathBuf>,
     /// Defect event GEAR:SEVERITY@TIME, e.g. pinion:0.4@30s (repeatable; applies to every asset).
@@ -74,11 +81,14 @@ pub struct RigArgs {
 pub fn run(args: RigArgs) -> Result<()> {
     let duration_s = parse_duration_s(&args.duration)?;
     let base = args.gearbox.load(&args.model)?;
-    let speed = match (&args.speed_profile, args.pinion_rpm) {
-        (Some(path), _) => SpeedProfile::from_file(path)?,
-        (None, Some(rpm)) if rpm > 0.0 && rpm.is_finite() => SpeedProfile::constant(rpm),
+    let torque = base.load.pinion_torque_nm;
+    let profile = match (&args.speed_profile, args.pinion_rpm) {
+        (Some(path), _) => profile_from_file(path, torque)?,
+        (None, Some(rpm)) if rpm > 0.0 && rpm.is_finite() => {
+            OperatingProfile::constant(rpm, torque)
+        }
         (None, Some(rpm)) => bail!("--pinion-rpm {rpm}: must be > 0"),
-        (None, None) => SpeedProfile::constant(base.operating.pinion_rpm),
+        (None, None) => OperatingProfile::constant(base.operating.pinion_rpm, torque),
     };
     if !(args.frame_ms > 0.0 && args.fs_hz > 0.0) {
         bail!("--frame-ms and --fs-hz must be > 0");
@@ -108,7 +118,7 @@ pub fn run(args: RigArgs) -> Result<()> {
                     ..SensorConfig::default()
                 },
                 frame_len,
-                speed: speed.clone(),
+                profile: profile.clone(),
                 defects: args.defects.clone(),
                 duration_s,
                 resolution_digits: Some(args.resolution_digits),

@@ -5,7 +5,7 @@ use super::channel::Channel;
 use super::config::SensorConfig;
 use super::stream::{acquire, acquire_with_operation};
 use crate::model::{
-    Config, DefectChange, DefectGear, GearModel, Operation, OperatingProfile, OperatingRow,
+    Config, DefectChange, DefectGear, GearModel, OperatingProfile, OperatingRow, Operation,
 };
 
 fn row(t_s: f64, pinion_rpm: f64, pinion_torque_nm: f64) -> OperatingRow {
@@ -101,7 +101,10 @@ fn a_defect_change_leaves_the_signal_before_it_and_settles_on_the_defective_mode
         .zip(&direct.samples[0][tail..])
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    eprintln!("0.5 s after the onset: max difference {:.2e} of the RMS", worst / scale);
+    eprintln!(
+        "0.5 s after the onset: max difference {:.2e} of the RMS",
+        worst / scale
+    );
     assert!(worst < 1e-3 * scale, "{worst} vs RMS {scale}");
 }
 
@@ -110,8 +113,8 @@ fn a_defect_change_leaves_the_signal_before_it_and_settles_on_the_defective_mode
 /// vibration level (speed and torque) agree, the tach follows the shaft angle.
 #[test]
 fn a_slow_ramp_follows_the_quasi_static_solution_and_the_tach_the_shaft() {
-    let ramp = OperatingProfile::new(vec![row(0.0, 1000.0, 4500.0), row(20.0, 1100.0, 7700.0)])
-        .unwrap();
+    let ramp =
+        OperatingProfile::new(vec![row(0.0, 1000.0, 4500.0), row(20.0, 1100.0, 7700.0)]).unwrap();
     let model = model_at(1000.0, 4500.0);
     let clean = SensorConfig {
         snr_db: None,
@@ -127,13 +130,17 @@ fn a_slow_ramp_follows_the_quasi_static_solution_and_the_tach_the_shaft() {
         let at = ramp.at(t_mid);
         let constant = model_at(at.pinion_rpm, at.pinion_torque_nm);
         let reference = acquire(&constant, 0.5, &clean).unwrap();
-        let (a, b) = (((t_mid - 0.25) * fs) as usize, ((t_mid + 0.25) * fs) as usize);
+        let (a, b) = (
+            ((t_mid - 0.25) * fs) as usize,
+            ((t_mid + 0.25) * fs) as usize,
+        );
         let dte = &rec.channel(Channel::Dte).unwrap()[a..b];
         let acc = &rec.channel(Channel::AccPinionX).unwrap()[a..b];
         let dte_ref = reference.channel(Channel::Dte).unwrap();
         let acc_ref = reference.channel(Channel::AccPinionX).unwrap();
         let dte_rel = (mean(dte) - mean(dte_ref)).abs() / mean(dte_ref).abs();
-        let acc_rel = (rms_about_mean(acc) - rms_about_mean(acc_ref)).abs() / rms_about_mean(acc_ref);
+        let acc_rel =
+            (rms_about_mean(acc) - rms_about_mean(acc_ref)).abs() / rms_about_mean(acc_ref);
         eprintln!(
             "t = {t_mid} s ({:.1} rpm, {:.0} N·m): mean DTE rel. diff {dte_rel:.2e}, \
              acceleration RMS rel. diff {acc_rel:.2e}",

@@ -146,7 +146,13 @@ impl ProfileWarp {
     /// The warp whose profile time 0 is reached at model time `origin_u_s` (the transient runs
     /// at the profile's first speed before it).
     pub(crate) fn new(profile: OperatingProfile, nominal_rpm: f64, origin_u_s: f64) -> Self {
-        let ratio = |rpm: f64| if rpm == nominal_rpm { 1.0 } else { rpm / nominal_rpm };
+        let ratio = |rpm: f64| {
+            if rpm == nominal_rpm {
+                1.0
+            } else {
+                rpm / nominal_rpm
+            }
+        };
         let rows = profile.rows();
         let r_first = ratio(rows[0].pinion_rpm);
         let dev_first = r_first - 1.0;

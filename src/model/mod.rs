@@ -27,7 +27,7 @@ pub mod torsional;
 
 pub use config::{Config, DefectGear, Preset};
 pub use eom::{State, STATE_LEN};
-pub use operation::{DefectChange, Operation, OperatingProfile, OperatingRow, OperatingSample};
 pub use error::ConfigError;
+pub use operation::{DefectChange, OperatingProfile, OperatingRow, OperatingSample, Operation};
 pub use params::Derived;
 pub use system::{GearModel, Observation, ObservationSi};

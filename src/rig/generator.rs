@@ -1,12 +1,13 @@
-//! One simulated asset: the model through the DAQ model, cut into [`VibrationFrame`]s, with
-//! defect events and speed steps applied at the first frame boundary at or after their time.
-//! A change restarts the model at the new condition (its start-up transient is skipped), so the
-//! mesh and tach phase jump once at the change, as after a real stop and start.
+//! One simulated asset: the model through the DAQ model, cut into [`VibrationFrame`]s. The
+//! model runs continuously: its speed and torque follow the operating profile step by step
+//! (mesh-angle integration, [`crate::model::operation`]), and a defect event changes the
+//! defective tooth's stiffness from the first model step at its time on, so shaft angles, tach
+//! and noise run on across every change as on a machine in service.
 
-use super::schedule::{DefectEvent, SpeedProfile};
+use super::schedule::DefectEvent;
 use crate::daq::SensorError;
 use crate::daq::{SensorBlock, SensorConfig, SensorStream};
-use crate::model::{Config, DefectGear, GearModel};
+use crate::model::{Config, DefectChange, GearModel, OperatingProfile, Operation};
 use crate::stream::messages::{
     s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame, SCHEMA_VERSION,
 };
@@ -16,14 +17,14 @@ use crate::stream::messages::{
 pub struct RigSpec {
     /// Asset id.
     pub asset: String,
-    /// The gearbox (its speed and defect are set by the profile and the events).
+    /// The gearbox (its speed, torque and defect are set by the profile and the events).
     pub base: Config,
     /// The DAQ: rate, channels, noise (`snr_db`), seed.
     pub sensor: SensorConfig,
     /// Samples per frame.
     pub frame_len: usize,
-    /// Pinion speed over time.
-    pub speed: SpeedProfile,
+    /// Pinion speed and torque over time.
+    pub profile: OperatingProfile,
     /// Defect events, in any order.
     pub defects: Vec<DefectEvent>,
     /// Stream length (s).
@@ -40,28 +41,13 @@ pub fn quantize(x: f64, digits: u32) -> f64 {
     (x * scale).round() / scale
 }
 
-/// The condition in force.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Condition {
-    gear: DefectGear,
-    severity: f64,
-    pinion_rpm: f64,
-}
-
 /// A running simulated asset.
 pub struct RigAsset {
     spec: RigSpec,
     stream: SensorStream,
-    condition: Condition,
-    /// Rig time (s) of the current segment's first sample, and the stream's time of it.
-    segment_rig_s: f64,
-    segment_stream_s: f64,
-    segment_index: u64,
-    noise_rms: Option<Vec<f64>>,
     next_index: u64,
     sequence: u64,
     block: SensorBlock,
-    last_wheel_pulse_s: Option<f64>,
 }
 
 impl std::fmt::Debug for RigAsset {
@@ -74,22 +60,33 @@ impl std::fmt::Debug for RigAsset {
 }
 
 impl RigAsset {
-    /// Starts the asset at t = 0.
+    /// Starts the asset at t = 0: the model configured at the profile's first point (its
+    /// static state), the defect of the events at 0 (else the configuration's).
     pub fn new(spec: RigSpec) -> Result<Self, SensorError> {
-        let condition = condition_at(&spec, 0.0);
-        let stream = start_stream(&spec, condition, None, 0)?;
-        let noise_rms = Some(stream.noise_rms().to_vec()).filter(|n| n.iter().any(|v| *v > 0.0));
+        let config = rig_config(&spec);
+        let model = GearModel::new(&config).map_err(|e| SensorError::InvalidSetting {
+            field: "rig condition",
+            reason: e.to_string(),
+        })?;
+        let operation = Operation {
+            profile: (!spec.profile.is_constant()).then(|| spec.profile.clone()),
+            defect_changes: spec
+                .defects
+                .iter()
+                .filter(|e| e.at_s > 0.0)
+                .map(|e| DefectChange {
+                    at_s: e.at_s,
+                    gear: e.gear,
+                    severity: e.severity,
+                })
+                .collect(),
+        };
+        let stream = SensorStream::with_operation(model, &spec.sensor, &operation)?;
         Ok(Self {
-            segment_stream_s: stream.next_time_s(),
             stream,
-            condition,
-            segment_rig_s: 0.0,
-            segment_index: 0,
-            noise_rms,
             next_index: 0,
             sequence: 0,
             block: SensorBlock::default(),
-            last_wheel_pulse_s: None,
             spec,
         })
     }
@@ -118,21 +115,21 @@ impl RigAsset {
             return Ok(None);
         }
         let t_s = self.next_time_s();
-        let wanted = condition_at(&self.spec, t_s);
-        if wanted != self.condition {
-            self.restart(wanted, t_s)?;
-        }
         let n = (self.spec.frame_len as u64).min(total - self.next_index) as usize;
         self.stream.next_block_into(n, &mut self.block)?;
-        let offset = self.segment_rig_s - self.segment_stream_s;
+        // Rig time 0 is the stream's first sample (the end of the skipped transient).
+        let offset = self.stream.t0_s();
         let start_ns = s_to_ns(t_s);
-        let end_ns = s_to_ns((self.next_index + n as u64) as f64 / fs);
+        let end_s = (self.next_index + n as u64) as f64 / fs;
+        let end_ns = s_to_ns(end_s);
         let to_rig = |p: &[f64]| -> Vec<u64> {
             p.iter()
-                .map(|t| s_to_ns(t + offset))
+                .map(|t| s_to_ns(t - offset))
                 .filter(|t| *t >= start_ns && *t < end_ns)
                 .collect()
         };
+        // What the turbine controller reports for the frame: its mean speed and torque.
+        let op = self.spec.profile.mean_over(t_s, end_s);
         let frame = VibrationFrame {
             schema_version: SCHEMA_VERSION,
             asset: self.spec.asset.clone(),
@@ -158,104 +155,43 @@ impl RigAsset {
                 wheel_pulse_times_ns: to_rig(&self.block.wheel_tach_s),
             },
             operating_point: Some(OperatingPoint {
-                pinion_rpm: Some(self.condition.pinion_rpm),
-                pinion_torque_nm: Some(self.spec.base.load.pinion_torque_nm),
+                pinion_rpm: Some(op.pinion_rpm),
+                pinion_torque_nm: Some(op.pinion_torque_nm),
             }),
         };
-        if let Some(t) = frame.tach.wheel_pulse_times_ns.last() {
-            self.last_wheel_pulse_s = Some(*t as f64 * 1e-9);
-        }
         self.next_index += n as u64;
         self.sequence += 1;
         Ok(Some(frame))
     }
-
-    fn restart(&mut self, condition: Condition, t_s: f64) -> Result<(), SensorError> {
-        self.segment_index += 1;
-        self.stream = start_stream(
-            &self.spec,
-            condition,
-            self.noise_rms.clone(),
-            self.segment_index,
-        )?;
-        self.condition = condition;
-        self.align_wheel_phase(t_s)?;
-        self.segment_rig_s = t_s;
-        self.segment_stream_s = self.stream.next_time_s();
-        Ok(())
-    }
-
-    /// Skips the new model's first samples (less than one wheel revolution) so that both shafts
-    /// carry on at the angle they had: the tach stays regular across the change and the defect
-    /// tooth meets the mesh where it did, as on a machine whose condition changes in service.
-    fn align_wheel_phase(&mut self, t_s: f64) -> Result<(), SensorError> {
-        let Some(last) = self.last_wheel_pulse_s else {
-            return Ok(());
-        };
-        let c = &self.spec.base;
-        let wheel_period_s =
-            60.0 / self.condition.pinion_rpm * f64::from(c.wheel.teeth) / f64::from(c.pinion.teeth);
-        let wanted = (t_s - last).rem_euclid(wheel_period_s);
-        let now = self.stream.next_time_s().rem_euclid(wheel_period_s);
-        let skip_s = (wanted - now).rem_euclid(wheel_period_s);
-        let skip = (skip_s * self.spec.sensor.fs_hz).round() as usize;
-        if skip > 0 {
-            self.stream.next_block_into(skip, &mut self.block)?;
-        }
-        Ok(())
-    }
 }
 
-fn condition_at(spec: &RigSpec, t_s: f64) -> Condition {
-    let mut events: Vec<&DefectEvent> = spec.defects.iter().filter(|e| e.at_s <= t_s).collect();
-    events.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-    let (gear, severity) = events
-        .last()
-        .map_or((spec.base.defect.gear, spec.base.defect.severity), |e| {
-            (e.gear, e.severity)
-        });
-    Condition {
-        gear,
-        severity: if gear == DefectGear::None {
-            0.0
-        } else {
-            severity
-        },
-        pinion_rpm: spec.speed.rpm_at(t_s),
-    }
-}
-
-/// The DAQ on the model in `condition`; after the first segment the noise keeps the first
-/// segment's absolute level, so a defect does not change the noise floor.
-fn start_stream(
-    spec: &RigSpec,
-    condition: Condition,
-    noise_rms: Option<Vec<f64>>,
-    segment: u64,
-) -> Result<SensorStream, SensorError> {
+/// The model configuration the rig starts from: the profile's first point (or, when the
+/// profile strays more than 45 % from it, the geometric middle of its speeds, so that the DAQ's
+/// ±50 % limit holds), with the defect of the events at t = 0.
+fn rig_config(spec: &RigSpec) -> Config {
     let mut config = spec.base.clone();
-    config.operating.pinion_rpm = condition.pinion_rpm;
-    config.defect.gear = condition.gear;
-    config.defect.severity = condition.severity;
-    let model = GearModel::new(&config).map_err(|e| SensorError::InvalidSetting {
-        field: "rig condition",
-        reason: e.to_string(),
-    })?;
-    let mut sensor = spec.sensor.clone();
-    sensor.seed = spec
-        .sensor
-        .seed
-        .wrapping_add(segment.wrapping_mul(0x9E37_79B9));
-    if let Some(n) = noise_rms {
-        sensor.snr_db = None;
-        sensor.noise_rms = Some(n);
+    let first = spec.profile.rows()[0];
+    let (lo, hi) = spec.profile.rpm_range();
+    let strays = (hi / first.pinion_rpm - 1.0).max(1.0 - lo / first.pinion_rpm) > 0.45;
+    config.operating.pinion_rpm = if strays {
+        (lo * hi).sqrt()
+    } else {
+        first.pinion_rpm
+    };
+    config.load.pinion_torque_nm = first.pinion_torque_nm;
+    let mut at_start: Vec<&DefectEvent> = spec.defects.iter().filter(|e| e.at_s <= 0.0).collect();
+    at_start.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    if let Some(e) = at_start.last() {
+        config.defect.gear = e.gear;
+        config.defect.severity = e.severity;
     }
-    SensorStream::new(model, &sensor)
+    config
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::DefectGear;
     use crate::twin::validate::{FrameLimits, FrameValidator};
 
     fn spec(defects: Vec<DefectEvent>) -> RigSpec {
@@ -268,7 +204,7 @@ mod tests {
                 ..SensorConfig::default()
             },
             frame_len: 2560,
-            speed: SpeedProfile::constant(1015.0),
+            profile: OperatingProfile::constant(1015.0, 234.0),
             defects,
             duration_s: 1.0,
             resolution_digits: Some(4),
@@ -302,6 +238,51 @@ mod tests {
         for w in pulses.windows(2) {
             let d = (w[1] - w[0]) as f64;
             assert!((d - period_ns).abs() < 1e9 / 25_600.0, "interval {d} ns");
+        }
+    }
+
+    #[test]
+    fn under_a_ramp_the_tach_the_timestamps_and_the_operating_points_agree() {
+        let ramp = OperatingProfile::new(vec![
+            crate::model::OperatingRow {
+                t_s: 0.0,
+                pinion_rpm: 1000.0,
+                pinion_torque_nm: 4500.0,
+            },
+            crate::model::OperatingRow {
+                t_s: 2.0,
+                pinion_rpm: 1100.0,
+                pinion_torque_nm: 7700.0,
+            },
+        ])
+        .expect("ramp");
+        let mut s = spec(vec![]);
+        s.profile = ramp.clone();
+        s.duration_s = 2.0;
+        let mut rig = RigAsset::new(s).expect("rig");
+        let mut v = FrameValidator::new("a1", FrameLimits::default());
+        let mut pulses = Vec::new();
+        while let Some(f) = rig.next_frame().expect("frame") {
+            v.accept_payload(&serde_json::to_vec(&f).expect("json"))
+                .expect("valid");
+            let t0 = f.start_time_ns as f64 * 1e-9;
+            let op = f.operating_point.expect("op");
+            let mid = ramp.at(t0 + 0.05);
+            assert!((op.pinion_rpm.expect("rpm") - mid.pinion_rpm).abs() < 1e-9);
+            assert!((op.pinion_torque_nm.expect("T") - mid.pinion_torque_nm).abs() < 1e-6);
+            pulses.extend(f.tach.pinion_pulse_times_ns.iter().copied());
+        }
+        // Each revolution lasts 60 / n at its middle (to the nanosecond rounding of the
+        // frame's timestamps).
+        assert!(pulses.len() > 30);
+        for w in pulses.windows(2) {
+            let mid_s = (w[0] + w[1]) as f64 * 0.5e-9;
+            let expected_ns = 60e9 / ramp.at(mid_s).pinion_rpm;
+            assert!(
+                ((w[1] - w[0]) as f64 - expected_ns).abs() < 2.0,
+                "revolution at {mid_s} s: {} ns vs {expected_ns} ns",
+                w[1] - w[0]
+            );
         }
     }
 

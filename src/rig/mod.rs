@@ -1,7 +1,7 @@
 //! The simulated test rig (the acquisition layer's stand-in): gearboxes whose vibration the model
 //! produces through the DAQ model, frame by frame, as a real DAQ would publish it.
 //!
-//! - [`schedule`]: defect events and speed profiles;
+//! - [`schedule`]: defect events and operating (speed and torque) profiles;
 //! - [`generator`]: one asset's frames;
 //! - [`publisher`]: publishing the assets' frames on Zenoh in real time (or as fast as possible).
 
@@ -12,6 +12,6 @@ pub mod schedule;
 
 pub use generator::{RigAsset, RigSpec};
 pub use schedule::{
-    parse_duration_s, DefectEvent, DefectEventProblem, DurationError, ProfileError, ScheduleError,
-    SpeedProfile,
+    parse_duration_s, parse_profile, profile_from_file, DefectEvent, DefectEventProblem,
+    DurationError, ProfileError, ScheduleError,
 };

@@ -1,9 +1,10 @@
-//! What the simulated rig does over time: defect events (`pinion:0.4@30s`) and the speed profile
-//! (a constant speed, or `t_s,pinion_rpm` steps from a file).
+//! What the simulated rig does over time: defect events (`pinion:0.4@30s`) and the operating
+//! profile (a constant point, or `t_s,pinion_rpm[,pinion_torque_nm]` rows from a file, linear
+//! between rows).
 
 use std::path::Path;
 
-use crate::model::DefectGear;
+use crate::model::{DefectGear, OperatingProfile, OperatingRow};
 
 /// A rig argument that does not parse: the argument, the text given, what is wrong and what is
 /// allowed.
@@ -78,11 +79,21 @@ pub enum DurationError {
 /// What is wrong with the CSV text of a speed profile (lines counted from 1).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ProfileError {
-    /// A line without the `,` between time and speed.
-    #[error("line {line}: expected `t_s,pinion_rpm`")]
-    NoComma {
+    /// A line that is not two or three comma-separated fields.
+    #[error("line {line}: expected `t_s,pinion_rpm` or `t_s,pinion_rpm,pinion_torque_nm`")]
+    Fields {
         /// The line.
         line: usize,
+    },
+    /// A line with another number of fields than the first row.
+    #[error("line {line}: {found} fields, but the first row has {expected} (torque in every row or in none)")]
+    FieldCount {
+        /// The line.
+        line: usize,
+        /// Fields of the first row.
+        expected: usize,
+        /// Fields of this one.
+        found: usize,
     },
     /// A time that is not a number.
     #[error("line {line}: bad time")]
@@ -96,24 +107,28 @@ pub enum ProfileError {
         /// The line.
         line: usize,
     },
-    /// A negative or non-finite time, or a speed that is not finite and positive.
-    #[error("line {line}: need t ≥ 0 and rpm > 0")]
+    /// A torque that is not a number.
+    #[error("line {line}: bad torque")]
+    BadTorque {
+        /// The line.
+        line: usize,
+    },
+    /// A negative or non-finite time, a speed that is not finite and positive, a torque that
+    /// is not finite and ≥ 0.
+    #[error("line {line}: need t_s ≥ 0, pinion_rpm > 0 and pinion_torque_nm ≥ 0")]
     OutOfRange {
         /// The line.
         line: usize,
     },
-    /// A time not after the previous step's.
-    #[error("line {line}: times must increase")]
-    NotIncreasing {
+    /// A time before the previous row's (equal times make a step).
+    #[error("line {line}: times must not decrease (two rows at the same time make a step)")]
+    Decreasing {
         /// The line.
         line: usize,
     },
-    /// No step at all.
-    #[error("no `t_s,pinion_rpm` line")]
+    /// No row at all.
+    #[error("no `t_s,pinion_rpm[,pinion_torque_nm]` row")]
     Empty,
-    /// The first step is after t = 0, so the speed before it is unknown.
-    #[error("the first step must be at t = 0")]
-    LateStart,
 }
 
 /// From `at_s` on, the gear carries a defect of this severity (a later event replaces it).
@@ -191,76 +206,72 @@ pub fn parse_duration_s(text: &str) -> Result<f64, DurationError> {
     Ok(v * scale)
 }
 
-/// Pinion speed over time: piecewise constant.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SpeedProfile {
-    /// (from time s, pinion rpm), sorted by time, the first at 0.
-    pub steps: Vec<(f64, f64)>,
+/// The operating profile of a CSV file of `t_s,pinion_rpm[,pinion_torque_nm]` rows (a header
+/// line and `#` comments are skipped), linear between rows; without a torque column the torque is
+/// `default_torque_nm` throughout.
+pub fn profile_from_file(
+    path: &Path,
+    default_torque_nm: f64,
+) -> Result<OperatingProfile, ScheduleError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::ProfileRead {
+        path: path.display().to_string(),
+        source,
+    })?;
+    parse_profile(&text, default_torque_nm).map_err(|source| ScheduleError::Profile {
+        path: path.display().to_string(),
+        source,
+    })
 }
 
-impl SpeedProfile {
-    /// One speed throughout.
-    pub fn constant(pinion_rpm: f64) -> Self {
-        Self {
-            steps: vec![(0.0, pinion_rpm)],
+/// Parses the CSV text of [`profile_from_file`].
+pub fn parse_profile(text: &str, default_torque_nm: f64) -> Result<OperatingProfile, ProfileError> {
+    let mut rows: Vec<OperatingRow> = Vec::new();
+    let mut fields_per_row = None;
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') || (i == 0 && line.starts_with('t')) {
+            continue;
         }
-    }
-
-    /// A CSV file of `t_s,pinion_rpm` lines (a header line and `#` comments are skipped).
-    pub fn from_file(path: &Path) -> Result<Self, ScheduleError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::ProfileRead {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::parse(&text).map_err(|source| ScheduleError::Profile {
-            path: path.display().to_string(),
-            source,
-        })
-    }
-
-    /// Parses the CSV text of [`SpeedProfile::from_file`].
-    pub fn parse(text: &str) -> Result<Self, ProfileError> {
-        let mut steps = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') || (i == 0 && line.starts_with('t')) {
-                continue;
-            }
-            let n = i + 1;
-            let (t, rpm) = line
-                .split_once(',')
-                .ok_or(ProfileError::NoComma { line: n })?;
-            let t: f64 = t
-                .trim()
-                .parse()
-                .map_err(|_| ProfileError::BadTime { line: n })?;
-            let rpm: f64 = rpm
-                .trim()
-                .parse()
-                .map_err(|_| ProfileError::BadSpeed { line: n })?;
-            if !(t.is_finite() && t >= 0.0 && rpm.is_finite() && rpm > 0.0) {
-                return Err(ProfileError::OutOfRange { line: n });
-            }
-            if steps.last().is_some_and(|(t0, _)| *t0 >= t) {
-                return Err(ProfileError::NotIncreasing { line: n });
-            }
-            steps.push((t, rpm));
+        let n = i + 1;
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if !(2..=3).contains(&fields.len()) {
+            return Err(ProfileError::Fields { line: n });
         }
-        match steps.first() {
-            None => Err(ProfileError::Empty),
-            Some((t, _)) if *t > 0.0 => Err(ProfileError::LateStart),
-            Some(_) => Ok(Self { steps }),
+        let expected = *fields_per_row.get_or_insert(fields.len());
+        if fields.len() != expected {
+            return Err(ProfileError::FieldCount {
+                line: n,
+                expected,
+                found: fields.len(),
+            });
         }
+        let number = |k: usize, err: ProfileError| fields[k].parse::<f64>().map_err(|_| err);
+        let t_s = number(0, ProfileError::BadTime { line: n })?;
+        let pinion_rpm = number(1, ProfileError::BadSpeed { line: n })?;
+        let pinion_torque_nm = if fields.len() == 3 {
+            number(2, ProfileError::BadTorque { line: n })?
+        } else {
+            default_torque_nm
+        };
+        let ok = t_s.is_finite()
+            && t_s >= 0.0
+            && pinion_rpm.is_finite()
+            && pinion_rpm > 0.0
+            && pinion_torque_nm.is_finite()
+            && pinion_torque_nm >= 0.0;
+        if !ok {
+            return Err(ProfileError::OutOfRange { line: n });
+        }
+        if rows.last().is_some_and(|r| r.t_s > t_s) {
+            return Err(ProfileError::Decreasing { line: n });
+        }
+        rows.push(OperatingRow {
+            t_s,
+            pinion_rpm,
+            pinion_torque_nm,
+        });
     }
-
-    /// The speed at `t_s`.
-    pub fn rpm_at(&self, t_s: f64) -> f64 {
-        self.steps
-            .iter()
-            .rev()
-            .find(|(t, _)| *t <= t_s)
-            .map_or(self.steps[0].1, |(_, r)| *r)
-    }
+    OperatingProfile::new(rows).map_err(|_| ProfileError::Empty)
 }
 
 #[cfg(test)]
@@ -309,24 +320,41 @@ mod tests {
     }
 
     #[test]
-    fn speed_profiles_are_steps() {
-        let p = SpeedProfile::parse("t_s,pinion_rpm\n0,1000\n10,1200\n# c\n20,900\n").expect("p");
-        assert_eq!(p.rpm_at(0.0), 1000.0);
-        assert_eq!(p.rpm_at(15.0), 1200.0);
-        assert_eq!(p.rpm_at(99.0), 900.0);
+    fn profiles_are_linear_between_rows_and_step_at_equal_times() {
+        let p = parse_profile(
+            "t_s,pinion_rpm,pinion_torque_nm\n0,1000,5000\n10,1200,7000\n# c\n10,900,4000\n",
+            234.0,
+        )
+        .expect("p");
+        assert_eq!(p.at(0.0).pinion_rpm, 1000.0);
+        assert_eq!(p.at(5.0).pinion_rpm, 1100.0);
+        assert_eq!(p.at(5.0).pinion_torque_nm, 6000.0);
+        assert_eq!(p.at(10.0).pinion_rpm, 900.0);
+        assert_eq!(p.at(99.0).pinion_torque_nm, 4000.0);
+        let p = parse_profile("0,1000\n10,1100\n", 234.0).expect("no torque");
+        assert_eq!(p.at(3.0).pinion_torque_nm, 234.0);
         assert_eq!(
-            SpeedProfile::parse("5,1000\n"),
-            Err(ProfileError::LateStart)
+            parse_profile("0,1000\n5,1200,3\n", 1.0),
+            Err(ProfileError::FieldCount {
+                line: 2,
+                expected: 2,
+                found: 3
+            })
         );
         assert_eq!(
-            SpeedProfile::parse("0,1000\n0,1200\n"),
-            Err(ProfileError::NotIncreasing { line: 2 })
+            parse_profile("1,1000\n0,1200\n", 1.0),
+            Err(ProfileError::Decreasing { line: 2 })
         );
         assert_eq!(
-            SpeedProfile::parse("0,1000\n5;1200\n")
+            parse_profile("0,1000\n5;1200\n", 1.0)
                 .expect_err("comma")
                 .to_string(),
-            "line 2: expected `t_s,pinion_rpm`"
+            "line 2: expected `t_s,pinion_rpm` or `t_s,pinion_rpm,pinion_torque_nm`"
+        );
+        assert_eq!(parse_profile("# nothing\n", 1.0), Err(ProfileError::Empty));
+        assert_eq!(
+            parse_profile("0,1000,-5\n", 1.0),
+            Err(ProfileError::OutOfRange { line: 1 })
         );
     }
 }

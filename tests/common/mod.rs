@@ -44,7 +44,7 @@ use std::time::{Duration, Instant};
 
 use geartwin::daq::SensorConfig;
 use geartwin::model::{Config, DefectGear};
-use geartwin::rig::{DefectEvent, RigAsset, RigSpec, SpeedProfile};
+use geartwin::rig::{DefectEvent, RigAsset, RigSpec};
 use geartwin::twin::bank::BankCache;
 use geartwin::twin::settings::{TwinOptions, TwinSettings};
 
@@ -54,7 +54,10 @@ pub fn rig_spec(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEven
     let base = Config::paper();
     RigSpec {
         asset: asset.into(),
-        speed: SpeedProfile::constant(base.operating.pinion_rpm),
+        profile: geartwin::model::OperatingProfile::constant(
+            base.operating.pinion_rpm,
+            base.load.pinion_torque_nm,
+        ),
         base,
         sensor: SensorConfig {
             snr_db: Some(20.0),
