@@ -3,15 +3,21 @@
 //!
 //! - [`schedule`]: defect events and speed profiles;
 //! - [`generator`]: one asset's frames;
+//! - [`wind`]: a turbine-like speed and torque profile from the NREL 5-MW in turbulent wind;
 //! - [`publisher`]: publishing the assets' frames on Zenoh in real time (or as fast as possible).
 
 pub mod generator;
 #[cfg(feature = "zenoh")]
 pub mod publisher;
 pub mod schedule;
+pub mod wind;
 
 pub use generator::{RigAsset, RigSpec};
 pub use schedule::{
     parse_duration_s, DefectEvent, DefectEventProblem, DurationError, ProfileError, ScheduleError,
     SpeedProfile,
+};
+pub use wind::{
+    steady_state, turbine_profile, turbine_run, StageScaling, SteadyState, TurbineSample,
+    WindError, WindSpec,
 };
