@@ -11,7 +11,9 @@ use super::zenoh_args::{stop_on_signals, ZenohArgs};
 use geartwin::daq::SensorConfig;
 use geartwin::model::OperatingProfile;
 use geartwin::rig::publisher::{publish_rig_with, Congestion, Rate};
-use geartwin::rig::{parse_duration_s, profile_from_file, DefectEvent, RigAsset, RigSpec};
+use geartwin::rig::{
+    parse_duration_s, profile_from_file, turbine_profile, DefectEvent, RigAsset, RigSpec, WindSpec,
+};
 use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.
@@ -19,7 +21,9 @@ use geartwin::stream::session::{self, Role};
 #[command(
     after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
---pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n\n\
+--pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n  \
+geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --wind 9 --turbulence 0.15 \
+--duration 10m --defect pinion:0.3@5m\n\n\
 --gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\n\
 --speed-profile FILE: CSV rows `t_s,pinion_rpm[,pinion_torque_nm]` (a header line and # comments \
 are skipped), linearly interpolated between rows, held before the first and after the last; two \
@@ -40,8 +44,19 @@ pub struct RigArgs {
     #[arg(long, value_name = "RPM")]
     pinion_rpm: Option<f64>,
     /// Operating profile: CSV of `t_s,pinion_rpm[,pinion_torque_nm]` rows, linear between rows.
-    #[arg(long, value_name = "FILE", conflicts_with = "pinion_rpm")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["pinion_rpm", "wind"])]
     speed_profile: Option<PathBuf>,
+    /// Turbine-like operation: mean hub-height wind (m/s, 3–25) of the NREL 5-MW reference
+    /// turbine, its speed and torque scaled to this stage (rated 1173.7 rpm → 1110 rpm,
+    /// 43 093.55 N·m → 7700 N·m); see docs/wind-profile.md.
+    #[arg(long, value_name = "MEAN_MPS", conflicts_with = "pinion_rpm")]
+    wind: Option<f64>,
+    /// Turbulence intensity σ_u / U of --wind (0 ≤ TI < 1; IEC class B: 0.14–0.16).
+    #[arg(long, value_name = "TI", default_value_t = 0.15, requires = "wind")]
+    turbulence: f64,
+    /// Seed of the --wind turbulence (the same seed gives the same wind).
+    #[arg(long, value_name = "SEED", default_value_t = 1, requires = "wind")]
+    wind_seed: u64,
     /// Defect event GEAR:SEVERITY@TIME, e.g. pinion:0.4@30s (repeatable; applies to every asset).
     #[arg(long = "defect", value_name = "GEAR:S@T")]
     defects: Vec<DefectEvent>,
@@ -83,6 +98,19 @@ pub fn run(args: RigArgs) -> Result<()> {
     let base = args.gearbox.load(&args.model)?;
     let torque = base.load.pinion_torque_nm;
     let profile = match (&args.speed_profile, args.pinion_rpm) {
+        _ if args.wind.is_some() => {
+            let mean = args.wind.unwrap_or_default();
+            let spec =
+                WindSpec::new(mean, args.turbulence, duration_s.max(1.0)).with_seed(args.wind_seed);
+            let profile = turbine_profile(&spec)?;
+            let (lo, hi) = profile.rpm_range();
+            let (tlo, thi) = profile.torque_range();
+            eprintln!(
+                "wind {mean} m/s, TI {}: pinion {lo:.0}–{hi:.0} rpm, {tlo:.0}–{thi:.0} N·m",
+                args.turbulence
+            );
+            profile
+        }
         (Some(path), _) => profile_from_file(path, torque)?,
         (None, Some(rpm)) if rpm > 0.0 && rpm.is_finite() => {
             OperatingProfile::constant(rpm, torque)
