@@ -235,6 +235,7 @@ fn message(
         time_ns: start + s_to_ns(details.duration_s),
         frame_sequences: [4 * index, 4 * index + 3],
         channel: "acc_pinion_x_mps2".into(),
+        model_pending: false,
         operating_point: OperatingPoint {
             pinion_rpm: Some(details.shaft_hz * 60.0),
             pinion_torque_nm: defect.as_ref().map(|_| 2500.0),

@@ -14,7 +14,15 @@ use common::{free_port, geartwin, shared_cache, temp_dir};
 fn start_twin(endpoint: &str, record: &Path, hop: &str) -> Child {
     Command::new(env!("CARGO_BIN_EXE_geartwin"))
         .args([
-            "twin", "--listen", endpoint, "--node", "proc", "--hop-s", hop, "--cache",
+            "twin",
+            "--listen",
+            endpoint,
+            "--node",
+            "proc",
+            "--hop-s",
+            hop,
+            "--wait-for-banks",
+            "--cache",
         ])
         .arg(shared_cache())
         .arg("--record")

@@ -73,9 +73,33 @@ and the wheel and pinion curves over S = 0.1 … 0.8 (refined where the dynamics
 from a simulated sensor record through the same front end as measured data. It is cached under a \
 key of the configuration hash and the operating point.\n\nExample: geartwin signatures build \
 --set operating.pinion_rpm=1100\n\n--gearbox FILE.toml builds the bank of the drivetrain file's \
-twin stage (its pinion and wheel teeth; the configuration hash, and so the cache key, follows)."
+twin stage (its pinion and wheel teeth; the configuration hash, and so the cache key, follows).\n\n\
+--speed-range 940:1110 --torque-range 4500:7700 builds one bank for the whole operating envelope: \
+banks on a speed × torque grid (speeds at most --max-speed-step apart, three torques), refined \
+where the healthy signature bends between grid points (resonances), at most --max-points banks; \
+stored in the cache as envelope-<hash>-….json. `geartwin twin` finds it there and interpolates the \
+bank of each window's mean operating point from the four grid banks around it."
 )]
 pub struct BuildArgs {
+    /// Build one bank for the whole envelope LOW:HIGH of pinion speed (rpm) instead of the
+    /// configuration's point; with --torque-range.
+    #[arg(long, value_name = "LOW:HIGH", value_parser = parse_range)]
+    speed_range: Option<(f64, f64)>,
+    /// Pinion torque envelope LOW:HIGH (N·m) of --speed-range [default: the configuration's
+    /// torque].
+    #[arg(long, value_name = "LOW:HIGH", value_parser = parse_range, requires = "speed_range")]
+    torque_range: Option<(f64, f64)>,
+    /// Widest speed step of the envelope's base grid (rpm); refined where signatures bend.
+    #[arg(
+        long,
+        default_value_t = 35.0,
+        value_name = "RPM",
+        requires = "speed_range"
+    )]
+    max_speed_step: f64,
+    /// Most banks of the envelope grid.
+    #[arg(long, default_value_t = 36, value_name = "N", requires = "speed_range")]
+    max_points: usize,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -124,7 +148,63 @@ pub fn run(args: SignaturesArgs) -> Result<()> {
     }
 }
 
+/// `LOW:HIGH` (or one value) → (low, high).
+fn parse_range(text: &str) -> std::result::Result<(f64, f64), String> {
+    let (a, b) = text.split_once(':').unwrap_or((text, text));
+    let number = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{text}` is not LOW:HIGH (two numbers, e.g. 940:1110)"))
+    };
+    let (lo, hi) = (number(a)?, number(b)?);
+    if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi >= lo) {
+        return Err(format!("`{text}`: need 0 ≤ LOW ≤ HIGH"));
+    }
+    Ok((lo, hi))
+}
+
+fn build_envelope(args: &BuildArgs, speed_range: (f64, f64)) -> Result<()> {
+    use geartwin::twin::envelope::{expected_runs, EnvelopeBank, EnvelopeSpec};
+    let config = args.gearbox.load(&args.model)?;
+    let setup = args.measurement.setup();
+    let torque = config.load.pinion_torque_nm;
+    let mut spec = EnvelopeSpec::new(speed_range, args.torque_range.unwrap_or((torque, torque)));
+    spec.max_speed_step_rpm = args.max_speed_step;
+    spec.max_points = args.max_points;
+    let cache = args.measurement.cache();
+    let progress = bar(expected_runs(&spec, &setup), "envelope runs");
+    let envelope = EnvelopeBank::build(&config, &setup, &spec, &|| progress.inc(1))?;
+    progress.finish_and_clear();
+    let path = envelope.store(&cache)?;
+    println!(
+        "built envelope {}–{} rpm × {}–{} N·m: {} banks ({} speeds × {} torques) in {:.1} s on {} \
+         threads: {}",
+        spec.speed_range_rpm.0,
+        spec.speed_range_rpm.1,
+        spec.torque_range_nm.0,
+        spec.torque_range_nm.1,
+        envelope.points(),
+        envelope.speeds_rpm.len(),
+        envelope.torques_nm.len(),
+        envelope.build_s,
+        rayon::current_num_threads(),
+        path.display()
+    );
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!("  speeds (rpm):  {}", fmt(&envelope.speeds_rpm));
+    println!("  torques (N·m): {}", fmt(&envelope.torques_nm));
+    Ok(())
+}
+
 fn build(args: BuildArgs) -> Result<()> {
+    if let Some(range) = args.speed_range {
+        return build_envelope(&args, range);
+    }
     let config = args.gearbox.load(&args.model)?;
     let setup = args.measurement.setup();
     let progress = bar(2 * setup.severities.len() as u64 + 4, "signatures");

@@ -58,6 +58,11 @@ pub struct TwinArgs {
     /// Signature cache folder (default: $GEARTWIN_CACHE or ~/.cache/geartwin/signatures).
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
+    /// Build missing signature banks on the asset's own thread (the window waits) instead of
+    /// in the background (the default: windows at a point no bank covers yet are diagnosed
+    /// model-free, their Diagnosis says `model_pending`). For reproducible runs and tests.
+    #[arg(long)]
+    wait_for_banks: bool,
     /// Frames queued per asset before new ones are dropped (and counted).
     #[arg(long, default_value_t = 1200)]
     queue: usize,
@@ -124,10 +129,15 @@ pub fn run(args: TwinArgs) -> Result<()> {
         Recorder::start(c).context("cannot start the recorder")
     })
     .transpose()?;
-    let banks = Arc::new(BankCache::new(
+    let banks = BankCache::new(
         settings.signatures().clone(),
         settings.cache_dir().to_path_buf(),
-    ));
+    );
+    let banks = Arc::new(if args.wait_for_banks {
+        banks
+    } else {
+        banks.building_in_background()
+    });
     let mut config = NodeConfig::new(settings, &args.node);
     config.assets = args.assets.clone();
     config.queue_capacity = args.queue;

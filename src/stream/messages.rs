@@ -172,6 +172,10 @@ pub struct DiagnosisMessage {
     /// Pinion speed of the signature bank matched against (rpm), if one was.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bank_pinion_rpm: Option<f64>,
+    /// The model-based layer is pending: no signature bank covers the window's operating point
+    /// yet and one is being built in the background (the model-free indicators still ran).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub model_pending: bool,
     /// Where and how bad, from the signature match (absent without a bank).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub defect: Option<DefectEstimate>,

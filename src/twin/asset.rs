@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use serde_json::json;
 
-use super::bank::BankCache;
+use super::bank::{BankAnswer, BankCache};
 use super::predictor::{OperatingPointSi, Predictor};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
@@ -18,7 +18,6 @@ use crate::alarm::{
 use crate::daq::Channel;
 use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
 use crate::diagnostics::report::Verdict;
-use crate::diagnostics::signatures::SignatureBank;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
 use crate::stream::keys;
 use crate::stream::messages::{
@@ -53,7 +52,9 @@ pub struct AssetPipeline {
     window_fs_hz: f64,
     predictor: Option<Predictor>,
     alarms: AlarmNode,
-    bank: Option<(OperatingPointSi, Arc<SignatureBank>)>,
+    /// (frame start ns, rpm, N·m) of the frames of the current window, for its mean point and
+    /// spread.
+    op_history: std::collections::VecDeque<(u64, f64, f64)>,
     counters: AssetCounters,
     latest: Option<LatestDiagnosis>,
     window_index: u64,
@@ -94,7 +95,7 @@ impl AssetPipeline {
             // and the settings cannot change after it.
             alarms: AlarmNode::new(*settings.alarm())
                 .expect("TwinSettings::new validated the alarm config"),
-            bank: None,
+            op_history: std::collections::VecDeque::new(),
             counters: AssetCounters::default(),
             latest: None,
             window_index: 0,
@@ -334,6 +335,52 @@ impl AssetPipeline {
             self.frame_op_rpm = op.pinion_rpm.or(self.frame_op_rpm);
             self.torque_nm = op.pinion_torque_nm.or(self.torque_nm);
         }
+        if let Some(op) = self.operating_point() {
+            self.op_history
+                .push_back((frame.start_time_ns, op.pinion_rpm, op.pinion_torque_nm));
+            // Bounded: one window's frames (at most one per 10 µs of window, far more than any
+            // stream sends).
+            let window_ns = (self.settings.window_s() * 1e9) as u64;
+            while self.op_history.len() > 1
+                && self
+                    .op_history
+                    .front()
+                    .is_some_and(|f| f.0 + 2 * window_ns < frame.start_time_ns)
+            {
+                self.op_history.pop_front();
+            }
+        }
+    }
+
+    /// The mean operating point of the frames that started in `[start_ns, end_ns)` and the
+    /// standard deviations of their speed and torque; the latest point when none did.
+    fn window_operating_point(
+        &self,
+        start_ns: u64,
+        end_ns: u64,
+    ) -> Option<(OperatingPointSi, (f64, f64))> {
+        let inside: Vec<(f64, f64)> = self
+            .op_history
+            .iter()
+            .filter(|f| f.0 >= start_ns && f.0 < end_ns)
+            .map(|f| (f.1, f.2))
+            .collect();
+        if inside.is_empty() {
+            return self.operating_point().map(|op| (op, (0.0, 0.0)));
+        }
+        let n = inside.len() as f64;
+        let rpm = inside.iter().map(|p| p.0).sum::<f64>() / n;
+        let torque = inside.iter().map(|p| p.1).sum::<f64>() / n;
+        let sd = |mean: f64, pick: &dyn Fn(&(f64, f64)) -> f64| {
+            (inside.iter().map(|p| (pick(p) - mean).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        Some((
+            OperatingPointSi {
+                pinion_rpm: rpm,
+                pinion_torque_nm: torque,
+            },
+            (sd(rpm, &|p| p.0), sd(torque, &|p| p.1)),
+        ))
     }
 
     /// The operating point as measured: the frames' stated speed, else the tach's; the frames'
@@ -463,13 +510,16 @@ impl AssetPipeline {
         self.rms_ratio_db_sum = 0.0;
         self.rms_ratio_frames = 0;
         self.lost_since_window_s = 0.0;
-        let op = self.operating_point();
+        let window_op = self.window_operating_point(w.start_ns, w.end_ns);
+        let op = window_op.map(|(op, _)| op);
+        let spread = window_op.map_or((0.0, 0.0), |(_, s)| s);
         let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm())
             || w.pinion_tach_s.len() < 2;
-        let (details, defect, bank_rpm) = if idle || fault == Some(SensorFault::Flat) {
-            (None, None, None)
+        let (details, defect, bank_rpm, model_pending) = if idle || fault == Some(SensorFault::Flat)
+        {
+            (None, None, None, false)
         } else {
-            self.analyse(w, op)
+            self.analyse(w, op, spread)
         };
         let verdict = match (&defect, fault) {
             (_, Some(_)) => Verdict::Unknown,
@@ -489,6 +539,7 @@ impl AssetPipeline {
                 pinion_torque_nm: op.map(|o| o.pinion_torque_nm),
             },
             bank_pinion_rpm: bank_rpm,
+            model_pending,
             defect: defect.clone(),
             sensor_fault: fault,
             verdict,
@@ -513,10 +564,12 @@ impl AssetPipeline {
         &mut self,
         w: &OwnedWindow,
         op: Option<OperatingPointSi>,
+        spread: (f64, f64),
     ) -> (
         Option<crate::diagnostics::report::Diagnosis>,
         Option<crate::diagnostics::signatures::DefectEstimate>,
         Option<f64>,
+        bool,
     ) {
         let base = self.settings.base();
         let input = SignalInput {
@@ -532,37 +585,30 @@ impl AssetPipeline {
             Ok(d) => d,
             Err(e) => {
                 tracing::warn!(asset = %self.asset, "window {} not diagnosed: {e}", self.window_index);
-                return (None, None, None);
+                return (None, None, None, false);
             }
         };
-        let Some(bank) = op.and_then(|op| self.bank_for(op)) else {
-            return (Some(details), None, None);
+        let Some(op) = op else {
+            return (Some(details), None, None, false);
         };
-        let estimate = bank.1.estimate(&details.features.values);
+        let (bank, bank_rpm) = match self.bank_for(op, spread) {
+            BankAnswer::Ready { bank, pinion_rpm } => (bank, pinion_rpm),
+            BankAnswer::Pending => return (Some(details), None, None, true),
+            BankAnswer::Failed(e) => {
+                tracing::warn!(asset = %self.asset, "no signature bank at {} rpm: {e}", op.pinion_rpm);
+                return (Some(details), None, None, false);
+            }
+        };
+        let estimate = bank.estimate(&details.features.values);
         details.defect = Some(estimate.clone());
-        (Some(details), Some(estimate), Some(bank.0.pinion_rpm))
+        (Some(details), Some(estimate), Some(bank_rpm), false)
     }
 
-    fn bank_for(&mut self, op: OperatingPointSi) -> Option<(OperatingPointSi, Arc<SignatureBank>)> {
-        let current = self
-            .bank
-            .as_ref()
-            .filter(|(at, _)| at.close_to(&op, self.settings.operating_tolerance()));
-        if let Some(b) = current {
-            return Some(b.clone());
-        }
-        let at = quantize(op);
-        let config = super::predictor::config_at(self.settings.base(), at);
-        match self.banks.bank(&config) {
-            Ok(bank) => {
-                self.bank = Some((at, bank));
-                self.bank.clone()
-            }
-            Err(e) => {
-                tracing::warn!(asset = %self.asset, "no signature bank at {} rpm: {e}", at.pinion_rpm);
-                None
-            }
-        }
+    /// The bank of the window's point: an envelope's (interpolated, widened by the window's
+    /// operating spread), else the quantised point's.
+    fn bank_for(&mut self, op: OperatingPointSi, spread: (f64, f64)) -> BankAnswer {
+        let config = super::predictor::config_at(self.settings.base(), quantize(op));
+        self.banks.lookup(&config, op, spread)
     }
 
     /// Flat: (almost) no variation or mostly repeated samples. Noisy: the window's RMS is far

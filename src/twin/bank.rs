@@ -2,10 +2,12 @@
 //! model (in parallel, on the caller's thread), kept in memory and in the disk cache, shared by
 //! every asset at that point.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
+use super::envelope::{gearbox_hash, EnvelopeBank, Measurement};
+use super::predictor::OperatingPointSi;
 use super::signatures::{build_bank, SignatureSetup};
 use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank, SignatureError};
 use crate::model::Config;
@@ -26,22 +28,164 @@ pub enum BankError {
     Build(#[from] SignatureError),
 }
 
-/// The banks of a node.
+/// Point banks being built in the background at most at once (queued on one builder at a
+/// time); a window asking for another point meanwhile is told the bank is pending.
+pub const MAX_QUEUED_BUILDS: usize = 4;
+
+/// What a window gets from [`BankCache::lookup`].
+#[derive(Debug, Clone)]
+pub enum BankAnswer {
+    /// A bank for the window's operating point (an envelope's interpolation, or a point bank).
+    Ready {
+        /// The bank.
+        bank: Arc<SignatureBank>,
+        /// The speed it is for (rpm).
+        pinion_rpm: f64,
+    },
+    /// Not covered yet: a build is queued or running in the background.
+    Pending,
+    /// The point's build failed (kept: it is not built again).
+    Failed(Arc<BankError>),
+}
+
+/// The banks of a node: the envelopes found in the cache folder, and point banks built on
+/// demand (in the background, or on the caller's thread when `background` is off).
 #[derive(Debug)]
 pub struct BankCache {
     setup: SignatureSetup,
     dir: PathBuf,
     banks: Mutex<HashMap<String, Arc<OnceLock<BankResult>>>>,
+    envelopes: OnceLock<Vec<EnvelopeBank>>,
+    background: bool,
+    building: Mutex<HashSet<String>>,
+    build_lock: Mutex<()>,
 }
 
 impl BankCache {
-    /// Banks measured as `setup` says, cached on disk in `dir`.
+    /// Banks measured as `setup` says, cached on disk in `dir`, built on the caller's thread.
     pub fn new(setup: SignatureSetup, dir: PathBuf) -> Self {
         Self {
             setup,
             dir,
             banks: Mutex::new(HashMap::new()),
+            envelopes: OnceLock::new(),
+            background: false,
+            building: Mutex::new(HashSet::new()),
+            build_lock: Mutex::new(()),
         }
+    }
+
+    /// The same cache building missing point banks in the background, one at a time, never
+    /// on the thread that asks.
+    pub fn building_in_background(mut self) -> Self {
+        self.background = true;
+        self
+    }
+
+    /// The envelopes in the cache folder built for `base`'s gearbox with this cache's
+    /// measurement (read once; unreadable files are logged and skipped).
+    pub fn envelopes(&self, base: &Config) -> &[EnvelopeBank] {
+        self.envelopes.get_or_init(|| {
+            let found = EnvelopeBank::load_all(
+                &self.dir,
+                &gearbox_hash(base),
+                &Measurement::of(&self.setup),
+            );
+            for e in &found {
+                tracing::info!(
+                    speeds = ?(e.speeds_rpm.first(), e.speeds_rpm.last()),
+                    torques = ?(e.torques_nm.first(), e.torques_nm.last()),
+                    banks = e.points(),
+                    "signature envelope found"
+                );
+            }
+            found
+        })
+    }
+
+    /// The bank for a window at `op` whose speed and torque spread by `spread` (rpm, N·m):
+    /// interpolated from an envelope that covers the point, else the point bank of `config`
+    /// (the quantised point's healthy configuration): cached, or built (in the background
+    /// when so configured, answering [`BankAnswer::Pending`] meanwhile).
+    pub fn lookup(
+        self: &Arc<Self>,
+        config: &Config,
+        op: OperatingPointSi,
+        spread: (f64, f64),
+    ) -> BankAnswer {
+        if let Some(bank) = self
+            .envelopes(config)
+            .iter()
+            .find_map(|e| e.bank_at(op, spread))
+        {
+            return BankAnswer::Ready {
+                bank: Arc::new(bank),
+                pinion_rpm: op.pinion_rpm,
+            };
+        }
+        let answer = |r: &BankResult| match r {
+            Ok(bank) => BankAnswer::Ready {
+                bank: bank.clone(),
+                pinion_rpm: config.operating.pinion_rpm,
+            },
+            Err(e) => BankAnswer::Failed(e.clone()),
+        };
+        if !self.background {
+            return answer(&self.bank(config));
+        }
+        if let Some(r) = self.slot(config).get() {
+            return answer(r);
+        }
+        self.queue_build(config);
+        BankAnswer::Pending
+    }
+
+    fn queue_build(self: &Arc<Self>, config: &Config) {
+        let key = config.hash_hex();
+        {
+            let mut building = self
+                .building
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if building.contains(&key) || building.len() >= MAX_QUEUED_BUILDS {
+                return;
+            }
+            building.insert(key.clone());
+        }
+        let me = Arc::clone(self);
+        let config = config.clone();
+        let spawned = std::thread::Builder::new()
+            .name("bank-build".into())
+            .spawn(move || {
+                {
+                    let _one_at_a_time = me
+                        .build_lock
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner);
+                    let _ = me.bank(&config);
+                }
+                me.building
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .remove(&config.hash_hex());
+            });
+        if let Err(e) = spawned {
+            tracing::error!("cannot start a background bank build: {e}");
+            self.building
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .remove(&key);
+        }
+    }
+
+    fn slot(&self, config: &Config) -> Arc<OnceLock<BankResult>> {
+        // The map only ever gains empty slots, so a panic elsewhere cannot leave it
+        // inconsistent: a poisoned lock is taken over.
+        let mut banks = self
+            .banks
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        banks.entry(config.hash_hex()).or_default().clone()
     }
 
     /// How the banks are measured.
@@ -53,26 +197,18 @@ impl BankCache {
     /// (callers asking for the same point meanwhile wait for this one build). A failure is kept
     /// too: the point is not built again.
     pub fn bank(&self, config: &Config) -> BankResult {
-        let slot = {
-            // The map only ever gains empty slots, so a panic elsewhere cannot leave it
-            // inconsistent: a poisoned lock is taken over.
-            let mut banks = self
-                .banks
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            banks.entry(config.hash_hex()).or_default().clone()
-        };
-        slot.get_or_init(|| {
-            tracing::info!(
-                pinion_rpm = config.operating.pinion_rpm,
-                pinion_torque_nm = config.load.pinion_torque_nm,
-                "signature bank for a new operating point"
-            );
-            cached_bank(config, &self.setup, &self.dir, &|| {})
-                .map(|(bank, _)| Arc::new(bank))
-                .map_err(Arc::new)
-        })
-        .clone()
+        self.slot(config)
+            .get_or_init(|| {
+                tracing::info!(
+                    pinion_rpm = config.operating.pinion_rpm,
+                    pinion_torque_nm = config.load.pinion_torque_nm,
+                    "signature bank for a new operating point"
+                );
+                cached_bank(config, &self.setup, &self.dir, &|| {})
+                    .map(|(bank, _)| Arc::new(bank))
+                    .map_err(Arc::new)
+            })
+            .clone()
     }
 }
 
@@ -151,6 +287,64 @@ impl SignatureBank {
         std::fs::write(&tmp, text).map_err(io)?;
         std::fs::rename(&tmp, &path).map_err(io)?;
         Ok(path)
+    }
+}
+
+/// The disk cache of envelopes: one JSON file per envelope, beside the point banks.
+impl EnvelopeBank {
+    /// Writes the envelope into `dir` (atomically: temp file, fsync, rename).
+    pub fn store(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, BankCacheError> {
+        use std::io::Write;
+        let path = dir.join(self.file_name());
+        let io = |source| BankCacheError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let tmp = path.with_extension(format!("json.{}.tmp", std::process::id()));
+        let text = serde_json::to_string(self).map_err(|source| BankCacheError::Encode {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let mut file = std::fs::File::create(&tmp).map_err(io)?;
+        file.write_all(text.as_bytes()).map_err(io)?;
+        file.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, &path).map_err(io)?;
+        Ok(path)
+    }
+
+    /// Every envelope in `dir` for the gearbox `hash` measured as `measurement`; a file that
+    /// cannot be read or parsed is logged and skipped (the node then builds point banks).
+    pub fn load_all(dir: &std::path::Path, hash: &str, measurement: &Measurement) -> Vec<Self> {
+        let prefix = format!("envelope-{hash}-");
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return Vec::new();
+        };
+        let mut found: Vec<Self> = entries
+            .flatten()
+            .filter(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.starts_with(&prefix) && name.ends_with(".json")
+            })
+            .filter_map(|e| {
+                let path = e.path();
+                let parsed = std::fs::read_to_string(&path)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| serde_json::from_str::<Self>(&t).map_err(|e| e.to_string()));
+                match parsed {
+                    Ok(env) if env.version == Self::VERSION && env.measurement == *measurement => {
+                        Some(env)
+                    }
+                    Ok(_) => None,
+                    Err(why) => {
+                        tracing::warn!("signature envelope {} skipped: {why}", path.display());
+                        None
+                    }
+                }
+            })
+            .collect();
+        found.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+        found
     }
 }
 
