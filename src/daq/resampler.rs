@@ -93,7 +93,7 @@ impl ModelSource {
         let clock = model.clock_at_step(0);
         let obs = model.to_si(&model.observe(&x, &clock));
         let hold = channels.iter().map(|c| c.value(&obs)).collect();
-        defect_changes.sort_by(|a, b| b.0.cmp(&a.0));
+        defect_changes.sort_by_key(|c| std::cmp::Reverse(c.0));
         ModelSource {
             model,
             x,

@@ -343,7 +343,7 @@ impl EnvelopeBank {
                 }
             })
             .collect();
-        found.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+        found.sort_by_key(EnvelopeBank::file_name);
         found
     }
 }
