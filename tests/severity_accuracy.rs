@@ -88,7 +88,7 @@ mod turbulence {
     fn gusty(seed: u64, duration_s: f64) -> OperatingProfile {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let (dt, tau, sd) = (0.1, 4.0, 0.015);
-        let a = (-dt / tau as f64).exp();
+        let a = (-dt / tau).exp();
         let b = sd * (1.0 - a * a).sqrt();
         let mut x = 0.0;
         let rows = (0..=(duration_s / dt) as usize)
