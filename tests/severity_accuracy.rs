@@ -87,7 +87,7 @@ mod turbulence {
     /// 10-s window), the torque on the region-2 law T ∝ n² through it.
     fn gusty(seed: u64, duration_s: f64) -> OperatingProfile {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let (dt, tau, sd) = (0.1, 4.0, 0.015);
+        let (dt, tau, sd): (f64, f64, f64) = (0.1, 4.0, 0.015);
         let a = (-dt / tau).exp();
         let b = sd * (1.0 - a * a).sqrt();
         let mut x = 0.0;
