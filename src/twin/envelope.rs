@@ -167,6 +167,14 @@ pub struct EnvelopeBank {
     pub torques_nm: Vec<f64>,
     /// The bank of (speeds_rpm[i], torques_nm[j]) at `i * torques_nm.len() + j`.
     pub banks: Vec<SignatureBank>,
+    /// Per speed interval, |healthy signature simulated at its midpoint − the interpolation of
+    /// its ends| per feature (empty where the interval was not checked): the interpolation's
+    /// own error, which [`EnvelopeBank::bank_at`] counts as noise.
+    #[serde(default)]
+    pub speed_miss: Vec<Vec<f64>>,
+    /// The same per torque interval.
+    #[serde(default)]
+    pub torque_miss: Vec<Vec<f64>>,
     /// Wall time of the build (s).
     pub build_s: f64,
 }
@@ -209,9 +217,9 @@ impl EnvelopeBank {
             &Default::default(),
             progress,
         )?;
-        loop {
+        let (speed_miss, torque_miss) = loop {
             let points = speeds.len() * torques.len();
-            let new_speeds = bending_midpoints(
+            let along_speed = midpoint_misses(
                 base,
                 setup,
                 &speeds,
@@ -222,7 +230,7 @@ impl EnvelopeBank {
                 true,
                 progress,
             )?;
-            let new_torques = bending_midpoints(
+            let along_torque = midpoint_misses(
                 base,
                 setup,
                 &torques,
@@ -233,6 +241,20 @@ impl EnvelopeBank {
                 false,
                 progress,
             )?;
+            let new_speeds = bending(
+                &speeds,
+                &along_speed,
+                &banks,
+                |k| (k, torques.len() / 2),
+                torques.len(),
+            );
+            let new_torques = bending(
+                &torques,
+                &along_torque,
+                &banks,
+                |k| (speeds.len() / 2, k),
+                torques.len(),
+            );
             let grown = (speeds.len() + new_speeds.len()) * (torques.len() + new_torques.len());
             if (new_speeds.is_empty() && new_torques.is_empty()) || grown > spec.max_points {
                 if grown > spec.max_points && points < spec.max_points {
@@ -241,7 +263,10 @@ impl EnvelopeBank {
                         spec.max_points
                     );
                 }
-                break;
+                let abs = |m: Vec<Option<Vec<f64>>>| -> Vec<Vec<f64>> {
+                    m.into_iter().map(Option::unwrap_or_default).collect()
+                };
+                break (abs(along_speed), abs(along_torque));
             }
             let mut all_speeds = speeds.clone();
             all_speeds.extend(&new_speeds);
@@ -257,7 +282,7 @@ impl EnvelopeBank {
             banks = build_grid(base, setup, &all_speeds, &all_torques, &old, progress)?;
             speeds = all_speeds;
             torques = all_torques;
-        }
+        };
         Ok(EnvelopeBank {
             version: Self::VERSION,
             gearbox_hash: gearbox_hash(base),
@@ -265,6 +290,8 @@ impl EnvelopeBank {
             speeds_rpm: speeds,
             torques_nm: torques,
             banks,
+            speed_miss,
+            torque_miss,
             build_s: started.elapsed().as_secs_f64(),
         })
     }
@@ -326,7 +353,18 @@ impl EnvelopeBank {
             } else {
                 0.0
             };
-            *s = (*s * *s + (gn * spread.0).powi(2) + (gt * spread.1).powi(2)).sqrt();
+            // The interpolation's own error, largest mid-cell (4w(1−w) of the midpoint miss).
+            let miss = |m: &[Vec<f64>], c: usize, w: f64| {
+                m.get(c)
+                    .and_then(|v| v.get(k))
+                    .map_or(0.0, |d| 4.0 * w * (1.0 - w) * d)
+            };
+            let (mn, mt) = (
+                miss(&self.speed_miss, i, wi),
+                miss(&self.torque_miss, j, wj),
+            );
+            *s = (*s * *s + (gn * spread.0).powi(2) + (gt * spread.1).powi(2) + mn * mn + mt * mt)
+                .sqrt();
         }
         let curves = first
             .curves
@@ -470,12 +508,12 @@ fn build_grid(
         .collect()
 }
 
-/// The midpoints of `grid`'s intervals (wider than `min_step`) where the healthy signature
-/// bends: simulated there, it differs from the interpolation of its neighbours by more than
-/// [`REFINE_MEAN_CHI2`] per feature. `at(k)` is the (speed, torque) grid index of neighbour k;
-/// `along_speed` says which axis `grid` is.
+/// Per interval of `grid` (wider than twice `min_step`; `None` for narrower ones), the
+/// healthy signature simulated at its midpoint against the mean of its ends' healthy
+/// signatures: the absolute miss per feature. `at(k)` is the (speed, torque) grid index of end
+/// k; `along_speed` says which axis `grid` is.
 #[allow(clippy::too_many_arguments)]
-fn bending_midpoints(
+fn midpoint_misses(
     base: &Config,
     setup: &SignatureSetup,
     grid: &[f64],
@@ -485,18 +523,18 @@ fn bending_midpoints(
     torques: &[f64],
     along_speed: bool,
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<f64>, EnvelopeError> {
+) -> Result<Vec<Option<Vec<f64>>>, EnvelopeError> {
     let bank = |k: usize| {
         let (i, j) = at(k);
         &banks[i * torques.len() + j]
     };
-    let candidates: Vec<usize> = (0..grid.len().saturating_sub(1))
-        .filter(|&k| grid[k + 1] - grid[k] > 2.0 * min_step)
-        .collect();
     let seed = setup.noise_seeds.first().copied().unwrap_or(0);
-    let results: Result<Vec<Option<f64>>, EnvelopeError> = candidates
-        .par_iter()
-        .map(|&k| {
+    (0..grid.len().saturating_sub(1))
+        .into_par_iter()
+        .map(|k| {
+            if grid[k + 1] - grid[k] <= 2.0 * min_step {
+                return Ok(None);
+            }
             let mid = 0.5 * (grid[k] + grid[k + 1]);
             let (a, b) = (bank(k), bank(k + 1));
             let op = if along_speed {
@@ -518,21 +556,48 @@ fn bending_midpoints(
                 }
             })?;
             progress();
-            let n = f.len().max(1) as f64;
-            let miss: f64 = f
+            Ok(Some(
+                f.iter()
+                    .enumerate()
+                    .map(|(i, v)| (v - 0.5 * (a.healthy[i] + b.healthy[i])).abs())
+                    .collect(),
+            ))
+        })
+        .collect()
+}
+
+/// The midpoints of the intervals that bend: whose miss has a mean d² per feature above
+/// [`REFINE_MEAN_CHI2`] in the ends' mean noise scale.
+fn bending(
+    grid: &[f64],
+    misses: &[Option<Vec<f64>>],
+    banks: &[SignatureBank],
+    at: impl Fn(usize) -> (usize, usize),
+    n_torques: usize,
+) -> Vec<f64> {
+    let bank = |k: usize| {
+        let (i, j) = at(k);
+        &banks[i * n_torques + j]
+    };
+    misses
+        .iter()
+        .enumerate()
+        .filter_map(|(k, m)| {
+            let m = m.as_ref()?;
+            let (a, b) = (bank(k), bank(k + 1));
+            let n = m.len().max(1) as f64;
+            let chi2 = m
                 .iter()
                 .enumerate()
-                .map(|(i, v)| {
-                    let predicted = 0.5 * (a.healthy[i] + b.healthy[i]);
+                .map(|(i, d)| {
                     let s = 0.5 * (a.sigma[i] + b.sigma[i]);
-                    (v - predicted).powi(2) / (2.0 * s * s)
+                    d * d / (2.0 * s * s)
                 })
                 .sum::<f64>()
                 / n;
-            Ok((miss > REFINE_MEAN_CHI2).then_some(mid))
+            (chi2 > REFINE_MEAN_CHI2).then(|| 0.5 * (grid[k] + grid[k + 1]))
         })
-        .collect();
-    Ok(results?.into_iter().flatten().collect())
+        .collect()
 }
 
 /// Runs an envelope build will make at most (for a progress bar): every bank's base runs and
@@ -590,6 +655,8 @@ mod tests {
             speeds_rpm: vec![1000.0, 1100.0],
             torques_nm: vec![5000.0],
             banks: vec![low.clone(), high.clone()],
+            speed_miss: vec![],
+            torque_miss: vec![],
             build_s: 0.0,
         };
         let op = |n| OperatingPointSi {

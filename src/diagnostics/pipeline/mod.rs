@@ -152,7 +152,20 @@ pub fn analyse(
     let sp = resolve_speed(input, cfg)?;
     let pin = analyse_shaft(input, &sp.pinion, input.pinion_teeth, cfg, ens_pinion)?;
     let whl = analyse_shaft(input, &sp.wheel, input.wheel_teeth, cfg, ens_wheel)?;
-    let (spectrum, sidebands, broadband, signal_rms) = spectral_part(input, sp.shaft_hz, cfg)?;
+    let (spectrum, sidebands, broadband, signal_rms) = match order_domain_signal(input, &sp)? {
+        // The speed moved within the window: lines and sidebands in the order domain (the
+        // window resampled to a uniform shaft angle at its mean speed), so a gust does not
+        // smear the mesh lines that constant-speed signatures and baselines hold sharp.
+        Some((samples, fs_hz)) => {
+            let resampled = SignalInput {
+                samples: &samples,
+                fs_hz,
+                ..input.clone()
+            };
+            spectral_part(&resampled, sp.shaft_hz, cfg)?
+        }
+        None => spectral_part(input, sp.shaft_hz, cfg)?,
+    };
     let m = pin.info.samples_per_rev / input.pinion_teeth;
     let poincare = match &cfg.poincare {
         Some(pc) => {

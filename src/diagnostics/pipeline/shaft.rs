@@ -124,3 +124,49 @@ pub(super) fn spectral_part(
     };
     Ok((spec, sidebands, broadband, signal_rms))
 }
+
+/// Relative standard deviation of the pinion revolution periods above which a window's lines
+/// are read in the order domain (a wind turbine's gusts move the speed by several per cent in a
+/// window; a test rig's motor by far less than this, whose windows stay in the time domain
+/// exactly as before).
+pub const ORDER_DOMAIN_SPEED_SPREAD: f64 = 0.005;
+
+/// The window resampled to a uniform pinion angle (computed order tracking, windowed sinc,
+/// cubic angle model) at as many samples per revolution as the DAQ takes at the mean speed,
+/// with that equivalent rate f_s' = S · f_p; `None` when the tach shows the speed steady
+/// (spread below [`ORDER_DOMAIN_SPEED_SPREAD`]) or there is no tach.
+pub(super) fn order_domain_signal(
+    input: &SignalInput,
+    sp: &super::speed::Speeds,
+) -> DiagResult<Option<(Vec<f64>, f64)>> {
+    if !matches!(
+        input.speed,
+        crate::diagnostics::pipeline::SpeedSource::Tach(_)
+    ) {
+        return Ok(None);
+    }
+    let t = sp.pinion.times_s();
+    let periods: Vec<f64> = sp
+        .pinion
+        .segments()
+        .iter()
+        .flat_map(|&(first, last)| (first..last).map(|k| t[k + 1] - t[k]))
+        .collect();
+    if periods.len() < 3 {
+        return Ok(None);
+    }
+    let n = periods.len() as f64;
+    let mean = periods.iter().sum::<f64>() / n;
+    let sd = (periods.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n).sqrt();
+    if sd <= ORDER_DOMAIN_SPEED_SPREAD * mean {
+        return Ok(None);
+    }
+    let samples_per_rev = (input.fs_hz / sp.shaft_hz).round().max(8.0) as usize;
+    let cfg = OrderTrackConfig {
+        samples_per_rev,
+        interpolator: Interpolator::WindowedSinc { half_width: 16 },
+        angle_model: AngleModel::Cubic,
+    };
+    let angle = order_track(input.samples, input.fs_hz, input.t0_s, &sp.pinion, &cfg)?;
+    Ok(Some((angle.data, samples_per_rev as f64 * sp.shaft_hz)))
+}
