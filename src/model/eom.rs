@@ -34,7 +34,7 @@ pub const TRANSLATIONS: [&str; 6] = [
 ];
 
 /// The constant coefficients of the non-dimensional equations.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Coefficients {
     /// (ω_ij/ω_n)² per translation.
     pub stiffness: [f64; 6],

@@ -30,6 +30,18 @@ impl Clock {
     pub fn step(&self) -> u64 {
         self.half_steps / 2
     }
+
+    /// ⌊m⌋ mod Z_wheel: the wheel tooth in mesh (the defect window's counter on the wheel).
+    #[inline(always)]
+    pub fn wheel_tooth(&self) -> u32 {
+        self.wheel_mesh
+    }
+
+    /// ⌊m⌋ mod Z_pinion: the pinion tooth in mesh (the defect window's counter on the pinion).
+    #[inline(always)]
+    pub fn pinion_tooth(&self) -> u32 {
+        self.pinion_mesh
+    }
 }
 
 /// The excitation values at one stage time, all dimensionless.
@@ -140,6 +152,27 @@ impl Excitation {
             mesh_index: (half_steps % hpm) as u32,
             wheel_mesh: (mesh_count % u64::from(self.wheel_teeth)) as u32,
             pinion_mesh: (mesh_count % u64::from(self.pinion_teeth)) as u32,
+        }
+    }
+
+    /// Every excitation of the healthy mesh at the clock's stage time: [`Excitation::at`]
+    /// without the defect window, for the ensemble stepper ([`super::ensemble`]), whose lanes
+    /// share these tables but each have their own defect.
+    #[inline(always)]
+    pub fn healthy_at(&self, clock: &Clock) -> Forcing {
+        let i = clock.mesh_index as usize;
+        let hpm = self.half_steps_per_mesh as usize;
+        let [kappa, error, error_rate] = self.mesh[i];
+        let [cos_wheel, sin_wheel] = self.wheel[clock.wheel_mesh as usize * hpm + i];
+        let [cos_pinion, sin_pinion] = self.pinion[clock.pinion_mesh as usize * hpm + i];
+        Forcing {
+            kappa,
+            error,
+            error_rate,
+            cos_wheel,
+            sin_wheel,
+            cos_pinion,
+            sin_pinion,
         }
     }
 

@@ -8,12 +8,14 @@
 //! - [`operation`]: speed and torque over time (varying operation);
 //! - [`rk4`]: the classical Runge–Kutta scheme;
 //! - [`system`]: the gear pair as one integrable system, with its tangent twin;
+//! - [`ensemble`]: many runs of one model (different defects) stepped together in SIMD lanes;
 //! - [`torsional`]: the 1-DOF torsional reduction (parametric resonance);
 //! - [`linear`]: the linearised system as matrices, for frequency responses and modes.
 //!
 //! No I/O happens here.
 
 pub mod config;
+pub mod ensemble;
 pub mod eom;
 pub mod error;
 pub mod excitation;
@@ -26,8 +28,9 @@ pub mod system;
 pub mod torsional;
 
 pub use config::{Config, DefectGear, Preset};
+pub use ensemble::{Ensemble, EnsembleError};
 pub use eom::{State, STATE_LEN};
-pub use operation::{OperatingProfile, OperatingRow, OperatingSample};
 pub use error::ConfigError;
+pub use operation::{OperatingProfile, OperatingRow, OperatingSample};
 pub use params::Derived;
 pub use system::{GearModel, Observation, ObservationSi};

@@ -129,6 +129,11 @@ impl GearModel {
         self.excitation.set_defect(&self.config);
     }
 
+    /// The excitation tables (shared by the lanes of an ensemble, [`super::ensemble`]).
+    pub(super) fn excitation(&self) -> &Excitation {
+        &self.excitation
+    }
+
     /// Steps per mesh period.
     pub fn steps_per_mesh(&self) -> u64 {
         u64::from(self.config.sim.steps_per_mesh)
