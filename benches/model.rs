@@ -5,7 +5,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use geartwin::analysis::{simulate, RunPlan};
-use geartwin::model::{Config, GearModel};
+use geartwin::model::{Config, Ensemble, GearModel};
 
 const STEPS: u64 = 100_000;
 
@@ -19,6 +19,26 @@ fn rk4_steps(c: &mut Criterion) {
         b.iter(|| {
             for _ in 0..STEPS {
                 black_box(model.step(&mut x, &mut clock));
+            }
+        })
+    });
+    // The same number of lane-steps (STEPS / 4 steps of 4 lanes), so the throughputs compare.
+    group.bench_function("ensemble_4_lanes", |b| {
+        let models: Vec<GearModel> = ["none", "wheel", "pinion", "pinion"]
+            .iter()
+            .zip(["0", "0.3", "0.5", "0.8"])
+            .map(|(gear, severity)| {
+                let config = Config::paper()
+                    .with_override(&format!("defect.gear={gear}"))
+                    .and_then(|c| c.with_override(&format!("defect.severity={severity}")))
+                    .expect("default configuration with a defect");
+                GearModel::new(&config).expect("default configuration")
+            })
+            .collect();
+        let mut ensemble = Ensemble::<4>::new(&models).expect("lanes of one model");
+        b.iter(|| {
+            for _ in 0..STEPS / 4 {
+                black_box(ensemble.step());
             }
         })
     });

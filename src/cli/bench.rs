@@ -7,13 +7,18 @@ use std::time::Instant;
 use super::progress::bar;
 use geartwin::analysis::bifurcation::{linear_values, sweep, Direction, SweepParam, SweepSpec};
 use geartwin::analysis::stats;
-use geartwin::model::{Config, GearModel};
+use geartwin::model::{Config, Ensemble, GearModel};
+
+/// Lanes of the ensemble measured by `geartwin bench` (one 4-wide AVX register, 2 × SSE2).
+const ENSEMBLE_LANES: usize = 4;
 
 /// Arguments of `geartwin bench`.
 #[derive(Debug, Args)]
 #[command(
     after_help = "Reports, for the default configuration: RK4 steps per second on one \
-thread (plain and with one tangent vector), the real-time factor (simulated seconds per wall \
+thread (plain and with one tangent vector), the ensemble integrator's lane-steps per second \
+on one thread (4 lanes with different defects) and its ratio to the plain steps per second, \
+the real-time factor (simulated seconds per wall \
 second) at 512 steps per mesh period, and the wall time of a pinion-speed sweep 500–4000 rpm \
 (600 transient mesh periods, 64 forcing periods recorded, λ1 on) on all cores. Medians of \
 --repeat runs; the machine is noisy, so compare ratios."
@@ -85,11 +90,18 @@ pub fn run(args: BenchArgs) -> Result<()> {
         return run_twin_load(&args);
     }
     let model = GearModel::new(&Config::paper())?;
-    let plain = median_of(
-        (0..args.repeat.max(1))
-            .map(|_| steps_per_second(&model, args.steps, false))
-            .collect(),
-    );
+    let lanes = ensemble_models()?;
+    // Scalar and ensemble alternate, so that both see the same load on a noisy machine.
+    let mut plain_runs = Vec::new();
+    let mut ensemble_runs = Vec::new();
+    for _ in 0..args.repeat.max(1) {
+        plain_runs.push(steps_per_second(&model, args.steps, false));
+        ensemble_runs.push(lane_steps_per_second(&lanes, args.steps)?);
+    }
+    let plain = median_of(plain_runs);
+    let ensemble = median_of(ensemble_runs);
+    let speedup = ensemble / plain;
+    let avx = Ensemble::<ENSEMBLE_LANES>::new(&lanes)?.uses_avx();
     let tangent = median_of(
         (0..args.repeat.max(1))
             .map(|_| steps_per_second(&model, args.steps / 2, true))
@@ -111,6 +123,16 @@ pub fn run(args: BenchArgs) -> Result<()> {
     println!(
         "  RK4 + tangent steps per second           {:>10.2} M",
         tangent / 1e6
+    );
+    println!(
+        "  ensemble lane-steps per second, one thread {:>8.2} M ({} lanes, {})",
+        ensemble / 1e6,
+        ENSEMBLE_LANES,
+        if avx { "AVX" } else { "SSE2" }
+    );
+    println!(
+        "  ensemble speed-up over RK4 steps          {:>9.2} ×",
+        speedup
     );
     println!(
         "  real-time factor at 512 steps/mesh       {:>10.1} ×",
@@ -148,6 +170,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
             "signature_bank_build_s": diag.map(|d| d.1),
             "rk4_steps_per_s": plain,
             "rk4_tangent_steps_per_s": tangent,
+            "ensemble_lane_steps_per_s": ensemble,
+            "ensemble_speedup": speedup,
+            "ensemble_lanes": ENSEMBLE_LANES,
+            "ensemble_avx": avx,
             "real_time_factor": realtime,
             "sweep_points": args.sweep_points,
             "sweep_wall_s": sweep_s,
@@ -175,6 +201,42 @@ fn steps_per_second(model: &GearModel, steps: u64, with_tangent: bool) -> f64 {
     let elapsed = start.elapsed().as_secs_f64();
     std::hint::black_box(sink);
     steps as f64 / elapsed
+}
+
+/// The default configuration with the four defects of a small bank: none, wheel 0.3,
+/// pinion 0.5, pinion 0.8.
+fn ensemble_models() -> Result<Vec<GearModel>> {
+    let defects = [
+        ("none", "0"),
+        ("wheel", "0.3"),
+        ("pinion", "0.5"),
+        ("pinion", "0.8"),
+    ];
+    defects
+        .iter()
+        .map(|(gear, severity)| {
+            let config = Config::paper()
+                .with_override(&format!("defect.gear={gear}"))?
+                .with_override(&format!("defect.severity={severity}"))?;
+            Ok(GearModel::new(&config)?)
+        })
+        .collect()
+}
+
+/// Lane-steps per second of the ensemble over `lane_steps` lane-steps (lane_steps / L steps).
+fn lane_steps_per_second(models: &[GearModel], lane_steps: u64) -> Result<f64> {
+    let mut ensemble = Ensemble::<ENSEMBLE_LANES>::new(models)?;
+    let steps = (lane_steps / ENSEMBLE_LANES as u64).max(1);
+    let start = Instant::now();
+    let mut sink = 0.0;
+    for _ in 0..steps {
+        let obs = ensemble.step();
+        // Every lane's observation is used, as the scalar loop uses its one.
+        sink += obs.iter().map(|o| o.mesh.dte).sum::<f64>();
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    std::hint::black_box(sink);
+    Ok((steps * ENSEMBLE_LANES as u64) as f64 / elapsed)
 }
 
 fn speed_sweep_seconds(points: usize) -> Result<f64> {
