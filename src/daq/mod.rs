@@ -63,6 +63,11 @@
 //! consecutive [`SensorBlock`]s of any size; the internal processing is in fixed chunks and the
 //! noise is drawn sample by sample in channel order, so the concatenated blocks are bit-identical
 //! to the one-shot [`acquire`] whatever the block sizes.
+//!
+//! # Ensembles
+//! [`acquire_ensemble`] records several models that differ only in their defect (a signature
+//! bank's runs) from one ensemble integration ([`crate::model::Ensemble`], four models per SIMD
+//! ensemble); each record equals [`acquire`] of its own model exactly.
 
 //!
 //! Layer: depends on [`crate::model`] (it drives the gear model); nothing in
@@ -70,6 +75,7 @@
 
 mod channel;
 mod config;
+mod ensemble;
 mod error;
 mod record;
 mod resampler;
@@ -78,6 +84,7 @@ mod warp;
 
 pub use channel::Channel;
 pub use config::SensorConfig;
+pub use ensemble::acquire_ensemble;
 pub use error::SensorError;
 pub use record::{SensorBlock, SensorRecord};
 pub use resampler::ResamplerInfo;

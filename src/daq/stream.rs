@@ -12,7 +12,9 @@ use super::config::SensorConfig;
 use super::error::invalid;
 use super::error::SensorError;
 use super::record::{SensorBlock, SensorRecord};
-use super::resampler::{DaqResampler, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP};
+use super::resampler::{
+    DaqResampler, GridSource, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP,
+};
 use super::warp::TimeWarp;
 use crate::model::GearModel;
 
@@ -59,7 +61,7 @@ impl Tach {
 /// The simulated DAQ as a stream: owns the model state, its clock and the resampler state, and
 /// yields consecutive blocks of DAQ samples with the tach pulses that fall inside them.
 pub struct SensorStream {
-    stage: DaqResampler<ModelSource>,
+    stage: DaqResampler<Box<dyn GridSource + Send>>,
     channels: Vec<Channel>,
     fs: f64,
     t0: f64,
@@ -93,28 +95,42 @@ impl SensorStream {
     /// transient (when skipped), primes the anti-alias filter and, for `snr_db`, resamples the
     /// calibration window to fix the noise level.
     pub fn new(model: GearModel, config: &SensorConfig) -> Result<Self, SensorError> {
+        Self::with_source(model, config, |model, channels| {
+            Box::new(ModelSource::new(model, channels))
+        })
+    }
+
+    /// [`SensorStream::new`] on another source of the model grid (`make` gets the model and the
+    /// channels): the hook of the ensemble acquisition ([`super::ensemble`]), whose lanes read
+    /// grids integrated together.
+    pub(super) fn with_source<M: std::borrow::Borrow<GearModel>>(
+        model: M,
+        config: &SensorConfig,
+        make: impl FnOnce(M, Vec<Channel>) -> Box<dyn GridSource + Send>,
+    ) -> Result<Self, SensorError> {
+        let m = model.borrow();
         let channels = config.validate()?;
         let warp = TimeWarp(config.speed_fluctuation);
-        let spm = model.steps_per_mesh();
-        let h = model.derived.step_s;
-        let mesh_period = model.derived.speeds.mesh_period_s;
+        let spm = m.steps_per_mesh();
+        let h = m.derived.step_s;
+        let mesh_period = m.derived.speeds.mesh_period_s;
         let transient = u64::from(
             config
                 .transient_mesh_periods
-                .unwrap_or(model.config.sim.transient_mesh_periods),
+                .unwrap_or(m.config.sim.transient_mesh_periods),
         );
         let t0 = if config.skip_transient {
-            warp.physical_time(model.time_s(transient * spm))
+            warp.physical_time(m.time_s(transient * spm))
         } else {
             0.0
         };
-        let pinion_period = f64::from(model.config.pinion.teeth) * mesh_period;
-        let wheel_period = f64::from(model.config.wheel.teeth) * mesh_period;
+        let pinion_period = f64::from(m.config.pinion.teeth) * mesh_period;
+        let wheel_period = f64::from(m.config.wheel.teeth) * mesh_period;
         let calibration_s = config.snr_window_s.unwrap_or_else(|| {
-            let forcing = f64::from(model.derived.forcing_mesh_periods) * mesh_period;
+            let forcing = f64::from(m.derived.forcing_mesh_periods) * mesh_period;
             forcing.max(wheel_period)
         });
-        let source = ModelSource::new(model, channels.clone());
+        let source = make(model, channels.clone());
         let taps = config
             .anti_alias_taps_per_step
             .unwrap_or(SINC_TAPS_PER_STEP);
