@@ -293,6 +293,26 @@ mod tests {
     }
 
     #[test]
+    #[ignore = "timing, run by hand"]
+    fn ensemble_timing() {
+        use std::time::Instant;
+        let models: Vec<GearModel> = [0.0, 0.3, 0.5, 0.8]
+            .iter()
+            .map(|s| model(&["defect.gear=pinion", &format!("defect.severity={s}")]))
+            .collect();
+        let config = [SensorConfig::default()];
+        let t = Instant::now();
+        for m in &models {
+            acquire(m, 1.0, &config[0]).expect("record");
+        }
+        let scalar = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        acquire_ensemble(&models, 1.0, &config).expect("records");
+        let ensemble = t.elapsed().as_secs_f64();
+        eprintln!("4 records of 1 s: acquire {scalar:.3} s, acquire_ensemble {ensemble:.3} s");
+    }
+
+    #[test]
     fn mismatched_models_and_configs_are_refused() {
         let models = [model(&[]), model(&["load.pinion_torque_nm=6000"])];
         let err = acquire_ensemble(&models, 0.01, &[SensorConfig::default()])
