@@ -267,12 +267,9 @@ mod tests {
             OperatingProfile::new(vec![]),
             Err(OperatingProfileError::Empty)
         );
-        let e =
-            OperatingProfile::new(vec![row(0.0, 1000.0, 1.0), row(-1.0, 1000.0, 1.0)]).unwrap_err();
-        assert!(matches!(
-            e,
-            OperatingProfileError::Decreasing { row: 1, .. }
-        ));
+        let e = OperatingProfile::new(vec![row(0.0, 1000.0, 1.0), row(-1.0, 1000.0, 1.0)])
+            .unwrap_err();
+        assert!(matches!(e, OperatingProfileError::Decreasing { row: 1, .. }));
         let e = OperatingProfile::new(vec![row(0.0, 0.0, 1.0)]).unwrap_err();
         assert!(e.to_string().contains("row 0"), "{e}");
     }
