@@ -12,9 +12,14 @@ use super::config::SensorConfig;
 use super::error::invalid;
 use super::error::SensorError;
 use super::record::{SensorBlock, SensorRecord};
-use super::resampler::{DaqResampler, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP};
+use super::resampler::{
+    DaqResampler, GridSource, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP,
+};
 use super::warp::{ProfileWarp, TimeWarp};
-use crate::model::{GearModel, Operation};
+use crate::model::{DefectGear, GearModel, Operation};
+
+/// Defect changes as (first model step, gear, severity).
+pub(super) type DefectSteps = Vec<(u64, DefectGear, f64)>;
 
 /// Next tach pulse of one shaft: pulse m is at model time m · period.
 #[derive(Debug, Clone, Copy)]
@@ -59,7 +64,7 @@ impl Tach {
 /// The simulated DAQ as a stream: owns the model state, its clock and the resampler state, and
 /// yields consecutive blocks of DAQ samples with the tach pulses that fall inside them.
 pub struct SensorStream {
-    stage: DaqResampler<ModelSource>,
+    stage: DaqResampler<Box<dyn GridSource + Send>>,
     channels: Vec<Channel>,
     fs: f64,
     t0: f64,
@@ -108,17 +113,37 @@ impl SensorStream {
         config: &SensorConfig,
         operation: &Operation,
     ) -> Result<Self, SensorError> {
+        Self::with_source(
+            model,
+            config,
+            operation,
+            |model, channels, warp, defects| {
+                Box::new(ModelSource::new(model, channels, warp, defects))
+            },
+        )
+    }
+
+    /// [`SensorStream::with_operation`] on another source of the model grid (`make` gets the
+    /// model, the channels, the time warp and the defect changes by step): the hook of the
+    /// ensemble acquisition ([`super::ensemble`]), whose lanes read grids integrated together.
+    pub(super) fn with_source<M: std::borrow::Borrow<GearModel>>(
+        model: M,
+        config: &SensorConfig,
+        operation: &Operation,
+        make: impl FnOnce(M, Vec<Channel>, &TimeWarp, DefectSteps) -> Box<dyn GridSource + Send>,
+    ) -> Result<Self, SensorError> {
+        let m = model.borrow();
         let channels = config.validate()?;
-        let spm = model.steps_per_mesh();
-        let h = model.derived.step_s;
-        let mesh_period = model.derived.speeds.mesh_period_s;
+        let spm = m.steps_per_mesh();
+        let h = m.derived.step_s;
+        let mesh_period = m.derived.speeds.mesh_period_s;
         let transient = u64::from(
             config
                 .transient_mesh_periods
-                .unwrap_or(model.config.sim.transient_mesh_periods),
+                .unwrap_or(m.config.sim.transient_mesh_periods),
         );
         let transient_u = if config.skip_transient {
-            model.time_s(transient * spm)
+            m.time_s(transient * spm)
         } else {
             0.0
         };
@@ -133,14 +158,14 @@ impl SensorStream {
                 ))
             }
             Some(p) => {
-                let w = ProfileWarp::new(p.clone(), model.config.operating.pinion_rpm, transient_u);
+                let w = ProfileWarp::new(p.clone(), m.config.operating.pinion_rpm, transient_u);
                 if w.amplitude() >= 0.5 {
                     return Err(invalid(
                         "operating profile",
                         format!(
                             "speeds {:?} rpm are more than ±50 % from the model's {} rpm",
                             p.rpm_range(),
-                            model.config.operating.pinion_rpm
+                            m.config.operating.pinion_rpm
                         ),
                     ));
                 }
@@ -160,13 +185,13 @@ impl SensorStream {
                 ((u / h).ceil().max(0.0) as u64, c.gear, c.severity)
             })
             .collect();
-        let pinion_period = f64::from(model.config.pinion.teeth) * mesh_period;
-        let wheel_period = f64::from(model.config.wheel.teeth) * mesh_period;
+        let pinion_period = f64::from(m.config.pinion.teeth) * mesh_period;
+        let wheel_period = f64::from(m.config.wheel.teeth) * mesh_period;
         let calibration_s = config.snr_window_s.unwrap_or_else(|| {
-            let forcing = f64::from(model.derived.forcing_mesh_periods) * mesh_period;
+            let forcing = f64::from(m.derived.forcing_mesh_periods) * mesh_period;
             forcing.max(wheel_period)
         });
-        let source = ModelSource::new(model, channels.clone(), &warp, defect_changes);
+        let source = make(model, channels.clone(), &warp, defect_changes);
         let taps = config
             .anti_alias_taps_per_step
             .unwrap_or(SINC_TAPS_PER_STEP);
