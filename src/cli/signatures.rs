@@ -100,6 +100,9 @@ pub struct BuildArgs {
     /// Most banks of the envelope grid.
     #[arg(long, default_value_t = 36, value_name = "N", requires = "speed_range")]
     max_points: usize,
+    /// Also draw the envelope's signatures over speed (middle torque, S = 0.4) to STEM.png/.svg.
+    #[arg(long, value_name = "STEM", requires = "speed_range")]
+    figure: Option<PathBuf>,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -198,6 +201,11 @@ fn build_envelope(args: &BuildArgs, speed_range: (f64, f64)) -> Result<()> {
     };
     println!("  speeds (rpm):  {}", fmt(&envelope.speeds_rpm));
     println!("  torques (N·m): {}", fmt(&envelope.torques_nm));
+    if let Some(stem) = &args.figure {
+        let t = &envelope.torques_nm;
+        let files = geartwin::plot::figures::envelope_figure(stem, &envelope, t[t.len() / 2], 0.4)?;
+        println!("  figure: {}", files.svg.display());
+    }
     Ok(())
 }
 

@@ -197,3 +197,66 @@ pub fn bifurcation_figure(
         .collect();
     Ok(scatter_chart(stem, &spec, &series)?.png)
 }
+
+/// Signatures over speed at one torque of an envelope (README figure): for four features, the
+/// healthy signature and the wheel and pinion signatures at `severity`, one point per grid
+/// speed, at the grid torque nearest `torque_nm`. Writes `stem`.png and `stem`.svg.
+pub fn envelope_figure(
+    stem: &Path,
+    envelope: &crate::twin::envelope::EnvelopeBank,
+    torque_nm: f64,
+    severity: f64,
+) -> Result<super::FigureFiles, PlotError> {
+    let j = envelope
+        .torques_nm
+        .iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - torque_nm).abs().total_cmp(&(b.1 - torque_nm).abs()))
+        .map_or(0, |(j, _)| j);
+    let torque = envelope.torques_nm.get(j).copied().unwrap_or(torque_nm);
+    let nt = envelope.torques_nm.len();
+    let names = ["ln_mesh1", "ln_mesh3", "ln_pinion_fm4", "ln_wheel_fm4"];
+    let mut work = Vec::new();
+    let panels: Vec<Panel> = names
+        .iter()
+        .filter_map(|name| {
+            let first = envelope.banks.first()?;
+            let k = first.feature_names.iter().position(|n| n == name)?;
+            let mut healthy = Vec::new();
+            let mut by_gear: Vec<(String, Vec<(f64, f64)>)> = first
+                .curves
+                .iter()
+                .map(|c| {
+                    (
+                        format!("{:?} S = {severity}", c.gear).to_lowercase(),
+                        Vec::new(),
+                    )
+                })
+                .collect();
+            for (i, &rpm) in envelope.speeds_rpm.iter().enumerate() {
+                let bank = &envelope.banks[i * nt + j];
+                healthy.push((rpm, bank.healthy[k]));
+                for (c, curve) in bank.curves.iter().enumerate() {
+                    work.resize(bank.healthy.len(), 0.0);
+                    curve.at(severity, &mut work);
+                    by_gear[c].1.push((rpm, work[k]));
+                }
+            }
+            let mut series = vec![Series::line("healthy", healthy)];
+            series.extend(by_gear.into_iter().map(|(l, p)| Series::line(l, p)));
+            let spec = ChartSpec::new(*name)
+                .x_axis("pinion speed", "rpm")
+                .y_axis(*name, "");
+            Some(Panel::new(spec, series))
+        })
+        .collect();
+    grid_chart(
+        stem,
+        &format!(
+            "signatures over speed at {torque:.0} N·m ({} grid speeds)",
+            envelope.speeds_rpm.len()
+        ),
+        (1600, 1000),
+        &panels,
+    )
+}

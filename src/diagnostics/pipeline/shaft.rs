@@ -125,16 +125,21 @@ pub(super) fn spectral_part(
     Ok((spec, sidebands, broadband, signal_rms))
 }
 
-/// Relative standard deviation of the pinion revolution periods above which a window's lines
-/// are read in the order domain (a wind turbine's gusts move the speed by several per cent in a
-/// window; a test rig's motor by far less than this, whose windows stay in the time domain
-/// exactly as before).
-pub const ORDER_DOMAIN_SPEED_SPREAD: f64 = 0.005;
+/// Relative standard deviation of the shaft speed (over blocks of [`SPEED_BLOCK_REVS`]
+/// revolutions) above which a window's lines are read in the order domain. A 10-s window's
+/// spectrum has 0.1-Hz bins, so the third mesh harmonic (≈ 1.3 kHz) smears once the speed moves
+/// by 10⁻⁴; a wind turbine's gusts move it by several per cent. A constant-speed rig (and the
+/// signatures) stays in the time domain exactly as before.
+pub const ORDER_DOMAIN_SPEED_SPREAD: f64 = 1e-4;
+
+/// Revolutions per block of the speed-spread measure: the tach's timing jitter cancels inside a
+/// block (its duration is the difference of two pulse times).
+pub const SPEED_BLOCK_REVS: usize = 8;
 
 /// The window resampled to a uniform pinion angle (computed order tracking, windowed sinc,
 /// cubic angle model) at as many samples per revolution as the DAQ takes at the mean speed,
 /// with that equivalent rate f_s' = S · f_p; `None` when the tach shows the speed steady
-/// (spread below [`ORDER_DOMAIN_SPEED_SPREAD`]) or there is no tach.
+/// (spread at most [`ORDER_DOMAIN_SPEED_SPREAD`]) or there is no tach.
 pub(super) fn order_domain_signal(
     input: &SignalInput,
     sp: &super::speed::Speeds,
@@ -146,18 +151,23 @@ pub(super) fn order_domain_signal(
         return Ok(None);
     }
     let t = sp.pinion.times_s();
-    let periods: Vec<f64> = sp
+    let blocks: Vec<f64> = sp
         .pinion
         .segments()
         .iter()
-        .flat_map(|&(first, last)| (first..last).map(|k| t[k + 1] - t[k]))
+        .flat_map(|&(first, last)| {
+            (first..last)
+                .step_by(SPEED_BLOCK_REVS)
+                .filter(move |k| k + SPEED_BLOCK_REVS <= last)
+                .map(|k| t[k + SPEED_BLOCK_REVS] - t[k])
+        })
         .collect();
-    if periods.len() < 3 {
+    if blocks.len() < 3 {
         return Ok(None);
     }
-    let n = periods.len() as f64;
-    let mean = periods.iter().sum::<f64>() / n;
-    let sd = (periods.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let n = blocks.len() as f64;
+    let mean = blocks.iter().sum::<f64>() / n;
+    let sd = (blocks.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n).sqrt();
     if sd <= ORDER_DOMAIN_SPEED_SPREAD * mean {
         return Ok(None);
     }
