@@ -165,7 +165,7 @@ pub struct EnvelopeBank {
     pub speeds_rpm: Vec<f64>,
     /// Grid torques (N·m), ascending.
     pub torques_nm: Vec<f64>,
-    /// The bank of (speeds_rpm[i], torques_nm[j]) at `i * torques_nm.len() + j`.
+    /// The bank of (`speeds_rpm[i]`, `torques_nm[j]`) at `i * torques_nm.len() + j`.
     pub banks: Vec<SignatureBank>,
     /// Per speed interval, |healthy signature simulated at its midpoint − the interpolation of
     /// its ends| per feature (empty where the interval was not checked): the interpolation's
