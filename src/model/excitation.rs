@@ -179,27 +179,17 @@ impl Excitation {
     /// Every excitation at the clock's stage time.
     #[inline(always)]
     pub fn at(&self, clock: &Clock) -> Forcing {
-        let i = clock.mesh_index as usize;
-        let hpm = self.half_steps_per_mesh as usize;
-        let [kappa, error, error_rate] = self.mesh[i];
-        let [cos_wheel, sin_wheel] = self.wheel[clock.wheel_mesh as usize * hpm + i];
-        let [cos_pinion, sin_pinion] = self.pinion[clock.pinion_mesh as usize * hpm + i];
-        let kappa = match &self.defect {
-            Some((DefectGearCounter::Wheel, w)) if clock.wheel_mesh == w.tooth => kappa * w.factor,
-            Some((DefectGearCounter::Pinion, w)) if clock.pinion_mesh == w.tooth => {
-                kappa * w.factor
+        let mut f = self.healthy_at(clock);
+        match &self.defect {
+            Some((DefectGearCounter::Wheel, w)) if clock.wheel_mesh == w.tooth => {
+                f.kappa *= w.factor
             }
-            _ => kappa,
-        };
-        Forcing {
-            kappa,
-            error,
-            error_rate,
-            cos_wheel,
-            sin_wheel,
-            cos_pinion,
-            sin_pinion,
+            Some((DefectGearCounter::Pinion, w)) if clock.pinion_mesh == w.tooth => {
+                f.kappa *= w.factor
+            }
+            _ => {}
         }
+        f
     }
 }
 
