@@ -7,7 +7,7 @@
 use super::schedule::DefectEvent;
 use crate::daq::SensorError;
 use crate::daq::{SensorBlock, SensorConfig, SensorStream};
-use crate::model::{Config, DefectChange, GearModel, OperatingProfile, Operation};
+use crate::model::{Config, GearModel, OperatingProfile, Operation};
 use crate::stream::messages::{
     s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame, SCHEMA_VERSION,
 };
@@ -74,11 +74,7 @@ impl RigAsset {
                 .defects
                 .iter()
                 .filter(|e| e.at_s > 0.0)
-                .map(|e| DefectChange {
-                    at_s: e.at_s,
-                    gear: e.gear,
-                    severity: e.severity,
-                })
+                .copied()
                 .collect(),
         };
         let stream = SensorStream::with_operation(model, &spec.sensor, &operation)?;

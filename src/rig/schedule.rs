@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::model::{DefectGear, OperatingProfile, OperatingRow};
+use crate::model::{DefectChange, DefectGear, OperatingProfile, OperatingRow};
 
 /// A rig argument that does not parse: the argument, the text given, what is wrong and what is
 /// allowed.
@@ -131,16 +131,9 @@ pub enum ProfileError {
     Empty,
 }
 
-/// From `at_s` on, the gear carries a defect of this severity (a later event replaces it).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DefectEvent {
-    /// `wheel` or `pinion` (`none` heals the gearbox).
-    pub gear: DefectGear,
-    /// Severity S ∈ [0, 1).
-    pub severity: f64,
-    /// Stream time it appears (s).
-    pub at_s: f64,
-}
+/// From `at_s` on, the gear carries a defect of this severity (a later event replaces it): the
+/// model's [`DefectChange`], parsed from `--defect GEAR:SEVERITY@TIME`.
+pub type DefectEvent = DefectChange;
 
 impl std::str::FromStr for DefectEvent {
     type Err = ScheduleError;
