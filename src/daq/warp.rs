@@ -156,11 +156,7 @@ impl ProfileWarp {
         let rows = profile.rows();
         let r_first = ratio(rows[0].pinion_rpm);
         let dev_first = r_first - 1.0;
-        let origin_s = if dev_first == 0.0 {
-            origin_u_s
-        } else {
-            origin_u_s / r_first
-        };
+        let origin_s = origin_u_s / r_first;
         let mut pieces = vec![Piece {
             t_s: 0.0,
             u_s: 0.0,

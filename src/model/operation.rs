@@ -178,7 +178,7 @@ impl OperatingProfile {
         knots.push(t1_s);
         let (mut rpm, mut torque) = (0.0, 0.0);
         for w in knots.windows(2) {
-            let (a, b) = (self.at_right(w[0]), self.at_left(w[1]));
+            let (a, b) = (self.at(w[0]), self.at_left(w[1]));
             let dt = w[1] - w[0];
             rpm += 0.5 * dt * (a.pinion_rpm + b.pinion_rpm);
             torque += 0.5 * dt * (a.pinion_torque_nm + b.pinion_torque_nm);
@@ -188,11 +188,6 @@ impl OperatingProfile {
             pinion_rpm: rpm / span,
             pinion_torque_nm: torque / span,
         }
-    }
-
-    /// The value just after `t_s` (after a step at `t_s`).
-    fn at_right(&self, t_s: f64) -> OperatingSample {
-        self.at(t_s)
     }
 
     /// The value just before `t_s` (before a step at `t_s`).
