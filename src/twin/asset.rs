@@ -338,8 +338,7 @@ impl AssetPipeline {
         if let Some(op) = self.operating_point() {
             self.op_history
                 .push_back((frame.start_time_ns, op.pinion_rpm, op.pinion_torque_nm));
-            // Bounded: one window's frames (at most one per 10 µs of window, far more than any
-            // stream sends).
+            // Bounded by time: frames older than two windows are dropped.
             let window_ns = (self.settings.window_s() * 1e9) as u64;
             while self.op_history.len() > 1
                 && self
