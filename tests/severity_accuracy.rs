@@ -85,7 +85,7 @@ mod turbulence {
     /// A gusty profile, rows every 0.1 s: the speed an Ornstein–Uhlenbeck process of 1.5 %
     /// standard deviation and 4-s correlation time about 1020 rpm (several per cent within a
     /// 10-s window), the torque on the region-2 law T ∝ n² through it.
-    pub(super) fn gusty(seed: u64, duration_s: f64) -> OperatingProfile {
+    fn gusty(seed: u64, duration_s: f64) -> OperatingProfile {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let (dt, tau, sd): (f64, f64, f64) = (0.1, 4.0, 0.015);
         let a = (-dt / tau).exp();
@@ -108,7 +108,7 @@ mod turbulence {
 
     /// The envelope 975–1065 rpm × 5300–6300 N·m (3 × 2 banks, no refinement: the
     /// interpolation's own error is counted), built once per test build.
-    pub(super) fn settings_with_envelope() -> TwinSettings {
+    fn settings_with_envelope() -> TwinSettings {
         let dir = common::shared_cache().join("turbulence-3x2");
         let settings = TwinSettings::new(TwinOptions {
             hop_s: 5.0,
@@ -244,82 +244,4 @@ mod turbulence {
             diagnoses.len()
         );
     }
-}
-
-/// Scratch: per-feature z-scores of healthy windows against the envelope (run by hand).
-#[test]
-#[ignore]
-fn scratch_healthy_window_against_envelope() {
-    use geartwin::model::{Config, OperatingProfile};
-    use geartwin::rig::{RigAsset, RigSpec};
-    use geartwin::twin::predictor::OperatingPointSi;
-    let settings = turbulence::settings_with_envelope();
-    let cache = geartwin::twin::bank::BankCache::new(
-        settings.signatures().clone(),
-        settings.cache_dir().to_path_buf(),
-    );
-    let base = Config::paper();
-    let env = &cache.envelopes(&base)[0];
-    for (name, profile) in [
-        ("constant", OperatingProfile::constant(1020.0, 5800.0)),
-        ("grid point", OperatingProfile::constant(975.0, 5300.0)),
-        ("gusty", turbulence_profile_for_scratch()),
-    ] {
-        let mut rig = RigAsset::new(RigSpec {
-            profile,
-            ..common::rig_spec("wt01", 5, 20.0, vec![])
-        })
-        .expect("rig");
-        let mut samples = Vec::new();
-        let mut tach = Vec::new();
-        let mut op = (0.0, 0.0);
-        while let Some(f) = rig.next_frame().expect("frame") {
-            if f.start_time_ns >= 10_000_000_000 {
-                samples.extend_from_slice(&f.channels[0].samples);
-                tach.extend(
-                    f.tach
-                        .pinion_pulse_times_ns
-                        .iter()
-                        .map(|t| *t as f64 * 1e-9 - 10.0),
-                );
-                let o = f.operating_point.unwrap();
-                op = (o.pinion_rpm.unwrap(), o.pinion_torque_nm.unwrap());
-            }
-        }
-        let input = geartwin::diagnostics::pipeline::SignalInput {
-            samples: &samples,
-            fs_hz: 25_600.0,
-            t0_s: 0.0,
-            pinion_teeth: 25,
-            wheel_teeth: 100,
-            speed: geartwin::diagnostics::pipeline::SpeedSource::Tach(tach),
-            load_nm: Some(op.1),
-        };
-        let d = geartwin::diagnostics::pipeline::diagnose(&input, settings.pipeline(), None)
-            .expect("diagnose");
-        let bank = env
-            .bank_at(
-                OperatingPointSi {
-                    pinion_rpm: op.0,
-                    pinion_torque_nm: op.1,
-                },
-                (0.0, 0.0),
-            )
-            .expect("bank");
-        let _ = &env.speed_miss;
-        eprintln!("{name}: {:?}", bank.estimate(&d.features.values));
-        for (k, n) in bank.feature_names.iter().enumerate() {
-            eprintln!(
-                "  {n:>20} obs {:>10.4} healthy {:>10.4} σ {:>8.4} z {:>8.2}",
-                d.features.values[k],
-                bank.healthy[k],
-                bank.sigma[k],
-                (d.features.values[k] - bank.healthy[k]) / bank.sigma[k]
-            );
-        }
-    }
-}
-
-fn turbulence_profile_for_scratch() -> geartwin::model::OperatingProfile {
-    turbulence::gusty(12, 20.0)
 }
