@@ -32,6 +32,10 @@ impl<S: GridSource + ?Sized> GridSource for Box<S> {
     fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize) {
         (**self).fill(first, buf, n);
     }
+
+    fn set_profile(&mut self, profile: Option<std::sync::Arc<super::warp::ProfileWarp>>) {
+        (**self).set_profile(profile);
+    }
 }
 
 /// The model grids of the lanes of one ensemble, produced on demand.

@@ -89,7 +89,7 @@ pub use error::SensorError;
 pub use record::{SensorBlock, SensorRecord};
 pub use resampler::ResamplerInfo;
 pub use stream::{acquire, acquire_with_operation, SensorStream};
-pub use warp::SpeedFluctuation;
+pub use warp::{FollowError, SpeedFluctuation};
 
 /// The default DAQ sampling rate (Hz).
 pub const DEFAULT_FS_HZ: f64 = 25_600.0;

@@ -163,3 +163,119 @@ fn a_slow_ramp_follows_the_quasi_static_solution_and_the_tach_the_shaft() {
         );
     }
 }
+
+#[test]
+fn extending_a_live_warp_leaves_its_past_alone() {
+    use super::warp::{FollowError, ProfileWarp};
+    let start = OperatingProfile::constant(1000.0, 5000.0);
+    let mut warp = ProfileWarp::new(start, 1000.0, 0.3).with_amplitude_bound(0.2);
+    // The past the warp keeps: the last second before the horizon.
+    let probes: Vec<f64> = (0..400).map(|k| -0.5 + 0.01 * k as f64).collect();
+    let mut horizon = 0.2;
+    for (k, rpm) in [1010.0, 1040.0, 990.0, 1150.0, 1150.0, 880.0]
+        .iter()
+        .enumerate()
+    {
+        let before: Vec<_> = probes
+            .iter()
+            .filter(|t| **t < horizon && **t >= horizon - 1.0)
+            .map(|t| (warp.model_time(*t), warp.operating_at(*t)))
+            .collect();
+        let t_row = 0.1 * k as f64 + 0.25;
+        let torque = 5000.0 + 100.0 * k as f64;
+        warp.extend(t_row, *rpm, torque, horizon, 1.0).unwrap();
+        let after: Vec<_> = probes
+            .iter()
+            .filter(|t| **t < horizon && **t >= horizon - 1.0)
+            .map(|t| (warp.model_time(*t), warp.operating_at(*t)))
+            .collect();
+        assert_eq!(before, after, "point {k}: the past moved");
+        // The point is reached at its row (or at the horizon, whichever is later) and held.
+        let reached = (0.3 + t_row).max(horizon) + 1e-9;
+        let (ratio, t) = warp.operating_at(reached + 0.05);
+        assert!(
+            (ratio - rpm / 1000.0).abs() < 1e-12 && t == torque,
+            "{ratio} {t}"
+        );
+        // u is continuous and increasing, and its inverse is exact.
+        let mut last = warp.model_time(horizon - 0.1);
+        for j in 1..2000 {
+            let t = horizon - 0.1 + 1e-3 * j as f64;
+            let u = warp.model_time(t);
+            assert!(
+                u > last && u - last < 1.25e-3,
+                "t = {t}: u jumps {last} → {u}"
+            );
+            assert!((warp.physical_time(u) - t).abs() < 1e-12, "t = {t}");
+            last = u;
+        }
+        horizon += 0.25;
+    }
+    assert_eq!(
+        warp.extend(2.0, 1300.0, 5000.0, horizon, 1.0),
+        Err(FollowError::OutOfRange {
+            pinion_rpm: 1300.0,
+            nominal_rpm: 1000.0,
+            bound: 0.2
+        })
+    );
+    assert!(matches!(
+        warp.extend(2.0, f64::NAN, 5000.0, horizon, 1.0),
+        Err(FollowError::Invalid { .. })
+    ));
+}
+
+#[test]
+fn a_live_warp_stays_small_while_it_follows_for_hours() {
+    use super::warp::ProfileWarp;
+    let mut warp = ProfileWarp::new(OperatingProfile::constant(1000.0, 5000.0), 1000.0, 0.0)
+        .with_amplitude_bound(0.2);
+    for k in 0..36_000 {
+        let t = 0.1 * k as f64;
+        let rpm = 1000.0 + 50.0 * (0.01 * (t + 0.05)).sin();
+        warp.extend(t + 0.05, rpm, 5000.0, t, 1.0).unwrap();
+    }
+    // u = ∫ n/n̄ dt, less what holding each point to the horizon (50 ms) lags: about
+    // 0.05 s × (r(T) − r(0)) / 2 ≈ 1.2e-3 s.
+    let t: f64 = 3600.0;
+    let expected_u = t - 50.0 / 1000.0 / 0.01 * ((0.01 * t).cos() - 1.0);
+    assert!(
+        (warp.model_time(t) - expected_u).abs() < 2e-3,
+        "{}",
+        warp.model_time(t)
+    );
+    assert!(warp.piece_count() <= 32, "{} pieces", warp.piece_count());
+}
+
+#[test]
+fn a_following_stream_runs_the_tach_at_the_speed_it_is_given() {
+    use super::stream::SensorStream;
+    use crate::model::OperatingSample;
+    let mut stream = SensorStream::following(model_at(1000.0, 5000.0), &sensor(), 0.2).unwrap();
+    let fs = stream.fs_hz();
+    let mut pulses = Vec::new();
+    for frame in 0..40 {
+        let rpm = if frame < 10 { 1000.0 } else { 1100.0 };
+        let middle_s = (frame as f64 + 0.5) * 0.1;
+        stream
+            .follow(
+                middle_s,
+                OperatingSample {
+                    pinion_rpm: rpm,
+                    pinion_torque_nm: 5000.0,
+                },
+            )
+            .unwrap();
+        let block = stream.next_block((0.1 * fs) as usize).unwrap();
+        pulses.extend(block.pinion_tach_s.iter().map(|t| t - stream.t0_s()));
+    }
+    let periods: Vec<f64> = pulses.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(periods.len() > 60);
+    for (t, p) in pulses.iter().zip(&periods) {
+        if *t < 0.9 {
+            assert!((p - 0.06).abs() < 1e-9, "at {t}: {p}");
+        } else if *t > 1.3 {
+            assert!((p - 60.0 / 1100.0).abs() < 1e-9, "at {t}: {p}");
+        }
+    }
+}

@@ -62,6 +62,10 @@ pub(super) trait GridSource {
     /// Writes the next `n` grid samples (indices `first`, `first + 1`, …) of every channel into
     /// `buf[c][..n]`.
     fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize);
+    /// Follows `profile` from the next step on (a live warp that grew, see
+    /// [`ProfileWarp::extend`]), or stops following one (`None`). Sources without an
+    /// operating point of their own ignore it.
+    fn set_profile(&mut self, _profile: Option<Arc<ProfileWarp>>) {}
 }
 
 /// The gear model as a grid source: the state, its clock, the channels, and what the
@@ -132,6 +136,10 @@ impl ModelSource {
 }
 
 impl GridSource for ModelSource {
+    fn set_profile(&mut self, profile: Option<Arc<ProfileWarp>>) {
+        self.profile = profile;
+    }
+
     fn start_at(&mut self, first: i64) {
         let target = first.max(0) as u64;
         while self.next_step < target {
@@ -265,6 +273,27 @@ impl<S: GridSource> DaqResampler<S> {
         me.grid_origin = (u_before / h - tap_offset + (sinc_len as f64 - 1.0)).round() as i64;
         me.source.start_at(me.grid_origin);
         Ok(me)
+    }
+
+    /// The physical time up to which the source has run the model (the warp was evaluated
+    /// before it, never after): where a live warp may start to change.
+    pub(super) fn horizon_s(&self) -> f64 {
+        let next = self.grid_origin + self.consumed as i64;
+        self.warp.physical_time(next as f64 * self.h)
+    }
+
+    /// Takes the warp away from the resampler and its source (to extend it in place).
+    pub(super) fn take_warp(&mut self) -> TimeWarp {
+        self.source.set_profile(None);
+        std::mem::replace(&mut self.warp, TimeWarp::Identity)
+    }
+
+    /// Gives the resampler and its source the warp to follow from now on.
+    pub(super) fn set_warp(&mut self, warp: TimeWarp) {
+        if let TimeWarp::Profile(p) = &warp {
+            self.source.set_profile(Some(p.clone()));
+        }
+        self.warp = warp;
     }
 
     /// Physical time of rubato output k (k < warmup: before t0).

@@ -15,8 +15,12 @@ use super::record::{SensorBlock, SensorRecord};
 use super::resampler::{
     DaqResampler, GridSource, ModelSource, ResamplerInfo, CHUNK, SINC_TAPS_PER_STEP,
 };
-use super::warp::{ProfileWarp, TimeWarp};
-use crate::model::{DefectGear, GearModel, Operation};
+use super::warp::{FollowError, ProfileWarp, TimeWarp};
+use crate::model::{DefectGear, GearModel, OperatingProfile, OperatingSample, Operation};
+
+/// How long a live warp keeps the pieces behind the model's horizon (s): the tach and the
+/// resampler look back less than a DAQ chunk.
+const FOLLOW_KEEP_S: f64 = 1.0;
 
 /// Defect changes as (first model step, gear, severity).
 pub(super) type DefectSteps = Vec<(u64, DefectGear, f64)>;
@@ -123,6 +127,62 @@ impl SensorStream {
         )
     }
 
+    /// A stream whose operating point is given as it goes ([`SensorStream::follow`]): the
+    /// live twin's. It starts at the model's configured speed and torque and may follow speeds
+    /// within ±`amplitude_bound` (relative, < 0.5) of it; the anti-alias filter is set up for
+    /// that range.
+    pub fn following(
+        model: GearModel,
+        config: &SensorConfig,
+        amplitude_bound: f64,
+    ) -> Result<Self, SensorError> {
+        let start = OperatingProfile::constant(
+            model.config.operating.pinion_rpm,
+            model.config.load.pinion_torque_nm,
+        );
+        let operation = Operation {
+            profile: Some(start),
+            defect_changes: Vec::new(),
+        };
+        Self::with_source_bounded(
+            model,
+            config,
+            &operation,
+            amplitude_bound,
+            |model, channels, warp, defects| {
+                Box::new(ModelSource::new(model, channels, warp, defects))
+            },
+        )
+    }
+
+    /// Makes the machine run at `point` from profile time `t_s` (seconds since sample 0) on:
+    /// the speed and torque move linearly from the last point to this one, starting where the
+    /// model has already run to (so what was produced never changes), or step there when that
+    /// is later than `t_s`. Only a stream made by [`SensorStream::following`] (or with an
+    /// operating profile) follows; a speed outside its range is refused.
+    pub fn follow(&mut self, t_s: f64, point: OperatingSample) -> Result<(), FollowError> {
+        if !matches!(self.warp, TimeWarp::Profile(_)) {
+            return Err(FollowError::NoProfile);
+        }
+        let horizon = self.stage.horizon_s();
+        // The three holders let go, so that the warp is extended in place (no allocation).
+        let _ = self.stage.take_warp();
+        let mut warp = std::mem::replace(&mut self.warp, TimeWarp::Identity);
+        let result = match &mut warp {
+            TimeWarp::Profile(p) => std::sync::Arc::make_mut(p).extend(
+                t_s,
+                point.pinion_rpm,
+                point.pinion_torque_nm,
+                horizon,
+                FOLLOW_KEEP_S,
+            ),
+            _ => unreachable!("checked above"),
+        };
+        self.stage.set_warp(warp.clone());
+        self.warp = warp;
+        result
+    }
+
     /// [`SensorStream::with_operation`] on another source of the model grid (`make` gets the
     /// model, the channels, the time warp and the defect changes by step): the hook of the
     /// ensemble acquisition ([`super::ensemble`]), whose lanes read grids integrated together.
@@ -130,6 +190,16 @@ impl SensorStream {
         model: M,
         config: &SensorConfig,
         operation: &Operation,
+        make: impl FnOnce(M, Vec<Channel>, &TimeWarp, DefectSteps) -> Box<dyn GridSource + Send>,
+    ) -> Result<Self, SensorError> {
+        Self::with_source_bounded(model, config, operation, 0.0, make)
+    }
+
+    fn with_source_bounded<M: std::borrow::Borrow<GearModel>>(
+        model: M,
+        config: &SensorConfig,
+        operation: &Operation,
+        amplitude_bound: f64,
         make: impl FnOnce(M, Vec<Channel>, &TimeWarp, DefectSteps) -> Box<dyn GridSource + Send>,
     ) -> Result<Self, SensorError> {
         let m = model.borrow();
@@ -158,7 +228,8 @@ impl SensorStream {
                 ))
             }
             Some(p) => {
-                let w = ProfileWarp::new(p.clone(), m.config.operating.pinion_rpm, transient_u);
+                let w = ProfileWarp::new(p.clone(), m.config.operating.pinion_rpm, transient_u)
+                    .with_amplitude_bound(amplitude_bound);
                 if w.amplitude() >= 0.5 {
                     return Err(invalid(
                         "operating profile",

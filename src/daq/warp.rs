@@ -104,14 +104,14 @@ impl TimeWarp {
         match self {
             TimeWarp::Identity => 0.0,
             TimeWarp::Fluctuation(f) => f.amplitude_fraction,
-            TimeWarp::Profile(p) => p.amplitude,
+            TimeWarp::Profile(p) => p.amplitude(),
         }
     }
 }
 
 /// One piece of a [`ProfileWarp`]: from physical time `t_s` on the speed ratio is
-/// r(t) = 1 + dev + slope (t − t_s), and model time is u = t + δ(t) with
-/// δ(t) = δ_s + dev (t − t_s) + slope (t − t_s)² / 2.
+/// r(t) = 1 + dev + slope (t − t_s), the torque T(t) = torque + torque_slope (t − t_s), and
+/// model time is u = t + δ(t) with δ(t) = δ_s + dev (t − t_s) + slope (t − t_s)² / 2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Piece {
     t_s: f64,
@@ -119,6 +119,8 @@ struct Piece {
     delta_s: f64,
     dev: f64,
     slope: f64,
+    torque_nm: f64,
+    torque_slope: f64,
 }
 
 impl Piece {
@@ -127,75 +129,181 @@ impl Piece {
     fn delta(&self, dt: f64) -> f64 {
         self.delta_s + self.dev * dt + 0.5 * self.slope * dt * dt
     }
+
+    /// The piece that starts at `t` after this one and runs at `dev`, `slope`, `torque_nm` and
+    /// `torque_slope` from there.
+    fn followed_at(&self, t: f64, dev: f64, slope: f64, torque_nm: f64, torque_slope: f64) -> Self {
+        let delta_s = self.delta(t - self.t_s);
+        Piece {
+            t_s: t,
+            u_s: t + delta_s,
+            delta_s,
+            dev,
+            slope,
+            torque_nm,
+            torque_slope,
+        }
+    }
 }
 
 /// The time warp of an [`OperatingProfile`] on a model configured at `nominal_rpm`: model time
 /// is the pinion angle over the configured speed, u(t) = ∫₀ᵗ n(t')/n̄ dt', exact for the
 /// piecewise-linear profile (piecewise quadratic), and inverted in closed form. The profile's
 /// time 0 is physical time `origin_s` (the end of the skipped transient); before it the speed
-/// is the profile's first. The torque is read from the profile at the same time.
+/// is the profile's first. The torque is linear between rows as the speed.
+///
+/// A live warp grows: [`ProfileWarp::extend`] appends the operating point measured next
+/// without changing the warp before a given horizon (what the model has already run through).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ProfileWarp {
-    profile: OperatingProfile,
+    nominal_rpm: f64,
     origin_s: f64,
     pieces: Vec<Piece>,
     amplitude: f64,
+    /// The largest |n/n̄ − 1| the warp may reach (what the resampler is set up for).
+    amplitude_bound: f64,
+}
+
+/// Why [`ProfileWarp::extend`] refused a point.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FollowError {
+    /// The stream was not made to follow an operating point.
+    #[error("the stream has no operating profile to follow")]
+    NoProfile,
+    /// The speed is further from the model's configured speed than the warp was set up for.
+    #[error("{pinion_rpm} rpm is more than ±{:.0} % from the model's {nominal_rpm} rpm", 100.0 * bound)]
+    OutOfRange {
+        /// The speed asked for.
+        pinion_rpm: f64,
+        /// The model's configured speed.
+        nominal_rpm: f64,
+        /// The relative bound.
+        bound: f64,
+    },
+    /// A speed not finite and > 0 or a torque not finite and ≥ 0.
+    #[error("not an operating point: {pinion_rpm} rpm, {pinion_torque_nm} N·m")]
+    Invalid {
+        /// The speed asked for.
+        pinion_rpm: f64,
+        /// The torque asked for.
+        pinion_torque_nm: f64,
+    },
 }
 
 impl ProfileWarp {
     /// The warp whose profile time 0 is reached at model time `origin_u_s` (the transient runs
     /// at the profile's first speed before it).
     pub(crate) fn new(profile: OperatingProfile, nominal_rpm: f64, origin_u_s: f64) -> Self {
-        let ratio = |rpm: f64| {
-            if rpm == nominal_rpm {
-                1.0
-            } else {
-                rpm / nominal_rpm
-            }
-        };
         let rows = profile.rows();
-        let r_first = ratio(rows[0].pinion_rpm);
-        let dev_first = r_first - 1.0;
+        let r_first = speed_ratio(rows[0].pinion_rpm, nominal_rpm);
         let origin_s = origin_u_s / r_first;
         let mut pieces = vec![Piece {
             t_s: 0.0,
             u_s: 0.0,
             delta_s: 0.0,
-            dev: dev_first,
+            dev: r_first - 1.0,
             slope: 0.0,
+            torque_nm: rows[0].pinion_torque_nm,
+            torque_slope: 0.0,
         }];
-        let mut push = |t: f64, dev: f64, slope: f64| {
-            let last = *pieces.last().expect("one piece");
-            let delta_s = last.delta(t - last.t_s);
-            pieces.push(Piece {
-                t_s: t,
-                u_s: t + delta_s,
-                delta_s,
-                dev,
-                slope,
-            });
-        };
         for (k, row) in rows.iter().enumerate() {
             let t = origin_s + row.t_s;
-            let dev = ratio(row.pinion_rpm) - 1.0;
-            let slope = match rows.get(k + 1) {
+            let dev = speed_ratio(row.pinion_rpm, nominal_rpm) - 1.0;
+            let (slope, torque_slope) = match rows.get(k + 1) {
                 Some(next) if next.t_s > row.t_s => {
-                    (ratio(next.pinion_rpm) - 1.0 - dev) / (next.t_s - row.t_s)
+                    let dt = next.t_s - row.t_s;
+                    (
+                        (speed_ratio(next.pinion_rpm, nominal_rpm) - 1.0 - dev) / dt,
+                        (next.pinion_torque_nm - row.pinion_torque_nm) / dt,
+                    )
                 }
-                _ => 0.0,
+                _ => (0.0, 0.0),
             };
-            push(t, dev, slope);
+            let last = *pieces.last().expect("one piece");
+            pieces.push(last.followed_at(t, dev, slope, row.pinion_torque_nm, torque_slope));
         }
-        let amplitude = rows
-            .iter()
-            .map(|r| (ratio(r.pinion_rpm) - 1.0).abs())
-            .fold(0.0, f64::max);
+        let amplitude = pieces.iter().map(|p| p.dev.abs()).fold(0.0, f64::max);
         ProfileWarp {
-            profile,
+            nominal_rpm,
             origin_s,
             pieces,
             amplitude,
+            amplitude_bound: amplitude,
         }
+    }
+
+    /// Lets the warp reach |n/n̄ − 1| = `bound` (at least its profile's amplitude) when it is
+    /// extended: the resampler sets its filter for it.
+    pub(crate) fn with_amplitude_bound(mut self, bound: f64) -> Self {
+        self.amplitude_bound = bound.max(self.amplitude);
+        self
+    }
+
+    /// Appends the operating point (`pinion_rpm`, `pinion_torque_nm`) at profile time `t_s`,
+    /// leaving the warp unchanged before physical time `horizon_s`: the last point is held to
+    /// the horizon (or the last row, whichever is later) and the speed and torque move linearly
+    /// from there to the new point, or step there if `t_s` is not later. Pieces that end more
+    /// than `keep_s` before the horizon are forgotten, so that a warp that follows a stream for
+    /// hours stays small.
+    pub(crate) fn extend(
+        &mut self,
+        t_s: f64,
+        pinion_rpm: f64,
+        pinion_torque_nm: f64,
+        horizon_s: f64,
+        keep_s: f64,
+    ) -> Result<(), FollowError> {
+        let valid = pinion_rpm.is_finite()
+            && pinion_rpm > 0.0
+            && pinion_torque_nm.is_finite()
+            && pinion_torque_nm >= 0.0;
+        if !valid {
+            return Err(FollowError::Invalid {
+                pinion_rpm,
+                pinion_torque_nm,
+            });
+        }
+        let dev = speed_ratio(pinion_rpm, self.nominal_rpm) - 1.0;
+        if dev.abs() > self.amplitude_bound {
+            return Err(FollowError::OutOfRange {
+                pinion_rpm,
+                nominal_rpm: self.nominal_rpm,
+                bound: self.amplitude_bound,
+            });
+        }
+        let last = *self.pieces.last().expect("one piece");
+        let hold = horizon_s.max(last.t_s);
+        let t = self.origin_s + t_s;
+        if t > hold {
+            let dt = t - hold;
+            let from_torque = last.torque_nm + last.torque_slope * (hold - last.t_s);
+            let ramp = last.followed_at(
+                hold,
+                last.dev + last.slope * (hold - last.t_s),
+                (dev - last.dev - last.slope * (hold - last.t_s)) / dt,
+                from_torque,
+                (pinion_torque_nm - from_torque) / dt,
+            );
+            self.pieces.push(ramp);
+            self.pieces
+                .push(ramp.followed_at(t, dev, 0.0, pinion_torque_nm, 0.0));
+        } else {
+            self.pieces
+                .push(last.followed_at(hold, dev, 0.0, pinion_torque_nm, 0.0));
+        }
+        self.amplitude = self.amplitude.max(dev.abs());
+        let forget = self
+            .pieces
+            .partition_point(|p| p.t_s < horizon_s - keep_s)
+            .saturating_sub(1);
+        self.pieces.drain(..forget);
+        Ok(())
+    }
+
+    /// The pieces held (what [`ProfileWarp::extend`] keeps bounded).
+    #[cfg(test)]
+    pub(crate) fn piece_count(&self) -> usize {
+        self.pieces.len()
     }
 
     fn piece_at_time(&self, t_s: f64) -> &Piece {
@@ -222,13 +330,24 @@ impl ProfileWarp {
     /// The speed ratio n/n̄ and the torque (N·m) at physical time `t_s`.
     pub(crate) fn operating_at(&self, t_s: f64) -> (f64, f64) {
         let p = self.piece_at_time(t_s);
-        let ratio = 1.0 + p.dev + p.slope * (t_s - p.t_s);
-        let torque = self.profile.at(t_s - self.origin_s).pinion_torque_nm;
-        (ratio, torque)
+        let dt = t_s - p.t_s;
+        (
+            1.0 + p.dev + p.slope * dt,
+            p.torque_nm + p.torque_slope * dt,
+        )
     }
 
-    /// The largest |n/n̄ − 1| over the profile.
+    /// The largest |n/n̄ − 1| the warp reaches, or may reach once extended.
     pub(crate) fn amplitude(&self) -> f64 {
-        self.amplitude
+        self.amplitude_bound
+    }
+}
+
+/// n/n̄, exactly 1 at the configured speed.
+fn speed_ratio(rpm: f64, nominal_rpm: f64) -> f64 {
+    if rpm == nominal_rpm {
+        1.0
+    } else {
+        rpm / nominal_rpm
     }
 }

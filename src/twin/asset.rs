@@ -18,6 +18,8 @@ use crate::alarm::{
 use crate::daq::Channel;
 use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
 use crate::diagnostics::report::Verdict;
+use crate::diagnostics::signatures::DefectEstimate;
+use crate::model::DefectGear;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
 use crate::stream::keys;
 use crate::stream::messages::{
@@ -25,7 +27,7 @@ use crate::stream::messages::{
     TwinState, SCHEMA_VERSION,
 };
 use crate::stream::schemas::{self, SchemaDef};
-use crate::twin::signatures::verdict_of;
+use crate::twin::signatures::verdict_with_limits;
 
 /// One message the pipeline produced: published on `key` (unless `publish` is false) and recorded.
 #[derive(Debug, Clone, PartialEq)]
@@ -406,10 +408,9 @@ impl AssetPipeline {
         if op.pinion_rpm < self.settings.idle_rpm() {
             return;
         }
-        let stale = self.predictor.as_ref().is_none_or(|p| {
-            !p.operating_point()
-                .close_to(&op, self.settings.operating_tolerance())
-        });
+        // The model follows the point frame by frame; it is restarted only when the speed
+        // leaves the range it was started for.
+        let stale = self.predictor.as_ref().is_none_or(|p| !p.can_follow(&op));
         if stale {
             let quantized = quantize(op);
             match Predictor::new(
@@ -417,6 +418,7 @@ impl AssetPipeline {
                 quantized,
                 self.channel,
                 frame.sample_rate_hz,
+                self.settings.follow_range(),
             ) {
                 Ok(p) => self.predictor = Some(p),
                 Err(e) => {
@@ -433,10 +435,10 @@ impl AssetPipeline {
         let Some(predictor) = self.predictor.as_mut() else {
             return;
         };
-        let run_op = predictor.operating_point();
-        let (predicted, measured, residual) = match predictor.step(samples) {
+        let (predicted, measured, residual) = match predictor.step(samples, op) {
             Ok(step) => step,
             Err(e) => {
+                self.predictor = None;
                 self.prediction_failed(frame.sequence, format!("twin prediction: {e}"), out);
                 return;
             }
@@ -457,8 +459,8 @@ impl AssetPipeline {
             time_ns: frame.start_time_ns,
             duration_s: samples.len() as f64 / frame.sample_rate_hz,
             channel: self.channel.name().to_string(),
-            pinion_rpm: run_op.pinion_rpm,
-            pinion_torque_nm: run_op.pinion_torque_nm,
+            pinion_rpm: op.pinion_rpm,
+            pinion_torque_nm: op.pinion_torque_nm,
             predicted,
             measured,
             residual,
@@ -522,7 +524,7 @@ impl AssetPipeline {
         };
         let verdict = match (&defect, fault) {
             (_, Some(_)) => Verdict::Unknown,
-            (Some(d), None) => verdict_of(d),
+            (Some(d), None) => self.verdict_at_alarm_limits(d),
             (None, None) => Verdict::Unknown,
         };
         let message = DiagnosisMessage {
@@ -566,7 +568,7 @@ impl AssetPipeline {
         spread: (f64, f64),
     ) -> (
         Option<crate::diagnostics::report::Diagnosis>,
-        Option<crate::diagnostics::signatures::DefectEstimate>,
+        Option<DefectEstimate>,
         Option<f64>,
         bool,
     ) {
@@ -629,6 +631,16 @@ impl AssetPipeline {
             return Some(SensorFault::Missing);
         }
         None
+    }
+
+    /// The model-based verdict at this node's alarm set limits for the located gear.
+    fn verdict_at_alarm_limits(&self, d: &DefectEstimate) -> Verdict {
+        let alarm = self.settings.alarm();
+        let limits = match d.location {
+            DefectGear::Wheel => &alarm.wheel,
+            _ => &alarm.pinion,
+        };
+        verdict_with_limits(d, limits.alert.set_limit, limits.danger.set_limit)
     }
 
     fn alarm_input(

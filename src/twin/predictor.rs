@@ -42,10 +42,17 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
 /// eighth of the measurement filter, ample for RMS and the mesh line (far below cut-off).
 pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
-/// The running twin of one asset.
+/// The running twin of one asset: the healthy model started at one operating point and
+/// following the measured speed and torque frame by frame ([`SensorStream::follow`]) within
+/// ±[`Predictor::follow_range`] of it, with nothing rebuilt on the way.
 pub struct Predictor {
-    op: OperatingPointSi,
+    /// The point the model was configured at.
+    start: OperatingPointSi,
+    /// The point of the latest frame.
+    latest: OperatingPointSi,
+    follow_range: f64,
     channel: Channel,
+    /// Mesh frequency at the start point (Hz).
     mesh_hz: f64,
     stream: SensorStream,
     block: SensorBlock,
@@ -54,19 +61,22 @@ pub struct Predictor {
 impl std::fmt::Debug for Predictor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Predictor")
-            .field("op", &self.op)
+            .field("start", &self.start)
+            .field("latest", &self.latest)
             .field("channel", &self.channel)
             .finish()
     }
 }
 
 impl Predictor {
-    /// Starts the healthy model of `base` at `op`, sampled at `fs_hz`, predicting `channel`.
+    /// Starts the healthy model of `base` at `op`, sampled at `fs_hz`, predicting `channel`,
+    /// able to follow speeds within ±`follow_range` (relative, < 0.5) of `op`.
     pub fn new(
         base: &Config,
         op: OperatingPointSi,
         channel: Channel,
         fs_hz: f64,
+        follow_range: f64,
     ) -> Result<Self, SensorError> {
         let config = config_at(base, op);
         let model = GearModel::new(&config).map_err(|e| SensorError::InvalidSetting {
@@ -81,27 +91,55 @@ impl Predictor {
             ..SensorConfig::default()
         };
         Ok(Self {
-            op,
+            start: op,
+            latest: op,
+            follow_range,
             channel,
             mesh_hz,
-            stream: SensorStream::new(model, &sensor)?,
+            stream: SensorStream::following(model, &sensor, follow_range)?,
             block: SensorBlock::default(),
         })
     }
 
-    /// The operating point it runs at.
-    pub fn operating_point(&self) -> OperatingPointSi {
-        self.op
+    /// The operating point the model was started at.
+    pub fn start_point(&self) -> OperatingPointSi {
+        self.start
     }
 
-    /// Advances the model by one frame of `measured` samples and compares.
+    /// The operating point of the latest frame predicted.
+    pub fn operating_point(&self) -> OperatingPointSi {
+        self.latest
+    }
+
+    /// Whether the model can follow `op` (its speed within the follow range of the start).
+    pub fn can_follow(&self, op: &OperatingPointSi) -> bool {
+        (op.pinion_rpm / self.start.pinion_rpm - 1.0).abs() <= self.follow_range
+    }
+
+    /// Advances the model by one frame of `measured` samples at operating point `op` (the
+    /// frame's mean: the model reaches it at the frame's middle, see
+    /// [`SensorStream::follow`]) and compares.
     pub fn step(
         &mut self,
         measured: &[f64],
+        op: OperatingPointSi,
     ) -> Result<(TwinPrediction, TwinMeasured, TwinResidual), SensorError> {
+        let fs = self.stream.fs_hz();
+        let middle_s = (self.stream.samples_emitted() as f64 + 0.5 * measured.len() as f64) / fs;
+        let point = crate::model::OperatingSample {
+            pinion_rpm: op.pinion_rpm,
+            pinion_torque_nm: op.pinion_torque_nm,
+        };
+        self.stream
+            .follow(middle_s, point)
+            .map_err(|e| SensorError::InvalidSetting {
+                field: "operating point",
+                reason: e.to_string(),
+            })?;
+        self.latest = op;
         self.stream
             .next_block_into(measured.len(), &mut self.block)?;
-        let fs = self.block.fs_hz;
+        let mesh_hz = self.mesh_hz * op.pinion_rpm / self.start.pinion_rpm;
         let acc = &self.block.samples[0];
         let dte = &self.block.samples[1];
         let (dte_mean, dte_rms) = mean_rms(dte);
@@ -112,12 +150,12 @@ impl Predictor {
             dte_min_m: dte.iter().copied().fold(f64::INFINITY, f64::min),
             dte_max_m: dte.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             acc_rms_mps2: acc_rms,
-            mesh_amplitude_mps2: tone_amplitude(acc, fs, self.mesh_hz),
+            mesh_amplitude_mps2: tone_amplitude(acc, fs, mesh_hz),
         };
         let (_, m_rms) = mean_rms(measured);
         let measured = TwinMeasured {
             acc_rms_mps2: m_rms,
-            mesh_amplitude_mps2: tone_amplitude(measured, fs, self.mesh_hz),
+            mesh_amplitude_mps2: tone_amplitude(measured, fs, mesh_hz),
         };
         let residual = TwinResidual {
             mesh_amplitude_mps2: measured.mesh_amplitude_mps2 - predicted.mesh_amplitude_mps2,
@@ -180,18 +218,67 @@ mod tests {
             pinion_rpm: base.operating.pinion_rpm,
             pinion_torque_nm: base.load.pinion_torque_nm,
         };
-        let mut twin = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("twin");
-        let mut truth = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0).expect("truth");
+        let mut twin = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+        let mut truth =
+            Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("truth");
         for _ in 0..3 {
             truth
                 .stream
                 .next_block_into(2560, &mut truth.block)
                 .expect("block");
             let measured = truth.block.samples[0].clone();
-            let (p, m, r) = twin.step(&measured).expect("step");
+            let (p, m, r) = twin.step(&measured, op).expect("step");
             assert!((p.acc_rms_mps2 - m.acc_rms_mps2).abs() <= 1e-12 * p.acc_rms_mps2);
             assert!(r.rms_ratio_db.abs() < 1e-9 && r.mesh_amplitude_mps2.abs() < 1e-9);
             assert!(p.dte_min_m <= p.dte_mean_m && p.dte_mean_m <= p.dte_max_m);
         }
+    }
+
+    /// Twin predictions of the acceleration RMS over the last `last` of `frames` 100-ms frames
+    /// at the operating points `op_of(frame)`.
+    fn rms_of_last(
+        twin: &mut Predictor,
+        frames: usize,
+        last: usize,
+        op_of: impl Fn(usize) -> OperatingPointSi,
+    ) -> f64 {
+        let zeros = vec![0.0; 2560];
+        let mut sum = 0.0;
+        for k in 0..frames {
+            let (p, _, _) = twin.step(&zeros, op_of(k)).expect("step");
+            if k + last >= frames {
+                sum += p.acc_rms_mps2;
+            }
+        }
+        sum / last as f64
+    }
+
+    #[test]
+    fn the_twin_follows_a_speed_ramp_without_a_restart() {
+        let base = Config::paper();
+        let at = |rpm: f64| OperatingPointSi {
+            pinion_rpm: rpm,
+            pinion_torque_nm: base.load.pinion_torque_nm,
+        };
+        // 1000 → 1100 rpm in 3 s, then 2 s at 1100 rpm.
+        let ramp = |k: usize| at(1000.0 + 100.0 * (k as f64 / 30.0).min(1.0));
+        let mut following =
+            Predictor::new(&base, at(1000.0), Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+        let followed = rms_of_last(&mut following, 50, 10, ramp);
+        assert_eq!(following.start_point(), at(1000.0));
+        assert_eq!(following.operating_point(), at(1100.0));
+        let mut fresh =
+            Predictor::new(&base, at(1100.0), Channel::AccPinionX, 25_600.0, 0.2).expect("fresh");
+        let truth = rms_of_last(&mut fresh, 20, 10, |_| at(1100.0));
+        let mut stuck =
+            Predictor::new(&base, at(1000.0), Channel::AccPinionX, 25_600.0, 0.2).expect("stuck");
+        let unmoved = rms_of_last(&mut stuck, 20, 10, |_| at(1000.0));
+        // Measured: 0.05 % from the fresh model, 18 % between the two speeds.
+        assert!(
+            (followed / truth - 1.0).abs() < 0.005,
+            "{followed} vs {truth}"
+        );
+        assert!((unmoved / truth - 1.0).abs() > 0.05, "{unmoved} vs {truth}");
+        assert!(following.can_follow(&at(1190.0)) && !following.can_follow(&at(1210.0)));
     }
 }

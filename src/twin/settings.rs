@@ -48,8 +48,9 @@ pub struct TwinOptions {
     pub cache_dir: PathBuf,
     /// Below this pinion speed the machine is idle (rpm).
     pub idle_rpm: f64,
-    /// The twin and bank follow the operating point once it moves by more than this (relative).
-    pub operating_tolerance: f64,
+    /// The twin's model follows the speed and torque frame by frame within ±this (relative
+    /// speed) of the point it was started at, and is restarted at the new point beyond.
+    pub follow_range: f64,
     /// A window whose RMS is at or below this is a flat sensor (channel unit).
     pub flat_rms: f64,
     /// A window whose RMS exceeds the healthy twin's by more than this is a noisy sensor (dB).
@@ -58,8 +59,8 @@ pub struct TwinOptions {
 
 impl Default for TwinOptions {
     /// The paper's gearbox, `acc_pinion_x_mps2` at 25.6 kHz, 10-s windows every 10 s, default
-    /// limits and alarms, the default signature setup and cache, idle below 60 rpm, 1 % speed
-    /// tolerance, flat below 1 µm/s², noisy above +12 dB.
+    /// limits and alarms, the default signature setup and cache, idle below 60 rpm, a twin that
+    /// follows ±20 % in speed, flat below 1 µm/s², noisy above +12 dB.
     fn default() -> Self {
         let signatures = SignatureSetup::default();
         Self {
@@ -75,7 +76,7 @@ impl Default for TwinOptions {
             cache_dir: default_cache_dir(),
             signatures,
             idle_rpm: 60.0,
-            operating_tolerance: 0.01,
+            follow_range: 0.2,
             flat_rms: 1e-6,
             noisy_db: 12.0,
         }
@@ -139,7 +140,13 @@ impl TwinSettings {
         positive("fs_hz", options.fs_hz)?;
         positive("flat_rms", options.flat_rms)?;
         positive("noisy_db", options.noisy_db)?;
-        positive("operating_tolerance", options.operating_tolerance)?;
+        if !(options.follow_range.is_finite() && (0.0..0.5).contains(&options.follow_range)) {
+            return Err(SettingsError::OutOfRange {
+                option: "follow_range",
+                value: options.follow_range,
+                allowed: "0 ≤ follow_range < 0.5".to_string(),
+            });
+        }
         if options.hop_s > options.window_s {
             return Err(SettingsError::OutOfRange {
                 option: "hop_s",
@@ -223,9 +230,9 @@ impl TwinSettings {
     pub fn idle_rpm(&self) -> f64 {
         self.options.idle_rpm
     }
-    /// Relative move of the operating point after which the twin and bank follow it.
-    pub fn operating_tolerance(&self) -> f64 {
-        self.options.operating_tolerance
+    /// Relative speed range the twin's model follows before it is restarted.
+    pub fn follow_range(&self) -> f64 {
+        self.options.follow_range
     }
     /// Flat-sensor RMS threshold (channel unit).
     pub fn flat_rms(&self) -> f64 {

@@ -215,20 +215,34 @@ pub fn evaluate(
     Ok(cases)
 }
 
-/// Verdict of the model-based layer: healthy with no defect located, danger from S ≥ 0.5, alert
-/// below that, unknown when the observation lies outside the bank.
+/// Verdict of the model-based layer with the default alarm limits
+/// ([`crate::alarm::config::SEVERITY_ALERT`], [`crate::alarm::config::SEVERITY_DANGER`]):
+/// see [`verdict_with_limits`].
 pub fn verdict_of(estimate: &DefectEstimate) -> crate::diagnostics::report::Verdict {
+    use crate::alarm::config::{SEVERITY_ALERT, SEVERITY_DANGER};
+    verdict_with_limits(estimate, SEVERITY_ALERT, SEVERITY_DANGER)
+}
+
+/// Verdict of the model-based layer: unknown when the observation lies outside the bank;
+/// healthy with no defect located or a located one below `alert_severity` (a bank match at
+/// S ≈ 0.01 is not damage a reliability engineer acts on, and the alarm would not rise);
+/// danger from `danger_severity`, alert between. The limits are the alarm's set limits of the
+/// located gear, so that the Diagnosis and the AlarmEvent say the same thing.
+pub fn verdict_with_limits(
+    estimate: &DefectEstimate,
+    alert_severity: f64,
+    danger_severity: f64,
+) -> crate::diagnostics::report::Verdict {
     use crate::diagnostics::report::Verdict;
     if estimate.outside_bank {
         Verdict::Unknown
-    } else if estimate.location == crate::model::DefectGear::None {
+    } else if estimate.location == crate::model::DefectGear::None
+        || estimate.severity < alert_severity
+    {
         Verdict::Healthy
-    } else if estimate.severity >= DANGER_SEVERITY {
+    } else if estimate.severity >= danger_severity {
         Verdict::Danger
     } else {
         Verdict::Alert
     }
 }
-
-/// Severity from which a located defect is `danger`.
-pub const DANGER_SEVERITY: f64 = 0.5;
