@@ -42,6 +42,15 @@ pub struct BenchArgs {
     /// Stream seconds per load level of --twin.
     #[arg(long, default_value_t = 60.0, value_name = "S")]
     twin_seconds: f64,
+    /// Varying operation for --twin: each asset on a turbine-like profile of this mean wind
+    /// (m/s; the NREL 5-MW turbine of `rig --wind`, a different wind per asset). The
+    /// envelope over the winds' range is taken from the default signature cache, or built and
+    /// stored there first (minutes, once).
+    #[arg(long, value_name = "MEAN_MPS", requires = "twin")]
+    twin_wind: Option<f64>,
+    /// Turbulence intensity of --twin-wind.
+    #[arg(long, value_name = "TI", default_value_t = 0.1, requires = "twin_wind")]
+    twin_turbulence: f64,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -65,7 +74,14 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         take * 1e3,
         window
     );
-    let levels = super::bench_twin::run(&args.twin, args.twin_seconds, dir)?;
+    let operation = match args.twin_wind {
+        Some(mean_mps) => super::bench_twin::LoadOperation::Wind {
+            mean_mps,
+            turbulence: args.twin_turbulence,
+        },
+        None => super::bench_twin::LoadOperation::Constant,
+    };
+    let levels = super::bench_twin::run(&args.twin, args.twin_seconds, operation, dir)?;
     let most = super::bench_twin::most_in_real_time(&levels);
     println!(
         "most assets held in real time: {}",
@@ -77,6 +93,7 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
             "node_frame_s": take,
             "node_window_diagnosis_s": window,
             "most_assets_in_real_time": most,
+            "operation": operation.describe(),
             "levels": levels,
         });
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
@@ -151,6 +168,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         sweep_s = Some(s);
     }
     let mut diag = None;
+    let mut run_split = None;
     if !args.no_diagnostics {
         let (diagnosis_s, bank_s) = diagnostics_seconds(args.repeat.clamp(1, 5))?;
         println!(
@@ -163,11 +181,28 @@ pub fn run(args: BenchArgs) -> Result<()> {
             bank_s
         );
         diag = Some((diagnosis_s, bank_s));
+        let (integrate_s, daq_s, front_s) = signature_run_split(args.repeat.clamp(1, 5))?;
+        let total = daq_s + front_s;
+        println!(
+            "  one signature run, one thread           {:>10.3} s: model {:.3} s ({:.0} %), \
+             resampling and noise {:.3} s ({:.0} %), front end {:.3} s ({:.0} %)",
+            total,
+            integrate_s,
+            100.0 * integrate_s / total,
+            daq_s - integrate_s,
+            100.0 * (daq_s - integrate_s) / total,
+            front_s,
+            100.0 * front_s / total
+        );
+        run_split = Some((integrate_s, daq_s - integrate_s, front_s));
     }
     if let Some(path) = args.json {
         let json = serde_json::json!({
             "diagnosis_10s_window_s": diag.map(|d| d.0),
             "signature_bank_build_s": diag.map(|d| d.1),
+            "signature_run_model_s": run_split.map(|r| r.0),
+            "signature_run_resampling_s": run_split.map(|r| r.1),
+            "signature_run_front_end_s": run_split.map(|r| r.2),
             "rk4_steps_per_s": plain,
             "rk4_tangent_steps_per_s": tangent,
             "ensemble_lane_steps_per_s": ensemble,
@@ -282,6 +317,40 @@ fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
     build_bank(&config, &setup, &|| progress.inc(1))?;
     progress.finish_and_clear();
     Ok((diagnosis_s, start.elapsed().as_secs_f64()))
+}
+
+/// One signature run of the default bank split into its parts, on one thread, medians of
+/// `repeat`: (integrating the model over the transient and the 10-s record, the whole DAQ
+/// pass — integration, anti-alias resampling to 25.6 kHz, noise, tach —, the front end on
+/// the record as the bank runs it) in seconds.
+fn signature_run_split(repeat: usize) -> Result<(f64, f64, f64)> {
+    use geartwin::daq::acquire;
+    use geartwin::diagnostics::pipeline::diagnose;
+    use geartwin::twin::signatures::{record_input, SignatureSetup};
+    let config = Config::paper();
+    let model = GearModel::new(&config)?;
+    let setup = SignatureSetup::default();
+    let transient = u64::from(config.sim.transient_mesh_periods) * model.steps_per_mesh();
+    let record_steps = (setup.duration_s / model.derived.step_s).ceil() as u64;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (mut integrate, mut daq, mut front) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..repeat.max(1) {
+        pool.install(|| -> Result<()> {
+            let start = Instant::now();
+            std::hint::black_box(steps_per_second(&model, transient + record_steps, false));
+            integrate.push(start.elapsed().as_secs_f64());
+            let start = Instant::now();
+            let record = acquire(&model, setup.duration_s, &setup.sensor)?;
+            daq.push(start.elapsed().as_secs_f64());
+            let input =
+                record_input(&record, &config).ok_or_else(|| anyhow::anyhow!("no channel"))?;
+            let start = Instant::now();
+            diagnose(&input, &setup.pipeline, None)?;
+            front.push(start.elapsed().as_secs_f64());
+            Ok(())
+        })?;
+    }
+    Ok((median_of(integrate), median_of(daq), median_of(front)))
 }
 
 /// The median of a list of measurements.

@@ -13,12 +13,14 @@ use std::time::{Duration, Instant};
 
 use geartwin::alarm::{AlarmEvent, AlarmState};
 use geartwin::daq::SensorConfig;
+use geartwin::model::OperatingProfile;
 use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+use geartwin::rig::wind::{turbine_profile, WindSpec};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec};
 use geartwin::stream::schemas;
 use geartwin::stream::session::{self, Role, SessionOptions};
-use geartwin::twin::bank::BankCache;
+use geartwin::twin::bank::{default_cache_dir, BankCache};
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 use geartwin::twin::predictor::{config_at, OperatingPointSi};
 use geartwin::twin::settings::{TwinOptions, TwinSettings};
@@ -65,6 +67,42 @@ pub struct LoadFigures {
     pub real_time: bool,
 }
 
+/// What the machines of the load test do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LoadOperation {
+    /// The article's gearbox at its constant speed and torque (one healthy stream replayed).
+    Constant,
+    /// Turbine-like operation ([`geartwin::rig::wind`]): each asset replays one of
+    /// [`WIND_PROFILES`] streams of its own wind (seeds 1, 2, …), so that speed and torque move
+    /// differently from asset to asset, and windows, twin and bank lookups follow them.
+    Wind {
+        /// Mean hub-height wind (m/s).
+        mean_mps: f64,
+        /// Turbulence intensity.
+        turbulence: f64,
+    },
+}
+
+impl LoadOperation {
+    /// How the JSON report names it.
+    pub fn describe(&self) -> String {
+        match self {
+            LoadOperation::Constant => "constant".into(),
+            LoadOperation::Wind {
+                mean_mps,
+                turbulence,
+            } => format!("wind {mean_mps} m/s, TI {turbulence}"),
+        }
+    }
+}
+
+/// Distinct wind streams of [`LoadOperation::Wind`] (asset i replays stream i mod this; asset
+/// 0 the defective one, on the first wind).
+pub const WIND_PROFILES: usize = 6;
+
+/// Length of the winds whose range the envelope of [`LoadOperation::Wind`] covers (s).
+const WIND_RANGE_S: f64 = 600.0;
+
 /// When the defect of asset `load-000` appears (s of its stream).
 const ONSET_S: f64 = 10.0;
 
@@ -72,31 +110,65 @@ const ONSET_S: f64 = 10.0;
 pub const MAX_PUBLISH_LATENESS_S: f64 = 0.5;
 
 /// Runs the load levels.
-pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec<LoadFigures>> {
+pub fn run(
+    levels: &[usize],
+    stream_s: f64,
+    operation: LoadOperation,
+    dir: &std::path::Path,
+) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
+    let base = Config::paper();
+    let profiles = match operation {
+        LoadOperation::Constant => vec![OperatingProfile::constant(
+            base.operating.pinion_rpm,
+            base.load.pinion_torque_nm,
+        )],
+        LoadOperation::Wind {
+            mean_mps,
+            turbulence,
+        } => (1..=WIND_PROFILES as u64)
+            .map(|seed| {
+                // At least ten minutes of wind, of which the streams play the first stream_s:
+                // the envelope's range then does not depend on the bench's length, and the
+                // one built for a first run serves the next.
+                let wind_s = stream_s.max(WIND_RANGE_S);
+                turbine_profile(&WindSpec::new(mean_mps, turbulence, wind_s).with_seed(seed))
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    // Constant operation measures with a scratch cache (one point bank, built here); varying
+    // operation with the default cache, where an envelope over the winds' range is kept for
+    // the next run (building it takes minutes).
+    let cache_dir = match operation {
+        LoadOperation::Constant => dir.join("signatures"),
+        LoadOperation::Wind { .. } => default_cache_dir(),
+    };
     let settings = TwinSettings::new(TwinOptions {
-        cache_dir: dir.join("signatures"),
+        cache_dir,
         ..TwinOptions::default()
     })?;
-    let banks = Arc::new(BankCache::new(
-        settings.signatures().clone(),
-        settings.cache_dir().to_path_buf(),
-    ));
-    let base = Config::paper();
-    let op = OperatingPointSi {
-        pinion_rpm: base.operating.pinion_rpm,
-        pinion_torque_nm: base.load.pinion_torque_nm,
-    };
-    eprintln!("signature bank at {} rpm…", op.pinion_rpm);
-    banks.bank(&config_at(&base, op))?;
-    eprintln!(
-        "simulating the DAQ streams ({stream_s} s, healthy and pinion 40 % from {ONSET_S} s)…"
+    let banks = Arc::new(
+        BankCache::new(
+            settings.signatures().clone(),
+            settings.cache_dir().to_path_buf(),
+        )
+        .building_in_background(),
     );
-    let (healthy, defective) = simulate_templates(stream_s, ONSET_S)?;
-    let held_bytes: usize = healthy.iter().chain(&defective).map(String::len).sum();
+    prepare_banks(&base, &profiles, &settings, &banks)?;
+    eprintln!(
+        "simulating the DAQ streams ({stream_s} s, {} healthy and pinion 40 % from {ONSET_S} s)…",
+        profiles.len()
+    );
+    let (healthy, defective) = simulate_templates(&profiles, stream_s, ONSET_S)?;
+    let held_bytes: usize = healthy
+        .iter()
+        .flatten()
+        .chain(&defective)
+        .map(String::len)
+        .sum();
     eprintln!(
         "  {} frames of DAQ streams held in memory: {:.0} MiB",
-        healthy.len() + defective.len(),
+        healthy.iter().map(Vec::len).sum::<usize>() + defective.len(),
         held_bytes as f64 / (1024.0 * 1024.0)
     );
     let templates = (healthy.as_slice(), defective.as_slice());
@@ -121,10 +193,100 @@ pub fn run(levels: &[usize], stream_s: f64, dir: &std::path::Path) -> Result<Vec
     Ok(out)
 }
 
+/// The banks the load test needs before it starts, so that it measures the node and not a
+/// bank build: the point bank at constant operation; an envelope over the winds' speeds and
+/// torques (found in the cache, else built and stored there).
+fn prepare_banks(
+    base: &Config,
+    profiles: &[OperatingProfile],
+    settings: &TwinSettings,
+    banks: &BankCache,
+) -> Result<()> {
+    use geartwin::twin::envelope::{expected_runs, EnvelopeBank, EnvelopeSpec};
+    if profiles.iter().all(OperatingProfile::is_constant) && profiles.len() == 1 {
+        let row = profiles[0].rows()[0];
+        let op = OperatingPointSi {
+            pinion_rpm: row.pinion_rpm,
+            pinion_torque_nm: row.pinion_torque_nm,
+        };
+        eprintln!("signature bank at {} rpm…", op.pinion_rpm);
+        banks.bank(&config_at(base, op))?;
+        return Ok(());
+    }
+    let span = |f: fn(&OperatingProfile) -> (f64, f64)| {
+        profiles
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, 0.0_f64), |a, b| {
+                (a.0.min(b.0), a.1.max(b.1))
+            })
+    };
+    // Rounded outward (10 rpm, 100 N·m), so that nearby winds share one envelope.
+    let (rpm_lo, rpm_hi) = span(OperatingProfile::rpm_range);
+    let (t_lo, t_hi) = span(OperatingProfile::torque_range);
+    let speeds = (
+        (rpm_lo / 10.0).floor() * 10.0,
+        (rpm_hi / 10.0).ceil() * 10.0,
+    );
+    let torques = (
+        (t_lo / 100.0).floor() * 100.0,
+        (t_hi / 100.0).ceil() * 100.0,
+    );
+    eprintln!(
+        "the winds run at {rpm_lo:.0}–{rpm_hi:.0} rpm, {t_lo:.0}–{t_hi:.0} N·m; envelope in {}",
+        settings.cache_dir().display()
+    );
+    let covered = |op: OperatingPointSi| banks.envelopes(base).iter().any(|e| e.covers(op));
+    let corners = [
+        (speeds.0, torques.0),
+        (speeds.0, torques.1),
+        (speeds.1, torques.0),
+        (speeds.1, torques.1),
+    ];
+    if corners.iter().all(|&(r, t)| {
+        covered(OperatingPointSi {
+            pinion_rpm: r,
+            pinion_torque_nm: t,
+        })
+    }) {
+        eprintln!("  an envelope in the cache covers them");
+        return Ok(());
+    }
+    let spec = EnvelopeSpec::new(speeds, torques);
+    let total = expected_runs(&spec, settings.signatures());
+    eprintln!(
+        "  building the envelope {:.0}–{:.0} rpm × {:.0}–{:.0} N·m ({total} runs; stored for the next bench)…",
+        speeds.0, speeds.1, torques.0, torques.1
+    );
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let started = Instant::now();
+    let tick = || {
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if k % 50 == 0 || k == total {
+            eprintln!(
+                "  … {k}/{total} runs, {:.0} s",
+                started.elapsed().as_secs_f64()
+            );
+        }
+    };
+    let mut config = base.clone();
+    config.defect.gear = DefectGear::None;
+    config.defect.severity = 0.0;
+    let envelope = EnvelopeBank::build(&config, settings.signatures(), &spec, &tick)?;
+    let path = envelope.store(settings.cache_dir())?;
+    eprintln!(
+        "  {} banks in {:.0} s: {}",
+        envelope.points(),
+        envelope.build_s,
+        path.display()
+    );
+    Ok(())
+}
+
 fn level(
     n: usize,
     stream_s: f64,
-    templates: (&[String], &[String]),
+    templates: (&[Vec<String>], &[String]),
     settings: &TwinSettings,
     banks: &Arc<BankCache>,
     dir: &std::path::Path,
@@ -326,7 +488,7 @@ fn publish_prerecorded(
     session: &zenoh::Session,
     prefix: &str,
     n: usize,
-    templates: (&[String], &[String]),
+    templates: (&[Vec<String>], &[String]),
     window_s: f64,
 ) -> Result<DaqRun> {
     use zenoh::Wait;
@@ -351,9 +513,10 @@ fn publish_prerecorded(
     let first_frame = |i: usize| i * frames_per_window / n.max(1);
     let started = Instant::now();
     let mut published = 0;
-    let mut lateness_s = Vec::with_capacity(healthy.len() * n);
+    let frames = defective.len();
+    let mut lateness_s = Vec::with_capacity(frames * n);
     let mut last_progress = Instant::now();
-    for k in 0..healthy.len() {
+    for k in 0..frames {
         let due = Duration::from_secs_f64(k as f64 * FRAME_S);
         if let Some(wait) = due.checked_sub(started.elapsed()) {
             std::thread::sleep(wait);
@@ -363,7 +526,7 @@ fn publish_prerecorded(
             eprintln!(
                 "  … {:.0} of {:.0} s, {published} frames put, RSS {:.0} MiB",
                 due.as_secs_f64(),
-                healthy.len() as f64 * FRAME_S,
+                frames as f64 * FRAME_S,
                 resident_mib().unwrap_or(f64::NAN)
             );
         }
@@ -371,7 +534,11 @@ fn publish_prerecorded(
             if k < first_frame(i) {
                 continue;
             }
-            let template = if i == 0 { &defective[k] } else { &healthy[k] };
+            let template = if i == 0 {
+                &defective[k]
+            } else {
+                &healthy[i % healthy.len()][k]
+            };
             let payload = template.replacen("\"TEMPLATE\"", &format!("\"load-{i:03}\""), 1);
             p.put(payload.into_bytes())
                 .wait()
@@ -387,36 +554,51 @@ fn publish_prerecorded(
     })
 }
 
-/// The DAQ streams of the load test, as frame payloads for asset `TEMPLATE`: healthy, and with
-/// a pinion defect of severity 0.4 from `onset_s`.
-fn simulate_templates(stream_s: f64, onset_s: f64) -> Result<(Vec<String>, Vec<String>)> {
-    let make = |defects: Vec<DefectEvent>| -> Result<Vec<String>> {
-        let mut rig = daq_rig("TEMPLATE", 1000, stream_s, defects)?;
+/// The DAQ streams of the load test, as frame payloads for asset `TEMPLATE`: one healthy
+/// stream per profile (simulated in parallel), and the first profile's with a pinion defect of
+/// severity 0.4 from `onset_s`.
+fn simulate_templates(
+    profiles: &[OperatingProfile],
+    stream_s: f64,
+    onset_s: f64,
+) -> Result<(Vec<Vec<String>>, Vec<String>)> {
+    use rayon::prelude::*;
+    let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Vec<String>> {
+        let mut rig = daq_rig("TEMPLATE", 1000, stream_s, profile.clone(), defects)?;
         let mut out = Vec::new();
         while let Some(f) = rig.next_frame()? {
             out.push(serde_json::to_string(&f)?);
         }
         Ok(out)
     };
-    let healthy = make(vec![])?;
-    let defective = make(vec![DefectEvent {
+    let defect = vec![DefectEvent {
         gear: DefectGear::Pinion,
         severity: 0.4,
         at_s: onset_s,
-    }])?;
-    Ok((healthy, defective))
+    }];
+    let mut streams = std::iter::once((&profiles[0], defect))
+        .chain(profiles.iter().map(|p| (p, vec![])))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|(p, d)| make(p, d))
+        .collect::<Result<Vec<_>>>()?;
+    let defective = streams.remove(0);
+    Ok((streams, defective))
 }
 
-/// A simulated DAQ of the bench: the article's gearbox at its pinion speed, 20 dB SNR, 100-ms
-/// frames, 3-digit ADC resolution.
-fn daq_rig(asset: &str, seed: u64, duration_s: f64, defects: Vec<DefectEvent>) -> Result<RigAsset> {
+/// A simulated DAQ of the bench: the article's gearbox on `profile` (configured at its first
+/// point), 20 dB SNR, 100-ms frames, 3-digit ADC resolution.
+fn daq_rig(
+    asset: &str,
+    seed: u64,
+    duration_s: f64,
+    profile: OperatingProfile,
+    defects: Vec<DefectEvent>,
+) -> Result<RigAsset> {
     let base = Config::paper();
     Ok(RigAsset::new(RigSpec {
         asset: asset.into(),
-        profile: geartwin::model::OperatingProfile::constant(
-            base.operating.pinion_rpm,
-            base.load.pinion_torque_nm,
-        ),
+        profile,
         base,
         sensor: SensorConfig {
             snr_db: Some(20.0),
@@ -456,7 +638,10 @@ pub fn frame_costs(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
         settings.signatures().clone(),
         settings.cache_dir().to_path_buf(),
     ));
-    let mut rig = daq_rig("cost", 1, 30.0, vec![])?;
+    let base = Config::paper();
+    let constant =
+        OperatingProfile::constant(base.operating.pinion_rpm, base.load.pinion_torque_nm);
+    let mut rig = daq_rig("cost", 1, 30.0, constant, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
     loop {

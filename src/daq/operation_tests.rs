@@ -209,6 +209,14 @@ fn extending_a_live_warp_leaves_its_past_alone() {
             assert!((warp.physical_time(u) - t).abs() < 1e-12, "t = {t}");
             last = u;
         }
+        // The model's stepping lookup agrees with the physical-time one.
+        let mut hint = 0;
+        for j in 0..3000 {
+            let u = warp.model_time(horizon - 1.0) + 1e-3 * j as f64;
+            let (r, t) = warp.operating_at_model_time(u, &mut hint);
+            let (r_t, t_t) = warp.operating_at(warp.physical_time(u));
+            assert!((r - r_t).abs() < 1e-12 && (t - t_t).abs() < 1e-9, "u = {u}");
+        }
         horizon += 0.25;
     }
     assert_eq!(

@@ -80,6 +80,11 @@ pub(super) struct ModelSource {
     hold: Vec<f64>,
     /// The profile the model's speed and torque follow, step by step.
     profile: Option<Arc<ProfileWarp>>,
+    /// Where in the profile the model is (a piece index, see
+    /// [`ProfileWarp::operating_at_model_time`]).
+    piece: usize,
+    /// The operating point last given to the model (speed ratio, torque).
+    operating: (f64, f64),
     /// Defect changes as (first step, gear, severity), latest first.
     defect_changes: Vec<(u64, DefectGear, f64)>,
 }
@@ -109,6 +114,8 @@ impl ModelSource {
                 TimeWarp::Profile(p) => Some(p.clone()),
                 _ => None,
             },
+            piece: 0,
+            operating: (f64::NAN, f64::NAN),
             defect_changes,
         }
     }
@@ -119,8 +126,11 @@ impl ModelSource {
     fn advance(&mut self) -> crate::model::Observation {
         if let Some(p) = &self.profile {
             let u = self.next_step as f64 * self.model.derived.step_s;
-            let (ratio, torque) = p.operating_at(p.physical_time(u));
-            self.model.set_operating(ratio, torque);
+            let point = p.operating_at_model_time(u, &mut self.piece);
+            if point != self.operating {
+                self.model.set_operating(point.0, point.1);
+                self.operating = point;
+            }
         }
         while let Some(&(at, gear, severity)) = self.defect_changes.last() {
             if at > self.next_step {
@@ -138,6 +148,8 @@ impl ModelSource {
 impl GridSource for ModelSource {
     fn set_profile(&mut self, profile: Option<Arc<ProfileWarp>>) {
         self.profile = profile;
+        // The pieces may have been forgotten at the front: search afresh.
+        self.piece = usize::MAX;
     }
 
     fn start_at(&mut self, first: i64) {

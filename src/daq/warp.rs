@@ -327,7 +327,34 @@ impl ProfileWarp {
         u_s - p.delta(dt)
     }
 
+    /// The speed ratio n/n̄ and the torque (N·m) when model time `u_s` is reached: what
+    /// [`ProfileWarp::operating_at`] gives at [`ProfileWarp::physical_time`]`(u_s)`, found from
+    /// the piece at `*hint` on (the model steps forward, so the search is a step or two) and
+    /// without the inverse where the piece holds its point.
+    pub(crate) fn operating_at_model_time(&self, u_s: f64, hint: &mut usize) -> (f64, f64) {
+        let pieces = &self.pieces;
+        if *hint >= pieces.len() || pieces[*hint].u_s > u_s {
+            *hint = pieces.partition_point(|p| p.u_s <= u_s).saturating_sub(1);
+        }
+        while *hint + 1 < pieces.len() && pieces[*hint + 1].u_s <= u_s {
+            *hint += 1;
+        }
+        let p = &pieces[*hint];
+        if p.slope == 0.0 && p.torque_slope == 0.0 {
+            return (1.0 + p.dev, p.torque_nm);
+        }
+        let w = u_s - p.u_s;
+        let r0 = 1.0 + p.dev;
+        let disc = (r0 * r0 + 2.0 * p.slope * w).max(0.0);
+        let dt = 2.0 * w / (r0 + disc.sqrt());
+        (
+            1.0 + p.dev + p.slope * dt,
+            p.torque_nm + p.torque_slope * dt,
+        )
+    }
+
     /// The speed ratio n/n̄ and the torque (N·m) at physical time `t_s`.
+    #[cfg(test)]
     pub(crate) fn operating_at(&self, t_s: f64) -> (f64, f64) {
         let p = self.piece_at_time(t_s);
         let dt = t_s - p.t_s;
