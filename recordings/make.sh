@@ -11,7 +11,7 @@ cache=${GEARTWIN_CACHE:-$HOME/.cache/geartwin/signatures}
 record() { # name, rig arguments...
   local name=$1; shift
   rm -f "recordings/$name.mcap"
-  $bin twin --listen $endpoint --record "recordings/$name.mcap" --hop-s 5 --node rec \
+  $bin twin --listen $endpoint --record "recordings/$name.mcap" --hop-s 5 --node rec --wait-for-banks \
     --cache "$cache" > /dev/null &
   local twin=$!
   sleep 1

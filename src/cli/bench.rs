@@ -67,13 +67,6 @@ fn run_twin_load(args: &BenchArgs) -> Result<()> {
 }
 
 fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
-    let (gen, take, window) = super::bench_twin::frame_costs(dir)?;
-    println!(
-        "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
-        gen * 1e3,
-        take * 1e3,
-        window
-    );
     let operation = match args.twin_wind {
         Some(mean_mps) => super::bench_twin::LoadOperation::Wind {
             mean_mps,
@@ -81,6 +74,13 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         },
         None => super::bench_twin::LoadOperation::Constant,
     };
+    let (gen, take, window) = super::bench_twin::frame_costs(operation, dir)?;
+    println!(
+        "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
+        gen * 1e3,
+        take * 1e3,
+        window
+    );
     let levels = super::bench_twin::run(&args.twin, args.twin_seconds, operation, dir)?;
     let most = super::bench_twin::most_in_real_time(&levels);
     println!(
@@ -169,17 +169,23 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     let mut diag = None;
     let mut run_split = None;
+    let mut bank_unbatched = None;
     if !args.no_diagnostics {
         let (diagnosis_s, bank_s) = diagnostics_seconds(args.repeat.clamp(1, 5))?;
         println!(
             "  diagnosis of a 10-s window at 25.6 kHz, one thread {:>6.3} s",
             diagnosis_s
         );
+        let unbatched_s = unbatched_bank_seconds()?;
         println!(
-            "  signature bank, one operating point, {} threads {:>9.1} s",
+            "  signature bank, one operating point, {} threads {:>9.1} s ({:.1} s one run per \
+             thread: {:.2} × with the ensemble)",
             rayon::current_num_threads(),
-            bank_s
+            bank_s,
+            unbatched_s,
+            unbatched_s / bank_s
         );
+        bank_unbatched = Some(unbatched_s);
         diag = Some((diagnosis_s, bank_s));
         let (integrate_s, daq_s, front_s) = signature_run_split(args.repeat.clamp(1, 5))?;
         let total = daq_s + front_s;
@@ -200,6 +206,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let json = serde_json::json!({
             "diagnosis_10s_window_s": diag.map(|d| d.0),
             "signature_bank_build_s": diag.map(|d| d.1),
+            "signature_bank_unbatched_s": bank_unbatched,
             "signature_run_model_s": run_split.map(|r| r.0),
             "signature_run_resampling_s": run_split.map(|r| r.1),
             "signature_run_front_end_s": run_split.map(|r| r.2),
@@ -317,6 +324,29 @@ fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
     build_bank(&config, &setup, &|| progress.inc(1))?;
     progress.finish_and_clear();
     Ok((diagnosis_s, start.elapsed().as_secs_f64()))
+}
+
+/// Wall time of the default bank at 1015 rpm built one run per thread (each run integrated on
+/// its own), to set beside [`diagnostics_seconds`]' ensemble-batched build: the same bank bit
+/// for bit.
+fn unbatched_bank_seconds() -> Result<f64> {
+    use geartwin::diagnostics::features::feature_names;
+    use geartwin::diagnostics::signatures::SignatureBank;
+    use geartwin::twin::signatures::{simulated_features, SignatureSetup};
+    let config = Config::paper();
+    let setup = SignatureSetup::default();
+    let progress = bar(2 * setup.severities.len() as u64 + 4, "bank, unbatched");
+    let start = Instant::now();
+    SignatureBank::build(
+        &config,
+        &setup.severities,
+        feature_names(),
+        &setup.noise_seeds,
+        |c, seed| simulated_features(c, seed, &setup),
+        &|| progress.inc(1),
+    )?;
+    progress.finish_and_clear();
+    Ok(start.elapsed().as_secs_f64())
 }
 
 /// One signature run of the default bank split into its parts, on one thread, medians of

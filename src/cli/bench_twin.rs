@@ -118,31 +118,8 @@ pub fn run(
 ) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
     let base = Config::paper();
-    let profiles = match operation {
-        LoadOperation::Constant => vec![OperatingProfile::constant(
-            base.operating.pinion_rpm,
-            base.load.pinion_torque_nm,
-        )],
-        LoadOperation::Wind {
-            mean_mps,
-            turbulence,
-        } => (1..=WIND_PROFILES as u64)
-            .map(|seed| {
-                // At least ten minutes of wind, of which the streams play the first stream_s:
-                // the envelope's range then does not depend on the bench's length, and the
-                // one built for a first run serves the next.
-                let wind_s = stream_s.max(WIND_RANGE_S);
-                turbine_profile(&WindSpec::new(mean_mps, turbulence, wind_s).with_seed(seed))
-            })
-            .collect::<Result<Vec<_>, _>>()?,
-    };
-    // Constant operation measures with a scratch cache (one point bank, built here); varying
-    // operation with the default cache, where an envelope over the winds' range is kept for
-    // the next run (building it takes minutes).
-    let cache_dir = match operation {
-        LoadOperation::Constant => dir.join("signatures"),
-        LoadOperation::Wind { .. } => default_cache_dir(),
-    };
+    let profiles = load_profiles(operation, stream_s)?;
+    let cache_dir = load_cache_dir(operation, dir);
     let settings = TwinSettings::new(TwinOptions {
         cache_dir,
         ..TwinOptions::default()
@@ -191,6 +168,39 @@ pub fn run(
         out.push(f);
     }
     Ok(out)
+}
+
+/// The profiles the assets of the load test replay (one for constant operation).
+fn load_profiles(operation: LoadOperation, stream_s: f64) -> Result<Vec<OperatingProfile>> {
+    let base = Config::paper();
+    Ok(match operation {
+        LoadOperation::Constant => vec![OperatingProfile::constant(
+            base.operating.pinion_rpm,
+            base.load.pinion_torque_nm,
+        )],
+        LoadOperation::Wind {
+            mean_mps,
+            turbulence,
+        } => (1..=WIND_PROFILES as u64)
+            .map(|seed| {
+                // At least ten minutes of wind, of which the streams play the first stream_s:
+                // the envelope's range then does not depend on the bench's length, and the
+                // one built for a first run serves the next.
+                let wind_s = stream_s.max(WIND_RANGE_S);
+                turbine_profile(&WindSpec::new(mean_mps, turbulence, wind_s).with_seed(seed))
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+    })
+}
+
+/// Constant operation measures with a scratch cache (one point bank, built here); varying
+/// operation with the default cache, where an envelope over the winds' range is kept for the
+/// next run (building it takes minutes).
+fn load_cache_dir(operation: LoadOperation, dir: &std::path::Path) -> std::path::PathBuf {
+    match operation {
+        LoadOperation::Constant => dir.join("signatures"),
+        LoadOperation::Wind { .. } => default_cache_dir(),
+    }
 }
 
 /// The banks the load test needs before it starts, so that it measures the node and not a
@@ -255,7 +265,8 @@ fn prepare_banks(
     let spec = EnvelopeSpec::new(speeds, torques);
     let total = expected_runs(&spec, settings.signatures());
     eprintln!(
-        "  building the envelope {:.0}–{:.0} rpm × {:.0}–{:.0} N·m ({total} runs; stored for the next bench)…",
+        "  building the envelope {:.0}–{:.0} rpm × {:.0}–{:.0} N·m (about {total} runs, more where it \
+         refines; stored for the next bench)…",
         speeds.0, speeds.1, torques.0, torques.1
     );
     let done = std::sync::atomic::AtomicU64::new(0);
@@ -624,24 +635,29 @@ pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
         .max()
 }
 
-/// Single-thread cost of one 100-ms frame: the rig producing it, the node's pipeline taking it
+/// Single-thread cost of one 100-ms frame under `operation` (the first wind's profile): the
+/// rig producing it, the node's pipeline taking it
 /// (decode, validation, twin prediction, windowing; diagnoses excluded), and of one diagnosed
 /// window (s). Medians over 300 frames.
-pub fn frame_costs(dir: &std::path::Path) -> Result<(f64, f64, f64)> {
+pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<(f64, f64, f64)> {
     use geartwin::twin::asset::AssetPipeline;
     let settings = TwinSettings::new(TwinOptions {
         hop_s: 10.0,
-        cache_dir: dir.join("signatures"),
+        cache_dir: load_cache_dir(operation, dir),
         ..TwinOptions::default()
     })?;
     let banks = Arc::new(BankCache::new(
         settings.signatures().clone(),
         settings.cache_dir().to_path_buf(),
     ));
-    let base = Config::paper();
-    let constant =
-        OperatingProfile::constant(base.operating.pinion_rpm, base.load.pinion_torque_nm);
-    let mut rig = daq_rig("cost", 1, 30.0, constant, vec![])?;
+    let profile = load_profiles(operation, 30.0)?.remove(0);
+    prepare_banks(
+        &Config::paper(),
+        std::slice::from_ref(&profile),
+        &settings,
+        &banks,
+    )?;
+    let mut rig = daq_rig("cost", 1, 30.0, profile, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
     loop {

@@ -176,7 +176,14 @@ fn build_envelope(args: &BuildArgs, speed_range: (f64, f64)) -> Result<()> {
     spec.max_points = args.max_points;
     let cache = args.measurement.cache();
     let progress = bar(expected_runs(&spec, &setup), "envelope runs");
-    let envelope = EnvelopeBank::build(&config, &setup, &spec, &|| progress.inc(1))?;
+    // The estimate leaves out the severity refinement: the bar grows when it is passed.
+    let tick = || {
+        if progress.position() >= progress.length().unwrap_or(0) {
+            progress.inc_length(50);
+        }
+        progress.inc(1);
+    };
+    let envelope = EnvelopeBank::build(&config, &setup, &spec, &tick)?;
     progress.finish_and_clear();
     let path = envelope.store(&cache)?;
     println!(

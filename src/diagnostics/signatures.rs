@@ -191,6 +191,35 @@ impl SignatureBank {
         F: Fn(&Config, u64) -> Result<Vec<f64>, E> + Sync,
         E: std::error::Error + Send + Sync + 'static,
     {
+        Self::build_batched(
+            config,
+            severities,
+            feature_names,
+            noise_seeds,
+            1,
+            |runs: &[(Config, u64)]| runs.iter().map(|(c, seed)| extract(c, *seed)).collect(),
+            progress,
+        )
+    }
+
+    /// [`SignatureBank::build`] with an extractor that takes up to `batch` runs at once
+    /// (configurations that differ only in their defect, with their seeds) and returns one
+    /// result per run, in order: the hook of the ensemble integrator, which integrates a
+    /// batch's models in SIMD lanes. Batches run in parallel; the bank is the same as
+    /// [`SignatureBank::build`]'s for an extractor that gives the same features.
+    pub fn build_batched<F, E>(
+        config: &Config,
+        severities: &[f64],
+        feature_names: Vec<String>,
+        noise_seeds: &[u64],
+        batch: usize,
+        extract: F,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Self, SignatureError>
+    where
+        F: Fn(&[(Config, u64)]) -> Vec<Result<Vec<f64>, E>> + Sync,
+        E: std::error::Error + Send + Sync + 'static,
+    {
         let grid = severity_grid(severities);
         let seeds: Vec<u64> = if noise_seeds.is_empty() {
             vec![0]
@@ -198,22 +227,34 @@ impl SignatureBank {
             noise_seeds.to_vec()
         };
         let seed = seeds[0];
-        let run =
-            |jobs: &[(DefectGear, f64, u64)]| -> Result<Vec<Vec<f64>>, SignatureError> {
-                jobs.par_iter()
-                    .map(|&(gear, severity, seed)| {
-                        let features = extract(&with_defect(config, gear, severity), seed)
-                            .map_err(|e| SignatureError {
-                                gear,
-                                severity,
-                                seed,
-                                source: Box::new(e),
-                            })?;
-                        progress();
-                        Ok(features)
-                    })
-                    .collect()
-            };
+        let run_batch = |jobs: &[(DefectGear, f64, u64)]| -> Result<Vec<Vec<f64>>, SignatureError> {
+            let runs: Vec<(Config, u64)> = jobs
+                .iter()
+                .map(|&(gear, severity, seed)| (with_defect(config, gear, severity), seed))
+                .collect();
+            let results = extract(&runs);
+            assert_eq!(results.len(), jobs.len(), "one result per run");
+            jobs.iter()
+                .zip(results)
+                .map(|(&(gear, severity, seed), result)| {
+                    let features = result.map_err(|e| SignatureError {
+                        gear,
+                        severity,
+                        seed,
+                        source: Box::new(e),
+                    })?;
+                    progress();
+                    Ok(features)
+                })
+                .collect()
+        };
+        let run = |jobs: &[(DefectGear, f64, u64)]| -> Result<Vec<Vec<f64>>, SignatureError> {
+            let batches = jobs
+                .par_chunks(batch.max(1))
+                .map(run_batch)
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(batches.into_iter().flatten().collect())
+        };
         let mut jobs: Vec<(DefectGear, f64, u64)> = seeds
             .iter()
             .map(|&seed| (DefectGear::None, 0.0, seed))

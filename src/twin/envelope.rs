@@ -217,11 +217,13 @@ impl EnvelopeBank {
             &Default::default(),
             progress,
         )?;
+        let memo = MidpointRuns::default();
         let (speed_miss, torque_miss) = loop {
             let points = speeds.len() * torques.len();
             let along_speed = midpoint_misses(
                 base,
                 setup,
+                &memo,
                 &speeds,
                 spec.min_speed_step_rpm,
                 |i| (i, torques.len() / 2),
@@ -233,6 +235,7 @@ impl EnvelopeBank {
             let along_torque = midpoint_misses(
                 base,
                 setup,
+                &memo,
                 &torques,
                 (spec.torque_range_nm.1 - spec.torque_range_nm.0) / 16.0,
                 |j| (speeds.len() / 2, j),
@@ -511,11 +514,14 @@ fn build_grid(
 /// Per interval of `grid` (wider than twice `min_step`; `None` for narrower ones), the
 /// healthy signature simulated at its midpoint against the mean of its ends' healthy
 /// signatures: the absolute miss per feature. `at(k)` is the (speed, torque) grid index of end
-/// k; `along_speed` says which axis `grid` is.
+/// k; `along_speed` says which axis `grid` is. The healthy midpoint runs are kept in `memo`
+/// by operating point: a later refinement round checks an interval it did not split again
+/// without simulating it again.
 #[allow(clippy::too_many_arguments)]
 fn midpoint_misses(
     base: &Config,
     setup: &SignatureSetup,
+    memo: &MidpointRuns,
     grid: &[f64],
     min_step: f64,
     at: impl Fn(usize) -> (usize, usize) + Sync,
@@ -548,14 +554,29 @@ fn midpoint_misses(
                     pinion_torque_nm: mid,
                 }
             };
-            let f = simulated_features(&config_at(base, op), seed, setup).map_err(|source| {
-                EnvelopeError::Refine {
-                    pinion_rpm: op.pinion_rpm,
-                    pinion_torque_nm: op.pinion_torque_nm,
-                    source,
+            let key = (op.pinion_rpm.to_bits(), op.pinion_torque_nm.to_bits());
+            let known = memo
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .get(&key)
+                .cloned();
+            let f = match known {
+                Some(f) => f,
+                None => {
+                    let f = simulated_features(&config_at(base, op), seed, setup).map_err(
+                        |source| EnvelopeError::Refine {
+                            pinion_rpm: op.pinion_rpm,
+                            pinion_torque_nm: op.pinion_torque_nm,
+                            source,
+                        },
+                    )?;
+                    progress();
+                    memo.lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .insert(key, f.clone());
+                    f
                 }
-            })?;
-            progress();
+            };
             Ok(Some(
                 f.iter()
                     .enumerate()
@@ -565,6 +586,9 @@ fn midpoint_misses(
         })
         .collect()
 }
+
+/// Healthy features simulated at interval midpoints, by (speed, torque) bits.
+type MidpointRuns = std::sync::Mutex<std::collections::HashMap<(u64, u64), Vec<f64>>>;
 
 /// The midpoints of the intervals that bend: whose miss has a mean d² per feature above
 /// [`REFINE_MEAN_CHI2`] in the ends' mean noise scale.

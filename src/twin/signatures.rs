@@ -119,6 +119,50 @@ pub fn simulated_features(
     simulated_diagnosis(config, seed, setup).map(|d| d.features.values)
 }
 
+/// Runs a bank integrates together ([`sensor::acquire_ensemble`]: one AVX register of lanes).
+pub const ENSEMBLE_BATCH: usize = 4;
+
+/// The feature vectors of several simulated records whose configurations differ only in the
+/// defect (a bank's runs at one operating point), with their noise seeds: the models are
+/// integrated together in the ensemble's SIMD lanes, each record equal bit for bit to its own
+/// [`simulated_features`]' (the ensemble's contract), then diagnosed one by one. Where the
+/// models cannot share an ensemble, each run is simulated on its own.
+pub fn simulated_features_batch(
+    runs: &[(Config, u64)],
+    setup: &SignatureSetup,
+) -> Vec<Result<Vec<f64>, SignatureRunError>> {
+    let one_by_one = || {
+        runs.iter()
+            .map(|(c, seed)| simulated_features(c, *seed, setup))
+            .collect()
+    };
+    let Ok(models) = runs
+        .iter()
+        .map(|(c, _)| GearModel::new(c))
+        .collect::<Result<Vec<_>, _>>()
+    else {
+        return one_by_one();
+    };
+    let sensors: Vec<SensorConfig> = runs
+        .iter()
+        .map(|(_, seed)| SensorConfig {
+            seed: *seed,
+            ..setup.sensor.clone()
+        })
+        .collect();
+    let Ok(records) = sensor::acquire_ensemble(&models, setup.duration_s, &sensors) else {
+        return one_by_one();
+    };
+    records
+        .iter()
+        .zip(runs)
+        .map(|(record, (config, _))| {
+            let input = record_input(record, config).ok_or(SignatureRunError::NoChannel)?;
+            Ok(diagnose(&input, &setup.pipeline, None)?.features.values)
+        })
+        .collect()
+}
+
 /// Builds the bank of `config`'s operating point (its defect section is ignored). A failed run's
 /// [`SignatureRunError`] is the [`SignatureError`]'s source.
 pub fn build_bank(
@@ -126,12 +170,13 @@ pub fn build_bank(
     setup: &SignatureSetup,
     progress: &(dyn Fn() + Sync),
 ) -> Result<SignatureBank, SignatureError> {
-    SignatureBank::build(
+    SignatureBank::build_batched(
         config,
         &setup.severities,
         feature_names(),
         &setup.noise_seeds,
-        |c, seed| simulated_features(c, seed, setup),
+        ENSEMBLE_BATCH,
+        |runs: &[(Config, u64)]| simulated_features_batch(runs, setup),
         progress,
     )
 }
@@ -244,5 +289,44 @@ pub fn verdict_with_limits(
         Verdict::Danger
     } else {
         Verdict::Alert
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::DefectGear;
+
+    #[test]
+    fn a_batch_of_runs_gives_each_run_its_own_features_bit_for_bit() {
+        let setup = SignatureSetup {
+            duration_s: 2.0,
+            ..SignatureSetup::default()
+        };
+        let base = Config::paper();
+        let with = |gear: DefectGear, severity: f64| {
+            let mut c = base.clone();
+            c.defect.gear = gear;
+            c.defect.severity = severity;
+            c
+        };
+        // Five runs: one full batch of lanes and one alone, seeds and defects all different.
+        let runs = vec![
+            (with(DefectGear::None, 0.0), 101),
+            (with(DefectGear::None, 0.0), 202),
+            (with(DefectGear::Wheel, 0.3), 101),
+            (with(DefectGear::Pinion, 0.5), 101),
+            (with(DefectGear::Pinion, 0.8), 7),
+        ];
+        let batched: Vec<Vec<f64>> = runs
+            .chunks(ENSEMBLE_BATCH)
+            .flat_map(|chunk| simulated_features_batch(chunk, &setup))
+            .collect::<Result<_, _>>()
+            .expect("batched runs");
+        for ((config, seed), features) in runs.iter().zip(&batched) {
+            let alone = simulated_features(config, *seed, &setup).expect("run");
+            assert_eq!(&alone, features, "{:?} seed {seed}", config.defect);
+        }
+        assert_ne!(batched[0], batched[1], "the noise seeds differ");
     }
 }
