@@ -24,10 +24,55 @@ use rustfft::{Fft, FftDirection, FftPlanner};
 use std::cell::RefCell;
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 
-/// The shared planners: `realfft` for real input, `rustfft` for complex input.
+/// The shared planners: `realfft` for real input, `rustfft` for complex input, and the plans
+/// they hold (by kind and length).
 struct Planners {
     real: RealFftPlanner<f64>,
     complex: FftPlanner<f64>,
+    planned: std::collections::HashSet<(PlanKind, usize)>,
+}
+
+/// What a cached plan transforms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum PlanKind {
+    Real,
+    Complex(bool),
+}
+
+/// Most plans kept at once. Lengths that never repeat (an order-tracked window's length follows
+/// the speed, so under varying operation each window has its own) would otherwise grow the
+/// planners' maps, and the process, without bound: 0.5 MiB per second per asset under wind
+/// before this limit. Past it the planners start afresh: a plan of the same length is made
+/// again and transforms exactly as before.
+pub const MAX_CACHED_PLANS: usize = 64;
+
+/// Most points (the sum of the cached plans' lengths) kept at once, the other bound of the
+/// cache: a plan's tables grow with its length (16 B a point and more), so 2²² points bound
+/// it to about a hundred MiB, with room for every length a constant-speed node uses.
+pub const MAX_CACHED_PLAN_POINTS: usize = 1 << 22;
+
+impl Planners {
+    fn new() -> Self {
+        Planners {
+            real: RealFftPlanner::new(),
+            complex: FftPlanner::new(),
+            planned: std::collections::HashSet::new(),
+        }
+    }
+
+    /// Notes that a plan of `kind` and `n` is asked for, forgetting every plan first when a new
+    /// one would pass [`MAX_CACHED_PLANS`] or [`MAX_CACHED_PLAN_POINTS`] (plans already handed
+    /// out live on in their `Arc`s).
+    fn note(&mut self, kind: PlanKind, n: usize) {
+        if self.planned.contains(&(kind, n)) {
+            return;
+        }
+        let points: usize = self.planned.iter().map(|(_, len)| len).sum();
+        if self.planned.len() >= MAX_CACHED_PLANS || points + n > MAX_CACHED_PLAN_POINTS {
+            *self = Planners::new();
+        }
+        self.planned.insert((kind, n));
+    }
 }
 
 /// Locks the process-wide planners. A panic in another thread while it held the lock cannot
@@ -36,26 +81,39 @@ struct Planners {
 fn planners() -> MutexGuard<'static, Planners> {
     static PLANNERS: OnceLock<Mutex<Planners>> = OnceLock::new();
     PLANNERS
-        .get_or_init(|| {
-            Mutex::new(Planners {
-                real: RealFftPlanner::new(),
-                complex: FftPlanner::new(),
-            })
-        })
+        .get_or_init(|| Mutex::new(Planners::new()))
         .lock()
         .unwrap_or_else(PoisonError::into_inner)
 }
 
 /// The cached real-to-complex plan of length `n` (input `n` reals, output `⌊n/2⌋ + 1` bins).
-/// Every call with the same `n` returns the same `Arc`.
+/// Calls with the same `n` return the same `Arc` while it is cached (see
+/// [`MAX_CACHED_PLANS`]).
 pub fn real_forward_plan(n: usize) -> Arc<dyn RealToComplex<f64>> {
-    planners().real.plan_fft_forward(n)
+    let mut p = planners();
+    p.note(PlanKind::Real, n);
+    p.real.plan_fft_forward(n)
 }
 
 /// The cached complex plan of length `n` in `direction` (rustfft's unnormalised transform in
-/// both directions). Every call with the same `n` and direction returns the same `Arc`.
+/// both directions). Calls with the same `n` and direction return the same `Arc` while it is
+/// cached (see [`MAX_CACHED_PLANS`]).
 pub fn complex_plan(n: usize, direction: FftDirection) -> Arc<dyn Fft<f64>> {
-    planners().complex.plan_fft(n, direction)
+    let mut p = planners();
+    p.note(PlanKind::Complex(direction == FftDirection::Forward), n);
+    p.complex.plan_fft(n, direction)
+}
+
+/// Plans cached now.
+#[cfg(test)]
+fn cached_plans() -> usize {
+    planners().planned.len()
+}
+
+/// Points of the plans cached now.
+#[cfg(test)]
+fn cached_points() -> usize {
+    planners().planned.iter().map(|(_, n)| n).sum()
 }
 
 thread_local! {
@@ -188,8 +246,12 @@ mod tests {
         }
     }
 
+    /// The two tests that watch the process-wide cache, one at a time (one of them resets it).
+    static CACHE_WATCH: Mutex<()> = Mutex::new(());
+
     #[test]
     fn plans_are_shared_per_length() {
+        let _one = CACHE_WATCH.lock().unwrap_or_else(PoisonError::into_inner);
         let a = real_forward_plan(1234);
         let b = real_forward_plan(1234);
         assert!(Arc::ptr_eq(&a, &b));
@@ -214,5 +276,31 @@ mod tests {
         let mut empty: Vec<Complex<f64>> = Vec::new();
         inverse_in_place(&mut empty);
         assert!(forward_real(&[]).is_empty());
+    }
+
+    #[test]
+    fn lengths_that_never_repeat_do_not_grow_the_plan_cache() {
+        let _one = CACHE_WATCH.lock().unwrap_or_else(PoisonError::into_inner);
+        let x: Vec<f64> = (0..1000).map(|k| (0.37 * k as f64).sin()).collect();
+        let mut before = Vec::new();
+        forward_real_half(&x, &mut before);
+        // Other tests plan too (the cache is process-wide): the bound is what is checked.
+        for n in 2000..2000 + 3 * MAX_CACHED_PLANS {
+            let plan = real_forward_plan(n);
+            assert_eq!(plan.len(), n);
+            assert!(cached_plans() <= MAX_CACHED_PLANS);
+        }
+        // Long plans: bounded by their points.
+        for k in 0..12 {
+            let n = 400_000 + 2 * k;
+            assert_eq!(real_forward_plan(n).len(), n);
+            assert!(cached_points() <= MAX_CACHED_PLAN_POINTS);
+        }
+        let mut after = Vec::new();
+        forward_real_half(&x, &mut after);
+        assert_eq!(
+            before, after,
+            "a plan made again transforms exactly as before"
+        );
     }
 }
