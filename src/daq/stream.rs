@@ -230,7 +230,7 @@ impl SensorStream {
             Some(p) => {
                 let w = ProfileWarp::new(p.clone(), m.config.operating.pinion_rpm, transient_u)
                     .with_amplitude_bound(amplitude_bound);
-                if w.amplitude() >= 0.5 {
+                if w.amplitude_bound() >= 0.5 {
                     return Err(invalid(
                         "operating profile",
                         format!(

@@ -104,7 +104,7 @@ impl TimeWarp {
         match self {
             TimeWarp::Identity => 0.0,
             TimeWarp::Fluctuation(f) => f.amplitude_fraction,
-            TimeWarp::Profile(p) => p.amplitude(),
+            TimeWarp::Profile(p) => p.amplitude_bound(),
         }
     }
 }
@@ -164,7 +164,7 @@ pub(crate) struct ProfileWarp {
     amplitude_bound: f64,
 }
 
-/// Why [`ProfileWarp::extend`] refused a point.
+/// Why a stream refused to follow a point ([`SensorStream::follow`](crate::daq::SensorStream::follow)).
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum FollowError {
     /// The stream was not made to follow an operating point.
@@ -365,7 +365,7 @@ impl ProfileWarp {
     }
 
     /// The largest |n/n̄ − 1| the warp reaches, or may reach once extended.
-    pub(crate) fn amplitude(&self) -> f64 {
+    pub(crate) fn amplitude_bound(&self) -> f64 {
         self.amplitude_bound
     }
 }

@@ -44,7 +44,7 @@ pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
 /// The running twin of one asset: the healthy model started at one operating point and
 /// following the measured speed and torque frame by frame ([`SensorStream::follow`]) within
-/// ±[`Predictor::follow_range`] of it, with nothing rebuilt on the way.
+/// ±`follow_range` of it, with nothing rebuilt on the way.
 pub struct Predictor {
     /// The point the model was configured at.
     start: OperatingPointSi,

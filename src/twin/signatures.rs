@@ -311,7 +311,7 @@ mod tests {
             c
         };
         // Five runs: one full batch of lanes and one alone, seeds and defects all different.
-        let runs = vec![
+        let runs = [
             (with(DefectGear::None, 0.0), 101),
             (with(DefectGear::None, 0.0), 202),
             (with(DefectGear::Wheel, 0.3), 101),
