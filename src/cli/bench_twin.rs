@@ -246,19 +246,23 @@ fn prepare_banks(
         "the winds run at {rpm_lo:.0}–{rpm_hi:.0} rpm, {t_lo:.0}–{t_hi:.0} N·m; envelope in {}",
         settings.cache_dir().display()
     );
-    let covered = |op: OperatingPointSi| banks.envelopes(base).iter().any(|e| e.covers(op));
     let corners = [
         (speeds.0, torques.0),
         (speeds.0, torques.1),
         (speeds.1, torques.0),
         (speeds.1, torques.1),
-    ];
-    if corners.iter().all(|&(r, t)| {
-        covered(OperatingPointSi {
-            pinion_rpm: r,
-            pinion_torque_nm: t,
-        })
-    }) {
+    ]
+    .map(|(pinion_rpm, pinion_torque_nm)| OperatingPointSi {
+        pinion_rpm,
+        pinion_torque_nm,
+    });
+    // One envelope must hold the whole rectangle (two that share its corners need not cover
+    // its inside).
+    if banks
+        .envelopes(base)
+        .iter()
+        .any(|e| corners.iter().all(|c| e.covers(*c)))
+    {
         eprintln!("  an envelope in the cache covers them");
         return Ok(());
     }
@@ -280,10 +284,7 @@ fn prepare_banks(
             );
         }
     };
-    let mut config = base.clone();
-    config.defect.gear = DefectGear::None;
-    config.defect.severity = 0.0;
-    let envelope = EnvelopeBank::build(&config, settings.signatures(), &spec, &tick)?;
+    let envelope = EnvelopeBank::build(base, settings.signatures(), &spec, &tick)?;
     let path = envelope.store(settings.cache_dir())?;
     eprintln!(
         "  {} banks in {:.0} s: {}",

@@ -19,15 +19,6 @@ pub struct OperatingPointSi {
     pub pinion_torque_nm: f64,
 }
 
-impl OperatingPointSi {
-    /// Whether `other` is within `tolerance` (relative) of this point in speed and torque.
-    pub fn close_to(&self, other: &Self, tolerance: f64) -> bool {
-        let near = |a: f64, b: f64| (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-9);
-        near(self.pinion_rpm, other.pinion_rpm)
-            && near(self.pinion_torque_nm, other.pinion_torque_nm)
-    }
-}
-
 /// The healthy configuration of `base` at an operating point.
 pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
     let mut c = base.clone();
