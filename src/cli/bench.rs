@@ -115,9 +115,16 @@ pub fn run(args: BenchArgs) -> Result<()> {
         plain_runs.push(steps_per_second(&model, args.steps, false));
         ensemble_runs.push(lane_steps_per_second(&lanes, args.steps)?);
     }
+    // The ratio per pair, then its median: a pair sees one load, the next pair another.
+    let speedup = median_of(
+        plain_runs
+            .iter()
+            .zip(&ensemble_runs)
+            .map(|(p, e)| e / p)
+            .collect(),
+    );
     let plain = median_of(plain_runs);
     let ensemble = median_of(ensemble_runs);
-    let speedup = ensemble / plain;
     let avx = Ensemble::<ENSEMBLE_LANES>::new(&lanes)?.uses_avx();
     let tangent = median_of(
         (0..args.repeat.max(1))

@@ -35,7 +35,7 @@ pub struct SensorConfig {
     /// Mesh periods of transient to skip; `None` = the model's `sim.transient_mesh_periods`.
     pub transient_mesh_periods: Option<u32>,
     /// Anti-alias filter length in taps per model step; `None` = the measurement-grade default
-    /// (242, about 2000 taps at 25.6 kHz). The twin's running prediction, which only needs RMS
+    /// (128, about 1100 taps at 25.6 kHz). The twin's running prediction, which only needs RMS
     /// and the mesh-frequency amplitude, uses a shorter filter (at least 256 taps).
     #[serde(default)]
     pub anti_alias_taps_per_step: Option<f64>,

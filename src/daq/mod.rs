@@ -10,12 +10,16 @@
 //! - **Sampling** at a fixed DAQ rate f_s (default 25 600 Hz) independent of the model step
 //!   h = T_m / steps_per_mesh (≈ 216 kHz at 1015 rpm): an anti-aliased resampling of the model
 //!   output by rubato's asynchronous windowed-sinc resampler ([`rubato::Async`], Blackman-Harris²
-//!   window, cutoff 0.9 of the output Nyquist frequency, about 242 model samples per DAQ sample of
-//!   filter length, i.e. 2048 taps at the defaults, linear interpolation between 128 sub-sample
-//!   sinc tables). Measured with the default filter (tests below): a unit tone is reproduced to
-//!   within 1·10⁻⁶ (amplitude and timing together) up to 10.5 kHz (0.41 f_s); the gain is −60 dB
-//!   at 12 kHz and below −180 dB from 12.9 kHz on, so everything above the output Nyquist
-//!   frequency is attenuated far beyond 60 dB.
+//!   window, cutoff 0.9 of the output Nyquist frequency, 128 model samples per DAQ sample of filter
+//!   length, i.e. 1088 taps at the defaults, linear interpolation between 128 sub-sample sinc
+//!   tables). Measured with the default filter (tests below): a unit tone is reproduced to
+//!   within 1·10⁻⁶ (amplitude and timing together) up to 10 kHz (0.39 f_s) and 2·10⁻⁴ at
+//!   10.5 kHz; the gain is −25 dB at 12 kHz (the transition band) and below −140 dB from
+//!   12.9 kHz on, so everything above the output Nyquist frequency is attenuated far beyond
+//!   60 dB. (Signature banks of format 2 and envelopes of format 1 were measured with 242
+//!   samples per DAQ sample, 2048 taps: −180 dB from 12.9 kHz, flat to 10.5 kHz, at twice the
+//!   cost. 128 keeps the band of the mesh harmonics and their sidebands as flat and makes the
+//!   sensor model of a signature run cheaper than its gear model.)
 //! - **Tachometer**: once-per-revolution pulses of each shaft at the exact revolution instants.
 //!   The pinion turns once every Z_pinion mesh periods, the wheel once every Z_wheel; the model's
 //!   t = 0 is a revolution start of both, so (at constant speed) the pulses are at

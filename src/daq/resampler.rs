@@ -21,12 +21,13 @@ use crate::model::{DefectGear, GearModel, State};
 
 /// DAQ samples per resampler call (rubato chunk, fixed output size).
 pub(super) const CHUNK: usize = 64;
-/// Filter length in model samples per DAQ sample (2048 taps at 216.5 kHz → 25.6 kHz).
-pub(super) const SINC_TAPS_PER_STEP: f64 = 242.0;
+/// Filter length in model samples per DAQ sample (1088 taps at 216.5 kHz → 25.6 kHz; see
+/// [`super`] for what it passes and stops).
+pub(super) const SINC_TAPS_PER_STEP: f64 = 128.0;
 /// Shortest filter.
 pub(super) const MIN_SINC_LEN: usize = 256;
-/// Most model steps per DAQ sample. The filter and its table grow with the ratio (16 · 242
-/// entries per step: 127 MB at this limit), so a DAQ rate far below the model's is refused
+/// Most model steps per DAQ sample. The filter and its table grow with the ratio (16 · 128
+/// entries per step: 67 MB at this limit), so a DAQ rate far below the model's is refused
 /// rather than allocated.
 pub(super) const MAX_STEPS_PER_OUTPUT: f64 = 4096.0;
 /// Cutoff relative to the lower of the two Nyquist frequencies, before the fluctuation margin.

@@ -68,6 +68,7 @@ fn pass_band_tone_keeps_amplitude_and_timing() {
     assert!(worst < 1e-4, "{worst}");
     let (err, _) = tone_through_resampler(10_500.0, TimeWarp::Identity, 40);
     eprintln!("pass band edge 10500 Hz: max |error| = {err:.3e}");
+    assert!(err < 1e-3, "10.5 kHz: {err}");
 }
 
 #[test]

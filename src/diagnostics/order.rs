@@ -93,7 +93,7 @@ impl AngleSignal {
     }
 }
 
-/// sinc(x) = sin(πx)/(πx) (the direct form, the reference for [`windowed_sinc`]'s recurrence).
+/// sinc(x) = sin(πx)/(πx) (the direct form, the reference for [`SincTaps`]).
 #[cfg(test)]
 fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-12 {
@@ -104,16 +104,38 @@ fn sinc(x: f64) -> f64 {
 }
 
 impl Interpolator {
-    /// Samples needed on each side of the interpolation point.
+    /// Value at fractional sample position `s`; `None` if the support leaves `x`. For one
+    /// value: [`order_track`] prepares the kernel's tables once per record instead.
+    pub fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
+        Kernel::of(self).eval(x, s)
+    }
+}
+
+/// An [`Interpolator`] with its tables: what depends only on the half-width, computed once.
+enum Kernel {
+    WindowedSinc(SincTaps),
+    CatmullRom,
+}
+
+impl Kernel {
+    fn of(interpolator: &Interpolator) -> Self {
+        match *interpolator {
+            Interpolator::WindowedSinc { half_width } => {
+                Kernel::WindowedSinc(SincTaps::new(half_width))
+            }
+            Interpolator::CatmullRom => Kernel::CatmullRom,
+        }
+    }
+
     fn reach(&self) -> (usize, usize) {
-        match *self {
-            Interpolator::WindowedSinc { half_width } => (half_width - 1, half_width),
-            Interpolator::CatmullRom => (1, 2),
+        match self {
+            Kernel::WindowedSinc(taps) => (taps.h - 1, taps.h),
+            Kernel::CatmullRom => (1, 2),
         }
     }
 
     /// Value at fractional sample position `s`; `None` if the support leaves `x`.
-    pub fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
+    fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
         let (before, after) = self.reach();
         let i = s.floor();
         if !(i >= before as f64 && i + (after as f64) < x.len() as f64) {
@@ -121,41 +143,148 @@ impl Interpolator {
         }
         let i = i as usize;
         let f = s - i as f64;
-        Some(match *self {
-            Interpolator::WindowedSinc { half_width } => windowed_sinc(x, i, f, half_width),
-            Interpolator::CatmullRom => catmull_rom(&x[i - 1..i + 3], f),
+        Some(match self {
+            Kernel::WindowedSinc(taps) => taps.eval(x, i, f),
+            Kernel::CatmullRom => catmull_rom(&x[i - 1..i + 3], f),
         })
     }
 }
 
-/// Blackman-windowed sinc through taps i−H+1 ..= i+H, normalised so the weights sum to 1 (exact DC).
+/// The Blackman-windowed sinc's per-tap constants for half-width H, taps m = 0 .. 2H − 1.
 ///
-/// Tap m sits at distance d = f + H − 1 − m, so sin(πd) = ±sin(πf) (sign alternating with m) and
-/// the window phase u = πd/H falls by π/H per tap: both come from one `sin_cos` each and a
-/// rotation recurrence instead of three transcendental calls per tap (same values to ~1e-15).
-fn windowed_sinc(x: &[f64], i: usize, f: f64, h: usize) -> f64 {
-    let hf = h as f64;
-    let (mut acc, mut wsum) = (0.0, 0.0);
-    let sin_pf = (PI * f).sin();
-    // sign of sin(π(f + H − 1 − m)) relative to sin(πf) at m = 0: (−1)^(H−1).
-    let mut sign = if (h - 1) % 2 == 0 { 1.0 } else { -1.0 };
-    let (sd, cd) = (PI / hf).sin_cos();
-    let (mut su, mut cu) = (PI * (f + hf - 1.0) / hf).sin_cos();
-    for (m, &xj) in x[i + 1 - h..=i + h].iter().enumerate() {
-        let d = f + hf - 1.0 - m as f64;
-        let sinc = if d.abs() < 1e-12 {
-            1.0
-        } else {
-            sign * sin_pf / (PI * d)
-        };
-        let w = (0.42 + 0.5 * cu + 0.08 * (2.0 * cu * cu - 1.0)) * sinc;
-        acc += w * xj;
-        wsum += w;
-        // u → u − π/H.
-        (su, cu) = (su * cd - cu * sd, cu * cd + su * sd);
-        sign = -sign;
+/// Tap m sits at distance d = f + H − 1 − m from the point, so sin(πd) = (−1)^(H−1−m) sin(πf)
+/// and the window phase u = πd/H = u₀ − mπ/H with u₀ = π(f + H − 1)/H: cos u =
+/// cos u₀ cos(mπ/H) + sin u₀ sin(mπ/H). With cos(mπ/H), sin(mπ/H) and the signs tabulated,
+/// a value costs two `sin`/`sin_cos` calls and independent taps (which vectorise) instead of a
+/// rotation recurrence through all taps.
+struct SincTaps {
+    h: usize,
+    /// The taps in groups of [`SINC_LANES`], the last padded with taps of zero weight.
+    quads: Vec<TapQuad>,
+    /// Whether [`SincTaps::eval`] runs its AVX build (decided once, at construction).
+    avx: bool,
+}
+
+/// Taps summed side by side (the lanes of one AVX register).
+const SINC_LANES: usize = 4;
+
+/// The constants of [`SINC_LANES`] consecutive taps.
+#[derive(Clone, Copy)]
+struct TapQuad {
+    cos: [f64; SINC_LANES],
+    sin: [f64; SINC_LANES],
+    /// (−1)^(H−1−m), 0 for padding.
+    sign: [f64; SINC_LANES],
+    /// H − 1 − m (½ for padding, never a zero distance).
+    offset: [f64; SINC_LANES],
+}
+
+impl SincTaps {
+    fn new(h: usize) -> Self {
+        let hf = h as f64;
+        let taps = 2 * h;
+        let quads = (0..taps.div_ceil(SINC_LANES))
+            .map(|q| {
+                let mut quad = TapQuad {
+                    cos: [0.0; SINC_LANES],
+                    sin: [0.0; SINC_LANES],
+                    sign: [0.0; SINC_LANES],
+                    offset: [0.5; SINC_LANES],
+                };
+                for l in 0..SINC_LANES {
+                    let m = q * SINC_LANES + l;
+                    if m < taps {
+                        let phase = PI * m as f64 / hf;
+                        quad.cos[l] = phase.cos();
+                        quad.sin[l] = phase.sin();
+                        quad.sign[l] = if (h - 1 + m) % 2 == 0 { 1.0 } else { -1.0 };
+                        quad.offset[l] = hf - 1.0 - m as f64;
+                    }
+                }
+                quad
+            })
+            .collect();
+        #[cfg(target_arch = "x86_64")]
+        let avx = std::arch::is_x86_feature_detected!("avx");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx = false;
+        SincTaps { h, quads, avx }
     }
-    acc / wsum
+
+    /// x(i + f), f ∈ [0, 1): Σ_m w_m x_{i−H+1+m} / Σ_m w_m over the 2H taps, so the weights sum
+    /// to 1 (exact DC).
+    fn eval(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        // At a sample (to 1e-12) every other tap's sinc vanishes.
+        if f < 1e-12 {
+            return x[i];
+        }
+        if f > 1.0 - 1e-12 {
+            return x[i + 1];
+        }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only where the running CPU has AVX.
+            return unsafe { self.eval_avx(x, i, f) };
+        }
+        self.eval_lanes(x, i, f)
+    }
+
+    /// [`SincTaps::eval_lanes`] compiled with AVX: four taps per instruction. No FMA, so the
+    /// values are the baseline build's bit for bit.
+    ///
+    /// # Safety
+    /// The running CPU must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn eval_avx(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        self.eval_lanes(x, i, f)
+    }
+
+    #[inline(always)]
+    fn eval_lanes(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        let h = self.h;
+        let hf = h as f64;
+        let sin_pf = (PI * f).sin();
+        let (su0, cu0) = (PI * (f + hf - 1.0) / hf).sin_cos();
+        let mut acc = [0.0; SINC_LANES];
+        let mut wsum = [0.0; SINC_LANES];
+        // One phase for all taps: (cos u₀, sin u₀, sin πf, f).
+        let phase = [cu0, su0, sin_pf, f];
+        let window = &x[i + 1 - h..=i + h];
+        let mut chunks = window.chunks_exact(SINC_LANES);
+        let mut quads = self.quads.iter();
+        for (xq, t) in (&mut chunks).zip(&mut quads) {
+            if let Ok(xq) = <&[f64; SINC_LANES]>::try_from(xq) {
+                add_quad(t, xq, phase, &mut acc, &mut wsum);
+            }
+        }
+        let rest = chunks.remainder();
+        if let (false, Some(t)) = (rest.is_empty(), quads.next()) {
+            let mut xq = [0.0; SINC_LANES];
+            xq[..rest.len()].copy_from_slice(rest);
+            add_quad(t, &xq, phase, &mut acc, &mut wsum);
+        }
+        acc.iter().sum::<f64>() / wsum.iter().sum::<f64>()
+    }
+}
+
+/// Adds four taps' weights w and w·x to the lane sums (a function, not a closure, so that it
+/// inlines into the AVX build).
+#[inline(always)]
+fn add_quad(
+    t: &TapQuad,
+    xq: &[f64; SINC_LANES],
+    [cu0, su0, sin_pf, f]: [f64; 4],
+    acc: &mut [f64; SINC_LANES],
+    wsum: &mut [f64; SINC_LANES],
+) {
+    for l in 0..SINC_LANES {
+        let cu = cu0 * t.cos[l] + su0 * t.sin[l];
+        let blackman = 0.42 + 0.5 * cu + 0.08 * (2.0 * cu * cu - 1.0);
+        let w = blackman * t.sign[l] * sin_pf / (PI * (f + t.offset[l]));
+        acc[l] += w * xq[l];
+        wsum[l] += w;
+    }
 }
 
 /// Catmull-Rom cubic through p[0..4] at fraction f in [0, 1) between p[1] and p[2].
@@ -217,6 +346,7 @@ fn resample_rev(
     t0_s: f64,
     times: (f64, f64, f64, f64),
     cfg: &OrderTrackConfig,
+    kernel: &Kernel,
     out: &mut Vec<f64>,
 ) -> bool {
     let (ta, tb, ma, mb) = times;
@@ -228,7 +358,7 @@ fn resample_rev(
             AngleModel::Linear => ta + u * (tb - ta),
             AngleModel::Cubic => hermite_time(ta, tb, ma, mb, u),
         };
-        match cfg.interpolator.eval(x, (t - t0_s) * fs_hz) {
+        match kernel.eval(x, (t - t0_s) * fs_hz) {
             Some(v) => out.push(v),
             None => {
                 out.truncate(start);
@@ -254,13 +384,22 @@ pub fn order_track(
     check_positive(fs_hz, "fs_hz")?;
     check_config(cfg)?;
     let t = tach.times_s();
+    let kernel = Kernel::of(&cfg.interpolator);
     let mut data = Vec::with_capacity(t.len() * cfg.samples_per_rev);
     let mut rev_start_s = Vec::with_capacity(t.len());
     for (first, last) in tach.segments() {
         for k in first..last {
             let ma = tangent(t, k, first, last);
             let mb = tangent(t, k + 1, first, last);
-            if resample_rev(x, fs_hz, t0_s, (t[k], t[k + 1], ma, mb), cfg, &mut data) {
+            if resample_rev(
+                x,
+                fs_hz,
+                t0_s,
+                (t[k], t[k + 1], ma, mb),
+                cfg,
+                &kernel,
+                &mut data,
+            ) {
                 rev_start_s.push(t[k]);
             }
         }
@@ -307,11 +446,11 @@ mod tests {
         assert!(Interpolator::CatmullRom.eval(&x, 48.5).is_none());
     }
 
-    /// The recurrence form equals the direct Blackman-sinc formula.
+    /// The tabulated form equals the direct Blackman-sinc formula.
     #[test]
-    fn windowed_sinc_recurrence_matches_direct_formula() {
+    fn windowed_sinc_taps_match_direct_formula() {
         let x: Vec<f64> = (0..64).map(|i| ((i * 37 % 11) as f64).sin()).collect();
-        for h in [2usize, 3, 16] {
+        for h in [2usize, 3, 5, 16] {
             for &f in &[0.0, 1e-13, 0.25, 0.5, 0.999] {
                 let i = 30;
                 let hf = h as f64;
@@ -323,11 +462,28 @@ mod tests {
                     acc += w * xj;
                     ws += w;
                 }
-                let got = windowed_sinc(&x, i, f, h);
+                let got = SincTaps::new(h).eval(&x, i, f);
                 assert!(
                     (got - acc / ws).abs() < 1e-12,
                     "h {h} f {f}: {got} vs {}",
                     acc / ws
+                );
+            }
+        }
+    }
+
+    /// The AVX build of the kernel gives the baseline build's values bit for bit.
+    #[test]
+    fn windowed_sinc_avx_equals_baseline_bit_for_bit() {
+        let x: Vec<f64> = (0..80).map(|i| (0.37 * i as f64).sin() + 0.1).collect();
+        for h in [2usize, 5, 16] {
+            let taps = SincTaps::new(h);
+            for k in 0..50 {
+                let f = 0.013 + 0.0197 * k as f64;
+                assert_eq!(
+                    taps.eval(&x, 40, f).to_bits(),
+                    taps.eval_lanes(&x, 40, f).to_bits(),
+                    "h {h} f {f}"
                 );
             }
         }

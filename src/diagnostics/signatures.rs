@@ -169,8 +169,9 @@ fn with_defect(config: &Config, gear: DefectGear, severity: f64) -> Config {
 }
 
 impl SignatureBank {
-    /// Current file format.
-    pub const VERSION: u32 = 2;
+    /// Current file format (3: signatures measured through the 128-samples-per-step
+    /// anti-alias filter of [`crate::daq`]; older banks are rebuilt).
+    pub const VERSION: u32 = 3;
 
     /// Builds the bank: the healthy signature with `noise_seeds` seeds (its spread sets σ), and
     /// every (location, severity > 0) of `severities` with the first seed, in parallel. Each

@@ -606,7 +606,8 @@ impl AssetPipeline {
     }
 
     /// The bank of the window's point: an envelope's (interpolated, widened by the window's
-    /// operating spread), else the quantised point's.
+    /// operating spread), else, when the operation varies, its lattice cell's, else the
+    /// quantised point's (see [`BankCache::lookup`]).
     fn bank_for(&mut self, op: OperatingPointSi, spread: (f64, f64)) -> BankAnswer {
         let config = super::predictor::config_at(self.settings.base(), quantize(op));
         self.banks.lookup(&config, op, spread)

@@ -1,12 +1,15 @@
-//! The signature banks of the operating points the node meets: built once per point by the
-//! model (in parallel, on the caller's thread), kept in memory and in the disk cache, shared by
-//! every asset at that point.
+//! The signature banks of the operating points the node meets: interpolated in an envelope
+//! from the cache folder where one covers the point; else, for a window whose operation varies,
+//! interpolated in the [`lattice`](super::lattice) cell around it, and for a steady window the
+//! point's own bank. Cells and point banks are built once (in parallel, in the background or on
+//! the caller's thread), kept in memory and in the disk cache, shared by every asset.
 
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::envelope::{gearbox_hash, EnvelopeBank, Measurement};
+use super::envelope::{gearbox_hash, EnvelopeBank, EnvelopeError, Measurement};
+use super::lattice::{is_varying, Cell};
 use super::predictor::OperatingPointSi;
 use super::signatures::{build_bank, SignatureSetup};
 use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank, SignatureError};
@@ -15,6 +18,9 @@ use crate::model::Config;
 /// A bank or why there is none; both are shared by every asset that asks for the same operating
 /// point, hence the [`Arc`]s.
 pub type BankResult = Result<Arc<SignatureBank>, Arc<BankError>>;
+
+/// A lattice cell's envelope or why there is none (shared like [`BankResult`]).
+pub type CellResult = Result<Arc<EnvelopeBank>, Arc<BankError>>;
 
 /// Why there is no signature bank for an operating point.
 #[derive(Debug, thiserror::Error)]
@@ -26,10 +32,13 @@ pub enum BankError {
     /// source).
     #[error(transparent)]
     Build(#[from] SignatureError),
+    /// Building a lattice cell's envelope failed.
+    #[error(transparent)]
+    Cell(#[from] EnvelopeError),
 }
 
-/// Point banks being built in the background at most at once (queued on one builder at a
-/// time); a window asking for another point meanwhile is told the bank is pending.
+/// Point banks and cells being built in the background at most at once (queued on one builder
+/// at a time); a window asking for another point meanwhile is told the bank is pending.
 pub const MAX_QUEUED_BUILDS: usize = 4;
 
 /// What a window gets from [`BankCache::lookup`].
@@ -48,14 +57,16 @@ pub enum BankAnswer {
     Failed(Arc<BankError>),
 }
 
-/// The banks of a node: the envelopes found in the cache folder, and point banks built on
-/// demand (in the background, or on the caller's thread when `background` is off).
+/// The banks of a node: the envelopes found in the cache folder, and lattice cells and point
+/// banks built on demand (in the background, or on the caller's thread when `background` is
+/// off).
 #[derive(Debug)]
 pub struct BankCache {
     setup: SignatureSetup,
     dir: PathBuf,
     banks: Mutex<HashMap<String, Arc<OnceLock<BankResult>>>>,
     envelopes: OnceLock<Vec<EnvelopeBank>>,
+    cells: Mutex<HashMap<Cell, Arc<OnceLock<CellResult>>>>,
     background: bool,
     building: Mutex<HashSet<String>>,
     build_lock: Mutex<()>,
@@ -69,6 +80,7 @@ impl BankCache {
             dir,
             banks: Mutex::new(HashMap::new()),
             envelopes: OnceLock::new(),
+            cells: Mutex::new(HashMap::new()),
             background: false,
             building: Mutex::new(HashSet::new()),
             build_lock: Mutex::new(()),
@@ -104,9 +116,11 @@ impl BankCache {
     }
 
     /// The bank for a window at `op` whose speed and torque spread by `spread` (rpm, N·m):
-    /// interpolated from an envelope that covers the point, else the point bank of `config`
-    /// (the quantised point's healthy configuration): cached, or built (in the background
-    /// when so configured, answering [`BankAnswer::Pending`] meanwhile).
+    /// interpolated from an envelope that covers the point; else, when the window's operation
+    /// varies ([`is_varying`]), from the envelope of its [`Cell`]; else the point bank of
+    /// `config` (the quantised point's healthy configuration). Cells and point banks come from
+    /// memory or the disk cache, or are built (in the background when so configured,
+    /// answering [`BankAnswer::Pending`] meanwhile).
     pub fn lookup(
         self: &Arc<Self>,
         config: &Config,
@@ -118,11 +132,47 @@ impl BankCache {
             .iter()
             .find_map(|e| e.bank_at(op, spread))
         {
-            return BankAnswer::Ready {
-                bank: Arc::new(bank),
-                pinion_rpm: op.pinion_rpm,
-            };
+            return interpolated(bank, op);
         }
+        match Cell::containing(op) {
+            Some(cell) if is_varying(op, spread) => self.lookup_cell(config, cell, op, spread),
+            _ => self.lookup_point(config),
+        }
+    }
+
+    fn lookup_cell(
+        self: &Arc<Self>,
+        config: &Config,
+        cell: Cell,
+        op: OperatingPointSi,
+        spread: (f64, f64),
+    ) -> BankAnswer {
+        let answer = |r: &CellResult| match r {
+            Ok(envelope) => envelope.bank_at(op, spread).map_or_else(
+                // The cell holds the point, so its envelope covers it; were it not to, the
+                // point's own bank answers.
+                || self.lookup_point(config),
+                |bank| interpolated(bank, op),
+            ),
+            Err(e) => BankAnswer::Failed(e.clone()),
+        };
+        let slot = self.cell_slot(cell);
+        if let Some(r) = slot.get() {
+            return answer(r);
+        }
+        if !self.background {
+            return answer(&self.cell(config, cell));
+        }
+        let me = Arc::clone(self);
+        let base = config.clone();
+        self.queue_build(format!("cell-{cell:?}"), move || {
+            // The result stays in the cell's slot, where the next window finds it.
+            let _ = me.cell(&base, cell);
+        });
+        BankAnswer::Pending
+    }
+
+    fn lookup_point(self: &Arc<Self>, config: &Config) -> BankAnswer {
         let answer = |r: &BankResult| match r {
             Ok(bank) => BankAnswer::Ready {
                 bank: bank.clone(),
@@ -136,12 +186,18 @@ impl BankCache {
         if let Some(r) = self.slot(config).get() {
             return answer(r);
         }
-        self.queue_build(config);
+        let me = Arc::clone(self);
+        let point = config.clone();
+        self.queue_build(config.hash_hex(), move || {
+            // The result stays in the point's slot, where the next window finds it.
+            let _ = me.bank(&point);
+        });
         BankAnswer::Pending
     }
 
-    fn queue_build(self: &Arc<Self>, config: &Config) {
-        let key = config.hash_hex();
+    /// Runs `build` on a background thread, one build at a time, unless a build of `key` is
+    /// already queued or [`MAX_QUEUED_BUILDS`] are.
+    fn queue_build(self: &Arc<Self>, key: String, build: impl FnOnce() + Send + 'static) {
         {
             let mut building = self
                 .building
@@ -153,7 +209,7 @@ impl BankCache {
             building.insert(key.clone());
         }
         let me = Arc::clone(self);
-        let config = config.clone();
+        let done = key.clone();
         let spawned = std::thread::Builder::new()
             .name("bank-build".into())
             .spawn(move || {
@@ -162,12 +218,12 @@ impl BankCache {
                         .build_lock
                         .lock()
                         .unwrap_or_else(std::sync::PoisonError::into_inner);
-                    let _ = me.bank(&config);
+                    build();
                 }
                 me.building
                     .lock()
                     .unwrap_or_else(std::sync::PoisonError::into_inner)
-                    .remove(&config.hash_hex());
+                    .remove(&done);
             });
         if let Err(e) = spawned {
             tracing::error!("cannot start a background bank build: {e}");
@@ -186,6 +242,42 @@ impl BankCache {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         banks.entry(config.hash_hex()).or_default().clone()
+    }
+
+    fn cell_slot(&self, cell: Cell) -> Arc<OnceLock<CellResult>> {
+        // As in `slot`: the map only gains empty slots.
+        let mut cells = self
+            .cells
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        cells.entry(cell).or_default().clone()
+    }
+
+    /// The envelope of `cell` for `base`'s gearbox: from memory, from the disk cache, or built
+    /// now and stored (a failure to store is logged; the cell is kept in memory).
+    pub fn cell(&self, base: &Config, cell: Cell) -> CellResult {
+        self.cell_slot(cell)
+            .get_or_init(|| {
+                let hash = gearbox_hash(base);
+                let path = self.dir.join(cell.file_name(&hash));
+                let measurement = Measurement::of(&self.setup);
+                if let Ok(Some(found)) = EnvelopeBank::load_file(&path, &measurement) {
+                    return Ok(Arc::new(found));
+                }
+                let (speeds, torques) = (cell.speeds_rpm(), cell.torques_nm());
+                tracing::info!(
+                    ?speeds,
+                    ?torques,
+                    "signature envelope of a lattice cell, for a varying operating point"
+                );
+                let built = EnvelopeBank::build(base, &self.setup, &cell.spec(), &|| {})
+                    .map_err(|e| Arc::new(BankError::from(e)))?;
+                if let Err(e) = built.store_as(&self.dir, &cell.file_name(&hash)) {
+                    tracing::warn!("lattice cell kept in memory only: {e}");
+                }
+                Ok(Arc::new(built))
+            })
+            .clone()
     }
 
     /// How the banks are measured.
@@ -209,6 +301,14 @@ impl BankCache {
                     .map_err(Arc::new)
             })
             .clone()
+    }
+}
+
+/// An envelope's interpolated bank as an answer.
+fn interpolated(bank: SignatureBank, op: OperatingPointSi) -> BankAnswer {
+    BankAnswer::Ready {
+        bank: Arc::new(bank),
+        pinion_rpm: op.pinion_rpm,
     }
 }
 
@@ -294,8 +394,17 @@ impl SignatureBank {
 impl EnvelopeBank {
     /// Writes the envelope into `dir` (atomically: temp file, fsync, rename).
     pub fn store(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, BankCacheError> {
+        self.store_as(dir, &self.file_name())
+    }
+
+    /// Writes the envelope into `dir` as `name` (atomically, as [`EnvelopeBank::store`]).
+    pub fn store_as(
+        &self,
+        dir: &std::path::Path,
+        name: &str,
+    ) -> Result<std::path::PathBuf, BankCacheError> {
         use std::io::Write;
-        let path = dir.join(self.file_name());
+        let path = dir.join(name);
         let io = |source| BankCacheError::Io {
             path: path.display().to_string(),
             source,
@@ -328,23 +437,29 @@ impl EnvelopeBank {
             })
             .filter_map(|e| {
                 let path = e.path();
-                let parsed = std::fs::read_to_string(&path)
-                    .map_err(|e| e.to_string())
-                    .and_then(|t| serde_json::from_str::<Self>(&t).map_err(|e| e.to_string()));
-                match parsed {
-                    Ok(env) if env.version == Self::VERSION && env.measurement == *measurement => {
-                        Some(env)
-                    }
-                    Ok(_) => None,
-                    Err(why) => {
-                        tracing::warn!("signature envelope {} skipped: {why}", path.display());
-                        None
-                    }
-                }
+                EnvelopeBank::load_file(&path, measurement).unwrap_or_else(|why| {
+                    tracing::warn!("signature envelope {} skipped: {why}", path.display());
+                    None
+                })
             })
             .collect();
         found.sort_by_key(EnvelopeBank::file_name);
         found
+    }
+
+    /// The envelope in `path` if it is of this version and measured as `measurement`
+    /// (`None` for another version or measurement, or no file); why it cannot be read.
+    pub fn load_file(
+        path: &std::path::Path,
+        measurement: &Measurement,
+    ) -> Result<Option<Self>, String> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e.to_string()),
+        };
+        let env = serde_json::from_str::<Self>(&text).map_err(|e| e.to_string())?;
+        Ok((env.version == Self::VERSION && env.measurement == *measurement).then_some(env))
     }
 }
 
@@ -384,6 +499,62 @@ pub fn default_cache_dir() -> std::path::PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Outside every envelope a steady window gets its point's bank, a varying one the
+    /// envelope of its lattice cell (interpolated at the window's point, stored in the cache
+    /// folder), which a node started later finds among the envelopes.
+    #[test]
+    fn a_varying_window_outside_the_envelopes_gets_its_lattice_cell() {
+        let dir = std::env::temp_dir().join(format!("geartwin-cell-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let setup = SignatureSetup {
+            duration_s: 1.0,
+            severities: vec![0.4, 0.8],
+            noise_seeds: vec![1, 2],
+            ..SignatureSetup::default()
+        };
+        let base = Config::paper();
+        let op = OperatingPointSi {
+            pinion_rpm: 1003.4,
+            pinion_torque_nm: 6012.0,
+        };
+        let point = super::super::predictor::config_at(&base, op);
+        let cache = Arc::new(BankCache::new(setup.clone(), dir.clone()));
+        let BankAnswer::Ready { pinion_rpm, .. } = cache.lookup(&point, op, (0.0, 0.0)) else {
+            panic!("a steady window gets its point bank");
+        };
+        assert_eq!(pinion_rpm, point.operating.pinion_rpm);
+        let cell = Cell::containing(op).expect("in the lattice");
+        let file = dir.join(cell.file_name(&gearbox_hash(&base)));
+        assert!(!file.exists(), "no cell for a steady window");
+
+        let spread = (5.0, 60.0);
+        let BankAnswer::Ready { bank, pinion_rpm } = cache.lookup(&point, op, spread) else {
+            panic!("a varying window gets its cell");
+        };
+        assert_eq!(pinion_rpm, op.pinion_rpm);
+        assert_eq!(bank.key.pinion_rpm, op.pinion_rpm);
+        assert_eq!(bank.key.pinion_torque_nm, op.pinion_torque_nm);
+        assert!(file.exists(), "the cell is stored");
+        let envelope = cache.cell(&base, cell).expect("built");
+        assert_eq!(envelope.points(), 4);
+        assert_eq!(
+            (envelope.speeds_rpm[0], envelope.speeds_rpm[1]),
+            cell.speeds_rpm()
+        );
+        assert_eq!(
+            envelope.bank_at(op, spread).expect("inside").healthy,
+            bank.healthy
+        );
+
+        let later = Arc::new(BankCache::new(setup, dir.clone()));
+        assert_eq!(later.envelopes(&base).len(), 1, "the cell is an envelope");
+        let BankAnswer::Ready { bank: again, .. } = later.lookup(&point, op, spread) else {
+            panic!("the stored cell answers");
+        };
+        assert_eq!(again.healthy, bank.healthy);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn the_cache_returns_the_bank_only_for_its_key() {

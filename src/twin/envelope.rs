@@ -194,8 +194,8 @@ pub fn gearbox_hash(config: &Config) -> String {
 }
 
 impl EnvelopeBank {
-    /// Current file format.
-    pub const VERSION: u32 = 1;
+    /// Current file format (2: banks of [`SignatureBank::VERSION`] 3).
+    pub const VERSION: u32 = 2;
 
     /// Builds the envelope of `base` (its operating point and defect are ignored); `progress`
     /// is called once per simulated run.

@@ -7,6 +7,7 @@
 //! - [`predictor`]: the healthy model in step with the stream (TwinState);
 //! - [`signatures`]: the model runs through the DAQ model and the front end that make a bank;
 //! - [`envelope`]: one bank over a speed × torque envelope, interpolated between grid points;
+//! - [`lattice`]: the envelope cells a node builds for itself under varying operation;
 //! - [`bank`]: signature banks per operating point, shared by the assets, and their disk cache;
 //! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
 //! - [`settings`]: what every pipeline shares;
@@ -18,6 +19,7 @@ pub mod assembly;
 pub mod asset;
 pub mod bank;
 pub mod envelope;
+pub mod lattice;
 pub mod latency;
 #[cfg(feature = "zenoh")]
 pub mod node;

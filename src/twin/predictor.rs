@@ -30,7 +30,7 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
 }
 
 /// Anti-alias taps per model step of the prediction (the 256-tap minimum at 25.6 kHz): an
-/// eighth of the measurement filter, ample for RMS and the mesh line (far below cut-off).
+/// quarter of the measurement filter, ample for RMS and the mesh line (far below cut-off).
 pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
 /// The running twin of one asset: the healthy model started at one operating point and

@@ -171,12 +171,64 @@ pub(super) fn order_domain_signal(
     if sd <= ORDER_DOMAIN_SPEED_SPREAD * mean {
         return Ok(None);
     }
-    let samples_per_rev = (input.fs_hz / sp.shaft_hz).round().max(8.0) as usize;
+    let samples_per_rev = five_smooth_at_least((input.fs_hz / sp.shaft_hz).round().max(8.0) as usize);
     let cfg = OrderTrackConfig {
         samples_per_rev,
         interpolator: Interpolator::WindowedSinc { half_width: 16 },
         angle_model: AngleModel::Cubic,
     };
-    let angle = order_track(input.samples, input.fs_hz, input.t0_s, &sp.pinion, &cfg)?;
+    let mut angle = order_track(input.samples, input.fs_hz, input.t0_s, &sp.pinion, &cfg)?;
+    let revs = five_smooth_at_most(angle.n_revs());
+    angle.data.truncate(revs * samples_per_rev);
     Ok(Some((angle.data, samples_per_rev as f64 * sp.shaft_hz)))
+}
+
+/// Whether n has no prime factor above 5 (a length rustfft transforms by its fast mixed-radix
+/// algorithms; other lengths take Bluestein's, several times slower, and each its own plan).
+fn is_five_smooth(mut n: usize) -> bool {
+    if n == 0 {
+        return false;
+    }
+    for p in [2, 3, 5] {
+        while n % p == 0 {
+            n /= p;
+        }
+    }
+    n == 1
+}
+
+/// The smallest 5-smooth number ≥ n (n ≥ 1): the samples per revolution of the order domain,
+/// never fewer than the DAQ takes.
+fn five_smooth_at_least(n: usize) -> usize {
+    (n.max(1)..).find(|&k| is_five_smooth(k)).unwrap_or(n)
+}
+
+/// The largest 5-smooth number ≤ n (1 for n = 0): the whole revolutions the order-domain
+/// spectrum takes, so that its length S · R is 5-smooth and every shaft order still falls on
+/// a bin (the bin width stays f_p / R). From 100 on a 5-smooth number lies within 10 % below
+/// any n (…, 150, 160, 162, 180, …), so at most that share of a 10-s window's ≈ 170
+/// revolutions is left out.
+fn five_smooth_at_most(n: usize) -> usize {
+    (1..=n.max(1)).rev().find(|&k| is_five_smooth(k)).unwrap_or(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn order_domain_lengths_are_five_smooth() {
+        assert!(is_five_smooth(1) && is_five_smooth(1536) && is_five_smooth(162));
+        assert!(!is_five_smooth(0) && !is_five_smooth(7) && !is_five_smooth(1537));
+        assert_eq!(five_smooth_at_least(1536), 1536);
+        assert_eq!(five_smooth_at_least(1537), 1600);
+        assert_eq!(five_smooth_at_most(166), 162);
+        assert_eq!(five_smooth_at_most(161), 160);
+        assert_eq!(five_smooth_at_most(0), 1);
+        // Within 10 % from 100 on: no window loses more revolutions than that.
+        for n in 100..5000 {
+            let k = five_smooth_at_most(n);
+            assert!(is_five_smooth(k) && k <= n && (n - k) as f64 <= 0.1 * n as f64, "{n}");
+        }
+    }
 }
