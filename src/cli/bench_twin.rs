@@ -292,6 +292,8 @@ fn prepare_banks(
         envelope.build_s,
         path.display()
     );
+    // The node's cache read its folder before the build: it is given the new envelope.
+    banks.add_envelope(base, envelope);
     Ok(())
 }
 

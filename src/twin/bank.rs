@@ -65,7 +65,7 @@ pub struct BankCache {
     setup: SignatureSetup,
     dir: PathBuf,
     banks: Mutex<HashMap<String, Arc<OnceLock<BankResult>>>>,
-    envelopes: OnceLock<Vec<EnvelopeBank>>,
+    envelopes: Mutex<Option<Arc<Vec<EnvelopeBank>>>>,
     cells: Mutex<HashMap<Cell, Arc<OnceLock<CellResult>>>>,
     background: bool,
     building: Mutex<HashSet<String>>,
@@ -79,7 +79,7 @@ impl BankCache {
             setup,
             dir,
             banks: Mutex::new(HashMap::new()),
-            envelopes: OnceLock::new(),
+            envelopes: Mutex::new(None),
             cells: Mutex::new(HashMap::new()),
             background: false,
             building: Mutex::new(HashSet::new()),
@@ -95,24 +95,51 @@ impl BankCache {
     }
 
     /// The envelopes in the cache folder built for `base`'s gearbox with this cache's
-    /// measurement (read once; unreadable files are logged and skipped).
-    pub fn envelopes(&self, base: &Config) -> &[EnvelopeBank] {
-        self.envelopes.get_or_init(|| {
-            let found = EnvelopeBank::load_all(
-                &self.dir,
-                &gearbox_hash(base),
-                &Measurement::of(&self.setup),
+    /// measurement (read once; unreadable files are logged and skipped), and those added since
+    /// ([`BankCache::add_envelope`]).
+    pub fn envelopes(&self, base: &Config) -> Arc<Vec<EnvelopeBank>> {
+        let mut envelopes = self
+            .envelopes
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        envelopes
+            .get_or_insert_with(|| Arc::new(self.load_envelopes(base)))
+            .clone()
+    }
+
+    /// Makes `envelope` (built for `base`'s gearbox, e.g. just now and stored) answer every
+    /// later lookup, as if it had been in the cache folder at the start.
+    pub fn add_envelope(&self, base: &Config, envelope: EnvelopeBank) {
+        let mut envelopes = self
+            .envelopes
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let list = envelopes.get_or_insert_with(|| Arc::new(self.load_envelopes(base)));
+        let file = envelope.file_name();
+        let mut grown: Vec<EnvelopeBank> = list
+            .iter()
+            .filter(|e| e.file_name() != file)
+            .cloned()
+            .collect();
+        grown.push(envelope);
+        *list = Arc::new(grown);
+    }
+
+    fn load_envelopes(&self, base: &Config) -> Vec<EnvelopeBank> {
+        let found = EnvelopeBank::load_all(
+            &self.dir,
+            &gearbox_hash(base),
+            &Measurement::of(&self.setup),
+        );
+        for e in &found {
+            tracing::info!(
+                speeds = ?(e.speeds_rpm.first(), e.speeds_rpm.last()),
+                torques = ?(e.torques_nm.first(), e.torques_nm.last()),
+                banks = e.points(),
+                "signature envelope found"
             );
-            for e in &found {
-                tracing::info!(
-                    speeds = ?(e.speeds_rpm.first(), e.speeds_rpm.last()),
-                    torques = ?(e.torques_nm.first(), e.torques_nm.last()),
-                    banks = e.points(),
-                    "signature envelope found"
-                );
-            }
-            found
-        })
+        }
+        found
     }
 
     /// The bank for a window at `op` whose speed and torque spread by `spread` (rpm, N·m):
@@ -502,7 +529,8 @@ mod tests {
 
     /// Outside every envelope a steady window gets its point's bank, a varying one the
     /// envelope of its lattice cell (interpolated at the window's point, stored in the cache
-    /// folder), which a node started later finds among the envelopes.
+    /// folder), which a node started later finds among the envelopes, and a cache opened
+    /// earlier answers from once it is added.
     #[test]
     fn a_varying_window_outside_the_envelopes_gets_its_lattice_cell() {
         let dir = std::env::temp_dir().join(format!("geartwin-cell-{}", std::process::id()));
@@ -518,8 +546,12 @@ mod tests {
             pinion_rpm: 1003.4,
             pinion_torque_nm: 6012.0,
         };
-        let point = super::super::predictor::config_at(&base, op);
+        // As an asset asks: the quantised point's configuration.
+        let point = super::super::predictor::config_at(&base, super::super::asset::quantize(op));
+        assert_ne!(point.operating.pinion_rpm, op.pinion_rpm);
         let cache = Arc::new(BankCache::new(setup.clone(), dir.clone()));
+        let early = Arc::new(BankCache::new(setup.clone(), dir.clone()));
+        assert!(early.envelopes(&base).is_empty());
         let BankAnswer::Ready { pinion_rpm, .. } = cache.lookup(&point, op, (0.0, 0.0)) else {
             panic!("a steady window gets its point bank");
         };
@@ -545,6 +577,16 @@ mod tests {
         assert_eq!(
             envelope.bank_at(op, spread).expect("inside").healthy,
             bank.healthy
+        );
+
+        // A cache that read the folder before the cell was stored is given it.
+        early.add_envelope(&base, (*envelope).clone());
+        let BankAnswer::Ready { pinion_rpm, .. } = early.lookup(&point, op, (0.0, 0.0)) else {
+            panic!("the added envelope answers");
+        };
+        assert_eq!(
+            pinion_rpm, op.pinion_rpm,
+            "interpolated, not the point bank"
         );
 
         let later = Arc::new(BankCache::new(setup, dir.clone()));

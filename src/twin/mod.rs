@@ -19,8 +19,8 @@ pub mod assembly;
 pub mod asset;
 pub mod bank;
 pub mod envelope;
-pub mod lattice;
 pub mod latency;
+pub mod lattice;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;

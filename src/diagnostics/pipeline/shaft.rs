@@ -171,7 +171,8 @@ pub(super) fn order_domain_signal(
     if sd <= ORDER_DOMAIN_SPEED_SPREAD * mean {
         return Ok(None);
     }
-    let samples_per_rev = five_smooth_at_least((input.fs_hz / sp.shaft_hz).round().max(8.0) as usize);
+    let samples_per_rev =
+        five_smooth_at_least((input.fs_hz / sp.shaft_hz).round().max(8.0) as usize);
     let cfg = OrderTrackConfig {
         samples_per_rev,
         interpolator: Interpolator::WindowedSinc { half_width: 16 },
@@ -209,7 +210,10 @@ fn five_smooth_at_least(n: usize) -> usize {
 /// any n (…, 150, 160, 162, 180, …), so at most that share of a 10-s window's ≈ 170
 /// revolutions is left out.
 fn five_smooth_at_most(n: usize) -> usize {
-    (1..=n.max(1)).rev().find(|&k| is_five_smooth(k)).unwrap_or(1)
+    (1..=n.max(1))
+        .rev()
+        .find(|&k| is_five_smooth(k))
+        .unwrap_or(1)
 }
 
 #[cfg(test)]
@@ -228,7 +232,10 @@ mod tests {
         // Within 10 % from 100 on: no window loses more revolutions than that.
         for n in 100..5000 {
             let k = five_smooth_at_most(n);
-            assert!(is_five_smooth(k) && k <= n && (n - k) as f64 <= 0.1 * n as f64, "{n}");
+            assert!(
+                is_five_smooth(k) && k <= n && (n - k) as f64 <= 0.1 * n as f64,
+                "{n}"
+            );
         }
     }
 }
