@@ -653,13 +653,11 @@ pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<(f
         settings.signatures().clone(),
         settings.cache_dir().to_path_buf(),
     ));
-    let profile = load_profiles(operation, 30.0)?.remove(0);
-    prepare_banks(
-        &Config::paper(),
-        std::slice::from_ref(&profile),
-        &settings,
-        &banks,
-    )?;
+    // The banks of every asset's profile, as the load levels take them: one envelope serves
+    // both (the first wind's own range would be a second, smaller one).
+    let mut profiles = load_profiles(operation, 30.0)?;
+    prepare_banks(&Config::paper(), &profiles, &settings, &banks)?;
+    let profile = profiles.remove(0);
     let mut rig = daq_rig("cost", 1, 30.0, profile, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());

@@ -42,6 +42,10 @@ pub struct BankKey {
     pub pinion_torque_nm: f64,
     /// Severity grid.
     pub severities: Vec<f64>,
+    /// A hash of how the signatures were measured (record length, sensor, front end, noise
+    /// seeds); empty where the builder does not say.
+    #[serde(default)]
+    pub measurement: String,
 }
 
 impl BankKey {
@@ -52,13 +56,25 @@ impl BankKey {
             pinion_rpm: config.operating.pinion_rpm,
             pinion_torque_nm: config.load.pinion_torque_nm,
             severities: severities.to_vec(),
+            measurement: String::new(),
         }
     }
 
-    /// A file name for the cache: hash, speed and load.
+    /// The same key for signatures measured as `measurement` says (a hash).
+    pub fn measured_as(mut self, measurement: String) -> Self {
+        self.measurement = measurement;
+        self
+    }
+
+    /// A file name for the cache: hash, speed, load and (when given) the measurement's hash.
     pub fn file_name(&self) -> String {
+        let measured = if self.measurement.is_empty() {
+            String::new()
+        } else {
+            format!("-m{}", self.measurement)
+        };
         format!(
-            "bank-{}-{:.1}rpm-{:.0}nm.json",
+            "bank-{}-{:.1}rpm-{:.0}nm{measured}.json",
             self.config_hash, self.pinion_rpm, self.pinion_torque_nm
         )
     }

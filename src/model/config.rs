@@ -395,12 +395,7 @@ impl Config {
 
     /// A stable 64-bit FNV-1a hash of the configuration's TOML text, for caches and evidence.
     pub fn hash_hex(&self) -> String {
-        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-        for byte in self.to_toml_string().bytes() {
-            hash ^= u64::from(byte);
-            hash = hash.wrapping_mul(0x0100_0000_01b3);
-        }
-        format!("{hash:016x}")
+        fnv1a_hex(&self.to_toml_string())
     }
 
     /// Every section of the file format with its keys, each sorted by name (a TOML table's order).
@@ -1027,6 +1022,17 @@ fn parse_override_value(raw: &str) -> Value {
             .unwrap_or_else(|| Value::String(raw.to_string())),
         Err(_) => Value::String(raw.to_string()),
     }
+}
+
+/// The 64-bit FNV-1a hash of `text` as 16 hex digits: stable across runs and platforms, for
+/// cache keys (not for security).
+pub fn fnv1a_hex(text: &str) -> String {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in text.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{hash:016x}")
 }
 
 #[cfg(test)]

@@ -498,7 +498,8 @@ pub fn cached_bank(
     cache_dir: &std::path::Path,
     progress: &(dyn Fn() + Sync),
 ) -> Result<(SignatureBank, bool), BankError> {
-    let key = BankKey::new(config, &severity_grid(&setup.severities));
+    let key = BankKey::new(config, &severity_grid(&setup.severities))
+        .measured_as(setup.measurement_hash());
     if let Some(bank) = SignatureBank::load_cached(cache_dir, &key)? {
         return Ok((bank, true));
     }

@@ -408,6 +408,7 @@ impl EnvelopeBank {
                 pinion_rpm: op.pinion_rpm,
                 pinion_torque_nm: op.pinion_torque_nm,
                 severities: first.key.severities.clone(),
+                measurement: first.key.measurement.clone(),
             },
             feature_names: first.feature_names.clone(),
             healthy,

@@ -70,6 +70,24 @@ impl Default for SignatureSetup {
 }
 
 impl SignatureSetup {
+    /// A hash of how each signature is measured: the record length, the sensor (its seed,
+    /// replaced per run, left out), the front end and the noise seeds. Banks are keyed by it,
+    /// so a bank measured otherwise is never reused.
+    pub fn measurement_hash(&self) -> String {
+        let sensor = SensorConfig {
+            seed: 0,
+            ..self.sensor.clone()
+        };
+        let text = serde_json::json!({
+            "duration_s": self.duration_s,
+            "sensor": &sensor,
+            "pipeline": &self.pipeline,
+            "noise_seeds": &self.noise_seeds,
+        })
+        .to_string();
+        crate::model::config::fnv1a_hex(&text)
+    }
+
     /// The same setup measuring `channel` (a `simulate` time-series column name).
     pub fn with_channel(mut self, channel: &str) -> Self {
         self.sensor.channels = vec![channel.to_string()];
@@ -170,7 +188,7 @@ pub fn build_bank(
     setup: &SignatureSetup,
     progress: &(dyn Fn() + Sync),
 ) -> Result<SignatureBank, SignatureError> {
-    SignatureBank::build_batched(
+    let mut bank = SignatureBank::build_batched(
         config,
         &setup.severities,
         feature_names(),
@@ -178,7 +196,9 @@ pub fn build_bank(
         ENSEMBLE_BATCH,
         |runs: &[(Config, u64)]| simulated_features_batch(runs, setup),
         progress,
-    )
+    )?;
+    bank.key.measurement = setup.measurement_hash();
+    Ok(bank)
 }
 
 /// Locates and sizes the defect of a diagnosed record against a bank.
@@ -295,7 +315,37 @@ pub fn verdict_with_limits(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnostics::signatures::BankKey;
     use crate::model::DefectGear;
+
+    /// Banks are keyed by how they were measured: another SNR, record length or noise seeds
+    /// is another key; the per-run sensor seed is not part of it.
+    #[test]
+    fn the_measurement_hash_follows_the_measurement() {
+        let base = SignatureSetup::default();
+        let h = base.measurement_hash();
+        assert_eq!(h.len(), 16);
+        let mut reseeded = base.clone();
+        reseeded.sensor.seed = 99;
+        assert_eq!(reseeded.measurement_hash(), h);
+        let mut snr = base.clone();
+        snr.sensor.snr_db = Some(30.0);
+        let shorter = SignatureSetup {
+            duration_s: 5.0,
+            ..base.clone()
+        };
+        let seeds = SignatureSetup {
+            noise_seeds: vec![1],
+            ..base.clone()
+        };
+        for other in [snr, shorter, seeds] {
+            assert_ne!(other.measurement_hash(), h);
+        }
+        let key = BankKey::new(&Config::paper(), &[0.0, 0.5]);
+        let measured = key.clone().measured_as(h.clone());
+        assert_ne!(key.file_name(), measured.file_name());
+        assert!(measured.file_name().contains(&h));
+    }
 
     #[test]
     fn a_batch_of_runs_gives_each_run_its_own_features_bit_for_bit() {
