@@ -51,6 +51,11 @@ pub struct BenchArgs {
     /// Turbulence intensity of --twin-wind.
     #[arg(long, value_name = "TI", default_value_t = 0.1, requires = "twin_wind")]
     twin_turbulence: f64,
+    /// Also build the envelope 940–1110 rpm × 4500–7700 N·m from scratch (as `signatures
+    /// build --speed-range 940:1110 --torque-range 4500:7700` does, without storing it) and
+    /// report its wall time and grid: minutes on 2 cores.
+    #[arg(long)]
+    envelope: bool,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -209,8 +214,24 @@ pub fn run(args: BenchArgs) -> Result<()> {
         );
         run_split = Some((integrate_s, daq_s - integrate_s, front_s));
     }
+    let envelope = if args.envelope {
+        let e = envelope_build()?;
+        println!(
+            "  envelope 940–1110 rpm × 4500–7700 N·m from scratch, {} threads {:>6.1} s: {} banks \
+             ({} speeds × {} torques)",
+            rayon::current_num_threads(),
+            e.build_s,
+            e.banks,
+            e.speeds_rpm.len(),
+            e.torques_nm.len()
+        );
+        Some(e)
+    } else {
+        None
+    };
     if let Some(path) = args.json {
         let json = serde_json::json!({
+            "envelope": envelope,
             "diagnosis_10s_window_s": diag.map(|d| d.0),
             "signature_bank_build_s": diag.map(|d| d.1),
             "signature_bank_unbatched_s": bank_unbatched,
@@ -231,6 +252,33 @@ pub fn run(args: BenchArgs) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
     }
     Ok(())
+}
+
+/// The envelope of `--envelope`, as built.
+#[derive(serde::Serialize)]
+struct EnvelopeFigures {
+    build_s: f64,
+    banks: usize,
+    speeds_rpm: Vec<f64>,
+    torques_nm: Vec<f64>,
+}
+
+/// Builds the default paper gearbox's envelope 940–1110 rpm × 4500–7700 N·m with the default
+/// grid and signature setup, in memory.
+fn envelope_build() -> Result<EnvelopeFigures> {
+    use geartwin::twin::envelope::{expected_runs, EnvelopeBank, EnvelopeSpec};
+    use geartwin::twin::signatures::SignatureSetup;
+    let spec = EnvelopeSpec::new((940.0, 1110.0), (4500.0, 7700.0));
+    let setup = SignatureSetup::default();
+    let progress = bar(expected_runs(&spec, &setup), "envelope");
+    let envelope = EnvelopeBank::build(&Config::paper(), &setup, &spec, &|| progress.inc(1))?;
+    progress.finish_and_clear();
+    Ok(EnvelopeFigures {
+        build_s: envelope.build_s,
+        banks: envelope.points(),
+        speeds_rpm: envelope.speeds_rpm,
+        torques_nm: envelope.torques_nm,
+    })
 }
 
 fn steps_per_second(model: &GearModel, steps: u64, with_tangent: bool) -> f64 {
