@@ -204,11 +204,11 @@ impl SincTaps {
                 quad
             })
             .collect();
-        #[cfg(target_arch = "x86_64")]
-        let avx = std::arch::is_x86_feature_detected!("avx");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx = false;
-        SincTaps { h, quads, avx }
+        SincTaps {
+            h,
+            quads,
+            avx: crate::model::avx_available(),
+        }
     }
 
     /// x(i + f), f ∈ [0, 1): Σ_m w_m x_{i−H+1+m} / Σ_m w_m over the 2H taps, so the weights sum

@@ -34,7 +34,8 @@
 //! `wide` types). The project builds for the baseline x86-64 target (no `target-cpu` anywhere),
 //! whose vector unit is SSE2, and CI runs on other CPUs, so the step exists in two builds of the
 //! same source, chosen once at construction by runtime detection
-//! (`is_x86_feature_detected!("avx")`, the crate's one `unsafe` call):
+//! ([`avx_available`]; the step's AVX build is one of the crate's two `unsafe` calls, the other
+//! the same pattern in `diagnostics::order`'s windowed sinc):
 //!
 //! - baseline (SSE2): packed double-precision code on xmm registers, two lanes per
 //!   instruction, four lanes as 2 × xmm. In the release build (objdump of the 4-lane step,
@@ -273,8 +274,9 @@ pub struct Ensemble<const L: usize> {
 }
 
 /// Whether the running CPU has AVX (runtime detection: the project builds for the baseline
-/// x86-64 target, which has only SSE2, and must run on CPUs without AVX).
-fn avx_available() -> bool {
+/// x86-64 target, which has only SSE2, and must run on CPUs without AVX). Every AVX build of a
+/// hot loop in the crate is chosen by it.
+pub fn avx_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx")

@@ -28,7 +28,7 @@ pub mod system;
 pub mod torsional;
 
 pub use config::{Config, DefectGear, Preset};
-pub use ensemble::{Ensemble, EnsembleError};
+pub use ensemble::{avx_available, Ensemble, EnsembleError};
 pub use eom::{State, STATE_LEN};
 pub use error::ConfigError;
 pub use operation::{DefectChange, OperatingProfile, OperatingRow, OperatingSample, Operation};
