@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::Args;
 use std::time::Instant;
 
-use super::progress::bar;
+use super::progress::{bar, growing_tick};
 use geartwin::analysis::bifurcation::{linear_values, sweep, Direction, SweepParam, SweepSpec};
 use geartwin::analysis::stats;
 use geartwin::model::{Config, Ensemble, GearModel};
@@ -271,7 +271,7 @@ fn envelope_build() -> Result<EnvelopeFigures> {
     let spec = EnvelopeSpec::new((940.0, 1110.0), (4500.0, 7700.0));
     let setup = SignatureSetup::default();
     let progress = bar(expected_runs(&spec, &setup), "envelope");
-    let envelope = EnvelopeBank::build(&Config::paper(), &setup, &spec, &|| progress.inc(1))?;
+    let envelope = EnvelopeBank::build(&Config::paper(), &setup, &spec, &growing_tick(&progress))?;
     progress.finish_and_clear();
     Ok(EnvelopeFigures {
         build_s: envelope.build_s,

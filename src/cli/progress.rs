@@ -14,3 +14,14 @@ pub fn bar(len: u64, message: &str) -> ProgressBar {
     bar.set_message(message.to_string());
     bar
 }
+
+/// A tick for work whose length `bar` only estimates (an envelope's severity refinement adds
+/// runs): the bar grows when the estimate is passed rather than sitting at 100 %.
+pub fn growing_tick(bar: &ProgressBar) -> impl Fn() + Sync + '_ {
+    move || {
+        if bar.position() >= bar.length().unwrap_or(0) {
+            bar.inc_length(50);
+        }
+        bar.inc(1);
+    }
+}

@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 use super::model_args::{GearboxArg, ModelArgs};
-use super::progress::bar;
+use super::progress::{bar, growing_tick};
 use geartwin::diagnostics::signatures::SignatureBank;
 use geartwin::model::DefectGear;
 use geartwin::twin::bank::{cached_bank, default_cache_dir};
@@ -176,14 +176,7 @@ fn build_envelope(args: &BuildArgs, speed_range: (f64, f64)) -> Result<()> {
     spec.max_points = args.max_points;
     let cache = args.measurement.cache();
     let progress = bar(expected_runs(&spec, &setup), "envelope runs");
-    // The estimate leaves out the severity refinement: the bar grows when it is passed.
-    let tick = || {
-        if progress.position() >= progress.length().unwrap_or(0) {
-            progress.inc_length(50);
-        }
-        progress.inc(1);
-    };
-    let envelope = EnvelopeBank::build(&config, &setup, &spec, &tick)?;
+    let envelope = EnvelopeBank::build(&config, &setup, &spec, &growing_tick(&progress))?;
     progress.finish_and_clear();
     let path = envelope.store(&cache)?;
     println!(
