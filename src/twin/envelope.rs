@@ -138,6 +138,10 @@ pub struct Measurement {
     pub fs_hz: f64,
     /// SNR of the simulated sensor (dB).
     pub snr_db: Option<f64>,
+    /// [`SignatureSetup::measurement_hash`]: everything above and the rest of the sensor, the
+    /// front end and the noise seeds, as point banks are keyed (empty in files from before it).
+    #[serde(default)]
+    pub setup_hash: String,
 }
 
 impl Measurement {
@@ -148,6 +152,7 @@ impl Measurement {
             channel: setup.sensor.channels.first().cloned().unwrap_or_default(),
             fs_hz: setup.sensor.fs_hz,
             snr_db: setup.sensor.snr_db,
+            setup_hash: setup.measurement_hash(),
         }
     }
 }

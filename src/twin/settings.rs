@@ -252,6 +252,22 @@ impl TwinSettings {
 mod tests {
     use super::*;
 
+    /// A node with default settings finds the banks and envelopes that `geartwin signatures
+    /// build` makes with its defaults (10 s, 20 dB, `acc_pinion_x_mps2`, 25.6 kHz): the two
+    /// setups hash alike.
+    #[test]
+    fn the_default_node_measures_as_the_default_build() {
+        let node = TwinSettings::new(TwinOptions::default()).expect("defaults");
+        let mut build = SignatureSetup::default().with_channel("acc_pinion_x_mps2");
+        build.duration_s = 10.0;
+        build.sensor.snr_db = Some(20.0);
+        build.sensor.fs_hz = 25_600.0;
+        assert_eq!(
+            node.signatures().measurement_hash(),
+            build.measurement_hash()
+        );
+    }
+
     #[test]
     fn the_bank_follows_the_window_channel_and_rate() {
         let s = TwinSettings::new(TwinOptions {
