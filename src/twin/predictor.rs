@@ -29,8 +29,8 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
     c
 }
 
-/// Anti-alias taps per model step of the prediction (the 256-tap minimum at 25.6 kHz): an
-/// quarter of the measurement filter, ample for RMS and the mesh line (far below cut-off).
+/// Anti-alias taps per model step of the prediction (the 256-tap minimum at 25.6 kHz):
+/// about a quarter of the measurement filter, ample for RMS and the mesh line (far below cut-off).
 pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
 /// The running twin of one asset: the healthy model started at one operating point and
