@@ -288,8 +288,13 @@ impl BankCache {
                 let hash = gearbox_hash(base);
                 let path = self.dir.join(cell.file_name(&hash));
                 let measurement = Measurement::of(&self.setup);
-                if let Ok(Some(found)) = EnvelopeBank::load_file(&path, &measurement) {
-                    return Ok(Arc::new(found));
+                match EnvelopeBank::load_file(&path, &measurement) {
+                    Ok(Some(found)) => return Ok(Arc::new(found)),
+                    Ok(None) => {}
+                    Err(why) => tracing::warn!(
+                        "lattice cell {} unreadable, built again: {why}",
+                        path.display()
+                    ),
                 }
                 let (speeds, torques) = (cell.speeds_rpm(), cell.torques_nm());
                 tracing::info!(
