@@ -155,6 +155,37 @@ impl SensorStream {
         )
     }
 
+    /// [`SensorStream::following`] played back from `grid`, the model's steady forcing period
+    /// at its configured point ([`super::periodic`]): the same DAQ samples to round-off, with no
+    /// integration. The grid's channels must be those of `config`, in order.
+    pub fn following_periodic(
+        model: GearModel,
+        config: &SensorConfig,
+        amplitude_bound: f64,
+        grid: std::sync::Arc<super::PeriodicGrid>,
+    ) -> Result<Self, SensorError> {
+        if config.validate()? != grid.channels {
+            return Err(invalid(
+                "channels",
+                format!(
+                    "the periodic grid holds {:?}, the stream wants {:?}",
+                    grid.channels, config.channels
+                ),
+            ));
+        }
+        let start = OperatingProfile::constant(
+            model.config.operating.pinion_rpm,
+            model.config.load.pinion_torque_nm,
+        );
+        let operation = Operation {
+            profile: Some(start),
+            defect_changes: Vec::new(),
+        };
+        Self::with_source_bounded(model, config, &operation, amplitude_bound, |_, _, _, _| {
+            Box::new(super::periodic::PeriodicSource::new(grid))
+        })
+    }
+
     /// Makes the machine run at `point` from profile time `t_s` (seconds since sample 0) on:
     /// the speed and torque move linearly from the last point to this one, starting where the
     /// model has already run to (so what was produced never changes), or step there when that

@@ -70,6 +70,10 @@ pub struct AssetPipeline {
     lost_since_window_s: f64,
     prediction_error: Option<String>,
     channel: Channel,
+    /// The operating point of the latest frame, quantized, and for how many frames in a row it
+    /// has not changed.
+    last_quantized: Option<OperatingPointSi>,
+    steady_frames: u32,
 }
 
 impl std::fmt::Debug for AssetPipeline {
@@ -111,6 +115,8 @@ impl AssetPipeline {
             lost_since_window_s: 0.0,
             prediction_error: None,
             channel: settings.channel(),
+            last_quantized: None,
+            steady_frames: 0,
             settings,
             banks,
         }
@@ -396,6 +402,22 @@ impl AssetPipeline {
         })
     }
 
+    /// The twin at `quantized`: played back from the point's steady period when there is one
+    /// (the point held still and its motion is periodic), else integrated.
+    fn start_predictor(
+        &self,
+        quantized: OperatingPointSi,
+        fs_hz: f64,
+        steady: Option<Arc<crate::daq::PeriodicGrid>>,
+    ) -> Result<Predictor, crate::daq::SensorError> {
+        let base = self.settings.base();
+        let follow = self.settings.follow_range();
+        match steady {
+            Some(grid) => Predictor::playing(base, quantized, self.channel, fs_hz, follow, grid),
+            None => Predictor::new(base, quantized, self.channel, fs_hz, follow),
+        }
+    }
+
     fn twin_state(
         &mut self,
         frame: &crate::stream::messages::VibrationFrame,
@@ -408,18 +430,26 @@ impl AssetPipeline {
         if op.pinion_rpm < self.settings.idle_rpm() {
             return;
         }
+        let quantized = quantize(op);
+        self.steady_frames = if self.last_quantized == Some(quantized) {
+            self.steady_frames.saturating_add(1)
+        } else {
+            0
+        };
+        self.last_quantized = Some(quantized);
         // The model follows the point frame by frame; it is restarted only when the speed
-        // leaves the range it was started for.
+        // leaves the range it was started for, or played back once the point holds still.
         let stale = self.predictor.as_ref().is_none_or(|p| !p.can_follow(&op));
-        if stale {
-            let quantized = quantize(op);
-            match Predictor::new(
-                self.settings.base(),
-                quantized,
-                self.channel,
-                frame.sample_rate_hz,
-                self.settings.follow_range(),
-            ) {
+        let steady = (self.steady_frames >= STEADY_FRAMES_FOR_PLAYBACK
+            && self.predictor.as_ref().is_none_or(|p| !p.is_playback()))
+        .then(|| {
+            self.banks
+                .steady_periods()
+                .grid(self.settings.base(), quantized, self.channel)
+        })
+        .flatten();
+        if stale || steady.is_some() {
+            match self.start_predictor(quantized, frame.sample_rate_hz, steady) {
                 Ok(p) => self.predictor = Some(p),
                 Err(e) => {
                     self.predictor = None;
@@ -760,6 +790,11 @@ impl AssetPipeline {
 /// A window is `missing` when sequence gaps since the previous one lost more than this fraction
 /// of its length.
 pub const MISSING_FRACTION: f64 = 0.1;
+
+/// Frames in a row at one quantized operating point after which the twin is played back from
+/// the point's steady period instead of integrated (1 s of 100-ms frames): a point that moves
+/// keeps the integrating twin, which follows it.
+pub const STEADY_FRAMES_FOR_PLAYBACK: u32 = 10;
 
 /// The bank and twin grid: speed to 1 rpm, torque to 1 N·m, so that nearby measurements share
 /// one cached bank.

@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use super::envelope::{gearbox_hash, EnvelopeBank, EnvelopeError, Measurement};
 use super::lattice::{is_varying, Cell};
-use super::predictor::OperatingPointSi;
+use super::predictor::{OperatingPointSi, SteadyPeriods};
 use super::signatures::{build_bank, SignatureSetup};
 use crate::diagnostics::signatures::{severity_grid, BankKey, SignatureBank, SignatureError};
 use crate::model::Config;
@@ -70,6 +70,7 @@ pub struct BankCache {
     background: bool,
     building: Mutex<HashSet<String>>,
     build_lock: Mutex<()>,
+    steady: SteadyPeriods,
 }
 
 impl BankCache {
@@ -84,7 +85,14 @@ impl BankCache {
             background: false,
             building: Mutex::new(HashSet::new()),
             build_lock: Mutex::new(()),
+            steady: SteadyPeriods::default(),
         }
+    }
+
+    /// The healthy twin's steady periods by operating point, which the node's assets share as
+    /// they share its banks ([`SteadyPeriods`]).
+    pub fn steady_periods(&self) -> &SteadyPeriods {
+        &self.steady
     }
 
     /// The same cache building missing point banks in the background, one at a time, never

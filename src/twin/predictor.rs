@@ -1,12 +1,23 @@
-//! The twin proper: the healthy model integrated in step with stream time at the measured
-//! operating point, through the same (noise-free) DAQ model as the signatures, predicting each
-//! frame of the monitored channel. Frames are compared by RMS and mesh-frequency amplitude, which
-//! do not depend on the mesh phase the model and the machine happen to have.
+//! The twin proper: the healthy model run in step with stream time at the measured operating
+//! point, through the same (noise-free) DAQ model as the signatures, predicting each frame of
+//! the monitored channel. Frames are compared by RMS and mesh-frequency amplitude, which do not
+//! depend on the mesh phase the model and the machine happen to have.
+//!
+//! Two ways to run the model, giving the same samples to round-off where both apply:
+//! - *playback* ([`Predictor::playing`]): at a steady operating point the healthy motion repeats
+//!   with the forcing period, so one period of the model grid ([`PeriodicGrid`]), computed once
+//!   per point and shared by every asset there ([`SteadyPeriods`]), is played back through the
+//!   resampler, locked to the measured shaft speed; no RK4 step per frame;
+//! - *integration* ([`Predictor::new`]): the model integrated frame by frame, following the
+//!   measured speed and torque within ±`follow_range` of its start: where the point moves, or
+//!   the motion at the point is not periodic.
 
+use std::collections::{HashMap, VecDeque};
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 
 use crate::daq::SensorError;
-use crate::daq::{Channel, SensorBlock, SensorConfig, SensorStream};
+use crate::daq::{Channel, PeriodicGrid, SensorBlock, SensorConfig, SensorStream};
 use crate::model::{Config, DefectGear, GearModel};
 use crate::stream::messages::{TwinMeasured, TwinPrediction, TwinResidual};
 
@@ -33,12 +44,26 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
 /// about a quarter of the measurement filter, ample for RMS and the mesh line (far below cut-off).
 pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
+/// The sensor set-up of the twin's prediction of `channel` at `fs_hz`: the channel and the DTE,
+/// noise-free, with the prediction's anti-alias filter.
+fn prediction_sensor(channel: Channel, fs_hz: f64) -> SensorConfig {
+    SensorConfig {
+        fs_hz,
+        channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
+        anti_alias_taps_per_step: Some(PREDICTION_TAPS_PER_STEP),
+        ..SensorConfig::default()
+    }
+}
+
 /// The running twin of one asset: the healthy model started at one operating point and
 /// following the measured speed and torque frame by frame ([`SensorStream::follow`]) within
-/// ±`follow_range` of it, with nothing rebuilt on the way.
+/// ±`follow_range` of it, with nothing rebuilt on the way; or, when played back, the steady
+/// period of its start point (module docs).
 pub struct Predictor {
     /// The point the model was configured at.
     start: OperatingPointSi,
+    /// Played back from a steady period (then it follows only its own operating point).
+    playback: bool,
     /// The point of the latest frame.
     latest: OperatingPointSi,
     follow_range: f64,
@@ -69,20 +94,12 @@ impl Predictor {
         fs_hz: f64,
         follow_range: f64,
     ) -> Result<Self, SensorError> {
-        let config = config_at(base, op);
-        let model = GearModel::new(&config).map_err(|e| SensorError::InvalidSetting {
-            field: "operating point",
-            reason: e.to_string(),
-        })?;
+        let model = model_at(base, op)?;
         let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
-        let sensor = SensorConfig {
-            fs_hz,
-            channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
-            anti_alias_taps_per_step: Some(PREDICTION_TAPS_PER_STEP),
-            ..SensorConfig::default()
-        };
+        let sensor = prediction_sensor(channel, fs_hz);
         Ok(Self {
             start: op,
+            playback: false,
             latest: op,
             follow_range,
             channel,
@@ -90,6 +107,37 @@ impl Predictor {
             stream: SensorStream::following(model, &sensor, follow_range)?,
             block: SensorBlock::default(),
         })
+    }
+
+    /// The twin at `op` played back from `grid`, the steady period of the healthy model of
+    /// `base` at `op` for `channel` and the DTE ([`SteadyPeriods::grid`]). It follows the
+    /// measured speed within `op`'s 1-rpm, 1-N·m quantum ([`Predictor::can_follow`]).
+    pub fn playing(
+        base: &Config,
+        op: OperatingPointSi,
+        channel: Channel,
+        fs_hz: f64,
+        follow_range: f64,
+        grid: Arc<PeriodicGrid>,
+    ) -> Result<Self, SensorError> {
+        let model = model_at(base, op)?;
+        let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
+        let sensor = prediction_sensor(channel, fs_hz);
+        Ok(Self {
+            start: op,
+            playback: true,
+            latest: op,
+            follow_range,
+            channel,
+            mesh_hz,
+            stream: SensorStream::following_periodic(model, &sensor, follow_range, grid)?,
+            block: SensorBlock::default(),
+        })
+    }
+
+    /// Whether the model is played back from a steady period rather than integrated.
+    pub fn is_playback(&self) -> bool {
+        self.playback
     }
 
     /// The operating point the model was started at.
@@ -102,8 +150,13 @@ impl Predictor {
         self.latest
     }
 
-    /// Whether the model can follow `op` (its speed within the follow range of the start).
+    /// Whether the model can follow `op`: an integrated one while the speed is within the
+    /// follow range of the start; a played-back one while `op` rounds to its start point
+    /// ([`crate::twin::asset::quantize`]), since its dynamics are that point's.
     pub fn can_follow(&self, op: &OperatingPointSi) -> bool {
+        if self.playback {
+            return crate::twin::asset::quantize(*op) == self.start;
+        }
         (op.pinion_rpm / self.start.pinion_rpm - 1.0).abs() <= self.follow_range
     }
 
@@ -153,6 +206,83 @@ impl Predictor {
             rms_ratio_db: 20.0 * (m_rms.max(1e-300) / acc_rms.max(1e-300)).log10(),
         };
         Ok((predicted, measured, residual))
+    }
+}
+
+/// The healthy model of `base` at `op`.
+fn model_at(base: &Config, op: OperatingPointSi) -> Result<GearModel, SensorError> {
+    GearModel::new(&config_at(base, op)).map_err(|e| SensorError::InvalidSetting {
+        field: "operating point",
+        reason: e.to_string(),
+    })
+}
+
+/// Steady periods kept at most by one [`SteadyPeriods`] (the oldest goes first): about 0.8 MB
+/// each at 1015 rpm and 25.6 kHz.
+pub const STEADY_PERIODS_KEPT: usize = 64;
+
+/// The healthy twin's steady forcing periods by operating point, shared by every asset of a
+/// node: computed once per point (about 30 ms: the transient and one period), kept for the
+/// next asset at the same point; `None` kept where the motion is not periodic, so that it is
+/// not tried again.
+#[derive(Debug, Default)]
+pub struct SteadyPeriods {
+    grids: Mutex<SteadyMap>,
+}
+
+/// Grids by key, and the keys oldest first.
+type SteadyMap = (
+    HashMap<SteadyKey, Option<Arc<PeriodicGrid>>>,
+    VecDeque<SteadyKey>,
+);
+
+/// (rpm bits, N·m bits, monitored channel).
+type SteadyKey = (u64, u64, Channel);
+
+impl SteadyPeriods {
+    /// The steady period of the healthy model of `base` at `op` for `channel` and the DTE
+    /// (computed on first use, on the caller's thread); `None` when the motion does not repeat
+    /// with the forcing period or the model cannot be built.
+    pub fn grid(
+        &self,
+        base: &Config,
+        op: OperatingPointSi,
+        channel: Channel,
+    ) -> Option<Arc<PeriodicGrid>> {
+        let key = (
+            op.pinion_rpm.to_bits(),
+            op.pinion_torque_nm.to_bits(),
+            channel,
+        );
+        // Held while building: assets at one point wait for one build rather than each doing it.
+        let mut guard = self.grids.lock().unwrap_or_else(|p| p.into_inner());
+        let (grids, order) = &mut *guard;
+        if let Some(g) = grids.get(&key) {
+            return g.clone();
+        }
+        let grid = model_at(base, op).ok().and_then(|model| {
+            let transient =
+                u64::from(model.config.sim.transient_mesh_periods) * model.steps_per_mesh();
+            PeriodicGrid::steady_state(&model, &[channel, Channel::Dte], transient).map(Arc::new)
+        });
+        if order.len() >= STEADY_PERIODS_KEPT {
+            if let Some(old) = order.pop_front() {
+                grids.remove(&old);
+            }
+        }
+        grids.insert(key, grid.clone());
+        order.push_back(key);
+        grid
+    }
+
+    /// Steady periods held (periodic or not).
+    pub fn len(&self) -> usize {
+        self.grids.lock().map_or(0, |g| g.0.len())
+    }
+
+    /// Whether none is held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }
 
@@ -223,6 +353,55 @@ mod tests {
             assert!(r.rms_ratio_db.abs() < 1e-9 && r.mesh_amplitude_mps2.abs() < 1e-9);
             assert!(p.dte_min_m <= p.dte_mean_m && p.dte_mean_m <= p.dte_max_m);
         }
+    }
+
+    /// The node's twin played back from the shared steady period predicts what the integrated
+    /// twin predicts, frame by frame, to round-off (measured 4·10⁻¹⁵), and the period is
+    /// computed once for two assets at one point.
+    #[test]
+    fn the_played_back_twin_predicts_as_the_integrated_one() {
+        let base = Config::paper();
+        let op = OperatingPointSi {
+            pinion_rpm: base.operating.pinion_rpm,
+            pinion_torque_nm: base.load.pinion_torque_nm,
+        };
+        let periods = SteadyPeriods::default();
+        let grid = periods
+            .grid(&base, op, Channel::AccPinionX)
+            .expect("periodic");
+        let again = periods
+            .grid(&base, op, Channel::AccPinionX)
+            .expect("periodic");
+        assert!(Arc::ptr_eq(&grid, &again) && periods.len() == 1);
+        let mut played =
+            Predictor::playing(&base, op, Channel::AccPinionX, 25_600.0, 0.2, grid).expect("twin");
+        let mut integrated =
+            Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+        assert!(played.is_playback() && !integrated.is_playback());
+        let zeros = vec![0.0; 2560];
+        let mut worst = 0.0_f64;
+        for _ in 0..30 {
+            let (a, _, _) = integrated.step(&zeros, op).expect("step");
+            let (b, _, _) = played.step(&zeros, op).expect("step");
+            for (x, y) in [
+                (a.acc_rms_mps2, b.acc_rms_mps2),
+                (a.mesh_amplitude_mps2, b.mesh_amplitude_mps2),
+                (a.dte_rms_m, b.dte_rms_m),
+                (a.dte_mean_m, b.dte_mean_m),
+                (a.dte_max_m, b.dte_max_m),
+            ] {
+                worst = worst.max((x - y).abs() / x.abs());
+            }
+        }
+        println!("played back vs integrated twin: {worst:e}");
+        assert!(worst < 1e-12, "{worst:e}");
+        // A point in another 1-rpm quantum is not the grid's: the node restarts the twin there.
+        let next = OperatingPointSi {
+            pinion_rpm: op.pinion_rpm + 0.6,
+            ..op
+        };
+        assert!(played.can_follow(&op) && !played.can_follow(&next));
+        assert!(integrated.can_follow(&next));
     }
 
     /// Twin predictions of the acceleration RMS over the last `last` of `frames` 100-ms frames
