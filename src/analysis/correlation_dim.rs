@@ -145,6 +145,65 @@ pub fn correlation_dimension(
     })
 }
 
+/// [`correlation_dimension_points`]' dimension alone, equal bit for bit, counting only the
+/// pairs that the fit can see: the slope uses `C(r)` at radii up to `fit_max_frac` of the
+/// diameter, and `C(r)` there counts only pairs closer than `r`, so the points are swept in
+/// order of their first coordinate and pairs farther apart than that in it alone are never
+/// visited. For a cloud that is a few per cent of the N²/2 pairs.
+pub fn correlation_dimension_of_points<const D: usize>(
+    points: &[[f64; D]],
+    opts: &CorrelationDimOptions,
+) -> Result<f64, CorrelationDimError> {
+    let coords = points.as_flattened();
+    validate(coords, D, opts)?;
+    let diameter = max_pair_distance(coords, D);
+    if diameter <= 0.0 {
+        return Err(CorrelationDimError::ZeroDiameter);
+    }
+    let radii = log_spaced(
+        opts.r_min_frac * diameter,
+        opts.r_max_frac * diameter,
+        opts.n_radii,
+    );
+    // The radii fit_slope may take (its own slack included), and one more, so that every
+    // cumulative sum it reads is complete.
+    let reach = opts.fit_max_frac * diameter * (1.0 + 1e-9);
+    let used = radii.partition_point(|&r| r <= reach).min(radii.len() - 1) + 1;
+    let mut sorted: Vec<[f64; D]> = points.to_vec();
+    sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let limit = radii[used - 1];
+    let mut counts = vec![0u64; radii.len() + 1];
+    for (i, a) in sorted.iter().enumerate() {
+        for b in &sorted[i + 1..] {
+            if b[0] - a[0] > limit {
+                break;
+            }
+            let d = dist2(a, b).sqrt();
+            if d <= limit {
+                counts[radii[..used].partition_point(|&r| r < d)] += 1;
+            }
+        }
+    }
+    let n = points.len() as f64;
+    let pairs = n * (n - 1.0) / 2.0;
+    let mut cumulative = 0u64;
+    // Radii beyond `used` are outside the fit region: their sums are never read, and the
+    // fit's own filter drops them.
+    let correlation_sum: Vec<f64> = counts[..radii.len()]
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| {
+            cumulative += c;
+            if k < used {
+                cumulative as f64 / pairs
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    fit_slope(&radii[..used], &correlation_sum[..used], diameter, opts).map(|(d, _, _)| d)
+}
+
 /// Delay embedding `y_i = (s_i, s_{i+τ}, …, s_{i+(m−1)τ})` of a scalar series,
 /// returned flat (row-major, `m` values per point) for [`correlation_dimension`]
 /// (F. Takens, "Detecting strange attractors in turbulence", LNM 898, 1981).
@@ -220,15 +279,24 @@ fn log_spaced(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 }
 
 /// `C(r_k)` for all radii in one pass: each pair is histogrammed by the first
-/// radius that contains it (binary search), then a cumulative sum. Distances (not
-/// squared distances) are compared so the farthest pair is counted at `r = diam`.
+/// radius that contains it, then a cumulative sum. Distances (not squared distances) are
+/// compared so the farthest pair is counted at `r = diam`. The first radius is found as the
+/// count of radii below the distance (the sorted radii's partition point), which compiles to a
+/// few vector compares instead of a binary search's unpredictable branches.
 fn correlation_sums(coords: &[f64], dim: usize, radii: &[f64]) -> Vec<f64> {
     let mut counts = vec![0u64; radii.len() + 1];
+    let mut distances = Vec::with_capacity(coords.len() / dim);
     for (i, a) in coords.chunks_exact(dim).enumerate() {
-        for b in coords[(i + 1) * dim..].chunks_exact(dim) {
-            let d = dist2(a, b).sqrt();
+        distances.clear();
+        distances.extend(
+            coords[(i + 1) * dim..]
+                .chunks_exact(dim)
+                .map(|b| dist2(a, b).sqrt()),
+        );
+        for &d in &distances {
             // First k with d ≤ r_k (Θ(0) = 1 convention: r = d counts).
-            counts[radii.partition_point(|&r| r < d)] += 1;
+            let below: usize = radii.iter().map(|&r| usize::from(r < d)).sum();
+            counts[below] += 1;
         }
     }
     let n = (coords.len() / dim) as f64;
@@ -280,6 +348,39 @@ fn fit_slope(
 
 #[cfg(test)]
 mod tests {
+
+    /// The swept count gives the full count's dimension bit for bit: a noisy cloud, a
+    /// circle and a cloud with repeated points.
+    #[test]
+    fn dimension_from_the_fit_region_equals_the_full_count() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let cloud: Vec<[f64; 2]> = (0..1_500)
+            .map(|_| [rng.gen(), rng.gen::<f64>() * 0.3])
+            .collect();
+        let circle: Vec<[f64; 2]> = (0..1_200)
+            .map(|k| {
+                let a = k as f64 * 0.01;
+                [a.cos() + 1e-4 * rng.gen::<f64>(), a.sin()]
+            })
+            .collect();
+        let repeated: Vec<[f64; 2]> = (0..900).map(|k| [(k % 7) as f64, (k % 5) as f64]).collect();
+        for opts in [
+            CorrelationDimOptions::default(),
+            CorrelationDimOptions {
+                fit_min_frac: 0.01,
+                ..CorrelationDimOptions::default()
+            },
+        ] {
+            for pts in [&cloud, &circle, &repeated] {
+                let full = correlation_dimension_points(pts, &opts).map(|r| r.dimension);
+                let swept = correlation_dimension_of_points(pts, &opts);
+                match (full, swept) {
+                    (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits()),
+                    (a, b) => assert_eq!(a.is_err(), b.is_err(), "{a:?} {b:?}"),
+                }
+            }
+        }
+    }
     use super::*;
     use rand::{rngs::StdRng, Rng, SeedableRng};
 

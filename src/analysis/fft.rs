@@ -116,6 +116,25 @@ fn cached_points() -> usize {
     planners().planned.iter().map(|(_, n)| n).sum()
 }
 
+/// Whether n has no prime factor above 5 (a length rustfft transforms by its fast mixed-radix
+/// algorithms; other lengths take Bluestein's, several times slower, and each its own plan).
+pub fn is_five_smooth(mut n: usize) -> bool {
+    if n == 0 {
+        return false;
+    }
+    for p in [2, 3, 5] {
+        while n % p == 0 {
+            n /= p;
+        }
+    }
+    n == 1
+}
+
+/// The smallest 5-smooth number ≥ n (n ≥ 1): an FFT length at least n that transforms fast.
+pub fn five_smooth_at_least(n: usize) -> usize {
+    (n.max(1)..).find(|&k| is_five_smooth(k)).unwrap_or(n)
+}
+
 thread_local! {
     /// Copy of the real input (`realfft` overwrites its input).
     static REAL_INPUT: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };

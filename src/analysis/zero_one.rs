@@ -24,9 +24,14 @@
 //! "On the implementation of the 0-1 test for chaos", SIAM J. Appl. Dyn. Syst. 8
 //! (2009) 129–145 (correlation method, `c ∈ (π/5, 4π/5)`, 100 values, median).
 
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftDirection};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::sync::Arc;
 use thiserror::Error;
+
+use super::fft::complex_plan;
 
 /// Smallest accepted input length; below it `n_cut = N/10` gives too few
 /// displacement values for a meaningful correlation coefficient.
@@ -103,7 +108,7 @@ pub fn zero_one_test(samples: &[f64]) -> Result<f64, ZeroOneError> {
 /// evenly without an RNG, so results are reproducible across platforms and crate
 /// versions. A constant input is regular by definition and gives `K = 0` (there
 /// `D_c ≡ 0` up to rounding and the correlation would be meaningless).
-/// Cost `O(n_c · N · n_cut)`.
+/// Cost `O(n_c · N log N)` (the mean-square displacements by FFT autocorrelation).
 pub fn zero_one_test_with(
     samples: &[f64],
     opts: &ZeroOneOptions,
@@ -180,17 +185,32 @@ fn is_constant(samples: &[f64]) -> bool {
 
 /// Buffers reused across all frequencies `c` (no allocation per `c`).
 struct Workspace {
-    p: Vec<f64>,
-    q: Vec<f64>,
+    /// z(n) = p_c(n) + i q_c(n), zero-padded to the FFT length.
+    z: Vec<Complex<f64>>,
+    /// Prefix sums of |z|²: `energy[k] = Σ_{j<k} |z_j|²`.
+    energy: Vec<f64>,
     d: Vec<f64>,
+    forward: Arc<dyn Fft<f64>>,
+    inverse: Arc<dyn Fft<f64>>,
+    scratch: Vec<Complex<f64>>,
 }
 
 impl Workspace {
     fn new(len: usize, n_cut: usize) -> Self {
+        // Lags up to n_cut without wrap-around: at least len + n_cut points.
+        let fft_len = super::fft::five_smooth_at_least(len + n_cut);
+        let forward = complex_plan(fft_len, FftDirection::Forward);
+        let inverse = complex_plan(fft_len, FftDirection::Inverse);
+        let scratch_len = forward
+            .get_inplace_scratch_len()
+            .max(inverse.get_inplace_scratch_len());
         Self {
-            p: vec![0.0; len],
-            q: vec![0.0; len],
+            z: vec![Complex::new(0.0, 0.0); fft_len],
+            energy: vec![0.0; len + 1],
             d: vec![0.0; n_cut],
+            forward,
+            inverse,
+            scratch: vec![Complex::new(0.0, 0.0); scratch_len],
         }
     }
 
@@ -201,38 +221,75 @@ impl Workspace {
         correlation_with_index(&self.d)
     }
 
-    /// `p_c(n)`, `q_c(n)` for `n = 1…N` (stored at index `n − 1`).
+    /// `p_c(n)`, `q_c(n)` for `n = 1…N` (stored at index `n − 1`), and the prefix sums of
+    /// their squared modulus. cos(jc), sin(jc) by rotation, re-anchored on the exact values
+    /// every [`ROTATION_ANCHOR`] terms (error ≲ 10⁻¹⁴).
     fn translation_variables(&mut self, phi: &[f64], c: f64) {
-        let (mut p, mut q) = (0.0, 0.0);
+        let step = Complex::from_polar(1.0, c);
+        let mut z = Complex::new(0.0, 0.0);
+        let mut turn = step;
+        self.energy[0] = 0.0;
         for (j, &v) in phi.iter().enumerate() {
-            let (s, co) = ((j + 1) as f64 * c).sin_cos();
-            p += v * co;
-            q += v * s;
-            self.p[j] = p;
-            self.q[j] = q;
+            if j % ROTATION_ANCHOR == 0 {
+                let (s, co) = ((j + 1) as f64 * c).sin_cos();
+                turn = Complex::new(co, s);
+            }
+            z += turn * v;
+            self.z[j] = z;
+            self.energy[j + 1] = self.energy[j] + z.norm_sqr();
+            turn *= step;
+        }
+        for v in &mut self.z[phi.len()..] {
+            *v = Complex::new(0.0, 0.0);
         }
     }
 
-    /// `D_c(n) = M_c(n) − V_osc(c, n)` for `n = 1…n_cut` (stored at `n − 1`).
+    /// `D_c(n) = M_c(n) − V_osc(c, n)` for `n = 1…n_cut` (stored at `n − 1`), with
+    /// Σ_j |z_{j+n} − z_j|² = Σ_{j≥n} |z_j|² + Σ_{j<N−n} |z_j|² − 2 Re R(n) and the
+    /// autocorrelation R(n) = Σ_j z_{j+n} z̄_j by FFT: O(N log N) per c instead of O(N n_cut).
     fn modified_msd(&mut self, phi: &[f64], c: f64) {
         let len = phi.len();
         let mean = phi.iter().sum::<f64>() / len as f64;
         let osc_scale = mean * mean / (1.0 - c.cos());
+        self.forward
+            .process_with_scratch(&mut self.z, &mut self.scratch);
+        for v in &mut self.z {
+            *v = Complex::new(v.norm_sqr(), 0.0);
+        }
+        self.inverse
+            .process_with_scratch(&mut self.z, &mut self.scratch);
+        let scale = 1.0 / self.z.len() as f64;
+        let total = self.energy[len];
         for (idx, d) in self.d.iter_mut().enumerate() {
             let n = idx + 1;
             let m = len - n;
-            let sum: f64 = (0..m)
-                .map(|j| {
-                    let dp = self.p[j + n] - self.p[j];
-                    let dq = self.q[j + n] - self.q[j];
-                    dp * dp + dq * dq
-                })
-                .sum();
+            // R(n) = Σ_j z_{j+n} z̄_j is bin n of IFFT(|Z|²)… conjugated: the transform gives
+            // Σ_j z̄_{j+n} z_j at lag −n, whose real part is the same.
+            let cross = self.z[n].re * scale;
+            let sum = (total - self.energy[n]) + self.energy[m] - 2.0 * cross;
             let v_osc = osc_scale * (1.0 - (n as f64 * c).cos());
             *d = sum / m as f64 - v_osc;
         }
     }
+
+    /// The MSD by its definition, O(N n_cut): the reference of the tests.
+    #[cfg(test)]
+    fn modified_msd_direct(&self, phi: &[f64], c: f64) -> Vec<f64> {
+        let len = phi.len();
+        let mean = phi.iter().sum::<f64>() / len as f64;
+        let osc_scale = mean * mean / (1.0 - c.cos());
+        (1..=self.d.len())
+            .map(|n| {
+                let m = len - n;
+                let sum: f64 = (0..m).map(|j| (self.z[j + n] - self.z[j]).norm_sqr()).sum();
+                sum / m as f64 - osc_scale * (1.0 - (n as f64 * c).cos())
+            })
+            .collect()
+    }
 }
+
+/// Terms of the rotation recurrence between exact values of cos(jc), sin(jc).
+const ROTATION_ANCHOR: usize = 64;
 
 /// Pearson correlation of `values[i]` with `ξ = i + 1`; 0 when `values` is
 /// constant (no growth at all is regular behaviour).
@@ -259,6 +316,27 @@ use super::stats::median;
 
 #[cfg(test)]
 mod tests {
+
+    /// The FFT autocorrelation gives the mean-square displacements of the definition to
+    /// round-off, for a chaotic, a periodic and a biased series.
+    #[test]
+    fn msd_by_fft_equals_the_definition() {
+        let chaotic = logistic(4.0, 0.3, 1_000, 2_000);
+        let periodic: Vec<f64> = (0..1_500).map(|j| (0.3 * j as f64).sin() + 2.0).collect();
+        for phi in [&chaotic, &periodic] {
+            let n_cut = phi.len() / 10;
+            let mut w = Workspace::new(phi.len(), n_cut);
+            for c in [0.7, 1.3, 2.2] {
+                w.translation_variables(phi, c);
+                let direct = w.modified_msd_direct(phi, c);
+                w.modified_msd(phi, c);
+                let scale = direct.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                for (a, b) in w.d.iter().zip(&direct) {
+                    assert!((a - b).abs() <= 1e-9 * scale, "{a} vs {b}");
+                }
+            }
+        }
+    }
     use super::*;
 
     fn logistic(r: f64, x0: f64, transient: usize, n: usize) -> Vec<f64> {

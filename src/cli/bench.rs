@@ -79,13 +79,8 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         },
         None => super::bench_twin::LoadOperation::Constant,
     };
-    let (gen, take, window) = super::bench_twin::frame_costs(operation, dir)?;
-    println!(
-        "per 100-ms frame, one thread (median): rig {:.2} ms · node {:.2} ms · per 10-s window diagnosed {:.3} s",
-        gen * 1e3,
-        take * 1e3,
-        window
-    );
+    let costs = super::bench_twin::frame_costs(operation, dir)?;
+    print_costs(&costs);
     let levels = super::bench_twin::run(&args.twin, args.twin_seconds, operation, dir)?;
     let most = super::bench_twin::most_in_real_time(&levels);
     println!(
@@ -94,9 +89,10 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
     );
     if let Some(path) = &args.json {
         let report = serde_json::json!({
-            "rig_frame_s": gen,
-            "node_frame_s": take,
-            "node_window_diagnosis_s": window,
+            "rig_frame_s": costs.rig_frame_s,
+            "node_frame_s": costs.frame_s,
+            "node_window_diagnosis_s": costs.window_s,
+            "cost_per_asset": costs,
             "most_assets_in_real_time": most,
             "operation": operation.describe(),
             "levels": levels,
@@ -104,6 +100,42 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
     }
     Ok(())
+}
+
+/// The cost table of one asset (`--twin`): per frame, per window, by stage.
+fn print_costs(c: &super::bench_twin::AssetCosts) {
+    println!(
+        "per asset, one thread (medians of {} frames, {} windows):",
+        c.frames, c.windows
+    );
+    println!(
+        "  rig producing a 100-ms frame   {:>8.3} ms (the DAQ's, not the node's)",
+        c.rig_frame_s * 1e3
+    );
+    println!(
+        "  node taking a frame            {:>8.3} ms",
+        c.frame_s * 1e3
+    );
+    for (k, v) in &c.frame_stages_s {
+        println!("    {k:<27}{:>8.3} ms", v * 1e3);
+    }
+    println!(
+        "  recording a frame              {:>8.3} ms",
+        c.record_frame_s * 1e3
+    );
+    println!(
+        "  diagnosing a window            {:>8.3} ms (every {} s)",
+        c.window_s * 1e3,
+        c.hop_s
+    );
+    for (k, v) in &c.window_stages_s {
+        println!("    {k:<27}{:>8.3} ms", v * 1e3);
+    }
+    println!(
+        "  one asset at real rate needs {:.1} % of a core ({:.0} assets per core)",
+        c.core_share * 100.0,
+        1.0 / c.core_share
+    );
 }
 
 /// Runs `geartwin bench`.

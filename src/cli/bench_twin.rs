@@ -638,29 +638,64 @@ pub fn most_in_real_time(levels: &[LoadFigures]) -> Option<usize> {
         .max()
 }
 
-/// Single-thread cost of one 100-ms frame under `operation` (the first wind's profile): the
-/// rig producing it, the node's pipeline taking it
-/// (decode, validation, twin prediction, windowing; diagnoses excluded), and of one diagnosed
-/// window (s). Medians over 300 frames.
-pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<(f64, f64, f64)> {
+/// Single-thread costs of one asset under `operation` (the first wind's profile): medians of
+/// the rig producing a 100-ms frame and of the node's pipeline taking it, split by stage
+/// ([`Stage`]), of one diagnosed window and its stages, and of recording a frame.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct AssetCosts {
+    /// The rig producing one frame (s; the DAQ's work, not the node's).
+    pub rig_frame_s: f64,
+    /// The node taking one frame that completes no window (s): decode, validation, twin
+    /// prediction, windowing.
+    pub frame_s: f64,
+    /// Its stages (s, medians over frames): `decode`, `validation`, `twin_prediction`.
+    pub frame_stages_s: std::collections::BTreeMap<&'static str, f64>,
+    /// The node taking a frame that completes a window, less a plain frame's cost: the window's
+    /// diagnosis, bank match and alarm update (s).
+    pub window_s: f64,
+    /// Its stages (s, medians over windows): `speed`, `tsa`, `indicators`, `sidebands`,
+    /// `poincare` (with the 0-1 test and correlation dimension), `surrogates`, `bank_match`.
+    pub window_stages_s: std::collections::BTreeMap<&'static str, f64>,
+    /// The recorder writing one frame's messages to MCAP (s, on its own thread).
+    pub record_frame_s: f64,
+    /// Hop between diagnosed windows (s).
+    pub hop_s: f64,
+    /// Share of one core one asset needs at real rate: frames per second × (frame + record)
+    /// plus window ÷ hop.
+    pub core_share: f64,
+    /// Frames and windows measured.
+    pub frames: usize,
+    /// Windows measured.
+    pub windows: usize,
+}
+
+/// Stream seconds of [`frame_costs`]: enough windows at the default hop for a median.
+const COST_STREAM_S: f64 = 60.0;
+
+/// Measures [`AssetCosts`] on this thread, at the node's default settings.
+pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<AssetCosts> {
+    use geartwin::diagnostics::cost::{self, Stage};
     use geartwin::twin::asset::AssetPipeline;
     let settings = TwinSettings::new(TwinOptions {
-        hop_s: 10.0,
         cache_dir: load_cache_dir(operation, dir),
         ..TwinOptions::default()
     })?;
+    let hop_s = settings.hop_s();
     let banks = Arc::new(BankCache::new(
         settings.signatures().clone(),
         settings.cache_dir().to_path_buf(),
     ));
     // The banks of every asset's profile, as the load levels take them: one envelope serves
     // both (the first wind's own range would be a second, smaller one).
-    let mut profiles = load_profiles(operation, 30.0)?;
+    let mut profiles = load_profiles(operation, COST_STREAM_S)?;
     prepare_banks(&Config::paper(), &profiles, &settings, &banks)?;
     let profile = profiles.remove(0);
-    let mut rig = daq_rig("cost", 1, 30.0, profile, vec![])?;
+    let mut rig = daq_rig("cost", 1, COST_STREAM_S, profile, vec![])?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
+    let mut frame_stages: Vec<[f64; Stage::ALL.len()]> = Vec::new();
+    let mut window_stages: Vec<[f64; Stage::ALL.len()]> = Vec::new();
+    let mut emitted = Vec::new();
     loop {
         let t = Instant::now();
         let Some(frame) = rig.next_frame()? else {
@@ -668,15 +703,88 @@ pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<(f
         };
         let payload = serde_json::to_vec(&frame)?;
         gen.push(t.elapsed().as_secs_f64());
+        let _ = cost::take();
         let t = Instant::now();
         let out = pipeline.on_frame(&payload);
         let dt = t.elapsed().as_secs_f64();
+        let stages = cost::take();
         if out.iter().any(|e| e.schema.name == schemas::DIAGNOSIS.name) {
             window.push(dt);
+            window_stages.push(stages);
         } else {
             take.push(dt);
+            frame_stages.push(stages);
         }
+        emitted.extend(out);
     }
     let med = |v: &[f64]| geartwin::analysis::stats::median(v);
-    Ok((med(&gen), med(&take), med(&window)))
+    let stage_medians = |rows: &[[f64; Stage::ALL.len()]], wanted: &[Stage]| {
+        wanted
+            .iter()
+            .map(|&st| {
+                let v: Vec<f64> = rows.iter().map(|r| r[st as usize]).collect();
+                (st.name(), med(&v))
+            })
+            .collect::<std::collections::BTreeMap<_, _>>()
+    };
+    let frame_stages_s = stage_medians(
+        &frame_stages,
+        &[Stage::Decode, Stage::Validate, Stage::Twin],
+    );
+    let window_stages_s = stage_medians(
+        &window_stages,
+        &[
+            Stage::Speed,
+            Stage::Tsa,
+            Stage::Indicators,
+            Stage::Sidebands,
+            Stage::Poincare,
+            Stage::Surrogates,
+            Stage::BankMatch,
+        ],
+    );
+    let frame_s = med(&take);
+    let window_s = (med(&window) - frame_s).max(0.0);
+    let record_frame_s = record_cost(&emitted, dir)? / (take.len() + window.len()).max(1) as f64;
+    Ok(AssetCosts {
+        rig_frame_s: med(&gen),
+        frame_s,
+        frame_stages_s,
+        window_s,
+        window_stages_s,
+        record_frame_s,
+        hop_s,
+        core_share: (frame_s + record_frame_s) / FRAME_S + window_s / hop_s,
+        frames: take.len() + window.len(),
+        windows: window.len(),
+    })
+}
+
+/// Wall time of the recorder writing `messages` to an MCAP file (its thread does the work;
+/// this one only queues), from the first message queued to the file closed (s).
+fn record_cost(messages: &[geartwin::twin::asset::Emitted], dir: &std::path::Path) -> Result<f64> {
+    let path = dir.join("cost.mcap");
+    let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(path)))?;
+    let handle = recorder.handle();
+    let started = Instant::now();
+    for m in messages {
+        handle.record(geartwin::record::recorder::RecordMessage {
+            topic: m.key.clone(),
+            schema: m.schema,
+            payload: m.payload.clone(),
+            log_time_ns: m.time_ns,
+            publish_time_ns: m.time_ns,
+        });
+    }
+    let stats = recorder.finish()?;
+    let spent = started.elapsed().as_secs_f64();
+    for f in &stats.files {
+        let _ = std::fs::remove_file(f);
+    }
+    anyhow::ensure!(
+        stats.dropped == 0,
+        "the cost recording dropped {} messages",
+        stats.dropped
+    );
+    Ok(spent)
 }

@@ -244,8 +244,10 @@ impl SincTaps {
     fn eval_lanes(&self, x: &[f64], i: usize, f: f64) -> f64 {
         let h = self.h;
         let hf = h as f64;
-        let sin_pf = (PI * f).sin();
-        let (su0, cu0) = (PI * (f + hf - 1.0) / hf).sin_cos();
+        // sin(πd) = ±sin(πf) is common to every tap and cancels in Σ w x / Σ w: it is left
+        // out (1), which also removes a `sin` per value.
+        let sin_pf = 1.0;
+        let (su0, cu0) = window_phase(f, hf);
         let mut acc = [0.0; SINC_LANES];
         let mut wsum = [0.0; SINC_LANES];
         // One phase for all taps: (cos u₀, sin u₀, sin πf, f).
@@ -266,6 +268,46 @@ impl SincTaps {
         }
         acc.iter().sum::<f64>() / wsum.iter().sum::<f64>()
     }
+}
+
+/// (sin u₀, cos u₀) of the window phase u₀ = π(f + H − 1)/H = π − g, g = π(1 − f)/H ≤ π/H:
+/// sin u₀ = sin g, cos u₀ = −cos g, by their Taylor series to g¹⁵ and g¹⁶ for H ≥ 8, whose
+/// next terms are below 10⁻²⁰ of the values there (libm's `sin_cos` for a smaller H). Plain
+/// multiplies and adds, no FMA, so both builds agree bit for bit.
+#[inline(always)]
+fn window_phase(f: f64, hf: f64) -> (f64, f64) {
+    if hf < 8.0 {
+        return (PI * (f + hf - 1.0) / hf).sin_cos();
+    }
+    let g = PI * (1.0 - f) / hf;
+    let g2 = g * g;
+    // 1 − g²/(a·b)·(…), innermost first.
+    let nest = |pairs: &[(f64, f64)]| {
+        pairs
+            .iter()
+            .rev()
+            .fold(1.0, |inner, &(a, b)| 1.0 - g2 / (a * b) * inner)
+    };
+    let sin = g * nest(&[
+        (2.0, 3.0),
+        (4.0, 5.0),
+        (6.0, 7.0),
+        (8.0, 9.0),
+        (10.0, 11.0),
+        (12.0, 13.0),
+        (14.0, 15.0),
+    ]);
+    let cos = nest(&[
+        (1.0, 2.0),
+        (3.0, 4.0),
+        (5.0, 6.0),
+        (7.0, 8.0),
+        (9.0, 10.0),
+        (11.0, 12.0),
+        (13.0, 14.0),
+        (15.0, 16.0),
+    ]);
+    (sin, -cos)
 }
 
 /// Adds four taps' weights w and w·x to the lane sums (a function, not a closure, so that it
@@ -416,6 +458,36 @@ pub fn order_track(
 
 #[cfg(test)]
 mod tests {
+
+    /// The series of the window phase agree with libm's sin and cos to round-off over the
+    /// whole fraction range, at the order tracker's half-width, the smallest that takes the
+    /// series, and one below it.
+    #[test]
+    fn window_phase_series_equals_sin_cos() {
+        for hf in [16.0, 8.0, 4.0] {
+            for k in 0..=1000 {
+                let f = k as f64 / 1000.0;
+                let (s, c) = window_phase(f, hf);
+                // Against libm at the same reduced argument, and at the unreduced one, whose
+                // own rounding near π is 4·10⁻¹⁶.
+                let g = PI * (1.0 - f) / hf;
+                let (s0, c0) = if hf < 8.0 {
+                    (PI * (f + hf - 1.0) / hf).sin_cos()
+                } else {
+                    (g.sin(), -g.cos())
+                };
+                assert!(
+                    (s - s0).abs() < 2.3e-16 && (c - c0).abs() < 2.3e-16,
+                    "{f}: {s} {s0}"
+                );
+                let (s1, c1) = (PI * (f + hf - 1.0) / hf).sin_cos();
+                assert!(
+                    (s - s1).abs() < 1e-15 && (c - c1).abs() < 1e-15,
+                    "{f}: {s} {s1}"
+                );
+            }
+        }
+    }
     use super::*;
 
     /// Interpolating a sine at fractional positions: windowed sinc is flat to 0.1 % up to 0.35 fs.

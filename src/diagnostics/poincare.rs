@@ -37,9 +37,10 @@
 //! Long records are capped at `max_points` section points (the first ones) for the O(N²)
 //! estimators.
 
+use super::cost::{timed, Stage};
 use super::error::{DiagError, DiagResult};
 use crate::analysis::clusters::{cluster_points, ClusterOptions};
-use crate::analysis::correlation_dim::{correlation_dimension_points, CorrelationDimOptions};
+use crate::analysis::correlation_dim::{correlation_dimension_of_points, CorrelationDimOptions};
 use crate::analysis::fft::{forward_real, inverse_real};
 use crate::analysis::poincare::delay_section;
 use crate::analysis::zero_one::zero_one_test;
@@ -222,12 +223,10 @@ pub fn poincare_features(
         fit_min_frac: 0.01,
         ..CorrelationDimOptions::default()
     };
-    let correlation_dimension = correlation_dimension_points(&pts, &d2_opts)
-        .ok()
-        .map(|r| r.dimension);
+    let correlation_dimension = correlation_dimension_of_points(&pts, &d2_opts).ok();
     let zero_one_k = zero_one_test(&xs).ok();
     let surrogate = match zero_one_k {
-        Some(k) if k >= cfg.chaos_k => Some(surrogate_test(&xs, cfg)),
+        Some(k) if k >= cfg.chaos_k => Some(timed(Stage::Surrogates, || surrogate_test(&xs, cfg))),
         _ => None,
     };
     let chaotic = surrogate.as_ref().is_some_and(|s| s.rejects_linear_noise);
@@ -254,7 +253,68 @@ fn centred_rms(x: &[f64]) -> f64 {
 }
 
 /// Nearest-neighbour one-step prediction error of `s` (module docs), normalised by std(s).
+///
+/// The neighbour of delay vector i is the j (|i − j| > 2, first in index order among equal
+/// distances) that minimises (s_i − s_j)² + (s_{i+1} − s_{j+1})²: the brute-force definition
+/// ([`prediction_error_brute_force`]), found here exactly by sweeping outward from i over the
+/// vectors sorted by their first coordinate, stopping each way once the first coordinate alone
+/// is farther than the best distance. O(N √N) for a cloud instead of O(N²), same result bit
+/// for bit.
 pub fn prediction_error(s: &[f64]) -> f64 {
+    let n = s.len();
+    let sd = centred_rms(s);
+    if n < 8 || sd <= 0.0 {
+        return 0.0;
+    }
+    let m = n - 2;
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| s[a].total_cmp(&s[b]).then(a.cmp(&b)));
+    let mut rank = vec![0; m];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i] = r;
+    }
+    let mut se = 0.0;
+    for i in 0..m {
+        let best = nearest_neighbour(s, &order, rank[i], i);
+        se += (s[best + 2] - s[i + 2]).powi(2);
+    }
+    (se / m as f64).sqrt() / sd
+}
+
+/// The neighbour of delay vector `i` (at `rank` in `order`, the vectors by first coordinate)
+/// as [`prediction_error`] defines it.
+fn nearest_neighbour(s: &[f64], order: &[usize], rank: usize, i: usize) -> usize {
+    let mut best = (f64::MAX, i);
+    let mut consider = |j: usize| -> bool {
+        let dx2 = (s[i] - s[j]).powi(2);
+        if dx2 > best.0 {
+            return false;
+        }
+        if i.abs_diff(j) > 2 {
+            let d = dx2 + (s[i + 1] - s[j + 1]).powi(2);
+            if d < best.0 || (d == best.0 && j < best.1) {
+                best = (d, j);
+            }
+        }
+        true
+    };
+    let (mut up, mut down) = (rank + 1, rank);
+    let (mut up_open, mut down_open) = (true, true);
+    while up_open || down_open {
+        if up_open {
+            up_open = up < order.len() && consider(order[up]);
+            up += 1;
+        }
+        if down_open {
+            down_open = down > 0 && consider(order[down - 1]);
+            down = down.saturating_sub(1);
+        }
+    }
+    best.1
+}
+
+/// [`prediction_error`] by its definition, comparing every pair: the reference of the tests.
+pub fn prediction_error_brute_force(s: &[f64]) -> f64 {
     let n = s.len();
     let sd = centred_rms(s);
     if n < 8 || sd <= 0.0 {
@@ -309,6 +369,30 @@ fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
 
 #[cfg(test)]
 mod tests {
+
+    /// The sorted sweep finds the brute-force neighbours: the same error bit for bit on noise,
+    /// on a periodic series (many exact ties) and on a chaotic map.
+    #[test]
+    fn prediction_error_sweep_equals_brute_force() {
+        use rand::SeedableRng;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let noise: Vec<f64> = (0..1500).map(|_| rand::Rng::gen::<f64>(&mut rng)).collect();
+        let periodic: Vec<f64> = (0..800).map(|i| [0.0, 1.0, 0.5, -1.0][i % 4]).collect();
+        let mut x = 0.3;
+        let logistic: Vec<f64> = (0..1200)
+            .map(|_| {
+                x = 4.0 * x * (1.0 - x);
+                x
+            })
+            .collect();
+        let quantised: Vec<f64> = noise.iter().map(|v| (v * 8.0).round()).collect();
+        for s in [&noise, &periodic, &logistic, &quantised] {
+            assert_eq!(
+                super::prediction_error(s).to_bits(),
+                super::prediction_error_brute_force(s).to_bits()
+            );
+        }
+    }
 
     #[test]
     fn forcing_section_is_one_point_for_a_repeating_revolution_and_a_cloud_otherwise() {

@@ -16,6 +16,7 @@ use crate::alarm::{
     AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
 };
 use crate::daq::Channel;
+use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
 use crate::diagnostics::report::Verdict;
 use crate::diagnostics::signatures::DefectEstimate;
@@ -308,7 +309,7 @@ impl AssetPipeline {
         self.stream_time_ns = frame.start_time_ns;
         self.update_operating_point(&frame);
         let samples = &frame.channels[index].samples;
-        self.twin_state(&frame, samples, out);
+        timed(Stage::Twin, || self.twin_state(&frame, samples, out));
         self.window.push(
             frame.sequence,
             frame.start_time_ns,
@@ -622,7 +623,8 @@ impl AssetPipeline {
         let Some(op) = op else {
             return (Some(details), None, None, false);
         };
-        let (bank, bank_rpm) = match self.bank_for(op, spread) {
+        let answer = timed(Stage::BankMatch, || self.bank_for(op, spread));
+        let (bank, bank_rpm) = match answer {
             BankAnswer::Ready { bank, pinion_rpm } => (bank, pinion_rpm),
             BankAnswer::Pending => return (Some(details), None, None, true),
             BankAnswer::Failed(e) => {
@@ -630,7 +632,7 @@ impl AssetPipeline {
                 return (Some(details), None, None, false);
             }
         };
-        let estimate = bank.estimate(&details.features.values);
+        let estimate = timed(Stage::BankMatch, || bank.estimate(&details.features.values));
         details.defect = Some(estimate.clone());
         (Some(details), Some(estimate), Some(bank_rpm), false)
     }

@@ -299,23 +299,39 @@ pub fn mean_rms(x: &[f64]) -> (f64, f64) {
 
 /// Amplitude of the tone at `f_hz` in `x`: the Hann-windowed single-bin DFT,
 /// A = 2 |Σ w_k x_k e^{−iωk/f_s}| / Σ w_k (amplitude-correct for a tone on the bin).
+/// The window's cosine and the phasor turn by complex rotation, re-anchored on exact values
+/// every [`ROTATION_ANCHOR`] samples (error ≲ 10⁻¹⁴), instead of three libm calls per sample.
 pub fn tone_amplitude(x: &[f64], fs_hz: f64, f_hz: f64) -> f64 {
+    use rustfft::num_complex::Complex;
     let n = x.len();
     if n < 2 {
         return 0.0;
     }
-    let (mut re, mut im, mut wsum) = (0.0, 0.0, 0.0);
     let mean = x.iter().sum::<f64>() / n as f64;
     let omega = 2.0 * PI * f_hz / fs_hz;
+    let window_step = 2.0 * PI / (n - 1) as f64;
+    let (tone_turn, window_turn) = (
+        Complex::from_polar(1.0, -omega),
+        Complex::from_polar(1.0, window_step),
+    );
+    let (mut tone, mut window) = (Complex::new(1.0, 0.0), Complex::new(1.0, 0.0));
+    let (mut sum, mut wsum) = (Complex::new(0.0, 0.0), 0.0);
     for (k, v) in x.iter().enumerate() {
-        let w = 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos();
-        let phase = omega * k as f64;
-        re += w * (v - mean) * phase.cos();
-        im -= w * (v - mean) * phase.sin();
+        if k % ROTATION_ANCHOR == 0 {
+            tone = Complex::from_polar(1.0, -omega * k as f64);
+            window = Complex::from_polar(1.0, window_step * k as f64);
+        }
+        let w = 0.5 - 0.5 * window.re;
+        sum += tone * (w * (v - mean));
         wsum += w;
+        tone *= tone_turn;
+        window *= window_turn;
     }
-    2.0 * (re * re + im * im).sqrt() / wsum
+    2.0 * sum.norm() / wsum
 }
+
+/// Samples of [`tone_amplitude`]'s rotations between exact phasors.
+const ROTATION_ANCHOR: usize = 64;
 
 #[cfg(test)]
 mod tests {
@@ -330,6 +346,23 @@ mod tests {
         let a = tone_amplitude(&x, fs, 500.0);
         assert!((a - 3.0).abs() < 0.01, "{a}");
         assert!(tone_amplitude(&x, fs, 2_000.0) < 0.01);
+        // The rotations give the direct sum to round-off.
+        let direct = |f_hz: f64| {
+            let n = x.len();
+            let mean = x.iter().sum::<f64>() / n as f64;
+            let omega = 2.0 * PI * f_hz / fs;
+            let (mut re, mut im, mut wsum) = (0.0, 0.0, 0.0);
+            for (k, v) in x.iter().enumerate() {
+                let w = 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos();
+                re += w * (v - mean) * (omega * k as f64).cos();
+                im -= w * (v - mean) * (omega * k as f64).sin();
+                wsum += w;
+            }
+            2.0 * (re * re + im * im).sqrt() / wsum
+        };
+        for f in [500.0, 422.9, 2_000.0] {
+            assert!((tone_amplitude(&x, fs, f) - direct(f)).abs() < 1e-12, "{f}");
+        }
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! against the asset's stream so far, and either accepted (with any sequence gap counted) or
 //! rejected with a reason that names what was wrong. Pure logic, no I/O.
 
+use crate::diagnostics::cost::{timed, Stage};
 use crate::stream::keys;
 use crate::stream::messages::{VibrationFrame, SCHEMA_VERSION};
 
@@ -127,9 +128,9 @@ impl FrameValidator {
                 limit: self.limits.max_payload_bytes,
             });
         }
-        let frame: VibrationFrame =
-            serde_json::from_slice(payload).map_err(|e| Rejection::Decode(e.to_string()))?;
-        self.accept(frame)
+        let frame: VibrationFrame = timed(Stage::Decode, || serde_json::from_slice(payload))
+            .map_err(|e| Rejection::Decode(e.to_string()))?;
+        timed(Stage::Validate, || self.accept(frame))
     }
 
     /// Validates one decoded frame.

@@ -34,6 +34,7 @@ pub use speed::derive_wheel_pulses;
 pub use windows::{window_features, windows, Windowing};
 
 use self::{shaft::*, speed::*, windows::*};
+use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::error::{check_finite, check_positive, DiagError, DiagResult};
 use crate::diagnostics::features::{feature_names, feature_vector};
 use crate::diagnostics::health::BaselineSet;
@@ -149,33 +150,13 @@ pub fn analyse(
     ens_wheel: &mut IndicatorEnsembles,
 ) -> DiagResult<(Diagnosis, Traces)> {
     check_input(input)?;
-    let sp = resolve_speed(input, cfg)?;
+    let sp = timed(Stage::Speed, || resolve_speed(input, cfg))?;
     let pin = analyse_shaft(input, &sp.pinion, input.pinion_teeth, cfg, ens_pinion)?;
     let whl = analyse_shaft(input, &sp.wheel, input.wheel_teeth, cfg, ens_wheel)?;
-    let (spectrum, sidebands, broadband, signal_rms) = match order_domain_signal(input, &sp)? {
-        // The speed moved within the window: lines and sidebands in the order domain (the
-        // window resampled to a uniform shaft angle at its mean speed), so a gust does not
-        // smear the mesh lines that constant-speed signatures and baselines hold sharp.
-        Some((samples, fs_hz)) => {
-            let resampled = SignalInput {
-                samples: &samples,
-                fs_hz,
-                ..input.clone()
-            };
-            spectral_part(&resampled, sp.shaft_hz, cfg)?
-        }
-        None => spectral_part(input, sp.shaft_hz, cfg)?,
-    };
+    let (spectrum, sidebands, broadband, signal_rms) =
+        timed(Stage::Sidebands, || spectral_of(input, &sp, cfg))?;
     let m = pin.info.samples_per_rev / input.pinion_teeth;
-    let poincare = match &cfg.poincare {
-        Some(pc) => {
-            let mut p = poincare_features(&pin.angle.data, m, pc)?;
-            let per_mesh = whl.info.samples_per_rev / input.wheel_teeth;
-            p.forcing = forcing_section(&whl.angle.data, whl.info.samples_per_rev, per_mesh, pc);
-            Some(p)
-        }
-        None => None,
-    };
+    let poincare = timed(Stage::Poincare, || poincare_of(&pin, &whl, m, input, cfg))?;
     let mesh = sp.shaft_hz * input.pinion_teeth as f64;
     let mut d = Diagnosis {
         schema: DIAGNOSIS_SCHEMA.into(),
@@ -226,6 +207,50 @@ pub fn analyse(
         section: mesh_section(&pin.angle.data, m).0,
     };
     Ok((d, traces))
+}
+
+/// Step 4: lines, sidebands and broadband of the window, in the order domain when its speed
+/// moved (the window resampled to a uniform shaft angle at its mean speed), so that a gust does
+/// not smear the mesh lines that constant-speed signatures and baselines hold sharp.
+fn spectral_of(
+    input: &SignalInput,
+    sp: &Speeds,
+    cfg: &PipelineConfig,
+) -> DiagResult<(
+    crate::analysis::spectrum::AmplitudeSpectrum,
+    ShaftSidebands,
+    BroadbandLevel,
+    f64,
+)> {
+    match order_domain_signal(input, sp)? {
+        Some((samples, fs_hz)) => {
+            let resampled = SignalInput {
+                samples: &samples,
+                fs_hz,
+                ..input.clone()
+            };
+            spectral_part(&resampled, sp.shaft_hz, cfg)
+        }
+        None => spectral_part(input, sp.shaft_hz, cfg),
+    }
+}
+
+/// Step 5: the Poincaré features of the pinion's angle-domain signal (`m` samples per mesh
+/// period) with the forcing section of the wheel's.
+fn poincare_of(
+    pin: &ShaftResult,
+    whl: &ShaftResult,
+    m: usize,
+    input: &SignalInput,
+    cfg: &PipelineConfig,
+) -> DiagResult<Option<crate::diagnostics::poincare::PoincareFeatures>> {
+    let Some(pc) = &cfg.poincare else {
+        return Ok(None);
+    };
+    let mut p = poincare_features(&pin.angle.data, m, pc)?;
+    let per_mesh = whl.info.samples_per_rev / input.wheel_teeth;
+    p.forcing = forcing_section(&whl.angle.data, whl.info.samples_per_rev, per_mesh, pc);
+    Ok(Some(p))
 }
 
 /// The diagnosis of one signal (module docs): indicators of both shafts, sidebands, broadband,

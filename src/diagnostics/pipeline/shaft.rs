@@ -2,7 +2,9 @@
 //! spectrum's carriers, sidebands and broadband level.
 
 use super::*;
+use crate::analysis::fft::{five_smooth_at_least, is_five_smooth};
 use crate::analysis::spectrum::AmplitudeSpectrum;
+use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::error::{DiagError, DiagResult};
 use crate::diagnostics::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
 use crate::diagnostics::order::{
@@ -52,17 +54,23 @@ pub(super) fn analyse_shaft(
         interpolator: Interpolator::WindowedSinc { half_width: 16 },
         angle_model: AngleModel::Cubic,
     };
-    let angle = order_track(input.samples, input.fs_hz, input.t0_s, tach, &ot)?;
-    let tsa = tsa_of(&angle, None)?;
+    let (angle, tsa) = timed(Stage::Tsa, || -> DiagResult<_> {
+        let angle = order_track(input.samples, input.fs_hz, input.t0_s, tach, &ot)?;
+        let tsa = tsa_of(&angle, None)?;
+        Ok((angle, tsa))
+    })?;
     let gear = GearOrders {
         teeth,
         shaft_harmonics: cfg.shaft_harmonics,
         mesh_harmonics: None,
         revs_per_block: 1,
     };
-    let indicators = compute_indicators(&tsa.signal, &gear, ens)?;
-    let r = crate::diagnostics::signals::separate(&tsa.signal, &gear)?.residual;
-    let m = crate::diagnostics::indicators::central_moments(&r, "residual")?;
+    let (indicators, m) = timed(Stage::Indicators, || -> DiagResult<_> {
+        let indicators = compute_indicators(&tsa.signal, &gear, ens)?;
+        let r = crate::diagnostics::signals::separate(&tsa.signal, &gear)?.residual;
+        let m = crate::diagnostics::indicators::central_moments(&r, "residual")?;
+        Ok((indicators, m))
+    })?;
     Ok(ShaftResult {
         indicators,
         residual: (m.m2, m.m4),
@@ -182,26 +190,6 @@ pub(super) fn order_domain_signal(
     let revs = five_smooth_at_most(angle.n_revs());
     angle.data.truncate(revs * samples_per_rev);
     Ok(Some((angle.data, samples_per_rev as f64 * sp.shaft_hz)))
-}
-
-/// Whether n has no prime factor above 5 (a length rustfft transforms by its fast mixed-radix
-/// algorithms; other lengths take Bluestein's, several times slower, and each its own plan).
-fn is_five_smooth(mut n: usize) -> bool {
-    if n == 0 {
-        return false;
-    }
-    for p in [2, 3, 5] {
-        while n % p == 0 {
-            n /= p;
-        }
-    }
-    n == 1
-}
-
-/// The smallest 5-smooth number ≥ n (n ≥ 1): the samples per revolution of the order domain,
-/// never fewer than the DAQ takes.
-fn five_smooth_at_least(n: usize) -> usize {
-    (n.max(1)..).find(|&k| is_five_smooth(k)).unwrap_or(n)
 }
 
 /// The largest 5-smooth number ≤ n (1 for n = 0): the whole revolutions the order-domain
