@@ -38,11 +38,7 @@ fn replay(
     let inputs = node_inputs(&recording);
     let mut replayed = Vec::new();
     for m in inputs {
-        for e in twin.feed(RecordedInput {
-            topic: &m.topic,
-            schema_name: &m.schema_name,
-            data: &m.data,
-        }) {
+        for e in twin.feed(RecordedInput::from(m)) {
             if e.schema.name == schemas::DIAGNOSIS.name
                 || e.schema.name == schemas::ALARM_EVENT.name
             {

@@ -76,10 +76,14 @@ pub fn run(args: RecordArgs) -> Result<()> {
                 .to_string()
                 .split_once(';')
                 .map(|(_, s)| s.to_string());
-            let Some(schema) = schema_of(enc.as_deref(), &key) else {
+            let Some(mut schema) = schema_of(enc.as_deref(), &key) else {
                 sk.fetch_add(1, Ordering::Relaxed);
                 return;
             };
+            if schema.name == schemas::VIBRATION_FRAME.name {
+                // Recorded as it arrived: a protobuf frame with the protobuf schema.
+                schema = schemas::vibration_frame(session::frame_encoding_of(sample.encoding()));
+            }
             let now = wall_ns();
             let publish = sample
                 .timestamp()

@@ -15,7 +15,7 @@ use geartwin::record::reader::{read_recording, RecordedMessage, Recording};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::publisher::Rate;
 use geartwin::stream::schemas;
-use geartwin::stream::session::{self, put_json, Qos, Role};
+use geartwin::stream::session::{self, put_frame, put_json, Qos, Role};
 use geartwin::twin::bank::BankCache;
 use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
 
@@ -96,12 +96,18 @@ fn publish(args: &ReplayArgs, inputs: &[&RecordedMessage]) -> Result<()> {
                 std::thread::sleep(wait);
             }
         }
-        let (schema, qos) = if m.schema_name == schemas::VIBRATION_FRAME.name {
-            (schemas::VIBRATION_FRAME, Qos::Frames)
+        if m.schema_name == schemas::VIBRATION_FRAME.name {
+            // Frames go out in the encoding they were recorded in.
+            put_frame(&session, &m.topic, m.frame_encoding(), m.data.clone())?;
         } else {
-            (schemas::ALARM_COMMAND, Qos::Events)
-        };
-        put_json(&session, &m.topic, schema, m.data.clone(), qos)?;
+            put_json(
+                &session,
+                &m.topic,
+                schemas::ALARM_COMMAND,
+                m.data.clone(),
+                Qos::Events,
+            )?;
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -148,11 +154,7 @@ fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage
     let mut produced: Vec<(String, Vec<u8>)> = Vec::new();
     let bar = super::progress::bar(inputs.len() as u64, "inputs");
     for m in inputs {
-        let emitted = twin.feed(RecordedInput {
-            topic: &m.topic,
-            schema_name: &m.schema_name,
-            data: &m.data,
-        });
+        let emitted = twin.feed(RecordedInput::from(*m));
         for e in emitted {
             if e.schema.name == schemas::ALARM_EVENT.name {
                 if let Ok(ev) = serde_json::from_slice::<AlarmEvent>(&e.payload) {

@@ -10,10 +10,11 @@ use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{stop_on_signals, ZenohArgs};
 use geartwin::daq::SensorConfig;
 use geartwin::model::OperatingProfile;
-use geartwin::rig::publisher::{publish_rig_with, Congestion, Rate};
+use geartwin::rig::publisher::{publish_rig_with, Congestion, PublishOptions, Rate};
 use geartwin::rig::{
     parse_duration_s, profile_from_file, turbine_profile, DefectEvent, RigAsset, RigSpec, WindSpec,
 };
+use geartwin::stream::schemas::FrameEncoding;
 use geartwin::stream::session::{self, Role};
 
 /// Arguments of `geartwin rig`.
@@ -22,7 +23,8 @@ use geartwin::stream::session::{self, Role};
     after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
 --pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n  \
-geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --wind 9 --turbulence 0.15 \
+geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --encoding protobuf \
+--duration 60s\n  geartwin rig --wind 9 --turbulence 0.15 \
 --duration 10m --defect pinion:0.3@5m\n\n\
 --gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\n\
 --speed-profile FILE: CSV rows `t_s,pinion_rpm[,pinion_torque_nm]` (a header line and # comments \
@@ -81,6 +83,12 @@ pub struct RigArgs {
     /// Drop frames when the network is congested (Zenoh's default for data) instead of waiting.
     #[arg(long)]
     drop_when_congested: bool,
+    /// Wire format of the frames: `json` (schemas/VibrationFrame.json, Zenoh encoding
+    /// application/json;VibrationFrame) or `protobuf` (schemas/VibrationFrame.proto,
+    /// application/protobuf;VibrationFrame: far cheaper to decode; `geartwin bench --wire`
+    /// measures both). The node takes either, per message, and records each as it arrived.
+    #[arg(long, default_value = "json", value_name = "json|protobuf")]
+    encoding: FrameEncoding,
     /// DAQ rate (Hz).
     #[arg(long, default_value_t = 25_600.0, value_name = "HZ")]
     fs_hz: f64,
@@ -169,7 +177,10 @@ pub fn run(args: RigArgs) -> Result<()> {
         &args.zenoh.prefix,
         &mut assets,
         args.rate,
-        congestion,
+        PublishOptions {
+            congestion,
+            encoding: args.encoding,
+        },
         &stop,
         &|d, _| bar.set_position(d),
     )?;

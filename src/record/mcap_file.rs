@@ -1,4 +1,5 @@
-//! Writing one MCAP file of JSON messages with `jsonschema` schemas.
+//! Writing one MCAP file of JSON messages with `jsonschema` schemas, and of protobuf vibration
+//! frames with their `protobuf` schema (a FileDescriptorSet) where frames arrived so.
 //!
 //! Every chunk ends with a flush: a chunk is compressed in memory and reaches the file whole,
 //! followed by its message indexes, so the file on disk always ends at a record boundary that the
@@ -12,8 +13,8 @@ use std::path::{Path, PathBuf};
 
 pub use super::error::RecordError;
 use crate::stream::keys;
-use crate::stream::messages::{VibrationFrame, VIBRATION_FRAME_NAME, VIBRATION_FRAME_SCHEMA};
-use crate::stream::schemas::SchemaDef;
+use crate::stream::messages::VibrationFrame;
+use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 
 /// The uncompressed size at which a chunk ends (and the file is flushed) by default.
 pub const DEFAULT_CHUNK_BYTES: u64 = 1024 * 1024;
@@ -27,6 +28,42 @@ pub fn library_name() -> String {
     )
 }
 
+/// How an MCAP channel's messages are described: its schema record and message encoding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChannelSchema<'a> {
+    /// The schema record's name (`Diagnosis`, `geartwin.VibrationFrame`, …).
+    pub name: &'a str,
+    /// The schema encoding (`jsonschema`, `protobuf`).
+    pub schema_encoding: &'a str,
+    /// The schema data (JSON Schema text, encoded FileDescriptorSet).
+    pub data: &'a [u8],
+    /// The channel's message encoding (`json`, `protobuf`).
+    pub message_encoding: &'a str,
+}
+
+impl<'a> ChannelSchema<'a> {
+    /// A JSON channel of schema `name` with JSON Schema text `schema`.
+    pub fn json(name: &'a str, schema: &'a str) -> Self {
+        Self {
+            name,
+            schema_encoding: FrameEncoding::Json.mcap_schema_encoding(),
+            data: schema.as_bytes(),
+            message_encoding: FrameEncoding::Json.mcap_message_encoding(),
+        }
+    }
+}
+
+impl From<&SchemaDef> for ChannelSchema<'static> {
+    fn from(s: &SchemaDef) -> Self {
+        Self {
+            name: s.mcap_schema_name(),
+            schema_encoding: s.encoding.mcap_schema_encoding(),
+            data: s.mcap_schema_data(),
+            message_encoding: s.encoding.mcap_message_encoding(),
+        }
+    }
+}
+
 /// One channel of an open file: its id and the next sequence number.
 struct OpenChannel {
     id: u16,
@@ -35,14 +72,18 @@ struct OpenChannel {
 
 /// An MCAP writer of JSON messages: one `jsonschema` schema per message type, one channel per
 /// topic (`json` message encoding), zstd-compressed chunks that end at `chunk_bytes` of
-/// messages or at [`McapRecorder::flush`], whichever comes first.
+/// messages or at [`McapRecorder::flush`], whichever comes first. Protobuf frames get the
+/// `protobuf` schema `geartwin.VibrationFrame` and a channel of their own on the same topic
+/// (`protobuf` message encoding), since an MCAP channel has one encoding.
 pub struct McapRecorder {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
     /// A second handle on the file, to ask its size.
     file: File,
-    schemas: HashMap<String, u16>,
-    channels: HashMap<String, OpenChannel>,
+    /// Schema ids by (name, schema encoding).
+    schemas: HashMap<(String, String), u16>,
+    /// Channels by (topic, schema name, message encoding).
+    channels: HashMap<(String, String, String), OpenChannel>,
     chunk_bytes: u64,
     messages: u64,
     flushed_messages: u64,
@@ -165,20 +206,19 @@ impl McapRecorder {
         self.write_message(topic, schema_name, schema, json, log_time_ns, log_time_ns)
     }
 
-    /// Writes one JSON message of `schema` on `topic`.
+    /// Writes one message of `schema` (in the schema's encoding) on `topic`.
     pub fn write_schema_message(
         &mut self,
         topic: &str,
         schema: &SchemaDef,
-        json: &[u8],
+        payload: &[u8],
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), RecordError> {
-        self.write_message(
+        self.write_encoded(
             topic,
-            schema.name,
-            schema.json,
-            json,
+            ChannelSchema::from(schema),
+            payload,
             log_time_ns,
             publish_time_ns,
         )
@@ -187,30 +227,35 @@ impl McapRecorder {
     fn channel_for(
         &mut self,
         topic: &str,
-        schema_name: &str,
-        schema: &str,
+        schema: ChannelSchema<'_>,
     ) -> Result<&mut OpenChannel, RecordError> {
-        if !self.channels.contains_key(topic) {
-            let schema_id = match self.schemas.get(schema_name) {
+        let key = (
+            topic.to_string(),
+            schema.name.to_string(),
+            schema.message_encoding.to_string(),
+        );
+        if !self.channels.contains_key(&key) {
+            let schema_key = (schema.name.to_string(), schema.schema_encoding.to_string());
+            let schema_id = match self.schemas.get(&schema_key) {
                 Some(id) => *id,
                 None => {
                     let id = self
                         .writer
-                        .add_schema(schema_name, "jsonschema", schema.as_bytes())
+                        .add_schema(schema.name, schema.schema_encoding, schema.data)
                         .map_err(|e| self.mcap_err(e))?;
-                    self.schemas.insert(schema_name.to_string(), id);
+                    self.schemas.insert(schema_key, id);
                     id
                 }
             };
             let id = self
                 .writer
-                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .add_channel(schema_id, topic, schema.message_encoding, &BTreeMap::new())
                 .map_err(|e| self.mcap_err(e))?;
             self.channels
-                .insert(topic.to_string(), OpenChannel { id, sequence: 0 });
+                .insert(key.clone(), OpenChannel { id, sequence: 0 });
         }
         self.channels
-            .get_mut(topic)
+            .get_mut(&key)
             .ok_or_else(|| RecordError::Encode(format!("channel {topic} vanished")))
     }
 
@@ -225,7 +270,26 @@ impl McapRecorder {
         log_time_ns: u64,
         publish_time_ns: u64,
     ) -> Result<(), RecordError> {
-        let channel = self.channel_for(topic, schema_name, schema)?;
+        self.write_encoded(
+            topic,
+            ChannelSchema::json(schema_name, schema),
+            json,
+            log_time_ns,
+            publish_time_ns,
+        )
+    }
+
+    /// Writes one message described by `schema` (schema record and message encoding) on
+    /// `topic` with its own log and publish times.
+    pub fn write_encoded(
+        &mut self,
+        topic: &str,
+        schema: ChannelSchema<'_>,
+        payload: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), RecordError> {
+        let channel = self.channel_for(topic, schema)?;
         let header = mcap::records::MessageHeader {
             channel_id: channel.id,
             sequence: channel.sequence,
@@ -234,26 +298,38 @@ impl McapRecorder {
         };
         channel.sequence = channel.sequence.wrapping_add(1);
         self.writer
-            .write_to_known_channel(&header, json)
+            .write_to_known_channel(&header, payload)
             .map_err(|e| self.mcap_err(e))?;
         self.messages += 1;
         // Opcode, length and message header.
-        self.unflushed_bytes += json.len() as u64 + 9 + 22;
+        self.unflushed_bytes += payload.len() as u64 + 9 + 22;
         if self.unflushed_bytes >= self.chunk_bytes {
             self.flush()?;
         }
         Ok(())
     }
 
-    /// Writes a vibration frame on `<prefix>/<asset>/vibration`.
+    /// Writes a vibration frame on `<prefix>/<asset>/vibration` as JSON.
     pub fn write_frame(&mut self, frame: &VibrationFrame) -> Result<(), RecordError> {
-        let json = serde_json::to_vec(frame).map_err(|e| RecordError::Encode(e.to_string()))?;
+        self.write_frame_encoded(frame, FrameEncoding::Json)
+    }
+
+    /// Writes a vibration frame on `<prefix>/<asset>/vibration` in `encoding`.
+    pub fn write_frame_encoded(
+        &mut self,
+        frame: &VibrationFrame,
+        encoding: FrameEncoding,
+    ) -> Result<(), RecordError> {
+        let payload = encoding
+            .encode_frame(frame)
+            .map_err(|e| RecordError::Encode(e.to_string()))?;
         let topic = keys::vibration(keys::DEFAULT_PREFIX, &frame.asset);
-        self.write_json(
+        let schema = schemas::vibration_frame(encoding);
+        self.write_schema_message(
             &topic,
-            VIBRATION_FRAME_NAME,
-            VIBRATION_FRAME_SCHEMA,
-            &json,
+            &schema,
+            &payload,
+            frame.start_time_ns,
             frame.start_time_ns,
         )
     }

@@ -16,7 +16,7 @@ use serde_json::Value;
 use super::mcap_file::McapRecorder;
 use super::reader::read_recording;
 use super::RecordError;
-use crate::stream::schemas;
+use crate::stream::schemas::{self, FrameEncoding};
 
 /// The old spellings of `Diagnosis.details.speed_estimate.source` and the current ones.
 const SPEED_SOURCE_WORDS: [(&str, &str); 2] = [
@@ -68,11 +68,27 @@ pub fn migrate_recording(from: &Path, to: &Path) -> Result<Migration, RecordErro
         out.write_metadata(&m.name, &m.entries)?;
     }
     for s in &recording.schemas {
-        if schemas::by_name(&s.name).is_some_and(|d| d.json.as_bytes() != s.data) {
+        if schemas::by_mcap_schema(&s.name, &s.encoding)
+            .is_some_and(|d| d.mcap_schema_data() != s.data)
+        {
             migration.schemas_replaced += 1;
         }
     }
     for m in &recording.messages {
+        // Protobuf frames have no old words: copied as they are, with the current descriptor.
+        if m.frame_encoding() == FrameEncoding::Protobuf
+            && m.schema_name == schemas::VIBRATION_FRAME.name
+        {
+            out.write_schema_message(
+                &m.topic,
+                &schemas::VIBRATION_FRAME_PROTOBUF,
+                &m.data,
+                m.log_time_ns,
+                m.publish_time_ns,
+            )?;
+            migration.messages += 1;
+            continue;
+        }
         let schema_text = match schemas::by_name(&m.schema_name) {
             Some(def) => def.json.to_string(),
             None => recording

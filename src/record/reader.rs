@@ -19,7 +19,7 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use super::error::RecordError;
 use crate::stream::messages::{VibrationFrame, VIBRATION_FRAME_NAME};
 
-use crate::stream::schemas;
+use crate::stream::schemas::{self, FrameEncoding};
 
 /// The largest record or decompressed chunk read; anything declaring more is reported and
 /// skipped. geartwin's chunks hold about 1 MiB.
@@ -36,9 +36,10 @@ const RECORD_PREFIX: u64 = 9;
 pub struct RecordedMessage {
     /// The channel's topic.
     pub topic: String,
-    /// The channel's schema name (empty when the channel has none).
+    /// The channel's schema name (empty when the channel has none): geartwin's name, so a
+    /// protobuf `geartwin.VibrationFrame` message is `VibrationFrame` (its encoding says which).
     pub schema_name: String,
-    /// The channel's message encoding (`json` for geartwin's).
+    /// The channel's message encoding (`json`, or `protobuf` for frames that arrived so).
     pub message_encoding: String,
     /// The channel id in the file.
     pub channel_id: u16,
@@ -52,6 +53,14 @@ pub struct RecordedMessage {
     pub data: Vec<u8>,
 }
 
+impl RecordedMessage {
+    /// The encoding of a frame message, from its channel's message encoding (anything but
+    /// `protobuf` is taken as JSON, as on the wire).
+    pub fn frame_encoding(&self) -> FrameEncoding {
+        FrameEncoding::from_mcap_message_encoding(&self.message_encoding).unwrap_or_default()
+    }
+}
+
 /// One schema of a recording.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SchemaInfo {
@@ -59,9 +68,10 @@ pub struct SchemaInfo {
     pub id: u16,
     /// Name, e.g. `VibrationFrame`.
     pub name: String,
-    /// Schema encoding (`jsonschema` for geartwin's).
+    /// Schema encoding (`jsonschema` for geartwin's JSON messages, `protobuf` for protobuf
+    /// frames).
     pub encoding: String,
-    /// The schema text.
+    /// The schema data (JSON Schema text, or an encoded FileDescriptorSet).
     pub data: Vec<u8>,
 }
 
@@ -72,7 +82,8 @@ pub struct ChannelInfo {
     pub id: u16,
     /// Topic.
     pub topic: String,
-    /// Schema name (empty for none).
+    /// Schema name (empty for none): geartwin's name where the schema is one of geartwin's
+    /// (`VibrationFrame` for a protobuf `geartwin.VibrationFrame` channel), else the file's.
     pub schema_name: String,
     /// Schema encoding (empty for none).
     pub schema_encoding: String,
@@ -108,7 +119,8 @@ pub struct Recording {
     pub schemas: Vec<SchemaInfo>,
     /// Every channel, in id order, with its message count.
     pub channels: Vec<ChannelInfo>,
-    /// Messages read per schema name (empty name: no schema).
+    /// Messages read per schema name (empty name: no schema); protobuf and JSON frames both
+    /// count under `VibrationFrame`.
     pub schema_counts: BTreeMap<String, u64>,
     /// Every metadata record, in file order.
     pub metadata: Vec<MetadataRecord>,
@@ -537,34 +549,38 @@ impl<K: FnMut(&RecordedMessage) -> bool> Scan<K> {
                 if self.channels.contains_key(&c.id) {
                     return;
                 }
-                let (schema_name, schema_encoding) = match self.schemas.get(&c.schema_id) {
+                let (file_schema_name, schema_encoding) = match self.schemas.get(&c.schema_id) {
                     Some(s) => (s.name.clone(), s.encoding.clone()),
                     None => (String::new(), String::new()),
                 };
+                // Ours, by the schema record: a protobuf `geartwin.VibrationFrame` channel is
+                // the `VibrationFrame` message in another encoding, and is named so here.
+                let ours = schemas::by_mcap_schema(&file_schema_name, &schema_encoding);
+                let schema_name = ours.map_or(file_schema_name.clone(), |d| d.name.to_string());
                 let mut notes = Vec::new();
                 if c.schema_id == 0 {
                     notes.push("has no schema".to_string());
-                } else if schema_name.is_empty() && schema_encoding.is_empty() {
+                } else if file_schema_name.is_empty() && schema_encoding.is_empty() {
                     notes.push(format!(
                         "refers to schema id {} that the file never defines",
                         c.schema_id
                     ));
-                } else {
-                    if schemas::by_name(&schema_name).is_none() {
+                } else if ours.is_none() {
+                    notes.push(format!(
+                        "has schema `{file_schema_name}`, not one of geartwin's (schemas/)"
+                    ));
+                    if schema_encoding != "jsonschema" && schema_encoding != "protobuf" {
                         notes.push(format!(
-                            "has schema `{schema_name}`, not one of geartwin's (schemas/)"
-                        ));
-                    }
-                    if schema_encoding != "jsonschema" {
-                        notes.push(format!(
-                            "has schema encoding `{schema_encoding}`, not jsonschema"
+                            "has schema encoding `{schema_encoding}`, not jsonschema or protobuf"
                         ));
                     }
                 }
-                if c.message_encoding != "json" {
+                let expected = ours.map_or(FrameEncoding::Json, |d| d.encoding);
+                if c.message_encoding != expected.mcap_message_encoding() {
                     notes.push(format!(
-                        "has message encoding `{}`, not json",
-                        c.message_encoding
+                        "has message encoding `{}`, not {}",
+                        c.message_encoding,
+                        expected.mcap_message_encoding()
                     ));
                 }
                 if !notes.is_empty() {
@@ -814,7 +830,7 @@ pub fn read_frames(path: &Path) -> Result<FrameReading, RecordError> {
     let mut index = 0u64;
     let recording = scan_recording(path, |message| {
         if message.schema_name == VIBRATION_FRAME_NAME {
-            match serde_json::from_slice::<VibrationFrame>(&message.data) {
+            match message.frame_encoding().decode_frame(&message.data) {
                 Ok(frame) => out.frames.push(frame),
                 Err(e) => out
                     .problems

@@ -12,8 +12,8 @@ use zenoh::{Session, Wait};
 
 use super::RigAsset;
 use crate::stream::keys;
-use crate::stream::schemas;
-use crate::stream::session::{json_encoding, Qos, SessionError};
+use crate::stream::schemas::FrameEncoding;
+use crate::stream::session::{frame_encoding, Qos, SessionError};
 
 /// How fast the rig runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,7 +58,16 @@ pub enum Congestion {
     Drop,
 }
 
-/// Runs `assets` to their end (or until `stop`), publishing on `<prefix>/<asset>/vibration`
+/// How the rig puts its frames on the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PublishOptions {
+    /// What to do when the network cannot take a frame at once.
+    pub congestion: Congestion,
+    /// The frames' wire encoding (JSON by default; the Zenoh encoding names it).
+    pub encoding: FrameEncoding,
+}
+
+/// Runs `assets` to their end (or until `stop`), publishing JSON on `<prefix>/<asset>/vibration`
 /// with [`Congestion::Block`]; `progress(done, total)` is called after each tick.
 pub fn publish_rig(
     session: &Session,
@@ -73,25 +82,26 @@ pub fn publish_rig(
         prefix,
         assets,
         rate,
-        Congestion::Block,
+        PublishOptions::default(),
         stop,
         progress,
     )
 }
 
-/// [`publish_rig`] with a chosen congestion behaviour.
+/// [`publish_rig`] with a chosen congestion behaviour and wire encoding.
 pub fn publish_rig_with(
     session: &Session,
     prefix: &str,
     assets: &mut [RigAsset],
     rate: Rate,
-    congestion: Congestion,
+    options: PublishOptions,
     stop: &AtomicBool,
     progress: &dyn Fn(u64, u64),
 ) -> Result<Published, SessionError> {
     let mut published: Published = assets.iter().map(|a| (a.asset().to_string(), 0)).collect();
     let total: u64 = assets.iter().map(RigAsset::total_frames).sum();
-    let publishers = declare_publishers(session, prefix, assets, congestion)?;
+    let publishers = declare_publishers(session, prefix, assets, options)?;
+    let encoding = options.encoding;
     wait_for_subscribers(&publishers, Duration::from_secs(10));
     let started = Instant::now();
     let mut done = 0;
@@ -103,7 +113,13 @@ pub fn publish_rig_with(
         let frames: Vec<Option<Vec<u8>>> = assets
             .par_iter_mut()
             .map(|a| match a.next_frame() {
-                Ok(Some(f)) => serde_json::to_vec(&f).ok(),
+                Ok(Some(f)) => match encoding.encode_frame(&f) {
+                    Ok(payload) => Some(payload),
+                    Err(e) => {
+                        tracing::error!(asset = a.asset(), "rig: {e}");
+                        None
+                    }
+                },
                 Ok(None) => None,
                 Err(e) => {
                     tracing::error!(asset = a.asset(), "rig: {e}");
@@ -144,9 +160,9 @@ fn declare_publishers(
     session: &Session,
     prefix: &str,
     assets: &[RigAsset],
-    congestion: Congestion,
+    options: PublishOptions,
 ) -> Result<Vec<Publisher<'static>>, SessionError> {
-    let control = match congestion {
+    let control = match options.congestion {
         Congestion::Block => zenoh::qos::CongestionControl::Block,
         Congestion::Drop => Qos::Frames.congestion_control(),
     };
@@ -156,7 +172,7 @@ fn declare_publishers(
             let key = keys::vibration(prefix, a.asset());
             session
                 .declare_publisher(key.clone())
-                .encoding(json_encoding(schemas::VIBRATION_FRAME))
+                .encoding(frame_encoding(options.encoding))
                 .congestion_control(control)
                 .priority(Qos::Frames.priority())
                 .wait()

@@ -13,7 +13,7 @@ use zenoh::bytes::Encoding;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Config, Session, Wait};
 
-use super::schemas::SchemaDef;
+use super::schemas::{self, FrameEncoding, SchemaDef};
 
 /// Where the twin node listens unless told otherwise.
 pub const DEFAULT_NODE_ENDPOINT: &str = "tcp/127.0.0.1:7447";
@@ -201,6 +201,30 @@ pub fn json_encoding(schema: SchemaDef) -> Encoding {
     Encoding::APPLICATION_JSON.with_schema(schema.name)
 }
 
+/// The Zenoh encoding of vibration frames in `encoding`: `application/json;VibrationFrame` or
+/// `application/protobuf;VibrationFrame`.
+pub fn frame_encoding(encoding: FrameEncoding) -> Encoding {
+    let base = match encoding {
+        FrameEncoding::Json => Encoding::APPLICATION_JSON,
+        FrameEncoding::Protobuf => Encoding::APPLICATION_PROTOBUF,
+    };
+    base.with_schema(schemas::VIBRATION_FRAME.name)
+}
+
+/// How a received frame is encoded, from its Zenoh encoding: `application/protobuf` (whatever
+/// the schema suffix) is protobuf; anything else, and no encoding at all (older rigs send none),
+/// is taken as JSON, which the validator then rejects if it is not.
+pub fn frame_encoding_of(encoding: &Encoding) -> FrameEncoding {
+    // The encoding id is internal to zenoh; its text form is public and stable (`id;schema`).
+    let text = encoding.to_string();
+    let base = text.split_once(';').map_or(text.as_str(), |(b, _)| b);
+    if base == Encoding::APPLICATION_PROTOBUF.to_string() {
+        FrameEncoding::Protobuf
+    } else {
+        FrameEncoding::Json
+    }
+}
+
 /// Puts one JSON payload on `key` with the QoS of its kind.
 pub fn put_json(
     session: &Session,
@@ -222,6 +246,27 @@ pub fn put_json(
         })
 }
 
+/// Puts one vibration frame payload on `key` in `encoding` (its Zenoh encoding says which), with
+/// the frames' QoS.
+pub fn put_frame(
+    session: &Session,
+    key: &str,
+    encoding: FrameEncoding,
+    payload: Vec<u8>,
+) -> Result<(), SessionError> {
+    session
+        .put(key, payload)
+        .encoding(frame_encoding(encoding))
+        .congestion_control(Qos::Frames.congestion_control())
+        .priority(Qos::Frames.priority())
+        .wait()
+        .map_err(|e| SessionError::Io {
+            what: "put",
+            key: key.to_string(),
+            message: e.to_string(),
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,6 +279,32 @@ mod tests {
         let m = c.get_json("scouting/multicast/enabled").expect("key");
         assert_eq!(m, "false");
         assert_eq!(c.get_json("mode").expect("mode"), "\"peer\"");
+    }
+
+    #[test]
+    fn frame_encodings_map_both_ways_and_unknown_ones_are_json() {
+        for e in [FrameEncoding::Json, FrameEncoding::Protobuf] {
+            assert_eq!(frame_encoding_of(&frame_encoding(e)), e);
+        }
+        assert_eq!(
+            frame_encoding(FrameEncoding::Protobuf).to_string(),
+            "application/protobuf;VibrationFrame"
+        );
+        assert_eq!(
+            frame_encoding(FrameEncoding::Json).to_string(),
+            json_encoding(schemas::VIBRATION_FRAME).to_string()
+        );
+        assert_eq!(
+            frame_encoding_of(&Encoding::APPLICATION_PROTOBUF),
+            FrameEncoding::Protobuf
+        );
+        for other in [
+            Encoding::default(),
+            Encoding::TEXT_PLAIN,
+            Encoding::APPLICATION_JSON,
+        ] {
+            assert_eq!(frame_encoding_of(&other), FrameEncoding::Json, "{other}");
+        }
     }
 
     #[test]

@@ -26,7 +26,7 @@ use crate::stream::messages::{
     AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis, OperatingPoint,
     TwinState, SCHEMA_VERSION,
 };
-use crate::stream::schemas::{self, SchemaDef};
+use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 use crate::twin::signatures::verdict_with_limits;
 
 /// One message the pipeline produced: published on `key` (unless `publish` is false) and recorded.
@@ -36,7 +36,7 @@ pub struct Emitted {
     pub key: String,
     /// Its schema.
     pub schema: SchemaDef,
-    /// JSON payload.
+    /// The payload: JSON, or protobuf for an input frame that arrived so (`schema.encoding`).
     pub payload: Vec<u8>,
     /// Stream time of the message (ns).
     pub time_ns: u64,
@@ -176,16 +176,22 @@ impl AssetPipeline {
         }
     }
 
-    /// One payload from `<prefix>/<asset>/vibration`.
+    /// One JSON payload from `<prefix>/<asset>/vibration`.
     pub fn on_frame(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        self.on_frame_encoded(payload, FrameEncoding::Json)
+    }
+
+    /// One payload from `<prefix>/<asset>/vibration` in `encoding` (the sample's Zenoh encoding,
+    /// or the recorded channel's message encoding). It is recorded as it arrived, in its encoding.
+    pub fn on_frame_encoded(&mut self, payload: &[u8], encoding: FrameEncoding) -> Vec<Emitted> {
         self.counters.received += 1;
         let mut out = Vec::new();
-        match self.validator.accept_payload(payload) {
+        match self.validator.accept_encoded(payload, encoding) {
             Ok(accepted) => {
-                out.push(self.input_record(payload, accepted.frame.start_time_ns));
+                out.push(self.input_record(payload, encoding, accepted.frame.start_time_ns));
                 self.on_accepted(accepted, &mut out);
             }
-            Err(rejection) => self.on_rejected(&rejection, payload, &mut out),
+            Err(rejection) => self.on_rejected(&rejection, payload, encoding, &mut out),
         }
         out
     }
@@ -198,7 +204,7 @@ impl AssetPipeline {
             bytes,
             limit: self.settings.limits().max_payload_bytes,
         };
-        self.on_rejected(&rejection, &[], &mut out);
+        self.on_rejected(&rejection, &[], FrameEncoding::Json, &mut out);
         out
     }
 
@@ -239,14 +245,32 @@ impl AssetPipeline {
         out
     }
 
-    fn on_rejected(&mut self, rejection: &Rejection, payload: &[u8], out: &mut Vec<Emitted>) {
+    fn on_rejected(
+        &mut self,
+        rejection: &Rejection,
+        payload: &[u8],
+        encoding: FrameEncoding,
+        out: &mut Vec<Emitted>,
+    ) {
         self.counters.rejected += 1;
-        tracing::warn!(asset = %self.asset, kind = rejection.kind(), "frame rejected: {rejection}");
-        let head: String = String::from_utf8_lossy(&payload[..payload.len().min(160)]).into();
+        tracing::warn!(asset = %self.asset, kind = rejection.kind(), %encoding, "frame rejected: {rejection}");
+        // JSON is shown as text; protobuf as hex, which is what one compares with a dump.
+        let head: String = match encoding {
+            FrameEncoding::Json => {
+                format!(
+                    "{:?}",
+                    String::from_utf8_lossy(&payload[..payload.len().min(160)])
+                )
+            }
+            FrameEncoding::Protobuf => payload[..payload.len().min(48)]
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+        };
         out.push(self.log(
             LogLevel::Warning,
             &format!(
-                "frame rejected ({}): {rejection}; {} bytes, starting {head:?}",
+                "frame rejected ({}): {rejection}; {} bytes of {encoding}, starting {head}",
                 rejection.kind(),
                 payload.len()
             ),
@@ -697,10 +721,10 @@ impl AssetPipeline {
         });
     }
 
-    fn input_record(&self, payload: &[u8], time_ns: u64) -> Emitted {
+    fn input_record(&self, payload: &[u8], encoding: FrameEncoding, time_ns: u64) -> Emitted {
         Emitted {
             key: keys::vibration(self.settings.prefix(), &self.asset),
-            schema: schemas::VIBRATION_FRAME,
+            schema: schemas::vibration_frame(encoding),
             payload: payload.to_vec(),
             time_ns,
             publish: false,

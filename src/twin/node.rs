@@ -29,8 +29,8 @@ pub use crate::stream::messages::NodeCounters;
 use crate::stream::messages::{
     AssetCounters, AssetStatus, NodeStatus, RecorderStatus, SCHEMA_VERSION,
 };
-use crate::stream::schemas::{self, SchemaDef};
-use crate::stream::session::{json_encoding, put_json, Qos, SessionError};
+use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
+use crate::stream::session::{frame_encoding_of, json_encoding, put_json, Qos, SessionError};
 
 /// Where the node's messages are recorded (the MCAP recorder implements it).
 pub trait RecordSink: Send + Sync {
@@ -106,7 +106,8 @@ pub const DEFAULT_QUEUE_BYTES: usize = 64 << 20;
 pub const COMMAND_HEADROOM: usize = 64;
 
 enum Job {
-    Frame(Vec<u8>, Instant),
+    /// A frame's payload, its encoding (from the sample's Zenoh encoding) and when it arrived.
+    Frame(Vec<u8>, FrameEncoding, Instant),
     Oversize(usize),
     Command(Vec<u8>),
     Stop,
@@ -116,7 +117,7 @@ impl Job {
     /// What the job holds of the queue: (frames, bytes).
     fn held(&self) -> (usize, usize) {
         match self {
-            Job::Frame(p, _) => (1, p.len()),
+            Job::Frame(p, _, _) => (1, p.len()),
             Job::Oversize(_) => (1, 0),
             Job::Command(_) | Job::Stop => (0, 0),
         }
@@ -468,7 +469,11 @@ impl Shared {
         let job = if size > self.config.settings.limits().max_payload_bytes {
             Job::Oversize(size)
         } else {
-            Job::Frame(sample.payload().to_bytes().into_owned(), Instant::now())
+            Job::Frame(
+                sample.payload().to_bytes().into_owned(),
+                frame_encoding_of(sample.encoding()),
+                Instant::now(),
+            )
         };
         match queue.offer_frame(job) {
             Ok(()) | Err(Refused::Commands) => {}
@@ -631,9 +636,9 @@ impl Shared {
             }
             let mut arrived = None;
             let emitted = match job {
-                Job::Frame(payload, at) => {
+                Job::Frame(payload, encoding, at) => {
                     arrived = Some(at);
-                    pipeline.on_frame(&payload)
+                    pipeline.on_frame_encoded(&payload, encoding)
                 }
                 Job::Oversize(size) => pipeline.on_oversize(size),
                 Job::Command(payload) => pipeline.on_command(&payload),
@@ -864,7 +869,7 @@ mod tests {
     use super::*;
 
     fn frame(bytes: usize) -> Job {
-        Job::Frame(vec![b'x'; bytes], Instant::now())
+        Job::Frame(vec![b'x'; bytes], FrameEncoding::Json, Instant::now())
     }
 
     #[test]

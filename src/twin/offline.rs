@@ -11,7 +11,7 @@ use super::settings::TwinSettings;
 use super::validate::asset_of_key;
 use crate::record::reader::{RecordedMessage, Recording};
 use crate::stream::messages::AssetCounters;
-use crate::stream::schemas;
+use crate::stream::schemas::{self, FrameEncoding};
 
 /// True for the schemas a node takes in: vibration frames and alarm commands.
 pub fn is_node_input(schema_name: &str) -> bool {
@@ -37,8 +37,21 @@ pub struct RecordedInput<'a> {
     pub topic: &'a str,
     /// Its schema name.
     pub schema_name: &'a str,
+    /// The encoding of a frame (from the channel's message encoding; JSON for commands).
+    pub encoding: FrameEncoding,
     /// Its payload.
     pub data: &'a [u8],
+}
+
+impl<'a> From<&'a RecordedMessage> for RecordedInput<'a> {
+    fn from(m: &'a RecordedMessage) -> Self {
+        Self {
+            topic: &m.topic,
+            schema_name: &m.schema_name,
+            encoding: m.frame_encoding(),
+            data: &m.data,
+        }
+    }
 }
 
 /// Runs the pipelines over recorded inputs.
@@ -79,7 +92,7 @@ impl OfflineTwin {
             .entry(asset.to_string())
             .or_insert_with(|| AssetPipeline::new(asset, settings, banks));
         if is_frame {
-            pipeline.on_frame(input.data)
+            pipeline.on_frame_encoded(input.data, input.encoding)
         } else {
             pipeline.on_command(input.data)
         }

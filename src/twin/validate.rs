@@ -4,6 +4,7 @@
 
 use crate::stream::keys;
 use crate::stream::messages::{VibrationFrame, SCHEMA_VERSION};
+use crate::stream::schemas::FrameEncoding;
 
 /// Limits on what a frame may be.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,7 +46,8 @@ pub enum Rejection {
         /// The limit.
         limit: usize,
     },
-    /// Not JSON, or JSON of another shape (serde names the field, line and column).
+    /// Not JSON, or JSON of another shape (serde names the field, line and column); or, for a
+    /// protobuf frame, bytes that are not a `geartwin.VibrationFrame` (prost says where).
     #[error("not a VibrationFrame: {0}")]
     Decode(String),
     /// Decoded, but a value is impossible.
@@ -119,16 +121,27 @@ impl FrameValidator {
         }
     }
 
-    /// Decodes and validates one payload.
+    /// Decodes and validates one JSON payload.
     pub fn accept_payload(&mut self, payload: &[u8]) -> Result<Accepted, Rejection> {
+        self.accept_encoded(payload, FrameEncoding::Json)
+    }
+
+    /// Decodes one payload in `encoding` and validates it: the checks after decoding are the
+    /// same for every encoding.
+    pub fn accept_encoded(
+        &mut self,
+        payload: &[u8],
+        encoding: FrameEncoding,
+    ) -> Result<Accepted, Rejection> {
         if payload.len() > self.limits.max_payload_bytes {
             return Err(Rejection::TooLarge {
                 bytes: payload.len(),
                 limit: self.limits.max_payload_bytes,
             });
         }
-        let frame: VibrationFrame =
-            serde_json::from_slice(payload).map_err(|e| Rejection::Decode(e.to_string()))?;
+        let frame = encoding
+            .decode_frame(payload)
+            .map_err(|e| Rejection::Decode(e.to_string()))?;
         self.accept(frame)
     }
 

@@ -1,0 +1,432 @@
+//! `VibrationFrame` as protobuf (`schemas/VibrationFrame.proto`, package `geartwin`): the binary
+//! form of the one message that is large and frequent. Control messages stay JSON.
+//!
+//! There is no protoc in the build, so the prost structs are written here by hand, field by field
+//! as the `.proto` says, and so is the FileDescriptorSet that MCAP readers (Foxglove, Python's
+//! `mcap-protobuf-support`) need to decode the frames of a recording. The tests check both against
+//! the `.proto`: the Python interop test compiles it with protoc and compares the descriptors.
+//!
+//! Decoding goes straight from the bytes into the prost structs and from them, by moving the
+//! sample vectors, into [`VibrationFrame`]: nothing is copied twice and nothing passes through
+//! JSON.
+
+use std::sync::OnceLock;
+
+use prost::Message;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{
+    DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet,
+    OneofDescriptorProto,
+};
+
+use super::messages::{FrameChannel, FrameTach, OperatingPoint, VibrationFrame};
+
+/// The protobuf package of geartwin's messages.
+pub const PACKAGE: &str = "geartwin";
+/// The fully qualified message name: the MCAP schema name of protobuf frames.
+pub const MESSAGE_NAME: &str = "geartwin.VibrationFrame";
+/// The file name the descriptor gives the `.proto` (as protoc names it with `-I schemas`).
+pub const FILE_NAME: &str = "VibrationFrame.proto";
+
+/// `geartwin.VibrationFrame` (`schemas/VibrationFrame.proto`).
+#[derive(Clone, PartialEq, Message)]
+pub struct ProtoVibrationFrame {
+    /// Always 1.
+    #[prost(uint32, tag = "1")]
+    pub schema_version: u32,
+    /// Asset id.
+    #[prost(string, tag = "2")]
+    pub asset: String,
+    /// Frame number.
+    #[prost(uint64, tag = "3")]
+    pub sequence: u64,
+    /// Time of the first sample (ns).
+    #[prost(uint64, tag = "4")]
+    pub start_time_ns: u64,
+    /// Sample rate (Hz).
+    #[prost(double, tag = "5")]
+    pub sample_rate_hz: f64,
+    /// The channels.
+    #[prost(message, repeated, tag = "6")]
+    pub channels: Vec<ProtoFrameChannel>,
+    /// Tach pulses (absent reads as none).
+    #[prost(message, optional, tag = "7")]
+    pub tach: Option<ProtoFrameTach>,
+    /// Speed and torque, when known.
+    #[prost(message, optional, tag = "8")]
+    pub operating_point: Option<ProtoOperatingPoint>,
+}
+
+/// `geartwin.FrameChannel`.
+#[derive(Clone, PartialEq, Message)]
+pub struct ProtoFrameChannel {
+    /// Channel name.
+    #[prost(string, tag = "1")]
+    pub name: String,
+    /// Unit.
+    #[prost(string, tag = "2")]
+    pub unit: String,
+    /// Samples (packed: 8 bytes each, which is what makes the format cheap to decode).
+    #[prost(double, repeated, tag = "3")]
+    pub samples: Vec<f64>,
+}
+
+/// `geartwin.FrameTach`.
+#[derive(Clone, PartialEq, Message)]
+pub struct ProtoFrameTach {
+    /// Pinion pulse times (ns, packed).
+    #[prost(uint64, repeated, tag = "1")]
+    pub pinion_pulse_times_ns: Vec<u64>,
+    /// Wheel pulse times (ns, packed).
+    #[prost(uint64, repeated, tag = "2")]
+    pub wheel_pulse_times_ns: Vec<u64>,
+}
+
+/// `geartwin.OperatingPoint` (proto3 `optional` fields: absent is not 0).
+#[derive(Clone, Copy, PartialEq, Message)]
+pub struct ProtoOperatingPoint {
+    /// Pinion speed (rpm).
+    #[prost(double, optional, tag = "1")]
+    pub pinion_rpm: Option<f64>,
+    /// Pinion torque (N·m).
+    #[prost(double, optional, tag = "2")]
+    pub pinion_torque_nm: Option<f64>,
+}
+
+/// A protobuf payload that is not a `geartwin.VibrationFrame`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("protobuf payload of {bytes} bytes does not decode as {MESSAGE_NAME}: {message}")]
+pub struct ProtobufDecodeError {
+    /// Payload size.
+    pub bytes: usize,
+    /// What prost said.
+    pub message: String,
+}
+
+impl From<VibrationFrame> for ProtoVibrationFrame {
+    fn from(f: VibrationFrame) -> Self {
+        Self {
+            schema_version: f.schema_version,
+            asset: f.asset,
+            sequence: f.sequence,
+            start_time_ns: f.start_time_ns,
+            sample_rate_hz: f.sample_rate_hz,
+            channels: f
+                .channels
+                .into_iter()
+                .map(|c| ProtoFrameChannel {
+                    name: c.name,
+                    unit: c.unit,
+                    samples: c.samples,
+                })
+                .collect(),
+            tach: Some(ProtoFrameTach {
+                pinion_pulse_times_ns: f.tach.pinion_pulse_times_ns,
+                wheel_pulse_times_ns: f.tach.wheel_pulse_times_ns,
+            }),
+            operating_point: f.operating_point.map(|op| ProtoOperatingPoint {
+                pinion_rpm: op.pinion_rpm,
+                pinion_torque_nm: op.pinion_torque_nm,
+            }),
+        }
+    }
+}
+
+impl From<ProtoVibrationFrame> for VibrationFrame {
+    fn from(p: ProtoVibrationFrame) -> Self {
+        let tach = p.tach.unwrap_or_default();
+        Self {
+            schema_version: p.schema_version,
+            asset: p.asset,
+            sequence: p.sequence,
+            start_time_ns: p.start_time_ns,
+            sample_rate_hz: p.sample_rate_hz,
+            channels: p
+                .channels
+                .into_iter()
+                .map(|c| FrameChannel {
+                    name: c.name,
+                    unit: c.unit,
+                    samples: c.samples,
+                })
+                .collect(),
+            tach: FrameTach {
+                pinion_pulse_times_ns: tach.pinion_pulse_times_ns,
+                wheel_pulse_times_ns: tach.wheel_pulse_times_ns,
+            },
+            operating_point: p.operating_point.map(|op| OperatingPoint {
+                pinion_rpm: op.pinion_rpm,
+                pinion_torque_nm: op.pinion_torque_nm,
+            }),
+        }
+    }
+}
+
+/// `frame` as protobuf bytes.
+pub fn encode_frame(frame: &VibrationFrame) -> Vec<u8> {
+    ProtoVibrationFrame::from(frame.clone()).encode_to_vec()
+}
+
+/// A protobuf payload as a frame. Only the wire is checked here (tags, lengths, UTF-8); what the
+/// values mean is the validator's to judge, as for JSON.
+pub fn decode_frame(payload: &[u8]) -> Result<VibrationFrame, ProtobufDecodeError> {
+    ProtoVibrationFrame::decode(payload)
+        .map(VibrationFrame::from)
+        .map_err(|e| ProtobufDecodeError {
+            bytes: payload.len(),
+            message: e.to_string(),
+        })
+}
+
+/// The FileDescriptorSet of `schemas/VibrationFrame.proto`, encoded: the MCAP schema data of
+/// protobuf frames. Built once, on first use.
+pub fn file_descriptor_set() -> &'static [u8] {
+    static ENCODED: OnceLock<Vec<u8>> = OnceLock::new();
+    ENCODED.get_or_init(|| descriptor_set().encode_to_vec())
+}
+
+/// The FileDescriptorSet of `schemas/VibrationFrame.proto`, as protoc would describe the file
+/// (names, numbers, labels, types, the synthetic oneofs of proto3 `optional`).
+pub fn descriptor_set() -> FileDescriptorSet {
+    let message = |name: &str, field: Vec<FieldDescriptorProto>| DescriptorProto {
+        name: Some(name.to_string()),
+        oneof_decl: field
+            .iter()
+            .filter(|f| f.proto3_optional == Some(true))
+            .filter_map(|f| f.name.as_ref())
+            .map(|n| OneofDescriptorProto {
+                name: Some(format!("_{n}")),
+                options: None,
+            })
+            .collect(),
+        field,
+        ..DescriptorProto::default()
+    };
+    let vibration_frame = message(
+        "VibrationFrame",
+        vec![
+            field("schema_version", 1, Label::Optional, Type::Uint32),
+            field("asset", 2, Label::Optional, Type::String),
+            field("sequence", 3, Label::Optional, Type::Uint64),
+            field("start_time_ns", 4, Label::Optional, Type::Uint64),
+            field("sample_rate_hz", 5, Label::Optional, Type::Double),
+            message_field("channels", 6, Label::Repeated, "FrameChannel"),
+            message_field("tach", 7, Label::Optional, "FrameTach"),
+            message_field("operating_point", 8, Label::Optional, "OperatingPoint"),
+        ],
+    );
+    let channel = message(
+        "FrameChannel",
+        vec![
+            field("name", 1, Label::Optional, Type::String),
+            field("unit", 2, Label::Optional, Type::String),
+            field("samples", 3, Label::Repeated, Type::Double),
+        ],
+    );
+    let tach = message(
+        "FrameTach",
+        vec![
+            field("pinion_pulse_times_ns", 1, Label::Repeated, Type::Uint64),
+            field("wheel_pulse_times_ns", 2, Label::Repeated, Type::Uint64),
+        ],
+    );
+    let mut rpm = field("pinion_rpm", 1, Label::Optional, Type::Double);
+    rpm.oneof_index = Some(0);
+    rpm.proto3_optional = Some(true);
+    let mut torque = field("pinion_torque_nm", 2, Label::Optional, Type::Double);
+    torque.oneof_index = Some(1);
+    torque.proto3_optional = Some(true);
+    let operating_point = message("OperatingPoint", vec![rpm, torque]);
+    FileDescriptorSet {
+        file: vec![FileDescriptorProto {
+            name: Some(FILE_NAME.to_string()),
+            package: Some(PACKAGE.to_string()),
+            message_type: vec![vibration_frame, channel, tach, operating_point],
+            syntax: Some("proto3".to_string()),
+            ..FileDescriptorProto::default()
+        }],
+    }
+}
+
+fn field(name: &str, number: i32, label: Label, ty: Type) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        name: Some(name.to_string()),
+        number: Some(number),
+        label: Some(label as i32),
+        r#type: Some(ty as i32),
+        json_name: Some(json_name(name)),
+        ..FieldDescriptorProto::default()
+    }
+}
+
+fn message_field(name: &str, number: i32, label: Label, message: &str) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        type_name: Some(format!(".{PACKAGE}.{message}")),
+        ..field(name, number, label, Type::Message)
+    }
+}
+
+/// protoc's JSON name of a field: lowerCamelCase of the snake_case name.
+fn json_name(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    let mut upper = false;
+    for c in name.chars() {
+        if c == '_' {
+            upper = true;
+        } else if upper {
+            out.extend(c.to_uppercase());
+            upper = false;
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn frame_strategy() -> impl Strategy<Value = VibrationFrame> {
+        let channel = (
+            "[a-z_]{1,12}",
+            "[a-z/^0-9]{0,6}",
+            prop::collection::vec(-1e6f64..1e6, 0..64),
+        )
+            .prop_map(|(name, unit, samples)| FrameChannel {
+                name,
+                unit,
+                samples,
+            });
+        let op = (
+            prop::option::of(0.0f64..5000.0),
+            prop::option::of(0.0f64..1e5),
+        )
+            .prop_map(|(pinion_rpm, pinion_torque_nm)| OperatingPoint {
+                pinion_rpm,
+                pinion_torque_nm,
+            });
+        (
+            any::<u64>(),
+            any::<u64>(),
+            1.0f64..1e6,
+            prop::collection::vec(channel, 0..4),
+            prop::collection::vec(any::<u64>(), 0..8),
+            prop::collection::vec(any::<u64>(), 0..8),
+            prop::option::of(op),
+            "[A-Za-z0-9_.-]{1,16}",
+        )
+            .prop_map(
+                |(sequence, start, fs, channels, pinion, wheel, operating_point, asset)| {
+                    VibrationFrame {
+                        schema_version: 1,
+                        asset,
+                        sequence,
+                        start_time_ns: start,
+                        sample_rate_hz: fs,
+                        channels,
+                        tach: FrameTach {
+                            pinion_pulse_times_ns: pinion,
+                            wheel_pulse_times_ns: wheel,
+                        },
+                        operating_point,
+                    }
+                },
+            )
+    }
+
+    proptest! {
+        /// JSON → frame → protobuf → frame → JSON gives back the same frame and the same JSON.
+        #[test]
+        fn json_and_protobuf_carry_the_same_frame(frame in frame_strategy()) {
+            let json = serde_json::to_vec(&frame).expect("json");
+            let from_json: VibrationFrame = serde_json::from_slice(&json).expect("from json");
+            let proto = encode_frame(&from_json);
+            let back = decode_frame(&proto).expect("decode");
+            prop_assert_eq!(&back, &frame);
+            prop_assert_eq!(serde_json::to_vec(&back).expect("json again"), json);
+        }
+    }
+
+    #[test]
+    fn the_descriptor_set_decodes_and_names_the_message() {
+        let set = FileDescriptorSet::decode(file_descriptor_set()).expect("decodes");
+        assert_eq!(set.file.len(), 1);
+        let file = &set.file[0];
+        assert_eq!(file.package(), PACKAGE);
+        assert_eq!(file.syntax(), "proto3");
+        let names: Vec<&str> = file.message_type.iter().map(|m| m.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "VibrationFrame",
+                "FrameChannel",
+                "FrameTach",
+                "OperatingPoint"
+            ]
+        );
+        assert_eq!(
+            format!("{}.{}", file.package(), file.message_type[0].name()),
+            MESSAGE_NAME
+        );
+        let samples = &file.message_type[1].field[2];
+        assert_eq!(samples.name(), "samples");
+        assert_eq!(samples.r#type(), Type::Double);
+        assert_eq!(samples.label(), Label::Repeated);
+        let op = &file.message_type[3];
+        assert_eq!(op.oneof_decl.len(), 2);
+        assert_eq!(op.oneof_decl[0].name(), "_pinion_rpm");
+        assert_eq!(json_name("start_time_ns"), "startTimeNs");
+    }
+
+    #[test]
+    fn the_descriptor_matches_the_proto_file() {
+        // Every `<type> <name> = <number>;` line of the .proto is a field of the descriptor with
+        // that name, number and type, and the descriptor has no other fields.
+        let proto = include_str!("../../schemas/VibrationFrame.proto");
+        let set = descriptor_set();
+        let mut described: Vec<(String, String, i32)> = Vec::new();
+        for m in &set.file[0].message_type {
+            for f in &m.field {
+                let ty = match f.r#type() {
+                    Type::Message => f.type_name().trim_start_matches(".geartwin.").to_string(),
+                    t => t.as_str_name().trim_start_matches("TYPE_").to_lowercase(),
+                };
+                described.push((format!("{}.{}", m.name(), f.name()), ty, f.number()));
+            }
+        }
+        let mut written = Vec::new();
+        let mut message = "";
+        for line in proto.lines().map(str::trim) {
+            if let Some(rest) = line.strip_prefix("message ") {
+                message = rest.trim_end_matches(" {");
+                continue;
+            }
+            if line.starts_with("//") {
+                continue;
+            }
+            let Some((decl, number)) = line.trim_end_matches(';').split_once(" = ") else {
+                continue;
+            };
+            let words: Vec<&str> = decl.split_whitespace().collect();
+            if words.len() < 2 {
+                continue; // `syntax = "proto3"`
+            }
+            let (ty, name) = (words[words.len() - 2], words[words.len() - 1]);
+            written.push((
+                format!("{message}.{name}"),
+                ty.to_string(),
+                number.parse().expect("number"),
+            ));
+        }
+        assert_eq!(described, written);
+    }
+
+    #[test]
+    fn garbage_is_a_decode_error_not_a_panic() {
+        let e = decode_frame(&[0x0a, 0xff, 0xff, 0xff]).expect_err("garbage");
+        assert!(e.to_string().contains(MESSAGE_NAME), "{e}");
+        assert_eq!(e.bytes, 4);
+    }
+}
