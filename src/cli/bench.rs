@@ -12,6 +12,9 @@ use geartwin::model::{Config, Ensemble, GearModel};
 /// Lanes of the ensemble measured by `geartwin bench` (one 4-wide AVX register, 2 × SSE2).
 const ENSEMBLE_LANES: usize = 4;
 
+/// Decodes of each frame per encoding in the wire figures.
+const WIRE_REPEAT: usize = 50;
+
 /// Arguments of `geartwin bench`.
 #[derive(Debug, Args)]
 #[command(
@@ -20,8 +23,9 @@ thread (plain and with one tangent vector), the ensemble integrator's lane-steps
 on one thread (4 lanes with different defects) and its ratio to the plain steps per second, \
 the real-time factor (simulated seconds per wall \
 second) at 512 steps per mesh period, and the wall time of a pinion-speed sweep 500–4000 rpm \
-(600 transient mesh periods, 64 forcing periods recorded, λ1 on) on all cores. Medians of \
---repeat runs; the machine is noisy, so compare ratios."
+(600 transient mesh periods, 64 forcing periods recorded, λ1 on) on all cores, and the wire \
+figures (bytes and decode time of a 2560-sample rig frame in JSON and protobuf; `--wire` for \
+those alone). Medians of --repeat runs; the machine is noisy, so compare ratios."
 )]
 pub struct BenchArgs {
     /// Repetitions of each single-thread measurement.
@@ -56,6 +60,18 @@ pub struct BenchArgs {
     /// report its wall time and grid: minutes on 2 cores.
     #[arg(long)]
     envelope: bool,
+    /// Instead: only the wire figures (also part of the default run): bytes per frame and
+    /// median decode cost of a rig frame in JSON and in protobuf, and their ratios.
+    #[arg(long, conflicts_with = "twin")]
+    wire: bool,
+    /// Wire format of the --twin DAQs' frames: json or protobuf.
+    #[arg(
+        long,
+        value_name = "json|protobuf",
+        default_value = "json",
+        requires = "twin"
+    )]
+    twin_encoding: geartwin::stream::schemas::FrameEncoding,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -86,7 +102,13 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         take * 1e3,
         window
     );
-    let levels = super::bench_twin::run(&args.twin, args.twin_seconds, operation, dir)?;
+    let levels = super::bench_twin::run(
+        &args.twin,
+        args.twin_seconds,
+        operation,
+        args.twin_encoding,
+        dir,
+    )?;
     let most = super::bench_twin::most_in_real_time(&levels);
     println!(
         "most assets held in real time: {}",
@@ -99,6 +121,7 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
             "node_window_diagnosis_s": window,
             "most_assets_in_real_time": most,
             "operation": operation.describe(),
+            "encoding": args.twin_encoding.as_str(),
             "levels": levels,
         });
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
@@ -110,6 +133,15 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
 pub fn run(args: BenchArgs) -> Result<()> {
     if !args.twin.is_empty() {
         return run_twin_load(&args);
+    }
+    if args.wire {
+        let wire = super::bench_wire::measure(WIRE_REPEAT)?;
+        super::bench_wire::print(&wire);
+        if let Some(path) = &args.json {
+            let json = serde_json::json!({ "wire": wire });
+            std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
+        }
+        return Ok(());
     }
     let model = GearModel::new(&Config::paper())?;
     let lanes = ensemble_models()?;
@@ -229,8 +261,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
     } else {
         None
     };
+    let wire = super::bench_wire::measure(WIRE_REPEAT)?;
+    super::bench_wire::print(&wire);
     if let Some(path) = args.json {
         let json = serde_json::json!({
+            "wire": wire,
             "envelope": envelope,
             "diagnosis_10s_window_s": diag.map(|d| d.0),
             "signature_bank_build_s": diag.map(|d| d.1),

@@ -18,7 +18,7 @@ use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::wind::{turbine_profile, WindSpec};
 use geartwin::rig::{DefectEvent, RigAsset, RigSpec};
-use geartwin::stream::schemas;
+use geartwin::stream::schemas::{self, FrameEncoding};
 use geartwin::stream::session::{self, Role, SessionOptions};
 use geartwin::twin::bank::{default_cache_dir, BankCache};
 use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
@@ -114,6 +114,7 @@ pub fn run(
     levels: &[usize],
     stream_s: f64,
     operation: LoadOperation,
+    encoding: FrameEncoding,
     dir: &std::path::Path,
 ) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
@@ -136,12 +137,12 @@ pub fn run(
         "simulating the DAQ streams ({stream_s} s, {} healthy and pinion 40 % from {ONSET_S} s)…",
         profiles.len()
     );
-    let (healthy, defective) = simulate_templates(&profiles, stream_s, ONSET_S)?;
+    let (healthy, defective) = simulate_templates(&profiles, stream_s, ONSET_S, encoding)?;
     let held_bytes: usize = healthy
         .iter()
         .flatten()
         .chain(&defective)
-        .map(String::len)
+        .map(Vec::len)
         .sum();
     eprintln!(
         "  {} frames of DAQ streams held in memory: {:.0} MiB",
@@ -152,7 +153,7 @@ pub fn run(
     let mut out = Vec::new();
     for &n in levels {
         eprintln!("{n} assets, {stream_s} s at real rate…");
-        let f = level(n, stream_s, templates, &settings, &banks, dir)?;
+        let f = level(n, stream_s, (templates, encoding), &settings, &banks, dir)?;
         println!(
             "  {:>3} assets: published {:>6} received {:>6} lost {:>4} overload {:>4} diagnosed {:>4} \
              recorded {:>7} (frames {}, read back {}, dropped {}) · latency p50 {:.3} s p95 {:.3} s p99 {:.3} s max {:.3} s · \
@@ -300,7 +301,7 @@ fn prepare_banks(
 fn level(
     n: usize,
     stream_s: f64,
-    templates: (&[Vec<String>], &[String]),
+    (templates, encoding): (Templates<'_>, FrameEncoding),
     settings: &TwinSettings,
     banks: &Arc<BankCache>,
     dir: &std::path::Path,
@@ -332,7 +333,7 @@ fn level(
         &rig_session,
         settings.prefix(),
         n,
-        templates,
+        (templates, encoding),
         settings.window_s(),
     )?;
     let rig_wall_s = daq.wall_s;
@@ -502,11 +503,10 @@ fn publish_prerecorded(
     session: &zenoh::Session,
     prefix: &str,
     n: usize,
-    templates: (&[Vec<String>], &[String]),
+    ((healthy, defective), encoding): (Templates<'_>, FrameEncoding),
     window_s: f64,
 ) -> Result<DaqRun> {
     use zenoh::Wait;
-    let (healthy, defective) = templates;
     let publishers = (0..n)
         .map(|i| {
             session
@@ -514,9 +514,7 @@ fn publish_prerecorded(
                     prefix,
                     &format!("load-{i:03}"),
                 ))
-                .encoding(geartwin::stream::session::json_encoding(
-                    schemas::VIBRATION_FRAME,
-                ))
+                .encoding(geartwin::stream::session::frame_encoding(encoding))
                 .congestion_control(zenoh::qos::CongestionControl::Block)
                 .wait()
                 .map_err(|e| anyhow::anyhow!("publisher: {e}"))
@@ -553,8 +551,8 @@ fn publish_prerecorded(
             } else {
                 &healthy[i % healthy.len()][k]
             };
-            let payload = template.replacen("\"TEMPLATE\"", &format!("\"load-{i:03}\""), 1);
-            p.put(payload.into_bytes())
+            let payload = named(template, &format!("load-{i:03}"))?;
+            p.put(payload)
                 .wait()
                 .map_err(|e| anyhow::anyhow!("put: {e}"))?;
             lateness_s.push(started.elapsed().saturating_sub(due).as_secs_f64());
@@ -568,20 +566,44 @@ fn publish_prerecorded(
     })
 }
 
-/// The DAQ streams of the load test, as frame payloads for asset `TEMPLATE`: one healthy
-/// stream per profile (simulated in parallel), and the first profile's with a pinion defect of
-/// severity 0.4 from `onset_s`.
+/// The DAQ streams of the load test as frame payloads (healthy streams, defective stream).
+type Templates<'a> = (&'a [Vec<Vec<u8>>], &'a [Vec<u8>]);
+
+/// The asset name of the templates: 8 bytes, as long as `load-NNN`, so that renaming a payload
+/// changes no length (JSON or protobuf) and is a byte splice.
+const TEMPLATE_ASSET: &str = "TEMPLATE";
+
+/// `template` with its asset renamed to `asset` (as long as [`TEMPLATE_ASSET`]).
+fn named(template: &[u8], asset: &str) -> Result<Vec<u8>> {
+    let from = TEMPLATE_ASSET.as_bytes();
+    anyhow::ensure!(
+        asset.len() == from.len(),
+        "asset `{asset}` is not 8 bytes long"
+    );
+    let at = template
+        .windows(from.len())
+        .position(|w| w == from)
+        .ok_or_else(|| anyhow::anyhow!("a template without its asset name"))?;
+    let mut out = template.to_vec();
+    out[at..at + from.len()].copy_from_slice(asset.as_bytes());
+    Ok(out)
+}
+
+/// The DAQ streams of the load test, as frame payloads in `encoding` for asset `TEMPLATE`: one
+/// healthy stream per profile (simulated in parallel), and the first profile's with a pinion
+/// defect of severity 0.4 from `onset_s`.
 fn simulate_templates(
     profiles: &[OperatingProfile],
     stream_s: f64,
     onset_s: f64,
-) -> Result<(Vec<Vec<String>>, Vec<String>)> {
+    encoding: FrameEncoding,
+) -> Result<(Vec<Vec<Vec<u8>>>, Vec<Vec<u8>>)> {
     use rayon::prelude::*;
-    let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Vec<String>> {
-        let mut rig = daq_rig("TEMPLATE", 1000, stream_s, profile.clone(), defects)?;
+    let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Vec<Vec<u8>>> {
+        let mut rig = daq_rig(TEMPLATE_ASSET, 1000, stream_s, profile.clone(), defects)?;
         let mut out = Vec::new();
         while let Some(f) = rig.next_frame()? {
-            out.push(serde_json::to_string(&f)?);
+            out.push(encoding.encode_frame(&f)?);
         }
         Ok(out)
     };
@@ -602,7 +624,7 @@ fn simulate_templates(
 
 /// A simulated DAQ of the bench: the article's gearbox on `profile` (configured at its first
 /// point), 20 dB SNR, 100-ms frames, 3-digit ADC resolution.
-fn daq_rig(
+pub(super) fn daq_rig(
     asset: &str,
     seed: u64,
     duration_s: f64,

@@ -4,6 +4,7 @@ mod acquire;
 mod baseline;
 mod bench;
 mod bench_twin;
+mod bench_wire;
 mod bifurcate;
 mod csv;
 mod demo;
