@@ -230,3 +230,153 @@ fn the_liveliness_token_appears_and_goes() {
         });
     assert!(gone, "no Delete for {key}");
 }
+
+/// Two DAQs with the same stream, one speaking JSON and one protobuf, on one node: both are
+/// accepted and diagnosed alike, each frame is recorded in the encoding it arrived in (protobuf
+/// with the `geartwin.VibrationFrame` FileDescriptorSet), and the offline replay of the recording
+/// gives the live diagnoses for both.
+#[test]
+fn json_and_protobuf_frames_are_accepted_diagnosed_alike_and_recorded_as_they_came() {
+    use geartwin::record::reader::read_recording;
+    use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
+    use geartwin::rig::publisher::{publish_rig_with, PublishOptions};
+    use geartwin::stream::schemas::{self, FrameEncoding};
+    use geartwin::twin::node::RecordSink;
+    use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
+    use std::sync::Arc;
+
+    let dir = common::temp_dir("twin-node-protobuf");
+    let file = dir.join("mixed.mcap");
+    let recorder =
+        Recorder::start(RecorderConfig::new(RecordTarget::File(file.clone()))).expect("recorder");
+    let port = common::free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
+    let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
+    let node = TwinNode::start(
+        session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session"),
+        NodeConfig::new(settings.clone(), "node-pb"),
+        banks.clone(),
+        Some(sink),
+    )
+    .expect("node");
+    let observer = client(port);
+    let diagnoses = observer
+        .declare_subscriber(keys::every_asset(PREFIX, "diagnosis"))
+        .wait()
+        .expect("diagnosis subscriber");
+    let onset = common::pinion_defect(0.4, 0.0);
+    // One rig per encoding, the same seed and defect: the same samples under two names.
+    let publish = |asset: &str, encoding: FrameEncoding| {
+        let mut assets = vec![rig(asset, Some(onset.clone()), 20.0, 7)];
+        let session = client(port);
+        publish_rig_with(
+            &session,
+            PREFIX,
+            &mut assets,
+            Rate::Times(10.0),
+            PublishOptions {
+                encoding,
+                ..PublishOptions::default()
+            },
+            &AtomicBool::new(false),
+            &|_, _| {},
+        )
+        .expect("rig publishes")
+    };
+    let (json, proto) = std::thread::scope(|s| {
+        let j = s.spawn(|| publish("as-json", FrameEncoding::Json));
+        let p = s.spawn(|| publish("as-pb", FrameEncoding::Protobuf));
+        (j.join().expect("json rig"), p.join().expect("protobuf rig"))
+    });
+    assert_eq!(json["as-json"], 200);
+    assert_eq!(proto["as-pb"], 200);
+    // 20 s of stream, 10-s windows every 5 s: 3 windows per asset.
+    let done = common::wait_until(Duration::from_secs(120), || {
+        node.status()
+            .assets
+            .iter()
+            .filter(|a| a.counters.diagnosed == 3)
+            .count()
+            == 2
+    });
+    assert!(done, "status: {:?}", node.status());
+    std::thread::sleep(Duration::from_millis(300));
+    let live: Vec<DiagnosisMessage> = drain(&diagnoses);
+    let report = node.shutdown();
+    for asset in ["as-json", "as-pb"] {
+        let c = &report.assets[asset];
+        assert_eq!(
+            (c.received, c.accepted, c.rejected, c.lost_by_gap),
+            (200, 200, 0, 0),
+            "{asset}: {c:?}"
+        );
+    }
+    let of = |d: &[DiagnosisMessage], asset: &str| -> Vec<serde_json::Value> {
+        d.iter()
+            .filter(|m| m.asset == asset)
+            .map(|m| {
+                let mut v = serde_json::to_value(m).expect("json");
+                v["asset"] = serde_json::Value::Null;
+                v
+            })
+            .collect()
+    };
+    assert_eq!(of(&live, "as-json").len(), 3);
+    assert_eq!(
+        of(&live, "as-json"),
+        of(&live, "as-pb"),
+        "the two encodings diagnose alike"
+    );
+
+    // The recording: protobuf frames on a protobuf channel, JSON frames on a JSON one, both
+    // counted as VibrationFrame.
+    recorder.finish().expect("recorder finishes");
+    let recording = read_recording(&file).expect("reads");
+    assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!(recording.schema_counts["VibrationFrame"], 400);
+    let channel = |topic: &str| {
+        recording
+            .channels
+            .iter()
+            .find(|c| c.topic == topic)
+            .unwrap_or_else(|| panic!("no channel {topic}"))
+    };
+    let pb = channel(&keys::vibration(PREFIX, "as-pb"));
+    assert_eq!(
+        (pb.schema_encoding.as_str(), pb.message_encoding.as_str()),
+        ("protobuf", "protobuf")
+    );
+    let js = channel(&keys::vibration(PREFIX, "as-json"));
+    assert_eq!(
+        (js.schema_encoding.as_str(), js.message_encoding.as_str()),
+        ("jsonschema", "json")
+    );
+    let descriptor = recording
+        .schemas
+        .iter()
+        .find(|s| s.encoding == "protobuf")
+        .expect("a protobuf schema");
+    assert_eq!(descriptor.name, "geartwin.VibrationFrame");
+    assert_eq!(
+        descriptor.data,
+        geartwin::stream::protobuf::file_descriptor_set()
+    );
+
+    // Replayed offline (as `geartwin replay --diagnose` does): the live diagnoses, both assets.
+    let mut twin = OfflineTwin::new(Arc::new(settings), banks);
+    let mut replayed = Vec::new();
+    for m in node_inputs(&recording) {
+        for e in twin.feed(RecordedInput::from(m)) {
+            if e.schema.name == schemas::DIAGNOSIS.name {
+                replayed
+                    .push(serde_json::from_slice::<DiagnosisMessage>(&e.payload).expect("json"));
+            }
+        }
+    }
+    for asset in ["as-json", "as-pb"] {
+        assert_eq!(of(&replayed, asset), of(&live, asset), "{asset} replayed");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
