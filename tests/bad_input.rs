@@ -7,7 +7,8 @@ mod common;
 use std::sync::Arc;
 
 use geartwin::stream::messages::VibrationFrame;
-use geartwin::stream::schemas;
+use geartwin::stream::protobuf;
+use geartwin::stream::schemas::{self, FrameEncoding};
 use geartwin::twin::asset::{AssetPipeline, Emitted};
 use geartwin::twin::settings::TwinSettings;
 use geartwin::twin::validate::{FrameLimits, FrameValidator, Rejection};
@@ -224,4 +225,98 @@ fn limits_reject_oversized_frames_before_decoding() {
     let mut v = FrameValidator::new("wt01", limits);
     let e = v.accept_payload(&json(f)).expect_err("too many samples");
     assert!(e.to_string().contains("exceed the limit of 100"), "{e}");
+}
+
+/// Feeds a bad protobuf payload and asserts it is rejected as `kind`, counted and logged with
+/// `expect` in the message.
+fn rejected_protobuf(p: &mut AssetPipeline, payload: &[u8], kind: &str, expect: &str) {
+    let before = p.counters();
+    let out = p.on_frame_encoded(payload, FrameEncoding::Protobuf);
+    let after = p.counters();
+    assert_eq!(after.received, before.received + 1);
+    assert_eq!(
+        after.rejected,
+        before.rejected + 1,
+        "not rejected: {expect}"
+    );
+    assert_eq!(after.accepted, before.accepted);
+    let l = logs(&out);
+    assert!(
+        l.iter()
+            .any(|m| m.contains(&format!("rejected ({kind})")) && m.contains(expect)),
+        "log {l:?} lacks {kind}: {expect:?}"
+    );
+    assert!(
+        !out.iter()
+            .any(|e| e.schema.name == schemas::VIBRATION_FRAME.name),
+        "a rejected frame must not be recorded as accepted"
+    );
+}
+
+#[test]
+fn protobuf_frames_that_do_not_decode_are_rejected_counted_and_the_pipeline_goes_on() {
+    let good = frames(12.0);
+    let settings = common::twin_settings(10.0);
+    let banks = common::banks(&settings);
+    let mut p = AssetPipeline::new("wt01", Arc::new(settings), banks);
+    let pb = |f: &VibrationFrame| protobuf::encode_frame(f);
+    // Good frames, the encoding switching on the way (a rig restarted with --encoding): every
+    // one accepted and recorded in its own encoding.
+    for (i, f) in good[..40].iter().enumerate() {
+        let out = if i % 2 == 0 {
+            p.on_frame_encoded(&pb(f), FrameEncoding::Protobuf)
+        } else {
+            p.on_frame(&json(f))
+        };
+        let recorded: Vec<_> = out
+            .iter()
+            .filter(|e| e.schema.name == schemas::VIBRATION_FRAME.name)
+            .collect();
+        assert_eq!(recorded.len(), 1, "frame {i}");
+        let expected = if i % 2 == 0 {
+            FrameEncoding::Protobuf
+        } else {
+            FrameEncoding::Json
+        };
+        assert_eq!(recorded[0].schema.encoding, expected, "frame {i}");
+    }
+    assert_eq!(p.counters().accepted, 40);
+    let next = good[40].clone();
+    let bytes = pb(&next);
+
+    let half = &bytes[..bytes.len() / 2];
+    rejected_protobuf(
+        &mut p,
+        half,
+        "decode",
+        "does not decode as geartwin.VibrationFrame",
+    );
+    rejected_protobuf(
+        &mut p,
+        &[0xff; 64],
+        "decode",
+        "protobuf payload of 64 bytes",
+    );
+    // A JSON frame sent with the protobuf encoding is not a protobuf frame.
+    rejected_protobuf(&mut p, &json(&next), "decode", "geartwin.VibrationFrame");
+    // Protobuf carries NaN (JSON cannot): decoded, then refused by the validator.
+    let mut nan = next.clone();
+    nan.channels[0].samples[3] = f64::NAN;
+    rejected_protobuf(&mut p, &pb(&nan), "invalid", "not finite");
+    let mut wrong_asset = next.clone();
+    wrong_asset.asset = "wt02".into();
+    rejected_protobuf(&mut p, &pb(&wrong_asset), "invalid", "does not match");
+    // An empty payload is a frame with every field at its default: no channels.
+    rejected_protobuf(&mut p, &[], "invalid", "schema_version 0");
+
+    // The pipeline goes on, protobuf only now: accepted, no gap, diagnosed.
+    for f in &good[40..] {
+        p.on_frame_encoded(&pb(f), FrameEncoding::Protobuf);
+    }
+    let c = p.counters();
+    assert_eq!(c.accepted, good.len() as u64);
+    assert_eq!(c.rejected, 6);
+    assert_eq!(c.lost_by_gap, 0);
+    assert!(c.diagnosed >= 1, "{c:?}");
+    assert_eq!(c.received, c.accepted + c.rejected);
 }
