@@ -145,3 +145,206 @@ fn assembly_reports_gaps_repeats_and_bad_samples() {
     let err = assemble(&frames, Some("nope"), None).unwrap_err();
     assert!(err.to_string().contains("gearbox-1"), "{err}");
 }
+
+/// Rig frames of `asset`, written to `file`: the first `json` of them as JSON, the rest as
+/// protobuf (one topic, two channels).
+fn write_mixed(file: &std::path::Path, asset: &str, n_s: f64, json: usize) -> Vec<VibrationFrame> {
+    use geartwin::record::mcap_file::McapRecorder;
+    use geartwin::stream::schemas::FrameEncoding;
+    let mut rig = common::rig(asset, 3, n_s, vec![]);
+    let frames: Vec<VibrationFrame> =
+        std::iter::from_fn(|| rig.next_frame().expect("frame")).collect();
+    let mut rec = McapRecorder::create(file).unwrap();
+    for (i, f) in frames.iter().enumerate() {
+        let encoding = if i < json {
+            FrameEncoding::Json
+        } else {
+            FrameEncoding::Protobuf
+        };
+        rec.write_frame_encoded(f, encoding).unwrap();
+    }
+    rec.finish().unwrap();
+    frames
+}
+
+#[test]
+fn protobuf_frames_read_back_with_their_descriptor_set() {
+    use geartwin::stream::protobuf::{file_descriptor_set, ProtoVibrationFrame};
+    use prost::Message;
+    let dir = temp_dir("protobuf");
+    let file = dir.join("mixed.mcap");
+    let frames = write_mixed(&file, "wt-pb", 1.0, 3);
+    assert_eq!(frames.len(), 10);
+
+    // The mcap crate: JSON frames with the JSON Schema, protobuf frames with the
+    // FileDescriptorSet of geartwin.VibrationFrame; prost decodes them to the frames written.
+    let bytes = std::fs::read(&file).unwrap();
+    let mut read = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        assert_eq!(message.channel.topic, "geartwin/wt-pb/vibration");
+        let schema = message.channel.schema.as_ref().expect("a schema");
+        let frame: VibrationFrame = match message.channel.message_encoding.as_str() {
+            "json" => {
+                assert_eq!(
+                    (schema.name.as_str(), schema.encoding.as_str()),
+                    ("VibrationFrame", "jsonschema")
+                );
+                serde_json::from_slice(&message.data).unwrap()
+            }
+            "protobuf" => {
+                assert_eq!(
+                    (schema.name.as_str(), schema.encoding.as_str()),
+                    ("geartwin.VibrationFrame", "protobuf")
+                );
+                assert_eq!(&schema.data[..], file_descriptor_set());
+                let set = prost_types::FileDescriptorSet::decode(&schema.data[..]).unwrap();
+                assert_eq!(set.file[0].message_type[0].name(), "VibrationFrame");
+                ProtoVibrationFrame::decode(&message.data[..])
+                    .unwrap()
+                    .into()
+            }
+            other => panic!("message encoding {other}"),
+        };
+        assert_eq!(message.log_time, frame.start_time_ns);
+        read.push(frame);
+    }
+    assert_eq!(read, frames);
+
+    // geartwin's own reader: every frame, both encodings, counted as VibrationFrame.
+    let reading = geartwin::record::reader::read_frames(&file).unwrap();
+    assert!(reading.problems.is_empty(), "{:?}", reading.problems);
+    assert_eq!(reading.frames, frames);
+    let recording = geartwin::record::reader::read_recording(&file).unwrap();
+    assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!(recording.schema_counts["VibrationFrame"], 10);
+    assert_eq!(recording.schema_counts.len(), 1);
+
+    // `inspect` shows both channels under the one schema; `diagnose` reads the frames.
+    let out = geartwin(&["inspect", file.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("VibrationFrame"), "{text}");
+    let out = geartwin(&["diagnose", file.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let d: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(d["n_samples"], 10 * 2560);
+
+    // A migrated copy keeps the protobuf frames as protobuf.
+    let migrated = dir.join("migrated.mcap");
+    geartwin::record::migrate::migrate_recording(&file, &migrated).unwrap();
+    let again = geartwin::record::reader::read_recording(&migrated).unwrap();
+    assert!(again.problems.is_empty(), "{:?}", again.problems);
+    assert_eq!(
+        again
+            .channels
+            .iter()
+            .filter(|c| c.message_encoding == "protobuf")
+            .count(),
+        1
+    );
+    assert_eq!(
+        geartwin::record::reader::read_frames(&migrated)
+            .unwrap()
+            .frames,
+        frames
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Python reads the protobuf frames of a recording with `mcap-protobuf-support` (the message
+/// class built from the FileDescriptorSet in the file) and gets the samples written; protoc
+/// (`grpcio-tools`) compiles `schemas/VibrationFrame.proto` to the same descriptors (names,
+/// numbers, types, labels, oneofs) as the set geartwin writes.
+#[test]
+fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
+    use std::process::Command;
+    const PACKAGES: [&str; 4] = ["mcap", "mcap-protobuf-support", "protobuf", "grpcio-tools"];
+    let have = Command::new("python3")
+        .args([
+            "-c",
+            "import mcap, mcap_protobuf.decoder, google.protobuf, grpc_tools",
+        ])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        let status = Command::new("python3")
+            .args(["-m", "pip", "install", "-q"])
+            .args(PACKAGES)
+            .status()
+            .expect("pip runs");
+        assert!(status.success(), "pip install {PACKAGES:?} failed");
+    }
+    let dir = temp_dir("python-protobuf");
+    let file = dir.join("mixed.mcap");
+    let frames = write_mixed(&file, "wt-py", 1.0, 2);
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_protobuf.py");
+    let proto = concat!(env!("CARGO_MANIFEST_DIR"), "/schemas/VibrationFrame.proto");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(&file)
+        .arg(proto)
+        .output()
+        .expect("python runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["json_frames"], 2);
+    assert_eq!(v["schema"]["name"], "geartwin.VibrationFrame");
+    assert_eq!(v["schema"]["encoding"], "protobuf");
+    assert_eq!(v["schema"]["message_encoding"], "protobuf");
+    assert_eq!(v["descriptor"]["equal"], true, "{}", v["descriptor"]);
+    let vf = &v["descriptor"]["recorded"]["geartwin.VibrationFrame"]["fields"];
+    assert_eq!(vf[5][0], "channels");
+    assert_eq!(vf[5][3], "LABEL_REPEATED");
+    let py = v["frames"].as_array().unwrap();
+    assert_eq!(py.len(), frames.len() - 2);
+    for (p, f) in py.iter().zip(&frames[2..]) {
+        assert_eq!(p["asset"], "wt-py");
+        assert_eq!(p["sequence"], f.sequence);
+        assert_eq!(p["start_time_ns"], f.start_time_ns);
+        assert_eq!(p["log_time"], f.start_time_ns);
+        assert_eq!(p["sample_rate_hz"], f.sample_rate_hz);
+        let samples: Vec<f64> =
+            serde_json::from_value(p["channels"][0]["samples"].clone()).unwrap();
+        assert_eq!(samples, f.channels[0].samples, "frame {}", f.sequence);
+        assert_eq!(p["channels"][0]["name"], f.channels[0].name.as_str());
+        let pinion: Vec<u64> = serde_json::from_value(p["tach"]["pinion"].clone()).unwrap();
+        assert_eq!(pinion, f.tach.pinion_pulse_times_ns);
+        let op = f
+            .operating_point
+            .expect("the rig states its operating point");
+        assert_eq!(p["operating_point"]["pinion_rpm"].as_f64(), op.pinion_rpm);
+        assert_eq!(
+            p["operating_point"]["pinion_torque_nm"].as_f64(),
+            op.pinion_torque_nm
+        );
+    }
+    // The generic reader counts the protobuf frames and flags nothing.
+    let generic = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_mcap.py");
+    let out = Command::new("python3")
+        .arg(generic)
+        .arg(&file)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(g["per_schema"]["geartwin.VibrationFrame"], frames.len() - 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

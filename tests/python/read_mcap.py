@@ -12,7 +12,8 @@ Prints one JSON object to stdout:
   metadata       {record name: {key: value}} of the metadata records
   encodings      the distinct [schema encoding, message encoding] pairs
   invalid        one line per message that is not JSON or fails its schema, or whose channel is
-                 not json / jsonschema
+                 neither json / jsonschema nor protobuf / protobuf (protobuf frames are counted,
+                 not decoded: read_protobuf.py decodes them)
   error          why the stream ended early (a cut or damaged file), or null
 
 Exit status: 0 when every message read validates and the stream ended properly (or, with
@@ -81,6 +82,8 @@ def read(path):
             out["per_schema"][name] = out["per_schema"].get(name, 0) + 1
             encodings.add((schema.encoding if schema else "", channel.message_encoding))
             where = f"{channel.topic} #{message.sequence} at {message.log_time}"
+            if schema is not None and (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf"):
+                continue
             if schema is None or schema.encoding != "jsonschema" or channel.message_encoding != "json":
                 out["invalid"].append(f"{where}: not a json message with a jsonschema schema")
                 continue
