@@ -269,7 +269,7 @@ fn json_and_protobuf_frames_are_accepted_diagnosed_alike_and_recorded_as_they_ca
     let onset = common::pinion_defect(0.4, 0.0);
     // One rig per encoding, the same seed and defect: the same samples under two names.
     let publish = |asset: &str, encoding: FrameEncoding| {
-        let mut assets = vec![rig(asset, Some(onset.clone()), 20.0, 7)];
+        let mut assets = vec![rig(asset, Some(onset), 20.0, 7)];
         let session = client(port);
         publish_rig_with(
             &session,

@@ -566,8 +566,11 @@ fn publish_prerecorded(
     })
 }
 
-/// The DAQ streams of the load test as frame payloads (healthy streams, defective stream).
-type Templates<'a> = (&'a [Vec<Vec<u8>>], &'a [Vec<u8>]);
+/// One DAQ stream of the load test: its frame payloads, in order.
+type Stream = Vec<Vec<u8>>;
+
+/// The DAQ streams of the load test (healthy streams, defective stream).
+type Templates<'a> = (&'a [Stream], &'a [Vec<u8>]);
 
 /// The asset name of the templates: 8 bytes, as long as `load-NNN`, so that renaming a payload
 /// changes no length (JSON or protobuf) and is a byte splice.
@@ -597,9 +600,9 @@ fn simulate_templates(
     stream_s: f64,
     onset_s: f64,
     encoding: FrameEncoding,
-) -> Result<(Vec<Vec<Vec<u8>>>, Vec<Vec<u8>>)> {
+) -> Result<(Vec<Stream>, Stream)> {
     use rayon::prelude::*;
-    let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Vec<Vec<u8>>> {
+    let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Stream> {
         let mut rig = daq_rig(TEMPLATE_ASSET, 1000, stream_s, profile.clone(), defects)?;
         let mut out = Vec::new();
         while let Some(f) = rig.next_frame()? {
