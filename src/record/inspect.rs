@@ -134,7 +134,12 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecordError> {
             .iter()
             .map(|c| ChannelLine {
                 topic: c.topic.clone(),
-                schema: c.schema_name.clone(),
+                // A topic may have a JSON and a protobuf channel of one schema: say which.
+                schema: if c.message_encoding == "protobuf" {
+                    format!("{} (protobuf)", c.schema_name)
+                } else {
+                    c.schema_name.clone()
+                },
                 messages: c.messages,
             })
             .collect(),
