@@ -22,6 +22,9 @@ pub struct EncodingFigures {
     pub decode_us: f64,
     /// Median time to encode one frame (µs): what the DAQ pays.
     pub encode_us: f64,
+    /// Bytes per frame in an MCAP recording (zstd chunks, as the recorder writes them): the
+    /// growth of the file per frame, so schema and summary are not counted.
+    pub mcap_bytes_per_frame: f64,
 }
 
 /// JSON against protobuf.
@@ -63,7 +66,9 @@ pub fn measure(repeat: usize) -> Result<WireFigures> {
             measure_frame(frame, encoding, repeat, &mut acc[i])?;
         }
     }
-    let [json, protobuf] = acc.map(|a| a.figures());
+    let [mut json, mut protobuf] = acc.map(|a| a.figures());
+    json.mcap_bytes_per_frame = mcap_bytes_per_frame(&frames, FrameEncoding::Json)?;
+    protobuf.mcap_bytes_per_frame = mcap_bytes_per_frame(&frames, FrameEncoding::Protobuf)?;
     Ok(WireFigures {
         samples_per_frame: samples,
         json,
@@ -87,8 +92,31 @@ impl Acc {
             bytes_per_frame: med(&self.bytes),
             decode_us: med(&self.decode_s) * 1e6,
             encode_us: med(&self.encode_s) * 1e6,
+            mcap_bytes_per_frame: f64::NAN,
         }
     }
+}
+
+/// (size of a recording of every frame − size of one of the first frame) / (frames − 1).
+fn mcap_bytes_per_frame(frames: &[VibrationFrame], encoding: FrameEncoding) -> Result<f64> {
+    use geartwin::record::mcap_file::McapRecorder;
+    let path = std::env::temp_dir().join(format!(
+        "geartwin-bench-wire-{}-{encoding}.mcap",
+        std::process::id()
+    ));
+    let size = |frames: &[VibrationFrame]| -> Result<u64> {
+        let mut rec = McapRecorder::create(&path)?;
+        for f in frames {
+            rec.write_frame_encoded(f, encoding)?;
+        }
+        rec.finish()?;
+        Ok(std::fs::metadata(&path)?.len())
+    };
+    let all = size(frames);
+    let one = size(&frames[..1]);
+    let _ = std::fs::remove_file(&path);
+    let (all, one) = (all?, one?);
+    Ok((all as f64 - one as f64) / (frames.len().max(2) - 1) as f64)
 }
 
 fn measure_frame(
@@ -124,8 +152,8 @@ pub fn print(w: &WireFigures) {
     );
     for (name, e) in [("JSON", &w.json), ("protobuf", &w.protobuf)] {
         println!(
-            "    {name:<9} {:>8.0} bytes · decode {:>8.1} µs · encode {:>8.1} µs",
-            e.bytes_per_frame, e.decode_us, e.encode_us
+            "    {name:<9} {:>8.0} bytes ({:>6.0} in MCAP, zstd) · decode {:>7.1} µs · encode {:>7.1} µs",
+            e.bytes_per_frame, e.mcap_bytes_per_frame, e.decode_us, e.encode_us
         );
     }
     println!(
