@@ -128,9 +128,9 @@ impl RecorderConfig {
 pub struct RecordMessage {
     /// MCAP topic (the Zenoh key, e.g. `geartwin/wt07-hss/diagnosis`).
     pub topic: String,
-    /// The payload's schema.
+    /// The payload's schema (its `encoding` says how the payload is written to MCAP).
     pub schema: SchemaDef,
-    /// The JSON payload.
+    /// The payload: JSON, or protobuf for a frame of [`crate::stream::schemas::VIBRATION_FRAME_PROTOBUF`].
     pub payload: Vec<u8>,
     /// When the node received or produced it (ns).
     pub log_time_ns: u64,

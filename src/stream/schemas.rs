@@ -31,8 +31,8 @@ pub enum FrameDecodeError {
     Protobuf(#[from] protobuf::ProtobufDecodeError),
 }
 
-/// A frame that could not be encoded (JSON only: serde refuses non-finite numbers only through
-/// custom serialisers, so this is rare, but it is reported rather than sent empty).
+/// A frame that could not be encoded. Only JSON can fail, and only in principle (serde_json
+/// writes every `VibrationFrame`); callers report it rather than send an empty payload.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("VibrationFrame cannot be encoded as JSON: {0}")]
 pub struct FrameEncodeError(pub String);

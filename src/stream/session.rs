@@ -211,6 +211,9 @@ pub fn frame_encoding(encoding: FrameEncoding) -> Encoding {
     base.with_schema(schemas::VIBRATION_FRAME.name)
 }
 
+/// The text of [`Encoding::APPLICATION_PROTOBUF`] (checked in the tests).
+const PROTOBUF_MIME: &str = "application/protobuf";
+
 /// How a received frame is encoded, from its Zenoh encoding: `application/protobuf` (whatever
 /// the schema suffix) is protobuf; anything else, and no encoding at all (older rigs send none),
 /// is taken as JSON, which the validator then rejects if it is not.
@@ -218,7 +221,7 @@ pub fn frame_encoding_of(encoding: &Encoding) -> FrameEncoding {
     // The encoding id is internal to zenoh; its text form is public and stable (`id;schema`).
     let text = encoding.to_string();
     let base = text.split_once(';').map_or(text.as_str(), |(b, _)| b);
-    if base == Encoding::APPLICATION_PROTOBUF.to_string() {
+    if base == PROTOBUF_MIME {
         FrameEncoding::Protobuf
     } else {
         FrameEncoding::Json
@@ -294,6 +297,7 @@ mod tests {
             frame_encoding(FrameEncoding::Json).to_string(),
             json_encoding(schemas::VIBRATION_FRAME).to_string()
         );
+        assert_eq!(Encoding::APPLICATION_PROTOBUF.to_string(), PROTOBUF_MIME);
         assert_eq!(
             frame_encoding_of(&Encoding::APPLICATION_PROTOBUF),
             FrameEncoding::Protobuf
