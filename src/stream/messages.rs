@@ -6,10 +6,12 @@ use crate::alarm::{AlarmState, Level, Location};
 use crate::diagnostics::report::{Diagnosis, Verdict};
 use crate::diagnostics::signatures::DefectEstimate;
 
-/// The JSON Schema of [`VibrationFrame`], as written to MCAP and Zenoh encodings.
-pub const VIBRATION_FRAME_SCHEMA: &str = super::schemas::VIBRATION_FRAME.json;
+/// The JSON Schema of [`VibrationFrame`] (`schemas/VibrationFrame.json`), as written to MCAP and
+/// named in Zenoh encodings. Defined here, and taken by `stream::schemas`, so that the message
+/// types import nothing of the schema table (which imports them for the frame encodings).
+pub const VIBRATION_FRAME_SCHEMA: &str = include_str!("../../schemas/VibrationFrame.json");
 /// Its schema name.
-pub const VIBRATION_FRAME_NAME: &str = super::schemas::VIBRATION_FRAME.name;
+pub const VIBRATION_FRAME_NAME: &str = "VibrationFrame";
 
 /// Version of every message schema this build speaks.
 pub const SCHEMA_VERSION: u32 = 1;

@@ -151,8 +151,8 @@ pub fn vibration_frame(encoding: FrameEncoding) -> SchemaDef {
 
 /// `schemas/VibrationFrame.json`: frames into the node.
 pub const VIBRATION_FRAME: SchemaDef = SchemaDef {
-    name: "VibrationFrame",
-    json: include_str!("../../schemas/VibrationFrame.json"),
+    name: super::messages::VIBRATION_FRAME_NAME,
+    json: super::messages::VIBRATION_FRAME_SCHEMA,
     encoding: FrameEncoding::Json,
 };
 /// `schemas/VibrationFrame.proto`: frames into the node as protobuf. The same message as
