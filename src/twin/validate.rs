@@ -5,6 +5,7 @@
 use crate::diagnostics::cost::{timed, Stage};
 use crate::stream::keys;
 use crate::stream::messages::{VibrationFrame, SCHEMA_VERSION};
+use crate::stream::schemas::FrameEncoding;
 
 /// Limits on what a frame may be.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +47,8 @@ pub enum Rejection {
         /// The limit.
         limit: usize,
     },
-    /// Not JSON, or JSON of another shape (serde names the field, line and column).
+    /// Not JSON, or JSON of another shape (serde names the field, line and column); or, for a
+    /// protobuf frame, bytes that are not a `geartwin.VibrationFrame` (prost says where).
     #[error("not a VibrationFrame: {0}")]
     Decode(String),
     /// Decoded, but a value is impossible.
@@ -120,15 +122,25 @@ impl FrameValidator {
         }
     }
 
-    /// Decodes and validates one payload.
+    /// Decodes and validates one JSON payload.
     pub fn accept_payload(&mut self, payload: &[u8]) -> Result<Accepted, Rejection> {
+        self.accept_encoded(payload, FrameEncoding::Json)
+    }
+
+    /// Decodes one payload in `encoding` and validates it: the checks after decoding are the
+    /// same for every encoding.
+    pub fn accept_encoded(
+        &mut self,
+        payload: &[u8],
+        encoding: FrameEncoding,
+    ) -> Result<Accepted, Rejection> {
         if payload.len() > self.limits.max_payload_bytes {
             return Err(Rejection::TooLarge {
                 bytes: payload.len(),
                 limit: self.limits.max_payload_bytes,
             });
         }
-        let frame: VibrationFrame = timed(Stage::Decode, || serde_json::from_slice(payload))
+        let frame = timed(Stage::Decode, || encoding.decode_frame(payload))
             .map_err(|e| Rejection::Decode(e.to_string()))?;
         timed(Stage::Validate, || self.accept(frame))
     }
