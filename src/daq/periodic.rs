@@ -192,10 +192,10 @@ mod tests {
             played.follow(t, point).expect("follow");
             let a = integrated.next_block(2560).expect("block");
             let b = played.next_block(2560).expect("block");
-            for c in 0..2 {
-                scale[c] = a.samples[c].iter().fold(scale[c], |m, x| m.max(x.abs()));
-                for (x, y) in a.samples[c].iter().zip(&b.samples[c]) {
-                    worst = worst.max((x - y).abs() / scale[c].max(f64::MIN_POSITIVE));
+            for ((peak, xs), ys) in scale.iter_mut().zip(&a.samples).zip(&b.samples) {
+                *peak = xs.iter().fold(*peak, |m, x| m.max(x.abs()));
+                for (x, y) in xs.iter().zip(ys) {
+                    worst = worst.max((x - y).abs() / peak.max(f64::MIN_POSITIVE));
                 }
             }
             assert_eq!(a.pinion_tach_s, b.pinion_tach_s);
