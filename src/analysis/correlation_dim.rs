@@ -172,13 +172,20 @@ pub fn correlation_dimension_of_points<const D: usize>(
     let mut sorted: Vec<[f64; D]> = points.to_vec();
     sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let limit = radii[used - 1];
+    // A squared distance above this is surely beyond `limit` (the margin covers the rounding
+    // of the square and of the root), so only pairs inside it take a root and a search.
+    let beyond = (limit * (1.0 + 1e-12)).powi(2);
     let mut counts = vec![0u64; radii.len() + 1];
     for (i, a) in sorted.iter().enumerate() {
         for b in &sorted[i + 1..] {
             if b[0] - a[0] > limit {
                 break;
             }
-            let d = dist2(a, b).sqrt();
+            let d2 = dist2(a, b);
+            if d2 > beyond {
+                continue;
+            }
+            let d = d2.sqrt();
             if d <= limit {
                 counts[radii[..used].partition_point(|&r| r < d)] += 1;
             }

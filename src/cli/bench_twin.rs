@@ -679,7 +679,8 @@ pub struct AssetCosts {
     /// diagnosis, bank match and alarm update (s).
     pub window_s: f64,
     /// Its stages (s, medians over windows): `speed`, `tsa`, `indicators`, `sidebands`,
-    /// `poincare` (with the 0-1 test and correlation dimension), `surrogates`, `bank_match`.
+    /// `poincare` (sections, clusters, correlation dimension, 0-1 test; the surrogate test
+    /// not counted), `surrogates`, `bank_match`.
     pub window_stages_s: std::collections::BTreeMap<&'static str, f64>,
     /// The recorder writing one frame's messages to MCAP (s, on its own thread).
     pub record_frame_s: f64,
@@ -732,7 +733,9 @@ pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<As
         let t = Instant::now();
         let out = pipeline.on_frame(&payload);
         let dt = t.elapsed().as_secs_f64();
-        let stages = cost::take();
+        let mut stages = cost::take();
+        // The surrogate test runs inside the Poincaré stage: each reported on its own.
+        stages[Stage::Poincare as usize] -= stages[Stage::Surrogates as usize];
         if out.iter().any(|e| e.schema.name == schemas::DIAGNOSIS.name) {
             window.push(dt);
             window_stages.push(stages);

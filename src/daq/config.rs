@@ -39,6 +39,13 @@ pub struct SensorConfig {
     /// and the mesh-frequency amplitude, uses a shorter filter (at least 256 taps).
     #[serde(default)]
     pub anti_alias_taps_per_step: Option<f64>,
+    /// Take the anti-alias filter from the nearest of its sub-sample tables instead of
+    /// interpolating between two: half the filter's cost, each sample's time off by at most
+    /// half a sub-phase. Off (the measurement's filter) unless set; the twin's running
+    /// prediction sets it. Left out of the JSON when off, so that the measurement hashes of
+    /// existing banks do not change.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub anti_alias_nearest_phase: bool,
 }
 
 impl Default for SensorConfig {
@@ -55,6 +62,7 @@ impl Default for SensorConfig {
             skip_transient: true,
             transient_mesh_periods: None,
             anti_alias_taps_per_step: None,
+            anti_alias_nearest_phase: false,
         }
     }
 }

@@ -161,6 +161,7 @@ mod tests {
                 Channel::Dte.name().to_string(),
             ],
             anti_alias_taps_per_step: Some(30.0),
+            anti_alias_nearest_phase: true,
             transient_mesh_periods,
             ..SensorConfig::default()
         }

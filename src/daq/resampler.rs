@@ -19,6 +19,19 @@ use super::warp::{ProfileWarp, TimeWarp};
 use crate::model::excitation::Clock;
 use crate::model::{DefectGear, GearModel, State};
 
+/// How the resampler takes its filter at a sample's fractional position between the sinc
+/// tables of its sub-sample phases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) enum FilterPhase {
+    /// Linear interpolation between the two nearest tables: the measurement's.
+    #[default]
+    Interpolated,
+    /// The nearest table alone: one dot product per sample instead of two, with the sample's
+    /// time off by at most half a sub-phase (1/256 of a model step at 25.6 kHz); the twin's
+    /// prediction, which reads RMS and one spectral line.
+    Nearest,
+}
+
 /// DAQ samples per resampler call (rubato chunk, fixed output size).
 pub(super) const CHUNK: usize = 64;
 /// Filter length in model samples per DAQ sample (1088 taps at 216.5 kHz → 25.6 kHz; see
@@ -215,6 +228,7 @@ impl<S: GridSource> DaqResampler<S> {
         t0: f64,
         warp: TimeWarp,
         taps_per_step: f64,
+        phase: FilterPhase,
     ) -> Result<Self, SensorError> {
         let ratio = fs * h;
         let steps_per_output = 1.0 / ratio;
@@ -238,7 +252,10 @@ impl<S: GridSource> DaqResampler<S> {
         let params = SincInterpolationParameters::new(sinc_len, WINDOW)
             .f_cutoff(f_cutoff as f32)
             .oversampling_factor(oversampling)
-            .interpolation(SincInterpolationType::Linear);
+            .interpolation(match phase {
+                FilterPhase::Interpolated => SincInterpolationType::Linear,
+                FilterPhase::Nearest => SincInterpolationType::Nearest,
+            });
         let max_relative = 1.1 / (1.0 - a);
         let rs = Async::<f64>::new_sinc(
             ratio,

@@ -305,6 +305,11 @@ impl SensorStream {
             t0,
             warp.clone(),
             taps,
+            if config.anti_alias_nearest_phase {
+                super::resampler::FilterPhase::Nearest
+            } else {
+                super::resampler::FilterPhase::Interpolated
+            },
         )?;
         let n_ch = channels.len();
         let pinion = Tach::new(pinion_period, t0, &warp);

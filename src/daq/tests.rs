@@ -38,6 +38,7 @@ fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
         t0,
         warp.clone(),
         SINC_TAPS_PER_STEP,
+        super::resampler::FilterPhase::Interpolated,
     )
     .unwrap();
     let (mut max_err, mut sum_sq, mut n) = (0.0f64, 0.0, 0usize);

@@ -244,14 +244,13 @@ impl SincTaps {
     fn eval_lanes(&self, x: &[f64], i: usize, f: f64) -> f64 {
         let h = self.h;
         let hf = h as f64;
-        // sin(πd) = ±sin(πf) is common to every tap and cancels in Σ w x / Σ w: it is left
-        // out (1), which also removes a `sin` per value.
-        let sin_pf = 1.0;
+        // sin(πd) = ±sin(πf) and the π of the sinc's denominator are common to every tap and
+        // cancel in Σ w x / Σ w: they are left out, which also removes a `sin` per value.
         let (su0, cu0) = window_phase(f, hf);
         let mut acc = [0.0; SINC_LANES];
         let mut wsum = [0.0; SINC_LANES];
-        // One phase for all taps: (cos u₀, sin u₀, sin πf, f).
-        let phase = [cu0, su0, sin_pf, f];
+        // One phase for all taps: (cos u₀, sin u₀, f).
+        let phase = [cu0, su0, f];
         let window = &x[i + 1 - h..=i + h];
         let mut chunks = window.chunks_exact(SINC_LANES);
         let mut quads = self.quads.iter();
@@ -270,8 +269,33 @@ impl SincTaps {
     }
 }
 
+/// Taylor coefficients of sin g / g in powers of g²: (−1)^k / (2k + 1)!.
+const SIN_SERIES: [f64; 8] = [
+    1.0,
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5_040.0,
+    1.0 / 362_880.0,
+    -1.0 / 39_916_800.0,
+    1.0 / 6_227_020_800.0,
+    -1.0 / 1_307_674_368_000.0,
+];
+
+/// Taylor coefficients of cos g in powers of g²: (−1)^k / (2k)!.
+const COS_SERIES: [f64; 9] = [
+    1.0,
+    -1.0 / 2.0,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40_320.0,
+    -1.0 / 3_628_800.0,
+    1.0 / 479_001_600.0,
+    -1.0 / 87_178_291_200.0,
+    1.0 / 20_922_789_888_000.0,
+];
+
 /// (sin u₀, cos u₀) of the window phase u₀ = π(f + H − 1)/H = π − g, g = π(1 − f)/H ≤ π/H:
-/// sin u₀ = sin g, cos u₀ = −cos g, by their Taylor series to g¹⁵ and g¹⁶ for H ≥ 8, whose
+/// sin u₀ = sin g, cos u₀ = −cos g, by their Taylor series to g¹⁵ and g¹⁶ for H ≥ 8 (Horner, multiplies and adds only), whose
 /// next terms are below 10⁻²⁰ of the values there (libm's `sin_cos` for a smaller H). Plain
 /// multiplies and adds, no FMA, so both builds agree bit for bit.
 #[inline(always)]
@@ -281,32 +305,9 @@ fn window_phase(f: f64, hf: f64) -> (f64, f64) {
     }
     let g = PI * (1.0 - f) / hf;
     let g2 = g * g;
-    // 1 − g²/(a·b)·(…), innermost first.
-    let nest = |pairs: &[(f64, f64)]| {
-        pairs
-            .iter()
-            .rev()
-            .fold(1.0, |inner, &(a, b)| 1.0 - g2 / (a * b) * inner)
-    };
-    let sin = g * nest(&[
-        (2.0, 3.0),
-        (4.0, 5.0),
-        (6.0, 7.0),
-        (8.0, 9.0),
-        (10.0, 11.0),
-        (12.0, 13.0),
-        (14.0, 15.0),
-    ]);
-    let cos = nest(&[
-        (1.0, 2.0),
-        (3.0, 4.0),
-        (5.0, 6.0),
-        (7.0, 8.0),
-        (9.0, 10.0),
-        (11.0, 12.0),
-        (13.0, 14.0),
-        (15.0, 16.0),
-    ]);
+    let horner = |coefficients: &[f64]| coefficients.iter().rev().fold(0.0, |acc, &c| acc * g2 + c);
+    let sin = g * horner(&SIN_SERIES);
+    let cos = horner(&COS_SERIES);
     (sin, -cos)
 }
 
@@ -316,14 +317,14 @@ fn window_phase(f: f64, hf: f64) -> (f64, f64) {
 fn add_quad(
     t: &TapQuad,
     xq: &[f64; SINC_LANES],
-    [cu0, su0, sin_pf, f]: [f64; 4],
+    [cu0, su0, f]: [f64; 3],
     acc: &mut [f64; SINC_LANES],
     wsum: &mut [f64; SINC_LANES],
 ) {
     for l in 0..SINC_LANES {
         let cu = cu0 * t.cos[l] + su0 * t.sin[l];
         let blackman = 0.42 + 0.5 * cu + 0.08 * (2.0 * cu * cu - 1.0);
-        let w = blackman * t.sign[l] * sin_pf / (PI * (f + t.offset[l]));
+        let w = blackman * t.sign[l] / (f + t.offset[l]);
         acc[l] += w * xq[l];
         wsum[l] += w;
     }

@@ -51,6 +51,7 @@ fn prediction_sensor(channel: Channel, fs_hz: f64) -> SensorConfig {
         fs_hz,
         channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
         anti_alias_taps_per_step: Some(PREDICTION_TAPS_PER_STEP),
+        anti_alias_nearest_phase: true,
         ..SensorConfig::default()
     }
 }
