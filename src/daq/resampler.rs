@@ -32,6 +32,15 @@ pub(super) enum FilterPhase {
     Nearest,
 }
 
+/// The anti-alias filter of a [`DaqResampler`]: its length and how it takes its phase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Filter {
+    /// Filter length in model steps per DAQ sample (at least [`MIN_SINC_LEN`] taps in all).
+    pub taps_per_step: f64,
+    /// Interpolated between sub-phase tables, or the nearest one.
+    pub phase: FilterPhase,
+}
+
 /// DAQ samples per resampler call (rubato chunk, fixed output size).
 pub(super) const CHUNK: usize = 64;
 /// Filter length in model samples per DAQ sample (1088 taps at 216.5 kHz → 25.6 kHz; see
@@ -227,9 +236,12 @@ impl<S: GridSource> DaqResampler<S> {
         fs: f64,
         t0: f64,
         warp: TimeWarp,
-        taps_per_step: f64,
-        phase: FilterPhase,
+        filter: Filter,
     ) -> Result<Self, SensorError> {
+        let Filter {
+            taps_per_step,
+            phase,
+        } = filter;
         let ratio = fs * h;
         let steps_per_output = 1.0 / ratio;
         if steps_per_output.is_nan() || steps_per_output > MAX_STEPS_PER_OUTPUT {

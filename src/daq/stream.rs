@@ -304,11 +304,13 @@ impl SensorStream {
             config.fs_hz,
             t0,
             warp.clone(),
-            taps,
-            if config.anti_alias_nearest_phase {
-                super::resampler::FilterPhase::Nearest
-            } else {
-                super::resampler::FilterPhase::Interpolated
+            super::resampler::Filter {
+                taps_per_step: taps,
+                phase: if config.anti_alias_nearest_phase {
+                    super::resampler::FilterPhase::Nearest
+                } else {
+                    super::resampler::FilterPhase::Interpolated
+                },
             },
         )?;
         let n_ch = channels.len();

@@ -37,8 +37,10 @@ fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
         DEFAULT_FS_HZ,
         t0,
         warp.clone(),
-        SINC_TAPS_PER_STEP,
-        super::resampler::FilterPhase::Interpolated,
+        super::resampler::Filter {
+            taps_per_step: SINC_TAPS_PER_STEP,
+            phase: super::resampler::FilterPhase::Interpolated,
+        },
     )
     .unwrap();
     let (mut max_err, mut sum_sq, mut n) = (0.0f64, 0.0, 0usize);
