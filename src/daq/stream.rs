@@ -156,7 +156,7 @@ impl SensorStream {
     }
 
     /// [`SensorStream::following`] played back from `grid`, the model's steady forcing period
-    /// at its configured point ([`super::periodic`]): the same DAQ samples to round-off, with no
+    /// at its configured point ([`PeriodicGrid`](super::PeriodicGrid)): the same DAQ samples to round-off, with no
     /// integration. The grid's channels must be those of `config`, in order.
     pub fn following_periodic(
         model: GearModel,

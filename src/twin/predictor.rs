@@ -301,7 +301,7 @@ pub fn mean_rms(x: &[f64]) -> (f64, f64) {
 /// Amplitude of the tone at `f_hz` in `x`: the Hann-windowed single-bin DFT,
 /// A = 2 |Σ w_k x_k e^{−iωk/f_s}| / Σ w_k (amplitude-correct for a tone on the bin).
 /// The window's cosine and the phasor turn by complex rotation, re-anchored on exact values
-/// every [`ROTATION_ANCHOR`] samples (error ≲ 10⁻¹⁴), instead of three libm calls per sample.
+/// every 64 samples (error ≲ 10⁻¹⁴), instead of three libm calls per sample.
 pub fn tone_amplitude(x: &[f64], fs_hz: f64, f_hz: f64) -> f64 {
     use rustfft::num_complex::Complex;
     let n = x.len();
