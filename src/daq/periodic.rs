@@ -15,7 +15,7 @@
 //! The time warp still maps each DAQ sample to model time from the measured speed, so the
 //! playback stays locked to the shaft angle the tach measures; only the dynamics are those of
 //! the grid's own point, which is why a stream on a grid may follow the speed only within the
-//! grid's operating point (the node's 1-rpm quantum, [`crate::twin::asset::quantize`]).
+//! grid's operating point (the node's 1-rpm, 1-N·m quantum of operating points).
 
 use std::sync::Arc;
 

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use serde_json::json;
 
 use super::bank::{BankAnswer, BankCache};
+pub use super::predictor::quantize;
 use super::predictor::{OperatingPointSi, Predictor};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
@@ -821,15 +822,6 @@ pub const MISSING_FRACTION: f64 = 0.1;
 /// the point's steady period instead of integrated (1 s of 100-ms frames): a point that moves
 /// keeps the integrating twin, which follows it.
 pub const STEADY_FRAMES_FOR_PLAYBACK: u32 = 10;
-
-/// The bank and twin grid: speed to 1 rpm, torque to 1 N·m, so that nearby measurements share
-/// one cached bank.
-pub fn quantize(op: OperatingPointSi) -> OperatingPointSi {
-    OperatingPointSi {
-        pinion_rpm: op.pinion_rpm.round(),
-        pinion_torque_nm: op.pinion_torque_nm.round(),
-    }
-}
 
 /// A window copied out of the buffer, so the buffer can move on while it is diagnosed.
 #[derive(Debug, Clone)]

@@ -153,10 +153,10 @@ impl Predictor {
 
     /// Whether the model can follow `op`: an integrated one while the speed is within the
     /// follow range of the start; a played-back one while `op` rounds to its start point
-    /// ([`crate::twin::asset::quantize`]), since its dynamics are that point's.
+    /// ([`quantize`]), since its dynamics are that point's.
     pub fn can_follow(&self, op: &OperatingPointSi) -> bool {
         if self.playback {
-            return crate::twin::asset::quantize(*op) == self.start;
+            return quantize(*op) == self.start;
         }
         (op.pinion_rpm / self.start.pinion_rpm - 1.0).abs() <= self.follow_range
     }
@@ -207,6 +207,15 @@ impl Predictor {
             rms_ratio_db: 20.0 * (m_rms.max(1e-300) / acc_rms.max(1e-300)).log10(),
         };
         Ok((predicted, measured, residual))
+    }
+}
+
+/// The bank and twin grid: speed to 1 rpm, torque to 1 N·m, so that nearby measurements share
+/// one cached bank.
+pub fn quantize(op: OperatingPointSi) -> OperatingPointSi {
+    OperatingPointSi {
+        pinion_rpm: op.pinion_rpm.round(),
+        pinion_torque_nm: op.pinion_torque_nm.round(),
     }
 }
 
