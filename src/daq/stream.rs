@@ -136,14 +136,7 @@ impl SensorStream {
         config: &SensorConfig,
         amplitude_bound: f64,
     ) -> Result<Self, SensorError> {
-        let start = OperatingProfile::constant(
-            model.config.operating.pinion_rpm,
-            model.config.load.pinion_torque_nm,
-        );
-        let operation = Operation {
-            profile: Some(start),
-            defect_changes: Vec::new(),
-        };
+        let operation = held_at_configured_point(&model);
         Self::with_source_bounded(
             model,
             config,
@@ -156,8 +149,8 @@ impl SensorStream {
     }
 
     /// [`SensorStream::following`] played back from `grid`, the model's steady forcing period
-    /// at its configured point ([`PeriodicGrid`](super::PeriodicGrid)): the same DAQ samples to round-off, with no
-    /// integration. The grid's channels must be those of `config`, in order.
+    /// at its configured point ([`PeriodicGrid`](super::PeriodicGrid)): the same DAQ samples
+    /// to round-off, with no integration. The grid's channels must be those of `config`, in order.
     pub fn following_periodic(
         model: GearModel,
         config: &SensorConfig,
@@ -173,14 +166,7 @@ impl SensorStream {
                 ),
             ));
         }
-        let start = OperatingProfile::constant(
-            model.config.operating.pinion_rpm,
-            model.config.load.pinion_torque_nm,
-        );
-        let operation = Operation {
-            profile: Some(start),
-            defect_changes: Vec::new(),
-        };
+        let operation = held_at_configured_point(&model);
         Self::with_source_bounded(model, config, &operation, amplitude_bound, |_, _, _, _| {
             Box::new(super::periodic::PeriodicSource::new(grid))
         })
@@ -442,6 +428,18 @@ impl SensorStream {
             }
         }
         Ok(())
+    }
+}
+
+/// The operation of a following stream: a profile held at the model's configured speed and
+/// torque, which [`SensorStream::follow`] then extends.
+fn held_at_configured_point(model: &GearModel) -> Operation {
+    Operation {
+        profile: Some(OperatingProfile::constant(
+            model.config.operating.pinion_rpm,
+            model.config.load.pinion_torque_nm,
+        )),
+        defect_changes: Vec::new(),
     }
 }
 

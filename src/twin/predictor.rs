@@ -95,19 +95,7 @@ impl Predictor {
         fs_hz: f64,
         follow_range: f64,
     ) -> Result<Self, SensorError> {
-        let model = model_at(base, op)?;
-        let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
-        let sensor = prediction_sensor(channel, fs_hz);
-        Ok(Self {
-            start: op,
-            playback: false,
-            latest: op,
-            follow_range,
-            channel,
-            mesh_hz,
-            stream: SensorStream::following(model, &sensor, follow_range)?,
-            block: SensorBlock::default(),
-        })
+        Self::start(base, op, channel, fs_hz, follow_range, None)
     }
 
     /// The twin at `op` played back from `grid`, the steady period of the healthy model of
@@ -121,17 +109,34 @@ impl Predictor {
         follow_range: f64,
         grid: Arc<PeriodicGrid>,
     ) -> Result<Self, SensorError> {
+        Self::start(base, op, channel, fs_hz, follow_range, Some(grid))
+    }
+
+    /// The twin at `op`, played back from `grid` when there is one, else integrated.
+    fn start(
+        base: &Config,
+        op: OperatingPointSi,
+        channel: Channel,
+        fs_hz: f64,
+        follow_range: f64,
+        grid: Option<Arc<PeriodicGrid>>,
+    ) -> Result<Self, SensorError> {
         let model = model_at(base, op)?;
         let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
         let sensor = prediction_sensor(channel, fs_hz);
+        let playback = grid.is_some();
+        let stream = match grid {
+            Some(grid) => SensorStream::following_periodic(model, &sensor, follow_range, grid)?,
+            None => SensorStream::following(model, &sensor, follow_range)?,
+        };
         Ok(Self {
             start: op,
-            playback: true,
+            playback,
             latest: op,
             follow_range,
             channel,
             mesh_hz,
-            stream: SensorStream::following_periodic(model, &sensor, follow_range, grid)?,
+            stream,
             block: SensorBlock::default(),
         })
     }
@@ -232,7 +237,8 @@ fn model_at(base: &Config, op: OperatingPointSi) -> Result<GearModel, SensorErro
 pub const STEADY_PERIODS_KEPT: usize = 64;
 
 /// The healthy twin's steady forcing periods by operating point, shared by every asset of a
-/// node: computed once per point (about 30 ms: the transient and one period), kept for the
+/// node: computed once per point (the transient and one period: 358 400 RK4 steps at the
+/// defaults), kept for the
 /// next asset at the same point; `None` kept where the motion is not periodic, so that it is
 /// not tried again.
 #[derive(Debug, Default)]
@@ -310,7 +316,8 @@ pub fn mean_rms(x: &[f64]) -> (f64, f64) {
 /// Amplitude of the tone at `f_hz` in `x`: the Hann-windowed single-bin DFT,
 /// A = 2 |Σ w_k x_k e^{−iωk/f_s}| / Σ w_k (amplitude-correct for a tone on the bin).
 /// The window's cosine and the phasor turn by complex rotation, re-anchored on exact values
-/// every 64 samples (error ≲ 10⁻¹⁴), instead of three libm calls per sample.
+/// every 64 samples (within 10⁻¹² of the direct sum, tested), instead of three libm calls per
+/// sample.
 pub fn tone_amplitude(x: &[f64], fs_hz: f64, f_hz: f64) -> f64 {
     use rustfft::num_complex::Complex;
     let n = x.len();
