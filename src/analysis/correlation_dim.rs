@@ -123,16 +123,7 @@ pub fn correlation_dimension(
     dim: usize,
     opts: &CorrelationDimOptions,
 ) -> Result<CorrelationDimResult, CorrelationDimError> {
-    validate(coords, dim, opts)?;
-    let diameter = max_pair_distance(coords, dim);
-    if diameter <= 0.0 {
-        return Err(CorrelationDimError::ZeroDiameter);
-    }
-    let radii = log_spaced(
-        opts.r_min_frac * diameter,
-        opts.r_max_frac * diameter,
-        opts.n_radii,
-    );
+    let (diameter, radii) = diameter_and_radii(coords, dim, opts)?;
     let correlation_sum = correlation_sums(coords, dim, &radii);
     let (dimension, r_squared, n_fit) = fit_slope(&radii, &correlation_sum, diameter, opts)?;
     Ok(CorrelationDimResult {
@@ -149,22 +140,13 @@ pub fn correlation_dimension(
 /// pairs that the fit can see: the slope uses `C(r)` at radii up to `fit_max_frac` of the
 /// diameter, and `C(r)` there counts only pairs closer than `r`, so the points are swept in
 /// order of their first coordinate and pairs farther apart than that in it alone are never
-/// visited. For a cloud that is a few per cent of the N²/2 pairs.
+/// visited.
 pub fn correlation_dimension_of_points<const D: usize>(
     points: &[[f64; D]],
     opts: &CorrelationDimOptions,
 ) -> Result<f64, CorrelationDimError> {
     let coords = points.as_flattened();
-    validate(coords, D, opts)?;
-    let diameter = max_pair_distance(coords, D);
-    if diameter <= 0.0 {
-        return Err(CorrelationDimError::ZeroDiameter);
-    }
-    let radii = log_spaced(
-        opts.r_min_frac * diameter,
-        opts.r_max_frac * diameter,
-        opts.n_radii,
-    );
+    let (diameter, radii) = diameter_and_radii(coords, D, opts)?;
     // The radii fit_slope may take (its own slack included), and one more, so that every
     // cumulative sum it reads is complete.
     let reach = opts.fit_max_frac * diameter * (1.0 + 1e-9);
@@ -263,6 +245,25 @@ fn validate(
     Ok(())
 }
 
+/// The checked input's diameter and the log-spaced radii at which C(r) is counted.
+fn diameter_and_radii(
+    coords: &[f64],
+    dim: usize,
+    opts: &CorrelationDimOptions,
+) -> Result<(f64, Vec<f64>), CorrelationDimError> {
+    validate(coords, dim, opts)?;
+    let diameter = max_pair_distance(coords, dim);
+    if diameter <= 0.0 {
+        return Err(CorrelationDimError::ZeroDiameter);
+    }
+    let radii = log_spaced(
+        opts.r_min_frac * diameter,
+        opts.r_max_frac * diameter,
+        opts.n_radii,
+    );
+    Ok((diameter, radii))
+}
+
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
@@ -286,24 +287,15 @@ fn log_spaced(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 }
 
 /// `C(r_k)` for all radii in one pass: each pair is histogrammed by the first
-/// radius that contains it, then a cumulative sum. Distances (not squared distances) are
-/// compared so the farthest pair is counted at `r = diam`. The first radius is found as the
-/// count of radii below the distance (the sorted radii's partition point), which compiles to a
-/// few vector compares instead of a binary search's unpredictable branches.
+/// radius that contains it (binary search), then a cumulative sum. Distances (not
+/// squared distances) are compared so the farthest pair is counted at `r = diam`.
 fn correlation_sums(coords: &[f64], dim: usize, radii: &[f64]) -> Vec<f64> {
     let mut counts = vec![0u64; radii.len() + 1];
-    let mut distances = Vec::with_capacity(coords.len() / dim);
     for (i, a) in coords.chunks_exact(dim).enumerate() {
-        distances.clear();
-        distances.extend(
-            coords[(i + 1) * dim..]
-                .chunks_exact(dim)
-                .map(|b| dist2(a, b).sqrt()),
-        );
-        for &d in &distances {
+        for b in coords[(i + 1) * dim..].chunks_exact(dim) {
+            let d = dist2(a, b).sqrt();
             // First k with d ≤ r_k (Θ(0) = 1 convention: r = d counts).
-            let below: usize = radii.iter().map(|&r| usize::from(r < d)).sum();
-            counts[below] += 1;
+            counts[radii.partition_point(|&r| r < d)] += 1;
         }
     }
     let n = (coords.len() / dim) as f64;

@@ -223,7 +223,8 @@ impl Workspace {
 
     /// `p_c(n)`, `q_c(n)` for `n = 1…N` (stored at index `n − 1`), and the prefix sums of
     /// their squared modulus. cos(jc), sin(jc) by rotation, re-anchored on the exact values
-    /// every [`ROTATION_ANCHOR`] terms (error ≲ 10⁻¹⁴).
+    /// every [`ROTATION_ANCHOR`] terms (the displacements then agree with the direct sums to
+    /// 10⁻⁹ of their largest value, tested).
     fn translation_variables(&mut self, phi: &[f64], c: f64) {
         let step = Complex::from_polar(1.0, c);
         let mut z = Complex::new(0.0, 0.0);
