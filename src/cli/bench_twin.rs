@@ -755,22 +755,8 @@ pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<As
             })
             .collect::<std::collections::BTreeMap<_, _>>()
     };
-    let frame_stages_s = stage_medians(
-        &frame_stages,
-        &[Stage::Decode, Stage::Validate, Stage::Twin],
-    );
-    let window_stages_s = stage_medians(
-        &window_stages,
-        &[
-            Stage::Speed,
-            Stage::Tsa,
-            Stage::Indicators,
-            Stage::Sidebands,
-            Stage::Poincare,
-            Stage::Surrogates,
-            Stage::BankMatch,
-        ],
-    );
+    let frame_stages_s = stage_medians(&frame_stages, &Stage::FRAME);
+    let window_stages_s = stage_medians(&window_stages, &Stage::WINDOW);
     let frame_s = med(&take);
     let window_s = (med(&window) - frame_s).max(0.0);
     let record_frame_s = record_cost(&emitted, dir)? / (take.len() + window.len()).max(1) as f64;

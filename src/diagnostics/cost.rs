@@ -46,6 +46,20 @@ impl Stage {
         Stage::BankMatch,
     ];
 
+    /// The stages of every frame.
+    pub const FRAME: [Stage; 3] = [Stage::Decode, Stage::Validate, Stage::Twin];
+
+    /// The stages of a diagnosed window.
+    pub const WINDOW: [Stage; 7] = [
+        Stage::Speed,
+        Stage::Tsa,
+        Stage::Indicators,
+        Stage::Sidebands,
+        Stage::Poincare,
+        Stage::Surrogates,
+        Stage::BankMatch,
+    ];
+
     /// Its name in reports (a JSON key).
     pub fn name(self) -> &'static str {
         match self {
@@ -102,5 +116,6 @@ mod tests {
         assert_eq!(spent.iter().filter(|s| **s > 0.0).count(), 1);
         assert_eq!(take(), [0.0; Stage::ALL.len()]);
         assert_eq!(Stage::ALL.map(|s| s as usize), std::array::from_fn(|i| i));
+        assert_eq!([&Stage::FRAME[..], &Stage::WINDOW[..]].concat(), Stage::ALL);
     }
 }

@@ -256,7 +256,7 @@ fn centred_rms(x: &[f64]) -> f64 {
 ///
 /// The neighbour of delay vector i is the j (|i − j| > 2, first in index order among equal
 /// distances) that minimises (s_i − s_j)² + (s_{i+1} − s_{j+1})²: the brute-force definition
-/// ([`prediction_error_brute_force`]), found here exactly by sweeping outward from i over the
+/// (the tests' brute force), found here exactly by sweeping outward from i over the
 /// vectors sorted by their first coordinate, stopping each way once the first coordinate alone
 /// is farther than the best distance. O(N √N) for a cloud instead of O(N²), same result bit
 /// for bit.
@@ -314,7 +314,8 @@ fn nearest_neighbour(s: &[f64], order: &[usize], rank: usize, i: usize) -> usize
 }
 
 /// [`prediction_error`] by its definition, comparing every pair: the reference of the tests.
-pub fn prediction_error_brute_force(s: &[f64]) -> f64 {
+#[cfg(test)]
+fn prediction_error_brute_force(s: &[f64]) -> f64 {
     let n = s.len();
     let sd = centred_rms(s);
     if n < 8 || sd <= 0.0 {
