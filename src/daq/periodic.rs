@@ -97,11 +97,6 @@ impl PeriodicGrid {
         }
         None
     }
-
-    /// Bytes the grid holds.
-    pub fn bytes(&self) -> usize {
-        self.values.iter().map(|v| v.len() * 8).sum()
-    }
 }
 
 /// max_k |b_k − a_k| / range_k, with each component's range over the period floored at 10⁻⁶ of
@@ -231,8 +226,9 @@ mod tests {
         assert!(wandering < 1e-4, "{wandering:e}");
     }
 
-    /// A grid from a too-short settling budget is refused rather than played back wrong: the
-    /// model started at rest has not repeated after the first forcing period.
+    /// The model started at rest has not repeated after its first forcing period, so a grid
+    /// is taken only once it has: one built with no transient at all comes out as the grid
+    /// after a long transient.
     #[test]
     fn an_unsettled_state_is_not_taken_for_periodic() {
         let model = GearModel::new(&Config::paper()).expect("model");
@@ -249,6 +245,14 @@ mod tests {
         }
         assert!(relative_mismatch(&x0, &x, &lo, &hi) > 1e-3);
         let settled = PeriodicGrid::steady_state(&model, &[Channel::Dte], 0).expect("settles");
+        let long = u64::from(TRANSIENT_MESH_PERIODS) * model.steps_per_mesh();
+        let reference = PeriodicGrid::steady_state(&model, &[Channel::Dte], long).expect("settles");
         assert!(settled.settled_after_periods > 1);
+        let span = reference.values[0]
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (a, b) in settled.values[0].iter().zip(&reference.values[0]) {
+            assert!((a - b).abs() <= 1e-8 * span, "{a} vs {b}");
+        }
     }
 }
