@@ -268,21 +268,10 @@ fn protobuf_frames_read_back_with_their_descriptor_set() {
 fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
     use std::process::Command;
     const PACKAGES: [&str; 4] = ["mcap", "mcap-protobuf-support", "protobuf", "grpcio-tools"];
-    let have = Command::new("python3")
-        .args([
-            "-c",
-            "import mcap, mcap_protobuf.decoder, google.protobuf, grpc_tools",
-        ])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have {
-        let status = Command::new("python3")
-            .args(["-m", "pip", "install", "-q"])
-            .args(PACKAGES)
-            .status()
-            .expect("pip runs");
-        assert!(status.success(), "pip install {PACKAGES:?} failed");
-    }
+    common::ensure_python_packages(
+        "import mcap, mcap_protobuf.decoder, google.protobuf, grpc_tools",
+        &PACKAGES,
+    );
     let dir = temp_dir("python-protobuf");
     let file = dir.join("mixed.mcap");
     let frames = write_mixed(&file, "wt-py", 1.0, 2);

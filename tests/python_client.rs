@@ -21,22 +21,11 @@ use geartwin::twin::node::{NodeConfig, RecordSink, TwinNode};
 const PACKAGES: [&str; 3] = ["eclipse-zenoh==1.10.2", "mcap", "jsonschema"];
 
 fn ensure_python_packages() {
-    let ok = Command::new("python3")
-        .args([
-            "-c",
-            "import importlib.metadata as m, zenoh, mcap, jsonschema; \
-             assert m.version('eclipse-zenoh').startswith('1.10.')",
-        ])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        let status = Command::new("python3")
-            .args(["-m", "pip", "install", "-q"])
-            .args(PACKAGES)
-            .status()
-            .expect("pip runs");
-        assert!(status.success(), "pip install {PACKAGES:?} failed");
-    }
+    common::ensure_python_packages(
+        "import importlib.metadata as m, zenoh, mcap, jsonschema; \
+         assert m.version('eclipse-zenoh').startswith('1.10.')",
+        &PACKAGES,
+    );
 }
 
 fn rig(asset: &str, defect: Option<DefectEvent>, seed: u64) -> RigAsset {

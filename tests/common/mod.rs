@@ -6,6 +6,23 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// Installs `packages` with pip unless `python3 -c check` already succeeds (the check imports
+/// what the test needs, and may assert versions).
+pub fn ensure_python_packages(check: &str, packages: &[&str]) {
+    let have = Command::new("python3")
+        .args(["-c", check])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        let status = Command::new("python3")
+            .args(["-m", "pip", "install", "-q"])
+            .args(packages)
+            .status()
+            .expect("pip runs");
+        assert!(status.success(), "pip install {packages:?} failed");
+    }
+}
+
 /// Runs the built `geartwin` binary with `args`.
 pub fn geartwin(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_geartwin"))
