@@ -19,9 +19,9 @@ use geartwin::diagnostics::report::{Diagnosis, Verdict};
 use geartwin::diagnostics::signatures::DefectEstimate;
 use geartwin::model::{Config, DefectGear, GearModel};
 use geartwin::stream::messages::{
-    s_to_ns, AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis,
-    NodeCounters, NodeStatus, OperatingPoint, RecorderStatus, TwinMeasured, TwinPrediction,
-    TwinResidual, TwinState, SCHEMA_VERSION,
+    s_to_ns, AlarmStatus, AssetCounters, AssetStatus, ChannelDiagnosis, DiagnosisMessage,
+    LatestDiagnosis, NodeCounters, NodeStatus, OperatingPoint, RecorderStatus, TwinChannelState,
+    TwinMeasured, TwinPrediction, TwinResidual, TwinState, SCHEMA_VERSION,
 };
 use geartwin::stream::schemas::{self, SchemaDef};
 use geartwin::twin::assembly::frames_from_record;
@@ -248,6 +248,7 @@ fn message(
         defect,
         sensor_fault,
         details: Some(details),
+        channels: vec![],
     }
 }
 
@@ -347,6 +348,29 @@ fn diagnosed() -> Diagnosed {
             message(5 + i as u64, &rec, d, Some(est), None),
         ));
     }
+    // A two-channel asset: each channel's own diagnosis, the second one flat.
+    let (_, pinion) = messages[5].clone();
+    let mut two = pinion.clone();
+    two.channels = vec![
+        ChannelDiagnosis {
+            channel: "acc_pinion_x_mps2".into(),
+            defect: pinion.defect.clone(),
+            sensor_fault: None,
+            verdict: pinion.verdict,
+            combined: true,
+            details: pinion.details.clone(),
+        },
+        ChannelDiagnosis {
+            channel: "acc_wheel_xy45_mps2".into(),
+            defect: None,
+            sensor_fault: Some(SensorFault::Flat),
+            verdict: Verdict::Unknown,
+            combined: false,
+            details: None,
+        },
+    ];
+    two.sensor_fault = Some(SensorFault::Flat);
+    messages.push(("two channels".into(), two));
     Diagnosed {
         messages,
         estimates,
@@ -704,6 +728,26 @@ fn twin_state(pinion_rpm: f64) -> TwinState {
             mesh_amplitude_mps2: -0.2,
             rms_ratio_db: 0.05,
         },
+        channels: vec![],
+    }
+}
+
+/// [`twin_state`] of a two-channel asset.
+fn twin_state_of_two(pinion_rpm: f64) -> TwinState {
+    let one = twin_state(pinion_rpm);
+    let channel = |name: &str, scale: f64| TwinChannelState {
+        channel: name.into(),
+        predicted_acc_rms_mps2: one.predicted.acc_rms_mps2 * scale,
+        predicted_mesh_amplitude_mps2: one.predicted.mesh_amplitude_mps2 * scale,
+        measured: one.measured,
+        residual: one.residual,
+    };
+    TwinState {
+        channels: vec![
+            channel("acc_pinion_x_mps2", 1.0),
+            channel("acc_wheel_z_mps2", 0.3),
+        ],
+        ..one
     }
 }
 
@@ -712,6 +756,10 @@ fn twin_states_validate() {
     let v = validator(schemas::TWIN_STATE);
     let valid = check(&v, "twin state", &twin_state(1015.0));
     check(&v, "twin state at rest", &twin_state(0.0));
+    let two = check(&v, "two-channel twin state", &twin_state_of_two(1015.0));
+    rejects(&v, "channel without residual", &two, |t| {
+        obj(&mut t["channels"][1]).remove("residual");
+    });
     rejects(&v, "extra field", &valid, |t| {
         obj(t).insert("phase_rad".into(), json!(0.0));
     });

@@ -1,15 +1,20 @@
 //! A sensor that goes flat or noisy raises the sensor-fault alarm, and the damage alarms it
-//! would corrupt are suppressed (diagnostics.md alarms; ISA-18.2 suppression by design).
+//! would corrupt are suppressed (diagnostics.md alarms; ISA-18.2 suppression by design). On a
+//! multi-channel asset, a faulted sensor is set aside and the others go on.
 
 mod common;
 
 use std::sync::Arc;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Location, SensorFault};
+use geartwin::daq::Channel;
+use geartwin::diagnostics::signatures::combine_estimates;
+use geartwin::model::DefectGear;
 use geartwin::rig::{RigAsset, RigSpec};
-use geartwin::stream::messages::DiagnosisMessage;
+use geartwin::stream::messages::{DiagnosisMessage, TwinState, VibrationFrame};
 use geartwin::stream::schemas;
 use geartwin::twin::asset::AssetPipeline;
+use geartwin::twin::settings::{TwinOptions, TwinSettings};
 
 /// Runs 30 s of a pinion-40 % rig through a pipeline, `spoil` changing each frame's samples.
 fn run(spoil: impl Fn(&mut Vec<f64>, u64)) -> (Vec<DiagnosisMessage>, Vec<AlarmEvent>) {
@@ -84,4 +89,144 @@ fn the_same_defect_with_a_good_sensor_raises_the_pinion_alarm() {
     let (diagnoses, alarms) = run(|_, _| {});
     assert!(diagnoses.iter().all(|d| d.sensor_fault.is_none()));
     assert_eq!(raised(&alarms), vec![Location::Pinion], "{alarms:?}");
+}
+
+/// What a pipeline made of a stream: its diagnoses, alarm events and twin states.
+#[derive(Default)]
+struct Outputs {
+    diagnoses: Vec<DiagnosisMessage>,
+    alarms: Vec<AlarmEvent>,
+    twin: Vec<TwinState>,
+}
+
+impl Outputs {
+    fn take(&mut self, emitted: Vec<geartwin::twin::asset::Emitted>) {
+        for e in emitted {
+            let name = e.schema.name;
+            if name == schemas::DIAGNOSIS.name {
+                self.diagnoses
+                    .push(serde_json::from_slice(&e.payload).expect("diagnosis"));
+            } else if name == schemas::ALARM_EVENT.name {
+                self.alarms
+                    .push(serde_json::from_slice(&e.payload).expect("alarm"));
+            } else if name == schemas::TWIN_STATE.name {
+                self.twin
+                    .push(serde_json::from_slice(&e.payload).expect("twin state"));
+            }
+        }
+    }
+}
+
+/// A pipeline of the default settings (windows every 5 s) monitoring `channels`, its banks
+/// from the tests' shared cache (one per channel, each built once).
+fn pipeline_of(channels: &[Channel]) -> AssetPipeline {
+    let settings = TwinSettings::new(TwinOptions {
+        channels: channels.to_vec(),
+        ..common::twin_settings(5.0).options().clone()
+    })
+    .expect("settings");
+    let banks = common::banks(&settings);
+    AssetPipeline::new("wt01", Arc::new(settings), banks)
+}
+
+/// 20 s of a pinion-40 % rig sending the two channels `TWO`, each frame changed by `spoil`,
+/// into each of `pipelines`.
+fn feed(pipelines: &mut [(&mut AssetPipeline, &mut Outputs)], spoil: impl Fn(&mut VibrationFrame)) {
+    let mut spec = common::rig_spec("wt01", 31, 20.0, vec![common::pinion_defect(0.4, 0.0)]);
+    spec.resolution_digits = None;
+    spec.sensor.channels = TWO.iter().map(|c| c.name().to_string()).collect();
+    let mut rig = RigAsset::new(spec).expect("rig");
+    while let Some(mut f) = rig.next_frame().expect("frame") {
+        spoil(&mut f);
+        let payload = serde_json::to_vec(&f).expect("json");
+        for (p, out) in pipelines.iter_mut() {
+            out.take(p.on_frame(&payload));
+        }
+    }
+}
+
+/// The pinion-housing x and the wheel-housing y accelerometers.
+const TWO: [Channel; 2] = [Channel::AccPinionX, Channel::AccWheelY];
+
+/// A two-channel asset diagnoses each channel exactly as a one-channel asset of that channel
+/// does (its front end, its own bank, its twin prediction, bit for bit), and its estimate is
+/// the combination of the two: a 40 % pinion defect, located and sized.
+#[test]
+fn each_channel_of_a_multi_channel_asset_is_diagnosed_as_its_own_asset() {
+    let (mut both, mut only_x, mut only_y) = (
+        pipeline_of(&TWO),
+        pipeline_of(&TWO[..1]),
+        pipeline_of(&TWO[1..]),
+    );
+    let (mut b, mut x, mut y) = (Outputs::default(), Outputs::default(), Outputs::default());
+    feed(
+        &mut [
+            (&mut both, &mut b),
+            (&mut only_x, &mut x),
+            (&mut only_y, &mut y),
+        ],
+        |_| {},
+    );
+    assert_eq!(b.diagnoses.len(), 3);
+    for (k, d) in b.diagnoses.iter().enumerate() {
+        assert_eq!(d.channels.len(), 2);
+        for (lane, single) in d.channels.iter().zip([&x.diagnoses[k], &y.diagnoses[k]]) {
+            assert_eq!(lane.channel, single.channel);
+            assert_eq!(lane.details, single.details, "window {k} {}", lane.channel);
+            assert_eq!(lane.defect, single.defect, "window {k} {}", lane.channel);
+            assert!(lane.combined && lane.sensor_fault.is_none());
+            assert!(single.channels.is_empty());
+        }
+        assert_eq!(d.details, x.diagnoses[k].details);
+        let estimates: Vec<_> = d.channels.iter().filter_map(|c| c.defect.clone()).collect();
+        assert_eq!(estimates.len(), 2);
+        assert_eq!(d.defect, combine_estimates(&estimates));
+        let combined = d.defect.clone().expect("an estimate");
+        println!(
+            "window {k}: {:?} → {:?} S = {:.3}",
+            estimates
+                .iter()
+                .map(|e| (e.location, (e.severity * 1e3).round() / 1e3))
+                .collect::<Vec<_>>(),
+            combined.location,
+            combined.severity
+        );
+        assert_eq!(combined.location, DefectGear::Pinion);
+        assert!((combined.severity - 0.4).abs() < 0.1, "{combined:?}");
+    }
+    // The twin: one model run predicts both channels as each one-channel twin does.
+    assert_eq!(b.twin.len(), x.twin.len());
+    for (k, t) in b.twin.iter().enumerate() {
+        assert_eq!(t.channels.len(), 2);
+        for (lane, single) in t.channels.iter().zip([&x.twin[k], &y.twin[k]]) {
+            assert_eq!(lane.channel, single.channel);
+            assert_eq!(lane.measured, single.measured);
+            assert_eq!(lane.residual, single.residual, "frame {k}");
+            assert_eq!(lane.predicted_acc_rms_mps2, single.predicted.acc_rms_mps2);
+        }
+        assert_eq!(t.predicted, x.twin[k].predicted);
+    }
+}
+
+/// A flat wheel sensor on a two-channel asset raises the sensor alarm, and the pinion sensor
+/// goes on diagnosing: its estimate is the asset's, and the pinion alarms rise.
+#[test]
+fn one_flat_sensor_of_a_multi_channel_asset_raises_the_sensor_alarm_and_the_other_diagnoses() {
+    let mut both = pipeline_of(&TWO);
+    let mut out = Outputs::default();
+    feed(&mut [(&mut both, &mut out)], |f| {
+        f.channels[1].samples.iter_mut().for_each(|v| *v = 0.25);
+    });
+    assert_eq!(out.diagnoses.len(), 3);
+    for d in &out.diagnoses {
+        assert_eq!(d.sensor_fault, Some(SensorFault::Flat));
+        assert_eq!(d.channels[1].sensor_fault, Some(SensorFault::Flat));
+        assert!(!d.channels[1].combined && d.channels[0].combined);
+        assert_eq!(d.defect, d.channels[0].defect);
+        assert_eq!(d.verdict, d.channels[0].verdict);
+    }
+    let up = raised(&out.alarms);
+    assert!(up.contains(&Location::Sensor), "{up:?}");
+    assert!(up.contains(&Location::Pinion), "{up:?}");
+    assert!(out.alarms.iter().all(|e| e.state != AlarmState::Suppressed));
 }

@@ -69,8 +69,13 @@ pub struct AlarmInput {
     /// Pinion scalar; `None`: no estimate, the pinion alarms hold.
     pub pinion: Option<f64>,
     /// A sensor fault in this record. It raises the sensor alarm (after its persistence) and
-    /// suppresses the damage alarms at once, for this record.
+    /// suppresses the damage alarms at once, for this record (unless
+    /// `damage_from_healthy_channels`).
     pub sensor_fault: Option<SensorFault>,
+    /// The wheel and pinion scalars come from channels without a sensor fault: a
+    /// multi-channel asset where only some sensors are at fault. The fault still raises the
+    /// sensor alarm, but does not suppress the damage alarms, which the healthy channels feed.
+    pub damage_from_healthy_channels: bool,
     /// Operating state.
     pub operating: Operating,
     /// Evidence carried into any event of this record.

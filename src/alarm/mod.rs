@@ -70,8 +70,10 @@ fn suppression(location: Location, input: &AlarmInput) -> Option<String> {
         (Operating::Idle, _) => Some("machine idle".into()),
         _ if location == Location::Sensor => None,
         (Operating::OutOfBins, _) => Some("out of the operating bins".into()),
-        (_, Some(f)) => Some(format!("sensor fault ({})", f.as_str())),
-        (Operating::Running, None) => None,
+        (_, Some(f)) if !input.damage_from_healthy_channels => {
+            Some(format!("sensor fault ({})", f.as_str()))
+        }
+        (Operating::Running, _) => None,
     }
 }
 

@@ -242,6 +242,34 @@ fn shelve_beyond_the_maximum_or_of_zero_seconds_is_an_error() {
     assert!(n.command(&cmd(max), 30 * S).is_ok());
 }
 
+/// A multi-channel asset with one faulted sensor: the sensor alarm rises, and the damage alarms
+/// go on from the healthy channels (they are neither suppressed nor reset).
+#[test]
+fn a_fault_of_some_channels_raises_the_sensor_alarm_and_keeps_the_damage_alarms() {
+    let mut n = node();
+    let partial = |t, s| AlarmInput {
+        sensor_fault: Some(SensorFault::Flat),
+        damage_from_healthy_channels: true,
+        ..wheel(t, s)
+    };
+    let mut events = Vec::new();
+    for t in (0..50).step_by(10) {
+        events.extend(n.evaluate(ASSET, &partial(t, 0.9)));
+    }
+    assert!(events
+        .iter()
+        .all(|e| e.state != AlarmState::Suppressed && e.state != AlarmState::Normal));
+    let raised = |loc: Location| {
+        events
+            .iter()
+            .filter(|e| e.location == loc && e.state == AlarmState::Unacknowledged)
+            .count()
+    };
+    assert_eq!(raised(Location::Sensor), 1);
+    // Wheel alert and danger both rise, as without the fault.
+    assert_eq!(raised(Location::Wheel), 2);
+}
+
 #[test]
 fn sensor_fault_suppresses_damage_alarms_then_they_restart_fresh() {
     let mut n = node();

@@ -72,6 +72,11 @@ pub struct BenchArgs {
         requires = "twin"
     )]
     twin_encoding: geartwin::stream::schemas::FrameEncoding,
+    /// Channels per --twin asset: a count N (the first N of the eight high-speed-stage
+    /// accelerometers, 8 being a turbine's set) or comma-separated names. Each channel is
+    /// diagnosed against its own bank (built first, once per channel).
+    #[arg(long, value_name = "N|NAMES", default_value = "1", requires = "twin")]
+    channels: String,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -95,13 +100,16 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
         },
         None => super::bench_twin::LoadOperation::Constant,
     };
-    let costs = super::bench_twin::frame_costs(operation, dir)?;
+    let channels = geartwin::daq::Channel::parse_list(&args.channels)
+        .map_err(|e| anyhow::anyhow!("--channels {}: {e}", args.channels))?;
+    let costs = super::bench_twin::frame_costs(operation, &channels, dir)?;
     print_costs(&costs);
     let levels = super::bench_twin::run(
         &args.twin,
         args.twin_seconds,
         operation,
         args.twin_encoding,
+        &channels,
         dir,
     )?;
     let most = super::bench_twin::most_in_real_time(&levels);
@@ -118,6 +126,7 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
             "most_assets_in_real_time": most,
             "operation": operation.describe(),
             "encoding": args.twin_encoding.as_str(),
+            "channels": channels.iter().map(|c| c.name()).collect::<Vec<_>>(),
             "levels": levels,
         });
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use geartwin::alarm::{AlarmEvent, AlarmState};
-use geartwin::daq::SensorConfig;
+use geartwin::daq::{Channel, SensorConfig};
 use geartwin::model::OperatingProfile;
 use geartwin::model::{Config, DefectGear};
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
@@ -115,6 +115,7 @@ pub fn run(
     stream_s: f64,
     operation: LoadOperation,
     encoding: FrameEncoding,
+    channels: &[Channel],
     dir: &std::path::Path,
 ) -> Result<Vec<LoadFigures>> {
     std::fs::create_dir_all(dir)?;
@@ -123,6 +124,7 @@ pub fn run(
     let cache_dir = load_cache_dir(operation, dir);
     let settings = TwinSettings::new(TwinOptions {
         cache_dir,
+        channels: channels.to_vec(),
         ..TwinOptions::default()
     })?;
     let banks = Arc::new(
@@ -137,7 +139,8 @@ pub fn run(
         "simulating the DAQ streams ({stream_s} s, {} healthy and pinion 40 % from {ONSET_S} s)…",
         profiles.len()
     );
-    let (healthy, defective) = simulate_templates(&profiles, stream_s, ONSET_S, encoding)?;
+    let (healthy, defective) =
+        simulate_templates(&profiles, stream_s, ONSET_S, encoding, channels)?;
     let held_bytes: usize = healthy
         .iter()
         .flatten()
@@ -205,9 +208,26 @@ fn load_cache_dir(operation: LoadOperation, dir: &std::path::Path) -> std::path:
 }
 
 /// The banks the load test needs before it starts, so that it measures the node and not a
-/// bank build: the point bank at constant operation; an envelope over the winds' speeds and
-/// torques (found in the cache, else built and stored there).
+/// bank build, for each monitored channel: the point bank at constant operation; an envelope
+/// over the winds' speeds and torques (found in the cache, else built and stored there).
 fn prepare_banks(
+    base: &Config,
+    profiles: &[OperatingProfile],
+    settings: &TwinSettings,
+    banks: &Arc<BankCache>,
+) -> Result<()> {
+    for &channel in settings.channels() {
+        if settings.channels().len() > 1 {
+            eprintln!("channel {channel}:");
+        }
+        let cache = banks.for_channel(&settings.signatures_of(channel));
+        prepare_channel_banks(base, profiles, settings, &cache)?;
+    }
+    Ok(())
+}
+
+/// [`prepare_banks`] for one channel's cache.
+fn prepare_channel_banks(
     base: &Config,
     profiles: &[OperatingProfile],
     settings: &TwinSettings,
@@ -268,7 +288,7 @@ fn prepare_banks(
         return Ok(());
     }
     let spec = EnvelopeSpec::new(speeds, torques);
-    let total = expected_runs(&spec, settings.signatures());
+    let total = expected_runs(&spec, banks.setup());
     eprintln!(
         "  building the envelope {:.0}–{:.0} rpm × {:.0}–{:.0} N·m (about {total} runs, more where it \
          refines; stored for the next bench)…",
@@ -285,7 +305,7 @@ fn prepare_banks(
             );
         }
     };
-    let envelope = EnvelopeBank::build(base, settings.signatures(), &spec, &tick)?;
+    let envelope = EnvelopeBank::build(base, banks.setup(), &spec, &tick)?;
     let path = envelope.store(settings.cache_dir())?;
     eprintln!(
         "  {} banks in {:.0} s: {}",
@@ -600,10 +620,17 @@ fn simulate_templates(
     stream_s: f64,
     onset_s: f64,
     encoding: FrameEncoding,
+    channels: &[Channel],
 ) -> Result<(Vec<Stream>, Stream)> {
     use rayon::prelude::*;
     let make = |profile: &OperatingProfile, defects: Vec<DefectEvent>| -> Result<Stream> {
-        let mut rig = daq_rig(TEMPLATE_ASSET, 1000, stream_s, profile.clone(), defects)?;
+        let mut rig = daq_rig(
+            TEMPLATE_ASSET,
+            1000,
+            (stream_s, profile.clone()),
+            defects,
+            channels,
+        )?;
         let mut out = Vec::new();
         while let Some(f) = rig.next_frame()? {
             out.push(encoding.encode_frame(&f)?);
@@ -625,14 +652,15 @@ fn simulate_templates(
     Ok((streams, defective))
 }
 
-/// A simulated DAQ of the bench: the article's gearbox on `profile` (configured at its first
-/// point), 20 dB SNR, 100-ms frames, 3-digit ADC resolution.
+/// A simulated DAQ of the bench: the article's gearbox on `profile` for `duration_s`
+/// (configured at its first point), `channels` at 20 dB SNR each, 100-ms frames, 3-digit ADC
+/// resolution.
 pub(super) fn daq_rig(
     asset: &str,
     seed: u64,
-    duration_s: f64,
-    profile: OperatingProfile,
+    (duration_s, profile): (f64, OperatingProfile),
     defects: Vec<DefectEvent>,
+    channels: &[Channel],
 ) -> Result<RigAsset> {
     let base = Config::paper();
     Ok(RigAsset::new(RigSpec {
@@ -642,6 +670,7 @@ pub(super) fn daq_rig(
         sensor: SensorConfig {
             snr_db: Some(20.0),
             seed,
+            channels: channels.iter().map(|c| c.name().to_string()).collect(),
             ..SensorConfig::default()
         },
         frame_len: 2560,
@@ -698,12 +727,18 @@ pub struct AssetCosts {
 /// Stream seconds of [`frame_costs`]: enough windows at the default hop for a median.
 const COST_STREAM_S: f64 = 60.0;
 
-/// Measures [`AssetCosts`] on this thread, at the node's default settings.
-pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<AssetCosts> {
+/// Measures [`AssetCosts`] on this thread, at the node's default settings monitoring
+/// `channels`.
+pub fn frame_costs(
+    operation: LoadOperation,
+    channels: &[Channel],
+    dir: &std::path::Path,
+) -> Result<AssetCosts> {
     use geartwin::diagnostics::cost::{self, Stage};
     use geartwin::twin::asset::AssetPipeline;
     let settings = TwinSettings::new(TwinOptions {
         cache_dir: load_cache_dir(operation, dir),
+        channels: channels.to_vec(),
         ..TwinOptions::default()
     })?;
     let hop_s = settings.hop_s();
@@ -716,7 +751,7 @@ pub fn frame_costs(operation: LoadOperation, dir: &std::path::Path) -> Result<As
     let mut profiles = load_profiles(operation, COST_STREAM_S)?;
     prepare_banks(&Config::paper(), &profiles, &settings, &banks)?;
     let profile = profiles.remove(0);
-    let mut rig = daq_rig("cost", 1, COST_STREAM_S, profile, vec![])?;
+    let mut rig = daq_rig("cost", 1, (COST_STREAM_S, profile), vec![], channels)?;
     let mut pipeline = AssetPipeline::new("cost", Arc::new(settings), banks);
     let (mut gen, mut take, mut window) = (Vec::new(), Vec::new(), Vec::new());
     let mut frame_stages: Vec<[f64; Stage::ALL.len()]> = Vec::new();

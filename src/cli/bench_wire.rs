@@ -49,7 +49,13 @@ pub fn measure(repeat: usize) -> Result<WireFigures> {
         geartwin::model::Config::paper().operating.pinion_rpm,
         geartwin::model::Config::paper().load.pinion_torque_nm,
     );
-    let mut rig = super::bench_twin::daq_rig("wt01", 1, FRAMES as f64 * 0.1, profile, vec![])?;
+    let mut rig = super::bench_twin::daq_rig(
+        "wt01",
+        1,
+        (FRAMES as f64 * 0.1, profile),
+        vec![],
+        &[geartwin::daq::Channel::AccPinionX],
+    )?;
     let mut frames = Vec::new();
     while let Some(f) = rig.next_frame()? {
         frames.push(f);

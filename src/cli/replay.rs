@@ -129,9 +129,21 @@ fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage
         .or_else(|| recorded_setting(recording, "hop_s"))
         .unwrap_or(args.twin.window_s);
     let defaults = NodeOptions::default();
+    // The live run's channels (recordings before multi-channel assets have none: its default).
+    let recorded_channels = recording
+        .metadata
+        .iter()
+        .filter(|m| m.name == "geartwin")
+        .find_map(|m| m.entries.get("channels"));
+    let channels = match recorded_channels {
+        Some(list) => geartwin::daq::Channel::parse_list(list)
+            .map_err(|e| anyhow::anyhow!("the recording's channels `{list}`: {e}"))?,
+        None => defaults.channels.clone(),
+    };
     let settings = TwinSettings::new(NodeOptions {
         prefix: args.zenoh.prefix.clone(),
         base,
+        channels,
         window_s: args.twin.window_s,
         hop_s,
         cache_dir: args

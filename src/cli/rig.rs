@@ -24,7 +24,7 @@ use geartwin::stream::session::{self, Role};
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
 --pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n  \
 geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --encoding protobuf \
---duration 60s\n  geartwin rig --wind 9 --turbulence 0.15 \
+--duration 60s\n  geartwin rig --channels 8 --duration 60s\n  geartwin rig --wind 9 --turbulence 0.15 \
 --duration 10m --defect pinion:0.3@5m\n\n\
 --gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\n\
 --speed-profile FILE: CSV rows `t_s,pinion_rpm[,pinion_torque_nm]` (a header line and # comments \
@@ -92,6 +92,11 @@ pub struct RigArgs {
     /// DAQ rate (Hz).
     #[arg(long, default_value_t = 25_600.0, value_name = "HZ")]
     fs_hz: f64,
+    /// Channels in each frame: a count N (the first N of the eight high-speed-stage
+    /// accelerometers: acc_pinion_{x,y,z,xy45}_mps2, acc_wheel_{x,y,z,xy45}_mps2; 8 is a
+    /// turbine's set) or comma-separated names. Each gets its own noise at --snr-db.
+    #[arg(long, default_value = "1", value_name = "N|NAMES")]
+    channels: String,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -130,6 +135,11 @@ pub fn run(args: RigArgs) -> Result<()> {
         bail!("--frame-ms and --fs-hz must be > 0");
     }
     let frame_len = ((args.frame_ms * 1e-3 * args.fs_hz).round() as usize).max(1);
+    let channels: Vec<String> = geartwin::daq::Channel::parse_list(&args.channels)
+        .with_context(|| format!("--channels {}", args.channels))?
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
     let names: Vec<String> = if args.assets.is_empty() {
         (1..=args.n_assets.max(1))
             .map(|i| format!("rig-{i:02}"))
@@ -151,6 +161,7 @@ pub fn run(args: RigArgs) -> Result<()> {
                     fs_hz: args.fs_hz,
                     snr_db: Some(args.snr_db),
                     seed: args.seed + i as u64,
+                    channels: channels.clone(),
                     ..SensorConfig::default()
                 },
                 frame_len,

@@ -55,6 +55,12 @@ pub struct TwinArgs {
     /// Time between windows (s), at most the window.
     #[arg(long, default_value_t = 10.0, value_name = "S")]
     hop_s: f64,
+    /// Monitored channels: a count N (the first N of the eight high-speed-stage accelerometers
+    /// acc_pinion_{x,y,z,xy45}, acc_wheel_{x,y,z,xy45}, as `geartwin rig --channels N` sends
+    /// them) or comma-separated names. Each is diagnosed against its own signature bank and
+    /// the estimates are combined; the first is the primary channel.
+    #[arg(long, default_value = "acc_pinion_x_mps2", value_name = "N|NAMES")]
+    channels: String,
     /// Signature cache folder (default: $GEARTWIN_CACHE or ~/.cache/geartwin/signatures).
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
@@ -81,15 +87,25 @@ pub struct TwinArgs {
 pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
     let base = args.gearbox.load(&args.model)?;
     let defaults = TwinOptions::default();
+    let channels = geartwin::daq::Channel::parse_list(&args.channels)
+        .map_err(|e| anyhow::anyhow!("--channels {}: {e}", args.channels))?;
     TwinSettings::new(TwinOptions {
         prefix: args.zenoh.prefix.clone(),
         base,
+        channels,
         window_s: args.window_s,
         hop_s: args.hop_s,
         cache_dir: args.cache.clone().unwrap_or(defaults.cache_dir.clone()),
         ..defaults
     })
-    .map_err(|e| anyhow::anyhow!("--window-s {} / --hop-s {}: {e}", args.window_s, args.hop_s))
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "--window-s {} / --hop-s {} / --channels {}: {e}",
+            args.window_s,
+            args.hop_s,
+            args.channels
+        )
+    })
 }
 
 /// Prints one alarm change as one line.
@@ -190,6 +206,8 @@ pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeM
     m.insert("config_toml".into(), settings.base().to_toml_string());
     m.insert("window_s".into(), settings.window_s().to_string());
     m.insert("hop_s".into(), settings.hop_s().to_string());
+    let channels: Vec<&str> = settings.channels().iter().map(|c| c.name()).collect();
+    m.insert("channels".into(), channels.join(","));
     m.insert("prefix".into(), settings.prefix().to_string());
     m
 }

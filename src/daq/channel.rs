@@ -28,11 +28,17 @@ pub enum Channel {
     TransmissionError,
     /// Dynamic transmission error p along the line of action (m); not directly measurable.
     Dte,
+    /// Wheel-housing radial acceleration at 45° between x and y, (ẍ1 + ÿ1)/√2 (m/s²): an
+    /// accelerometer mounted obliquely on the bearing housing, as gearbox CMS often are.
+    AccWheelXy45,
+    /// Pinion-housing radial acceleration at 45° between x and y, (ẍ2 + ÿ2)/√2 (m/s²).
+    AccPinionXy45,
 }
 
 impl Channel {
-    /// Every channel, in the column order of `geartwin simulate`.
-    pub const ALL: [Channel; 8] = [
+    /// Every channel: the time-series columns of `geartwin simulate` in their order, then the
+    /// two oblique housing accelerometers.
+    pub const ALL: [Channel; 10] = [
         Channel::AccWheelX,
         Channel::AccWheelY,
         Channel::AccWheelZ,
@@ -41,6 +47,22 @@ impl Channel {
         Channel::AccPinionZ,
         Channel::TransmissionError,
         Channel::Dte,
+        Channel::AccWheelXy45,
+        Channel::AccPinionXy45,
+    ];
+
+    /// The eight accelerometers of a turbine's high-speed stage, pinion housing first (the
+    /// default monitored channel leads): x, y, z and 45° on each bearing housing. `geartwin rig
+    /// --channels N` sends the first N.
+    pub const ACCELEROMETERS: [Channel; 8] = [
+        Channel::AccPinionX,
+        Channel::AccPinionY,
+        Channel::AccPinionZ,
+        Channel::AccPinionXy45,
+        Channel::AccWheelX,
+        Channel::AccWheelY,
+        Channel::AccWheelZ,
+        Channel::AccWheelXy45,
     ];
 
     /// The column name, e.g. `acc_pinion_x_mps2`.
@@ -54,6 +76,8 @@ impl Channel {
             Channel::AccPinionZ => "acc_pinion_z_mps2",
             Channel::TransmissionError => "transmission_error_m",
             Channel::Dte => "dte_m",
+            Channel::AccWheelXy45 => "acc_wheel_xy45_mps2",
+            Channel::AccPinionXy45 => "acc_pinion_xy45_mps2",
         }
     }
 
@@ -76,6 +100,27 @@ impl Channel {
             })
     }
 
+    /// A list of monitored channels as the command line gives it: a count N (the first N of
+    /// [`Channel::ACCELEROMETERS`], 1 … 8), or comma-separated names.
+    pub fn parse_list(text: &str) -> Result<Vec<Channel>, SensorError> {
+        let text = text.trim();
+        if let Ok(n) = text.parse::<usize>() {
+            if (1..=Channel::ACCELEROMETERS.len()).contains(&n) {
+                return Ok(Channel::ACCELEROMETERS[..n].to_vec());
+            }
+            return Err(SensorError::InvalidSetting {
+                field: "channels",
+                reason: format!(
+                    "{n} accelerometers: 1 to {} (or channel names, comma-separated)",
+                    Channel::ACCELEROMETERS.len()
+                ),
+            });
+        }
+        text.split(',')
+            .map(|name| Channel::from_name(name.trim()))
+            .collect()
+    }
+
     /// The channel's value in one SI observation of the model.
     #[inline]
     pub fn value(self, obs: &ObservationSi) -> f64 {
@@ -88,6 +133,14 @@ impl Channel {
             Channel::AccPinionZ => obs.acceleration_mps2[5],
             Channel::TransmissionError => obs.transmission_error_m,
             Channel::Dte => obs.dte_m,
+            Channel::AccWheelXy45 => {
+                (obs.acceleration_mps2[0] + obs.acceleration_mps2[1])
+                    * std::f64::consts::FRAC_1_SQRT_2
+            }
+            Channel::AccPinionXy45 => {
+                (obs.acceleration_mps2[3] + obs.acceleration_mps2[4])
+                    * std::f64::consts::FRAC_1_SQRT_2
+            }
         }
     }
 }

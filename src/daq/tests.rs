@@ -488,6 +488,52 @@ fn channel_names_and_units_round_trip() {
 }
 
 #[test]
+fn channel_lists_are_a_count_of_accelerometers_or_names() {
+    assert_eq!(Channel::parse_list("1").unwrap(), vec![Channel::AccPinionX]);
+    let eight = Channel::parse_list("8").unwrap();
+    assert_eq!(eight.len(), 8);
+    let distinct: std::collections::HashSet<_> = eight.iter().collect();
+    assert_eq!(distinct.len(), 8);
+    assert!(eight.iter().all(|c| c.unit() == "m/s^2"));
+    assert_eq!(
+        Channel::parse_list("acc_wheel_y_mps2, acc_pinion_xy45_mps2").unwrap(),
+        vec![Channel::AccWheelY, Channel::AccPinionXy45]
+    );
+    for bad in ["0", "9", "acc_pinion_w_mps2"] {
+        let e = Channel::parse_list(bad).expect_err(bad).to_string();
+        assert!(e.contains(bad) || e.contains("1 to 8"), "{e}");
+    }
+}
+
+/// The oblique accelerometers read (ẍ + ÿ)/√2 of their housing, sample by sample.
+#[test]
+fn the_45_degree_accelerometers_combine_x_and_y() {
+    let model = paper_model(&[]);
+    let cfg = SensorConfig {
+        channels: [
+            Channel::AccPinionX,
+            Channel::AccPinionY,
+            Channel::AccPinionXy45,
+            Channel::AccWheelX,
+            Channel::AccWheelY,
+            Channel::AccWheelXy45,
+        ]
+        .map(|c| c.name().to_string())
+        .to_vec(),
+        ..SensorConfig::default()
+    };
+    let record = acquire(&model, 0.05, &cfg).unwrap();
+    let s = &record.samples;
+    let peak = s[2].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let r2 = std::f64::consts::FRAC_1_SQRT_2;
+    for (x, y, xy) in [(0, 1, 2), (3, 4, 5)] {
+        for ((a, b), c) in s[x].iter().zip(&s[y]).zip(&s[xy]) {
+            assert!((c - (a + b) * r2).abs() <= 1e-12 * peak);
+        }
+    }
+}
+
+#[test]
 fn speed_fluctuation_warp_inverts() {
     let f = SpeedFluctuation {
         amplitude_fraction: 0.1,

@@ -454,6 +454,72 @@ fn noise_scale(healthy_runs: &[Vec<f64>], mean: &[f64], curves: &[DefectCurve]) 
         .collect()
 }
 
+/// Smallest half-width of a severity band that [`combine_estimates`] weighs by: an estimate
+/// whose band has collapsed (a healthy match, S = 0 … 0) counts as if its band were ±0.01 wide,
+/// not infinitely sure.
+pub const MIN_COMBINED_HALF_WIDTH: f64 = 0.01;
+
+/// The estimate of several channels of one gear stage, each matched against the bank measured
+/// on its own channel: a confidence-weighted vote and mean.
+///
+/// Channel i weighs w_i = 1/h_i², h_i = max((S_hi − S_lo)/2, [`MIN_COMBINED_HALF_WIDTH`]), the
+/// inverse variance of its severity band. The location is the one of largest Σ w_i over the
+/// channels that locate the defect there (`none` included, so healthy channels vote against a
+/// defect by their confidence); the severity, the band ends and the distance are the w-weighted
+/// means over the channels of that location. The band is *not* narrowed by √n: the channels see
+/// one mesh through one model, so their errors are not independent. Channels outside their
+/// bank take part only when all are, and then the closest match is returned; where one channel
+/// alone locates the defect, its estimate is returned as it is. `None` for no estimate.
+pub fn combine_estimates(estimates: &[DefectEstimate]) -> Option<DefectEstimate> {
+    let inside: Vec<&DefectEstimate> = estimates.iter().filter(|e| !e.outside_bank).collect();
+    if inside.is_empty() {
+        return estimates
+            .iter()
+            .min_by(|a, b| a.distance_chi2.total_cmp(&b.distance_chi2))
+            .cloned();
+    }
+    let weight = |e: &DefectEstimate| {
+        let half = (0.5 * (e.severity_high - e.severity_low)).max(MIN_COMBINED_HALF_WIDTH);
+        1.0 / (half * half)
+    };
+    let support = |gear: DefectGear| -> f64 {
+        inside
+            .iter()
+            .filter(|e| e.location == gear)
+            .map(|e| weight(e))
+            .sum()
+    };
+    // Ties go to the defect (a missed defect costs more than a false alert): pinion, wheel, none.
+    let location = [DefectGear::Pinion, DefectGear::Wheel, DefectGear::None]
+        .into_iter()
+        .fold((DefectGear::None, f64::NEG_INFINITY), |best, gear| {
+            let w = support(gear);
+            if w > best.1 {
+                (gear, w)
+            } else {
+                best
+            }
+        })
+        .0;
+    let voters: Vec<&&DefectEstimate> = inside.iter().filter(|e| e.location == location).collect();
+    if let [only] = voters[..] {
+        // One channel decides: its estimate as it is (a weighted mean of one rounds).
+        return Some((*only).clone());
+    }
+    let total: f64 = voters.iter().map(|e| weight(e)).sum();
+    let mean = |pick: fn(&DefectEstimate) -> f64| {
+        voters.iter().map(|e| weight(e) * pick(e)).sum::<f64>() / total
+    };
+    Some(DefectEstimate {
+        location,
+        severity: mean(|e| e.severity),
+        severity_low: mean(|e| e.severity_low),
+        severity_high: mean(|e| e.severity_high),
+        outside_bank: false,
+        distance_chi2: mean(|e| e.distance_chi2),
+    })
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -567,5 +633,71 @@ pub(crate) mod tests {
         );
         assert_ne!(a, c);
         assert!(c.file_name().contains("1100.0rpm"));
+    }
+
+    fn estimate(location: DefectGear, s: f64, lo: f64, hi: f64) -> DefectEstimate {
+        DefectEstimate {
+            location,
+            severity: s,
+            severity_low: lo,
+            severity_high: hi,
+            outside_bank: false,
+            distance_chi2: 1.0,
+        }
+    }
+
+    #[test]
+    fn one_estimate_combines_to_itself_and_none_to_none() {
+        // A band of ±0.25: weight 16, a power of two, so the weighted means are exact.
+        let e = estimate(DefectGear::Pinion, 0.4, 0.15, 0.65);
+        assert_eq!(combine_estimates(std::slice::from_ref(&e)), Some(e));
+        assert_eq!(combine_estimates(&[]), None);
+    }
+
+    /// Two pinion channels, bands ±0.05 and ±0.10: weights 400 and 100, so S = (400·0.4 +
+    /// 100·0.5)/500 = 0.42; a healthy channel with a ±0.2 band (weight 25) is outvoted, one with
+    /// ±0.01 (weight 10⁴) is not.
+    #[test]
+    fn channels_vote_by_their_confidence_and_average_their_severity() {
+        let sure = estimate(DefectGear::Pinion, 0.4, 0.35, 0.45);
+        let loose = estimate(DefectGear::Pinion, 0.5, 0.4, 0.6);
+        let vague_healthy = estimate(DefectGear::None, 0.0, 0.0, 0.4);
+        let c = combine_estimates(&[sure.clone(), loose.clone(), vague_healthy]).expect("one");
+        assert_eq!(c.location, DefectGear::Pinion);
+        assert!((c.severity - 0.42).abs() < 1e-12, "{}", c.severity);
+        assert!((c.severity_low - 0.36).abs() < 1e-12 && (c.severity_high - 0.48).abs() < 1e-12);
+        let sure_healthy = estimate(DefectGear::None, 0.0, 0.0, 0.0);
+        let c = combine_estimates(&[sure, loose, sure_healthy]).expect("one");
+        assert_eq!((c.location, c.severity), (DefectGear::None, 0.0));
+    }
+
+    #[test]
+    fn channels_outside_their_bank_count_only_when_all_are() {
+        let mut outside = estimate(DefectGear::Wheel, 0.8, 0.7, 0.8);
+        outside.outside_bank = true;
+        outside.distance_chi2 = 40.0;
+        // A band of ±0.25: weight 16, a power of two, so the weighted means are exact.
+        let inside = estimate(DefectGear::None, 0.0, 0.0, 0.5);
+        let c = combine_estimates(&[outside.clone(), inside.clone()]).expect("one");
+        assert_eq!(c, inside);
+        let mut closer = outside.clone();
+        closer.distance_chi2 = 30.0;
+        assert_eq!(combine_estimates(&[outside, closer.clone()]), Some(closer));
+    }
+
+    /// Equal support: the defect wins over health, the pinion over the wheel.
+    #[test]
+    fn a_tie_goes_to_the_defect() {
+        let p = estimate(DefectGear::Pinion, 0.3, 0.2, 0.4);
+        let w = estimate(DefectGear::Wheel, 0.3, 0.2, 0.4);
+        let h = estimate(DefectGear::None, 0.0, 0.0, 0.2);
+        assert_eq!(
+            combine_estimates(&[h.clone(), w.clone()]).map(|c| c.location),
+            Some(DefectGear::Wheel)
+        );
+        assert_eq!(
+            combine_estimates(&[w, p, h]).map(|c| c.location),
+            Some(DefectGear::Pinion)
+        );
     }
 }

@@ -106,6 +106,28 @@ pub struct TwinState {
     pub measured: TwinMeasured,
     /// Measured minus predicted.
     pub residual: TwinResidual,
+    /// Every monitored channel of a multi-channel asset, the first (`channel` above) included;
+    /// empty (and absent from the JSON) for one channel.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub channels: Vec<TwinChannelState>,
+}
+
+/// One monitored channel of a multi-channel [`TwinState`]: the prediction of that channel by the
+/// same model run, what was measured on it, and the residual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct TwinChannelState {
+    /// The channel, e.g. `acc_wheel_y_mps2`.
+    pub channel: String,
+    /// RMS of the predicted channel about its mean (channel unit).
+    pub predicted_acc_rms_mps2: f64,
+    /// Amplitude of the predicted channel at the mesh frequency (channel unit).
+    pub predicted_mesh_amplitude_mps2: f64,
+    /// The measured frame of the channel.
+    pub measured: TwinMeasured,
+    /// Measured minus predicted.
+    pub residual: TwinResidual,
 }
 
 /// The model's prediction over one frame (healthy gears, the measured operating point).
@@ -188,6 +210,34 @@ pub struct DiagnosisMessage {
     pub verdict: Verdict,
     /// Indicators, sidebands, broadband, Poincaré features and the feature vector (absent when
     /// the window could not be analysed: idle machine, flat sensor, front-end error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub details: Option<Diagnosis>,
+    /// Every monitored channel's own diagnosis, for a multi-channel asset (the primary,
+    /// `channel` above, first); then `defect` and `verdict` above are the combination of the
+    /// channels' estimates ([`crate::diagnostics::signatures::combine_estimates`]) and
+    /// `details` is the primary's. Empty (and absent from the JSON) for one channel.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub channels: Vec<ChannelDiagnosis>,
+}
+
+/// One channel's diagnosis of a window of a multi-channel asset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ChannelDiagnosis {
+    /// The channel, e.g. `acc_wheel_y_mps2`.
+    pub channel: String,
+    /// The channel's own signature match (against the bank measured on this channel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub defect: Option<DefectEstimate>,
+    /// A sensor fault of this channel in the window, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_fault: Option<crate::alarm::SensorFault>,
+    /// The channel's verdict at the node's alarm limits.
+    pub verdict: Verdict,
+    /// Whether its estimate entered the combined one (no sensor fault, inside its bank).
+    pub combined: bool,
+    /// The channel's front-end diagnosis (absent when it could not be analysed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub details: Option<Diagnosis>,
 }

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::bank::{BankAnswer, BankCache};
 pub use super::predictor::quantize;
-use super::predictor::{OperatingPointSi, Predictor};
+use super::predictor::{ChannelComparison, OperatingPointSi, Predictor};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
 use super::window::{Window, WindowBuffer};
@@ -20,13 +20,13 @@ use crate::daq::Channel;
 use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
 use crate::diagnostics::report::Verdict;
-use crate::diagnostics::signatures::DefectEstimate;
+use crate::diagnostics::signatures::{combine_estimates, DefectEstimate};
 use crate::model::DefectGear;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
 use crate::stream::keys;
 use crate::stream::messages::{
-    AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis, OperatingPoint,
-    TwinState, SCHEMA_VERSION,
+    AlarmStatus, AssetCounters, AssetStatus, ChannelDiagnosis, DiagnosisMessage, LatestDiagnosis,
+    OperatingPoint, TwinChannelState, TwinState, VibrationFrame, SCHEMA_VERSION,
 };
 use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 use crate::twin::signatures::verdict_with_limits;
@@ -52,7 +52,12 @@ pub struct AssetPipeline {
     settings: Arc<TwinSettings>,
     banks: Arc<BankCache>,
     validator: FrameValidator,
+    /// The primary channel's window (with the tach).
     window: WindowBuffer,
+    /// The windows of the other monitored channels, fed the same frames.
+    extra_windows: Vec<WindowBuffer>,
+    /// The bank cache of each monitored channel (the primary's is `banks`).
+    channel_banks: Vec<Arc<BankCache>>,
     window_fs_hz: f64,
     predictor: Option<Predictor>,
     alarms: AlarmNode,
@@ -67,11 +72,16 @@ pub struct AssetPipeline {
     tach_rpm: Option<f64>,
     torque_nm: Option<f64>,
     frame_op_rpm: Option<f64>,
-    rms_ratio_db_sum: f64,
+    /// Per monitored channel: Σ of the frames' measured/predicted RMS ratios (dB) since the
+    /// last window.
+    rms_ratio_db_sums: Vec<f64>,
     rms_ratio_frames: u32,
     lost_since_window_s: f64,
     prediction_error: Option<String>,
-    channel: Channel,
+    /// The monitored channels, the primary first.
+    channels: Vec<Channel>,
+    /// The twin's comparison of each channel with the latest frame (kept to reuse its memory).
+    compared: Vec<ChannelComparison>,
     /// The operating point of the latest frame, quantized, and for how many frames in a row it
     /// has not changed.
     last_quantized: Option<OperatingPointSi>,
@@ -93,10 +103,17 @@ impl AssetPipeline {
         let fs = settings.fs_hz();
         let len = (settings.window_s() * fs).round() as usize;
         let hop = (settings.hop_s() * fs).round() as usize;
+        let channels = settings.channels().to_vec();
+        let channel_banks = channels
+            .iter()
+            .map(|c| banks.for_channel(&settings.signatures_of(*c)))
+            .collect();
         Self {
             asset: asset.to_string(),
             validator: FrameValidator::new(asset, settings.limits()),
             window: WindowBuffer::new(len, hop),
+            extra_windows: vec![WindowBuffer::new(len, hop); channels.len() - 1],
+            channel_banks,
             window_fs_hz: fs,
             predictor: None,
             // TwinSettings::new refused every alarm config that AlarmNode::new would refuse,
@@ -112,11 +129,12 @@ impl AssetPipeline {
             tach_rpm: None,
             torque_nm: None,
             frame_op_rpm: None,
-            rms_ratio_db_sum: 0.0,
+            rms_ratio_db_sums: vec![0.0; channels.len()],
             rms_ratio_frames: 0,
             lost_since_window_s: 0.0,
             prediction_error: None,
-            channel: settings.channel(),
+            compared: Vec::with_capacity(channels.len()),
+            channels,
             last_quantized: None,
             steady_frames: 0,
             settings,
@@ -292,20 +310,34 @@ impl AssetPipeline {
             discontinuity,
             warnings,
         } = accepted;
-        let channel = self.channel.name();
-        let Some(index) = frame.channels.iter().position(|c| c.name == channel) else {
+        let positions: Vec<Option<usize>> = self
+            .channels
+            .iter()
+            .map(|ch| frame.channels.iter().position(|c| c.name == ch.name()))
+            .collect();
+        if positions.iter().any(Option::is_none) {
             self.counters.rejected += 1;
+            let missing: Vec<String> = self
+                .channels
+                .iter()
+                .zip(&positions)
+                .filter(|(_, p)| p.is_none())
+                .map(|(c, _)| format!("`{}`", c.name()))
+                .collect();
             let names: Vec<&str> = frame.channels.iter().map(|c| c.name.as_str()).collect();
             out.push(self.log(
                 LogLevel::Warning,
                 &format!(
-                    "frame {} rejected: no channel `{channel}` (the monitored one); has {}",
+                    "frame {} rejected: no channel {} (monitored); has {}",
                     frame.sequence,
+                    missing.join(", "),
                     names.join(", ")
                 ),
             ));
             return;
-        };
+        }
+        let positions: Vec<usize> = positions.into_iter().flatten().collect();
+        let index = positions[0];
         self.counters.accepted += 1;
         self.counters.lost_by_gap += gap;
         // Lost frames are taken to be as long as the one that follows them (the validator
@@ -329,19 +361,32 @@ impl AssetPipeline {
         }
         if discontinuity {
             self.window.reset();
+            self.extra_windows.iter_mut().for_each(WindowBuffer::reset);
             self.last_pinion_pulse_ns = None;
         }
         self.stream_time_ns = frame.start_time_ns;
         self.update_operating_point(&frame);
-        let samples = &frame.channels[index].samples;
-        timed(Stage::Twin, || self.twin_state(&frame, samples, out));
+        let measured: Vec<&[f64]> = positions
+            .iter()
+            .map(|&i| frame.channels[i].samples.as_slice())
+            .collect();
+        timed(Stage::Twin, || self.twin_state(&frame, &measured, out));
         self.window.push(
             frame.sequence,
             frame.start_time_ns,
             frame.sample_rate_hz,
-            samples,
+            measured[0],
             &frame.tach.pinion_pulse_times_ns,
         );
+        for (window, samples) in self.extra_windows.iter_mut().zip(&measured[1..]) {
+            window.push(
+                frame.sequence,
+                frame.start_time_ns,
+                frame.sample_rate_hz,
+                samples,
+                &[],
+            );
+        }
         let end_ns = frame.start_time_ns + super::validate::frame_duration_ns(&frame);
         for event in self.alarms.tick(end_ns) {
             self.emit_alarm(&event, out);
@@ -353,10 +398,11 @@ impl AssetPipeline {
         let len = (self.settings.window_s() * fs_hz).round() as usize;
         let hop = (self.settings.hop_s() * fs_hz).round() as usize;
         self.window = WindowBuffer::new(len, hop);
+        self.extra_windows = vec![WindowBuffer::new(len, hop); self.channels.len() - 1];
         self.window_fs_hz = fs_hz;
     }
 
-    fn update_operating_point(&mut self, frame: &crate::stream::messages::VibrationFrame) {
+    fn update_operating_point(&mut self, frame: &VibrationFrame) {
         for &t in &frame.tach.pinion_pulse_times_ns {
             if let Some(prev) = self.last_pinion_pulse_ns {
                 if t > prev {
@@ -439,17 +485,12 @@ impl AssetPipeline {
         let base = self.settings.base();
         let follow = self.settings.follow_range();
         match steady {
-            Some(grid) => Predictor::playing(base, quantized, self.channel, fs_hz, follow, grid),
-            None => Predictor::new(base, quantized, self.channel, fs_hz, follow),
+            Some(grid) => Predictor::playing(base, quantized, &self.channels, fs_hz, follow, grid),
+            None => Predictor::new(base, quantized, &self.channels, fs_hz, follow),
         }
     }
 
-    fn twin_state(
-        &mut self,
-        frame: &crate::stream::messages::VibrationFrame,
-        samples: &[f64],
-        out: &mut Vec<Emitted>,
-    ) {
+    fn twin_state(&mut self, frame: &VibrationFrame, measured: &[&[f64]], out: &mut Vec<Emitted>) {
         let Some(op) = self.operating_point() else {
             return;
         };
@@ -471,7 +512,7 @@ impl AssetPipeline {
         .then(|| {
             self.banks
                 .steady_periods()
-                .grid(self.settings.base(), quantized, self.channel)
+                .grid(self.settings.base(), quantized, &self.channels)
         })
         .flatten();
         if stale || steady.is_some() {
@@ -491,8 +532,8 @@ impl AssetPipeline {
         let Some(predictor) = self.predictor.as_mut() else {
             return;
         };
-        let (predicted, measured, residual) = match predictor.step(samples, op) {
-            Ok(step) => step,
+        let predicted = match predictor.step_channels(measured, op, &mut self.compared) {
+            Ok(predicted) => predicted,
             Err(e) => {
                 self.predictor = None;
                 self.prediction_failed(frame.sequence, format!("twin prediction: {e}"), out);
@@ -506,20 +547,38 @@ impl AssetPipeline {
                 &format!("twin prediction runs again at frame {}", frame.sequence),
             ));
         }
-        self.rms_ratio_db_sum += residual.rms_ratio_db;
+        for (sum, c) in self.rms_ratio_db_sums.iter_mut().zip(&self.compared) {
+            *sum += c.residual.rms_ratio_db;
+        }
         self.rms_ratio_frames += 1;
+        let channels = if self.channels.len() > 1 {
+            self.channels
+                .iter()
+                .zip(&self.compared)
+                .map(|(ch, c)| TwinChannelState {
+                    channel: ch.name().to_string(),
+                    predicted_acc_rms_mps2: c.predicted_rms,
+                    predicted_mesh_amplitude_mps2: c.predicted_mesh_amplitude,
+                    measured: c.measured,
+                    residual: c.residual,
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let state = TwinState {
             schema_version: SCHEMA_VERSION,
             asset: self.asset.clone(),
             frame_sequence: frame.sequence,
             time_ns: frame.start_time_ns,
-            duration_s: samples.len() as f64 / frame.sample_rate_hz,
-            channel: self.channel.name().to_string(),
+            duration_s: measured[0].len() as f64 / frame.sample_rate_hz,
+            channel: self.channels[0].name().to_string(),
             pinion_rpm: op.pinion_rpm,
             pinion_torque_nm: op.pinion_torque_nm,
             predicted,
-            measured,
-            residual,
+            measured: self.compared[0].measured,
+            residual: self.compared[0].residual,
+            channels,
         };
         let key = keys::twin(self.settings.prefix(), &self.asset);
         self.push_json(
@@ -556,15 +615,26 @@ impl AssetPipeline {
             let Some(window) = self.window.next_window() else {
                 return;
             };
-            let window = OwnedWindow::from(&window);
+            let mut window = OwnedWindow::from(&window);
             self.window.consumed();
+            // The other channels' buffers got the same frames, so their windows are due too.
+            for extra in &mut self.extra_windows {
+                window.extra.push(
+                    extra
+                        .next_window()
+                        .map_or_else(Vec::new, |w| w.samples.to_vec()),
+                );
+                extra.consumed();
+            }
             self.diagnose_window(&window, out);
         }
     }
 
     fn diagnose_window(&mut self, w: &OwnedWindow, out: &mut Vec<Emitted>) {
-        let fault = self.sensor_fault(&w.samples);
-        self.rms_ratio_db_sum = 0.0;
+        let faults: Vec<Option<SensorFault>> = (0..self.channels.len())
+            .map(|i| self.sensor_fault(w.channel(i), i))
+            .collect();
+        self.rms_ratio_db_sums.iter_mut().for_each(|s| *s = 0.0);
         self.rms_ratio_frames = 0;
         self.lost_since_window_s = 0.0;
         let window_op = self.window_operating_point(w.start_ns, w.end_ns);
@@ -572,17 +642,27 @@ impl AssetPipeline {
         let spread = window_op.map_or((0.0, 0.0), |(_, s)| s);
         let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm())
             || w.pinion_tach_s.len() < 2;
-        let (details, defect, bank_rpm, model_pending) = if idle || fault == Some(SensorFault::Flat)
-        {
-            (None, None, None, false)
-        } else {
-            self.analyse(w, op, spread)
-        };
-        let verdict = match (&defect, fault) {
-            (_, Some(_)) => Verdict::Unknown,
-            (Some(d), None) => self.verdict_at_alarm_limits(d),
-            (None, None) => Verdict::Unknown,
-        };
+        let lanes: Vec<ChannelResult> = faults
+            .iter()
+            .enumerate()
+            .map(|(i, &fault)| {
+                let analysed = if idle || fault == Some(SensorFault::Flat) {
+                    Analysed::default()
+                } else {
+                    self.analyse(i, w, op, spread)
+                };
+                let verdict = match (&analysed.defect, fault) {
+                    (Some(d), None) => self.verdict_at_alarm_limits(d),
+                    _ => Verdict::Unknown,
+                };
+                ChannelResult {
+                    fault,
+                    analysed,
+                    verdict,
+                }
+            })
+            .collect();
+        let summary = self.summarise(lanes);
         let message = DiagnosisMessage {
             schema_version: SCHEMA_VERSION,
             asset: self.asset.clone(),
@@ -590,47 +670,116 @@ impl AssetPipeline {
             window_start_ns: w.start_ns,
             time_ns: w.end_ns,
             frame_sequences: w.frame_sequences,
-            channel: self.channel.name().to_string(),
+            channel: self.channels[0].name().to_string(),
             operating_point: OperatingPoint {
                 pinion_rpm: op.map(|o| o.pinion_rpm),
                 pinion_torque_nm: op.map(|o| o.pinion_torque_nm),
             },
-            bank_pinion_rpm: bank_rpm,
-            model_pending,
-            defect: defect.clone(),
-            sensor_fault: fault,
-            verdict,
-            details,
+            bank_pinion_rpm: summary.bank_rpm,
+            model_pending: summary.model_pending,
+            defect: summary.defect.clone(),
+            sensor_fault: summary.fault,
+            verdict: summary.verdict,
+            details: summary.details,
+            channels: summary.channels,
         };
         self.window_index += 1;
         self.counters.diagnosed += 1;
         self.latest = Some(LatestDiagnosis {
             time_ns: w.end_ns,
-            verdict,
-            defect: defect.clone(),
+            verdict: summary.verdict,
+            defect: summary.defect,
         });
+        let input = self.alarm_input(&message, idle, summary.fault, summary.partial_fault);
         let key = keys::diagnosis(self.settings.prefix(), &self.asset);
         self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
-        let input = self.alarm_input(&message, idle, fault);
         for event in self.alarms.evaluate(&self.asset, &input) {
             self.emit_alarm(&event, out);
         }
     }
 
+    /// The window's diagnosis from its channels' results. One channel: its own, as it is. Several:
+    /// the combined estimate of the channels without a fault ([`combine_estimates`]) and its
+    /// verdict, the primary's details, every channel's result listed; a fault of some channels
+    /// is reported (it raises the sensor alarm) without silencing the healthy ones.
+    fn summarise(&self, mut lanes: Vec<ChannelResult>) -> WindowSummary {
+        if lanes.len() == 1 {
+            let lane = lanes.remove(0);
+            return WindowSummary {
+                defect: lane.analysed.defect,
+                bank_rpm: lane.analysed.bank_rpm,
+                model_pending: lane.analysed.model_pending,
+                fault: lane.fault,
+                partial_fault: false,
+                verdict: lane.verdict,
+                details: lane.analysed.details,
+                channels: Vec::new(),
+            };
+        }
+        let candidates =
+            |lane: &ChannelResult| lane.fault.is_none() && lane.analysed.defect.is_some();
+        let any_inside = lanes
+            .iter()
+            .any(|l| candidates(l) && l.analysed.defect.as_ref().is_some_and(|d| !d.outside_bank));
+        let entered = |lane: &ChannelResult| {
+            candidates(lane)
+                && (!any_inside
+                    || lane
+                        .analysed
+                        .defect
+                        .as_ref()
+                        .is_some_and(|d| !d.outside_bank))
+        };
+        let estimates: Vec<DefectEstimate> = lanes
+            .iter()
+            .filter(|l| entered(l))
+            .filter_map(|l| l.analysed.defect.clone())
+            .collect();
+        let defect = combine_estimates(&estimates);
+        let healthy_channels = lanes.iter().filter(|l| l.fault.is_none()).count();
+        let fault = lanes.iter().find_map(|l| l.fault);
+        let verdict = match (&defect, healthy_channels) {
+            (Some(d), 1..) => self.verdict_at_alarm_limits(d),
+            _ => Verdict::Unknown,
+        };
+        let summary = WindowSummary {
+            bank_rpm: lanes.iter().find_map(|l| l.analysed.bank_rpm),
+            model_pending: lanes.iter().any(|l| l.analysed.model_pending),
+            partial_fault: fault.is_some() && healthy_channels > 0,
+            fault,
+            verdict,
+            defect,
+            details: lanes[0].analysed.details.clone(),
+            channels: Vec::with_capacity(lanes.len()),
+        };
+        let channels = lanes
+            .into_iter()
+            .zip(&self.channels)
+            .map(|(lane, ch)| ChannelDiagnosis {
+                channel: ch.name().to_string(),
+                combined: entered(&lane),
+                defect: lane.analysed.defect,
+                sensor_fault: lane.fault,
+                verdict: lane.verdict,
+                details: lane.analysed.details,
+            })
+            .collect();
+        WindowSummary {
+            channels,
+            ..summary
+        }
+    }
+
     fn analyse(
         &mut self,
+        channel: usize,
         w: &OwnedWindow,
         op: Option<OperatingPointSi>,
         spread: (f64, f64),
-    ) -> (
-        Option<crate::diagnostics::report::Diagnosis>,
-        Option<DefectEstimate>,
-        Option<f64>,
-        bool,
-    ) {
+    ) -> Analysed {
         let base = self.settings.base();
         let input = SignalInput {
-            samples: &w.samples,
+            samples: w.channel(channel),
             fs_hz: w.fs_hz,
             t0_s: 0.0,
             pinion_teeth: base.pinion.teeth as usize,
@@ -641,47 +790,71 @@ impl AssetPipeline {
         let mut details = match diagnose(&input, self.settings.pipeline(), None) {
             Ok(d) => d,
             Err(e) => {
-                tracing::warn!(asset = %self.asset, "window {} not diagnosed: {e}", self.window_index);
-                return (None, None, None, false);
+                tracing::warn!(
+                    asset = %self.asset,
+                    channel = self.channels[channel].name(),
+                    "window {} not diagnosed: {e}",
+                    self.window_index
+                );
+                return Analysed::default();
             }
         };
         let Some(op) = op else {
-            return (Some(details), None, None, false);
+            return Analysed {
+                details: Some(details),
+                ..Analysed::default()
+            };
         };
-        let answer = timed(Stage::BankMatch, || self.bank_for(op, spread));
+        let answer = timed(Stage::BankMatch, || self.bank_for(channel, op, spread));
         let (bank, bank_rpm) = match answer {
             BankAnswer::Ready { bank, pinion_rpm } => (bank, pinion_rpm),
-            BankAnswer::Pending => return (Some(details), None, None, true),
+            BankAnswer::Pending => {
+                return Analysed {
+                    details: Some(details),
+                    model_pending: true,
+                    ..Analysed::default()
+                }
+            }
             BankAnswer::Failed(e) => {
                 tracing::warn!(asset = %self.asset, "no signature bank at {} rpm: {e}", op.pinion_rpm);
-                return (Some(details), None, None, false);
+                return Analysed {
+                    details: Some(details),
+                    ..Analysed::default()
+                };
             }
         };
         let estimate = timed(Stage::BankMatch, || bank.estimate(&details.features.values));
         details.defect = Some(estimate.clone());
-        (Some(details), Some(estimate), Some(bank_rpm), false)
+        Analysed {
+            details: Some(details),
+            defect: Some(estimate),
+            bank_rpm: Some(bank_rpm),
+            model_pending: false,
+        }
     }
 
-    /// The bank of the window's point: an envelope's (interpolated, widened by the window's
-    /// operating spread), else, when the operation varies, its lattice cell's, else the
-    /// quantised point's (see [`BankCache::lookup`]).
-    fn bank_for(&mut self, op: OperatingPointSi, spread: (f64, f64)) -> BankAnswer {
+    /// The bank of the window's point for monitored channel `channel` (measured on that
+    /// channel): an envelope's (interpolated, widened by the window's operating spread), else,
+    /// when the operation varies, its lattice cell's, else the quantised point's (see
+    /// [`BankCache::lookup`]).
+    fn bank_for(&mut self, channel: usize, op: OperatingPointSi, spread: (f64, f64)) -> BankAnswer {
         let config = super::predictor::config_at(self.settings.base(), quantize(op));
-        self.banks.lookup(&config, op, spread)
+        self.channel_banks[channel].lookup(&config, op, spread)
     }
 
     /// Flat: (almost) no variation or mostly repeated samples. Noisy: the window's RMS is far
-    /// above the healthy twin's prediction. Missing: more than [`MISSING_FRACTION`] of the
-    /// window's time lost by sequence gaps since the last window, each lost frame as long as the
-    /// frames received (samples / sample rate).
-    fn sensor_fault(&self, samples: &[f64]) -> Option<SensorFault> {
+    /// above the healthy twin's prediction of monitored channel `channel`. Missing: more than
+    /// [`MISSING_FRACTION`] of the window's time lost by sequence gaps since the last window,
+    /// each lost frame as long as the frames received (samples / sample rate).
+    fn sensor_fault(&self, samples: &[f64], channel: usize) -> Option<SensorFault> {
         let (_, rms) = super::predictor::mean_rms(samples);
         let repeats = samples.windows(2).filter(|p| p[0] == p[1]).count();
         if rms <= self.settings.flat_rms() || repeats * 2 > samples.len() {
             return Some(SensorFault::Flat);
         }
         if self.rms_ratio_frames > 0
-            && self.rms_ratio_db_sum / f64::from(self.rms_ratio_frames) > self.settings.noisy_db()
+            && self.rms_ratio_db_sums[channel] / f64::from(self.rms_ratio_frames)
+                > self.settings.noisy_db()
         {
             return Some(SensorFault::Noisy);
         }
@@ -706,6 +879,7 @@ impl AssetPipeline {
         message: &DiagnosisMessage,
         idle: bool,
         fault: Option<SensorFault>,
+        partial_fault: bool,
     ) -> AlarmInput {
         let mut input = match &message.defect {
             Some(d) => AlarmInput::from_defect(message.time_ns, d),
@@ -715,6 +889,7 @@ impl AssetPipeline {
             },
         };
         input.sensor_fault = fault;
+        input.damage_from_healthy_channels = partial_fault;
         input.operating = if idle {
             Operating::Idle
         } else {
@@ -823,10 +998,43 @@ pub const MISSING_FRACTION: f64 = 0.1;
 /// keeps the integrating twin, which follows it.
 pub const STEADY_FRAMES_FOR_PLAYBACK: u32 = 10;
 
+/// What the front end and the bank made of one channel's window.
+#[derive(Debug, Clone, Default)]
+struct Analysed {
+    details: Option<crate::diagnostics::report::Diagnosis>,
+    defect: Option<DefectEstimate>,
+    bank_rpm: Option<f64>,
+    model_pending: bool,
+}
+
+/// One monitored channel's result for a window.
+#[derive(Debug, Clone)]
+struct ChannelResult {
+    fault: Option<SensorFault>,
+    analysed: Analysed,
+    verdict: Verdict,
+}
+
+/// The window's diagnosis over its channels ([`AssetPipeline::summarise`]).
+#[derive(Debug, Clone)]
+struct WindowSummary {
+    defect: Option<DefectEstimate>,
+    bank_rpm: Option<f64>,
+    model_pending: bool,
+    fault: Option<SensorFault>,
+    /// Some channels are at fault, not all.
+    partial_fault: bool,
+    verdict: Verdict,
+    details: Option<crate::diagnostics::report::Diagnosis>,
+    channels: Vec<ChannelDiagnosis>,
+}
+
 /// A window copied out of the buffer, so the buffer can move on while it is diagnosed.
 #[derive(Debug, Clone)]
 struct OwnedWindow {
     samples: Vec<f64>,
+    /// The other monitored channels' samples over the same span, in channel order.
+    extra: Vec<Vec<f64>>,
     fs_hz: f64,
     start_ns: u64,
     end_ns: u64,
@@ -838,11 +1046,22 @@ impl From<&Window<'_>> for OwnedWindow {
     fn from(w: &Window<'_>) -> Self {
         Self {
             samples: w.samples.to_vec(),
+            extra: Vec::new(),
             fs_hz: w.fs_hz,
             start_ns: w.start_ns,
             end_ns: w.end_ns,
             pinion_tach_s: w.pinion_tach_s.to_vec(),
             frame_sequences: w.frame_sequences,
+        }
+    }
+}
+
+impl OwnedWindow {
+    /// Monitored channel `i`'s samples (0: the primary).
+    fn channel(&self, i: usize) -> &[f64] {
+        match i {
+            0 => &self.samples,
+            _ => &self.extra[i - 1],
         }
     }
 }
@@ -896,7 +1115,7 @@ mod tests {
         let mut p = pipeline(TwinSettings::default());
         let mut out = Vec::new();
         for s in sequences {
-            out.extend(p.on_frame(&frame(p.channel, s, n, None)));
+            out.extend(p.on_frame(&frame(p.channels[0], s, n, None)));
         }
         assert_eq!(p.counters().rejected, 0, "{:?}", p.counters());
         (diagnoses(&out), p.counters().lost_by_gap)
@@ -922,9 +1141,12 @@ mod tests {
 
     #[test]
     fn a_failing_twin_is_counted_logged_once_and_shown_in_the_status() {
-        // The monitored channel is the twin's own DTE channel: the DAQ model refuses it twice.
+        // One transmission-error phase too many: the twin's model cannot be built at any point.
+        let mut base = crate::model::Config::paper();
+        let phases = base.transmission_error.amplitudes_m.len() + 1;
+        base.transmission_error.phases_rad = vec![0.0; phases];
         let settings = TwinSettings::new(crate::twin::settings::TwinOptions {
-            channel: Channel::Dte,
+            base,
             ..Default::default()
         })
         .expect("valid settings");
@@ -935,7 +1157,7 @@ mod tests {
         });
         let mut out = Vec::new();
         for s in 0..5 {
-            out.extend(p.on_frame(&frame(Channel::Dte, s, 100, op)));
+            out.extend(p.on_frame(&frame(Channel::AccPinionX, s, 100, op)));
         }
         let c = p.counters();
         assert_eq!((c.accepted, c.prediction_failures), (5, 5), "{c:?}");

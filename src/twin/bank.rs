@@ -69,8 +69,11 @@ pub struct BankCache {
     cells: Mutex<HashMap<Cell, Arc<OnceLock<CellResult>>>>,
     background: bool,
     building: Mutex<HashSet<String>>,
-    build_lock: Mutex<()>,
+    /// Shared with the sibling caches: one background build at a time for the whole node.
+    build_lock: Arc<Mutex<()>>,
     steady: SteadyPeriods,
+    /// The caches of the node's other monitored channels ([`BankCache::for_channel`]).
+    siblings: Mutex<HashMap<String, Arc<BankCache>>>,
 }
 
 impl BankCache {
@@ -84,9 +87,44 @@ impl BankCache {
             cells: Mutex::new(HashMap::new()),
             background: false,
             building: Mutex::new(HashSet::new()),
-            build_lock: Mutex::new(()),
+            build_lock: Arc::new(Mutex::new(())),
             steady: SteadyPeriods::default(),
+            siblings: Mutex::new(HashMap::new()),
         }
+    }
+
+    /// The channel this cache's banks are measured on (the setup's first sensor channel).
+    pub fn channel(&self) -> &str {
+        self.setup
+            .sensor
+            .channels
+            .first()
+            .map_or("", String::as_str)
+    }
+
+    /// The banks of `setup`, which differs from this cache's only in its channel: this cache
+    /// when the channel is its own, else a sibling cache (made on first use, then kept) in the
+    /// same folder, building in the background as this one does and one build at a time with
+    /// it. A multi-channel asset asks for each channel's cache from the primary's, so every
+    /// asset of a node shares one cache per channel.
+    pub fn for_channel(self: &Arc<Self>, setup: &SignatureSetup) -> Arc<BankCache> {
+        let channel = setup.sensor.channels.first().cloned().unwrap_or_default();
+        if channel == self.channel() {
+            return Arc::clone(self);
+        }
+        let mut siblings = self
+            .siblings
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        siblings
+            .entry(channel)
+            .or_insert_with(|| {
+                let mut sibling = BankCache::new(setup.clone(), self.dir.clone());
+                sibling.background = self.background;
+                sibling.build_lock = Arc::clone(&self.build_lock);
+                Arc::new(sibling)
+            })
+            .clone()
     }
 
     /// The healthy twin's steady periods by operating point, which the node's assets share as

@@ -44,16 +44,43 @@ pub fn config_at(base: &Config, op: OperatingPointSi) -> Config {
 /// about a quarter of the measurement filter, ample for RMS and the mesh line (far below cut-off).
 pub const PREDICTION_TAPS_PER_STEP: f64 = 30.0;
 
-/// The sensor set-up of the twin's prediction of `channel` at `fs_hz`: the channel and the DTE,
-/// noise-free, with the prediction's anti-alias filter.
-fn prediction_sensor(channel: Channel, fs_hz: f64) -> SensorConfig {
+/// The sensor set-up of the twin's prediction of `channels` at `fs_hz`: the channels and the
+/// DTE (last), noise-free, with the prediction's anti-alias filter. One model run predicts them
+/// all; each channel costs only its resampling.
+fn prediction_sensor(channels: &[Channel], fs_hz: f64) -> SensorConfig {
     SensorConfig {
         fs_hz,
-        channels: vec![channel.name().to_string(), Channel::Dte.name().to_string()],
+        channels: predicted_channels(channels)
+            .iter()
+            .map(|c| c.name().to_string())
+            .collect(),
         anti_alias_taps_per_step: Some(PREDICTION_TAPS_PER_STEP),
         anti_alias_nearest_phase: true,
         ..SensorConfig::default()
     }
+}
+
+/// The channels the twin's model samples for `monitored`: each of them, then the DTE.
+fn predicted_channels(monitored: &[Channel]) -> Vec<Channel> {
+    monitored
+        .iter()
+        .copied()
+        .chain(std::iter::once(Channel::Dte))
+        .collect()
+}
+
+/// The twin's prediction of one monitored channel over one frame, and the measured frame
+/// compared with it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChannelComparison {
+    /// Predicted RMS about the mean (channel unit).
+    pub predicted_rms: f64,
+    /// Predicted amplitude at the mesh frequency (channel unit).
+    pub predicted_mesh_amplitude: f64,
+    /// What was measured.
+    pub measured: TwinMeasured,
+    /// Measured minus predicted.
+    pub residual: TwinResidual,
 }
 
 /// The running twin of one asset: the healthy model started at one operating point and
@@ -68,7 +95,7 @@ pub struct Predictor {
     /// The point of the latest frame.
     latest: OperatingPointSi,
     follow_range: f64,
-    channel: Channel,
+    channels: Vec<Channel>,
     /// Mesh frequency at the start point (Hz).
     mesh_hz: f64,
     stream: SensorStream,
@@ -80,50 +107,50 @@ impl std::fmt::Debug for Predictor {
         f.debug_struct("Predictor")
             .field("start", &self.start)
             .field("latest", &self.latest)
-            .field("channel", &self.channel)
+            .field("channels", &self.channels)
             .finish()
     }
 }
 
 impl Predictor {
-    /// Starts the healthy model of `base` at `op`, sampled at `fs_hz`, predicting `channel`,
+    /// Starts the healthy model of `base` at `op`, sampled at `fs_hz`, predicting `channels`,
     /// able to follow speeds within ±`follow_range` (relative, < 0.5) of `op`.
     pub fn new(
         base: &Config,
         op: OperatingPointSi,
-        channel: Channel,
+        channels: &[Channel],
         fs_hz: f64,
         follow_range: f64,
     ) -> Result<Self, SensorError> {
-        Self::start(base, op, channel, fs_hz, follow_range, None)
+        Self::start(base, op, channels, fs_hz, follow_range, None)
     }
 
     /// The twin at `op` played back from `grid`, the steady period of the healthy model of
-    /// `base` at `op` for `channel` and the DTE ([`SteadyPeriods::grid`]). It follows the
+    /// `base` at `op` for `channels` and the DTE ([`SteadyPeriods::grid`]). It follows the
     /// measured speed within `op`'s 1-rpm, 1-N·m quantum ([`Predictor::can_follow`]).
     pub fn playing(
         base: &Config,
         op: OperatingPointSi,
-        channel: Channel,
+        channels: &[Channel],
         fs_hz: f64,
         follow_range: f64,
         grid: Arc<PeriodicGrid>,
     ) -> Result<Self, SensorError> {
-        Self::start(base, op, channel, fs_hz, follow_range, Some(grid))
+        Self::start(base, op, channels, fs_hz, follow_range, Some(grid))
     }
 
     /// The twin at `op`, played back from `grid` when there is one, else integrated.
     fn start(
         base: &Config,
         op: OperatingPointSi,
-        channel: Channel,
+        channels: &[Channel],
         fs_hz: f64,
         follow_range: f64,
         grid: Option<Arc<PeriodicGrid>>,
     ) -> Result<Self, SensorError> {
         let model = model_at(base, op)?;
         let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
-        let sensor = prediction_sensor(channel, fs_hz);
+        let sensor = prediction_sensor(channels, fs_hz);
         let playback = grid.is_some();
         let stream = match grid {
             Some(grid) => SensorStream::following_periodic(model, &sensor, follow_range, grid)?,
@@ -134,7 +161,7 @@ impl Predictor {
             playback,
             latest: op,
             follow_range,
-            channel,
+            channels: channels.to_vec(),
             mesh_hz,
             stream,
             block: SensorBlock::default(),
@@ -168,14 +195,42 @@ impl Predictor {
 
     /// Advances the model by one frame of `measured` samples at operating point `op` (the
     /// frame's mean: the model reaches it at the frame's middle, see
-    /// [`SensorStream::follow`]) and compares.
+    /// [`SensorStream::follow`]) and compares: the first monitored channel only (see
+    /// [`Predictor::step_channels`] for all).
     pub fn step(
         &mut self,
         measured: &[f64],
         op: OperatingPointSi,
     ) -> Result<(TwinPrediction, TwinMeasured, TwinResidual), SensorError> {
+        let mut compared = Vec::with_capacity(1);
+        let predicted = self.step_channels(&[measured], op, &mut compared)?;
+        let first = compared[0];
+        Ok((predicted, first.measured, first.residual))
+    }
+
+    /// Advances the model by one frame at `op`, as [`Predictor::step`], and compares each
+    /// monitored channel with its frame (`measured[i]` is channel i's, all of one length): one
+    /// comparison per channel into `compared` (cleared first). The prediction returned holds the
+    /// DTE and the first channel's figures.
+    pub fn step_channels(
+        &mut self,
+        measured: &[&[f64]],
+        op: OperatingPointSi,
+        compared: &mut Vec<ChannelComparison>,
+    ) -> Result<TwinPrediction, SensorError> {
+        if measured.len() != self.channels.len() {
+            return Err(SensorError::InvalidSetting {
+                field: "channels",
+                reason: format!(
+                    "{} measured channels for a twin predicting {}",
+                    measured.len(),
+                    self.channels.len()
+                ),
+            });
+        }
+        let n = measured.first().map_or(0, |m| m.len());
         let fs = self.stream.fs_hz();
-        let middle_s = (self.stream.samples_emitted() as f64 + 0.5 * measured.len() as f64) / fs;
+        let middle_s = (self.stream.samples_emitted() as f64 + 0.5 * n as f64) / fs;
         let point = crate::model::OperatingSample {
             pinion_rpm: op.pinion_rpm,
             pinion_torque_nm: op.pinion_torque_nm,
@@ -187,31 +242,43 @@ impl Predictor {
                 reason: e.to_string(),
             })?;
         self.latest = op;
-        self.stream
-            .next_block_into(measured.len(), &mut self.block)?;
+        self.stream.next_block_into(n, &mut self.block)?;
         let mesh_hz = self.mesh_hz * op.pinion_rpm / self.start.pinion_rpm;
-        let acc = &self.block.samples[0];
-        let dte = &self.block.samples[1];
+        compared.clear();
+        for (predicted, measured) in self.block.samples.iter().zip(measured) {
+            compared.push(compare(predicted, measured, fs, mesh_hz));
+        }
+        let dte = &self.block.samples[self.channels.len()];
         let (dte_mean, dte_rms) = mean_rms(dte);
-        let (_, acc_rms) = mean_rms(acc);
-        let predicted = TwinPrediction {
+        Ok(TwinPrediction {
             dte_mean_m: dte_mean,
             dte_rms_m: dte_rms,
             dte_min_m: dte.iter().copied().fold(f64::INFINITY, f64::min),
             dte_max_m: dte.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            acc_rms_mps2: acc_rms,
-            mesh_amplitude_mps2: tone_amplitude(acc, fs, mesh_hz),
-        };
-        let (_, m_rms) = mean_rms(measured);
-        let measured = TwinMeasured {
-            acc_rms_mps2: m_rms,
-            mesh_amplitude_mps2: tone_amplitude(measured, fs, mesh_hz),
-        };
-        let residual = TwinResidual {
-            mesh_amplitude_mps2: measured.mesh_amplitude_mps2 - predicted.mesh_amplitude_mps2,
-            rms_ratio_db: 20.0 * (m_rms.max(1e-300) / acc_rms.max(1e-300)).log10(),
-        };
-        Ok((predicted, measured, residual))
+            acc_rms_mps2: compared[0].predicted_rms,
+            mesh_amplitude_mps2: compared[0].predicted_mesh_amplitude,
+        })
+    }
+}
+
+/// One channel's predicted frame against its measured one: RMS and mesh-line amplitude, and
+/// their residuals (the RMS ratio in dB).
+fn compare(predicted: &[f64], measured: &[f64], fs_hz: f64, mesh_hz: f64) -> ChannelComparison {
+    let (_, p_rms) = mean_rms(predicted);
+    let p_mesh = tone_amplitude(predicted, fs_hz, mesh_hz);
+    let (_, m_rms) = mean_rms(measured);
+    let measured = TwinMeasured {
+        acc_rms_mps2: m_rms,
+        mesh_amplitude_mps2: tone_amplitude(measured, fs_hz, mesh_hz),
+    };
+    ChannelComparison {
+        predicted_rms: p_rms,
+        predicted_mesh_amplitude: p_mesh,
+        residual: TwinResidual {
+            mesh_amplitude_mps2: measured.mesh_amplitude_mps2 - p_mesh,
+            rms_ratio_db: 20.0 * (m_rms.max(1e-300) / p_rms.max(1e-300)).log10(),
+        },
+        measured,
     }
 }
 
@@ -252,23 +319,23 @@ type SteadyMap = (
     VecDeque<SteadyKey>,
 );
 
-/// (rpm bits, N·m bits, monitored channel).
-type SteadyKey = (u64, u64, Channel);
+/// (rpm bits, N·m bits, monitored channels).
+type SteadyKey = (u64, u64, Vec<Channel>);
 
 impl SteadyPeriods {
-    /// The steady period of the healthy model of `base` at `op` for `channel` and the DTE
+    /// The steady period of the healthy model of `base` at `op` for `channels` and the DTE
     /// (computed on first use, on the caller's thread); `None` when the motion does not repeat
     /// with the forcing period or the model cannot be built.
     pub fn grid(
         &self,
         base: &Config,
         op: OperatingPointSi,
-        channel: Channel,
+        channels: &[Channel],
     ) -> Option<Arc<PeriodicGrid>> {
         let key = (
             op.pinion_rpm.to_bits(),
             op.pinion_torque_nm.to_bits(),
-            channel,
+            channels.to_vec(),
         );
         // Held while building: assets at one point wait for one build rather than each doing it.
         let mut guard = self.grids.lock().unwrap_or_else(|p| p.into_inner());
@@ -276,10 +343,12 @@ impl SteadyPeriods {
         if let Some(g) = grids.get(&key) {
             return g.clone();
         }
+        let key_kept = key.clone();
         let grid = model_at(base, op).ok().and_then(|model| {
             let transient =
                 u64::from(model.config.sim.transient_mesh_periods) * model.steps_per_mesh();
-            PeriodicGrid::steady_state(&model, &[channel, Channel::Dte], transient).map(Arc::new)
+            PeriodicGrid::steady_state(&model, &predicted_channels(channels), transient)
+                .map(Arc::new)
         });
         if order.len() >= STEADY_PERIODS_KEPT {
             if let Some(old) = order.pop_front() {
@@ -287,7 +356,7 @@ impl SteadyPeriods {
             }
         }
         grids.insert(key, grid.clone());
-        order.push_back(key);
+        order.push_back(key_kept);
         grid
     }
 
@@ -389,9 +458,10 @@ mod tests {
             pinion_rpm: base.operating.pinion_rpm,
             pinion_torque_nm: base.load.pinion_torque_nm,
         };
-        let mut twin = Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+        let mut twin =
+            Predictor::new(&base, op, &[Channel::AccPinionX], 25_600.0, 0.2).expect("twin");
         let mut truth =
-            Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("truth");
+            Predictor::new(&base, op, &[Channel::AccPinionX], 25_600.0, 0.2).expect("truth");
         for _ in 0..3 {
             truth
                 .stream
@@ -417,16 +487,16 @@ mod tests {
         };
         let periods = SteadyPeriods::default();
         let grid = periods
-            .grid(&base, op, Channel::AccPinionX)
+            .grid(&base, op, &[Channel::AccPinionX])
             .expect("periodic");
         let again = periods
-            .grid(&base, op, Channel::AccPinionX)
+            .grid(&base, op, &[Channel::AccPinionX])
             .expect("periodic");
         assert!(Arc::ptr_eq(&grid, &again) && periods.len() == 1);
-        let mut played =
-            Predictor::playing(&base, op, Channel::AccPinionX, 25_600.0, 0.2, grid).expect("twin");
+        let mut played = Predictor::playing(&base, op, &[Channel::AccPinionX], 25_600.0, 0.2, grid)
+            .expect("twin");
         let mut integrated =
-            Predictor::new(&base, op, Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+            Predictor::new(&base, op, &[Channel::AccPinionX], 25_600.0, 0.2).expect("twin");
         assert!(played.is_playback() && !integrated.is_playback());
         let zeros = vec![0.0; 2560];
         let mut worst = 0.0_f64;
@@ -483,15 +553,15 @@ mod tests {
         // 1000 → 1100 rpm in 3 s, then 2 s at 1100 rpm.
         let ramp = |k: usize| at(1000.0 + 100.0 * (k as f64 / 30.0).min(1.0));
         let mut following =
-            Predictor::new(&base, at(1000.0), Channel::AccPinionX, 25_600.0, 0.2).expect("twin");
+            Predictor::new(&base, at(1000.0), &[Channel::AccPinionX], 25_600.0, 0.2).expect("twin");
         let followed = rms_of_last(&mut following, 50, 10, ramp);
         assert_eq!(following.start_point(), at(1000.0));
         assert_eq!(following.operating_point(), at(1100.0));
-        let mut fresh =
-            Predictor::new(&base, at(1100.0), Channel::AccPinionX, 25_600.0, 0.2).expect("fresh");
+        let mut fresh = Predictor::new(&base, at(1100.0), &[Channel::AccPinionX], 25_600.0, 0.2)
+            .expect("fresh");
         let truth = rms_of_last(&mut fresh, 20, 10, |_| at(1100.0));
-        let mut stuck =
-            Predictor::new(&base, at(1000.0), Channel::AccPinionX, 25_600.0, 0.2).expect("stuck");
+        let mut stuck = Predictor::new(&base, at(1000.0), &[Channel::AccPinionX], 25_600.0, 0.2)
+            .expect("stuck");
         let unmoved = rms_of_last(&mut stuck, 20, 10, |_| at(1000.0));
         // Measured: 0.05 % from the fresh model, 18 % between the two speeds.
         assert!(

@@ -27,8 +27,10 @@ pub struct TwinOptions {
     pub prefix: String,
     /// The gearbox model (geometry, mesh, bearings); speed and torque come from the stream.
     pub base: Config,
-    /// The monitored channel (the bank measures the same one).
-    pub channel: Channel,
+    /// The monitored channels, each diagnosed on its own against its own bank (measured on the
+    /// same channel) and combined into one estimate; the first is the primary one (its
+    /// diagnosis details lead the Diagnosis message). At least one, no repeats, never the DTE.
+    pub channels: Vec<Channel>,
     /// DAQ rate the windows are sized for (Hz); a stream at another rate is resized.
     pub fs_hz: f64,
     /// Diagnosis window (s); the bank's records have the same length.
@@ -66,7 +68,7 @@ impl Default for TwinOptions {
         Self {
             prefix: DEFAULT_PREFIX.to_string(),
             base: Config::paper(),
-            channel: Channel::AccPinionX,
+            channels: vec![Channel::AccPinionX],
             fs_hz: signatures.sensor.fs_hz,
             window_s: signatures.duration_s,
             hop_s: signatures.duration_s,
@@ -96,9 +98,49 @@ pub enum SettingsError {
         /// What is allowed.
         allowed: String,
     },
+    /// The monitored channels are not a usable set.
+    #[error("twin setting `channels` = [{given}]: {allowed}")]
+    Channels {
+        /// The channels given, by name.
+        given: String,
+        /// What is allowed.
+        allowed: String,
+    },
     /// The alarm configuration is invalid.
     #[error("twin setting `alarm`: {0}")]
     Alarm(#[from] AlarmError),
+}
+
+/// Refuses an empty set, a repeated channel, and the DTE (the model's own coordinate, which no
+/// sensor measures).
+fn validate_channels(channels: &[Channel]) -> Result<(), SettingsError> {
+    let refuse = |allowed: &str| SettingsError::Channels {
+        given: channels
+            .iter()
+            .map(|c| c.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        allowed: format!(
+            "{allowed}; known channels: {}",
+            Channel::ALL
+                .iter()
+                .filter(|c| **c != Channel::Dte)
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    if channels.is_empty() {
+        return Err(refuse("at least one channel"));
+    }
+    if channels.contains(&Channel::Dte) {
+        return Err(refuse("the DTE is not measurable"));
+    }
+    let mut seen = std::collections::HashSet::new();
+    if !channels.iter().all(|c| seen.insert(*c)) {
+        return Err(refuse("each channel at most once"));
+    }
+    Ok(())
 }
 
 /// How the node diagnoses: validated [`TwinOptions`] and what follows from them.
@@ -161,6 +203,7 @@ impl TwinSettings {
                 allowed: "a finite number ≥ 0".into(),
             });
         }
+        validate_channels(&options.channels)?;
         options.alarm.validate()?;
         let config_hash = options.base.hash_hex();
         Ok(Self {
@@ -173,7 +216,12 @@ impl TwinSettings {
     fn derive(mut options: TwinOptions) -> TwinOptions {
         options.signatures.duration_s = options.window_s;
         options.signatures.sensor.fs_hz = options.fs_hz;
-        options.signatures = options.signatures.with_channel(options.channel.name());
+        let primary = options
+            .channels
+            .first()
+            .copied()
+            .unwrap_or(Channel::AccPinionX);
+        options.signatures = options.signatures.with_channel(primary.name());
         options
     }
 
@@ -190,9 +238,17 @@ impl TwinSettings {
     pub fn base(&self) -> &Config {
         &self.options.base
     }
-    /// The monitored channel.
+    /// The primary monitored channel (the first of [`TwinSettings::channels`]).
     pub fn channel(&self) -> Channel {
-        self.options.channel
+        self.options.channels[0]
+    }
+    /// Every monitored channel, the primary first.
+    pub fn channels(&self) -> &[Channel] {
+        &self.options.channels
+    }
+    /// How the bank of `channel` is measured: the primary's setup on that channel.
+    pub fn signatures_of(&self, channel: Channel) -> SignatureSetup {
+        self.options.signatures.clone().with_channel(channel.name())
     }
     /// DAQ rate the windows are sized for (Hz).
     pub fn fs_hz(&self) -> f64 {
@@ -274,7 +330,7 @@ mod tests {
             window_s: 4.0,
             hop_s: 2.0,
             fs_hz: 12_800.0,
-            channel: Channel::AccWheelY,
+            channels: vec![Channel::AccWheelY, Channel::AccPinionZ],
             ..TwinOptions::default()
         })
         .expect("valid");
@@ -284,7 +340,36 @@ mod tests {
             s.signatures().sensor.channels,
             vec![Channel::AccWheelY.name()]
         );
+        assert_eq!(
+            s.signatures_of(Channel::AccPinionZ).sensor.channels,
+            vec![Channel::AccPinionZ.name()]
+        );
+        assert_eq!(
+            s.signatures_of(Channel::AccPinionZ).duration_s,
+            s.signatures().duration_s
+        );
         assert_eq!(s.config_hash(), Config::paper().hash_hex());
+    }
+
+    #[test]
+    fn channel_sets_that_cannot_be_diagnosed_are_refused_by_name() {
+        for (channels, why) in [
+            (vec![], "at least one"),
+            (vec![Channel::AccPinionX, Channel::Dte], "DTE"),
+            (
+                vec![Channel::AccPinionX, Channel::AccPinionX],
+                "at most once",
+            ),
+        ] {
+            let e = TwinSettings::new(TwinOptions {
+                channels,
+                ..TwinOptions::default()
+            })
+            .expect_err("refused")
+            .to_string();
+            assert!(e.contains("`channels`") && e.contains(why), "{e}");
+            assert!(e.contains("acc_wheel_xy45_mps2"), "{e}");
+        }
     }
 
     #[test]
