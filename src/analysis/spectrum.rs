@@ -185,6 +185,11 @@ thread_local! {
     /// records (one per TSA, per window, per channel) neither rebuild the window nor reallocate
     /// the FFT buffers.
     static ANALYZER: RefCell<SpectrumAnalyzer> = RefCell::new(SpectrumAnalyzer::new());
+    /// The rectangular-window analyser of [`AmplitudeSpectrum::from_tsa`], apart from the Hann
+    /// one of [`AmplitudeSpectrum::from_time_signal`]: a window diagnosis alternates TSA spectra
+    /// with its long time spectrum, and one shared analyser rebuilt the long Hann window (a
+    /// cosine per sample) every window.
+    static TSA_ANALYZER: RefCell<SpectrumAnalyzer> = RefCell::new(SpectrumAnalyzer::new());
 }
 
 impl AmplitudeSpectrum {
@@ -202,7 +207,7 @@ impl AmplitudeSpectrum {
             });
         }
         let mut out = Self::default();
-        ANALYZER.with(|a| {
+        TSA_ANALYZER.with(|a| {
             a.borrow_mut()
                 .compute(tsa, 1.0, Window::Rectangular, false, 1, &mut out)
         });
@@ -696,6 +701,45 @@ mod tests {
             }
             assert!((spec.resolution - 100.0 / n_fft as f64).abs() < 1e-15);
         }
+    }
+
+    /// A TSA spectrum between two time spectra leaves the time spectra's Hann window built
+    /// (the window diagnosis alternates them), and both read as from fresh analysers.
+    #[test]
+    fn tsa_spectra_keep_the_time_spectrum_window() {
+        let x = tone(4096, 1000.0, 50.0, 1.0, 0.3);
+        let first = AmplitudeSpectrum::from_time_signal(&x, 1000.0, 1).unwrap();
+        let tsa = AmplitudeSpectrum::from_tsa(&x[..512], 1).unwrap();
+        ANALYZER.with(|a| {
+            let a = a.borrow();
+            assert_eq!((a.window_kind, a.window.len()), (Window::Hann, 4096));
+        });
+        assert_eq!(
+            AmplitudeSpectrum::from_time_signal(&x, 1000.0, 1).unwrap(),
+            first
+        );
+        let fresh_tsa = SpectrumAnalyzer::new()
+            .amplitude_spectrum(
+                &x[..512],
+                1.0,
+                &SpectrumOptions {
+                    window: Window::Rectangular,
+                    remove_mean: false,
+                },
+            )
+            .unwrap();
+        assert_eq!(tsa.amplitudes, fresh_tsa.amplitudes);
+        let fresh = SpectrumAnalyzer::new()
+            .amplitude_spectrum(
+                &x,
+                1000.0,
+                &SpectrumOptions {
+                    window: Window::Hann,
+                    remove_mean: false,
+                },
+            )
+            .unwrap();
+        assert_eq!(first.amplitudes, fresh.amplitudes);
     }
 
     #[test]
