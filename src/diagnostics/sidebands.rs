@@ -151,24 +151,76 @@ pub fn broadband_level(
         });
     }
     let rms = (vals.iter().map(|a| a * a).sum::<f64>() / vals.len() as f64).sqrt();
-    vals.sort_by(f64::total_cmp);
-    let m = vals.len();
-    let median = if m % 2 == 1 {
-        vals[m / 2]
-    } else {
-        0.5 * (vals[m / 2 - 1] + vals[m / 2])
-    };
+    let median = median_in_place(&mut vals);
     Ok(Broadband {
         median,
         rms,
-        n_bins: m,
+        n_bins: vals.len(),
     })
+}
+
+/// Median of non-empty `v` (the mean of the two middle values for an even count), by selection:
+/// the middle element in `total_cmp` order, and for an even count the largest of the elements
+/// below it, the same values a full sort puts there, in O(n) instead of O(n log n) (a window's
+/// spectrum has ~10⁵ broadband bins). Reorders `v`.
+fn median_in_place(v: &mut [f64]) -> f64 {
+    let m = v.len();
+    let (below, &mut upper, _) = v.select_nth_unstable_by(m / 2, f64::total_cmp);
+    if m % 2 == 1 {
+        return upper;
+    }
+    let lower = below
+        .iter()
+        .copied()
+        .max_by(f64::total_cmp)
+        .unwrap_or(upper);
+    0.5 * (lower + upper)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    /// The former median (full sort), the reference of [`median_in_place`].
+    fn median_by_sort(v: &[f64]) -> f64 {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        let m = v.len();
+        if m % 2 == 1 {
+            v[m / 2]
+        } else {
+            0.5 * (v[m / 2 - 1] + v[m / 2])
+        }
+    }
+
+    /// Selection gives the sorted median bit for bit: odd and even counts, ties, one and two
+    /// values.
+    #[test]
+    fn selection_median_equals_sorted_median() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for n in [1usize, 2, 3, 4, 5, 100, 101, 4096, 4097] {
+            for quantised in [false, true] {
+                let v: Vec<f64> = (0..n)
+                    .map(|_| {
+                        let x = rng.gen::<f64>();
+                        if quantised {
+                            (x * 4.0).round()
+                        } else {
+                            x
+                        }
+                    })
+                    .collect();
+                let mut w = v.clone();
+                assert_eq!(
+                    median_in_place(&mut w).to_bits(),
+                    median_by_sort(&v).to_bits(),
+                    "n {n} quantised {quantised}"
+                );
+            }
+        }
+    }
 
     /// Carrier at mesh order Z with ±1, ±2 sidebands of chosen amplitudes, in a one-rev TSA.
     fn modulated_tsa(n: usize, z: usize, carrier: f64, sb: [(f64, f64); 2]) -> Vec<f64> {
