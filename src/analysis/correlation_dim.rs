@@ -252,7 +252,15 @@ fn diameter_and_radii(
     opts: &CorrelationDimOptions,
 ) -> Result<(f64, Vec<f64>), CorrelationDimError> {
     validate(coords, dim, opts)?;
-    let diameter = max_pair_distance(coords, dim);
+    let diameter = if dim == 2 {
+        // The farthest pair of a planar cloud are vertices of its convex hull: the same
+        // maximum of the same squared distances over the hull's few vertices, O(N log N)
+        // instead of all N²/2 pairs (a Poincaré section has 2000 points).
+        let points: Vec<[f64; 2]> = coords.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+        super::clusters::diameter(&points)
+    } else {
+        max_pair_distance(coords, dim)
+    };
     if diameter <= 0.0 {
         return Err(CorrelationDimError::ZeroDiameter);
     }
@@ -382,6 +390,35 @@ mod tests {
     }
     use super::*;
     use rand::{rngs::StdRng, Rng, SeedableRng};
+
+    /// The hull diameter of planar clouds equals the all-pairs one bit for bit: random,
+    /// on a circle, on a grid (ties, collinear hull points), on a line, repeated points.
+    #[test]
+    fn planar_diameter_by_hull_equals_all_pairs() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let random: Vec<f64> = (0..2 * 1500).map(|_| rng.gen::<f64>() - 0.3).collect();
+        let circle: Vec<f64> = (0..700)
+            .flat_map(|k| {
+                let a = 2.0 * std::f64::consts::PI * k as f64 / 700.0;
+                [3.0 * a.cos(), 3.0 * a.sin()]
+            })
+            .collect();
+        let grid: Vec<f64> = (0..400)
+            .flat_map(|k| [(k % 20) as f64 * 0.1, (k / 20) as f64 * 0.1])
+            .collect();
+        let line: Vec<f64> = (0..300).flat_map(|k| [k as f64, 2.0 * k as f64]).collect();
+        let repeated = [1.5, -2.0, 1.5, -2.0, 1.5, -2.0, 0.5, 4.0];
+        let opts = CorrelationDimOptions::default();
+        for coords in [&random[..], &circle, &grid, &line, &repeated] {
+            let (diameter, _) = diameter_and_radii(coords, 2, &opts).unwrap();
+            assert_eq!(
+                diameter.to_bits(),
+                max_pair_distance(coords, 2).to_bits(),
+                "{} points",
+                coords.len() / 2
+            );
+        }
+    }
 
     #[test]
     fn line_segment_has_dimension_one() {
