@@ -256,11 +256,150 @@ fn centred_rms(x: &[f64]) -> f64 {
 ///
 /// The neighbour of delay vector i is the j (|i − j| > 2, first in index order among equal
 /// distances) that minimises (s_i − s_j)² + (s_{i+1} − s_{j+1})²: the brute-force definition
-/// (the tests' brute force), found here exactly by sweeping outward from i over the
-/// vectors sorted by their first coordinate, stopping each way once the first coordinate alone
-/// is farther than the best distance. O(N √N) for a cloud instead of O(N²), same result bit
-/// for bit.
+/// (the tests' brute force), found here exactly in a uniform grid of about two vectors per cell
+/// ([`NeighbourGrid`]): rings of cells around i's, stopping once a ring is farther than the best
+/// distance. O(N) for a cloud instead of O(N²), same result bit for bit.
 pub fn prediction_error(s: &[f64]) -> f64 {
+    let n = s.len();
+    let sd = centred_rms(s);
+    if n < 8 || sd <= 0.0 {
+        return 0.0;
+    }
+    let m = n - 2;
+    let grid = NeighbourGrid::new(s, m);
+    let mut se = 0.0;
+    for i in 0..m {
+        let best = grid.nearest(s, i);
+        se += (s[best + 2] - s[i + 2]).powi(2);
+    }
+    (se / m as f64).sqrt() / sd
+}
+
+/// The delay vectors (s_i, s_{i+1}), i < m, bucketed by a uniform grid over their bounding box.
+struct NeighbourGrid {
+    origin: [f64; 2],
+    /// Cells per unit length on each axis (0 for an axis of one cell).
+    per_unit: [f64; 2],
+    cells: [usize; 2],
+    /// The smallest side of a cell across an axis of more than one cell (∞ if none): points
+    /// `r + 1` rings away are at least `r` of these away.
+    side: f64,
+    /// Rounding allowance of that bound (cell assignment may be an ulp off at a border).
+    slack: f64,
+    /// Vector indices by cell (row-major, ascending index within a cell).
+    items: Vec<usize>,
+    /// Cell c holds `items[start[c]..start[c + 1]]`.
+    start: Vec<usize>,
+}
+
+impl NeighbourGrid {
+    fn new(s: &[f64], m: usize) -> Self {
+        let axis = |k: usize| {
+            let v = &s[k..k + m];
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (lo, hi - lo)
+        };
+        let (extent_x, extent_y) = (axis(0), axis(1));
+        let per_side = ((m as f64 / 2.0).sqrt().ceil() as usize).max(1);
+        let mut origin = [0.0; 2];
+        let mut per_unit = [0.0; 2];
+        let mut cells = [1usize; 2];
+        let mut side = f64::INFINITY;
+        for (k, (lo, width)) in [extent_x, extent_y].into_iter().enumerate() {
+            origin[k] = lo;
+            if width > 0.0 && per_side > 1 {
+                cells[k] = per_side;
+                per_unit[k] = per_side as f64 / width;
+                side = side.min(width / per_side as f64);
+            }
+        }
+        let slack = 1e-9 * (extent_x.1 + extent_y.1);
+        let mut grid = NeighbourGrid {
+            origin,
+            per_unit,
+            cells,
+            side,
+            slack,
+            items: vec![0; m],
+            start: vec![0; cells[0] * cells[1] + 1],
+        };
+        // Counting sort by cell: indices stay ascending within each cell.
+        for i in 0..m {
+            let c = grid.cell_of(s, i);
+            grid.start[c + 1] += 1;
+        }
+        for c in 1..grid.start.len() {
+            grid.start[c] += grid.start[c - 1];
+        }
+        let mut fill = grid.start.clone();
+        for i in 0..m {
+            let c = grid.cell_of(s, i);
+            grid.items[fill[c]] = i;
+            fill[c] += 1;
+        }
+        grid
+    }
+
+    fn axis_cell(&self, k: usize, v: f64) -> usize {
+        (((v - self.origin[k]) * self.per_unit[k]) as usize).min(self.cells[k] - 1)
+    }
+
+    fn cell_of(&self, s: &[f64], i: usize) -> usize {
+        self.axis_cell(1, s[i + 1]) * self.cells[0] + self.axis_cell(0, s[i])
+    }
+
+    /// Offers the vectors of cell `c` as neighbours of `i`: `best` is (squared distance,
+    /// index), the smaller index among equal distances.
+    #[inline]
+    fn visit(&self, s: &[f64], i: usize, c: usize, best: &mut (f64, usize)) {
+        for &j in &self.items[self.start[c]..self.start[c + 1]] {
+            if i.abs_diff(j) > 2 {
+                let d = (s[i] - s[j]).powi(2) + (s[i + 1] - s[j + 1]).powi(2);
+                if d < best.0 || (d == best.0 && j < best.1) {
+                    *best = (d, j);
+                }
+            }
+        }
+    }
+
+    /// The neighbour of delay vector `i` as [`prediction_error`] defines it.
+    fn nearest(&self, s: &[f64], i: usize) -> usize {
+        let (cx, cy) = (self.axis_cell(0, s[i]), self.axis_cell(1, s[i + 1]));
+        let [nx, ny] = self.cells;
+        let reach = cx.max(nx - 1 - cx).max(cy).max(ny - 1 - cy);
+        let mut best = (f64::MAX, i);
+        for r in 0..=reach {
+            let (xlo, xhi) = (cx.saturating_sub(r), (cx + r).min(nx - 1));
+            for y in cy.saturating_sub(r)..=(cy + r).min(ny - 1) {
+                if y + r == cy || y == cy + r {
+                    // The ring's top and bottom rows: all their cells.
+                    (xlo..=xhi).for_each(|x| self.visit(s, i, y * nx + x, &mut best));
+                } else {
+                    // Rows between: the ring's two end cells, where the grid has them.
+                    if cx >= r {
+                        self.visit(s, i, y * nx + cx - r, &mut best);
+                    }
+                    if cx + r < nx {
+                        self.visit(s, i, y * nx + cx + r, &mut best);
+                    }
+                }
+            }
+            if r == reach {
+                break;
+            }
+            let bound = (r as f64 * self.side - self.slack).max(0.0);
+            if bound * bound > best.0 {
+                break;
+            }
+        }
+        best.1
+    }
+}
+
+/// The former neighbour search (sorted sweep), kept as a second reference.
+#[cfg(test)]
+fn prediction_error_sweep(s: &[f64]) -> f64 {
     let n = s.len();
     let sd = centred_rms(s);
     if n < 8 || sd <= 0.0 {
@@ -282,7 +421,8 @@ pub fn prediction_error(s: &[f64]) -> f64 {
 }
 
 /// The neighbour of delay vector `i` (at `rank` in `order`, the vectors by first coordinate)
-/// as [`prediction_error`] defines it.
+/// by the sorted sweep.
+#[cfg(test)]
 fn nearest_neighbour(s: &[f64], order: &[usize], rank: usize, i: usize) -> usize {
     let mut best = (f64::MAX, i);
     let mut consider = |j: usize| -> bool {
@@ -371,8 +511,9 @@ fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
 #[cfg(test)]
 mod tests {
 
-    /// The sorted sweep finds the brute-force neighbours: the same error bit for bit on noise,
-    /// on a periodic series (many exact ties) and on a chaotic map.
+    /// The grid (and the former sorted sweep) find the brute-force neighbours: the same error
+    /// bit for bit on noise, on a periodic series (many exact ties), on a chaotic map, on
+    /// quantised noise, on a constant and on a line (one-dimensional clouds).
     #[test]
     fn prediction_error_sweep_equals_brute_force() {
         use rand::SeedableRng;
@@ -387,10 +528,20 @@ mod tests {
             })
             .collect();
         let quantised: Vec<f64> = noise.iter().map(|v| (v * 8.0).round()).collect();
-        for s in [&noise, &periodic, &logistic, &quantised] {
+        let constant = vec![0.25; 300];
+        let line: Vec<f64> = (0..500).map(|i| i as f64).collect();
+        for s in [&noise, &periodic, &logistic, &quantised, &constant, &line] {
+            let brute = super::prediction_error_brute_force(s).to_bits();
+            assert_eq!(super::prediction_error(s).to_bits(), brute);
+            assert_eq!(super::prediction_error_sweep(s).to_bits(), brute);
+        }
+        // Small series (one cell, few rings) and every length near the minimum.
+        for n in 8..40 {
+            let s = &noise[..n];
             assert_eq!(
                 super::prediction_error(s).to_bits(),
-                super::prediction_error_brute_force(s).to_bits()
+                super::prediction_error_brute_force(s).to_bits(),
+                "n {n}"
             );
         }
     }
