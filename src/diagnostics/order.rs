@@ -22,7 +22,9 @@
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
 use super::tach::ValidatedTach;
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 use std::f64::consts::PI;
+use std::rc::Rc;
 
 /// How the signal is interpolated between samples.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,9 +113,10 @@ impl Interpolator {
     }
 }
 
-/// An [`Interpolator`] with its tables: what depends only on the half-width, computed once.
+/// An [`Interpolator`] with its tables: what depends only on the half-width, computed once per
+/// thread ([`SincPoly::shared`]).
 enum Kernel {
-    WindowedSinc(SincTaps),
+    WindowedSinc(Rc<SincPoly>),
     CatmullRom,
 }
 
@@ -121,7 +124,7 @@ impl Kernel {
     fn of(interpolator: &Interpolator) -> Self {
         match *interpolator {
             Interpolator::WindowedSinc { half_width } => {
-                Kernel::WindowedSinc(SincTaps::new(half_width))
+                Kernel::WindowedSinc(SincPoly::shared(half_width))
             }
             Interpolator::CatmullRom => Kernel::CatmullRom,
         }
@@ -137,11 +140,12 @@ impl Kernel {
     /// Value at fractional sample position `s`; `None` if the support leaves `x`.
     fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
         let (before, after) = self.reach();
-        let i = s.floor();
-        if !(i >= before as f64 && i + (after as f64) < x.len() as f64) {
+        // ⌊s⌋ ≥ before and ⌊s⌋ + after < len, the bounds being integers; then ⌊s⌋ is the
+        // truncation (s ≥ 0), which needs no call to libm's `floor` (SSE2 has no rounding).
+        if !(s >= before as f64 && s < x.len() as f64 - after as f64) {
             return None;
         }
-        let i = i as usize;
+        let i = s as usize;
         let f = s - i as f64;
         Some(match self {
             Kernel::WindowedSinc(taps) => taps.eval(x, i, f),
@@ -150,13 +154,280 @@ impl Kernel {
     }
 }
 
-/// The Blackman-windowed sinc's per-tap constants for half-width H, taps m = 0 .. 2H − 1.
+/// Cells of [`SincPoly`] over the fraction f ∈ [0, 1).
+const POLY_CELLS: usize = 16;
+
+/// Degree of [`SincPoly`]'s polynomial in each cell.
+const POLY_DEGREE: usize = 8;
+
+/// The Blackman-windowed sinc's normalised weights k_m(f) = w_m(f) / Σ_j w_j(f) (taps
+/// m = 0 .. 2H − 1, w_m = Blackman(u_m)·sinc(d_m), d_m = f + H − 1 − m, u_m = πd_m/H) as
+/// piecewise polynomials in f: a polyphase table that interpolates between its phases.
+///
+/// Each k_m is an entire function of f (the sinc's 1/d poles cancel in the ratio) whose n-th
+/// derivative is below ≈ πⁿ, so its Chebyshev interpolant of degree D = [`POLY_DEGREE`] on each
+/// of the P = [`POLY_CELLS`] cells of width 1/P is within
+/// π^(D+1) / ((D+1)! 2^D (2P)^(D+1)) ≈ 10⁻¹⁷ of it (Trefethen, *Approximation Theory and
+/// Approximation Practice*, ch. 7–8): round-off. A value then costs D multiply-adds and one
+/// product per tap, independent across taps, and no division, sine or cosine; the weights
+/// sum to 1 to round-off (DC is kept).
+struct SincPoly {
+    h: usize,
+    /// Taps rounded up to a multiple of [`SINC_LANES`] (the padding taps have zero weight).
+    taps: usize,
+    /// Coefficients of s^k of taps 4q .. 4q + 3 in cell c at `(c·(D + 1) + k)·taps/4 + q`,
+    /// s = 2(fP − c) − 1 ∈ [−1, 1) the cell's local variable.
+    coef: Vec<[f64; SINC_LANES]>,
+    /// Whether [`SincPoly::eval`] runs its AVX build (decided once, at construction).
+    avx: bool,
+}
+
+thread_local! {
+    /// The tables built on this thread, one per half-width (a node uses one).
+    static SINC_POLYS: RefCell<Vec<Rc<SincPoly>>> = const { RefCell::new(Vec::new()) };
+}
+
+impl SincPoly {
+    /// This thread's table of half-width `h`, built on first use (≈ 5000 kernel evaluations).
+    fn shared(h: usize) -> Rc<SincPoly> {
+        SINC_POLYS.with(|tables| {
+            let mut tables = tables.borrow_mut();
+            if let Some(t) = tables.iter().find(|t| t.h == h) {
+                return Rc::clone(t);
+            }
+            let t = Rc::new(SincPoly::new(h));
+            tables.push(Rc::clone(&t));
+            t
+        })
+    }
+
+    fn new(h: usize) -> Self {
+        let taps = (2 * h).div_ceil(SINC_LANES) * SINC_LANES;
+        let nodes = POLY_DEGREE + 1;
+        let nf = nodes as f64;
+        // Chebyshev points s_n = cos(π(n + ½)/(D + 1)) and the monomial coefficients of
+        // T_0 … T_D (integers, exact in f64).
+        let s_nodes: Vec<f64> = (0..nodes)
+            .map(|n| (PI * (n as f64 + 0.5) / nf).cos())
+            .collect();
+        let mut cheb = vec![vec![0.0; nodes]; nodes];
+        cheb[0][0] = 1.0;
+        if nodes > 1 {
+            cheb[1][1] = 1.0;
+        }
+        for j in 2..nodes {
+            for k in 0..nodes {
+                let up = if k > 0 { 2.0 * cheb[j - 1][k - 1] } else { 0.0 };
+                cheb[j][k] = up - cheb[j - 2][k];
+            }
+        }
+        let mut coef = vec![[0.0; SINC_LANES]; POLY_CELLS * nodes * taps / SINC_LANES];
+        let mut values = vec![vec![0.0; 2 * h]; nodes];
+        for c in 0..POLY_CELLS {
+            for (v, &sn) in values.iter_mut().zip(&s_nodes) {
+                let f = (c as f64 + 0.5 * (sn + 1.0)) / POLY_CELLS as f64;
+                normalised_weights(h, f, v);
+            }
+            for m in 0..2 * h {
+                // Chebyshev coefficients a_j = (2/(D+1)) Σ_n k_m(s_n) T_j(s_n) (a_0 halved),
+                // then Σ_j a_j T_j in powers of s.
+                for j in 0..nodes {
+                    let a = values
+                        .iter()
+                        .enumerate()
+                        .map(|(n, v)| v[m] * (PI * j as f64 * (n as f64 + 0.5) / nf).cos())
+                        .sum::<f64>()
+                        * (if j == 0 { 1.0 } else { 2.0 } / nf);
+                    for (k, &t) in cheb[j].iter().enumerate() {
+                        let at = (c * nodes + k) * taps + m;
+                        coef[at / SINC_LANES][at % SINC_LANES] += a * t;
+                    }
+                }
+            }
+        }
+        SincPoly {
+            h,
+            taps,
+            coef,
+            avx: crate::model::avx_available(),
+        }
+    }
+
+    /// x(i + f), f ∈ [0, 1): Σ_m k_m(f) x_{i−H+1+m} over the 2H taps.
+    fn eval(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        // At a sample (to 1e-12) every other tap's sinc vanishes.
+        if f < 1e-12 {
+            return x[i];
+        }
+        if f > 1.0 - 1e-12 {
+            return x[i + 1];
+        }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only where the running CPU has AVX.
+            return unsafe { self.eval_avx(x, i, f) };
+        }
+        self.eval_lanes(x, i, f)
+    }
+
+    /// [`SincPoly::eval_lanes`] compiled with AVX, the node's half-width in explicit 4-wide
+    /// registers (the compiler's own vectorisation of [`dot_fixed`] shuffled lanes through
+    /// memory). Multiplies and adds lane by lane in [`dot_fixed`]'s order, no FMA, so the
+    /// values are the baseline build's bit for bit.
+    ///
+    /// # Safety
+    /// The running CPU must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn eval_avx(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        let (cell, s, window) = self.operands(x, i, f);
+        if cell.len() == (POLY_DEGREE + 1) * NODE_QUADS && window.len() == NODE_QUADS * SINC_LANES {
+            // SAFETY: the lengths were just checked; AVX is the caller's promise.
+            return unsafe { dot_node_avx(cell, s, window) };
+        }
+        self.eval_lanes(x, i, f)
+    }
+
+    /// The cell's coefficients, its local variable s and the 2H samples of x(i + f).
+    #[inline(always)]
+    fn operands<'a>(
+        &'a self,
+        x: &'a [f64],
+        i: usize,
+        f: f64,
+    ) -> (&'a [[f64; SINC_LANES]], f64, &'a [f64]) {
+        let h = self.h;
+        let pos = f * POLY_CELLS as f64;
+        let c = (pos as usize).min(POLY_CELLS - 1);
+        let s = 2.0 * (pos - c as f64) - 1.0;
+        let per_cell = (POLY_DEGREE + 1) * self.taps / SINC_LANES;
+        (
+            &self.coef[c * per_cell..(c + 1) * per_cell],
+            s,
+            &x[i + 1 - h..=i + h],
+        )
+    }
+
+    #[inline(always)]
+    fn eval_lanes(&self, x: &[f64], i: usize, f: f64) -> f64 {
+        let (cell, s, window) = self.operands(x, i, f);
+        let quads = self.taps / SINC_LANES;
+        if quads == NODE_QUADS && window.len() == NODE_QUADS * SINC_LANES {
+            return dot_fixed::<NODE_QUADS>(cell, s, window);
+        }
+        dot_any(cell, quads, s, window)
+    }
+}
+
+/// Quads of taps of the node's half-width 16, for which [`dot_fixed`] is compiled.
+const NODE_QUADS: usize = 8;
+
+/// Σ_m k_m(s) x_m for `Q` quads of taps and exactly 4Q samples: the Horner steps of all taps
+/// side by side (Q independent chains instead of one after another, which the multiply and
+/// add latencies would serialise), then the products in tap order, as [`dot_any`] sums them.
+#[inline(always)]
+fn dot_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
+    let row = |k: usize| -> &[[f64; SINC_LANES]; Q] {
+        <&[[f64; SINC_LANES]; Q]>::try_from(&cell[k * Q..(k + 1) * Q]).expect("Q quads a row")
+    };
+    let mut w = *row(POLY_DEGREE);
+    for k in (0..POLY_DEGREE).rev() {
+        let a = row(k);
+        for (wq, aq) in w.iter_mut().zip(a) {
+            for (wl, al) in wq.iter_mut().zip(aq) {
+                *wl = *wl * s + al;
+            }
+        }
+    }
+    let mut acc = [0.0; SINC_LANES];
+    for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
+        for l in 0..SINC_LANES {
+            acc[l] += wq[l] * xq[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// [`dot_fixed`] for [`NODE_QUADS`] quads in AVX registers: the same lane-wise multiplies and
+/// adds in the same order.
+///
+/// # Safety
+/// The running CPU must have AVX; `cell` holds (D + 1)·[`NODE_QUADS`] quads and `window`
+/// 4·[`NODE_QUADS`] samples.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn dot_node_avx(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    const Q: usize = NODE_QUADS;
+    let c = cell.as_ptr().cast::<f64>();
+    let sv = _mm256_set1_pd(s);
+    // SAFETY (all loads): within `cell` and `window` by the caller's lengths.
+    let mut w = [_mm256_setzero_pd(); Q];
+    for (q, wq) in w.iter_mut().enumerate() {
+        *wq = unsafe { _mm256_loadu_pd(c.add((POLY_DEGREE * Q + q) * SINC_LANES)) };
+    }
+    for k in (0..POLY_DEGREE).rev() {
+        for (q, wq) in w.iter_mut().enumerate() {
+            let a = unsafe { _mm256_loadu_pd(c.add((k * Q + q) * SINC_LANES)) };
+            *wq = _mm256_add_pd(_mm256_mul_pd(*wq, sv), a);
+        }
+    }
+    let mut acc = _mm256_setzero_pd();
+    for (q, wq) in w.iter().enumerate() {
+        let xq = unsafe { _mm256_loadu_pd(window.as_ptr().add(q * SINC_LANES)) };
+        acc = _mm256_add_pd(acc, _mm256_mul_pd(*wq, xq));
+    }
+    let mut lanes = [0.0; SINC_LANES];
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+}
+
+/// [`dot_fixed`] for any number of quads and a window of up to 4·`quads` samples (the last
+/// quad padded with zero samples), one quad's Horner chain at a time.
+#[inline(always)]
+fn dot_any(cell: &[[f64; SINC_LANES]], quads: usize, s: f64, window: &[f64]) -> f64 {
+    let mut acc = [0.0; SINC_LANES];
+    for (q, xs) in window.chunks(SINC_LANES).enumerate() {
+        let mut xq = [0.0; SINC_LANES];
+        xq[..xs.len()].copy_from_slice(xs);
+        let mut w = cell[POLY_DEGREE * quads + q];
+        for k in (0..POLY_DEGREE).rev() {
+            let a = cell[k * quads + q];
+            for l in 0..SINC_LANES {
+                w[l] = w[l] * s + a[l];
+            }
+        }
+        for l in 0..SINC_LANES {
+            acc[l] += w[l] * xq[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// The normalised weights k_m(f) of [`SincPoly`] by their definition, into `out` (2H values):
+/// w_m = Blackman(u_m) (−1)^(H−1−m) / d_m, the common factor sin(πf)/π of the sinc left out
+/// (it cancels in the ratio), libm's cosine at each tap.
+fn normalised_weights(h: usize, f: f64, out: &mut [f64]) {
+    let hf = h as f64;
+    for (m, w) in out.iter_mut().enumerate() {
+        let d = f + hf - 1.0 - m as f64;
+        let u = PI * d / hf;
+        let sign = if (h - 1 + m) % 2 == 0 { 1.0 } else { -1.0 };
+        *w = (0.42 + 0.5 * u.cos() + 0.08 * (2.0 * u).cos()) * sign / d;
+    }
+    let sum: f64 = out.iter().sum();
+    out.iter_mut().for_each(|w| *w /= sum);
+}
+
+/// The Blackman-windowed sinc's per-tap constants for half-width H, taps m = 0 .. 2H − 1: the
+/// former kernel, the reference of [`SincPoly`].
 ///
 /// Tap m sits at distance d = f + H − 1 − m from the point, so sin(πd) = (−1)^(H−1−m) sin(πf)
 /// and the window phase u = πd/H = u₀ − mπ/H with u₀ = π(f + H − 1)/H: cos u =
 /// cos u₀ cos(mπ/H) + sin u₀ sin(mπ/H). With cos(mπ/H), sin(mπ/H) and the signs tabulated,
 /// a value costs two `sin`/`sin_cos` calls and independent taps (which vectorise) instead of a
 /// rotation recurrence through all taps.
+#[cfg(test)]
 struct SincTaps {
     h: usize,
     /// The taps in groups of [`SINC_LANES`], the last padded with taps of zero weight.
@@ -170,6 +441,7 @@ const SINC_LANES: usize = 4;
 
 /// The constants of [`SINC_LANES`] consecutive taps.
 #[derive(Clone, Copy)]
+#[cfg(test)]
 struct TapQuad {
     cos: [f64; SINC_LANES],
     sin: [f64; SINC_LANES],
@@ -179,6 +451,7 @@ struct TapQuad {
     offset: [f64; SINC_LANES],
 }
 
+#[cfg(test)]
 impl SincTaps {
     fn new(h: usize) -> Self {
         let hf = h as f64;
@@ -270,6 +543,7 @@ impl SincTaps {
 }
 
 /// Taylor coefficients of sin g / g in powers of g²: (−1)^k / (2k + 1)!.
+#[cfg(test)]
 const SIN_SERIES: [f64; 8] = [
     1.0,
     -1.0 / 6.0,
@@ -282,6 +556,7 @@ const SIN_SERIES: [f64; 8] = [
 ];
 
 /// Taylor coefficients of cos g in powers of g²: (−1)^k / (2k)!.
+#[cfg(test)]
 const COS_SERIES: [f64; 9] = [
     1.0,
     -1.0 / 2.0,
@@ -299,6 +574,7 @@ const COS_SERIES: [f64; 9] = [
 /// next terms are below 10⁻²⁰ of the values there (libm's `sin_cos` for a smaller H). Plain
 /// multiplies and adds, no FMA, so both builds agree bit for bit.
 #[inline(always)]
+#[cfg(test)]
 fn window_phase(f: f64, hf: f64) -> (f64, f64) {
     if hf < 8.0 {
         return (PI * (f + hf - 1.0) / hf).sin_cos();
@@ -314,6 +590,7 @@ fn window_phase(f: f64, hf: f64) -> (f64, f64) {
 /// Adds four taps' weights w and w·x to the lane sums (a function, not a closure, so that it
 /// inlines into the AVX build).
 #[inline(always)]
+#[cfg(test)]
 fn add_quad(
     t: &TapQuad,
     xq: &[f64; SINC_LANES],
@@ -535,22 +812,27 @@ mod tests {
                     acc += w * xj;
                     ws += w;
                 }
-                let got = SincTaps::new(h).eval(&x, i, f);
-                assert!(
-                    (got - acc / ws).abs() < 1e-12,
-                    "h {h} f {f}: {got} vs {}",
-                    acc / ws
-                );
+                for got in [
+                    SincTaps::new(h).eval(&x, i, f),
+                    SincPoly::new(h).eval(&x, i, f),
+                ] {
+                    assert!(
+                        (got - acc / ws).abs() < 1e-12,
+                        "h {h} f {f}: {got} vs {}",
+                        acc / ws
+                    );
+                }
             }
         }
     }
 
-    /// The AVX build of the kernel gives the baseline build's values bit for bit.
+    /// The AVX builds of the kernels give the baseline builds' values bit for bit.
     #[test]
     fn windowed_sinc_avx_equals_baseline_bit_for_bit() {
         let x: Vec<f64> = (0..80).map(|i| (0.37 * i as f64).sin() + 0.1).collect();
         for h in [2usize, 5, 16] {
             let taps = SincTaps::new(h);
+            let poly = SincPoly::new(h);
             for k in 0..50 {
                 let f = 0.013 + 0.0197 * k as f64;
                 assert_eq!(
@@ -558,8 +840,69 @@ mod tests {
                     taps.eval_lanes(&x, 40, f).to_bits(),
                     "h {h} f {f}"
                 );
+                assert_eq!(
+                    poly.eval(&x, 40, f).to_bits(),
+                    poly.eval_lanes(&x, 40, f).to_bits(),
+                    "h {h} f {f}"
+                );
+                // The node's half-width takes the fixed-size path: the general one agrees.
+                let pos = f * POLY_CELLS as f64;
+                let c = pos as usize;
+                let quads = poly.taps / SINC_LANES;
+                let cell = &poly.coef[c * (POLY_DEGREE + 1) * quads..][..(POLY_DEGREE + 1) * quads];
+                let general = dot_any(
+                    cell,
+                    quads,
+                    2.0 * (pos - c as f64) - 1.0,
+                    &x[41 - h..=40 + h],
+                );
+                assert_eq!(
+                    poly.eval_lanes(&x, 40, f).to_bits(),
+                    general.to_bits(),
+                    "h {h} f {f}"
+                );
             }
         }
+    }
+
+    /// The polynomial table equals the former kernel (the tabulated exact formula) to
+    /// round-off: on a dense grid of fractions (cell edges and their neighbours included), for
+    /// the node's half-width and others, each tap's weight within 4·10⁻¹⁶ (the weights are at
+    /// most 1) and a value within 2·10⁻¹⁵ of the largest sample magnitude. A wrong coefficient,
+    /// cell or degree misses this by orders of magnitude.
+    #[test]
+    fn polynomial_kernel_equals_former_kernel_to_round_off() {
+        let x: Vec<f64> = (0..600)
+            .map(|i| (0.37 * i as f64).sin() + 0.5 * (1.91 * i as f64).cos() + 0.1)
+            .collect();
+        let scale = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut worst_weight = 0.0f64;
+        let mut worst_value = 0.0f64;
+        for h in [2usize, 3, 5, 8, 16, 32] {
+            let (poly, taps) = (SincPoly::new(h), SincTaps::new(h));
+            let mut direct = vec![0.0; 2 * h];
+            let nodes = POLY_DEGREE + 1;
+            for k in 0..=4000 {
+                let f = (k as f64 / 4000.0).clamp(2e-12, 1.0 - 2e-12);
+                normalised_weights(h, f, &mut direct);
+                let pos = f * POLY_CELLS as f64;
+                let c = (pos as usize).min(POLY_CELLS - 1);
+                let s = 2.0 * (pos - c as f64) - 1.0;
+                for (m, &want) in direct.iter().enumerate() {
+                    let got = (0..nodes).rev().fold(0.0, |acc, k| {
+                        let at = (c * nodes + k) * poly.taps + m;
+                        acc * s + poly.coef[at / SINC_LANES][at % SINC_LANES]
+                    });
+                    worst_weight = worst_weight.max((got - want).abs());
+                }
+                for i in [300usize, 301, 417] {
+                    let (a, b) = (poly.eval(&x, i, f), taps.eval(&x, i, f));
+                    worst_value = worst_value.max((a - b).abs() / scale);
+                }
+            }
+        }
+        assert!(worst_weight < 4e-16, "weight error {worst_weight:e}");
+        assert!(worst_value < 2e-15, "value error {worst_value:e}");
     }
 
     #[test]
