@@ -32,7 +32,21 @@ fn replay(
         .find_map(|m| m.entries.get("hop_s"))
         .and_then(|v| v.parse().ok())
         .expect("hop_s in the metadata");
-    let settings = common::twin_settings(hop_s);
+    // The live node's channels (a recording without them is of one channel, the default).
+    let channels = match recording
+        .metadata
+        .iter()
+        .find_map(|m| m.entries.get("channels"))
+    {
+        Some(list) => geartwin::daq::Channel::parse_list(list).expect("recorded channels"),
+        None => vec![geartwin::daq::Channel::AccPinionX],
+    };
+    let settings =
+        geartwin::twin::settings::TwinSettings::new(geartwin::twin::settings::TwinOptions {
+            channels,
+            ..common::twin_settings(hop_s).options().clone()
+        })
+        .expect("settings");
     let banks = common::banks(&settings);
     let mut twin = OfflineTwin::new(Arc::new(settings), banks);
     let inputs = node_inputs(&recording);
@@ -121,6 +135,7 @@ fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
             "pinion60",
             vec![(Location::Pinion, "alert"), (Location::Pinion, "danger")],
         ),
+        ("pinion40-2ch", vec![(Location::Pinion, "alert")]),
     ] {
         let (recorded, replayed, alarms) = replay(name);
         assert_eq!(recorded.len(), replayed.len(), "{name}: message count");
@@ -134,7 +149,7 @@ fn replays_equal_the_live_runs_and_raise_the_expected_alarms() {
     }
 }
 
-const RECORDINGS: [&str; 4] = ["healthy", "wheel40", "pinion40", "pinion60"];
+const RECORDINGS: [&str; 5] = ["healthy", "wheel40", "pinion40", "pinion60", "pinion40-2ch"];
 
 fn recording_path(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

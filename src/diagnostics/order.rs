@@ -231,14 +231,14 @@ impl SincPoly {
             for m in 0..2 * h {
                 // Chebyshev coefficients a_j = (2/(D+1)) Σ_n k_m(s_n) T_j(s_n) (a_0 halved),
                 // then Σ_j a_j T_j in powers of s.
-                for j in 0..nodes {
+                for (j, cheb_j) in cheb.iter().enumerate().take(nodes) {
                     let a = values
                         .iter()
                         .enumerate()
                         .map(|(n, v)| v[m] * (PI * j as f64 * (n as f64 + 0.5) / nf).cos())
                         .sum::<f64>()
                         * (if j == 0 { 1.0 } else { 2.0 } / nf);
-                    for (k, &t) in cheb[j].iter().enumerate() {
+                    for (k, &t) in cheb_j.iter().enumerate() {
                         let at = (c * nodes + k) * taps + m;
                         coef[at / SINC_LANES][at % SINC_LANES] += a * t;
                     }
