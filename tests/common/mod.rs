@@ -40,11 +40,25 @@ pub fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// A TCP port on 127.0.0.1 that was free a moment ago (for a test's Zenoh node endpoint).
+///
+/// Taken below Linux's ephemeral range (32768–60999), not from it (port 0): a port the kernel
+/// hands out there can become the source port of another test's client connection before the
+/// node binds it ("Address already in use", seen in CI). Each test process starts at its own
+/// offset and counts up, so parallel tests do not try the same ports.
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+    use std::sync::atomic::{AtomicU32, Ordering};
+    const FIRST: u32 = 20_000;
+    const SPAN: u32 = 12_000;
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let offset = (std::process::id() % 600) * 20;
+    for _ in 0..SPAN {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed);
+        let port = (FIRST + (offset + k) % SPAN) as u16;
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
+    panic!("no free port in {FIRST}–{}", FIRST + SPAN - 1)
 }
 
 /// The signature cache shared by the tests of one build (banks are deterministic).
