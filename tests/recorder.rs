@@ -42,6 +42,8 @@ fn alarm_event(i: u64) -> AlarmEvent {
         evidence: Evidence::default(),
         chattering: false,
         flood: false,
+        node: Some("twin-1".into()),
+        ownership_epoch: Some(1),
     }
 }
 
@@ -95,6 +97,7 @@ fn message(i: u64, samples: usize) -> RecordMessage {
                 assets: vec![],
                 recorder: Some(RecorderStats::default().status()),
                 counters: Default::default(),
+                fleet: None,
             };
             RecordMessage::json("geartwin/@node/test-node/status", NODE_STATUS, &status, t).unwrap()
         }

@@ -249,6 +249,8 @@ fn message(
         sensor_fault,
         details: Some(details),
         channels: vec![],
+        node: Some("twin-2".into()),
+        ownership_epoch: Some(3),
     }
 }
 
@@ -729,6 +731,8 @@ fn twin_state(pinion_rpm: f64) -> TwinState {
             rms_ratio_db: 0.05,
         },
         channels: vec![],
+        node: Some("twin-2".into()),
+        ownership_epoch: Some(3),
     }
 }
 
@@ -842,6 +846,8 @@ fn node_statuses_validate() {
                 }),
                 alarms: states.clone(),
                 prediction_error: Some("twin model at 1015 rpm, 2500 N·m: invalid setting".into()),
+                node: Some("node-a".into()),
+                ownership_epoch: Some(2),
             },
             AssetStatus {
                 asset: "wt08".into(),
@@ -853,6 +859,8 @@ fn node_statuses_validate() {
                 }),
                 alarms: Vec::new(),
                 prediction_error: None,
+                node: None,
+                ownership_epoch: None,
             },
             AssetStatus {
                 asset: "wt09".into(),
@@ -860,6 +868,8 @@ fn node_statuses_validate() {
                 latest: None,
                 alarms: states,
                 prediction_error: None,
+                node: Some("node-a".into()),
+                ownership_epoch: Some(1),
             },
         ],
         recorder: Some(RecorderStatus {
@@ -874,6 +884,19 @@ fn node_statuses_validate() {
             worker_spawn_failures: 2,
             serialize_failures: 0,
         },
+        fleet: Some(geartwin::stream::messages::FleetStatus {
+            capacity: 45,
+            members: vec!["node-a".into(), "node-b".into()],
+            owned: 2,
+            known_assets: 5,
+            unowned: vec!["wt11".into()],
+            unowned_count: 1,
+            refused_asset_names: 0,
+            frames_for_other_owners: 120,
+            handovers_in: 1,
+            handovers_out: 0,
+            windows_lost_in_handovers: 1,
+        }),
     };
     let valid = check(&v, "full status", &full);
     let mut quiet = full.clone();
@@ -888,6 +911,12 @@ fn node_statuses_validate() {
     });
     rejects(&v, "extra counter", &valid, |s| {
         obj(&mut s["assets"][0]["counters"]).insert("late".into(), json!(0));
+    });
+    rejects(&v, "fleet without capacity", &valid, |s| {
+        obj(&mut s["fleet"]).remove("capacity");
+    });
+    rejects(&v, "epoch zero", &valid, |s| {
+        s["assets"][0]["ownership_epoch"] = json!(0);
     });
     rejects(&v, "extra recorder field", &valid, |s| {
         obj(&mut s["recorder"]).insert("bytes".into(), json!(0));

@@ -43,6 +43,16 @@ pub enum AlarmError {
     /// A timed shelve of zero seconds.
     #[error("a timed shelve needs a positive duration")]
     InvalidShelveDuration,
+    /// A retained alarm state that cannot be restored.
+    #[error("retained state of alarm {location}/{level}: {reason}")]
+    InvalidSnapshot {
+        /// Location of the alarm.
+        location: Location,
+        /// Level of the alarm.
+        level: Level,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// Unshelve of an alarm that is not shelved.
     #[error("the alarm is not shelved")]
     NotShelved,

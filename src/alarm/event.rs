@@ -37,4 +37,11 @@ pub struct AlarmEvent {
     pub chattering: bool,
     /// The node floods (alarm quality at the time of the event).
     pub flood: bool,
+    /// The node that produced this message (absent offline: replay and tests).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
+    /// That node's ownership epoch of the asset: 1 for its first owner, +1 at every handover, so
+    /// a consumer drops output of a lower epoch than one it has seen (absent offline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ownership_epoch: Option<u64>,
 }

@@ -53,6 +53,32 @@ impl LevelDetector {
         self.active
     }
 
+    /// The retained parts: (window oldest first, active, off-delay start).
+    pub fn parts(&self) -> (Vec<bool>, bool, Option<u64>) {
+        (
+            self.window.iter().copied().collect(),
+            self.active,
+            self.clear_since_ns,
+        )
+    }
+
+    /// A detector under `config` in the retained state of [`LevelDetector::parts`]; a window
+    /// longer than the configuration's n keeps its newest n records.
+    pub fn from_parts(
+        config: LevelConfig,
+        window: &[bool],
+        active: bool,
+        clear_since_ns: Option<u64>,
+    ) -> Self {
+        let keep = window.len().min(config.persistence_n);
+        Self {
+            config,
+            window: window[window.len() - keep..].iter().copied().collect(),
+            active,
+            clear_since_ns,
+        }
+    }
+
     /// Forgets the window and the off-delay timer (after suppression or out of service), keeping
     /// whether the condition was active.
     pub fn restart(&mut self) {

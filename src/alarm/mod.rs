@@ -27,6 +27,7 @@ pub mod event;
 pub mod input;
 pub mod level;
 pub mod quality;
+pub mod snapshot;
 pub mod state;
 pub mod types;
 
@@ -41,6 +42,7 @@ pub use error::AlarmError;
 pub use event::AlarmEvent;
 pub use input::{AlarmInput, Evidence, Operating, SensorFault};
 pub use quality::{QualityMonitor, QualityReport};
+pub use snapshot::{AlarmSnapshot, ShelveSnapshot};
 pub use state::{Alarm, Transition};
 pub use types::{AlarmKey, AlarmState, Level, Location};
 
@@ -182,6 +184,28 @@ impl AlarmNode {
         })
     }
 
+    /// The retained state of every alarm of `asset` (empty before its first record).
+    pub fn snapshot(&self, asset: &str) -> Vec<AlarmSnapshot> {
+        self.assets
+            .get(asset)
+            .map_or_else(Vec::new, |a| a.alarms.iter().map(Alarm::snapshot).collect())
+    }
+
+    /// Restores the alarms of `asset` from `snapshots`, under this node's configuration. An alarm
+    /// the configuration has and the snapshots lack starts normal; a snapshot of an alarm the
+    /// configuration no longer has is skipped; a snapshot that cannot be restored is an error
+    /// and changes nothing.
+    pub fn restore(&mut self, asset: &str, snapshots: &[AlarmSnapshot]) -> Result<(), AlarmError> {
+        let mut alarms = AssetAlarms::new(&self.config);
+        for alarm in &mut alarms.alarms {
+            if let Some(s) = snapshots.iter().find(|s| s.key() == alarm.key()) {
+                *alarm = Alarm::restored(s, *alarm.config())?;
+            }
+        }
+        self.assets.insert(asset.to_string(), alarms);
+        Ok(())
+    }
+
     /// The node's alarm quality at `time_ns`.
     pub fn quality(&self, time_ns: u64) -> QualityReport {
         self.quality.report(time_ns)
@@ -258,6 +282,8 @@ impl AlarmNode {
             evidence,
             chattering: self.quality.is_chattering(&node_alarm, time_ns),
             flood: self.quality.is_flood(time_ns),
+            node: None,
+            ownership_epoch: None,
         }
     }
 }

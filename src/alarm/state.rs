@@ -17,6 +17,7 @@ use super::command::ShelveRequest;
 use super::config::LevelConfig;
 use super::error::AlarmError;
 use super::level::{LevelChange, LevelDetector};
+use super::snapshot::{AlarmSnapshot, ShelveSnapshot};
 use super::types::{AlarmKey, AlarmState};
 
 const NS_PER_S: u64 = 1_000_000_000;
@@ -100,6 +101,59 @@ impl Alarm {
             out_of_service: false,
             severity: 0.0,
         }
+    }
+
+    /// Its retained state ([`super::snapshot`]).
+    pub fn snapshot(&self) -> AlarmSnapshot {
+        let (window, active, clear_since_ns) = self.detector.parts();
+        AlarmSnapshot {
+            location: self.key.location,
+            level: self.key.level,
+            own: self.own.state(),
+            shelve: self.shelve.map(|s| ShelveSnapshot {
+                one_shot: s.one_shot,
+                until_ns: s.until_ns,
+            }),
+            suppressed: self.suppressed,
+            out_of_service: self.out_of_service,
+            severity: self.severity,
+            active,
+            window,
+            clear_since_ns,
+        }
+    }
+
+    /// The alarm of `snapshot` under `config`: it continues from the retained state.
+    pub fn restored(snapshot: &AlarmSnapshot, config: LevelConfig) -> Result<Self, AlarmError> {
+        snapshot.check()?;
+        let own = match snapshot.own {
+            AlarmState::Unacknowledged => Own::Unacknowledged,
+            AlarmState::Acknowledged => Own::Acknowledged,
+            AlarmState::ReturnedUnacknowledged => Own::ReturnedUnacknowledged,
+            _ => Own::Normal,
+        };
+        Ok(Self {
+            key: snapshot.key(),
+            config,
+            detector: LevelDetector::from_parts(
+                config,
+                &snapshot.window,
+                snapshot.active,
+                snapshot.clear_since_ns,
+            ),
+            own,
+            shelve: snapshot.shelve.map(|s| Shelve {
+                one_shot: s.one_shot,
+                until_ns: s.until_ns,
+            }),
+            suppressed: snapshot.suppressed,
+            out_of_service: snapshot.out_of_service,
+            severity: if snapshot.severity.is_finite() {
+                snapshot.severity
+            } else {
+                0.0
+            },
+        })
     }
 
     /// Which alarm.

@@ -543,3 +543,93 @@ fn from_defect_feeds_the_located_gear() {
     assert_eq!((input.wheel, input.pinion), (Some(0.0), Some(0.6)));
     assert_eq!(input.evidence.signature_match["location"], "pinion");
 }
+
+/// The states and reasons of a stream of events (the alarm-quality flags are the node's own and
+/// are not retained).
+fn transitions(events: &[AlarmEvent]) -> Vec<(Location, Level, AlarmState, AlarmState, String)> {
+    events
+        .iter()
+        .map(|e| {
+            (
+                e.location,
+                e.level,
+                e.previous_state,
+                e.state,
+                e.reason.clone(),
+            )
+        })
+        .collect()
+}
+
+/// A node restored from a snapshot (through JSON, as the state file and the fleet carry it)
+/// continues exactly as the node it was taken from: raised alarms are not raised again, an
+/// acknowledgement and a timed shelve stay (the shelve ends when it would have), a half-full
+/// k-of-n window and a running off-delay go on.
+#[test]
+fn a_restored_node_continues_as_the_original_would() {
+    type Setup = fn(&mut AlarmNode);
+    let scenarios: [(&str, Setup); 5] = [
+        ("raised, unacknowledged", |n| {
+            raise(n, 0);
+        }),
+        ("acknowledged while active", |n| {
+            raise(n, 0);
+            n.command(&cmd(CommandAction::Acknowledge), 25 * S)
+                .expect("ack");
+        }),
+        ("shelved for 60 s", |n| {
+            raise(n, 0);
+            let shelve = CommandAction::Shelve {
+                shelve: ShelveRequest::Timed { duration_s: 60 },
+            };
+            n.command(&cmd(shelve), 25 * S).expect("shelve");
+        }),
+        ("two of five in the window", |n| {
+            n.evaluate(ASSET, &wheel(0, 0.3));
+            n.evaluate(ASSET, &wheel(10, 0.1));
+            n.evaluate(ASSET, &wheel(20, 0.3));
+        }),
+        ("off-delay running", |n| {
+            raise(n, 0);
+            n.command(&cmd(CommandAction::Acknowledge), 25 * S)
+                .expect("ack");
+            n.evaluate(ASSET, &wheel(30, 0.05));
+        }),
+    ];
+    for (name, setup) in scenarios {
+        let mut original = node();
+        setup(&mut original);
+        let json = serde_json::to_string(&original.snapshot(ASSET)).expect("serialise");
+        let snapshots: Vec<AlarmSnapshot> = serde_json::from_str(&json).expect("parse");
+        let mut restored = node();
+        restored.restore(ASSET, &snapshots).expect("restore");
+        assert_eq!(restored.states(ASSET), original.states(ASSET), "{name}");
+        for t in (40..400).step_by(10) {
+            let v = if t < 200 { 0.3 } else { 0.05 };
+            let a = original.evaluate(ASSET, &wheel(t, v));
+            let b = restored.evaluate(ASSET, &wheel(t, v));
+            assert_eq!(transitions(&a), transitions(&b), "{name} at {t} s");
+            assert_eq!(restored.states(ASSET), original.states(ASSET), "{name}");
+        }
+        let a = original.command(&cmd(CommandAction::Acknowledge), 400 * S);
+        let b = restored.command(&cmd(CommandAction::Acknowledge), 400 * S);
+        assert_eq!(
+            a.map(|e| transitions(&[e])),
+            b.map(|e| transitions(&[e])),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn a_snapshot_whose_own_state_is_a_cover_is_refused_and_changes_nothing() {
+    let mut n = node();
+    raise(&mut n, 0);
+    let before = n.clone();
+    let mut snapshots = n.snapshot(ASSET);
+    assert!(!snapshots.is_empty());
+    snapshots[0].own = AlarmState::Shelved;
+    let e = n.restore(ASSET, &snapshots).expect_err("refused");
+    assert!(e.to_string().contains("cover"), "{e}");
+    assert_eq!(n, before);
+}

@@ -334,6 +334,9 @@ fn level(
     let recorder = Recorder::start(RecorderConfig::new(RecordTarget::File(mcap.clone())))?;
     let alarms: Arc<std::sync::Mutex<Vec<AlarmEvent>>> = Arc::default();
     let mut config = NodeConfig::new(settings.clone(), "bench");
+    // The bench measures how many assets one node holds: its capacity must not decide it.
+    config.capacity = config.capacity.max(n);
+    config.max_known_assets = config.max_known_assets.max(n);
     let a = alarms.clone();
     config.observer = Some(Arc::new(move |e| {
         if e.schema.name == schemas::ALARM_EVENT.name {

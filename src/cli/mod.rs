@@ -19,6 +19,7 @@ mod record;
 mod replay;
 mod reproduce;
 mod rig;
+mod router;
 mod signal_args;
 mod signatures;
 mod simulate;
@@ -70,6 +71,8 @@ enum Command {
     Rig(rig::RigArgs),
     /// The twin node: subscribes, diagnoses, raises alarms, publishes and records.
     Twin(twin::TwinArgs),
+    /// A Zenoh router for a site: the nodes of a fleet, rigs and clients connect to it.
+    Router(router::RouterArgs),
     /// Record any geartwin traffic (a key expression) to MCAP, without a node.
     Record(record::RecordArgs),
     /// Republish a recording over Zenoh, or diagnose it offline and compare with the live run.
@@ -94,6 +97,7 @@ pub fn run() -> ExitCode {
         Command::Acquire(args) => acquire::run(args),
         Command::Rig(args) => rig::run(args),
         Command::Twin(args) => twin::run(args),
+        Command::Router(args) => router::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Record(args) => record::run(args),
         Command::Inspect(args) => inspect::run(args),

@@ -22,7 +22,13 @@ use geartwin::twin::settings::{TwinOptions, TwinSettings};
 #[command(
     after_help = "Subscribes to <prefix>/*/vibration (or the named assets), publishes \
 <prefix>/<asset>/twin, …/diagnosis and …/alarm, takes commands on …/alarm/ack, answers \
-…/status queries and holds the liveliness token <prefix>/@live/<node>. Each alarm change is one \
+…/status queries and holds the liveliness token <prefix>/@live/<node>.\n\nFleet: nodes on one \
+Zenoh network (e.g. all connected to `geartwin router`) share the assets. Each holds the token \
+<prefix>/@fleet/<node>/<capacity>; all compute the same owner per asset (capacity-bounded \
+rendezvous hashing), so each asset is diagnosed by one node; a node that stops or dies is \
+noticed by its token and its assets are taken over with their alarm state, which every owner \
+publishes on <prefix>/<asset>/state and every node keeps (on disk with --state-dir). Every \
+output names its `node` and `ownership_epoch`. Each alarm change is one \
 line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
 every asset are printed.\n\n--gearbox FILE.toml: the twin models the drivetrain file's twin \
 stage (its pinion and wheel teeth); the signature bank and the configuration hash follow."
@@ -75,6 +81,15 @@ pub struct TwinArgs {
     /// Payload bytes queued per asset before new frames are dropped (and counted), in MiB.
     #[arg(long, default_value_t = 64, value_name = "MIB")]
     queue_mib: usize,
+    /// Keep every asset's retained state (alarm states, shelves, acknowledgements, the latest
+    /// diagnosis) in this folder, written atomically and read back at start, so a restart
+    /// forgets nothing. Default: in memory only (the fleet still keeps it while a node lives).
+    #[arg(long, value_name = "DIR")]
+    state_dir: Option<PathBuf>,
+    /// The most assets this node takes from the fleet (default: 80 % of the cores over the
+    /// measured cost of one asset, 3.1 % of a core per channel).
+    #[arg(long, value_name = "N")]
+    capacity: Option<usize>,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -158,6 +173,13 @@ pub fn run(args: TwinArgs) -> Result<()> {
     config.assets = args.assets.clone();
     config.queue_capacity = args.queue;
     config.queue_bytes = args.queue_mib.saturating_mul(1 << 20);
+    if let Some(c) = args.capacity {
+        anyhow::ensure!(c > 0, "--capacity {c}: a node takes at least one asset");
+        config.capacity = c;
+        config.max_known_assets = config.max_known_assets.max(c);
+    }
+    config.state_dir = args.state_dir.clone();
+    let capacity = config.capacity;
     config.observer = Some(Arc::new(|e| {
         if e.schema.name == schemas::ALARM_EVENT.name {
             if let Ok(event) = serde_json::from_slice::<AlarmEvent>(&e.payload) {
@@ -171,8 +193,12 @@ pub fn run(args: TwinArgs) -> Result<()> {
         .map(|r| Arc::new(r.handle()) as Arc<dyn geartwin::twin::node::RecordSink>);
     let node = TwinNode::start(session.clone(), config, banks, sink)?;
     eprintln!(
-        "twin node `{}` running (Ctrl-C to stop){}",
+        "twin node `{}` running, capacity {capacity} assets{} (Ctrl-C to stop){}",
         args.node,
+        args.state_dir
+            .as_ref()
+            .map(|d| format!(", state in {}", d.display()))
+            .unwrap_or_default(),
         recorder
             .as_ref()
             .map(|r| format!("; recording to {}", r.stats().file.display()))

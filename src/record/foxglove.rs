@@ -150,6 +150,8 @@ mod tests {
             evidence: Evidence::default(),
             chattering: false,
             flood: false,
+            node: None,
+            ownership_epoch: None,
         }
     }
 

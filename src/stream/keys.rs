@@ -48,6 +48,35 @@ pub fn all_liveliness(prefix: &str) -> String {
     format!("{prefix}/@live/*")
 }
 
+/// `<prefix>/<asset>/state`: the asset's retained state (published by its owner, kept by every
+/// node).
+pub fn asset_state(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/state")
+}
+
+/// `<prefix>/@fleet/<node>/<capacity>`: the liveliness token of a fleet member, with the most
+/// assets it takes (a token has no payload, so the capacity is in the key).
+pub fn fleet_member(prefix: &str, node: &str, capacity: usize) -> String {
+    format!("{prefix}/@fleet/{node}/{capacity}")
+}
+
+/// `<prefix>/@fleet/*/*`: every fleet member's token.
+pub fn all_fleet_members(prefix: &str) -> String {
+    format!("{prefix}/@fleet/*/*")
+}
+
+/// The (node, capacity) of a [`fleet_member`] key.
+pub fn member_of<'a>(prefix: &str, key: &'a str) -> Option<(&'a str, usize)> {
+    let rest = key.strip_prefix(prefix)?.strip_prefix("/@fleet/")?;
+    let (node, capacity) = rest.split_once('/')?;
+    Some((node, capacity.parse().ok()?)).filter(|(n, _)| !n.is_empty())
+}
+
+/// `<prefix>/@node/<node>/ownership`: the node's ownership changes (who, which assets, why).
+pub fn ownership(prefix: &str, node: &str) -> String {
+    format!("{prefix}/@node/{node}/ownership")
+}
+
 /// `<prefix>/@node/<node>/status`: the node-wide status (MCAP and queryable).
 pub fn node_status(prefix: &str, node: &str) -> String {
     format!("{prefix}/@node/{node}/status")
@@ -87,6 +116,12 @@ mod tests {
         assert_eq!(alarm_ack("gt", "a1"), "gt/a1/alarm/ack");
         assert_eq!(asset_of("gt", &alarm_ack("gt", "a1")), Some("a1"));
         assert_eq!(liveliness("gt", "n1"), "gt/@live/n1");
+        let m = fleet_member("gt", "n1", 35);
+        assert_eq!(m, "gt/@fleet/n1/35");
+        assert_eq!(member_of("gt", &m), Some(("n1", 35)));
+        assert_eq!(member_of("gt", "gt/@fleet/n1/x"), None);
+        assert_eq!(member_of("gt", "gt/@fleet//3"), None);
+        assert_eq!(asset_of("gt", &asset_state("gt", "a1")), Some("a1"));
         assert!(is_valid_asset("wt07-hss.1_a"));
         assert!(!is_valid_asset("wt/07") && !is_valid_asset("") && !is_valid_asset("*"));
     }

@@ -110,6 +110,13 @@ pub struct TwinState {
     /// empty (and absent from the JSON) for one channel.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub channels: Vec<TwinChannelState>,
+    /// The node that produced this message (absent offline: replay and tests).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
+    /// That node's ownership epoch of the asset: 1 for its first owner, +1 at every handover, so
+    /// a consumer drops output of a lower epoch than one it has seen (absent offline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ownership_epoch: Option<u64>,
 }
 
 /// One monitored channel of a multi-channel [`TwinState`]: the prediction of that channel by the
@@ -218,6 +225,13 @@ pub struct DiagnosisMessage {
     /// `details` is the primary's. Empty (and absent from the JSON) for one channel.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub channels: Vec<ChannelDiagnosis>,
+    /// The node that produced this message (absent offline: replay and tests).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
+    /// That node's ownership epoch of the asset: 1 for its first owner, +1 at every handover, so
+    /// a consumer drops output of a lower epoch than one it has seen (absent offline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ownership_epoch: Option<u64>,
 }
 
 /// One channel's diagnosis of a window of a multi-channel asset.
@@ -267,6 +281,9 @@ pub struct NodeStatus {
     /// Node-wide counters: inputs for no asset and failures of the node itself.
     #[serde(default)]
     pub counters: NodeCounters,
+    /// The node's share of the fleet.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<FleetStatus>,
 }
 
 /// Node-wide counters of a [`NodeStatus`]: what belongs to no asset pipeline.
@@ -302,6 +319,12 @@ pub struct AssetStatus {
     /// Why the twin's latest prediction failed, while it fails (absent when it runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction_error: Option<String>,
+    /// The node that owns the asset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
+    /// Its ownership epoch of the asset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ownership_epoch: Option<u64>,
 }
 
 /// Counters of one asset's input, so that every frame is accounted for:
@@ -391,4 +414,111 @@ pub fn s_to_ns(t_s: f64) -> u64 {
 /// Nanoseconds to seconds.
 pub fn ns_to_s(t_ns: u64) -> f64 {
     t_ns as f64 * 1e-9
+}
+
+/// The version of [`AssetState`] files and messages this build writes and reads (`crate::twin::retained`).
+pub const STATE_VERSION: u32 = 1;
+
+/// `AssetState` (`schemas/AssetState.json`): one asset's retained state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct AssetState {
+    /// Always [`STATE_VERSION`].
+    pub version: u32,
+    /// Asset id.
+    pub asset: String,
+    /// The node that owned the asset when the state was taken.
+    pub node: String,
+    /// Its ownership epoch: 1 for the first owner, +1 at every handover.
+    pub epoch: u64,
+    /// Wall-clock time the state was taken (ns since the Unix epoch).
+    pub saved_ns: u64,
+    /// The owner gave the asset up (to a node that joined) after taking this state.
+    #[serde(default)]
+    pub released: bool,
+    /// Windows diagnosed so far.
+    pub window_index: u64,
+    /// The latest diagnosis in brief.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latest: Option<LatestDiagnosis>,
+    /// Every alarm's retained state.
+    pub alarms: Vec<crate::alarm::AlarmSnapshot>,
+}
+
+impl AssetState {
+    /// Whether `self` is newer than `other`: a later epoch, or the same epoch taken later.
+    pub fn is_newer_than(&self, other: &AssetState) -> bool {
+        (self.epoch, self.saved_ns) > (other.epoch, other.saved_ns)
+    }
+}
+
+/// One asset a node took in an [`OwnershipChange`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct GainedAsset {
+    /// Asset id.
+    pub asset: String,
+    /// The node's ownership epoch of it.
+    pub epoch: u64,
+    /// The owner of the retained state it continues from (absent: a new asset, or no state
+    /// was heard).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub previous_node: Option<String>,
+}
+
+/// `OwnershipChange` (`schemas/OwnershipChange.json`): what one node took and gave up after a
+/// change of the fleet, published on `<prefix>/@node/<node>/ownership` and recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct OwnershipChange {
+    /// Always [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The node.
+    pub node: String,
+    /// Wall-clock time (ns since the Unix epoch).
+    pub time_ns: u64,
+    /// Why: `start`, `member joined: <node>`, `member left: <node>`, `new asset: <asset>`.
+    pub reason: String,
+    /// The live members after the change, by name.
+    pub members: Vec<String>,
+    /// Assets taken.
+    pub gained: Vec<GainedAsset>,
+    /// Assets given up.
+    pub lost: Vec<String>,
+    /// Assets no member has room for (the fleet's capacity is exhausted).
+    pub unowned: Vec<String>,
+    /// Partly filled windows of the lost assets, discarded at the handover.
+    pub windows_lost: u64,
+}
+
+/// A node's share of the fleet in a [`NodeStatus`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct FleetStatus {
+    /// The most assets this node takes.
+    pub capacity: usize,
+    /// The live members it sees, by name, itself included.
+    pub members: Vec<String>,
+    /// Assets it owns.
+    pub owned: usize,
+    /// Assets known to the node (seen on the wire or retained).
+    pub known_assets: usize,
+    /// Assets no member has room for (at most the first 100 names).
+    pub unowned: Vec<String>,
+    /// How many assets are unowned.
+    pub unowned_count: usize,
+    /// New asset names refused because the node knows its maximum of names.
+    pub refused_asset_names: u64,
+    /// Frames for assets another node owns (ignored here).
+    pub frames_for_other_owners: u64,
+    /// Assets taken over since the start (after the first assignment).
+    pub handovers_in: u64,
+    /// Assets given up since the start.
+    pub handovers_out: u64,
+    /// Partly filled windows discarded at handovers since the start.
+    pub windows_lost_in_handovers: u64,
 }

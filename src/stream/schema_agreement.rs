@@ -29,7 +29,9 @@ use schemars::JsonSchema;
 use serde_json::Value;
 
 use crate::alarm::{AlarmCommand, AlarmEvent};
-use crate::stream::messages::{DiagnosisMessage, NodeStatus, TwinState, VibrationFrame};
+use crate::stream::messages::{
+    AssetState, DiagnosisMessage, NodeStatus, OwnershipChange, TwinState, VibrationFrame,
+};
 use crate::stream::schemas::{self, SchemaDef};
 
 /// What a schema says about the shape of a JSON value, with documentation and bounds left out.
@@ -431,6 +433,8 @@ fn committed_schemas_agree_with_the_rust_types() {
     all.extend(differences::<AlarmEvent>(schemas::ALARM_EVENT));
     all.extend(differences::<AlarmCommand>(schemas::ALARM_COMMAND));
     all.extend(differences::<NodeStatus>(schemas::NODE_STATUS));
+    all.extend(differences::<AssetState>(schemas::ASSET_STATE));
+    all.extend(differences::<OwnershipChange>(schemas::OWNERSHIP_CHANGE));
     // Foxglove's published schema requires nothing (none of its generated schemas do) and is
     // not ours to edit: that we always write every field is fine; names, types and values
     // must still agree.

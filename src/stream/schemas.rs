@@ -192,6 +192,18 @@ pub const NODE_STATUS: SchemaDef = SchemaDef {
     json: include_str!("../../schemas/NodeStatus.json"),
     encoding: FrameEncoding::Json,
 };
+/// `schemas/AssetState.json`: an asset's retained state.
+pub const ASSET_STATE: SchemaDef = SchemaDef {
+    name: "AssetState",
+    json: include_str!("../../schemas/AssetState.json"),
+    encoding: FrameEncoding::Json,
+};
+/// `schemas/OwnershipChange.json`: what a node took and gave up.
+pub const OWNERSHIP_CHANGE: SchemaDef = SchemaDef {
+    name: "OwnershipChange",
+    json: include_str!("../../schemas/OwnershipChange.json"),
+    encoding: FrameEncoding::Json,
+};
 /// `schemas/foxglove.Log.json`: Foxglove's log message, for alarm events and rejected inputs.
 pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
     name: "foxglove.Log",
@@ -200,13 +212,15 @@ pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
 };
 
 /// Every schema, in the order above.
-pub const ALL: [SchemaDef; 7] = [
+pub const ALL: [SchemaDef; 9] = [
     VIBRATION_FRAME,
     TWIN_STATE,
     DIAGNOSIS,
     ALARM_EVENT,
     ALARM_COMMAND,
     NODE_STATUS,
+    ASSET_STATE,
+    OWNERSHIP_CHANGE,
     FOXGLOVE_LOG,
 ];
 

@@ -57,8 +57,13 @@ pub enum SessionError {
 /// What a session is for: the node listens, everyone else connects to it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
-    /// The twin node: listens on [`DEFAULT_NODE_ENDPOINT`] by default.
+    /// The twin node: listens on [`DEFAULT_NODE_ENDPOINT`] by default; told to connect (to a
+    /// site's router) and not where to listen, it listens nowhere, so several nodes of a fleet
+    /// can run on one machine.
     Node,
+    /// `geartwin router`: a Zenoh router (real routing between its clients and peers), listening
+    /// on [`DEFAULT_NODE_ENDPOINT`] by default.
+    Router,
     /// Rig, replay, recorder, clients: connect to [`DEFAULT_NODE_ENDPOINT`] by default.
     Client,
 }
@@ -122,10 +127,17 @@ fn from_file(path: &Path) -> Result<Config, SessionError> {
 
 fn loopback_peer(role: Role, options: &SessionOptions) -> Result<Config, SessionError> {
     let mut config = Config::default();
-    set(&mut config, "mode", "\"peer\"")?;
+    let mode = match role {
+        Role::Router => "\"router\"",
+        Role::Node | Role::Client => "\"peer\"",
+    };
+    set(&mut config, "mode", mode)?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
     let (connect, listen) = match role {
-        Role::Node => (options.connect.clone(), or_default(&options.listen)),
+        Role::Node if !options.connect.is_empty() && options.listen.is_empty() => {
+            (options.connect.clone(), Vec::new())
+        }
+        Role::Node | Role::Router => (options.connect.clone(), or_default(&options.listen)),
         Role::Client => (or_default(&options.connect), options.listen.clone()),
     };
     set(&mut config, "connect/endpoints", &json_list(&connect))?;
@@ -309,6 +321,31 @@ mod tests {
         ] {
             assert_eq!(frame_encoding_of(&other), FrameEncoding::Json, "{other}");
         }
+    }
+
+    #[test]
+    fn a_router_routes_and_a_node_told_to_connect_does_not_listen() {
+        let r = config(
+            Role::Router,
+            &SessionOptions::listen_on("tcp/127.0.0.1:7500"),
+        )
+        .expect("config");
+        assert_eq!(r.get_json("mode").expect("mode"), "\"router\"");
+        assert!(format!("{r}").contains("tcp/127.0.0.1:7500"));
+        assert_eq!(
+            r.get_json("scouting/multicast/enabled").expect("key"),
+            "false"
+        );
+        let n = config(
+            Role::Node,
+            &SessionOptions::connect_to("tcp/127.0.0.1:7500"),
+        )
+        .expect("config");
+        assert_eq!(n.get_json("listen/endpoints").expect("listen"), "[]");
+        assert!(n
+            .get_json("connect/endpoints")
+            .expect("connect")
+            .contains("7500"));
     }
 
     #[test]

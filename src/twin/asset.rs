@@ -10,6 +10,7 @@ use serde_json::json;
 use super::bank::{BankAnswer, BankCache};
 pub use super::predictor::quantize;
 use super::predictor::{ChannelComparison, OperatingPointSi, Predictor};
+use super::retained::{AssetState, STATE_VERSION};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
 use super::window::{Window, WindowBuffer};
@@ -86,6 +87,11 @@ pub struct AssetPipeline {
     /// has not changed.
     last_quantized: Option<OperatingPointSi>,
     steady_frames: u32,
+    /// The node and ownership epoch stamped on every output (none offline).
+    owner: Option<(String, u64)>,
+    /// The retained state changed since [`AssetPipeline::take_state_changed`] (an alarm event or
+    /// a diagnosis).
+    state_changed: bool,
 }
 
 impl std::fmt::Debug for AssetPipeline {
@@ -137,9 +143,61 @@ impl AssetPipeline {
             channels,
             last_quantized: None,
             steady_frames: 0,
+            owner: None,
+            state_changed: false,
             settings,
             banks,
         }
+    }
+
+    /// Stamps every later output with `node` and its ownership `epoch` of this asset.
+    pub fn set_owner(&mut self, node: &str, epoch: u64) {
+        self.owner = Some((node.to_string(), epoch));
+        self.state_changed = true;
+    }
+
+    /// The node and epoch stamped on the outputs, if any.
+    pub fn owner(&self) -> Option<(&str, u64)> {
+        self.owner.as_ref().map(|(n, e)| (n.as_str(), *e))
+    }
+
+    /// The retained state now ([`crate::twin::retained`]), taken at wall time `saved_ns`.
+    pub fn retained(&self, saved_ns: u64) -> AssetState {
+        let (node, epoch) = self.owner().unwrap_or(("", 0));
+        AssetState {
+            version: STATE_VERSION,
+            asset: self.asset.clone(),
+            node: node.to_string(),
+            epoch,
+            saved_ns,
+            released: false,
+            window_index: self.window_index,
+            latest: self.latest.clone(),
+            alarms: self.alarms.snapshot(&self.asset),
+        }
+    }
+
+    /// Continues from a retained state of this asset: its alarms (under this node's
+    /// configuration), latest diagnosis and window count. A state that cannot be restored
+    /// changes nothing.
+    pub fn restore(&mut self, state: &AssetState) -> Result<(), crate::alarm::AlarmError> {
+        if !state.alarms.is_empty() {
+            self.alarms.restore(&self.asset, &state.alarms)?;
+        }
+        self.latest = state.latest.clone();
+        self.window_index = state.window_index;
+        Ok(())
+    }
+
+    /// Whether samples wait in the window for a diagnosis that has not come yet (they are lost
+    /// when the asset is handed over now).
+    pub fn has_partial_window(&self) -> bool {
+        self.window.held() > 0
+    }
+
+    /// Whether the retained state changed since the last call (and resets the flag).
+    pub fn take_state_changed(&mut self) -> bool {
+        std::mem::take(&mut self.state_changed)
     }
 
     /// The asset id.
@@ -199,6 +257,8 @@ impl AssetPipeline {
                 })
                 .collect(),
             prediction_error: self.prediction_error.clone(),
+            node: self.owner.as_ref().map(|o| o.0.clone()),
+            ownership_epoch: self.owner.as_ref().map(|o| o.1),
         }
     }
 
@@ -579,6 +639,8 @@ impl AssetPipeline {
             measured: self.compared[0].measured,
             residual: self.compared[0].residual,
             channels,
+            node: self.owner.as_ref().map(|o| o.0.clone()),
+            ownership_epoch: self.owner.as_ref().map(|o| o.1),
         };
         let key = keys::twin(self.settings.prefix(), &self.asset);
         self.push_json(
@@ -682,9 +744,12 @@ impl AssetPipeline {
             verdict: summary.verdict,
             details: summary.details,
             channels: summary.channels,
+            node: self.owner.as_ref().map(|o| o.0.clone()),
+            ownership_epoch: self.owner.as_ref().map(|o| o.1),
         };
         self.window_index += 1;
         self.counters.diagnosed += 1;
+        self.state_changed = true;
         self.latest = Some(LatestDiagnosis {
             time_ns: w.end_ns,
             verdict: summary.verdict,
@@ -919,7 +984,25 @@ impl AssetPipeline {
 
     fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
         let key = keys::alarm(self.settings.prefix(), &self.asset);
-        self.push_json(out, key, schemas::ALARM_EVENT, event, event.time_ns, true);
+        self.state_changed = true;
+        match &self.owner {
+            Some((node, epoch)) => {
+                let stamped = AlarmEvent {
+                    node: Some(node.clone()),
+                    ownership_epoch: Some(*epoch),
+                    ..event.clone()
+                };
+                self.push_json(
+                    out,
+                    key,
+                    schemas::ALARM_EVENT,
+                    &stamped,
+                    event.time_ns,
+                    true,
+                );
+            }
+            None => self.push_json(out, key, schemas::ALARM_EVENT, event, event.time_ns, true),
+        }
         out.push(Emitted {
             key: keys::log(self.settings.prefix(), &self.asset),
             schema: schemas::FOXGLOVE_LOG,

@@ -449,21 +449,19 @@ impl SignatureBank {
         Ok((bank.version == Self::VERSION && bank.key == *key).then_some(bank))
     }
 
-    /// Writes the bank into `dir` under its key's file name (atomically: temp file, then rename).
+    /// Writes the bank into `dir` under its key's file name (atomically, with a temporary file of
+    /// this writer's own: two nodes building the same bank at once leave one whole file).
     pub fn store(&self, dir: &std::path::Path) -> Result<std::path::PathBuf, BankCacheError> {
         let path = dir.join(self.key.file_name());
         let io = |source| BankCacheError::Io {
             path: path.display().to_string(),
             source,
         };
-        std::fs::create_dir_all(dir).map_err(io)?;
-        let tmp = path.with_extension("json.tmp");
         let text = serde_json::to_string_pretty(self).map_err(|source| BankCacheError::Encode {
             path: path.display().to_string(),
             source,
         })?;
-        std::fs::write(&tmp, text).map_err(io)?;
-        std::fs::rename(&tmp, &path).map_err(io)?;
+        super::retained::write_atomically(&path, text.as_bytes()).map_err(io)?;
         Ok(path)
     }
 }
@@ -481,22 +479,16 @@ impl EnvelopeBank {
         dir: &std::path::Path,
         name: &str,
     ) -> Result<std::path::PathBuf, BankCacheError> {
-        use std::io::Write;
         let path = dir.join(name);
         let io = |source| BankCacheError::Io {
             path: path.display().to_string(),
             source,
         };
-        std::fs::create_dir_all(dir).map_err(io)?;
-        let tmp = path.with_extension(format!("json.{}.tmp", std::process::id()));
         let text = serde_json::to_string(self).map_err(|source| BankCacheError::Encode {
             path: path.display().to_string(),
             source,
         })?;
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
-        file.write_all(text.as_bytes()).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, &path).map_err(io)?;
+        super::retained::write_atomically(&path, text.as_bytes()).map_err(io)?;
         Ok(path)
     }
 

@@ -13,18 +13,22 @@
 //! - [`settings`]: what every pipeline shares;
 //! - [`latency`]: the node's diagnosis latencies in bounded memory;
 //! - [`node`]: the Zenoh node hosting many pipelines;
+//! - [`fleet`]: sharing the assets between the nodes of one network;
+//! - [`retained`]: the state of an asset that survives restarts and handovers;
 //! - [`offline`]: the same pipelines over a recording.
 
 pub mod assembly;
 pub mod asset;
 pub mod bank;
 pub mod envelope;
+pub mod fleet;
 pub mod latency;
 pub mod lattice;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;
 pub mod predictor;
+pub mod retained;
 pub mod settings;
 pub mod signatures;
 pub mod validate;

@@ -8,6 +8,13 @@
 //! session or the others. Alarm commands share the queue, with room of their own beyond the
 //! frames; one that finds no room is dropped, counted and logged as an error. Each worker drains
 //! its queue in order before it stops, so nothing accepted is lost on shutdown.
+//!
+//! Nodes on one network share the assets ([`fleet`]): each runs only the assets it owns, and
+//! every asset's retained state outlives its node.
+
+mod fleet;
+
+pub use fleet::{default_capacity, MEASURED_CORE_SHARE_PER_CHANNEL};
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
@@ -22,6 +29,7 @@ use zenoh::{Session, Wait};
 use super::asset::{AssetPipeline, Emitted};
 use super::bank::BankCache;
 use super::latency::LatencyWindow;
+use super::retained::{AssetState, StateDir};
 use super::settings::TwinSettings;
 use crate::record::foxglove::{log_json, LogLevel};
 use crate::stream::keys;
@@ -69,6 +77,13 @@ pub struct NodeConfig {
     pub queue_bytes: usize,
     /// Called with every emitted message.
     pub observer: Option<Observer>,
+    /// The most assets this node takes from the fleet ([`default_capacity`] by default).
+    pub capacity: usize,
+    /// The most asset names the node knows (seen or retained); new names beyond are refused and
+    /// counted, so a flood of names cannot grow its memory without bound.
+    pub max_known_assets: usize,
+    /// Where the assets' retained states are kept across restarts (none: in memory only).
+    pub state_dir: Option<std::path::PathBuf>,
 }
 
 impl std::fmt::Debug for NodeConfig {
@@ -78,15 +93,22 @@ impl std::fmt::Debug for NodeConfig {
             .field("assets", &self.assets)
             .field("queue_capacity", &self.queue_capacity)
             .field("queue_bytes", &self.queue_bytes)
+            .field("capacity", &self.capacity)
+            .field("state_dir", &self.state_dir)
             .finish()
     }
 }
 
 impl NodeConfig {
     /// A node named `node_name` with `settings`, discovering assets, queues of 1200 frames and
-    /// [`DEFAULT_QUEUE_BYTES`].
+    /// [`DEFAULT_QUEUE_BYTES`], the [`default_capacity`] for its channels, at most
+    /// [`DEFAULT_MAX_KNOWN_ASSETS`] asset names, no state folder.
     pub fn new(settings: TwinSettings, node_name: &str) -> Self {
+        let capacity = default_capacity(settings.channels().len());
         Self {
+            capacity,
+            max_known_assets: DEFAULT_MAX_KNOWN_ASSETS.max(capacity),
+            state_dir: None,
             settings: Arc::new(settings),
             node_name: node_name.to_string(),
             assets: Vec::new(),
@@ -96,6 +118,9 @@ impl NodeConfig {
         }
     }
 }
+
+/// The default bound on the asset names a node knows: a site's turbines with room to spare.
+pub const DEFAULT_MAX_KNOWN_ASSETS: usize = 10_000;
 
 /// The default byte budget of an asset's queue: 64 MiB (1200 frames of 0.1 s at 25.6 kHz, one
 /// channel, are ≈ 60 MB of JSON).
@@ -110,7 +135,10 @@ enum Job {
     Frame(Vec<u8>, FrameEncoding, Instant),
     Oversize(usize),
     Command(Vec<u8>),
+    /// The node stops: finish the queue, store the state.
     Stop,
+    /// The asset goes to another node: finish the queue, publish the state as released.
+    Release,
 }
 
 impl Job {
@@ -119,7 +147,7 @@ impl Job {
         match self {
             Job::Frame(p, _, _) => (1, p.len()),
             Job::Oversize(_) => (1, 0),
-            Job::Command(_) | Job::Stop => (0, 0),
+            Job::Command(_) | Job::Stop | Job::Release => (0, 0),
         }
     }
 }
@@ -273,6 +301,12 @@ struct Shared {
     serialize_failures: AtomicU64,
     started: Instant,
     latencies: Mutex<LatencyWindow>,
+    fleet: Mutex<fleet::FleetState>,
+    /// Serialises [`Shared::rebalance`], which callbacks of several kinds start.
+    rebalancing: Mutex<()>,
+    state_dir: Option<StateDir>,
+    /// Counters of the workers released to other nodes.
+    released: Mutex<Vec<(String, AssetCounters)>>,
 }
 
 /// A running node. Drop or [`TwinNode::shutdown`] stops it.
@@ -286,17 +320,38 @@ struct Declarations {
     _commands: zenoh::pubsub::Subscriber<()>,
     _status: zenoh::query::Queryable<()>,
     _node_status: zenoh::query::Queryable<()>,
+    _states: zenoh::pubsub::Subscriber<()>,
+    _state_queries: zenoh::query::Queryable<()>,
     _token: zenoh::liveliness::LivelinessToken,
+    _members: zenoh::pubsub::Subscriber<()>,
+    _member_token: zenoh::liveliness::LivelinessToken,
 }
 
 impl TwinNode {
-    /// Starts the node on `session`.
+    /// Starts the node on `session`: reads the state folder back, learns the fleet's members
+    /// and retained states, declares its own token and takes its share of the assets.
     pub fn start(
         session: Session,
         config: NodeConfig,
         banks: Arc<BankCache>,
         recorder: Option<Arc<dyn RecordSink>>,
     ) -> Result<Self, SessionError> {
+        let state_dir = config
+            .state_dir
+            .as_deref()
+            .map(StateDir::open)
+            .transpose()
+            .map_err(|e| SessionError::Io {
+                what: "state folder",
+                key: config
+                    .state_dir
+                    .as_ref()
+                    .map(|d| d.display().to_string())
+                    .unwrap_or_default(),
+                message: e.to_string(),
+            })?;
+        let fleet =
+            fleet::FleetState::new(&config.node_name, config.capacity, config.max_known_assets);
         let shared = Arc::new(Shared {
             session,
             config,
@@ -309,20 +364,19 @@ impl TwinNode {
             serialize_failures: AtomicU64::new(0),
             started: Instant::now(),
             latencies: Mutex::new(LatencyWindow::default()),
+            fleet: Mutex::new(fleet),
+            rebalancing: Mutex::new(()),
+            state_dir,
+            released: Mutex::new(Vec::new()),
         });
         let mut node = Self {
             shared,
             declarations: None,
         };
-        let assets = node.shared.config.assets.clone();
-        for asset in &assets {
-            if let Err(e) = node.shared.worker_for(asset) {
-                node.stop();
-                return Err(SessionError::Io {
-                    what: "asset worker thread",
-                    key: asset.clone(),
-                    message: e.to_string(),
-                });
+        node.shared.load_retained();
+        if let Ok(mut f) = node.shared.fleet.lock() {
+            for asset in &node.shared.config.assets {
+                f.view.see_asset(asset);
             }
         }
         match declare(&node.shared) {
@@ -332,6 +386,7 @@ impl TwinNode {
                 return Err(e);
             }
         }
+        node.shared.rebalance("start");
         Ok(node)
     }
 
@@ -379,6 +434,11 @@ impl TwinNode {
                     }
                     Err(_) => tracing::error!(%asset, "asset worker panicked"),
                 }
+            }
+        }
+        if let Ok(released) = self.shared.released.lock() {
+            for (asset, counters) in released.iter() {
+                report.assets.entry(asset.clone()).or_insert(*counters);
             }
         }
         report.node = self.shared.node_counters();
@@ -439,12 +499,57 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
         .declare_token(&token_key)
         .wait()
         .map_err(io("liveliness token", &token_key))?;
+    let states_key = keys::every_asset(&prefix, "state");
+    let s = shared.clone();
+    let states = session
+        .declare_subscriber(&states_key)
+        .callback(move |sample| {
+            if let Some(asset) = s.on_state_payload(&sample.payload().to_bytes()) {
+                s.rebalance(&format!("new asset: {asset}"));
+            }
+        })
+        .wait()
+        .map_err(io("subscriber", &states_key))?;
+    let s = shared.clone();
+    let state_queries = session
+        .declare_queryable(&states_key)
+        .callback(move |query| s.answer_state(&query))
+        .wait()
+        .map_err(io("queryable", &states_key))?;
+    // History first, then the synchronous query: a member that joins in between is seen by
+    // one of the two, and seeing it twice changes nothing.
+    let members_key = keys::all_fleet_members(&prefix);
+    let s = shared.clone();
+    let members = session
+        .liveliness()
+        .declare_subscriber(&members_key)
+        .history(true)
+        .callback(move |sample| {
+            if let Some(reason) = s.on_member(sample.key_expr().as_str(), sample.kind()) {
+                if s.fleet.lock().is_ok_and(|f| f.started) {
+                    s.rebalance(&reason);
+                }
+            }
+        })
+        .wait()
+        .map_err(io("liveliness subscriber", &members_key))?;
+    shared.query_fleet();
+    let member_key = keys::fleet_member(&prefix, &shared.config.node_name, shared.config.capacity);
+    let member_token = session
+        .liveliness()
+        .declare_token(&member_key)
+        .wait()
+        .map_err(io("liveliness token", &member_key))?;
     Ok(Declarations {
         _frames: frames,
         _commands: commands,
         _status: status,
         _node_status: node_status,
+        _states: states,
+        _state_queries: state_queries,
         _token: token,
+        _members: members,
+        _member_token: member_token,
     })
 }
 
@@ -456,14 +561,31 @@ impl Shared {
             self.unknown_frame(key, "malformed asset in the key");
             return;
         };
-        let queue = match self.queue_of(asset, true) {
-            Lookup::Found(q) => q,
-            Lookup::Unknown => {
+        let queue = match self.queue_of(asset) {
+            Some(q) => q,
+            None if !self.config.assets.is_empty()
+                && !self.config.assets.iter().any(|a| a == asset) =>
+            {
                 self.unknown_frame(key, "asset not monitored by this node");
                 return;
             }
-            // Counted and logged where the spawn failed.
-            Lookup::SpawnFailed => return,
+            None => match self.ownership_of(asset) {
+                fleet::Ownership::Mine => match self.queue_of(asset) {
+                    Some(q) => q,
+                    None => return,
+                },
+                fleet::Ownership::Elsewhere => return,
+                fleet::Ownership::Refused => {
+                    self.unknown_frame(
+                        key,
+                        &format!(
+                            "the node knows its maximum of {} asset names",
+                            self.config.max_known_assets
+                        ),
+                    );
+                    return;
+                }
+            },
         };
         let size = sample.payload().len();
         let job = if size > self.config.settings.limits().max_payload_bytes {
@@ -499,8 +621,12 @@ impl Shared {
         let prefix = self.config.settings.prefix();
         let key = sample.key_expr().as_str();
         let asset = super::validate::asset_of_key(prefix, key);
-        let found = asset.map(|a| self.queue_of(a, false));
-        let (Some(asset), Some(Lookup::Found(queue))) = (asset, found) else {
+        if asset.is_some_and(|a| self.queue_of(a).is_none() && self.owned_elsewhere(a)) {
+            // Its owner takes it; every node hears every command.
+            return;
+        }
+        let found = asset.and_then(|a| self.queue_of(a));
+        let (Some(asset), Some(queue)) = (asset, found) else {
             self.unknown_commands.fetch_add(1, Ordering::Relaxed);
             tracing::warn!(%key, "alarm command for an unknown asset");
             self.record_node_log(
@@ -564,55 +690,43 @@ impl Shared {
         }
     }
 
-    /// The queue of `asset`, creating its worker when the node discovers assets (`create`).
-    fn queue_of(self: &Arc<Self>, asset: &str, create: bool) -> Lookup {
-        let Ok(mut workers) = self.workers.lock() else {
-            return Lookup::Unknown;
-        };
-        if let Some(w) = workers.get(asset) {
-            return Lookup::Found(w.queue.clone());
-        }
-        let discover = self.config.assets.is_empty();
-        if !(create && discover) {
-            return Lookup::Unknown;
-        }
-        match register_worker(&mut workers, asset, &self.spawn_failures, || {
-            self.spawn_worker(asset)
-        }) {
-            Ok(w) => Lookup::Found(w.queue.clone()),
-            Err(e) => {
+    /// The queue of `asset`'s worker, if this node runs it.
+    fn queue_of(&self, asset: &str) -> Option<AssetQueue> {
+        self.workers
+            .lock()
+            .ok()?
+            .get(asset)
+            .map(|w| w.queue.clone())
+    }
+
+    /// Starts the worker of `asset`, continuing from `state` when one was kept, as owner of
+    /// ownership `epoch`.
+    fn spawn_worker(
+        self: &Arc<Self>,
+        asset: &str,
+        state: Option<&AssetState>,
+        epoch: u64,
+    ) -> std::io::Result<Worker> {
+        let (queue, rx) = AssetQueue::new(self.config.queue_capacity, self.config.queue_bytes);
+        let mut pipeline =
+            AssetPipeline::new(asset, self.config.settings.clone(), self.banks.clone());
+        if let Some(s) = state {
+            if let Err(e) = pipeline.restore(s) {
+                tracing::error!(%asset, "retained state not restored, the asset starts afresh: {e}");
                 self.record_node_log(
                     LogLevel::Error,
-                    &format!("asset `{asset}` not monitored: its worker thread did not start: {e}"),
+                    &format!("retained state of `{asset}` not restored, it starts afresh: {e}"),
                 );
-                Lookup::SpawnFailed
             }
         }
-    }
-
-    fn worker_for(self: &Arc<Self>, asset: &str) -> std::io::Result<()> {
-        let Ok(mut workers) = self.workers.lock() else {
-            return Err(std::io::Error::other("the worker table is poisoned"));
-        };
-        if workers.contains_key(asset) {
-            return Ok(());
-        }
-        register_worker(&mut workers, asset, &self.spawn_failures, || {
-            self.spawn_worker(asset)
-        })
-        .map(|_| ())
-    }
-
-    fn spawn_worker(self: &Arc<Self>, asset: &str) -> std::io::Result<Worker> {
-        let (queue, rx) = AssetQueue::new(self.config.queue_capacity, self.config.queue_bytes);
-        let pipeline = AssetPipeline::new(asset, self.config.settings.clone(), self.banks.clone());
+        pipeline.set_owner(&self.config.node_name, epoch);
         let status = Arc::new(Mutex::new(pipeline.status()));
         let s = self.clone();
         let (qs, st) = (queue.state.clone(), status.clone());
         let thread = std::thread::Builder::new()
             .name(format!("asset-{asset}"))
             .spawn(move || s.run_worker(pipeline, &rx, &qs, &st))?;
-        tracing::info!(%asset, "monitoring a new asset");
+        tracing::info!(%asset, epoch, restored = state.is_some(), "monitoring an asset");
         Ok(Worker {
             queue,
             status,
@@ -627,6 +741,11 @@ impl Shared {
         queue: &QueueState,
         status: &Mutex<AssetStatus>,
     ) -> AssetCounters {
+        let mut released = false;
+        // The state as taken over, published and stored at once: every node learns the epoch.
+        if pipeline.take_state_changed() {
+            self.retain(pipeline.retained(wall_ns()));
+        }
         while let Ok(job) = rx.recv() {
             queue.release(&job);
             if count_drops(&mut pipeline, queue) {
@@ -643,8 +762,15 @@ impl Shared {
                 Job::Oversize(size) => pipeline.on_oversize(size),
                 Job::Command(payload) => pipeline.on_command(&payload),
                 Job::Stop => break,
+                Job::Release => {
+                    released = true;
+                    break;
+                }
             };
             self.deliver(&mut pipeline, &emitted);
+            if pipeline.take_state_changed() {
+                self.retain(pipeline.retained(wall_ns()));
+            }
             if let Some(at) = arrived {
                 if emitted
                     .iter()
@@ -660,6 +786,18 @@ impl Shared {
             }
         }
         count_drops(&mut pipeline, queue);
+        let mut last = pipeline.retained(wall_ns());
+        last.released = released;
+        if released && pipeline.has_partial_window() {
+            if let Ok(mut f) = self.fleet.lock() {
+                f.windows_lost += 1;
+            }
+            tracing::info!(
+                asset = pipeline.asset(),
+                "handed over with a partly filled window, which is lost"
+            );
+        }
+        self.retain(last);
         pipeline.counters()
     }
 
@@ -733,6 +871,11 @@ impl Shared {
             assets,
             recorder: self.recorder.as_ref().and_then(|r| r.status()),
             counters: self.node_counters(),
+            fleet: self
+                .fleet
+                .lock()
+                .ok()
+                .map(|f| f.status(self.config.capacity)),
         }
     }
 
@@ -782,13 +925,6 @@ impl Shared {
             tracing::warn!(%key, "status reply failed: {e}");
         }
     }
-}
-
-/// The result of looking up an asset's queue.
-enum Lookup {
-    Found(AssetQueue),
-    Unknown,
-    SpawnFailed,
 }
 
 /// Counts into `pipeline` the drops the callbacks made since the last call; true if any.
