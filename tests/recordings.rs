@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use geartwin::alarm::{AlarmEvent, AlarmState, Location};
-use geartwin::record::migrate::{migrate_recording, upgrade_message};
+use geartwin::record::migrate::{migrate_recording, strip_producer, upgrade_message};
 use geartwin::record::reader::read_recording;
 use geartwin::stream::schemas;
 use geartwin::twin::offline::{node_inputs, OfflineTwin, RecordedInput};
@@ -71,6 +71,8 @@ fn replay(
             let mut v = serde_json::from_slice(&m.data).expect("json");
             // Recordings older than issue 14 spell the speed source `SpectralMeshComb`.
             upgrade_message(&m.schema_name, &mut v);
+            // The live node's name and epoch are not the pipeline's output.
+            strip_producer(&mut v);
             v
         })
         .collect();

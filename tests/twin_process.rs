@@ -181,3 +181,333 @@ fn sigkill_leaves_a_file_readable_up_to_the_last_flush() {
         }
     }
 }
+
+// ---- a fleet: `geartwin router`, three nodes, a rig of six assets ---------------------------
+
+use geartwin::stream::keys;
+use geartwin::stream::session::{self, Role, SessionOptions};
+use geartwin::twin::fleet::assignment::{assign, Member};
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Arc, Mutex};
+use zenoh::Wait;
+
+const NODES: [&str; 3] = ["fleet-a", "fleet-b", "fleet-c"];
+
+fn start_fleet_node(endpoint: &str, name: &str, dir: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_geartwin"))
+        .args([
+            "twin",
+            "--node",
+            name,
+            "--connect",
+            endpoint,
+            "--hop-s",
+            "5",
+            "--wait-for-banks",
+            "--state-dir",
+        ])
+        .arg(dir.join(name))
+        .arg("--cache")
+        .arg(shared_cache())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("twin starts")
+}
+
+/// (asset → (answering node, epoch, non-normal alarms)) from the status queryables.
+type Statuses = BTreeMap<String, (String, u64, Vec<(String, String, String)>)>;
+
+fn statuses(client: &zenoh::Session) -> Statuses {
+    let mut out = Statuses::new();
+    let replies = client
+        .get("geartwin/*/status")
+        .timeout(Duration::from_secs(3))
+        .wait()
+        .expect("status query");
+    while let Ok(reply) = replies.recv() {
+        let Ok(sample) = reply.result() else { continue };
+        let v: serde_json::Value =
+            serde_json::from_slice(&sample.payload().to_bytes()).expect("status json");
+        for a in v["assets"].as_array().expect("assets") {
+            let alarms = a["alarms"]
+                .as_array()
+                .expect("alarms")
+                .iter()
+                .filter(|x| x["state"] != "normal")
+                .map(|x| {
+                    let w = |k: &str| x[k].as_str().unwrap_or_default().to_string();
+                    (w("location"), w("level"), w("state"))
+                })
+                .collect();
+            let prev = out.insert(
+                a["asset"].as_str().expect("asset").to_string(),
+                (
+                    v["node"].as_str().expect("node").to_string(),
+                    a["ownership_epoch"].as_u64().expect("epoch"),
+                    alarms,
+                ),
+            );
+            assert!(prev.is_none(), "two nodes answer for {}", a["asset"]);
+        }
+    }
+    out
+}
+
+fn pinion_raised(alarms: &[(String, String, String)], state: &str) -> bool {
+    ["alert", "danger"].iter().all(|level| {
+        alarms
+            .iter()
+            .any(|(l, lv, s)| l == "pinion" && lv == level && s == state)
+    })
+}
+
+/// The fleet as a site runs it, each part its own process (issue 12): a router, three nodes
+/// with state folders, a rig of six assets with a pinion defect.
+/// - Every asset is diagnosed by exactly the node the pure assignment names, once per window,
+///   and every output names that node.
+/// - A SIGKILLed node's assets are taken over within the lease with their alarms as they were
+///   (unacknowledged, not raised again when frames come back), at epoch 2.
+/// - An acknowledgement through the owner stays through a restart of every node: the restarted
+///   fleet answers `…/status` with the same alarm states before any frame arrives.
+#[test]
+fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_alarm() {
+    let dir = temp_dir("fleet");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut router = Command::new(env!("CARGO_BIN_EXE_geartwin"))
+        .args(["router", "--listen", &endpoint])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("router starts");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut nodes: BTreeMap<&str, Child> = NODES
+        .iter()
+        .map(|n| (*n, start_fleet_node(&endpoint, n, &dir)))
+        .collect();
+    let client = zenoh::open(
+        session::config(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("config"),
+    )
+    .wait()
+    .expect("client session");
+    let seen: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let s = seen.clone();
+    let _outputs = client
+        .declare_subscriber("geartwin/*/diagnosis")
+        .callback(move |sample| {
+            if let Ok(v) = serde_json::from_slice(&sample.payload().to_bytes()) {
+                s.lock().expect("lock").push(v);
+            }
+        })
+        .wait()
+        .expect("subscriber");
+    let events: Arc<Mutex<Vec<serde_json::Value>>> = Arc::default();
+    let e = events.clone();
+    let _alarms = client
+        .declare_subscriber("geartwin/*/alarm")
+        .callback(move |sample| {
+            if let Ok(v) = serde_json::from_slice(&sample.payload().to_bytes()) {
+                e.lock().expect("lock").push(v);
+            }
+        })
+        .wait()
+        .expect("subscriber");
+    let members = || {
+        let replies = client
+            .liveliness()
+            .get(keys::all_fleet_members("geartwin"))
+            .timeout(Duration::from_secs(2))
+            .wait()
+            .expect("liveliness");
+        let mut m = Vec::new();
+        while let Ok(r) = replies.recv() {
+            if let Ok(s) = r.result() {
+                if let Some((n, c)) = keys::member_of("geartwin", s.key_expr().as_str()) {
+                    m.push(Member {
+                        node: n.to_string(),
+                        capacity: c,
+                    });
+                }
+            }
+        }
+        m
+    };
+    let mut fleet = Vec::new();
+    assert!(
+        common::wait_until(Duration::from_secs(20), || {
+            fleet = members();
+            fleet.len() == 3
+        }),
+        "three members: {fleet:?}"
+    );
+    let assets: Vec<String> = (1..=6).map(|i| format!("rig-{i:02}")).collect();
+    let expected = assign(&fleet, &assets);
+    assert!(expected.unowned.is_empty());
+    rig_assets(
+        &endpoint,
+        &["--duration", "30s", "--rate", "2", "--seed", "3"],
+    );
+    // Every asset's pinion alarms are up (the first windows wait for the bank).
+    let mut st = Statuses::new();
+    assert!(
+        common::wait_until(Duration::from_secs(240), || {
+            st = statuses(&client);
+            st.len() == 6
+                && st
+                    .values()
+                    .all(|(_, _, a)| pinion_raised(a, "unacknowledged"))
+        }),
+        "alarms raised on every asset: {st:?}"
+    );
+    for (asset, (node, epoch, _)) in &st {
+        assert_eq!(
+            node, &expected.owner[asset],
+            "{asset} is answered by its owner"
+        );
+        assert_eq!(*epoch, 1, "{asset}");
+    }
+    let diagnoses = seen.lock().expect("lock").clone();
+    let mut windows = BTreeSet::new();
+    for d in &diagnoses {
+        let asset = d["asset"].as_str().expect("asset");
+        assert_eq!(
+            d["node"].as_str(),
+            Some(expected.owner[asset].as_str()),
+            "{d}"
+        );
+        assert_eq!(d["ownership_epoch"], 1);
+        let w = d["window_index"].as_u64().expect("window");
+        assert!(
+            windows.insert((asset.to_string(), w)),
+            "{asset} window {w} diagnosed twice"
+        );
+    }
+    assert!(diagnoses.len() >= 6 * 4, "{} diagnoses", diagnoses.len());
+
+    // SIGKILL the node with the most assets; the survivors take them with their alarms.
+    let loads = expected.loads(&fleet);
+    let (victim, _) = loads.iter().max_by_key(|(_, n)| **n).expect("a node");
+    let victim = victim.clone();
+    let moved: Vec<String> = expected.of(&victim).map(str::to_string).collect();
+    let mut killed = nodes.remove(victim.as_str()).expect("victim");
+    signal(&killed, "-KILL");
+    let _ = killed.wait();
+    let killed_at = Instant::now();
+    let raised_before = events.lock().expect("lock").len();
+    assert!(
+        common::wait_until(Duration::from_secs(30), || {
+            st = statuses(&client);
+            st.len() == 6 && moved.iter().all(|a| st[a].0 != victim)
+        }),
+        "taken over: {st:?}"
+    );
+    eprintln!(
+        "{} assets of {victim} taken over in {:.1} s",
+        moved.len(),
+        killed_at.elapsed().as_secs_f64()
+    );
+    for a in &moved {
+        let (node, epoch, alarms) = &st[a];
+        assert_ne!(node, &victim);
+        assert_eq!(*epoch, 2, "{a}: one handover");
+        assert!(pinion_raised(alarms, "unacknowledged"), "{a}: {alarms:?}");
+    }
+    // Frames again: the taken-over alarms go on, and are not raised a second time.
+    rig_assets(
+        &endpoint,
+        &["--duration", "20s", "--rate", "2", "--seed", "4"],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let after: Vec<serde_json::Value> = events.lock().expect("lock")[raised_before..].to_vec();
+    for e in &after {
+        let asset = e["asset"].as_str().expect("asset");
+        if moved.iter().any(|a| a == asset) {
+            assert_ne!(
+                (e["previous_state"].as_str(), e["state"].as_str()),
+                (Some("normal"), Some("unacknowledged")),
+                "raised again after the handover: {e}"
+            );
+            assert_eq!(e["ownership_epoch"], 2, "{e}");
+        }
+    }
+    let taken: Vec<serde_json::Value> = seen
+        .lock()
+        .expect("lock")
+        .iter()
+        .filter(|d| moved.iter().any(|a| d["asset"] == a.as_str()) && d["ownership_epoch"] == 2)
+        .cloned()
+        .collect();
+    assert!(
+        !taken.is_empty(),
+        "the new owners diagnose the taken-over assets"
+    );
+
+    // An operator acknowledges one alarm; then every node restarts.
+    let acked = &moved[0];
+    let ack = serde_json::json!({"asset": acked, "location": "pinion", "level": "alert",
+        "user": "ana", "action": "acknowledge"});
+    client
+        .put(keys::alarm_ack("geartwin", acked), ack.to_string())
+        .wait()
+        .expect("ack");
+    assert!(
+        common::wait_until(Duration::from_secs(10), || {
+            st = statuses(&client);
+            st[acked]
+                .2
+                .iter()
+                .any(|(l, lv, s)| l == "pinion" && lv == "alert" && s == "acknowledged")
+        }),
+        "acknowledged: {st:?}"
+    );
+    let before: BTreeMap<String, Vec<(String, String, String)>> = st
+        .iter()
+        .map(|(a, (_, _, al))| (a.clone(), al.clone()))
+        .collect();
+    for (_, n) in nodes.iter() {
+        signal(n, "-TERM");
+    }
+    for (_, mut n) in std::mem::take(&mut nodes) {
+        let out = n.wait().expect("node exits");
+        assert!(out.success(), "a node failed on SIGTERM");
+    }
+    let nodes: Vec<Child> = NODES
+        .iter()
+        .map(|n| start_fleet_node(&endpoint, n, &dir))
+        .collect();
+    let mut restarted = Statuses::new();
+    assert!(
+        common::wait_until(Duration::from_secs(20), || {
+            restarted = statuses(&client);
+            restarted.len() == 6
+        }),
+        "the restarted fleet answers for every asset: {restarted:?}"
+    );
+    for (asset, alarms) in &before {
+        assert_eq!(&restarted[asset].2, alarms, "{asset} after the restart");
+    }
+    for mut n in nodes {
+        signal(&n, "-TERM");
+        let _ = n.wait();
+    }
+    signal(&router, "-TERM");
+    let _ = router.wait();
+}
+
+fn rig_assets(endpoint: &str, extra: &[&str]) {
+    let mut args = vec![
+        "rig",
+        "--connect",
+        endpoint,
+        "--assets",
+        "6",
+        "--defect",
+        "pinion:0.6@5s",
+    ];
+    args.extend_from_slice(extra);
+    let out = geartwin(&args);
+    assert!(
+        out.status.success(),
+        "rig: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

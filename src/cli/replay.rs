@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use super::zenoh_args::ZenohArgs;
 use geartwin::alarm::AlarmEvent;
-use geartwin::record::migrate::upgrade_message;
+use geartwin::record::migrate::{strip_producer, upgrade_message};
 use geartwin::record::reader::{read_recording, RecordedMessage, Recording};
 use geartwin::record::recorder::{RecordMessage, RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::publisher::Rate;
@@ -227,6 +227,7 @@ fn compare_with_recording(all: &[RecordedMessage], produced: &[(String, Vec<u8>)
             // Old recordings spell some words as schema 1 first did; compare in today's words.
             .map(|mut v| {
                 upgrade_message(name, &mut v);
+                strip_producer(&mut v);
                 v
             })
             .collect();
@@ -237,6 +238,10 @@ fn compare_with_recording(all: &[RecordedMessage], produced: &[(String, Vec<u8>)
             .iter()
             .filter(|(n, _)| n == name)
             .filter_map(|(_, d)| serde_json::from_slice(d).ok())
+            .map(|mut v| {
+                strip_producer(&mut v);
+                v
+            })
             .collect();
         let same = recorded.iter().filter(|r| replayed.contains(r)).count();
         println!(

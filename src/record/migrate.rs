@@ -45,6 +45,18 @@ pub fn upgrade_message(schema_name: &str, message: &mut Value) -> bool {
     }
 }
 
+/// Removes the producing node's identity (`node`, `ownership_epoch`) from a message: a live
+/// node stamps its outputs with them, an offline replay of the same frames has none, and the
+/// pipeline's output is what is compared. True when it removed anything.
+pub fn strip_producer(message: &mut Value) -> bool {
+    let Some(fields) = message.as_object_mut() else {
+        return false;
+    };
+    let node = fields.remove("node").is_some();
+    let epoch = fields.remove("ownership_epoch").is_some();
+    node || epoch
+}
+
 /// What [`migrate_recording`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Migration {
@@ -123,6 +135,14 @@ pub fn migrate_recording(from: &Path, to: &Path) -> Result<Migration, RecordErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_producer_is_stripped_and_nothing_else() {
+        let mut v = serde_json::json!({"asset": "a", "node": "n1", "ownership_epoch": 2, "verdict": "healthy"});
+        assert!(strip_producer(&mut v));
+        assert_eq!(v, serde_json::json!({"asset": "a", "verdict": "healthy"}));
+        assert!(!strip_producer(&mut v));
+    }
     use crate::diagnostics::speed::{SpeedEstimate, SpeedSource};
     use serde_json::json;
 

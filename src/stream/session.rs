@@ -127,16 +127,19 @@ fn from_file(path: &Path) -> Result<Config, SessionError> {
 
 fn loopback_peer(role: Role, options: &SessionOptions) -> Result<Config, SessionError> {
     let mut config = Config::default();
+    let routed_node =
+        role == Role::Node && !options.connect.is_empty() && options.listen.is_empty();
     let mode = match role {
         Role::Router => "\"router\"",
+        // A node of a fleet reaches the others through the site's routers, as a client: a
+        // peer there would wait to be meshed with peers it cannot reach.
+        Role::Node if routed_node => "\"client\"",
         Role::Node | Role::Client => "\"peer\"",
     };
     set(&mut config, "mode", mode)?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
     let (connect, listen) = match role {
-        Role::Node if !options.connect.is_empty() && options.listen.is_empty() => {
-            (options.connect.clone(), Vec::new())
-        }
+        Role::Node if routed_node => (options.connect.clone(), Vec::new()),
         Role::Node | Role::Router => (options.connect.clone(), or_default(&options.listen)),
         Role::Client => (or_default(&options.connect), options.listen.clone()),
     };
@@ -342,6 +345,7 @@ mod tests {
         )
         .expect("config");
         assert_eq!(n.get_json("listen/endpoints").expect("listen"), "[]");
+        assert_eq!(n.get_json("mode").expect("mode"), "\"client\"");
         assert!(n
             .get_json("connect/endpoints")
             .expect("connect")
