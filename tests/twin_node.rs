@@ -380,3 +380,65 @@ fn json_and_protobuf_frames_are_accepted_diagnosed_alike_and_recorded_as_they_ca
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn threads_of_this_process() -> usize {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Threads:"))
+                .and_then(|n| n.trim().parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// A flood of new asset names (500 in a few seconds, as a misconfigured DAQ or an attacker
+/// sends them) cannot make a node start unbounded threads or remember unbounded names: it runs
+/// at most its capacity, remembers at most its maximum of names, and reports the rest (status
+/// and counters), while it keeps running.
+#[test]
+fn a_flood_of_asset_names_is_bounded_by_capacity_and_reported() {
+    let port = common::free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let session =
+        session::open(Role::Node, &SessionOptions::listen_on(&endpoint)).expect("node session");
+    let settings = common::twin_settings(5.0);
+    let banks = common::banks(&settings);
+    let mut config = NodeConfig::new(settings, "node-flood");
+    config.capacity = 5;
+    config.max_known_assets = 50;
+    let threads_before = threads_of_this_process();
+    let node = TwinNode::start(session, config, banks, None).expect("node");
+    let c = client(port);
+    std::thread::sleep(Duration::from_millis(500));
+    for i in 0..500 {
+        c.put(keys::vibration(PREFIX, &format!("flood-{i:03}")), "{}")
+            .wait()
+            .expect("put");
+    }
+    let mut status = node.status();
+    let settled = common::wait_until(Duration::from_secs(10), || {
+        status = node.status();
+        status
+            .fleet
+            .as_ref()
+            .is_some_and(|f| f.refused_asset_names + f.known_assets as u64 == 500)
+    });
+    assert!(settled, "{:?}", status.fleet);
+    let fleet = status.fleet.clone().expect("fleet status");
+    assert_eq!(fleet.owned, 5);
+    assert_eq!(status.assets.len(), 5, "five workers");
+    assert_eq!(fleet.known_assets, 50);
+    assert_eq!(fleet.refused_asset_names, 450);
+    assert_eq!(fleet.unowned_count, 45);
+    assert_eq!(fleet.unowned.len(), 45);
+    assert!(
+        status.counters.unknown_asset_frames >= 450,
+        "{:?}",
+        status.counters
+    );
+    let grown = threads_of_this_process().saturating_sub(threads_before);
+    // Five asset workers and Zenoh's own threads for the new sessions, never one per name.
+    assert!(grown < 60, "{grown} more threads for 500 names");
+    drop(node.shutdown());
+}

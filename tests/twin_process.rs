@@ -193,6 +193,28 @@ use zenoh::Wait;
 
 const NODES: [&str; 3] = ["fleet-a", "fleet-b", "fleet-c"];
 
+/// Kills every process it was given when dropped, so a failed assertion leaves no node running
+/// (and holding the test's output pipes).
+#[derive(Default)]
+struct KillOnDrop(Mutex<Vec<u32>>);
+
+impl KillOnDrop {
+    fn watch(&self, child: Child) -> Child {
+        self.0.lock().expect("lock").push(child.id());
+        child
+    }
+}
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        for pid in self.0.lock().map(|p| p.clone()).unwrap_or_default() {
+            let _ = Command::new("kill")
+                .args(["-KILL", &pid.to_string()])
+                .status();
+        }
+    }
+}
+
 fn start_fleet_node(endpoint: &str, name: &str, dir: &Path) -> Child {
     Command::new(env!("CARGO_BIN_EXE_geartwin"))
         .args([
@@ -210,7 +232,7 @@ fn start_fleet_node(endpoint: &str, name: &str, dir: &Path) -> Child {
         .arg("--cache")
         .arg(shared_cache())
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        .stderr(Stdio::null())
         .spawn()
         .expect("twin starts")
 }
@@ -274,15 +296,18 @@ fn pinion_raised(alarms: &[(String, String, String)], state: &str) -> bool {
 fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_alarm() {
     let dir = temp_dir("fleet");
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let mut router = Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(["router", "--listen", &endpoint])
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("router starts");
+    let guard = KillOnDrop::default();
+    let mut router = guard.watch(
+        Command::new(env!("CARGO_BIN_EXE_geartwin"))
+            .args(["router", "--listen", &endpoint])
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("router starts"),
+    );
     std::thread::sleep(Duration::from_millis(500));
     let mut nodes: BTreeMap<&str, Child> = NODES
         .iter()
-        .map(|n| (*n, start_fleet_node(&endpoint, n, &dir)))
+        .map(|n| (*n, guard.watch(start_fleet_node(&endpoint, n, &dir))))
         .collect();
     let client = zenoh::open(
         session::config(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("config"),
@@ -382,6 +407,7 @@ fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_al
         );
     }
     assert!(diagnoses.len() >= 6 * 4, "{} diagnoses", diagnoses.len());
+    python_late_joiner_sees(&endpoint, &st);
 
     // SIGKILL the node with the most assets; the survivors take them with their alarms.
     let loads = expected.loads(&fleet);
@@ -472,7 +498,7 @@ fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_al
     }
     let nodes: Vec<Child> = NODES
         .iter()
-        .map(|n| start_fleet_node(&endpoint, n, &dir))
+        .map(|n| guard.watch(start_fleet_node(&endpoint, n, &dir)))
         .collect();
     let mut restarted = Statuses::new();
     assert!(
@@ -510,4 +536,40 @@ fn rig_assets(endpoint: &str, extra: &[&str]) {
         "rig: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// A Python monitoring system that connects late gets the current alarm state of every asset at
+/// once, from the owners' status and from the retained states, the same as `st`.
+fn python_late_joiner_sees(endpoint: &str, st: &Statuses) {
+    common::ensure_python_packages(
+        "import importlib.metadata as m, zenoh; assert m.version('eclipse-zenoh').startswith('1.10.')",
+        &["eclipse-zenoh==1.10.2"],
+    );
+    let out = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/fleet_client.py"
+        ))
+        .args(["--connect", endpoint, "--seconds", "1"])
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["errors"], serde_json::json!([]), "{v}");
+    for (asset, (node, epoch, alarms)) in st {
+        let status = &v["status"][asset];
+        assert_eq!(status["node"], node.as_str(), "{v}");
+        assert_eq!(status["epoch"], *epoch, "{v}");
+        let state = &v["state"][asset];
+        assert_eq!(state["node"], node.as_str(), "{v}");
+        for (loc, level, shown) in alarms {
+            let k = format!("{loc}/{level}");
+            assert_eq!(status["alarms"][&k], shown.as_str(), "{asset} {k}: {v}");
+            assert_eq!(state["alarms"][&k], shown.as_str(), "{asset} {k}: {v}");
+        }
+    }
 }

@@ -90,6 +90,11 @@ pub struct TwinArgs {
     /// measured cost of one asset, 3.1 % of a core per channel).
     #[arg(long, value_name = "N")]
     capacity: Option<usize>,
+    /// How long the node listens to the fleet (members, retained states) before it takes its
+    /// first assets, so that nodes restarted together agree at once and continue from the
+    /// newest copy of every state (s).
+    #[arg(long, default_value_t = 2.0, value_name = "S")]
+    settle_s: f64,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -179,6 +184,12 @@ pub fn run(args: TwinArgs) -> Result<()> {
         config.max_known_assets = config.max_known_assets.max(c);
     }
     config.state_dir = args.state_dir.clone();
+    anyhow::ensure!(
+        args.settle_s.is_finite() && (0.0..=600.0).contains(&args.settle_s),
+        "--settle-s {}: between 0 and 600 s",
+        args.settle_s
+    );
+    config.settle = Duration::from_secs_f64(args.settle_s);
     let capacity = config.capacity;
     config.observer = Some(Arc::new(|e| {
         if e.schema.name == schemas::ALARM_EVENT.name {

@@ -432,6 +432,9 @@ pub struct AssetState {
     pub node: String,
     /// Its ownership epoch: 1 for the first owner, +1 at every handover.
     pub epoch: u64,
+    /// Changes of the state since the asset was first seen: +1 at every alarm change, command
+    /// and diagnosis, carried across handovers, so the newest copy wins wherever it is kept.
+    pub revision: u64,
     /// Wall-clock time the state was taken (ns since the Unix epoch).
     pub saved_ns: u64,
     /// The owner gave the asset up (to a node that joined) after taking this state.
@@ -447,9 +450,10 @@ pub struct AssetState {
 }
 
 impl AssetState {
-    /// Whether `self` is newer than `other`: a later epoch, or the same epoch taken later.
+    /// Whether `self` is newer than `other`: more changes, or as many taken later. (Not the
+    /// epoch: a node restarted alone with an old copy takes a new epoch of an old state.)
     pub fn is_newer_than(&self, other: &AssetState) -> bool {
-        (self.epoch, self.saved_ns) > (other.epoch, other.saved_ns)
+        (self.revision, self.saved_ns) > (other.revision, other.saved_ns)
     }
 }
 

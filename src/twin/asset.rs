@@ -92,6 +92,8 @@ pub struct AssetPipeline {
     /// The retained state changed since [`AssetPipeline::take_state_changed`] (an alarm event or
     /// a diagnosis).
     state_changed: bool,
+    /// Changes of the retained state (carried across restarts and handovers).
+    revision: u64,
 }
 
 impl std::fmt::Debug for AssetPipeline {
@@ -145,6 +147,7 @@ impl AssetPipeline {
             steady_frames: 0,
             owner: None,
             state_changed: false,
+            revision: 0,
             settings,
             banks,
         }
@@ -169,6 +172,7 @@ impl AssetPipeline {
             asset: self.asset.clone(),
             node: node.to_string(),
             epoch,
+            revision: self.revision,
             saved_ns,
             released: false,
             window_index: self.window_index,
@@ -186,6 +190,8 @@ impl AssetPipeline {
         }
         self.latest = state.latest.clone();
         self.window_index = state.window_index;
+        self.revision = state.revision;
+        self.state_changed = true;
         Ok(())
     }
 
@@ -195,9 +201,12 @@ impl AssetPipeline {
         self.window.held() > 0
     }
 
-    /// Whether the retained state changed since the last call (and resets the flag).
+    /// Whether the retained state changed since the last call (and resets the flag); a change
+    /// counts one revision.
     pub fn take_state_changed(&mut self) -> bool {
-        std::mem::take(&mut self.state_changed)
+        let changed = std::mem::take(&mut self.state_changed);
+        self.revision += u64::from(changed);
+        changed
     }
 
     /// The asset id.

@@ -199,6 +199,7 @@ mod tests {
             asset: asset.into(),
             node: "n1".into(),
             epoch,
+            revision: epoch * 10,
             saved_ns: 5,
             released: false,
             window_index: 7,
@@ -296,11 +297,15 @@ mod tests {
     }
 
     #[test]
-    fn newer_means_a_later_epoch_then_a_later_time() {
+    fn newer_means_more_changes_then_a_later_time_whatever_the_epoch() {
         let a = state("x", 2);
         let mut b = state("x", 2);
         b.saved_ns = 6;
         assert!(b.is_newer_than(&a) && !a.is_newer_than(&b));
         assert!(state("x", 3).is_newer_than(&b));
+        // An old copy taken over at a higher epoch is still old.
+        let mut stale = state("x", 9);
+        stale.revision = 3;
+        assert!(a.is_newer_than(&stale));
     }
 }

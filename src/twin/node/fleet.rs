@@ -210,8 +210,18 @@ impl Shared {
         let Ok(mut f) = self.fleet.lock() else {
             return None;
         };
-        // What this node owns, it is the authority on: another's word on it is stale.
-        if f.view.owned().contains(&state.asset) && state.node != me {
+        if f.view.owned().contains(&state.asset) {
+            // This node runs the asset; another's copy counts only when it is newer than what
+            // the worker runs on (the previous owner's last word, or a copy this node did not
+            // have when it took the asset): then the worker continues from it.
+            let behind = state.node != me
+                && f.kept
+                    .get(&state.asset)
+                    .is_none_or(|mine| state.is_newer_than(mine));
+            drop(f);
+            if behind {
+                self.hand_to_worker(state);
+            }
             return None;
         }
         let new_asset = f.view.see_asset(&state.asset) == Seen::New;
@@ -222,6 +232,89 @@ impl Shared {
             self.store_state(&state);
         }
         new_asset.then_some(asset)
+    }
+
+    /// Sends a newer state of an owned asset to its worker, never blocking (a full queue loses
+    /// it, logged: the worker keeps running on its own).
+    fn hand_to_worker(&self, state: AssetState) {
+        let asset = state.asset.clone();
+        let tx = self
+            .workers
+            .lock()
+            .ok()
+            .and_then(|w| w.get(&asset).map(|w| w.queue.tx.clone()));
+        if let Some(tx) = tx {
+            if tx.try_send(Job::Adopt(Box::new(state))).is_err() {
+                tracing::warn!(%asset, "a newer retained state was not adopted: the asset's queue is full");
+            }
+        }
+    }
+
+    /// Continues `pipeline` from a newer retained state heard from another node.
+    pub(super) fn adopt(
+        &self,
+        pipeline: &mut crate::twin::asset::AssetPipeline,
+        state: &AssetState,
+    ) {
+        let asset = pipeline.asset().to_string();
+        match pipeline.restore(state) {
+            Ok(()) => {
+                tracing::info!(%asset, from = %state.node, revision = state.revision, "continuing from a newer retained state");
+                if pipeline.take_state_changed() {
+                    self.retain(pipeline.retained(wall_ns()));
+                }
+            }
+            Err(e) => tracing::error!(%asset, "a newer retained state could not be adopted: {e}"),
+        }
+    }
+
+    /// A starting node listens for [`super::NodeConfig::settle`], asks for the states again
+    /// (the nodes started with it answer now), and publishes the copies it holds that are
+    /// newer than what the fleet answered, so their owners continue from them.
+    pub(super) fn settle(&self) {
+        let settle = self.config.settle;
+        if settle.is_zero() {
+            return;
+        }
+        let before: HashMap<String, (u64, u64)> = self
+            .fleet
+            .lock()
+            .map(|f| {
+                f.kept
+                    .iter()
+                    .map(|(a, s)| (a.clone(), (s.revision, s.saved_ns)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        std::thread::sleep(settle);
+        self.query_fleet();
+        // What nobody answered with a newer copy of may be newer than what its owner runs on.
+        let ours: Vec<AssetState> = self
+            .fleet
+            .lock()
+            .map(|f| {
+                f.kept
+                    .values()
+                    .filter(|s| before.get(&s.asset) == Some(&(s.revision, s.saved_ns)))
+                    .cloned()
+                    .collect()
+            })
+            .unwrap_or_default();
+        let prefix = self.config.settings.prefix();
+        for s in ours {
+            let key = keys::asset_state(prefix, &s.asset);
+            if let Ok(payload) = serde_json::to_vec(&s) {
+                if let Err(e) = put_json(
+                    &self.session,
+                    &key,
+                    schemas::ASSET_STATE,
+                    payload,
+                    Qos::Events,
+                ) {
+                    tracing::warn!("{e}");
+                }
+            }
+        }
     }
 
     /// Writes `state` to the state folder, if there is one; a failure is logged, not fatal.

@@ -84,6 +84,10 @@ pub struct NodeConfig {
     pub max_known_assets: usize,
     /// Where the assets' retained states are kept across restarts (none: in memory only).
     pub state_dir: Option<std::path::PathBuf>,
+    /// How long a starting node listens to the fleet (members, retained states) before it takes
+    /// its first assets: nodes restarted together then agree from the start, and each continues
+    /// from the newest copy of every state. Zero for a node on its own.
+    pub settle: std::time::Duration,
 }
 
 impl std::fmt::Debug for NodeConfig {
@@ -109,6 +113,7 @@ impl NodeConfig {
             capacity,
             max_known_assets: DEFAULT_MAX_KNOWN_ASSETS.max(capacity),
             state_dir: None,
+            settle: std::time::Duration::ZERO,
             settings: Arc::new(settings),
             node_name: node_name.to_string(),
             assets: Vec::new(),
@@ -139,6 +144,9 @@ enum Job {
     Stop,
     /// The asset goes to another node: finish the queue, publish the state as released.
     Release,
+    /// A newer retained state of this asset came from another node (its previous owner's last
+    /// word, or a copy kept while this node ran on an older one): continue from it.
+    Adopt(Box<AssetState>),
 }
 
 impl Job {
@@ -147,7 +155,7 @@ impl Job {
         match self {
             Job::Frame(p, _, _) => (1, p.len()),
             Job::Oversize(_) => (1, 0),
-            Job::Command(_) | Job::Stop | Job::Release => (0, 0),
+            Job::Command(_) | Job::Stop | Job::Release | Job::Adopt(_) => (0, 0),
         }
     }
 }
@@ -386,6 +394,7 @@ impl TwinNode {
                 return Err(e);
             }
         }
+        node.shared.settle();
         node.shared.rebalance("start");
         Ok(node)
     }
@@ -765,6 +774,10 @@ impl Shared {
                 Job::Release => {
                     released = true;
                     break;
+                }
+                Job::Adopt(state) => {
+                    self.adopt(&mut pipeline, &state);
+                    Vec::new()
                 }
             };
             self.deliver(&mut pipeline, &emitted);
