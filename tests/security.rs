@@ -391,6 +391,72 @@ fn viewers_read_operators_command(
     }
     assert!(found, "the viewer does not see {token}");
 
+    // Neither the viewer nor the DAQ may claim assets (a fleet member token) or write an
+    // asset's retained state: the node neither counts them as members nor adopts the state.
+    let forged = geartwin::twin::retained::AssetState {
+        version: geartwin::twin::retained::STATE_VERSION,
+        asset: asset.to_string(),
+        node: "intruder".into(),
+        epoch: 99,
+        revision: 1_000_000,
+        saved_ns: u64::MAX / 2,
+        released: true,
+        window_index: 0,
+        latest: None,
+        alarms: vec![geartwin::alarm::AlarmSnapshot {
+            location,
+            level,
+            own: AlarmState::Normal,
+            shelve: None,
+            suppressed: false,
+            out_of_service: false,
+            severity: 0.0,
+            active: false,
+            window: Vec::new(),
+            clear_since_ns: None,
+        }],
+    };
+    let mut claims = Vec::new();
+    for (who, session) in [("viewer", viewer), ("daq", daq)] {
+        claims.push(
+            session
+                .liveliness()
+                .declare_token(keys::fleet_member(
+                    PREFIX,
+                    &format!("intruder-{who}"),
+                    100_000,
+                ))
+                .wait(),
+        );
+        let _ = session
+            .put(
+                keys::asset_state(PREFIX, asset),
+                serde_json::to_vec(&forged).expect("json"),
+            )
+            .wait();
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let fleet = node.status().fleet.expect("fleet status");
+    assert_eq!(
+        fleet.members,
+        [node_name],
+        "a viewer or DAQ became a member: {fleet:?}"
+    );
+    assert_eq!(
+        alarm_state(node, asset, location, level),
+        Some(AlarmState::Unacknowledged),
+        "a forged state reached the node"
+    );
+    let denied = acl_log_lines(&format!(
+        "unauthorized to Put (ingress) on {}",
+        keys::asset_state(PREFIX, asset)
+    ));
+    assert!(
+        denied.len() >= 2,
+        "no ACL ingress denial logged for the forged states"
+    );
+    drop(claims);
+
     // The viewer may not acknowledge or shelve: the node never sees the commands.
     let key = keys::alarm_ack(PREFIX, asset);
     for action in ["acknowledge", "shelve"] {

@@ -319,6 +319,8 @@ fn json_and_protobuf_frames_are_accepted_diagnosed_alike_and_recorded_as_they_ca
             .map(|m| {
                 let mut v = serde_json::to_value(m).expect("json");
                 v["asset"] = serde_json::Value::Null;
+                // The live node's name and epoch; the offline replay has none.
+                geartwin::record::migrate::strip_producer(&mut v);
                 v
             })
             .collect()

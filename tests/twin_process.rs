@@ -489,6 +489,34 @@ fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_al
         .iter()
         .map(|(a, (_, _, al))| (a.clone(), al.clone()))
         .collect();
+
+    // The killed node comes back and takes its share again (the assignment of three members),
+    // each asset continuing from its state, the acknowledgement included.
+    nodes.insert(
+        NODES
+            .iter()
+            .copied()
+            .find(|n| *n == victim)
+            .expect("victim"),
+        guard.watch(start_fleet_node(&endpoint, &victim, &dir)),
+    );
+    assert!(
+        common::wait_until(Duration::from_secs(30), || {
+            st = statuses(&client);
+            st.len() == 6 && st.iter().all(|(a, (n, _, _))| *n == expected.owner[a])
+        }),
+        "the rejoined node took its share back: {st:?}"
+    );
+    for a in &moved {
+        assert_eq!(st[a].1, 3, "{a}: handed back, epoch 3");
+    }
+    for (asset, alarms) in &before {
+        assert_eq!(&st[asset].2, alarms, "{asset} after the handback");
+    }
+
+    // A damaged state file on one node: reported and set aside at the restart, never a crash;
+    // the other nodes' copies keep the asset's state.
+    let damaged = dir.join(NODES[0]).join(format!("{}.state.json", assets[0]));
     for (_, n) in nodes.iter() {
         signal(n, "-TERM");
     }
@@ -496,6 +524,7 @@ fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_al
         let out = n.wait().expect("node exits");
         assert!(out.success(), "a node failed on SIGTERM");
     }
+    std::fs::write(&damaged, b"{\"version\": 1, \"asset\": \"rig-0").expect("damage a file");
     let nodes: Vec<Child> = NODES
         .iter()
         .map(|n| guard.watch(start_fleet_node(&endpoint, n, &dir)))
@@ -511,6 +540,11 @@ fn a_fleet_shares_the_assets_survives_a_sigkill_and_a_full_restart_with_every_al
     for (asset, alarms) in &before {
         assert_eq!(&restarted[asset].2, alarms, "{asset} after the restart");
     }
+    let set_aside = std::fs::read_dir(dir.join(NODES[0]))
+        .expect("state dir")
+        .filter_map(|e| e.ok())
+        .any(|e| e.file_name().to_string_lossy().contains(".damaged-"));
+    assert!(set_aside, "the damaged state file was not set aside");
     for mut n in nodes {
         signal(&n, "-TERM");
         let _ = n.wait();

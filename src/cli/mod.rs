@@ -12,6 +12,7 @@ mod demo_offline;
 mod diagnose;
 mod diagnose_args;
 mod diagnose_drivetrain;
+mod fleet_sim;
 mod inspect;
 mod model_args;
 mod progress;
@@ -73,6 +74,8 @@ enum Command {
     Twin(twin::TwinArgs),
     /// A Zenoh router for a site: the nodes of a fleet, rigs and clients connect to it.
     Router(router::RouterArgs),
+    /// The fleet's asset assignment at scale (nodes × assets, joins and leaves): moves, balance.
+    FleetSim(fleet_sim::FleetSimArgs),
     /// Record any geartwin traffic (a key expression) to MCAP, without a node.
     Record(record::RecordArgs),
     /// Republish a recording over Zenoh, or diagnose it offline and compare with the live run.
@@ -98,6 +101,7 @@ pub fn run() -> ExitCode {
         Command::Rig(args) => rig::run(args),
         Command::Twin(args) => twin::run(args),
         Command::Router(args) => router::run(args),
+        Command::FleetSim(args) => fleet_sim::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Record(args) => record::run(args),
         Command::Inspect(args) => inspect::run(args),

@@ -1,5 +1,5 @@
 //! An asset's retained state (issue 12): what a restart or a handover to another node must not
-//! forget. It is the alarm state of every alarm ([`AlarmSnapshot`]: own state, shelve with its
+//! forget. It is the alarm state of every alarm ([`crate::alarm::AlarmSnapshot`]: own state, shelve with its
 //! expiry, the level detector's window), the latest diagnosis in brief, the window count and the
 //! ownership (node and epoch).
 //!

@@ -9,8 +9,8 @@
 //! frames; one that finds no room is dropped, counted and logged as an error. Each worker drains
 //! its queue in order before it stops, so nothing accepted is lost on shutdown.
 //!
-//! Nodes on one network share the assets ([`fleet`]): each runs only the assets it owns, and
-//! every asset's retained state outlives its node.
+//! Nodes on one network share the assets (`node/fleet.rs`, [`crate::twin::fleet`]): each runs
+//! only the assets it owns, and every asset's retained state outlives its node.
 
 mod fleet;
 
