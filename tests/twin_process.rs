@@ -607,3 +607,64 @@ fn python_late_joiner_sees(endpoint: &str, st: &Statuses) {
         }
     }
 }
+
+/// Two nodes building the same signature bank at once (two `geartwin signatures build` into one
+/// fresh cache folder): both finish, the folder holds one whole bank and no temporary file, and
+/// a third run takes it from the cache with the same signatures as both builders printed.
+#[test]
+fn two_processes_building_the_same_bank_at_once_leave_one_whole_file() {
+    let dir = temp_dir("bank-race");
+    let cache = dir.join("cache");
+    let build = || {
+        Command::new(env!("CARGO_BIN_EXE_geartwin"))
+            .args(["signatures", "build", "--duration-s", "2", "--cache-dir"])
+            .arg(&cache)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("build starts")
+    };
+    let (a, b) = (build(), build());
+    let outputs: Vec<String> = [a, b]
+        .into_iter()
+        .map(|c| {
+            let out = c.wait_with_output().expect("build ends");
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            String::from_utf8_lossy(&out.stdout).into_owned()
+        })
+        .collect();
+    let files: Vec<String> = std::fs::read_dir(&cache)
+        .expect("cache")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert!(
+        files[0].starts_with("bank-") && files[0].ends_with(".json"),
+        "{files:?}"
+    );
+    let text = std::fs::read_to_string(cache.join(&files[0])).expect("bank");
+    serde_json::from_str::<serde_json::Value>(&text).expect("a whole JSON bank");
+    let third = geartwin(&[
+        "signatures",
+        "build",
+        "--duration-s",
+        "2",
+        "--cache-dir",
+        cache.to_str().expect("path"),
+    ]);
+    let third = String::from_utf8_lossy(&third.stdout).into_owned();
+    assert!(third.starts_with("cached bank"), "{third}");
+    let table = |s: &str| s.lines().skip(1).collect::<Vec<_>>().join("\n");
+    for built in &outputs {
+        assert!(
+            built.starts_with("built bank") || built.starts_with("cached bank"),
+            "{built}"
+        );
+        assert_eq!(table(built), table(&third));
+    }
+}

@@ -444,6 +444,12 @@ impl Shared {
                 .collect();
             if !first {
                 f.handovers_in += gained.iter().filter(|(_, s)| s.is_some()).count() as u64;
+                // Taken from a node that did not hand it over (it died or lost its link): the
+                // window it was filling is lost, at most one per asset; counted as one.
+                f.windows_lost += gained
+                    .iter()
+                    .filter(|(_, s)| s.as_ref().is_some_and(|s| !s.released))
+                    .count() as u64;
             }
             f.handovers_out += r.lost.len() as u64;
             let members: Vec<String> = f.view.members().into_iter().map(|m| m.node).collect();
