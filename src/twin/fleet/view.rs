@@ -110,11 +110,6 @@ impl FleetView {
             .collect()
     }
 
-    /// Whether `node` is a live member.
-    pub fn is_member(&self, node: &str) -> bool {
-        self.members.contains_key(node)
-    }
-
     /// The assignment of every known asset over the live members.
     pub fn assignment(&self) -> Assignment {
         let assets: Vec<&str> = self.assets.iter().map(String::as_str).collect();

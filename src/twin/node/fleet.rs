@@ -331,27 +331,7 @@ impl Shared {
     pub(super) fn retain(&self, state: AssetState) {
         self.store_state(&state);
         let key = keys::asset_state(self.config.settings.prefix(), &state.asset);
-        match serde_json::to_vec(&state) {
-            Ok(payload) => {
-                if let Some(r) = &self.recorder {
-                    let now = wall_ns();
-                    r.record(&key, schemas::ASSET_STATE, &payload, now, now);
-                }
-                if let Err(e) = put_json(
-                    &self.session,
-                    &key,
-                    schemas::ASSET_STATE,
-                    payload,
-                    Qos::Events,
-                ) {
-                    tracing::warn!("{e}");
-                }
-            }
-            Err(e) => {
-                self.serialize_failures.fetch_add(1, Ordering::Relaxed);
-                tracing::error!(%key, "retained state not published: {e}");
-            }
-        }
+        self.record_and_publish(&key, schemas::ASSET_STATE, &state);
         if let Ok(mut f) = self.fleet.lock() {
             f.keep(state);
         }
@@ -523,21 +503,30 @@ impl Shared {
 
     fn publish_ownership(&self, change: &OwnershipChange) {
         let key = keys::ownership(self.config.settings.prefix(), &change.node);
-        let Ok(payload) = serde_json::to_vec(change) else {
-            self.serialize_failures.fetch_add(1, Ordering::Relaxed);
-            return;
+        self.record_and_publish(&key, schemas::OWNERSHIP_CHANGE, change);
+    }
+
+    /// Records `message` (when recording) and puts it on `key` with the events' QoS; one that
+    /// cannot be serialised is counted and logged, never sent empty.
+    fn record_and_publish<T: serde::Serialize>(
+        &self,
+        key: &str,
+        schema: crate::stream::schemas::SchemaDef,
+        message: &T,
+    ) {
+        let payload = match serde_json::to_vec(message) {
+            Ok(p) => p,
+            Err(e) => {
+                self.serialize_failures.fetch_add(1, Ordering::Relaxed);
+                tracing::error!(%key, schema = schema.name, "not published: it cannot be serialised: {e}");
+                return;
+            }
         };
         if let Some(r) = &self.recorder {
             let now = wall_ns();
-            r.record(&key, schemas::OWNERSHIP_CHANGE, &payload, now, now);
+            r.record(key, schema, &payload, now, now);
         }
-        if let Err(e) = put_json(
-            &self.session,
-            &key,
-            schemas::OWNERSHIP_CHANGE,
-            payload,
-            Qos::Events,
-        ) {
+        if let Err(e) = put_json(&self.session, key, schema, payload, Qos::Events) {
             tracing::warn!("{e}");
         }
     }
