@@ -19,6 +19,7 @@ const LAYERS: &[&str] = &[
     "record",
     "rig",
     "twin",
+    "board",
     "plot",
 ];
 

@@ -31,6 +31,8 @@
 //! - [`record`]: MCAP recordings, written and read back;
 //! - [`rig`]: the simulated test rig that publishes frames like a real DAQ;
 //! - [`twin`]: the per-asset pipeline, the signature banks and, with `zenoh`, the node;
+//! - `board` (feature `board`, in `cli`): the operator board (HTTP, live updates) and the
+//!   Foxglove live view, fed from Zenoh;
 //! - `plot` (feature `plot`): figures (PNG and SVG) of runs, sweeps and diagnoses.
 //!
 //! # Features
@@ -76,6 +78,8 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 pub mod alarm;
 pub mod analysis;
+#[cfg(feature = "board")]
+pub mod board;
 pub mod daq;
 pub mod diagnostics;
 pub mod drivetrain;

@@ -3,6 +3,7 @@
 //! the crate's streaming reader and Python's non-seeking reader read up to the last flush;
 //! `geartwin replay --diagnose` reproduces the live run's diagnoses and alarms.
 
+mod board;
 mod common;
 
 use std::path::Path;

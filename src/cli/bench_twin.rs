@@ -712,7 +712,7 @@ pub struct AssetCosts {
     pub window_s: f64,
     /// Its stages (s, medians over windows): `speed`, `tsa`, `indicators`, `sidebands`,
     /// `poincare` (sections, clusters, correlation dimension, 0-1 test; the surrogate test
-    /// not counted), `surrogates`, `bank_match`.
+    /// not counted), `surrogates`, `bank_match`, `view` (the board's spectra and sections).
     pub window_stages_s: std::collections::BTreeMap<&'static str, f64>,
     /// The recorder writing one frame's messages to MCAP (s, on its own thread).
     pub record_frame_s: f64,

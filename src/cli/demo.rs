@@ -61,6 +61,16 @@ pub struct DemoArgs {
     /// The model-only demo of the article's scenarios (no streaming).
     #[arg(long)]
     offline: bool,
+    /// Serve the operator board here during the run (a free loopback port when this one is
+    /// taken).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    http: std::net::SocketAddr,
+    /// Run without the operator board.
+    #[arg(long)]
+    no_board: bool,
+    /// Keep the node and the board up after the run, until Ctrl-C, to look at the board.
+    #[arg(long)]
+    linger: bool,
 }
 
 struct Scenario {
@@ -140,8 +150,14 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let s = seen.clone();
     config.observer = Some(Arc::new(move |e| collect(&s, e)));
     let node_session = session::open(Role::Node, &SessionOptions::listen_on(&endpoint))?;
+    let board = (!args.no_board)
+        .then(|| start_board(node_session.clone(), &settings, args.http))
+        .transpose()?;
     let sink: Arc<dyn RecordSink> = Arc::new(recorder.handle());
     let node = TwinNode::start(node_session, config, banks, Some(sink))?;
+    if let Some(b) = &board {
+        eprintln!("operator board: {}  (open it in a browser)", b.url());
+    }
 
     let client = session::open(Role::Client, &SessionOptions::connect_to(&endpoint))?;
     let _alarm_subscriber = client
@@ -188,6 +204,16 @@ pub fn run(args: DemoArgs) -> Result<()> {
     eprint!("\r{:<100}\r", "waiting for the last windows…");
     wait_until_done(&node, &published);
     std::thread::sleep(Duration::from_millis(300));
+    if let (true, Some(b)) = (args.linger, &board) {
+        eprintln!(
+            "\rthe run is over; the board stays on {} (Ctrl-C to stop)",
+            b.url()
+        );
+        super::zenoh_args::wait_until_stopped(None)?;
+    }
+    if let Some(b) = board {
+        b.shutdown();
+    }
     let report = node.shutdown();
     let stats = recorder.finish()?;
     eprintln!(
@@ -376,6 +402,30 @@ fn severity_figure(seen: &Seen, args: &DemoArgs) -> Result<PathBuf> {
     let stem = args.out.join("severity");
     line_chart(&stem, &spec, &series)?;
     Ok(stem.with_extension("png"))
+}
+
+/// The board on the node's session at `addr`, or on a free loopback port when `addr` is taken.
+fn start_board(
+    session: zenoh::Session,
+    settings: &TwinSettings,
+    addr: std::net::SocketAddr,
+) -> Result<geartwin::board::Board> {
+    let options = |http| geartwin::board::BoardOptions {
+        prefix: settings.prefix().to_string(),
+        http,
+        config: geartwin::board::BoardConfig::default(),
+        limits: *settings.alarm(),
+        foxglove: None,
+        record: None,
+    };
+    match geartwin::board::Board::start(session.clone(), options(addr)) {
+        Ok(b) => Ok(b),
+        Err(e) => {
+            eprintln!("board: {e}; taking a free port instead");
+            let any = std::net::SocketAddr::new(addr.ip(), 0);
+            Ok(geartwin::board::Board::start(session, options(any))?)
+        }
+    }
 }
 
 fn free_port() -> Result<u16> {

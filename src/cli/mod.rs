@@ -6,6 +6,8 @@ mod bench;
 mod bench_twin;
 mod bench_wire;
 mod bifurcate;
+mod board;
+mod board_args;
 mod csv;
 mod demo;
 mod demo_offline;
@@ -72,6 +74,9 @@ enum Command {
     Rig(rig::RigArgs),
     /// The twin node: subscribes, diagnoses, raises alarms, publishes and records.
     Twin(twin::TwinArgs),
+    /// The operator board as its own process: a Zenoh client of the nodes, serving the fleet
+    /// and asset pages, the alarm buttons and the Foxglove live view.
+    Board(board::BoardCommandArgs),
     /// A Zenoh router for a site: the nodes of a fleet, rigs and clients connect to it.
     Router(router::RouterArgs),
     /// The fleet's asset assignment at scale (nodes × assets, joins and leaves): moves, balance.
@@ -100,6 +105,7 @@ pub fn run() -> ExitCode {
         Command::Acquire(args) => acquire::run(args),
         Command::Rig(args) => rig::run(args),
         Command::Twin(args) => twin::run(args),
+        Command::Board(args) => board::run(args),
         Command::Router(args) => router::run(args),
         Command::FleetSim(args) => fleet_sim::run(args),
         Command::Replay(args) => replay::run(args),

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
+use super::board_args::BoardArgs;
 use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{wait_until_stopped, ZenohArgs};
 use geartwin::alarm::AlarmEvent;
@@ -31,7 +32,9 @@ publishes on <prefix>/<asset>/state and every node keeps (on disk with --state-d
 output names its `node` and `ownership_epoch`. Each alarm change is one \
 line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
 every asset are printed.\n\n--gearbox FILE.toml: the twin models the drivetrain file's twin \
-stage (its pinion and wheel teeth); the signature bank and the configuration hash follow."
+stage (its pinion and wheel teeth); the signature bank and the configuration hash follow.\n\n\
+--http ADDR serves the operator board from this process (see `geartwin board --help`); \
+--foxglove ADDR the Foxglove WebSocket live view of the same topics."
 )]
 pub struct TwinArgs {
     /// Record every input and output to this MCAP file.
@@ -96,6 +99,8 @@ pub struct TwinArgs {
     #[arg(long, default_value_t = 2.0, value_name = "S")]
     settle_s: f64,
     #[command(flatten)]
+    board: BoardArgs,
+    #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
     gearbox: GearboxArg,
@@ -146,6 +151,10 @@ pub fn alarm_line(e: &AlarmEvent) -> String {
 /// Runs `geartwin twin`.
 pub fn run(args: TwinArgs) -> Result<()> {
     let settings = settings(&args)?;
+    // The node records the commands it receives: the board in its process records none itself.
+    let board_options = args
+        .board
+        .options(settings.prefix(), *settings.alarm(), None)?;
     let duration = args.duration.as_deref().map(parse_duration_s).transpose()?;
     let recorder = match (&args.record, &args.record_dir) {
         (Some(f), _) => Some(RecordTarget::File(f.clone())),
@@ -199,6 +208,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
         }
     }));
     let session = session::open(Role::Node, &args.zenoh.options())?;
+    let board_session = session.clone();
     let sink = recorder
         .as_ref()
         .map(|r| Arc::new(r.handle()) as Arc<dyn geartwin::twin::node::RecordSink>);
@@ -215,7 +225,19 @@ pub fn run(args: TwinArgs) -> Result<()> {
             .map(|r| format!("; recording to {}", r.stats().file.display()))
             .unwrap_or_default()
     );
+    let board = board_options
+        .map(|o| geartwin::board::Board::start(board_session, o))
+        .transpose()?;
+    if let Some(b) = &board {
+        eprintln!("operator board on {}", b.url());
+        if let Some(f) = b.foxglove_url() {
+            eprintln!("Foxglove live view on {f} (layout: docs/foxglove/geartwin.json)");
+        }
+    }
     wait_until_stopped(duration)?;
+    if let Some(b) = board {
+        b.shutdown();
+    }
     let report = node.shutdown();
     let stats = recorder.map(Recorder::finish).transpose()?;
     print_report(&report);

@@ -29,11 +29,13 @@ pub enum Stage {
     Surrogates,
     /// Window: the signature-bank lookup and severity estimate.
     BankMatch,
+    /// Window: the spectra and sections drawn by the board (`AssetView`).
+    View,
 }
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 10] = [
+    pub const ALL: [Stage; 11] = [
         Stage::Decode,
         Stage::Validate,
         Stage::Twin,
@@ -44,13 +46,14 @@ impl Stage {
         Stage::Poincare,
         Stage::Surrogates,
         Stage::BankMatch,
+        Stage::View,
     ];
 
     /// The stages of every frame.
     pub const FRAME: [Stage; 3] = [Stage::Decode, Stage::Validate, Stage::Twin];
 
     /// The stages of a diagnosed window.
-    pub const WINDOW: [Stage; 7] = [
+    pub const WINDOW: [Stage; 8] = [
         Stage::Speed,
         Stage::Tsa,
         Stage::Indicators,
@@ -58,6 +61,7 @@ impl Stage {
         Stage::Poincare,
         Stage::Surrogates,
         Stage::BankMatch,
+        Stage::View,
     ];
 
     /// Its name in reports (a JSON key).
@@ -73,6 +77,7 @@ impl Stage {
             Stage::Poincare => "poincare",
             Stage::Surrogates => "surrogates",
             Stage::BankMatch => "bank_match",
+            Stage::View => "view",
         }
     }
 }

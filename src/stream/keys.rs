@@ -28,6 +28,11 @@ pub fn alarm_ack(prefix: &str, asset: &str) -> String {
     format!("{prefix}/{asset}/alarm/ack")
 }
 
+/// `<prefix>/<asset>/view`: what the board and Foxglove draw of a window (spectra, sections).
+pub fn view(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/view")
+}
+
 /// `<prefix>/<asset>/status`: the queryable for late joiners.
 pub fn status(prefix: &str, asset: &str) -> String {
     format!("{prefix}/{asset}/status")

@@ -526,3 +526,114 @@ pub struct FleetStatus {
     /// Partly filled windows discarded at handovers since the start.
     pub windows_lost_in_handovers: u64,
 }
+
+/// `AssetView` (`schemas/AssetView.json`): what the operator board and Foxglove draw of one
+/// diagnosed window of the primary channel, published on `<prefix>/<asset>/view` after its
+/// Diagnosis (`crate::twin::view` computes it). Arrays are parallel, so a Foxglove Plot panel
+/// draws `spectrum.measured` against `spectrum.frequency_hz`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct AssetView {
+    /// Always [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Asset id.
+    pub asset: String,
+    /// The Diagnosis window it belongs to.
+    pub window_index: u64,
+    /// End of the window (stream time, ns).
+    pub time_ns: u64,
+    /// The channel drawn (the primary monitored channel).
+    pub channel: String,
+    /// Mesh frequency f_m = Z_pinion · f_pinion at the window's mean speed (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Pinion shaft speed f_pinion (Hz).
+    pub pinion_shaft_hz: f64,
+    /// Wheel shaft speed f_wheel = f_m / Z_wheel (Hz).
+    pub wheel_shaft_hz: f64,
+    /// Measured and twin-predicted amplitude spectra around the mesh harmonics.
+    pub spectrum: ViewSpectrum,
+    /// The lines a reader looks for: the mesh harmonics and both gears' sideband families.
+    pub lines: Vec<SpectrumLine>,
+    /// Poincaré sections of the measured window and of the healthy twin's prediction.
+    pub poincare: ViewPoincare,
+    /// The node that produced it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub node: Option<String>,
+    /// Its ownership epoch of the asset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ownership_epoch: Option<u64>,
+}
+
+/// Amplitude spectra on one frequency axis (peak-hold decimated: each point is the largest bin
+/// of its span, so no line is lost).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ViewSpectrum {
+    /// Frequency of each point (Hz).
+    pub frequency_hz: Vec<f64>,
+    /// Measured peak amplitude (channel unit, m/s² for the accelerometers).
+    pub measured: Vec<f64>,
+    /// The healthy twin's predicted amplitude over the same span; empty when the twin did not
+    /// run (idle, no operating point).
+    pub predicted: Vec<f64>,
+    /// 20·log10((measured + n)/(predicted + n)) (dB), n the median measured amplitude (the
+    /// noise floor); empty with `predicted`.
+    pub residual_db: Vec<f64>,
+}
+
+/// One line of the spectrum to mark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SpectrumLine {
+    /// `mesh` for a mesh harmonic, else the gear whose shaft modulates it.
+    pub family: LineFamily,
+    /// Mesh harmonic h (1, 2, 3, …).
+    pub harmonic: u32,
+    /// Sideband order k (0 for the harmonic itself): f = h·f_m + k·f_shaft.
+    pub order: i32,
+    /// Its frequency (Hz).
+    pub frequency_hz: f64,
+}
+
+/// Which family a [`SpectrumLine`] belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum LineFamily {
+    /// A mesh harmonic h·f_m.
+    Mesh,
+    /// A sideband at the pinion shaft speed.
+    Pinion,
+    /// A sideband at the wheel shaft speed.
+    Wheel,
+}
+
+/// Poincaré sections: points (x(t_k), x(t_k + T_m/4)) at t_k = k·T (T the mesh period, or the
+/// wheel revolution for the forcing section), sampled in time at the window's mean speed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ViewPoincare {
+    /// Measured, once per mesh period.
+    pub mesh: SectionPoints,
+    /// Measured, once per wheel revolution.
+    pub forcing: SectionPoints,
+    /// The healthy twin, once per mesh period.
+    pub healthy_mesh: SectionPoints,
+    /// The healthy twin, once per wheel revolution.
+    pub healthy_forcing: SectionPoints,
+}
+
+/// Points of a section as two parallel arrays (channel unit).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SectionPoints {
+    /// x(t_k).
+    pub x: Vec<f64>,
+    /// x(t_k + T_m/4).
+    pub y: Vec<f64>,
+}

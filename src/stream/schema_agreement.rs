@@ -30,7 +30,7 @@ use serde_json::Value;
 
 use crate::alarm::{AlarmCommand, AlarmEvent};
 use crate::stream::messages::{
-    AssetState, DiagnosisMessage, NodeStatus, OwnershipChange, TwinState, VibrationFrame,
+    AssetState, AssetView, DiagnosisMessage, NodeStatus, OwnershipChange, TwinState, VibrationFrame,
 };
 use crate::stream::schemas::{self, SchemaDef};
 
@@ -434,6 +434,7 @@ fn committed_schemas_agree_with_the_rust_types() {
     all.extend(differences::<AlarmCommand>(schemas::ALARM_COMMAND));
     all.extend(differences::<NodeStatus>(schemas::NODE_STATUS));
     all.extend(differences::<AssetState>(schemas::ASSET_STATE));
+    all.extend(differences::<AssetView>(schemas::ASSET_VIEW));
     all.extend(differences::<OwnershipChange>(schemas::OWNERSHIP_CHANGE));
     // Foxglove's published schema requires nothing (none of its generated schemas do) and is
     // not ours to edit: that we always write every field is fine; names, types and values

@@ -204,6 +204,12 @@ pub const OWNERSHIP_CHANGE: SchemaDef = SchemaDef {
     json: include_str!("../../schemas/OwnershipChange.json"),
     encoding: FrameEncoding::Json,
 };
+/// `schemas/AssetView.json`: what the board and Foxglove draw of one window.
+pub const ASSET_VIEW: SchemaDef = SchemaDef {
+    name: "AssetView",
+    json: include_str!("../../schemas/AssetView.json"),
+    encoding: FrameEncoding::Json,
+};
 /// `schemas/foxglove.Log.json`: Foxglove's log message, for alarm events and rejected inputs.
 pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
     name: "foxglove.Log",
@@ -212,7 +218,7 @@ pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
 };
 
 /// Every schema, in the order above.
-pub const ALL: [SchemaDef; 9] = [
+pub const ALL: [SchemaDef; 10] = [
     VIBRATION_FRAME,
     TWIN_STATE,
     DIAGNOSIS,
@@ -221,6 +227,7 @@ pub const ALL: [SchemaDef; 9] = [
     NODE_STATUS,
     ASSET_STATE,
     OWNERSHIP_CHANGE,
+    ASSET_VIEW,
     FOXGLOVE_LOG,
 ];
 

@@ -13,6 +13,7 @@ use super::predictor::{ChannelComparison, OperatingPointSi, Predictor};
 use super::retained::{AssetState, STATE_VERSION};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
+use super::view::{asset_view, ViewInput};
 use super::window::{Window, WindowBuffer};
 use crate::alarm::{
     AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
@@ -94,6 +95,9 @@ pub struct AssetPipeline {
     state_changed: bool,
     /// Changes of the retained state (carried across restarts and handovers).
     revision: u64,
+    /// The twin's prediction of the primary channel over the latest window length of frames it
+    /// ran for without a break (for the [`AssetView`]).
+    predicted_tail: std::collections::VecDeque<f64>,
 }
 
 impl std::fmt::Debug for AssetPipeline {
@@ -148,6 +152,7 @@ impl AssetPipeline {
             owner: None,
             state_changed: false,
             revision: 0,
+            predicted_tail: std::collections::VecDeque::with_capacity(len),
             settings,
             banks,
         }
@@ -561,9 +566,11 @@ impl AssetPipeline {
 
     fn twin_state(&mut self, frame: &VibrationFrame, measured: &[&[f64]], out: &mut Vec<Emitted>) {
         let Some(op) = self.operating_point() else {
+            self.predicted_tail.clear();
             return;
         };
         if op.pinion_rpm < self.settings.idle_rpm() {
+            self.predicted_tail.clear();
             return;
         }
         let quantized = quantize(op);
@@ -605,6 +612,7 @@ impl AssetPipeline {
             Ok(predicted) => predicted,
             Err(e) => {
                 self.predictor = None;
+                self.predicted_tail.clear();
                 self.prediction_failed(frame.sequence, format!("twin prediction: {e}"), out);
                 return;
             }
@@ -616,6 +624,7 @@ impl AssetPipeline {
                 &format!("twin prediction runs again at frame {}", frame.sequence),
             ));
         }
+        self.keep_prediction();
         for (sum, c) in self.rms_ratio_db_sums.iter_mut().zip(&self.compared) {
             *sum += c.residual.rms_ratio_db;
         }
@@ -660,6 +669,18 @@ impl AssetPipeline {
             frame.start_time_ns,
             true,
         );
+    }
+
+    /// Appends the latest frame's prediction of the primary channel to the window-long tail.
+    fn keep_prediction(&mut self) {
+        let Some(predictor) = self.predictor.as_ref() else {
+            return;
+        };
+        let len = self.window.window_len();
+        self.predicted_tail
+            .extend(predictor.last_prediction(0).iter().copied());
+        let excess = self.predicted_tail.len().saturating_sub(len);
+        self.predicted_tail.drain(..excess);
     }
 
     /// Counts a frame the twin could not predict; logs (and records a log) when the failure
@@ -767,9 +788,45 @@ impl AssetPipeline {
         let input = self.alarm_input(&message, idle, summary.fault, summary.partial_fault);
         let key = keys::diagnosis(self.settings.prefix(), &self.asset);
         self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
+        if let Some(op) = op.filter(|_| !idle) {
+            timed(Stage::View, || {
+                self.emit_view(w, op, message.window_index, out)
+            });
+        }
         for event in self.alarms.evaluate(&self.asset, &input) {
             self.emit_alarm(&event, out);
         }
+    }
+
+    /// The window's [`AssetView`] on `<prefix>/<asset>/view`.
+    fn emit_view(
+        &mut self,
+        w: &OwnedWindow,
+        op: OperatingPointSi,
+        window_index: u64,
+        out: &mut Vec<Emitted>,
+    ) {
+        let base = self.settings.base();
+        let predicted = self.predicted_tail.make_contiguous();
+        let input = ViewInput {
+            asset: &self.asset,
+            window_index,
+            time_ns: w.end_ns,
+            channel: self.channels[0].name(),
+            measured: &w.samples,
+            predicted: Some(&*predicted),
+            fs_hz: w.fs_hz,
+            pinion_rpm: op.pinion_rpm,
+            pinion_teeth: base.pinion.teeth as usize,
+            wheel_teeth: base.wheel.teeth as usize,
+        };
+        let Some(mut view) = asset_view(&input) else {
+            return;
+        };
+        view.node = self.owner.as_ref().map(|o| o.0.clone());
+        view.ownership_epoch = self.owner.as_ref().map(|o| o.1);
+        let key = keys::view(self.settings.prefix(), &self.asset);
+        self.push_json(out, key, schemas::ASSET_VIEW, &view, w.end_ns, true);
     }
 
     /// The window's diagnosis from its channels' results. One channel: its own, as it is. Several:

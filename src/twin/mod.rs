@@ -15,6 +15,7 @@
 //! - [`node`]: the Zenoh node hosting many pipelines;
 //! - [`fleet`]: sharing the assets between the nodes of one network;
 //! - [`retained`]: the state of an asset that survives restarts and handovers;
+//! - [`view`]: what the board and Foxglove draw of a window;
 //! - [`offline`]: the same pipelines over a recording.
 
 pub mod assembly;
@@ -32,4 +33,5 @@ pub mod retained;
 pub mod settings;
 pub mod signatures;
 pub mod validate;
+pub mod view;
 pub mod window;

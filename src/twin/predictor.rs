@@ -193,6 +193,12 @@ impl Predictor {
         (op.pinion_rpm / self.start.pinion_rpm - 1.0).abs() <= self.follow_range
     }
 
+    /// The latest frame's prediction of monitored channel `channel` (0 the primary), as
+    /// compared in [`Predictor::step_channels`]; empty before the first step.
+    pub fn last_prediction(&self, channel: usize) -> &[f64] {
+        self.block.samples.get(channel).map_or(&[], Vec::as_slice)
+    }
+
     /// Advances the model by one frame of `measured` samples at operating point `op` (the
     /// frame's mean: the model reaches it at the frame's middle, see
     /// [`SensorStream::follow`]) and compares: the first monitored channel only (see

@@ -50,6 +50,11 @@ impl WindowBuffer {
         }
     }
 
+    /// Samples per window.
+    pub fn window_len(&self) -> usize {
+        self.len
+    }
+
     /// Samples held.
     pub fn held(&self) -> usize {
         self.samples.len()
