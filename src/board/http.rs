@@ -334,19 +334,20 @@ async fn events(
 /// a new window was drawn, as the view is the large part).
 fn live_update(s: &Shared, who: &Principal, asset: Option<&str>, sent: &mut Sent) -> Option<Value> {
     let state = s.state();
-    if state.version() == sent.fleet_version {
+    let board = asset.and_then(|name| state.asset(name));
+    let fleet_changed = state.version() != sent.fleet_version;
+    let asset_changed = board.is_some_and(|a| a.version != sent.asset_version);
+    if !fleet_changed && !asset_changed {
         return None;
     }
     sent.fleet_version = state.version();
     let mut update = json!({ "fleet": fleet_json_of(&state, s, who) });
-    if let Some(a) = asset.and_then(|name| state.asset(name)) {
-        if a.version != sent.asset_version {
-            sent.asset_version = a.version;
-            let window = a.view.as_ref().map(|v| v.window_index);
-            let with_view = window != sent.view_window;
-            sent.view_window = window;
-            update["asset"] = asset_json(&state, a, who, with_view);
-        }
+    if let Some(a) = board.filter(|_| asset_changed) {
+        sent.asset_version = a.version;
+        let window = a.view.as_ref().map(|v| v.window_index);
+        let with_view = window != sent.view_window;
+        sent.view_window = window;
+        update["asset"] = asset_json(&state, a, who, with_view);
     }
     Some(update)
 }

@@ -281,7 +281,7 @@ impl BoardState {
         &self.limits
     }
 
-    /// +1 at every change of any asset.
+    /// +1 at every change the fleet page shows (any message but a twin state).
     pub fn version(&self) -> u64 {
         self.version
     }
@@ -413,7 +413,11 @@ impl BoardState {
             received_ns: now_ns,
         });
         a.version += 1;
-        self.version += 1;
+        // Twin states come with every frame and show on the asset page only: the fleet's
+        // version moves with what the fleet page shows.
+        if leaf != "twin" {
+            self.version += 1;
+        }
         Ok(())
     }
 

@@ -28,10 +28,24 @@ const isWallTime = (ns) => ns > 1e18;
 const streamTime = (ns) => (isWallTime(ns)
   ? new Date(ns / 1e6).toISOString().replace("T", " ").slice(0, 19)
   : `t = ${(ns / 1e9).toFixed(1)} s`);
-const logTicks = (u, vals) => vals.map((v) => (v >= 0.01 && v < 1000 ? String(+v.toPrecision(2)) : v.toExponential(0)));
+const logTicks = (u, vals) => vals.map((v) => (v === null || !isFinite(v) ? ""
+  : v >= 0.01 && v < 1000 ? String(+v.toPrecision(2)) : v.toExponential(0)));
 const css = (name) => getComputedStyle(document.documentElement).getPropertyValue(name).trim();
 
 let me = { name: null, role: "viewer" };
+
+// Replaces the children of `target` only when `signature` differs from the last one drawn
+// there: a button under the pointer is not swapped for an equal one at every update (a click
+// would land on a detached element). Ages are refreshed in place (`data-since`).
+function renderIfChanged(target, signature, build) {
+  if (target.dataset.signature === signature) return false;
+  target.dataset.signature = signature;
+  target.replaceChildren(...build());
+  return true;
+}
+function refreshAges(root, nowNs) {
+  for (const e of root.querySelectorAll("[data-since]")) e.textContent = age(Number(e.dataset.since), nowNs);
+}
 
 function showWho(who) {
   me = who;
@@ -146,7 +160,7 @@ function tile(a, nowNs) {
       el("dt", {}, "HI"), el("dd", {}, fmt(a.health_indicator)),
       el("dt", {}, "severity"), el("dd", {}, d && d.location !== "none"
         ? `${d.location} S = ${fmt(d.severity)} [${fmt(d.severity_low)}–${fmt(d.severity_high)}]` : "none"),
-      el("dt", {}, "alarm age"), el("dd", {}, age(a.alarm_since_wall_ns, nowNs)),
+      el("dt", {}, "alarm age"), el("dd", { "data-since": a.alarm_since_wall_ns || 0 }, age(a.alarm_since_wall_ns, nowNs)),
       el("dt", {}, "node"), el("dd", {}, a.node || "—")),
     sparkline(a.severity_trend));
 }
@@ -189,7 +203,7 @@ function alarmRows(fleet) {
       el("td", {}, `${r.location} ${r.level}`),
       el("td", {}, words(r.state)),
       el("td", {}, `${fmt(r.severity)} / ${fmt(r.set_limit)}`),
-      el("td", {}, age(r.since_wall_ns, fleet.now_ns)),
+      el("td", { "data-since": r.since_wall_ns }, age(r.since_wall_ns, fleet.now_ns)),
       el("td", {}, r.reason),
       el("td", {}, r.user || ""),
       el("td", {}, actions(r, maxShelveS))));
@@ -199,13 +213,15 @@ function renderFleet(fleet) {
   showWho(fleet.me);
   $("asset-count").textContent = `(${fleet.assets.length})`;
   $("no-assets").hidden = fleet.assets.length > 0;
-  $("tiles").replaceChildren(...fleet.assets.map((a) => tile(a, fleet.now_ns)));
+  renderIfChanged($("tiles"), JSON.stringify(fleet.assets), () => fleet.assets.map((a) => tile(a, fleet.now_ns)));
+  refreshAges($("tiles"), fleet.now_ns);
   drawFleetTrend(fleet.assets, fleet.limits);
   // An open shelve form is not redrawn under the operator's hands.
   if (!document.querySelector("#alarm-rows .shelve-form")) {
-    const rows = alarmRows(fleet);
-    $("alarm-rows").replaceChildren(...rows);
-    $("no-alarms").hidden = rows.length > 0;
+    const signature = JSON.stringify([fleet.alarms, me.role, $("filter-state").value, $("filter-asset").value]);
+    renderIfChanged($("alarm-rows"), signature, () => alarmRows(fleet));
+    $("no-alarms").hidden = $("alarm-rows").children.length > 0;
+    refreshAges($("alarm-rows"), fleet.now_ns);
   }
 }
 
@@ -354,11 +370,12 @@ function drawCloud(id, measured, healthy) {
 function renderEvidence(a) {
   const box = $("evidence");
   if (box.querySelector(".shelve-form")) return;
+  renderIfChanged(box, JSON.stringify([a.evidence, me.role]), () => evidenceItems(a));
+}
+
+function evidenceItems(a) {
   const e = a.evidence;
-  if (!e) {
-    box.replaceChildren(el("p", { class: "muted" }, "No alarm is active or waiting for acknowledgement."));
-    return;
-  }
+  if (!e) return [el("p", { class: "muted" }, "No alarm is active or waiting for acknowledgement.")];
   const r = e.alarm;
   const items = [];
   const ev = e.evidence || {};
@@ -370,12 +387,12 @@ function renderEvidence(a) {
   };
   flat(ev.signature_match, "match.");
   flat(ev.features);
-  box.replaceChildren(
+  return [
     el("p", {}, el("strong", {}, `${a.asset} ${r.location} ${r.level}: ${words(r.state)}`),
       ` — S = ${fmt(r.severity)} against the limit ${fmt(r.set_limit)}; ${r.reason}`),
     actions(r, a.limits.max_shelve_s),
     el("div", { class: "evidence" }, ...items.slice(0, 60)),
-    el("p", { class: "muted" }, `configuration ${ev.config_hash || "?"}, geartwin ${ev.software_version || "?"}`));
+    el("p", { class: "muted" }, `configuration ${ev.config_hash || "?"}, geartwin ${ev.software_version || "?"}`)];
 }
 
 function renderAsset(a, nowNs) {
@@ -403,7 +420,7 @@ function renderAsset(a, nowNs) {
     drawCloud("poincare-mesh", a.view.poincare.mesh, a.view.poincare.healthy_mesh);
     drawCloud("poincare-forcing", a.view.poincare.forcing, a.view.poincare.healthy_forcing);
   }
-  $("history-rows").replaceChildren(...a.events.map((e) => el("tr", {},
+  renderIfChanged($("history-rows"), JSON.stringify(a.events), () => a.events.map((e) => el("tr", {},
     el("td", {}, streamTime(e.time_ns)),
     el("td", {}, `${e.location} ${e.level}`),
     el("td", {}, `${words(e.previous_state)} → ${words(e.state)}`),
