@@ -1,4 +1,4 @@
-"""A Foxglove WebSocket client (protocol foxglove.websocket.v1, as Foxglove and Lichtblick speak
+"""A Foxglove WebSocket client (subprotocol foxglove.sdk.v1, the ws-protocol v1 messages, as Foxglove speaks
 it) against `geartwin twin --foxglove ADDR`: the server's `serverInfo`, the `advertise` of the
 node's channels with their JSON Schemas, a `subscribe`, and the binary message data of the
 view and diagnosis channels, decoded and checked against the schema's required fields.
@@ -24,7 +24,7 @@ def main():
     wanted = {f"geartwin/{a.asset}/{leaf}" for leaf in ("diagnosis", "view", "twin")}
     seen = {"channels": {}, "messages": {}}
     deadline = time.time() + a.timeout_s
-    with connect(a.url, subprotocols=["foxglove.websocket.v1"], max_size=None, open_timeout=10) as ws:
+    with connect(a.url, subprotocols=["foxglove.sdk.v1"], max_size=None, open_timeout=10) as ws:
         by_id = {}
         subscribed = {}
         next_sub = 1
