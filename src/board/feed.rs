@@ -19,6 +19,7 @@ use crate::stream::keys;
 use crate::stream::messages::NodeStatus;
 use crate::stream::schemas;
 use crate::stream::session::json_encoding;
+pub use crate::twin::node::wall_ns;
 
 /// How often the board asks the nodes for their status.
 pub const STATUS_INTERVAL: Duration = Duration::from_secs(2);
@@ -178,11 +179,4 @@ impl Shared {
         );
         Ok(())
     }
-}
-
-/// Wall-clock time (ns since the Unix epoch).
-pub fn wall_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }

@@ -376,10 +376,7 @@ fn fleet_json_of(state: &BoardState, s: &Shared, who: &Principal) -> Value {
         "prefix": s.prefix,
         "now_ns": wall_ns(),
         "max_shelve_s": state.limits().max_shelve_s,
-        "limits": {
-            "pinion": { "alert": state.limits().pinion.alert.set_limit, "danger": state.limits().pinion.danger.set_limit },
-            "wheel": { "alert": state.limits().wheel.alert.set_limit, "danger": state.limits().wheel.danger.set_limit },
-        },
+        "limits": limits_json(state.limits()),
         "me": { "name": who.name, "role": who.role },
         "assets": assets,
         "alarms": alarms.iter().map(|r| alarm_json(r)).collect::<Vec<_>>(),
@@ -390,6 +387,16 @@ fn fleet_json_of(state: &BoardState, s: &Shared, who: &Principal) -> Value {
             "commands_sent": s.counters.commands_sent.load(Ordering::Relaxed),
             "commands_refused": s.counters.commands_refused.load(Ordering::Relaxed),
         },
+    })
+}
+
+/// The set limits the charts draw, and the longest shelve.
+fn limits_json(limits: &crate::alarm::AlarmConfig) -> Value {
+    let pair = |l: &crate::alarm::LocationLimits| json!({ "alert": l.alert.set_limit, "danger": l.danger.set_limit });
+    json!({
+        "pinion": pair(&limits.pinion),
+        "wheel": pair(&limits.wheel),
+        "max_shelve_s": limits.max_shelve_s,
     })
 }
 
@@ -437,11 +444,7 @@ fn asset_json(state: &BoardState, a: &AssetBoard, who: &Principal, with_view: bo
     let limits = state.limits();
     let mut v = tile(a);
     v["me"] = json!({ "name": who.name, "role": who.role });
-    v["limits"] = json!({
-        "pinion": { "alert": limits.pinion.alert.set_limit, "danger": limits.pinion.danger.set_limit },
-        "wheel": { "alert": limits.wheel.alert.set_limit, "danger": limits.wheel.danger.set_limit },
-        "max_shelve_s": limits.max_shelve_s,
-    });
+    v["limits"] = limits_json(limits);
     v["trend"] = json!(a.trend);
     v["events"] = json!(a.events.iter().rev().collect::<Vec<_>>());
     v["evidence"] = a
