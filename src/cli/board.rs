@@ -24,7 +24,7 @@ under the signed-in user's name; one page per asset with the severity and HI tre
 the alarm limits, the spectrum around the mesh harmonics with both gears' sideband families, \
 measured against the twin's prediction, the Poincaré sections against the healthy twin's, the \
 evidence of the current alarm, its history and an MCAP download of the last minutes. \
-Without --board-config there are no users: the board serves loopback only and everyone is an \
+Without --http it serves http://127.0.0.1:8080/. Without --board-config there are no users: the board serves loopback only and everyone is an \
 operator. Stops on Ctrl-C or SIGTERM."
 )]
 pub struct BoardCommandArgs {
