@@ -149,8 +149,9 @@ fn feed(pipelines: &mut [(&mut AssetPipeline, &mut Outputs)], spoil: impl Fn(&mu
 const TWO: [Channel; 2] = [Channel::AccPinionX, Channel::AccWheelY];
 
 /// A two-channel asset diagnoses each channel exactly as a one-channel asset of that channel
-/// does (its front end, its own bank, its twin prediction, bit for bit), and its estimate is
-/// the combination of the two: a 40 % pinion defect, located and sized.
+/// does (its front end, its own bank, its twin prediction, bit for bit; the Poincaré features
+/// are the primary channel's only), and its estimate is the combination of the two: a 40 %
+/// pinion defect, located and sized.
 #[test]
 fn each_channel_of_a_multi_channel_asset_is_diagnosed_as_its_own_asset() {
     let (mut both, mut only_x, mut only_y) = (
@@ -170,9 +171,28 @@ fn each_channel_of_a_multi_channel_asset_is_diagnosed_as_its_own_asset() {
     assert_eq!(b.diagnoses.len(), 3);
     for (k, d) in b.diagnoses.iter().enumerate() {
         assert_eq!(d.channels.len(), 2);
-        for (lane, single) in d.channels.iter().zip([&x.diagnoses[k], &y.diagnoses[k]]) {
+        for (i, (lane, single)) in d
+            .channels
+            .iter()
+            .zip([&x.diagnoses[k], &y.diagnoses[k]])
+            .enumerate()
+        {
             assert_eq!(lane.channel, single.channel);
-            assert_eq!(lane.details, single.details, "window {k} {}", lane.channel);
+            // The Poincaré features are the primary channel's only; the rest bit for bit.
+            let mut alone = single.details.clone();
+            if i > 0 {
+                let lane_details = lane.details.as_ref().expect("details");
+                assert!(
+                    lane_details.poincare.is_none(),
+                    "window {k} {}",
+                    lane.channel
+                );
+                assert!(alone.as_ref().is_some_and(|a| a.poincare.is_some()));
+                if let Some(a) = alone.as_mut() {
+                    a.poincare = None;
+                }
+            }
+            assert_eq!(lane.details, alone, "window {k} {}", lane.channel);
             assert_eq!(lane.defect, single.defect, "window {k} {}", lane.channel);
             assert!(lane.combined && lane.sensor_fault.is_none());
             assert!(single.channels.is_empty());

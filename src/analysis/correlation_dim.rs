@@ -157,6 +157,7 @@ pub fn correlation_dimension_of_points<const D: usize>(
     // A squared distance above this is surely beyond `limit` (the margin covers the rounding
     // of the square and of the root), so only pairs inside it take a root and a search.
     let beyond = (limit * (1.0 + 1e-12)).powi(2);
+    let bins = RadiusBins::new(&radii[..used]);
     let mut counts = vec![0u64; radii.len() + 1];
     for (i, a) in sorted.iter().enumerate() {
         for b in &sorted[i + 1..] {
@@ -169,7 +170,7 @@ pub fn correlation_dimension_of_points<const D: usize>(
             }
             let d = d2.sqrt();
             if d <= limit {
-                counts[radii[..used].partition_point(|&r| r < d)] += 1;
+                counts[bins.first_containing(d)] += 1;
             }
         }
     }
@@ -272,6 +273,54 @@ fn diameter_and_radii(
     Ok((diameter, radii))
 }
 
+/// `radii.partition_point(|&r| r < d)` (the first radius with d ≤ r) for d ≥ 0 from a table
+/// over the distance's float bits: positive floats order as their bit patterns, so the top
+/// [`RadiusBins::MANTISSA_BITS`] mantissa bits and the exponent cut the line into cells of at
+/// most 2⁻⁷ relative width; the table holds each cell's count of radii below its lower end,
+/// and the radii inside the cell (at most one for the default 40 over three decades) are
+/// compared one by one. Exactly the binary search's answer, without its unpredictable branches
+/// in the O(N²) pair loop.
+struct RadiusBins<'a> {
+    radii: &'a [f64],
+    first_cell: u64,
+    below: Vec<usize>,
+}
+
+impl<'a> RadiusBins<'a> {
+    const MANTISSA_BITS: u32 = 7;
+    const SHIFT: u32 = 52 - Self::MANTISSA_BITS;
+
+    /// `radii`: positive, ascending.
+    fn new(radii: &'a [f64]) -> Self {
+        let first_cell = radii.first().map_or(0, |r| r.to_bits() >> Self::SHIFT);
+        let last_cell = radii.last().map_or(0, |r| r.to_bits() >> Self::SHIFT);
+        let below = (first_cell..=last_cell)
+            .map(|c| {
+                let lower_end = f64::from_bits(c << Self::SHIFT);
+                radii.partition_point(|&r| r < lower_end)
+            })
+            .collect();
+        RadiusBins {
+            radii,
+            first_cell,
+            below,
+        }
+    }
+
+    #[inline]
+    fn first_containing(&self, d: f64) -> usize {
+        let cell = (d.to_bits() >> Self::SHIFT).saturating_sub(self.first_cell) as usize;
+        let Some(&start) = self.below.get(cell) else {
+            return self.radii.partition_point(|&r| r < d);
+        };
+        let mut k = start;
+        while k < self.radii.len() && self.radii[k] < d {
+            k += 1;
+        }
+        k
+    }
+}
+
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
@@ -355,6 +404,28 @@ fn fit_slope(
 
 #[cfg(test)]
 mod tests {
+
+    /// The bit-pattern table answers as the binary search does, at and around every radius,
+    /// below the first, beyond the last, and for random distances.
+    #[test]
+    fn radius_bins_equal_the_binary_search() {
+        let radii = log_spaced(1e-3 * 2.7, 2.7, 40);
+        let used = &radii[..27];
+        let bins = RadiusBins::new(used);
+        let mut probes = vec![0.0, 1e-300, 1e-4, 5.0, 1e300];
+        for &r in &radii {
+            probes.extend([r, r.next_up(), r.next_down(), r * 1.003, r * 0.997]);
+        }
+        let mut rng = StdRng::seed_from_u64(3);
+        probes.extend((0..10_000).map(|_| rng.gen::<f64>() * 0.4));
+        for d in probes {
+            assert_eq!(
+                bins.first_containing(d),
+                used.partition_point(|&r| r < d),
+                "{d}"
+            );
+        }
+    }
 
     /// The swept count gives the full count's dimension bit for bit: a noisy cloud, a
     /// circle and a cloud with repeated points.

@@ -508,7 +508,9 @@ impl SpectrumAnalyzer {
                 // DC and (even-N) Nyquist are real bins with no mirror image.
                 let single = k == 0 || (2 * half == n_fft && k == half);
                 let factor = if single { 1.0 } else { 2.0 };
-                factor * x.norm() / self.window_sum
+                // √(re² + im²), not `norm` (libm's hypot, ~10× the cost): the amplitudes are
+                // far from overflow, and this is the O(N) loop of every window.
+                factor * (x.re * x.re + x.im * x.im).sqrt() / self.window_sum
             }));
         out.resolution = sample_rate / n_fft as f64;
         out.window = window;

@@ -102,7 +102,7 @@ fn twin_load_in(args: &BenchArgs, dir: &std::path::Path) -> Result<()> {
     };
     let channels = geartwin::daq::Channel::parse_list(&args.channels)
         .map_err(|e| anyhow::anyhow!("--channels {}: {e}", args.channels))?;
-    let costs = super::bench_twin::frame_costs(operation, &channels, dir)?;
+    let costs = super::bench_twin::frame_costs(operation, &channels, args.twin_encoding, dir)?;
     print_costs(&costs);
     let levels = super::bench_twin::run(
         &args.twin,

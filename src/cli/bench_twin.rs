@@ -731,10 +731,11 @@ pub struct AssetCosts {
 const COST_STREAM_S: f64 = 60.0;
 
 /// Measures [`AssetCosts`] on this thread, at the node's default settings monitoring
-/// `channels`.
+/// `channels`, with frames arriving in `encoding` (decoded and recorded as such).
 pub fn frame_costs(
     operation: LoadOperation,
     channels: &[Channel],
+    encoding: FrameEncoding,
     dir: &std::path::Path,
 ) -> Result<AssetCosts> {
     use geartwin::diagnostics::cost::{self, Stage};
@@ -765,11 +766,11 @@ pub fn frame_costs(
         let Some(frame) = rig.next_frame()? else {
             break;
         };
-        let payload = serde_json::to_vec(&frame)?;
+        let payload = encoding.encode_frame(&frame)?;
         gen.push(t.elapsed().as_secs_f64());
         let _ = cost::take();
         let t = Instant::now();
-        let out = pipeline.on_frame(&payload);
+        let out = pipeline.on_frame_encoded(&payload, encoding);
         let dt = t.elapsed().as_secs_f64();
         let mut stages = cost::take();
         // The surrogate test runs inside the Poincaré stage: each reported on its own.

@@ -139,18 +139,43 @@ impl Kernel {
 
     /// Value at fractional sample position `s`; `None` if the support leaves `x`.
     fn eval(&self, x: &[f64], s: f64) -> Option<f64> {
-        let (before, after) = self.reach();
-        // ⌊s⌋ ≥ before and ⌊s⌋ + after < len, the bounds being integers; then ⌊s⌋ is the
-        // truncation (s ≥ 0), which needs no call to libm's `floor` (SSE2 has no rounding).
-        if !(s >= before as f64 && s < x.len() as f64 - after as f64) {
-            return None;
-        }
-        let i = s as usize;
-        let f = s - i as f64;
+        let (i, f) = self.split(x.len(), s)?;
         Some(match self {
             Kernel::WindowedSinc(taps) => taps.eval(x, i, f),
             Kernel::CatmullRom => catmull_rom(&x[i - 1..i + 3], f),
         })
+    }
+
+    /// (⌊s⌋, s − ⌊s⌋) where the support around `s` lies inside `len` samples.
+    #[inline(always)]
+    fn split(&self, len: usize, s: f64) -> Option<(usize, f64)> {
+        let (before, after) = self.reach();
+        // ⌊s⌋ ≥ before and ⌊s⌋ + after < len, the bounds being integers; then ⌊s⌋ is the
+        // truncation (s ≥ 0), which needs no call to libm's `floor` (SSE2 has no rounding).
+        if !(s >= before as f64 && s < len as f64 - after as f64) {
+            return None;
+        }
+        let i = s as usize;
+        Some((i, s - i as f64))
+    }
+
+    /// Each of `xs` (all of `len` samples) at position `s`, pushed onto its `out`, each value
+    /// equal bit for bit to [`Kernel::eval`]'s: the windowed sinc's weights depend only on the
+    /// position, so they are computed once for all channels. False if the support leaves
+    /// the record (nothing pushed).
+    fn push_channels(&self, xs: &[&[f64]], len: usize, s: f64, out: &mut [Vec<f64>]) -> bool {
+        let Some((i, f)) = self.split(len, s) else {
+            return false;
+        };
+        match self {
+            Kernel::WindowedSinc(taps) => taps.push_channels(xs, i, f, out),
+            Kernel::CatmullRom => {
+                for (x, o) in xs.iter().zip(out.iter_mut()) {
+                    o.push(catmull_rom(&x[i - 1..i + 3], f));
+                }
+            }
+        }
+        true
     }
 }
 
@@ -270,6 +295,47 @@ impl SincPoly {
         self.eval_lanes(x, i, f)
     }
 
+    /// [`SincPoly::eval`] of each of `xs` at (i, f), pushed onto its `out`: the node's
+    /// half-width computes the weights once ([`node_weights`]) and takes one dot product a
+    /// channel ([`dot_weights`]), the same multiplies and adds in the same order as
+    /// [`dot_fixed`], so each value is [`SincPoly::eval`]'s bit for bit.
+    fn push_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
+        let quads = self.taps / SINC_LANES;
+        if f < 1e-12 || f > 1.0 - 1e-12 || quads != NODE_QUADS || xs.len() == 1 {
+            for (x, o) in xs.iter().zip(out.iter_mut()) {
+                o.push(self.eval(x, i, f));
+            }
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only where the running CPU has AVX.
+            unsafe { self.push_channels_avx(xs, i, f, out) };
+            return;
+        }
+        let (cell, s, _) = self.operands(xs[0], i, f);
+        let w = node_weights(cell, s);
+        let h = self.h;
+        for (x, o) in xs.iter().zip(out.iter_mut()) {
+            o.push(dot_weights(&w, &x[i + 1 - h..=i + h]));
+        }
+    }
+
+    /// [`SincPoly::push_channels`]' node case compiled with AVX (no FMA: the same values).
+    ///
+    /// # Safety
+    /// The running CPU must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn push_channels_avx(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
+        let (cell, s, _) = self.operands(xs[0], i, f);
+        let w = node_weights(cell, s);
+        let h = self.h;
+        for (x, o) in xs.iter().zip(out.iter_mut()) {
+            o.push(dot_weights(&w, &x[i + 1 - h..=i + h]));
+        }
+    }
+
     /// [`SincPoly::eval_lanes`] compiled with AVX, the node's half-width in explicit 4-wide
     /// registers (the compiler's own vectorisation of [`dot_fixed`] shuffled lanes through
     /// memory). Multiplies and adds lane by lane in [`dot_fixed`]'s order, no FMA, so the
@@ -339,6 +405,37 @@ fn dot_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64])
             }
         }
     }
+    let mut acc = [0.0; SINC_LANES];
+    for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
+        for l in 0..SINC_LANES {
+            acc[l] += wq[l] * xq[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// The node half-width's weights k_m(s) of one cell: [`dot_fixed`]'s Horner steps.
+#[inline(always)]
+fn node_weights(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; NODE_QUADS] {
+    const Q: usize = NODE_QUADS;
+    let row = |k: usize| -> &[[f64; SINC_LANES]; Q] {
+        <&[[f64; SINC_LANES]; Q]>::try_from(&cell[k * Q..(k + 1) * Q]).expect("Q quads a row")
+    };
+    let mut w = *row(POLY_DEGREE);
+    for k in (0..POLY_DEGREE).rev() {
+        let a = row(k);
+        for (wq, aq) in w.iter_mut().zip(a) {
+            for (wl, al) in wq.iter_mut().zip(aq) {
+                *wl = *wl * s + al;
+            }
+        }
+    }
+    w
+}
+
+/// Σ_m w_m x_m over [`NODE_QUADS`] quads, lane by lane as [`dot_fixed`] sums them.
+#[inline(always)]
+fn dot_weights(w: &[[f64; SINC_LANES]; NODE_QUADS], window: &[f64]) -> f64 {
     let mut acc = [0.0; SINC_LANES];
     for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
         for l in 0..SINC_LANES {
@@ -659,18 +756,20 @@ fn check_config(cfg: &OrderTrackConfig) -> DiagResult<()> {
     Ok(())
 }
 
-/// Resamples one revolution (pulses k → k+1) into `out`; false if its support leaves the record.
+/// Resamples one revolution (pulses k → k+1) of every channel into its `out`; false if its
+/// support leaves the record (then nothing of it is kept).
 fn resample_rev(
-    x: &[f64],
-    fs_hz: f64,
-    t0_s: f64,
+    xs: &[&[f64]],
+    clock: (f64, f64),
     times: (f64, f64, f64, f64),
     cfg: &OrderTrackConfig,
     kernel: &Kernel,
-    out: &mut Vec<f64>,
+    out: &mut [Vec<f64>],
 ) -> bool {
+    let (fs_hz, t0_s) = clock;
     let (ta, tb, ma, mb) = times;
-    let start = out.len();
+    let len = xs[0].len();
+    let start = out[0].len();
     let n = cfg.samples_per_rev;
     for j in 0..n {
         let u = j as f64 / n as f64;
@@ -678,12 +777,9 @@ fn resample_rev(
             AngleModel::Linear => ta + u * (tb - ta),
             AngleModel::Cubic => hermite_time(ta, tb, ma, mb, u),
         };
-        match kernel.eval(x, (t - t0_s) * fs_hz) {
-            Some(v) => out.push(v),
-            None => {
-                out.truncate(start);
-                return false;
-            }
+        if !kernel.push_channels(xs, len, (t - t0_s) * fs_hz, out) {
+            out.iter_mut().for_each(|o| o.truncate(start));
+            return false;
         }
     }
     true
@@ -700,26 +796,52 @@ pub fn order_track(
     tach: &ValidatedTach,
     cfg: &OrderTrackConfig,
 ) -> DiagResult<AngleSignal> {
-    check_finite(x, "signal")?;
+    let mut one = order_track_channels(&[x], fs_hz, t0_s, tach, cfg)?;
+    Ok(one.remove(0))
+}
+
+/// [`order_track`] of several signals sampled together (one clock, one length, e.g. a
+/// turbine's accelerometers): one angle-domain signal per channel, each equal bit for bit to
+/// [`order_track`] of that channel alone. The resampling times and the interpolation weights
+/// depend only on the tach and the clock, so they are computed once, and each channel costs
+/// one dot product per sample.
+pub fn order_track_channels(
+    xs: &[&[f64]],
+    fs_hz: f64,
+    t0_s: f64,
+    tach: &ValidatedTach,
+    cfg: &OrderTrackConfig,
+) -> DiagResult<Vec<AngleSignal>> {
+    let Some(len) = xs.first().map(|x| x.len()) else {
+        return Ok(Vec::new());
+    };
+    if let Some(other) = xs.iter().find(|x| x.len() != len) {
+        return Err(DiagError::InvalidParameter {
+            name: "channels",
+            reason: format!(
+                "channels tracked together need one length, got {len} and {}",
+                other.len()
+            ),
+        });
+    }
+    for x in xs {
+        check_finite(x, "signal")?;
+    }
     check_positive(fs_hz, "fs_hz")?;
     check_config(cfg)?;
     let t = tach.times_s();
     let kernel = Kernel::of(&cfg.interpolator);
-    let mut data = Vec::with_capacity(t.len() * cfg.samples_per_rev);
+    let mut data: Vec<Vec<f64>> = xs
+        .iter()
+        .map(|_| Vec::with_capacity(t.len() * cfg.samples_per_rev))
+        .collect();
     let mut rev_start_s = Vec::with_capacity(t.len());
     for (first, last) in tach.segments() {
         for k in first..last {
             let ma = tangent(t, k, first, last);
             let mb = tangent(t, k + 1, first, last);
-            if resample_rev(
-                x,
-                fs_hz,
-                t0_s,
-                (t[k], t[k + 1], ma, mb),
-                cfg,
-                &kernel,
-                &mut data,
-            ) {
+            let times = (t[k], t[k + 1], ma, mb);
+            if resample_rev(xs, (fs_hz, t0_s), times, cfg, &kernel, &mut data) {
                 rev_start_s.push(t[k]);
             }
         }
@@ -727,11 +849,14 @@ pub fn order_track(
     if rev_start_s.is_empty() {
         return Err(DiagError::NoRevolutions);
     }
-    Ok(AngleSignal {
-        samples_per_rev: cfg.samples_per_rev,
-        data,
-        rev_start_s,
-    })
+    Ok(data
+        .into_iter()
+        .map(|data| AngleSignal {
+            samples_per_rev: cfg.samples_per_rev,
+            data,
+            rev_start_s: rev_start_s.clone(),
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -906,6 +1031,66 @@ mod tests {
         // the 10⁻¹² of the direct-formula test and the 10⁻³ flatness of the interpolator.
         assert!(worst_weight < 2e-14, "weight error {worst_weight:e}");
         assert!(worst_value < 1e-13, "value error {worst_value:e}");
+    }
+
+    /// Channels tracked together equal each channel tracked alone, bit for bit, for the
+    /// node's kernel (weights shared) and the others, across a tach gap; lengths must agree.
+    #[test]
+    fn channels_tracked_together_equal_each_alone() {
+        use crate::diagnostics::tach::{validate_pulses, TachConfig};
+        let fs = 5000.0;
+        let n = 20_000;
+        let xs: Vec<Vec<f64>> = (0..3)
+            .map(|c| {
+                (0..n)
+                    .map(|i| {
+                        let t = i as f64 / fs;
+                        (2.0 * PI * (310.0 + 40.0 * c as f64) * t).sin() + 0.1 * c as f64
+                    })
+                    .collect()
+            })
+            .collect();
+        // 25 Hz with a speed ramp and one missing pulse (a gap).
+        let mut pulses: Vec<f64> = (0..99)
+            .map(|k| 0.01 + k as f64 / 25.0 * (1.0 - 0.001 * k as f64))
+            .collect();
+        pulses.remove(50);
+        let tach = validate_pulses(&pulses, &TachConfig::default()).unwrap();
+        let refs: Vec<&[f64]> = xs.iter().map(|x| x.as_slice()).collect();
+        for interpolator in [
+            Interpolator::WindowedSinc { half_width: 16 },
+            Interpolator::WindowedSinc { half_width: 5 },
+            Interpolator::CatmullRom,
+        ] {
+            let cfg = OrderTrackConfig {
+                samples_per_rev: 200,
+                interpolator,
+                angle_model: AngleModel::Cubic,
+            };
+            let together = order_track_channels(&refs, fs, 0.0, &tach, &cfg).unwrap();
+            assert_eq!(together.len(), 3);
+            for (x, got) in xs.iter().zip(&together) {
+                let alone = order_track(x, fs, 0.0, &tach, &cfg).unwrap();
+                assert_eq!(got.rev_start_s, alone.rev_start_s);
+                assert!(
+                    got.data
+                        .iter()
+                        .zip(&alone.data)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                        && got.data.len() == alone.data.len(),
+                    "{interpolator:?}"
+                );
+            }
+        }
+        let short = &xs[1][..n - 1];
+        let err = order_track_channels(
+            &[&xs[0], short],
+            fs,
+            0.0,
+            &tach,
+            &OrderTrackConfig::default(),
+        );
+        assert!(err.is_err());
     }
 
     #[test]

@@ -363,6 +363,28 @@ impl NeighbourGrid {
         }
     }
 
+    /// A lower bound on the distance from vector `i` (in cell (cx, cy)) to any vector outside
+    /// the block of cells within `r` rings of its own: the distance to the block's nearest
+    /// side that has cells beyond it (at least `r` cell sides, and usually more, since the
+    /// vector need not sit on its cell's edge; ∞ where the block covers the grid).
+    fn clearance(&self, s: &[f64], i: usize, (cx, cy): (usize, usize), r: usize) -> f64 {
+        let mut clear = f64::INFINITY;
+        for (k, (c, v)) in [(cx, s[i]), (cy, s[i + 1])].into_iter().enumerate() {
+            if self.cells[k] == 1 {
+                continue;
+            }
+            let edge = |cell: usize| self.origin[k] + cell as f64 / self.per_unit[k];
+            if c >= r + 1 {
+                clear = clear.min(v - edge(c - r));
+            }
+            if c + r + 1 < self.cells[k] {
+                clear = clear.min(edge(c + r + 1) - v);
+            }
+        }
+        // Never below the ring count's own bound.
+        clear.max(r as f64 * self.side)
+    }
+
     /// The neighbour of delay vector `i` as [`prediction_error`] defines it.
     fn nearest(&self, s: &[f64], i: usize) -> usize {
         let (cx, cy) = (self.axis_cell(0, s[i]), self.axis_cell(1, s[i + 1]));
@@ -388,7 +410,7 @@ impl NeighbourGrid {
             if r == reach {
                 break;
             }
-            let bound = (r as f64 * self.side - self.slack).max(0.0);
+            let bound = (self.clearance(s, i, (cx, cy), r) - self.slack).max(0.0);
             if bound * bound > best.0 {
                 break;
             }
@@ -513,7 +535,7 @@ mod tests {
 
     /// The grid (and the former sorted sweep) find the brute-force neighbours: the same error
     /// bit for bit on noise, on a periodic series (many exact ties), on a chaotic map, on
-    /// quantised noise, on a constant and on a line (one-dimensional clouds).
+    /// quantised noise, on a constant, on a line (one-dimensional clouds) and on Gaussian noise.
     #[test]
     fn prediction_error_sweep_equals_brute_force() {
         use rand::SeedableRng;
@@ -530,7 +552,15 @@ mod tests {
         let quantised: Vec<f64> = noise.iter().map(|v| (v * 8.0).round()).collect();
         let constant = vec![0.25; 300];
         let line: Vec<f64> = (0..500).map(|i| i as f64).collect();
-        for s in [&noise, &periodic, &logistic, &quantised, &constant, &line] {
+        // Gaussian (Box-Muller): a cloud dense at its centre and sparse at the grid's edges,
+        // where the clearance bound stops the rings early.
+        let gaussian: Vec<f64> = noise
+            .chunks_exact(2)
+            .map(|p| (-2.0 * (1.0 - p[0]).ln()).sqrt() * (2.0 * std::f64::consts::PI * p[1]).cos())
+            .collect();
+        for s in [
+            &noise, &periodic, &logistic, &quantised, &constant, &line, &gaussian,
+        ] {
             let brute = super::prediction_error_brute_force(s).to_bits();
             assert_eq!(super::prediction_error(s).to_bits(), brute);
             assert_eq!(super::prediction_error_sweep(s).to_bits(), brute);

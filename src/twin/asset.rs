@@ -20,7 +20,8 @@ use crate::alarm::{
 };
 use crate::daq::Channel;
 use crate::diagnostics::cost::{timed, Stage};
-use crate::diagnostics::pipeline::{diagnose, SignalInput, SpeedSource};
+use crate::diagnostics::pipeline::{diagnose, diagnose_channels, SignalInput, SpeedSource};
+use crate::diagnostics::report::Diagnosis;
 use crate::diagnostics::report::Verdict;
 use crate::diagnostics::signatures::{combine_estimates, DefectEstimate};
 use crate::model::DefectGear;
@@ -734,14 +735,18 @@ impl AssetPipeline {
         let spread = window_op.map_or((0.0, 0.0), |(_, s)| s);
         let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm())
             || w.pinion_tach_s.len() < 2;
+        let diagnosed: Vec<usize> = (0..faults.len())
+            .filter(|&i| !idle && faults[i] != Some(SensorFault::Flat))
+            .collect();
+        let mut analysed = self.analyse(&diagnosed, w, op, spread).into_iter();
         let lanes: Vec<ChannelResult> = faults
             .iter()
             .enumerate()
             .map(|(i, &fault)| {
-                let analysed = if idle || fault == Some(SensorFault::Flat) {
-                    Analysed::default()
+                let analysed = if diagnosed.contains(&i) {
+                    analysed.next().unwrap_or_default()
                 } else {
-                    self.analyse(i, w, op, spread)
+                    Analysed::default()
                 };
                 let verdict = match (&analysed.defect, fault) {
                     (Some(d), None) => self.verdict_at_alarm_limits(d),
@@ -901,24 +906,50 @@ impl AssetPipeline {
         }
     }
 
+    /// The monitored channels `channels` of the window diagnosed (one alone as [`diagnose`]
+    /// does; several together, [`diagnose_channels`]: the tach's work once, the Poincaré
+    /// features of the first only) and matched against their banks, in that order.
     fn analyse(
         &mut self,
-        channel: usize,
+        channels: &[usize],
         w: &OwnedWindow,
         op: Option<OperatingPointSi>,
         spread: (f64, f64),
-    ) -> Analysed {
+    ) -> Vec<Analysed> {
         let base = self.settings.base();
-        let input = SignalInput {
-            samples: w.channel(channel),
-            fs_hz: w.fs_hz,
-            t0_s: 0.0,
-            pinion_teeth: base.pinion.teeth as usize,
-            wheel_teeth: base.wheel.teeth as usize,
-            speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
-            load_nm: op.map(|o| o.pinion_torque_nm),
+        let inputs: Vec<SignalInput> = channels
+            .iter()
+            .map(|&channel| SignalInput {
+                samples: w.channel(channel),
+                fs_hz: w.fs_hz,
+                t0_s: 0.0,
+                pinion_teeth: base.pinion.teeth as usize,
+                wheel_teeth: base.wheel.teeth as usize,
+                speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
+                load_nm: op.map(|o| o.pinion_torque_nm),
+            })
+            .collect();
+        let results = match inputs.as_slice() {
+            [one] => vec![diagnose(one, self.settings.pipeline(), None)],
+            many => diagnose_channels(many, self.settings.pipeline()),
         };
-        let mut details = match diagnose(&input, self.settings.pipeline(), None) {
+        drop(inputs);
+        channels
+            .iter()
+            .zip(results)
+            .map(|(&channel, result)| self.match_bank(channel, result, op, spread))
+            .collect()
+    }
+
+    /// One channel's diagnosis (or why there is none) with its bank's severity estimate.
+    fn match_bank(
+        &mut self,
+        channel: usize,
+        result: Result<Diagnosis, crate::diagnostics::DiagError>,
+        op: Option<OperatingPointSi>,
+        spread: (f64, f64),
+    ) -> Analysed {
+        let mut details = match result {
             Ok(d) => d,
             Err(e) => {
                 tracing::warn!(

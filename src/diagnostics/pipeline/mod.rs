@@ -153,8 +153,19 @@ pub fn analyse(
     let sp = timed(Stage::Speed, || resolve_speed(input, cfg))?;
     let pin = analyse_shaft(input, &sp.pinion, input.pinion_teeth, cfg, ens_pinion)?;
     let whl = analyse_shaft(input, &sp.wheel, input.wheel_teeth, cfg, ens_wheel)?;
+    assemble(input, cfg, &sp, pin, whl)
+}
+
+/// Steps 4–5 and the diagnosis of one signal whose shafts are analysed.
+fn assemble(
+    input: &SignalInput,
+    cfg: &PipelineConfig,
+    sp: &Speeds,
+    pin: ShaftResult,
+    whl: ShaftResult,
+) -> DiagResult<(Diagnosis, Traces)> {
     let (spectrum, sidebands, broadband, signal_rms) =
-        timed(Stage::Sidebands, || spectral_of(input, &sp, cfg))?;
+        timed(Stage::Sidebands, || spectral_of(input, sp, cfg))?;
     let m = pin.info.samples_per_rev / input.pinion_teeth;
     let poincare = timed(Stage::Poincare, || poincare_of(&pin, &whl, m, input, cfg))?;
     let mesh = sp.shaft_hz * input.pinion_teeth as f64;
@@ -279,6 +290,74 @@ pub fn diagnose_with_traces(
         assess(&mut d, input, cfg, set)?;
     }
     Ok((d, traces))
+}
+
+/// The diagnoses of several signals recorded together (a turbine's accelerometers on one
+/// clock, with one tach), in input order, without a baseline: each equal bit for bit to
+/// [`diagnose`] of that signal alone, except that the Poincaré features (`cfg.poincare`) are
+/// computed for the first signal only; the others' are `None`. They are not part of the
+/// signature vector, and the section of one channel shows the machine's dynamics as well as
+/// eight would, at a fifth of a window's cost each.
+///
+/// What depends only on the tach and the clock is computed once: the speeds and both shafts'
+/// order tracking times and interpolation weights ([`crate::diagnostics::order::order_track_channels`]).
+/// That needs one sample rate, start time, length, gear and tach or constant speed for all;
+/// otherwise (or where the shared work fails) each signal is diagnosed on its own, with the
+/// same Poincaré rule.
+pub fn diagnose_channels(
+    inputs: &[SignalInput],
+    cfg: &PipelineConfig,
+) -> Vec<DiagResult<Diagnosis>> {
+    let without_poincare = PipelineConfig {
+        poincare: None,
+        ..*cfg
+    };
+    let cfg_of = |i: usize| if i == 0 { cfg } else { &without_poincare };
+    let one_by_one = || {
+        inputs
+            .iter()
+            .enumerate()
+            .map(|(i, input)| diagnose(input, cfg_of(i), None))
+            .collect()
+    };
+    if inputs.len() < 2 || !share_clock_and_speed(inputs) {
+        return one_by_one();
+    }
+    let first = &inputs[0];
+    let shared = || -> DiagResult<_> {
+        for input in inputs {
+            check_input(input)?;
+        }
+        let sp = timed(Stage::Speed, || resolve_speed(first, cfg))?;
+        let pins = analyse_shaft_channels(inputs, &sp.pinion, first.pinion_teeth, cfg)?;
+        let whls = analyse_shaft_channels(inputs, &sp.wheel, first.wheel_teeth, cfg)?;
+        Ok((sp, pins, whls))
+    };
+    let Ok((sp, pins, whls)) = shared() else {
+        return one_by_one();
+    };
+    inputs
+        .iter()
+        .zip(pins.into_iter().zip(whls))
+        .enumerate()
+        .map(|(i, (input, (pin, whl)))| assemble(input, cfg_of(i), &sp, pin?, whl?).map(|(d, _)| d))
+        .collect()
+}
+
+/// Whether `inputs` share what [`diagnose_channels`] computes once: rate, start, length,
+/// gear, and a speed source that does not depend on the samples (a tach or a given speed).
+fn share_clock_and_speed(inputs: &[SignalInput]) -> bool {
+    let first = &inputs[0];
+    let independent = matches!(first.speed, SpeedSource::Tach(_) | SpeedSource::ShaftHz(_));
+    independent
+        && inputs.iter().all(|x| {
+            x.fs_hz == first.fs_hz
+                && x.t0_s == first.t0_s
+                && x.samples.len() == first.samples.len()
+                && x.pinion_teeth == first.pinion_teeth
+                && x.wheel_teeth == first.wheel_teeth
+                && x.speed == first.speed
+        })
 }
 
 #[cfg(test)]
@@ -497,6 +576,62 @@ mod tests {
     /// Timing of one 10-s window at 25.6 kHz (wind-turbine stage: pinion 25 teeth at 25 Hz,
     /// wheel 100 teeth), tacholess, with Poincaré features. Run with
     /// `cargo test --release --lib timing_10s -- --ignored --nocapture`.
+    /// Signals diagnosed together equal each diagnosed alone, bit for bit, but for the
+    /// Poincaré features, which only the first has; a signal of another length, or a speed to
+    /// be estimated from the samples, is diagnosed on its own, by the same rule.
+    #[test]
+    fn channels_diagnosed_together_equal_each_alone() {
+        let signals = [
+            gear_signal(4.0, (0.2, 0.15), (0.04, 0.03)),
+            gear_signal(4.0, (0.02, 0.01), (0.3, 0.2)),
+            gear_signal(4.0, (0.1, 0.1), (0.1, 0.1))
+                .iter()
+                .map(|v| 2.0 * v)
+                .collect(),
+        ];
+        let pulses: Vec<f64> = (0..=(4.0 * FP) as usize).map(|k| k as f64 / FP).collect();
+        let cfg = PipelineConfig::default();
+        let no_poincare = PipelineConfig {
+            poincare: None,
+            ..cfg
+        };
+        for speed in [SpeedSource::Tach(pulses), SpeedSource::ShaftHz(FP)] {
+            let inputs: Vec<SignalInput> =
+                signals.iter().map(|x| input(x, speed.clone())).collect();
+            let together = diagnose_channels(&inputs, &cfg);
+            assert_eq!(together.len(), 3);
+            for (i, (got, x)) in together.iter().zip(&inputs).enumerate() {
+                let alone = diagnose(x, if i == 0 { &cfg } else { &no_poincare }, None).unwrap();
+                let got = got.as_ref().unwrap();
+                assert_eq!(got.poincare.is_some(), i == 0);
+                assert_eq!(
+                    serde_json::to_string(got).unwrap(),
+                    serde_json::to_string(&alone).unwrap(),
+                    "channel {i}"
+                );
+            }
+        }
+        // Not shareable: lengths differ, or the speed is estimated per signal.
+        let short = &signals[1][..signals[1].len() - 7];
+        let mixed = [
+            input(&signals[0], SpeedSource::ShaftHz(FP)),
+            input(short, SpeedSource::ShaftHz(FP)),
+        ];
+        let got = diagnose_channels(&mixed, &cfg);
+        let alone = diagnose(&mixed[1], &no_poincare, None).unwrap();
+        assert_eq!(got[1].as_ref().unwrap(), &alone);
+        let estimated = [
+            input(&signals[0], SpeedSource::Estimate),
+            input(&signals[1], SpeedSource::Estimate),
+        ];
+        let got = diagnose_channels(&estimated, &cfg);
+        assert_eq!(
+            got[1].as_ref().unwrap(),
+            &diagnose(&estimated[1], &no_poincare, None).unwrap()
+        );
+        assert!(got[0].as_ref().unwrap().poincare.is_some());
+    }
+
     #[test]
     #[ignore = "timing, run on demand"]
     fn timing_10s_window_at_25k6() {

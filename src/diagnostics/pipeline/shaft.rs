@@ -8,7 +8,7 @@ use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::error::{DiagError, DiagResult};
 use crate::diagnostics::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
 use crate::diagnostics::order::{
-    order_track, AngleModel, AngleSignal, Interpolator, OrderTrackConfig,
+    order_track, order_track_channels, AngleModel, AngleSignal, Interpolator, OrderTrackConfig,
 };
 use crate::diagnostics::report::*;
 use crate::diagnostics::sidebands::{broadband_level, gear_lines, mesh_sidebands};
@@ -43,22 +43,68 @@ pub(super) fn analyse_shaft(
     cfg: &PipelineConfig,
     ens: &mut IndicatorEnsembles,
 ) -> DiagResult<ShaftResult> {
-    let spr = samples_per_rev(
-        teeth,
-        tach.median_shaft_hz(),
-        input.fs_hz,
-        cfg.min_samples_per_rev,
-    );
-    let ot = OrderTrackConfig {
-        samples_per_rev: spr,
-        interpolator: Interpolator::WindowedSinc { half_width: 16 },
-        angle_model: AngleModel::Cubic,
-    };
+    let ot = shaft_tracking(input, tach, teeth, cfg);
     let (angle, tsa) = timed(Stage::Tsa, || -> DiagResult<_> {
         let angle = order_track(input.samples, input.fs_hz, input.t0_s, tach, &ot)?;
         let tsa = tsa_of(&angle, None)?;
         Ok((angle, tsa))
     })?;
+    shaft_indicators(angle, tsa, teeth, cfg, ens)
+}
+
+/// [`analyse_shaft`] of signals on one clock (fresh indicator ensembles, as [`diagnose`]
+/// takes): the order tracking once for all ([`order_track_channels`]), then each channel's
+/// TSA and indicators; the outer error is the shared tracking's.
+pub(super) fn analyse_shaft_channels(
+    inputs: &[SignalInput],
+    tach: &ValidatedTach,
+    teeth: usize,
+    cfg: &PipelineConfig,
+) -> DiagResult<Vec<DiagResult<ShaftResult>>> {
+    let first = &inputs[0];
+    let ot = shaft_tracking(first, tach, teeth, cfg);
+    let samples: Vec<&[f64]> = inputs.iter().map(|x| x.samples).collect();
+    let angles = timed(Stage::Tsa, || {
+        order_track_channels(&samples, first.fs_hz, first.t0_s, tach, &ot)
+    })?;
+    Ok(angles
+        .into_iter()
+        .map(|angle| {
+            let tsa = timed(Stage::Tsa, || tsa_of(&angle, None))?;
+            shaft_indicators(angle, tsa, teeth, cfg, &mut IndicatorEnsembles::default())
+        })
+        .collect())
+}
+
+/// The order tracking of a shaft of `teeth` teeth: [`samples_per_rev`] at the tach's median
+/// speed, windowed sinc (H = 16), cubic angle.
+fn shaft_tracking(
+    input: &SignalInput,
+    tach: &ValidatedTach,
+    teeth: usize,
+    cfg: &PipelineConfig,
+) -> OrderTrackConfig {
+    OrderTrackConfig {
+        samples_per_rev: samples_per_rev(
+            teeth,
+            tach.median_shaft_hz(),
+            input.fs_hz,
+            cfg.min_samples_per_rev,
+        ),
+        interpolator: Interpolator::WindowedSinc { half_width: 16 },
+        angle_model: AngleModel::Cubic,
+    }
+}
+
+/// Step 3 of one shaft: indicators and residual moments of its TSA.
+fn shaft_indicators(
+    angle: AngleSignal,
+    tsa: crate::diagnostics::tsa::Tsa,
+    teeth: usize,
+    cfg: &PipelineConfig,
+    ens: &mut IndicatorEnsembles,
+) -> DiagResult<ShaftResult> {
+    let spr = angle.samples_per_rev;
     let gear = GearOrders {
         teeth,
         shaft_harmonics: cfg.shaft_harmonics,
