@@ -301,7 +301,7 @@ impl SincPoly {
     /// [`dot_fixed`], so each value is [`SincPoly::eval`]'s bit for bit.
     fn push_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
         let quads = self.taps / SINC_LANES;
-        if f < 1e-12 || f > 1.0 - 1e-12 || quads != NODE_QUADS || xs.len() == 1 {
+        if !(1e-12..=1.0 - 1e-12).contains(&f) || quads != NODE_QUADS || xs.len() == 1 {
             for (x, o) in xs.iter().zip(out.iter_mut()) {
                 o.push(self.eval(x, i, f));
             }

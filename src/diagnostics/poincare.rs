@@ -374,7 +374,7 @@ impl NeighbourGrid {
                 continue;
             }
             let edge = |cell: usize| self.origin[k] + cell as f64 / self.per_unit[k];
-            if c >= r + 1 {
+            if c > r {
                 clear = clear.min(v - edge(c - r));
             }
             if c + r + 1 < self.cells[k] {
