@@ -313,21 +313,23 @@ impl SincPoly {
             unsafe { self.push_channels_avx(xs, i, f, out) };
             return;
         }
-        let (cell, s, _) = self.operands(xs[0], i, f);
-        let w = node_weights(cell, s);
-        let h = self.h;
-        for (x, o) in xs.iter().zip(out.iter_mut()) {
-            o.push(dot_weights(&w, &x[i + 1 - h..=i + h]));
-        }
+        self.push_node_channels(xs, i, f, out);
     }
 
-    /// [`SincPoly::push_channels`]' node case compiled with AVX (no FMA: the same values).
+    /// [`SincPoly::push_node_channels`] compiled with AVX (no FMA: the same values).
     ///
     /// # Safety
     /// The running CPU must have AVX.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn push_channels_avx(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
+        self.push_node_channels(xs, i, f, out);
+    }
+
+    /// The node half-width's case of [`SincPoly::push_channels`]: weights once, a dot
+    /// product a channel.
+    #[inline(always)]
+    fn push_node_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
         let (cell, s, _) = self.operands(xs[0], i, f);
         let w = node_weights(cell, s);
         let h = self.h;
