@@ -119,9 +119,9 @@ impl McapRecorder {
         let probe = file.try_clone().map_err(|e| RecordError::io(path, e))?;
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
-            // Level 1: about 1.5× the speed of zstd's default 3 on vibration (measured with
-            // `zstd -b1 -e3` on 3-digit doubles on this project's 2-core machine, 75 against
-            // 50 MB/s) for a ratio of 2.7 instead of 3.3; the recorder is one thread for every
+            // Level 1: about 1.5× the speed of zstd's default 3 (measured with `zstd -b1 -e3`
+            // on this project's 2-core machine, on synthetic 3-digit doubles: 75 against
+            // 50 MB/s, for a ratio of 2.7 instead of 3.3); the recorder is one thread for every
             // asset of a node, and at eight channels it is the first thing to fall behind.
             .compression_level(1)
             .profile("")
