@@ -36,7 +36,8 @@ pub struct SensorConfig {
     pub transient_mesh_periods: Option<u32>,
     /// Anti-alias filter length in taps per model step; `None` = the measurement-grade default
     /// (128, about 1100 taps at 25.6 kHz). The twin's running prediction, which only needs RMS
-    /// and the mesh-frequency amplitude, uses a shorter filter (at least 256 taps).
+    /// and the mesh-frequency amplitude, uses a shorter filter (at least 128 taps; the default at
+    /// least 256).
     #[serde(default)]
     pub anti_alias_taps_per_step: Option<f64>,
     /// Take the anti-alias filter from the nearest of its sub-sample tables instead of

@@ -124,15 +124,17 @@ impl PeriodicSource {
 impl GridSource for PeriodicSource {
     fn start_at(&mut self, _first: i64) {}
 
+    /// Grid samples `first .. first + n` as runs of the period copied whole (the samples are
+    /// `values[c][i mod N_f]`, so a run ends only where the period wraps).
     fn fill(&mut self, first: i64, buf: &mut [Vec<f64>], n: usize) {
-        let steps = self.grid.steps as i64;
-        let mut at = first.rem_euclid(steps) as usize;
-        for i in 0..n {
-            for (b, v) in buf.iter_mut().zip(&self.grid.values) {
-                b[i] = v[at];
-            }
-            at += 1;
-            if at == steps as usize {
+        let steps = self.grid.steps as usize;
+        let start = first.rem_euclid(steps as i64) as usize;
+        for (b, v) in buf.iter_mut().zip(&self.grid.values) {
+            let (mut at, mut done) = (start, 0);
+            while done < n {
+                let run = (steps - at).min(n - done);
+                b[done..done + run].copy_from_slice(&v[at..at + run]);
+                done += run;
                 at = 0;
             }
         }

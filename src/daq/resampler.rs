@@ -35,8 +35,11 @@ pub(super) enum FilterPhase {
 /// The anti-alias filter of a [`DaqResampler`]: its length and how it takes its phase.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Filter {
-    /// Filter length in model steps per DAQ sample (at least [`MIN_SINC_LEN`] taps in all).
+    /// Filter length in model steps per DAQ sample (at least `min_len` taps in all).
     pub taps_per_step: f64,
+    /// Shortest filter in taps: [`MEASUREMENT_MIN_SINC_LEN`] for the measurement-grade
+    /// default, [`MIN_SINC_LEN`] for an explicit (shorter) filter.
+    pub min_len: usize,
     /// Interpolated between sub-phase tables, or the nearest one.
     pub phase: FilterPhase,
 }
@@ -46,8 +49,11 @@ pub(super) const CHUNK: usize = 64;
 /// Filter length in model samples per DAQ sample (1088 taps at 216.5 kHz → 25.6 kHz; see
 /// [`super`] for what it passes and stops).
 pub(super) const SINC_TAPS_PER_STEP: f64 = 128.0;
-/// Shortest filter.
-pub(super) const MIN_SINC_LEN: usize = 256;
+/// Shortest filter of the measurement-grade default.
+pub(super) const MEASUREMENT_MIN_SINC_LEN: usize = 256;
+/// Shortest filter of an explicit length (the twin's prediction: 128 taps at 25.6 kHz, 15 DAQ
+/// samples; the twin module says what it keeps).
+pub(super) const MIN_SINC_LEN: usize = 128;
 /// Most model steps per DAQ sample. The filter and its table grow with the ratio (16 · 128
 /// entries per step: 67 MB at this limit), so a DAQ rate far below the model's is refused
 /// rather than allocated.
@@ -240,6 +246,7 @@ impl<S: GridSource> DaqResampler<S> {
     ) -> Result<Self, SensorError> {
         let Filter {
             taps_per_step,
+            min_len,
             phase,
         } = filter;
         let ratio = fs * h;
@@ -256,7 +263,7 @@ impl<S: GridSource> DaqResampler<S> {
         }
         let a = warp.amplitude();
         let sinc_len = ((taps_per_step * steps_per_output).ceil() as usize)
-            .max(MIN_SINC_LEN)
+            .max(min_len)
             .next_multiple_of(8);
         let oversampling =
             ((1024.0 * ratio).ceil().clamp(16.0, 256.0) as usize).next_power_of_two();

@@ -292,6 +292,11 @@ impl SensorStream {
             warp.clone(),
             super::resampler::Filter {
                 taps_per_step: taps,
+                min_len: if config.anti_alias_taps_per_step.is_some() {
+                    super::resampler::MIN_SINC_LEN
+                } else {
+                    super::resampler::MEASUREMENT_MIN_SINC_LEN
+                },
                 phase: if config.anti_alias_nearest_phase {
                     super::resampler::FilterPhase::Nearest
                 } else {

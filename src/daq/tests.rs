@@ -39,6 +39,7 @@ fn tone_through_resampler(f: f64, warp: TimeWarp, chunks: usize) -> (f64, f64) {
         warp.clone(),
         super::resampler::Filter {
             taps_per_step: SINC_TAPS_PER_STEP,
+            min_len: super::resampler::MEASUREMENT_MIN_SINC_LEN,
             phase: super::resampler::FilterPhase::Interpolated,
         },
     )
