@@ -9,10 +9,11 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use geartwin::daq::{acquire, Channel, SensorConfig, SensorRecord};
 use geartwin::diagnostics::order::{order_track, OrderTrackConfig};
 use geartwin::diagnostics::pipeline::{
-    diagnose, diagnose_channels, samples_per_rev, PipelineConfig, SignalInput, SpeedSource,
+    diagnose, diagnose_channels, samples_per_rev, PipelineConfig, SignalInput,
 };
 use geartwin::diagnostics::tach::{validate_pulses, TachConfig};
 use geartwin::model::{Config, GearModel};
+use geartwin::twin::signatures::record_channel_input;
 
 /// A 10-s record of `channels` with the node's sensor defaults and a pinion defect.
 fn record(channels: &[Channel]) -> (Config, SensorRecord) {
@@ -30,16 +31,9 @@ fn record(channels: &[Channel]) -> (Config, SensorRecord) {
     (config, record)
 }
 
+/// Channel `channel` of `record` as the front end takes it (the tach, the configured load).
 fn input<'a>(record: &'a SensorRecord, config: &Config, channel: usize) -> SignalInput<'a> {
-    SignalInput {
-        samples: &record.samples[channel],
-        fs_hz: record.fs_hz,
-        t0_s: record.t0_s,
-        pinion_teeth: config.pinion.teeth as usize,
-        wheel_teeth: config.wheel.teeth as usize,
-        speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
-        load_nm: Some(config.load.pinion_torque_nm),
-    }
+    record_channel_input(record, config, channel).expect("a channel of the record")
 }
 
 fn one_channel(c: &mut Criterion) {

@@ -296,7 +296,7 @@ impl SincPoly {
     }
 
     /// [`SincPoly::eval`] of each of `xs` at (i, f), pushed onto its `out`: the node's
-    /// half-width computes the weights once ([`node_weights`]) and takes one dot product a
+    /// half-width computes the weights once ([`weights_fixed`]) and takes one dot product a
     /// channel ([`dot_weights`]), the same multiplies and adds in the same order as
     /// [`dot_fixed`], so each value is [`SincPoly::eval`]'s bit for bit.
     fn push_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
@@ -331,7 +331,7 @@ impl SincPoly {
     #[inline(always)]
     fn push_node_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
         let (cell, s, _) = self.operands(xs[0], i, f);
-        let w = node_weights(cell, s);
+        let w = weights_fixed::<NODE_QUADS>(cell, s);
         let h = self.h;
         for (x, o) in xs.iter().zip(out.iter_mut()) {
             o.push(dot_weights(&w, &x[i + 1 - h..=i + h]));
@@ -391,35 +391,18 @@ impl SincPoly {
 const NODE_QUADS: usize = 8;
 
 /// Σ_m k_m(s) x_m for `Q` quads of taps and exactly 4Q samples: the Horner steps of all taps
-/// side by side (Q independent chains instead of one after another, which the multiply and
-/// add latencies would serialise), then the products in tap order, as [`dot_any`] sums them.
+/// side by side ([`weights_fixed`]), then the products in tap order, as [`dot_any`] sums them
+/// ([`dot_weights`]).
 #[inline(always)]
 fn dot_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
-    let row = |k: usize| -> &[[f64; SINC_LANES]; Q] {
-        <&[[f64; SINC_LANES]; Q]>::try_from(&cell[k * Q..(k + 1) * Q]).expect("Q quads a row")
-    };
-    let mut w = *row(POLY_DEGREE);
-    for k in (0..POLY_DEGREE).rev() {
-        let a = row(k);
-        for (wq, aq) in w.iter_mut().zip(a) {
-            for (wl, al) in wq.iter_mut().zip(aq) {
-                *wl = *wl * s + al;
-            }
-        }
-    }
-    let mut acc = [0.0; SINC_LANES];
-    for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
-        for l in 0..SINC_LANES {
-            acc[l] += wq[l] * xq[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+    dot_weights(&weights_fixed::<Q>(cell, s), window)
 }
 
-/// The node half-width's weights k_m(s) of one cell: [`dot_fixed`]'s Horner steps.
+/// The weights k_m(s) of `Q` quads of taps of one cell: the Horner steps of all taps side by
+/// side (Q independent chains instead of one after another, which the multiply and add
+/// latencies would serialise).
 #[inline(always)]
-fn node_weights(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; NODE_QUADS] {
-    const Q: usize = NODE_QUADS;
+fn weights_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; Q] {
     let row = |k: usize| -> &[[f64; SINC_LANES]; Q] {
         <&[[f64; SINC_LANES]; Q]>::try_from(&cell[k * Q..(k + 1) * Q]).expect("Q quads a row")
     };
@@ -435,9 +418,10 @@ fn node_weights(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; NODE_
     w
 }
 
-/// Σ_m w_m x_m over [`NODE_QUADS`] quads, lane by lane as [`dot_fixed`] sums them.
+/// Σ_m w_m x_m over `Q` quads of weights and 4Q samples, lane by lane, the lanes summed
+/// pairwise last.
 #[inline(always)]
-fn dot_weights(w: &[[f64; SINC_LANES]; NODE_QUADS], window: &[f64]) -> f64 {
+fn dot_weights<const Q: usize>(w: &[[f64; SINC_LANES]; Q], window: &[f64]) -> f64 {
     let mut acc = [0.0; SINC_LANES];
     for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
         for l in 0..SINC_LANES {

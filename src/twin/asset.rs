@@ -933,7 +933,6 @@ impl AssetPipeline {
             [one] => vec![diagnose(one, self.settings.pipeline(), None)],
             many => diagnose_channels(many, self.settings.pipeline()),
         };
-        drop(inputs);
         channels
             .iter()
             .zip(results)

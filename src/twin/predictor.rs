@@ -461,13 +461,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_healthy_twin_predicts_its_own_model() {
+    /// The article's configuration and its operating point.
+    fn paper_point() -> (Config, OperatingPointSi) {
         let base = Config::paper();
         let op = OperatingPointSi {
             pinion_rpm: base.operating.pinion_rpm,
             pinion_torque_nm: base.load.pinion_torque_nm,
         };
+        (base, op)
+    }
+
+    #[test]
+    fn the_healthy_twin_predicts_its_own_model() {
+        let (base, op) = paper_point();
         let mut twin =
             Predictor::new(&base, op, &[Channel::AccPinionX], 25_600.0, 0.2).expect("twin");
         let mut truth =
@@ -489,11 +495,7 @@ mod tests {
     /// noise-free model: the figures the twin compares (RMS, mesh line) agree.
     #[test]
     fn the_prediction_filter_keeps_the_rms_and_the_mesh_line() {
-        let base = Config::paper();
-        let op = OperatingPointSi {
-            pinion_rpm: base.operating.pinion_rpm,
-            pinion_torque_nm: base.load.pinion_torque_nm,
-        };
+        let (base, op) = paper_point();
         let model = model_at(&base, op).expect("model");
         let fs = 25_600.0;
         let mesh_hz = 1.0 / model.derived.speeds.mesh_period_s;
@@ -529,11 +531,7 @@ mod tests {
     /// computed once for two assets at one point.
     #[test]
     fn the_played_back_twin_predicts_as_the_integrated_one() {
-        let base = Config::paper();
-        let op = OperatingPointSi {
-            pinion_rpm: base.operating.pinion_rpm,
-            pinion_torque_nm: base.load.pinion_torque_nm,
-        };
+        let (base, op) = paper_point();
         let periods = SteadyPeriods::default();
         let grid = periods
             .grid(&base, op, &[Channel::AccPinionX])

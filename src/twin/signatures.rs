@@ -117,8 +117,17 @@ pub fn record_input<'a>(
     record: &'a sensor::SensorRecord,
     config: &Config,
 ) -> Option<SignalInput<'a>> {
+    record_channel_input(record, config, 0)
+}
+
+/// [`record_input`] of the record's channel `channel` (`None` past its channels).
+pub fn record_channel_input<'a>(
+    record: &'a sensor::SensorRecord,
+    config: &Config,
+    channel: usize,
+) -> Option<SignalInput<'a>> {
     Some(SignalInput {
-        samples: record.samples.first()?,
+        samples: record.samples.get(channel)?,
         fs_hz: record.fs_hz,
         t0_s: record.t0_s,
         pinion_teeth: config.pinion.teeth as usize,
