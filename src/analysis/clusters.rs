@@ -21,7 +21,9 @@
 //! Together they separate period-`k` (both = k, `spread` ≈ 0), a closed curve
 //! (1 cluster, many distinct points) and scattered/chaotic sections.
 
+use super::plane_grid::PlaneGrid;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use thiserror::Error;
 
 /// Errors reported by [`cluster_points`].
@@ -91,9 +93,9 @@ pub struct ClusterReport {
 
 /// Clusters 2-D points (single linkage + leader count, see module docs).
 ///
-/// Diameter via convex hull (`O(n log n)`), linking by an x-sorted sweep with
-/// union–find (`O(n log n)` for well-spread clouds, `O(n²)` worst case), leader
-/// count `O(n · distinct_points)`; comfortable for `n` up to ~10⁴.
+/// Diameter via convex hull (`O(n log n)`), linking and the leader count through a
+/// [`PlaneGrid`] of cells `ε` wide (pairs in neighbouring cells only: `O(n)` for
+/// well-spread clouds, `O(n²)` worst case); comfortable for `n` up to ~10⁴.
 pub fn cluster_points(
     points: &[[f64; 2]],
     opts: &ClusterOptions,
@@ -224,23 +226,16 @@ impl DisjointSets {
     }
 }
 
-/// Single-linkage components at radius `eps`: sweep over x-sorted points, only pairs
-/// with `|Δx| ≤ eps` can link. Labels are renumbered in order of first appearance.
+/// Single-linkage components at radius `eps`: only pairs in one cell or neighbouring cells
+/// of a [`PlaneGrid`] can link. Labels are renumbered in order of first appearance.
 fn single_linkage_labels(points: &[[f64; 2]], eps: f64) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| points[a][0].total_cmp(&points[b][0]));
     let eps2 = eps * eps;
     let mut sets = DisjointSets::new(points.len());
-    for (k, &i) in order.iter().enumerate() {
-        for &j in &order[k + 1..] {
-            if points[j][0] - points[i][0] > eps {
-                break;
-            }
-            if dist2(&points[i], &points[j]) <= eps2 {
-                sets.union(i, j);
-            }
+    PlaneGrid::new(points, eps).for_each_near_pair(|i, j| {
+        if dist2(&points[i], &points[j]) <= eps2 {
+            sets.union(i, j);
         }
-    }
+    });
     let mut root_label = vec![usize::MAX; points.len()];
     let mut next = 0;
     (0..points.len())
@@ -276,16 +271,26 @@ fn sizes_and_spread(points: &[[f64; 2]], labels: &[usize], n_clusters: usize) ->
     (sizes, (sum / points.len() as f64).sqrt())
 }
 
-/// Leader count: points farther than `eps` from every earlier representative.
+/// Leader count: points farther than `eps` from every earlier representative. The
+/// representatives are kept by the [`PlaneGrid`] cell they fall in, and a point is compared
+/// with those of the 3 × 3 cells around its own, which hold every one within `eps`.
 fn leader_count(points: &[[f64; 2]], eps: f64) -> usize {
     let eps2 = eps * eps;
-    let mut leaders: Vec<[f64; 2]> = Vec::new();
+    let grid = PlaneGrid::new(points, eps);
+    let mut leaders: HashMap<usize, Vec<[f64; 2]>> = HashMap::new();
+    let mut count = 0;
     for p in points {
-        if !leaders.iter().any(|l| dist2(l, p) <= eps2) {
-            leaders.push(*p);
+        let near = grid.cells_around(p).any(|c| {
+            leaders
+                .get(&c)
+                .is_some_and(|ls| ls.iter().any(|l| dist2(l, p) <= eps2))
+        });
+        if !near {
+            leaders.entry(grid.cell_of(p)).or_default().push(*p);
+            count += 1;
         }
     }
-    leaders.len()
+    count
 }
 
 #[cfg(test)]
@@ -334,6 +339,71 @@ mod tests {
         let r = cluster_points(&[[1.5, -2.0]; 50], &ClusterOptions::default()).expect("valid");
         assert_eq!((r.clusters, r.distinct_points), (1, 1));
         assert_eq!((r.diameter, r.spread), (0.0, 0.0));
+    }
+
+    /// The grid's linkage labels and leader count equal the all-pairs definitions exactly:
+    /// a noise cloud, clusters with chained points, a lattice on the cell edges, and radii
+    /// below, at and above the points' spacing.
+    #[test]
+    fn grid_linkage_and_leaders_equal_all_pairs() {
+        fn all_pairs_labels(points: &[[f64; 2]], eps: f64) -> Vec<usize> {
+            let mut sets = DisjointSets::new(points.len());
+            for i in 0..points.len() {
+                for j in i + 1..points.len() {
+                    if dist2(&points[i], &points[j]) <= eps * eps {
+                        sets.union(i, j);
+                    }
+                }
+            }
+            let mut root_label = vec![usize::MAX; points.len()];
+            let mut next = 0;
+            (0..points.len())
+                .map(|i| {
+                    let root = sets.find(i);
+                    if root_label[root] == usize::MAX {
+                        root_label[root] = next;
+                        next += 1;
+                    }
+                    root_label[root]
+                })
+                .collect()
+        }
+        fn all_leaders(points: &[[f64; 2]], eps: f64) -> usize {
+            let mut leaders: Vec<[f64; 2]> = Vec::new();
+            for p in points {
+                if !leaders.iter().any(|l| dist2(l, p) <= eps * eps) {
+                    leaders.push(*p);
+                }
+            }
+            leaders.len()
+        }
+        let mut rng = StdRng::seed_from_u64(11);
+        let noise: Vec<[f64; 2]> = (0..1500)
+            .map(|_| [rng.gen::<f64>() - 0.5, 2.0 * rng.gen::<f64>()])
+            .collect();
+        let blobs: Vec<[f64; 2]> = (0..900)
+            .map(|k| {
+                let c = (k % 3) as f64;
+                [c + 0.05 * rng.gen::<f64>(), -c + 0.05 * rng.gen::<f64>()]
+            })
+            .collect();
+        let lattice: Vec<[f64; 2]> = (0..625)
+            .map(|k| [0.04 * (k % 25) as f64, 0.04 * (k / 25) as f64])
+            .collect();
+        for points in [&noise, &blobs, &lattice] {
+            for eps in [0.0, 0.01, 0.04, 0.05, 0.3, 10.0] {
+                assert_eq!(
+                    single_linkage_labels(points, eps),
+                    all_pairs_labels(points, eps),
+                    "eps {eps}"
+                );
+                assert_eq!(
+                    leader_count(points, eps),
+                    all_leaders(points, eps),
+                    "eps {eps}"
+                );
+            }
+        }
     }
 
     fn circle(n: usize) -> Vec<[f64; 2]> {

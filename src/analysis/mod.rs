@@ -10,6 +10,7 @@ pub mod clusters;
 pub mod correlation_dim;
 pub mod fft;
 pub mod lyapunov;
+pub mod plane_grid;
 pub mod poincare;
 pub mod regime;
 pub mod simulation;

@@ -155,8 +155,10 @@ impl Kernel {
         if !(s >= before as f64 && s < len as f64 - after as f64) {
             return None;
         }
-        let i = s as usize;
-        Some((i, s - i as f64))
+        // Through i64: one instruction each way (s ≥ 0 and below a length were just checked),
+        // where usize ↔ f64 takes a sequence.
+        let i = s as i64;
+        Some((i as usize, s - i as f64))
     }
 
     /// Each of `xs` (all of `len` samples) at position `s`, pushed onto its `out`, each value
@@ -182,8 +184,9 @@ impl Kernel {
 /// Cells of [`SincPoly`] over the fraction f ∈ [0, 1).
 const POLY_CELLS: usize = 16;
 
-/// Degree of [`SincPoly`]'s polynomial in each cell.
-const POLY_DEGREE: usize = 8;
+/// Degree of [`SincPoly`]'s polynomial in each cell, evaluated by [`estrin_quad`] (written for
+/// this degree). With 16 cells the node's table is 16 × 8 × 32 doubles, 32 KiB.
+const POLY_DEGREE: usize = 7;
 
 /// The Blackman-windowed sinc's normalised weights k_m(f) = w_m(f) / Σ_j w_j(f) (taps
 /// m = 0 .. 2H − 1, w_m = Blackman(u_m)·sinc(d_m), d_m = f + H − 1 − m, u_m = πd_m/H) as
@@ -192,10 +195,16 @@ const POLY_DEGREE: usize = 8;
 /// Each k_m is an entire function of f (the sinc's 1/d poles cancel in the ratio) whose n-th
 /// derivative is below ≈ πⁿ, so its Chebyshev interpolant of degree D = [`POLY_DEGREE`] on each
 /// of the P = [`POLY_CELLS`] cells of width 1/P is within
-/// π^(D+1) / ((D+1)! 2^D (2P)^(D+1)) ≈ 10⁻¹⁷ of it (Trefethen, *Approximation Theory and
-/// Approximation Practice*, ch. 7–8): round-off. A value then costs D multiply-adds and one
-/// product per tap, independent across taps, and no division, sine or cosine; the weights
-/// sum to 1 to round-off (DC is kept).
+/// π^(D+1) / ((D+1)! 2^D (2P)^(D+1)) ≈ 2·10⁻¹⁵ of it (Trefethen, *Approximation Theory and
+/// Approximation Practice*, ch. 7–8): round-off, a few ulp of a weight. A value then costs D
+/// fused multiply-adds per tap in Estrin's scheme ([`estrin_quad`]) and one for its product,
+/// independent across taps, and no division, sine or cosine; the weights sum to 1 to
+/// round-off (DC is kept).
+///
+/// Every multiply-add is fused (IEEE 754 fusedMultiplyAdd, one rounding): the FMA build's
+/// `vfmadd` and the baseline build's [`f64::mul_add`] round alike, so both builds give the
+/// same values bit for bit (the baseline's `mul_add` is a libm call on an x86-64 without FMA:
+/// slow, but exact).
 struct SincPoly {
     h: usize,
     /// Taps rounded up to a multiple of [`SINC_LANES`] (the padding taps have zero weight).
@@ -203,8 +212,8 @@ struct SincPoly {
     /// Coefficients of s^k of taps 4q .. 4q + 3 in cell c at `(c·(D + 1) + k)·taps/4 + q`,
     /// s = 2(fP − c) − 1 ∈ [−1, 1) the cell's local variable.
     coef: Vec<[f64; SINC_LANES]>,
-    /// Whether [`SincPoly::eval`] runs its AVX build (decided once, at construction).
-    avx: bool,
+    /// Whether [`SincPoly::eval`] runs its AVX + FMA build (decided once, at construction).
+    fma: bool,
 }
 
 thread_local! {
@@ -274,7 +283,7 @@ impl SincPoly {
             h,
             taps,
             coef,
-            avx: crate::model::avx_available(),
+            fma: fma_available(),
         }
     }
 
@@ -288,9 +297,9 @@ impl SincPoly {
             return x[i + 1];
         }
         #[cfg(target_arch = "x86_64")]
-        if self.avx {
-            // SAFETY: `avx` is set only where the running CPU has AVX.
-            return unsafe { self.eval_avx(x, i, f) };
+        if self.fma {
+            // SAFETY: `fma` is set only where the running CPU has AVX and FMA.
+            return unsafe { self.eval_fma(x, i, f) };
         }
         self.eval_lanes(x, i, f)
     }
@@ -308,22 +317,34 @@ impl SincPoly {
             return;
         }
         #[cfg(target_arch = "x86_64")]
-        if self.avx {
-            // SAFETY: `avx` is set only where the running CPU has AVX.
-            unsafe { self.push_channels_avx(xs, i, f, out) };
+        if self.fma {
+            // SAFETY: `fma` is set only where the running CPU has AVX and FMA.
+            unsafe { self.push_channels_fma(xs, i, f, out) };
             return;
         }
         self.push_node_channels(xs, i, f, out);
     }
 
-    /// [`SincPoly::push_node_channels`] compiled with AVX (no FMA: the same values).
+    /// [`SincPoly::push_node_channels`] in explicit AVX + FMA registers: the weights once
+    /// ([`weights_node_fma`]), a dot product a channel ([`dot_node_weights_fma`]), the same
+    /// fused multiply-adds in the same order, so the same values.
     ///
     /// # Safety
-    /// The running CPU must have AVX.
+    /// The running CPU must have AVX and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn push_channels_avx(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
-        self.push_node_channels(xs, i, f, out);
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn push_channels_fma(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
+        let (cell, s, _) = self.operands(xs[0], i, f);
+        let h = self.h;
+        if cell.len() != (POLY_DEGREE + 1) * NODE_QUADS || 2 * h != NODE_QUADS * SINC_LANES {
+            return self.push_node_channels(xs, i, f, out);
+        }
+        // SAFETY: the cell's length was just checked; AVX and FMA are the caller's promise.
+        let w = unsafe { weights_node_fma(cell, s) };
+        for (x, o) in xs.iter().zip(out.iter_mut()) {
+            // SAFETY: the window holds 2H = 4·NODE_QUADS samples.
+            o.push(unsafe { dot_node_weights_fma(&w, &x[i + 1 - h..=i + h]) });
+        }
     }
 
     /// The node half-width's case of [`SincPoly::push_channels`]: weights once, a dot
@@ -338,20 +359,20 @@ impl SincPoly {
         }
     }
 
-    /// [`SincPoly::eval_lanes`] compiled with AVX, the node's half-width in explicit 4-wide
-    /// registers (the compiler's own vectorisation of [`dot_fixed`] shuffled lanes through
-    /// memory). Multiplies and adds lane by lane in [`dot_fixed`]'s order, no FMA, so the
+    /// [`SincPoly::eval_lanes`] compiled with AVX and FMA, the node's half-width in explicit
+    /// 4-wide registers (the compiler's own vectorisation of [`dot_fixed`] shuffled lanes
+    /// through memory). Fused multiply-adds lane by lane in [`dot_fixed`]'s order, so the
     /// values are the baseline build's bit for bit.
     ///
     /// # Safety
-    /// The running CPU must have AVX.
+    /// The running CPU must have AVX and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn eval_avx(&self, x: &[f64], i: usize, f: f64) -> f64 {
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn eval_fma(&self, x: &[f64], i: usize, f: f64) -> f64 {
         let (cell, s, window) = self.operands(x, i, f);
         if cell.len() == (POLY_DEGREE + 1) * NODE_QUADS && window.len() == NODE_QUADS * SINC_LANES {
-            // SAFETY: the lengths were just checked; AVX is the caller's promise.
-            return unsafe { dot_node_avx(cell, s, window) };
+            // SAFETY: the lengths were just checked; AVX and FMA are the caller's promise.
+            return unsafe { dot_node_fma(cell, s, window) };
         }
         self.eval_lanes(x, i, f)
     }
@@ -366,8 +387,10 @@ impl SincPoly {
     ) -> (&'a [[f64; SINC_LANES]], f64, &'a [f64]) {
         let h = self.h;
         let pos = f * POLY_CELLS as f64;
-        let c = (pos as usize).min(POLY_CELLS - 1);
+        // f ∈ [0, 1), so pos ≥ 0: through i64, one instruction each way.
+        let c = (pos as i64).min(POLY_CELLS as i64 - 1);
         let s = 2.0 * (pos - c as f64) - 1.0;
+        let c = c as usize;
         let per_cell = (POLY_DEGREE + 1) * self.taps / SINC_LANES;
         (
             &self.coef[c * per_cell..(c + 1) * per_cell],
@@ -390,101 +413,202 @@ impl SincPoly {
 /// Quads of taps of the node's half-width 16, for which [`dot_fixed`] is compiled.
 const NODE_QUADS: usize = 8;
 
-/// Σ_m k_m(s) x_m for `Q` quads of taps and exactly 4Q samples: the Horner steps of all taps
-/// side by side ([`weights_fixed`]), then the products in tap order, as [`dot_any`] sums them
-/// ([`dot_weights`]).
+/// Σ_m k_m(s) x_m for `Q` quads of taps and exactly 4Q samples: the weights of all taps
+/// ([`weights_fixed`]), then the products summed as [`dot_any`] sums them ([`dot_weights`]).
 #[inline(always)]
 fn dot_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
     dot_weights(&weights_fixed::<Q>(cell, s), window)
 }
 
-/// The weights k_m(s) of `Q` quads of taps of one cell: the Horner steps of all taps side by
-/// side (Q independent chains instead of one after another, which the multiply and add
-/// latencies would serialise).
+/// The powers s, s², s⁴ of a cell's local variable that [`estrin_quad`] takes.
+#[derive(Clone, Copy)]
+struct EstrinPowers {
+    s: f64,
+    s2: f64,
+    s4: f64,
+}
+
+impl EstrinPowers {
+    #[inline(always)]
+    fn of(s: f64) -> Self {
+        let s2 = s * s;
+        Self { s, s2, s4: s2 * s2 }
+    }
+}
+
+/// The weights of quad `q` of a cell of `quads` quads (coefficient k of it at
+/// `cell[k·quads + q]`): Σ_{k=0..7} a_k s^k by Estrin's scheme,
+/// ((a₀ + a₁s) + (a₂ + a₃s)s²) + ((a₄ + a₅s) + (a₆ + a₇s)s²)s⁴, each step one fused
+/// multiply-add.
+///
+/// Three dependent steps instead of Horner's seven, with the same count of operations. For
+/// |s| ≤ 1 the rounding is Horner's to within a few ulp (the kernel test bounds it).
+/// [`dot_node_fma`] performs the same operations in the same order.
 #[inline(always)]
-fn weights_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; Q] {
-    let row = |k: usize| -> &[[f64; SINC_LANES]; Q] {
-        <&[[f64; SINC_LANES]; Q]>::try_from(&cell[k * Q..(k + 1) * Q]).expect("Q quads a row")
-    };
-    let mut w = *row(POLY_DEGREE);
-    for k in (0..POLY_DEGREE).rev() {
-        let a = row(k);
-        for (wq, aq) in w.iter_mut().zip(a) {
-            for (wl, al) in wq.iter_mut().zip(aq) {
-                *wl = *wl * s + al;
-            }
-        }
+fn estrin_quad(
+    cell: &[[f64; SINC_LANES]],
+    quads: usize,
+    q: usize,
+    p: EstrinPowers,
+) -> [f64; SINC_LANES] {
+    const _: () = assert!(POLY_DEGREE == 7, "estrin_quad is written for degree 7");
+    let a = |k: usize| &cell[k * quads + q];
+    let mut w = [0.0; SINC_LANES];
+    for (l, wl) in w.iter_mut().enumerate() {
+        let pair = |k: usize| a(k + 1)[l].mul_add(p.s, a(k)[l]);
+        let low = pair(2).mul_add(p.s2, pair(0));
+        let high = pair(6).mul_add(p.s2, pair(4));
+        *wl = high.mul_add(p.s4, low);
     }
     w
 }
 
-/// Σ_m w_m x_m over `Q` quads of weights and 4Q samples, lane by lane, the lanes summed
-/// pairwise last.
+/// The weights k_m(s) of `Q` quads of taps of one cell ([`estrin_quad`] for each).
 #[inline(always)]
-fn dot_weights<const Q: usize>(w: &[[f64; SINC_LANES]; Q], window: &[f64]) -> f64 {
-    let mut acc = [0.0; SINC_LANES];
-    for (wq, xq) in w.iter().zip(window.chunks_exact(SINC_LANES)) {
-        for l in 0..SINC_LANES {
-            acc[l] += wq[l] * xq[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+fn weights_fixed<const Q: usize>(cell: &[[f64; SINC_LANES]], s: f64) -> [[f64; SINC_LANES]; Q] {
+    let p = EstrinPowers::of(s);
+    std::array::from_fn(|q| estrin_quad(cell, Q, q, p))
 }
 
-/// [`dot_fixed`] for [`NODE_QUADS`] quads in AVX registers: the same lane-wise multiplies and
-/// adds in the same order.
-///
-/// # Safety
-/// The running CPU must have AVX; `cell` holds (D + 1)·[`NODE_QUADS`] quads and `window`
-/// 4·[`NODE_QUADS`] samples.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn dot_node_avx(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
-    use std::arch::x86_64::*;
-    const Q: usize = NODE_QUADS;
-    let c = cell.as_ptr().cast::<f64>();
-    let sv = _mm256_set1_pd(s);
-    // SAFETY (all loads): within `cell` and `window` by the caller's lengths.
-    let mut w = [_mm256_setzero_pd(); Q];
-    for (q, wq) in w.iter_mut().enumerate() {
-        *wq = unsafe { _mm256_loadu_pd(c.add((POLY_DEGREE * Q + q) * SINC_LANES)) };
+/// Adds w·x of one quad lane by lane (fused) to the running sums: even quads to the first,
+/// odd quads to the second (two chains of additions, not one).
+#[inline(always)]
+fn add_products(
+    acc: &mut [[f64; SINC_LANES]; 2],
+    q: usize,
+    w: &[f64; SINC_LANES],
+    x: &[f64; SINC_LANES],
+) {
+    let a = &mut acc[q % 2];
+    for l in 0..SINC_LANES {
+        a[l] = w[l].mul_add(x[l], a[l]);
     }
-    for k in (0..POLY_DEGREE).rev() {
-        for (q, wq) in w.iter_mut().enumerate() {
-            let a = unsafe { _mm256_loadu_pd(c.add((k * Q + q) * SINC_LANES)) };
-            *wq = _mm256_add_pd(_mm256_mul_pd(*wq, sv), a);
+}
+
+/// The two running sums of [`add_products`] added lane by lane, then the lanes pairwise.
+#[inline(always)]
+fn sum_products(acc: &[[f64; SINC_LANES]; 2]) -> f64 {
+    let t: [f64; SINC_LANES] = std::array::from_fn(|l| acc[0][l] + acc[1][l]);
+    (t[0] + t[1]) + (t[2] + t[3])
+}
+
+/// Σ_m w_m x_m over `Q` quads of weights and 4Q samples ([`add_products`], [`sum_products`]).
+#[inline(always)]
+fn dot_weights<const Q: usize>(w: &[[f64; SINC_LANES]; Q], window: &[f64]) -> f64 {
+    let mut acc = [[0.0; SINC_LANES]; 2];
+    for (q, (wq, xq)) in w.iter().zip(window.chunks_exact(SINC_LANES)).enumerate() {
+        if let Ok(xq) = <&[f64; SINC_LANES]>::try_from(xq) {
+            add_products(&mut acc, q, wq, xq);
         }
     }
-    let mut acc = _mm256_setzero_pd();
-    for (q, wq) in w.iter().enumerate() {
-        let xq = unsafe { _mm256_loadu_pd(window.as_ptr().add(q * SINC_LANES)) };
-        acc = _mm256_add_pd(acc, _mm256_mul_pd(*wq, xq));
+    sum_products(&acc)
+}
+
+/// [`weights_fixed`] for [`NODE_QUADS`] quads in AVX registers: the same lane-wise fused
+/// multiply-adds in the same order ([`estrin_quad`]).
+///
+/// # Safety
+/// The running CPU must have AVX and FMA; `cell` holds (D + 1)·[`NODE_QUADS`] quads.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+#[inline]
+unsafe fn weights_node_fma(
+    cell: &[[f64; SINC_LANES]],
+    s: f64,
+) -> [std::arch::x86_64::__m256d; NODE_QUADS] {
+    use std::arch::x86_64::*;
+    const Q: usize = NODE_QUADS;
+    let p = EstrinPowers::of(s);
+    let (s1, s2, s4) = (
+        _mm256_set1_pd(p.s),
+        _mm256_set1_pd(p.s2),
+        _mm256_set1_pd(p.s4),
+    );
+    let c = cell.as_ptr().cast::<f64>();
+    // Macros, not closures, so that every intrinsic sits in this function's body, compiled
+    // with its target features.
+    // SAFETY (all loads): within `cell` by the caller's length.
+    macro_rules! a {
+        ($k:expr, $q:expr) => {
+            unsafe { _mm256_loadu_pd(c.add(($k * Q + $q) * SINC_LANES)) }
+        };
     }
-    let mut lanes = [0.0; SINC_LANES];
-    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
-    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+    macro_rules! pair {
+        ($k:expr, $q:expr) => {
+            _mm256_fmadd_pd(a!($k + 1, $q), s1, a!($k, $q))
+        };
+    }
+    let mut w = [_mm256_setzero_pd(); Q];
+    for (q, wq) in w.iter_mut().enumerate() {
+        let low = _mm256_fmadd_pd(pair!(2, q), s2, pair!(0, q));
+        let high = _mm256_fmadd_pd(pair!(6, q), s2, pair!(4, q));
+        *wq = _mm256_fmadd_pd(high, s4, low);
+    }
+    w
+}
+
+/// [`dot_weights`] for [`NODE_QUADS`] quads in AVX registers: the same lane-wise fused
+/// multiply-adds and adds in the same order ([`add_products`], [`sum_products`]).
+///
+/// # Safety
+/// The running CPU must have AVX and FMA; `window` holds 4·[`NODE_QUADS`] samples.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+#[inline]
+unsafe fn dot_node_weights_fma(
+    w: &[std::arch::x86_64::__m256d; NODE_QUADS],
+    window: &[f64],
+) -> f64 {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm256_setzero_pd(); 2];
+    for (q, wq) in w.iter().enumerate() {
+        // SAFETY: within `window` by the caller's length.
+        let xq = unsafe { _mm256_loadu_pd(window.as_ptr().add(q * SINC_LANES)) };
+        acc[q % 2] = _mm256_fmadd_pd(*wq, xq, acc[q % 2]);
+    }
+    let mut t = [0.0; SINC_LANES];
+    // SAFETY: `t` holds four doubles.
+    unsafe { _mm256_storeu_pd(t.as_mut_ptr(), _mm256_add_pd(acc[0], acc[1])) };
+    (t[0] + t[1]) + (t[2] + t[3])
+}
+
+/// [`dot_fixed`] for [`NODE_QUADS`] quads in AVX registers ([`weights_node_fma`], then
+/// [`dot_node_weights_fma`]).
+///
+/// # Safety
+/// The running CPU must have AVX and FMA; `cell` holds (D + 1)·[`NODE_QUADS`] quads and
+/// `window` 4·[`NODE_QUADS`] samples.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+unsafe fn dot_node_fma(cell: &[[f64; SINC_LANES]], s: f64, window: &[f64]) -> f64 {
+    // SAFETY: the caller's lengths and features.
+    unsafe { dot_node_weights_fma(&weights_node_fma(cell, s), window) }
 }
 
 /// [`dot_fixed`] for any number of quads and a window of up to 4·`quads` samples (the last
-/// quad padded with zero samples), one quad's Horner chain at a time.
+/// quad padded with zero samples).
 #[inline(always)]
 fn dot_any(cell: &[[f64; SINC_LANES]], quads: usize, s: f64, window: &[f64]) -> f64 {
-    let mut acc = [0.0; SINC_LANES];
+    let p = EstrinPowers::of(s);
+    let mut acc = [[0.0; SINC_LANES]; 2];
     for (q, xs) in window.chunks(SINC_LANES).enumerate() {
         let mut xq = [0.0; SINC_LANES];
         xq[..xs.len()].copy_from_slice(xs);
-        let mut w = cell[POLY_DEGREE * quads + q];
-        for k in (0..POLY_DEGREE).rev() {
-            let a = cell[k * quads + q];
-            for l in 0..SINC_LANES {
-                w[l] = w[l] * s + a[l];
-            }
-        }
-        for l in 0..SINC_LANES {
-            acc[l] += w[l] * xq[l];
-        }
+        add_products(&mut acc, q, &estrin_quad(cell, quads, q, p), &xq);
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+    sum_products(&acc)
+}
+
+/// Whether the running CPU has AVX and FMA, which [`SincPoly`]'s fast build needs.
+fn fma_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        crate::model::avx_available() && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// The normalised weights k_m(f) of [`SincPoly`] by their definition, into `out` (2H values):
@@ -714,14 +838,41 @@ fn tangent(t: &[f64], k: usize, first: usize, last: usize) -> f64 {
     }
 }
 
-/// Time at fraction `u` ∈ [0,1) of the revolution between pulses k and k+1 (cubic Hermite).
-fn hermite_time(t0: f64, t1: f64, m0: f64, m1: f64, u: f64) -> f64 {
+/// The weights of (t_k, m_k, t_{k+1}, m_{k+1}) in the time at fraction `u` ∈ [0,1) of the
+/// revolution between pulses k and k+1: the cubic Hermite basis h₀₀, h₁₀, h₀₁, h₁₁.
+fn hermite_basis(u: f64) -> [f64; 4] {
     let u2 = u * u;
     let u3 = u2 * u;
-    (2.0 * u3 - 3.0 * u2 + 1.0) * t0
-        + (u3 - 2.0 * u2 + u) * m0
-        + (-2.0 * u3 + 3.0 * u2) * t1
-        + (u3 - u2) * m1
+    [
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        -2.0 * u3 + 3.0 * u2,
+        u3 - u2,
+    ]
+}
+
+/// Time at fraction `u` ∈ [0,1) of the revolution between pulses k and k+1 (cubic Hermite),
+/// from `u`'s [`hermite_basis`].
+#[inline(always)]
+fn hermite_time(t0: f64, t1: f64, m0: f64, m1: f64, basis: &[f64; 4]) -> f64 {
+    basis[0] * t0 + basis[1] * m0 + basis[2] * t1 + basis[3] * m1
+}
+
+/// What the angle model needs at each sample j of a revolution of S samples, computed once
+/// per record: u_j = j/S and, for the cubic model, its [`hermite_basis`].
+struct RevolutionGrid {
+    u: Vec<f64>,
+    basis: Vec<[f64; 4]>,
+}
+
+impl RevolutionGrid {
+    fn new(samples_per_rev: usize) -> Self {
+        let u: Vec<f64> = (0..samples_per_rev)
+            .map(|j| j as f64 / samples_per_rev as f64)
+            .collect();
+        let basis = u.iter().map(|&u| hermite_basis(u)).collect();
+        Self { u, basis }
+    }
 }
 
 fn check_config(cfg: &OrderTrackConfig) -> DiagResult<()> {
@@ -748,7 +899,7 @@ fn resample_rev(
     xs: &[&[f64]],
     clock: (f64, f64),
     times: (f64, f64, f64, f64),
-    cfg: &OrderTrackConfig,
+    (model, grid): (AngleModel, &RevolutionGrid),
     kernel: &Kernel,
     out: &mut [Vec<f64>],
 ) -> bool {
@@ -756,12 +907,10 @@ fn resample_rev(
     let (ta, tb, ma, mb) = times;
     let len = xs[0].len();
     let start = out[0].len();
-    let n = cfg.samples_per_rev;
-    for j in 0..n {
-        let u = j as f64 / n as f64;
-        let t = match cfg.angle_model {
+    for (&u, basis) in grid.u.iter().zip(&grid.basis) {
+        let t = match model {
             AngleModel::Linear => ta + u * (tb - ta),
-            AngleModel::Cubic => hermite_time(ta, tb, ma, mb, u),
+            AngleModel::Cubic => hermite_time(ta, tb, ma, mb, basis),
         };
         if !kernel.push_channels(xs, len, (t - t0_s) * fs_hz, out) {
             out.iter_mut().for_each(|o| o.truncate(start));
@@ -817,6 +966,7 @@ pub fn order_track_channels(
     check_config(cfg)?;
     let t = tach.times_s();
     let kernel = Kernel::of(&cfg.interpolator);
+    let grid = RevolutionGrid::new(cfg.samples_per_rev);
     let mut data: Vec<Vec<f64>> = xs
         .iter()
         .map(|_| Vec::with_capacity(t.len() * cfg.samples_per_rev))
@@ -827,7 +977,8 @@ pub fn order_track_channels(
             let ma = tangent(t, k, first, last);
             let mb = tangent(t, k + 1, first, last);
             let times = (t[k], t[k + 1], ma, mb);
-            if resample_rev(xs, (fs_hz, t0_s), times, cfg, &kernel, &mut data) {
+            let angle = (cfg.angle_model, &grid);
+            if resample_rev(xs, (fs_hz, t0_s), times, angle, &kernel, &mut data) {
                 rev_start_s.push(t[k]);
             }
         }
@@ -979,20 +1130,21 @@ mod tests {
     /// The polynomial table equals the former kernel (the tabulated exact formula) to
     /// round-off: on a dense grid of fractions (cell edges and their neighbours included), for
     /// the node's half-width and others, each tap's weight within 2·10⁻¹⁴ (the weights are at
-    /// most 1) and a value within 10⁻¹³ of the largest sample magnitude. A wrong coefficient,
-    /// cell or degree misses this by orders of magnitude.
+    /// most 1; 2·10⁻¹³ for the 4-tap kernel, H = 2) and a value within 10⁻¹³ of the largest
+    /// sample magnitude. A wrong coefficient, cell or degree misses this by orders of
+    /// magnitude.
     #[test]
     fn polynomial_kernel_equals_former_kernel_to_round_off() {
         let x: Vec<f64> = (0..600)
             .map(|i| (0.37 * i as f64).sin() + 0.5 * (1.91 * i as f64).cos() + 0.1)
             .collect();
         let scale = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let mut worst_weight = 0.0f64;
         let mut worst_value = 0.0f64;
         for h in [2usize, 3, 5, 8, 16, 32] {
             let (poly, taps) = (SincPoly::new(h), SincTaps::new(h));
             let mut direct = vec![0.0; 2 * h];
             let nodes = POLY_DEGREE + 1;
+            let mut worst_weight = 0.0f64;
             for k in 0..=4000 {
                 let f = (k as f64 / 4000.0).clamp(2e-12, 1.0 - 2e-12);
                 normalised_weights(h, f, &mut direct);
@@ -1011,11 +1163,14 @@ mod tests {
                     worst_value = worst_value.max((a - b).abs() / scale);
                 }
             }
+            // Measured with degree 7 in 16 cells: 1.0·10⁻¹³ at H = 2, whose 4 weights'
+            // normalisation Σw varies fastest, and 2–8·10⁻¹⁵ at H = 3 … 32 (4.8·10⁻¹⁵ at the
+            // node's 16): the monomial form of the interpolant and the reference's own
+            // division by Σw round at a few tens of ulp. Far below the 10⁻¹² of the
+            // direct-formula test and the 10⁻³ flatness of the interpolator.
+            let bound = if h == 2 { 2e-13 } else { 2e-14 };
+            assert!(worst_weight < bound, "h {h}: weight error {worst_weight:e}");
         }
-        // Measured: 9·10⁻¹⁵ for the weights (the monomial form of the degree-8 interpolant and
-        // the reference's own division by Σw at f near 0 and 1 round at ~40 ulp), far below
-        // the 10⁻¹² of the direct-formula test and the 10⁻³ flatness of the interpolator.
-        assert!(worst_weight < 2e-14, "weight error {worst_weight:e}");
         assert!(worst_value < 1e-13, "value error {worst_value:e}");
     }
 
@@ -1090,7 +1245,8 @@ mod tests {
             let u = 0.3;
             let th = k as f64 + u;
             let exact = 0.04 * th + 0.001 * th * th;
-            assert!((hermite_time(t[k], t[k + 1], ma, mb, u) - exact).abs() < 1e-14);
+            let basis = hermite_basis(u);
+            assert!((hermite_time(t[k], t[k + 1], ma, mb, &basis) - exact).abs() < 1e-14);
         }
     }
 }
