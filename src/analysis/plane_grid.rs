@@ -44,8 +44,9 @@ impl PlaneGrid {
             // A radius beyond the extent: two cells a side, all neighbours, hold every pair.
             width = span;
         }
-        if !(width > 0.0) {
-            // All points equal: one cell holds them.
+        if width <= 0.0 {
+            // All points equal: one cell holds them (the width is finite and not NaN here:
+            // the points are finite, and `max` passes over a NaN radius).
             width = 1.0;
         }
         let side = |a: usize| (((hi[a] - lo[a]) / width) as usize + 1).min(MAX_CELLS_PER_SIDE + 1);

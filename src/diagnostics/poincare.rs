@@ -503,7 +503,13 @@ fn prediction_error_brute_force(s: &[f64]) -> f64 {
 /// A phase-randomised surrogate: same DFT amplitudes, uniform random phases (Hermitian, so the
 /// surrogate is real); DC and Nyquist keep their values.
 pub fn phase_randomised(x: &[f64], rng: &mut impl Rng) -> Vec<f64> {
-    let mut spec = forward_real(x);
+    phase_randomised_spectrum(&forward_real(x), rng)
+}
+
+/// [`phase_randomised`] of the series whose DFT is `spectrum`: a test's surrogates share the
+/// data's one transform.
+fn phase_randomised_spectrum(spectrum: &[Complex<f64>], rng: &mut impl Rng) -> Vec<f64> {
+    let mut spec = spectrum.to_vec();
     let n = spec.len();
     for k in 1..n.div_ceil(2) {
         let phi = rng.gen::<f64>() * 2.0 * PI;
@@ -518,8 +524,9 @@ pub fn phase_randomised(x: &[f64], rng: &mut impl Rng) -> Vec<f64> {
 fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
     let e0 = prediction_error(s);
+    let spectrum = forward_real(s);
     let errs: Vec<f64> = (0..cfg.n_surrogates)
-        .map(|_| prediction_error(&phase_randomised(s, &mut rng)))
+        .map(|_| prediction_error(&phase_randomised_spectrum(&spectrum, &mut rng)))
         .collect();
     let le = errs.iter().filter(|&&e| e <= e0).count();
     SurrogateTest {
