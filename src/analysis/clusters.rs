@@ -213,6 +213,23 @@ impl DisjointSets {
         i
     }
 
+    /// Each element's set as a label 0, 1, … in order of the sets' first elements.
+    fn labels(&mut self) -> Vec<usize> {
+        let n = self.parent.len();
+        let mut root_label = vec![usize::MAX; n];
+        let mut next = 0;
+        (0..n)
+            .map(|i| {
+                let root = self.find(i);
+                if root_label[root] == usize::MAX {
+                    root_label[root] = next;
+                    next += 1;
+                }
+                root_label[root]
+            })
+            .collect()
+    }
+
     fn union(&mut self, a: usize, b: usize) {
         let (mut ra, mut rb) = (self.find(a), self.find(b));
         if ra == rb {
@@ -236,18 +253,7 @@ fn single_linkage_labels(points: &[[f64; 2]], eps: f64) -> Vec<usize> {
             sets.union(i, j);
         }
     });
-    let mut root_label = vec![usize::MAX; points.len()];
-    let mut next = 0;
-    (0..points.len())
-        .map(|i| {
-            let root = sets.find(i);
-            if root_label[root] == usize::MAX {
-                root_label[root] = next;
-                next += 1;
-            }
-            root_label[root]
-        })
-        .collect()
+    sets.labels()
 }
 
 /// Cluster sizes and the RMS distance of points from their cluster centroid.
@@ -355,18 +361,7 @@ mod tests {
                     }
                 }
             }
-            let mut root_label = vec![usize::MAX; points.len()];
-            let mut next = 0;
-            (0..points.len())
-                .map(|i| {
-                    let root = sets.find(i);
-                    if root_label[root] == usize::MAX {
-                        root_label[root] = next;
-                        next += 1;
-                    }
-                    root_label[root]
-                })
-                .collect()
+            sets.labels()
         }
         fn all_leaders(points: &[[f64; 2]], eps: f64) -> usize {
             let mut leaders: Vec<[f64; 2]> = Vec::new();
