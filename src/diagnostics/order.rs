@@ -441,8 +441,9 @@ impl EstrinPowers {
 /// ((a₀ + a₁s) + (a₂ + a₃s)s²) + ((a₄ + a₅s) + (a₆ + a₇s)s²)s⁴, each step one fused
 /// multiply-add.
 ///
-/// Three dependent steps instead of Horner's seven, with the same count of operations. For
-/// |s| ≤ 1 the rounding is Horner's to within a few ulp (the kernel test bounds it).
+/// Three dependent steps instead of Horner's seven, with the same count of operations (s² and
+/// s⁴ aside, once per value). With |s| ≤ 1 and coefficients that fall with k, its rounding is
+/// of Horner's size; the kernel test bounds the values against the exact formula.
 /// [`dot_node_fma`] performs the same operations in the same order.
 #[inline(always)]
 fn estrin_quad(
