@@ -306,7 +306,7 @@ impl SincPoly {
 
     /// [`SincPoly::eval`] of each of `xs` at (i, f), pushed onto its `out`: the node's
     /// half-width computes the weights once ([`weights_fixed`]) and takes one dot product a
-    /// channel ([`dot_weights`]), the same multiplies and adds in the same order as
+    /// channel ([`dot_weights`]), the same fused multiply-adds in the same order as
     /// [`dot_fixed`], so each value is [`SincPoly::eval`]'s bit for bit.
     fn push_channels(&self, xs: &[&[f64]], i: usize, f: f64, out: &mut [Vec<f64>]) {
         let quads = self.taps / SINC_LANES;
