@@ -500,15 +500,10 @@ fn prediction_error_brute_force(s: &[f64]) -> f64 {
     (se / (n - 2) as f64).sqrt() / sd
 }
 
-/// A phase-randomised surrogate: same DFT amplitudes, uniform random phases (Hermitian, so the
-/// surrogate is real); DC and Nyquist keep their values.
-pub fn phase_randomised(x: &[f64], rng: &mut impl Rng) -> Vec<f64> {
-    phase_randomised_spectrum(&forward_real(x), rng)
-}
-
-/// [`phase_randomised`] of the series whose DFT is `spectrum`: a test's surrogates share the
-/// data's one transform.
-fn phase_randomised_spectrum(spectrum: &[Complex<f64>], rng: &mut impl Rng) -> Vec<f64> {
+/// A phase-randomised surrogate of the series whose DFT is `spectrum` (a test's surrogates
+/// share the data's one transform): same DFT amplitudes, uniform random phases (Hermitian, so
+/// the surrogate is real); DC and Nyquist keep their values.
+fn phase_randomised(spectrum: &[Complex<f64>], rng: &mut impl Rng) -> Vec<f64> {
     let mut spec = spectrum.to_vec();
     let n = spec.len();
     for k in 1..n.div_ceil(2) {
@@ -526,7 +521,7 @@ fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
     let e0 = prediction_error(s);
     let spectrum = forward_real(s);
     let errs: Vec<f64> = (0..cfg.n_surrogates)
-        .map(|_| prediction_error(&phase_randomised_spectrum(&spectrum, &mut rng)))
+        .map(|_| prediction_error(&phase_randomised(&spectrum, &mut rng)))
         .collect();
     let le = errs.iter().filter(|&&e| e <= e0).count();
     SurrogateTest {
