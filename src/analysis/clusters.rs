@@ -243,18 +243,48 @@ impl DisjointSets {
     }
 }
 
-/// Single-linkage components at radius `eps`: only pairs in one cell or neighbouring cells
-/// of a [`PlaneGrid`] can link. Labels are renumbered in order of first appearance.
+/// Single-linkage components at radius `eps`. Labels are renumbered in order of first
+/// appearance.
+///
+/// In a [`PlaneGrid`] of cells a little narrower than ε/√2 any two points of a cell are within
+/// ε, so each cell is linked whole at once; two cells then need one close pair between them,
+/// and none is sought once they are joined. Points within ε lie at most two such cells apart
+/// along each axis (ε/w < 1.5). Where that grid would be too fine (ε far below the cloud's
+/// extent, or 0), the pairs of cells ε wide are compared one by one instead.
 fn single_linkage_labels(points: &[[f64; 2]], eps: f64) -> Vec<usize> {
     let eps2 = eps * eps;
+    let close = |i: usize, j: usize| dist2(&points[i], &points[j]) <= eps2;
     let mut sets = DisjointSets::new(points.len());
-    PlaneGrid::new(points, eps).for_each_near_pair(|i, j| {
-        if dist2(&points[i], &points[j]) <= eps2 {
-            sets.union(i, j);
+    let width = eps * std::f64::consts::FRAC_1_SQRT_2 * (1.0 - LINKED_CELL_MARGIN);
+    match PlaneGrid::with_cell_width(points, width) {
+        Some(grid) => {
+            for cell in grid.occupied_cells() {
+                cell[1..].iter().for_each(|&j| sets.union(cell[0], j));
+            }
+            grid.for_each_cell_pair(2, |a, b| {
+                if sets.find(a[0]) == sets.find(b[0]) {
+                    return;
+                }
+                let link = a
+                    .iter()
+                    .find_map(|&i| b.iter().find(|&&j| close(i, j)).map(|&j| (i, j)));
+                if let Some((i, j)) = link {
+                    sets.union(i, j);
+                }
+            });
         }
-    });
+        None => PlaneGrid::new(points, eps).for_each_near_pair(|i, j| {
+            if close(i, j) {
+                sets.union(i, j);
+            }
+        }),
+    }
     sets.labels()
 }
+
+/// Relative narrowing of the linked cells below ε/√2: their diagonal stays below ε by far
+/// more than the rounding of a point's cell and of its squared distances.
+const LINKED_CELL_MARGIN: f64 = 1e-9;
 
 /// Cluster sizes and the RMS distance of points from their cluster centroid.
 fn sizes_and_spread(points: &[[f64; 2]], labels: &[usize], n_clusters: usize) -> (Vec<usize>, f64) {
@@ -385,8 +415,26 @@ mod tests {
         let lattice: Vec<[f64; 2]> = (0..625)
             .map(|k| [0.04 * (k % 25) as f64, 0.04 * (k / 25) as f64])
             .collect();
-        for points in [&noise, &blobs, &lattice] {
-            for eps in [0.0, 0.01, 0.04, 0.05, 0.3, 10.0] {
+        // A dense core with a sparse halo, where most cells are linked whole.
+        let core: Vec<[f64; 2]> = (0..2000)
+            .map(|k| {
+                let r = if k % 10 == 0 { 1.0 } else { 0.05 } * rng.gen::<f64>().sqrt();
+                let a = 2.0 * PI * rng.gen::<f64>();
+                [r * a.cos(), r * a.sin()]
+            })
+            .collect();
+        // 0.01 over the noise's extent of 2 needs more than 256 cells of ε/√2 a side, as 0 does:
+        // those take the pair-by-pair path; the lattice's diagonal is 0.04·√2.
+        for points in [&noise, &blobs, &lattice, &core] {
+            for eps in [
+                0.0,
+                0.01,
+                0.04,
+                0.04 * std::f64::consts::SQRT_2,
+                0.05,
+                0.3,
+                10.0,
+            ] {
                 assert_eq!(
                     single_linkage_labels(points, eps),
                     all_pairs_labels(points, eps),

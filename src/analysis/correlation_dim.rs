@@ -154,37 +154,22 @@ pub fn correlation_dimension_of_points<const D: usize>(
     let mut sorted: Vec<[f64; D]> = points.to_vec();
     sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let limit = radii[used - 1];
-    // A squared distance above this is surely beyond `limit` (the margin covers the rounding
-    // of the square and of the root), so only pairs inside it take a root and a search.
-    let beyond = (limit * (1.0 + 1e-12)).powi(2);
-    let bins = RadiusBins::new(&radii[..used]);
-    let mut counts = vec![0u64; radii.len() + 1];
-    for (i, a) in sorted.iter().enumerate() {
-        for b in &sorted[i + 1..] {
-            if b[0] - a[0] > limit {
-                break;
-            }
-            let d2 = dist2(a, b);
-            if d2 > beyond {
-                continue;
-            }
-            let d = d2.sqrt();
-            if d <= limit {
-                counts[bins.first_containing(d)] += 1;
-            }
-        }
-    }
+    // Squared distances against the squares' thresholds: no root per pair.
+    let thresholds: Vec<f64> = radii[..used]
+        .iter()
+        .map(|&r| largest_square_within(r))
+        .collect();
+    let bins = RadiusBins::new(&thresholds);
+    let counts = swept_pair_counts(&sorted, limit, &bins);
     let n = points.len() as f64;
     let pairs = n * (n - 1.0) / 2.0;
     let mut cumulative = 0u64;
     // Radii beyond `used` are outside the fit region: their sums are never read, and the
     // fit's own filter drops them.
-    let correlation_sum: Vec<f64> = counts[..radii.len()]
-        .iter()
-        .enumerate()
-        .map(|(k, &c)| {
-            cumulative += c;
+    let correlation_sum: Vec<f64> = (0..radii.len())
+        .map(|k| {
             if k < used {
+                cumulative += counts[k];
                 cumulative as f64 / pairs
             } else {
                 0.0
@@ -192,6 +177,50 @@ pub fn correlation_dimension_of_points<const D: usize>(
         })
         .collect();
     fit_slope(&radii[..used], &correlation_sum[..used], diameter, opts).map(|(d, _, _)| d)
+}
+
+/// Pairs of `points` (sorted by their first coordinate) per bin of squared distance: entry k
+/// counts the pairs whose squared distance is first within `bins`' threshold k; pairs beyond
+/// the last threshold are not counted, and those farther apart than `limit` in the first
+/// coordinate are not visited (their distance is beyond `limit`, the last threshold's root).
+fn swept_pair_counts<const D: usize>(
+    points: &[[f64; D]],
+    limit: f64,
+    bins: &RadiusBins<'_>,
+) -> Vec<u64> {
+    let mut counts = vec![0u64; bins.radii.len()];
+    let beyond = bins.radii[bins.radii.len() - 1];
+    let mut end = 0;
+    for (i, a) in points.iter().enumerate() {
+        end = end.max(i + 1);
+        while end < points.len() && points[end][0] - a[0] <= limit {
+            end += 1;
+        }
+        for b in &points[i + 1..end] {
+            let d2 = dist2(a, b);
+            if d2 <= beyond {
+                counts[bins.first_containing(d2)] += 1;
+            }
+        }
+    }
+    counts
+}
+
+/// The largest double whose correctly rounded square root is at most `r` (r ≥ 0): a squared
+/// distance d² is at most it exactly when `d².sqrt() <= r`, since the rounded root is
+/// monotone. Found from the rounded r² by stepping an ulp at a time.
+fn largest_square_within(r: f64) -> f64 {
+    // The adjacent doubles of a non-negative one (its bit pattern ± 1).
+    let below = |x: f64| f64::from_bits(x.to_bits() - 1);
+    let above = |x: f64| f64::from_bits(x.to_bits() + 1);
+    let mut x = r * r;
+    while x > 0.0 && x.sqrt() > r {
+        x = below(x);
+    }
+    while above(x).sqrt() <= r {
+        x = above(x);
+    }
+    x
 }
 
 /// Delay embedding `y_i = (s_i, s_{i+τ}, …, s_{i+(m−1)τ})` of a scalar series,
@@ -276,44 +305,54 @@ fn diameter_and_radii(
 /// `radii.partition_point(|&r| r < d)` (the first radius with d ≤ r) for d ≥ 0 from a table
 /// over the distance's float bits: positive floats order as their bit patterns, so the top
 /// [`RadiusBins::MANTISSA_BITS`] mantissa bits and the exponent cut the line into cells of at
-/// most 2⁻⁷ relative width; the table holds each cell's count of radii below its lower end,
-/// and the radii inside the cell (at most one for the default 40 over three decades) are
-/// compared one by one. Exactly the binary search's answer, without its unpredictable branches
-/// in the O(N²) pair loop.
+/// most 2⁻⁷ relative width; the table holds each cell's count of radii below its lower end.
+/// Where no cell holds two radii (the default 40 over three decades, or their squares over
+/// six, are 19 % and 42 % apart), the answer is that count plus one comparison with the next
+/// radius, with no branch in the O(N²) pair loop; otherwise the radii inside the cell are
+/// compared one by one. Distances beyond the last cell take the last cell's entry. Exactly
+/// the binary search's answer.
 struct RadiusBins<'a> {
     radii: &'a [f64],
+    /// The radii, then +∞: the radius after the last has no distance beyond it.
+    padded: Vec<f64>,
     first_cell: u64,
     below: Vec<usize>,
+    one_per_cell: bool,
 }
 
 impl<'a> RadiusBins<'a> {
     const MANTISSA_BITS: u32 = 7;
     const SHIFT: u32 = 52 - Self::MANTISSA_BITS;
 
-    /// `radii`: positive, ascending.
+    /// `radii`: positive, ascending, at least one.
     fn new(radii: &'a [f64]) -> Self {
-        let first_cell = radii.first().map_or(0, |r| r.to_bits() >> Self::SHIFT);
-        let last_cell = radii.last().map_or(0, |r| r.to_bits() >> Self::SHIFT);
+        let cell_of = |r: f64| r.to_bits() >> Self::SHIFT;
+        let first_cell = radii.first().map_or(0, |&r| cell_of(r));
+        let last_cell = radii.last().map_or(0, |&r| cell_of(r));
         let below = (first_cell..=last_cell)
             .map(|c| {
                 let lower_end = f64::from_bits(c << Self::SHIFT);
                 radii.partition_point(|&r| r < lower_end)
             })
             .collect();
+        let one_per_cell = radii.windows(2).all(|w| cell_of(w[0]) != cell_of(w[1]));
         RadiusBins {
             radii,
+            padded: radii.iter().copied().chain([f64::INFINITY]).collect(),
             first_cell,
             below,
+            one_per_cell,
         }
     }
 
     #[inline]
     fn first_containing(&self, d: f64) -> usize {
-        let cell = (d.to_bits() >> Self::SHIFT).saturating_sub(self.first_cell) as usize;
-        let Some(&start) = self.below.get(cell) else {
-            return self.radii.partition_point(|&r| r < d);
-        };
-        let mut k = start;
+        let cell = ((d.to_bits() >> Self::SHIFT).saturating_sub(self.first_cell) as usize)
+            .min(self.below.len() - 1);
+        let mut k = self.below[cell];
+        if self.one_per_cell {
+            return k + usize::from(self.padded[k] < d);
+        }
         while k < self.radii.len() && self.radii[k] < d {
             k += 1;
         }
@@ -410,20 +449,55 @@ mod tests {
     #[test]
     fn radius_bins_equal_the_binary_search() {
         let radii = log_spaced(1e-3 * 2.7, 2.7, 40);
-        let used = &radii[..27];
-        let bins = RadiusBins::new(used);
-        let mut probes = vec![0.0, 1e-300, 1e-4, 5.0, 1e300];
-        for &r in &radii {
-            probes.extend([r, r.next_up(), r.next_down(), r * 1.003, r * 0.997]);
-        }
+        // Several radii a cell: the comparisons one by one.
+        let dense = log_spaced(0.5, 0.6, 300);
+        let squares: Vec<f64> = radii.iter().map(|&r| largest_square_within(r)).collect();
         let mut rng = StdRng::seed_from_u64(3);
-        probes.extend((0..10_000).map(|_| rng.gen::<f64>() * 0.4));
-        for d in probes {
-            assert_eq!(
-                bins.first_containing(d),
-                used.partition_point(|&r| r < d),
-                "{d}"
-            );
+        for (used, one_per_cell) in [
+            (&radii[..27], true),
+            (&dense[..], false),
+            (&squares[..], true),
+        ] {
+            let bins = RadiusBins::new(used);
+            assert_eq!(bins.one_per_cell, one_per_cell);
+            let mut probes = vec![0.0, 1e-300, 1e-4, 5.0, 1e300];
+            for &r in used.iter().chain(&radii) {
+                probes.extend([r, r.next_up(), r.next_down(), r * 1.003, r * 0.997]);
+            }
+            probes.extend((0..10_000).map(|_| rng.gen::<f64>() * 0.4));
+            for d in probes {
+                assert_eq!(
+                    bins.first_containing(d),
+                    used.partition_point(|&r| r < d),
+                    "{d}"
+                );
+            }
+        }
+    }
+
+    /// A squared distance is within the square threshold of a radius exactly when its root is
+    /// within the radius: at and around every threshold and at random.
+    #[test]
+    fn square_thresholds_compare_as_the_roots() {
+        let mut rng = StdRng::seed_from_u64(4);
+        let mut radii = log_spaced(1e-3 * 2.7, 2.7, 40);
+        radii.extend((0..2000).map(|_| rng.gen::<f64>() * 10.0));
+        radii.extend([1.0, 2.0, 0.1, 1e-150, 1e150, f64::MIN_POSITIVE]);
+        for r in radii {
+            let t = largest_square_within(r);
+            assert!(t.sqrt() <= r && t.next_up().sqrt() > r, "{r}");
+            let near = [
+                t,
+                t.next_up(),
+                t.next_down(),
+                r * r,
+                (r * r).next_up(),
+                (r * r).next_down(),
+            ];
+            // Squared distances are never negative (below the smallest radius² is −0's ulp).
+            for d2 in near.into_iter().filter(|&d2| d2 >= 0.0) {
+                assert_eq!(d2 <= t, d2.sqrt() <= r, "{r} {d2}");
+            }
         }
     }
 

@@ -27,17 +27,7 @@ pub struct PlaneGrid {
 impl PlaneGrid {
     /// The grid of `points` (finite) with cells at least `radius` wide.
     pub fn new(points: &[[f64; 2]], radius: f64) -> Self {
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for p in points {
-            for a in 0..2 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        if points.is_empty() {
-            (lo, hi) = ([0.0; 2], [0.0; 2]);
-        }
+        let (lo, hi) = bounds(points);
         let span = (hi[0] - lo[0]).max(hi[1] - lo[1]);
         let mut width = (radius * (1.0 + CELL_MARGIN)).max(span / MAX_CELLS_PER_SIDE as f64);
         if !width.is_finite() || width > span {
@@ -60,6 +50,30 @@ impl PlaneGrid {
         };
         grid.sort_points(points);
         grid
+    }
+
+    /// The grid of `points` (finite) with cells exactly `width` wide; `None` for a width that
+    /// is not positive and finite, or that would take more than [`MAX_CELLS_PER_SIDE`] cells
+    /// a side (where [`PlaneGrid::new`] widens the cells instead).
+    pub fn with_cell_width(points: &[[f64; 2]], width: f64) -> Option<Self> {
+        if !(width.is_finite() && width > 0.0) {
+            return None;
+        }
+        let (lo, hi) = bounds(points);
+        let cells = |a: usize| ((hi[a] - lo[a]) / width).floor() + 1.0;
+        if cells(0).max(cells(1)) > MAX_CELLS_PER_SIDE as f64 {
+            return None;
+        }
+        let mut grid = PlaneGrid {
+            origin: lo,
+            width,
+            nx: cells(0) as usize,
+            ny: cells(1) as usize,
+            start: Vec::new(),
+            order: Vec::new(),
+        };
+        grid.sort_points(points);
+        Some(grid)
     }
 
     /// Counting sort of the point indices by cell.
@@ -135,6 +149,45 @@ impl PlaneGrid {
         }
     }
 
+    /// The points of each cell that holds any, cell by cell (each in index order).
+    pub fn occupied_cells(&self) -> impl Iterator<Item = &[usize]> + '_ {
+        self.start
+            .windows(2)
+            .filter(|w| w[1] > w[0])
+            .map(|w| &self.order[w[0]..w[1]])
+    }
+
+    /// Calls `visit(a, b)` with the points of each unordered pair of distinct occupied cells
+    /// at most `reach` cells apart along each axis, once per pair.
+    pub fn for_each_cell_pair(&self, reach: usize, mut visit: impl FnMut(&[usize], &[usize])) {
+        let reach = reach as isize;
+        // The cells after each one: east on its row, then every column of the rows above.
+        let forward: Vec<(isize, isize)> = (1..=reach)
+            .map(|dx| (dx, 0))
+            .chain((1..=reach).flat_map(|dy| (-reach..=reach).map(move |dx| (dx, dy))))
+            .collect();
+        for cy in 0..self.ny {
+            for cx in 0..self.nx {
+                let here = self.points_in(cx, cy);
+                if here.is_empty() {
+                    continue;
+                }
+                for &(dx, dy) in &forward {
+                    let (Some(x), Some(y)) = (cx.checked_add_signed(dx), cy.checked_add_signed(dy))
+                    else {
+                        continue;
+                    };
+                    if x < self.nx && y < self.ny {
+                        let there = self.points_in(x, y);
+                        if !there.is_empty() {
+                            visit(here, there);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// The cells (by index) of the 3 × 3 block around the cell of `p`, which hold every point
     /// of the grid closer to `p` than the radius.
     pub fn cells_around(&self, p: &[f64; 2]) -> impl Iterator<Item = usize> + '_ {
@@ -142,6 +195,22 @@ impl PlaneGrid {
         let span = |c: usize, n: usize| c.saturating_sub(1)..=(c + 1).min(n - 1);
         span(cy, self.ny).flat_map(move |y| span(cx, self.nx).map(move |x| y * self.nx + x))
     }
+}
+
+/// The lower and upper corners of the points' bounding box (the origin for none).
+fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    if points.is_empty() {
+        return ([0.0; 2], [0.0; 2]);
+    }
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in points {
+        for a in 0..2 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
 }
 
 #[cfg(test)]
@@ -199,5 +268,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Cells of a given width: every pair of distinct occupied cells within the reach is met
+    /// once and no other pair; the occupied cells hold every point once; a width too fine for
+    /// the table, zero or NaN gives no grid.
+    #[test]
+    fn cell_pairs_within_reach_are_met_once() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let points: Vec<[f64; 2]> = (0..300)
+            .map(|_| [rng.gen::<f64>() * 2.0, rng.gen::<f64>()])
+            .collect();
+        let grid = PlaneGrid::with_cell_width(&points, 0.1).unwrap();
+        let mut held: Vec<usize> = grid.occupied_cells().flatten().copied().collect();
+        held.sort_unstable();
+        assert_eq!(held, (0..points.len()).collect::<Vec<_>>());
+        let cell = |i: usize| grid.column_row(&points[i]);
+        for reach in [1, 2, 3] {
+            let mut met = std::collections::HashMap::new();
+            grid.for_each_cell_pair(reach, |a, b| {
+                let (ca, cb) = (cell(a[0]), cell(b[0]));
+                assert!(ca != cb && ca.0.abs_diff(cb.0) <= reach && ca.1.abs_diff(cb.1) <= reach);
+                *met.entry((ca.min(cb), ca.max(cb))).or_insert(0) += 1;
+            });
+            let occupied: Vec<(usize, usize)> = grid.occupied_cells().map(|c| cell(c[0])).collect();
+            let mut want = 0;
+            for (k, &a) in occupied.iter().enumerate() {
+                for &b in &occupied[k + 1..] {
+                    if a.0.abs_diff(b.0) <= reach && a.1.abs_diff(b.1) <= reach {
+                        want += 1;
+                        assert_eq!(met.get(&(a.min(b), a.max(b))), Some(&1), "{a:?} {b:?}");
+                    }
+                }
+            }
+            assert_eq!(met.len(), want);
+        }
+        assert!(PlaneGrid::with_cell_width(&points, 1e-3).is_none());
+        assert!(PlaneGrid::with_cell_width(&points, 0.0).is_none());
+        assert!(PlaneGrid::with_cell_width(&points, f64::NAN).is_none());
     }
 }

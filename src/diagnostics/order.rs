@@ -80,6 +80,9 @@ pub struct AngleSignal {
     pub data: Vec<f64>,
     /// Time (s) of the pulse that starts each revolution.
     pub rev_start_s: Vec<f64>,
+    /// Number of each revolution counted from the first pulse, the missing pulses of tach
+    /// gaps included: consecutive numbers are contiguous in angle.
+    pub rev_number: Vec<usize>,
 }
 
 impl AngleSignal {
@@ -973,7 +976,8 @@ pub fn order_track_channels(
         .map(|_| Vec::with_capacity(t.len() * cfg.samples_per_rev))
         .collect();
     let mut rev_start_s = Vec::with_capacity(t.len());
-    for (first, last) in tach.segments() {
+    let mut rev_number = Vec::with_capacity(t.len());
+    for ((first, last), missing_before) in tach.segments().into_iter().zip(missing_before(tach)) {
         for k in first..last {
             let ma = tangent(t, k, first, last);
             let mb = tangent(t, k + 1, first, last);
@@ -981,6 +985,7 @@ pub fn order_track_channels(
             let angle = (cfg.angle_model, &grid);
             if resample_rev(xs, (fs_hz, t0_s), times, angle, &kernel, &mut data) {
                 rev_start_s.push(t[k]);
+                rev_number.push(k + missing_before);
             }
         }
     }
@@ -993,8 +998,79 @@ pub fn order_track_channels(
             samples_per_rev: cfg.samples_per_rev,
             data,
             rev_start_s: rev_start_s.clone(),
+            rev_number: rev_number.clone(),
         })
         .collect())
+}
+
+/// The pulses missing before each of `tach`'s segments (those of the gaps before it).
+fn missing_before(tach: &ValidatedTach) -> Vec<usize> {
+    let mut before = 0;
+    let mut out = vec![0];
+    for g in tach.gaps() {
+        before += g.missing;
+        out.push(before);
+    }
+    out
+}
+
+/// The angle-domain signal of the shaft geared to the tracked one, cut from the tracked
+/// signal's samples instead of resampled again: with `teeth` teeth on the tracked shaft and
+/// `geared_teeth` on the other, both shafts' angles are one mesh angle (θ_geared =
+/// θ·teeth/geared_teeth), so at m = `samples_per_rev / teeth` samples per mesh period the
+/// geared shaft's revolution j is the tracked samples j·geared_teeth·m … (j+1)·geared_teeth·m − 1,
+/// counted from the first pulse, and starts at a whole mesh period. Revolution j is kept when
+/// every tracked revolution it covers is there (none lost to a tach gap or to the record's
+/// ends). Its start time is that of the tracked pulses, linear within the tracked revolution
+/// (as [`crate::diagnostics::pipeline::derive_wheel_pulses`] gives the geared pulses).
+///
+/// `None` when `samples_per_rev` is not a whole number of samples per mesh period.
+pub fn geared_angle_signal(
+    tracked: &AngleSignal,
+    teeth: usize,
+    geared_teeth: usize,
+) -> Option<AngleSignal> {
+    let spr = tracked.samples_per_rev;
+    if teeth == 0 || geared_teeth == 0 || spr % teeth != 0 {
+        return None;
+    }
+    let geared_spr = geared_teeth * (spr / teeth);
+    let last = *tracked.rev_number.last()?;
+    // Position in `tracked` of each numbered revolution.
+    let mut position = vec![None; last + 1];
+    for (i, &number) in tracked.rev_number.iter().enumerate() {
+        position[number] = Some(i);
+    }
+    let mut out = AngleSignal {
+        samples_per_rev: geared_spr,
+        data: Vec::with_capacity(tracked.data.len()),
+        rev_start_s: Vec::new(),
+        rev_number: Vec::new(),
+    };
+    for j in 0.. {
+        let (start, end) = (j * geared_spr, (j + 1) * geared_spr);
+        if end > (last + 1) * spr {
+            break;
+        }
+        let revs = start / spr..=(end - 1) / spr;
+        let Some(first) = position[*revs.start()] else {
+            continue;
+        };
+        if revs.clone().any(|number| position[number].is_none()) {
+            continue;
+        }
+        let offset = start % spr;
+        let from = first * spr + offset;
+        out.data
+            .extend_from_slice(&tracked.data[from..from + geared_spr]);
+        let t = tracked.rev_start_s[first];
+        out.rev_start_s.push(match offset {
+            0 => t,
+            _ => t + (offset as f64 / spr as f64) * (tracked.rev_start_s[first + 1] - t),
+        });
+        out.rev_number.push(j);
+    }
+    Some(out)
 }
 
 #[cfg(test)]
@@ -1233,6 +1309,76 @@ mod tests {
             &OrderTrackConfig::default(),
         );
         assert!(err.is_err());
+    }
+
+    /// The geared shaft's revolutions cut from the tracked shaft's samples equal that shaft
+    /// tracked with its own pulses, where both angle models give the same times: the shaft
+    /// angle θ(t) of a constant acceleration (time quadratic in angle), which cubic Hermite
+    /// reproduces exactly. A non-integer ratio (Z 32, geared 80: 2.5 revolutions) and a
+    /// missing pulse, whose geared revolutions both ways lose.
+    #[test]
+    fn geared_revolutions_equal_the_geared_shaft_tracked() {
+        use crate::diagnostics::tach::{validate_pulses, TachConfig};
+        let (fs, n) = (6000.0, 60_000);
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs;
+                (2.0 * PI * 410.0 * t).sin() + 0.3 * (2.0 * PI * 1290.0 * t + 0.4).cos()
+            })
+            .collect();
+        // θ in revolutions of the tracked shaft: 10 Hz speeding up by 4 % over the record.
+        let time_at = |theta: f64| 0.004 + theta / 10.0 * (1.0 - 0.0005 * theta);
+        let (teeth, geared_teeth, m) = (32usize, 80usize, 8usize);
+        let ratio = geared_teeth as f64 / teeth as f64;
+        // Tracked pulse 10 missing: revolutions 9 and 10 (θ 9 … 11) are lost, and with them the
+        // geared pulse at θ = 10.
+        let pulses: Vec<f64> = (0..90)
+            .filter(|&k| k != 10)
+            .map(|k| time_at(k as f64))
+            .collect();
+        let geared_pulses: Vec<f64> = (0..36)
+            .map(|j| j as f64 * ratio)
+            .filter(|&theta| theta != 10.0)
+            .map(time_at)
+            .collect();
+        let tach = validate_pulses(&pulses, &TachConfig::default()).unwrap();
+        let geared_tach = validate_pulses(&geared_pulses, &TachConfig::default()).unwrap();
+        assert_eq!(tach.gaps().len(), 1);
+        assert_eq!(geared_tach.gaps().len(), 1);
+        let cfg = |spr| OrderTrackConfig {
+            samples_per_rev: spr,
+            ..OrderTrackConfig::default()
+        };
+        let tracked = order_track(&x, fs, 0.0, &tach, &cfg(teeth * m)).unwrap();
+        assert_eq!(tracked.rev_number[8..10], [8, 11]);
+        let own = order_track(&x, fs, 0.0, &geared_tach, &cfg(geared_teeth * m)).unwrap();
+        let cut = geared_angle_signal(&tracked, teeth, geared_teeth).unwrap();
+        assert_eq!(cut.samples_per_rev, own.samples_per_rev);
+        assert_eq!(cut.n_revs(), own.n_revs());
+        let kept: Vec<usize> = (0..35).filter(|j| !(3..=4).contains(j)).collect();
+        assert_eq!(cut.rev_number, kept);
+        // Start times linear within the tracked revolution, as the derived geared pulses are.
+        for (&j, &start) in cut.rev_number.iter().zip(&cut.rev_start_s) {
+            let theta = j as f64 * ratio;
+            let (k, frac) = (theta.floor(), theta.fract());
+            let linear = time_at(k) + frac * (time_at(k + 1.0) - time_at(k));
+            assert!(
+                (start - linear).abs() < 1e-12,
+                "revolution {j} starts at {start}"
+            );
+        }
+        let worst = cut
+            .data
+            .iter()
+            .zip(&own.data)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // The two models' times agree to their rounding, a few ulp of 10 s (10⁻¹⁵ s), which
+        // the signal's slope of up to 5·10³ per second turns into 10⁻¹¹.
+        assert!(worst < 1e-10, "samples differ by {worst:e}");
+        // Not a whole number of samples per mesh period: no cut.
+        let odd = order_track(&x, fs, 0.0, &tach, &cfg(teeth * m + 1)).unwrap();
+        assert!(geared_angle_signal(&odd, teeth, geared_teeth).is_none());
     }
 
     #[test]

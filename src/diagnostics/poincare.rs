@@ -275,6 +275,31 @@ pub fn prediction_error(s: &[f64]) -> f64 {
     (se / m as f64).sqrt() / sd
 }
 
+/// Cells across one axis of the neighbour grid, for coordinates `v` spanning `width`: as many
+/// that the middle half of the values (the interquartile range) holds √(m/8) of them, so that
+/// a cloud's core, where most searches are, has about two vectors a cell whatever its tails
+/// (a Gaussian cloud spans five interquartile ranges; cells from the extent alone would hold
+/// fifteen at its centre). `per_side` (two vectors a cell over the bounding box) where the
+/// range is 0, and at most [`MAX_NEIGHBOUR_CELLS`].
+fn cells_across(v: &[f64], width: f64, per_side: usize) -> usize {
+    let mut sorted = v.to_vec();
+    let (q1, q3) = (sorted.len() / 4, 3 * sorted.len() / 4);
+    if sorted.len() < 8 || width.is_nan() || width <= 0.0 {
+        return per_side;
+    }
+    let upper = *sorted.select_nth_unstable_by(q3, f64::total_cmp).1;
+    let lower = *sorted[..q3].select_nth_unstable_by(q1, f64::total_cmp).1;
+    let iqr = upper - lower;
+    if iqr.is_nan() || iqr <= 0.0 {
+        return per_side;
+    }
+    let across_iqr = (v.len() as f64 / 8.0).sqrt();
+    ((width / iqr * across_iqr).ceil() as usize).clamp(per_side, MAX_NEIGHBOUR_CELLS)
+}
+
+/// At most this many neighbour-grid cells across an axis.
+const MAX_NEIGHBOUR_CELLS: usize = 512;
+
 /// The delay vectors (s_i, s_{i+1}), i < m, bucketed by a uniform grid over their bounding box.
 struct NeighbourGrid {
     origin: [f64; 2],
@@ -288,6 +313,8 @@ struct NeighbourGrid {
     slack: f64,
     /// Vector indices by cell (row-major, ascending index within a cell).
     items: Vec<usize>,
+    /// The vectors themselves, in the order of `items`.
+    vectors: Vec<[f64; 2]>,
     /// Cell c holds `items[start[c]..start[c + 1]]`.
     start: Vec<usize>,
 }
@@ -308,10 +335,11 @@ impl NeighbourGrid {
         let mut side = f64::INFINITY;
         for (k, (lo, width)) in [extent_x, extent_y].into_iter().enumerate() {
             origin[k] = lo;
-            if width > 0.0 && per_side > 1 {
-                cells[k] = per_side;
-                per_unit[k] = per_side as f64 / width;
-                side = side.min(width / per_side as f64);
+            let n = cells_across(&s[k..k + m], width, per_side);
+            if width > 0.0 && n > 1 {
+                cells[k] = n;
+                per_unit[k] = n as f64 / width;
+                side = side.min(width / n as f64);
             }
         }
         let slack = 1e-9 * (extent_x.1 + extent_y.1);
@@ -322,6 +350,7 @@ impl NeighbourGrid {
             side,
             slack,
             items: vec![0; m],
+            vectors: vec![[0.0; 2]; m],
             start: vec![0; cells[0] * cells[1] + 1],
         };
         // Counting sort by cell: indices stay ascending within each cell.
@@ -336,6 +365,7 @@ impl NeighbourGrid {
         for i in 0..m {
             let c = grid.cell_of(s, i);
             grid.items[fill[c]] = i;
+            grid.vectors[fill[c]] = [s[i], s[i + 1]];
             fill[c] += 1;
         }
         grid
@@ -349,16 +379,15 @@ impl NeighbourGrid {
         self.axis_cell(1, s[i + 1]) * self.cells[0] + self.axis_cell(0, s[i])
     }
 
-    /// Offers the vectors of cell `c` as neighbours of `i`: `best` is (squared distance,
-    /// index), the smaller index among equal distances.
+    /// Offers the vectors of cells `first..=last` (of one row) as neighbours of vector `i` at
+    /// `p`: `best` is (squared distance, index), the smaller index among equal distances.
     #[inline]
-    fn visit(&self, s: &[f64], i: usize, c: usize, best: &mut (f64, usize)) {
-        for &j in &self.items[self.start[c]..self.start[c + 1]] {
-            if i.abs_diff(j) > 2 {
-                let d = (s[i] - s[j]).powi(2) + (s[i + 1] - s[j + 1]).powi(2);
-                if d < best.0 || (d == best.0 && j < best.1) {
-                    *best = (d, j);
-                }
+    fn visit(&self, (i, p): (usize, [f64; 2]), first: usize, last: usize, best: &mut (f64, usize)) {
+        let range = self.start[first]..self.start[last + 1];
+        for (&j, q) in self.items[range.clone()].iter().zip(&self.vectors[range]) {
+            let d = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if (d < best.0 || (d == best.0 && j < best.1)) && i.abs_diff(j) > 2 {
+                *best = (d, j);
             }
         }
     }
@@ -391,19 +420,24 @@ impl NeighbourGrid {
         let [nx, ny] = self.cells;
         let reach = cx.max(nx - 1 - cx).max(cy).max(ny - 1 - cy);
         let mut best = (f64::MAX, i);
-        for r in 0..=reach {
+        let me = (i, [s[i], s[i + 1]]);
+        // Rings 0 and 1 together: the own cell alone rarely settles the search.
+        let first = reach.min(1);
+        for r in first..=reach {
             let (xlo, xhi) = (cx.saturating_sub(r), (cx + r).min(nx - 1));
             for y in cy.saturating_sub(r)..=(cy + r).min(ny - 1) {
-                if y + r == cy || y == cy + r {
-                    // The ring's top and bottom rows: all their cells.
-                    (xlo..=xhi).for_each(|x| self.visit(s, i, y * nx + x, &mut best));
+                let row = y * nx;
+                if r == first || y + r == cy || y == cy + r {
+                    // The first block's rows, and the ring's top and bottom rows: all their
+                    // cells, one run of vectors.
+                    self.visit(me, row + xlo, row + xhi, &mut best);
                 } else {
                     // Rows between: the ring's two end cells, where the grid has them.
                     if cx >= r {
-                        self.visit(s, i, y * nx + cx - r, &mut best);
+                        self.visit(me, row + cx - r, row + cx - r, &mut best);
                     }
                     if cx + r < nx {
-                        self.visit(s, i, y * nx + cx + r, &mut best);
+                        self.visit(me, row + cx + r, row + cx + r, &mut best);
                     }
                 }
             }
@@ -560,8 +594,14 @@ mod tests {
             .chunks_exact(2)
             .map(|p| (-2.0 * (1.0 - p[0]).ln()).sqrt() * (2.0 * std::f64::consts::PI * p[1]).cos())
             .collect();
+        // Cauchy: tails so far out that the cells across the interquartile range reach their
+        // cap, and most of the grid is empty.
+        let heavy: Vec<f64> = noise
+            .iter()
+            .map(|p| (std::f64::consts::PI * (p - 0.5)).tan())
+            .collect();
         for s in [
-            &noise, &periodic, &logistic, &quantised, &constant, &line, &gaussian,
+            &noise, &periodic, &logistic, &quantised, &constant, &line, &gaussian, &heavy,
         ] {
             let brute = super::prediction_error_brute_force(s).to_bits();
             assert_eq!(super::prediction_error(s).to_bits(), brute);

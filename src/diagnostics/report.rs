@@ -217,6 +217,9 @@ pub struct Diagnosis {
 pub struct Traces {
     /// Hann amplitude spectrum of the signal (Hz).
     pub spectrum: AmplitudeSpectrum,
+    /// Whether `spectrum` is of the mean-removed samples as given; false where the window's
+    /// speed moved and it is of the order-domain signal, in equivalent Hz.
+    pub spectrum_of_samples: bool,
     /// Pinion-shaft TSA (one revolution).
     pub tsa_pinion: Vec<f64>,
     /// Wheel-shaft TSA (one revolution).

@@ -185,9 +185,10 @@ fn with_defect(config: &Config, gear: DefectGear, severity: f64) -> Config {
 }
 
 impl SignatureBank {
-    /// Current file format (3: signatures measured through the 128-samples-per-step
-    /// anti-alias filter of [`crate::daq`]; older banks are rebuilt).
-    pub const VERSION: u32 = 3;
+    /// Current file format (4: the wheel's angle-domain signal cut from the pinion's; 3:
+    /// signatures measured through the 128-samples-per-step anti-alias filter of
+    /// [`crate::daq`]; older banks are rebuilt).
+    pub const VERSION: u32 = 4;
 
     /// Builds the bank: the healthy signature with `noise_seeds` seeds (its spread sets σ), and
     /// every (location, severity > 0) of `severities` with the first seed, in parallel. Each

@@ -468,6 +468,7 @@ mod tests {
         };
         Traces {
             spectrum: spectrum(&[500.0], 2000.0),
+            spectrum_of_samples: true,
             tsa_pinion: tsa(20.0),
             tsa_wheel: tsa(30.0),
             section: Vec::new(),

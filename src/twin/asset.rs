@@ -20,7 +20,9 @@ use crate::alarm::{
 };
 use crate::daq::Channel;
 use crate::diagnostics::cost::{timed, Stage};
-use crate::diagnostics::pipeline::{diagnose, diagnose_channels, SignalInput, SpeedSource};
+use crate::diagnostics::pipeline::{
+    diagnose_channels, diagnose_with_traces, SignalInput, SpeedSource,
+};
 use crate::diagnostics::report::Diagnosis;
 use crate::diagnostics::report::Verdict;
 use crate::diagnostics::signatures::{combine_estimates, DefectEstimate};
@@ -739,7 +741,7 @@ impl AssetPipeline {
             .filter(|&i| !idle && faults[i] != Some(SensorFault::Flat))
             .collect();
         let mut analysed = self.analyse(&diagnosed, w, op, spread).into_iter();
-        let lanes: Vec<ChannelResult> = faults
+        let mut lanes: Vec<ChannelResult> = faults
             .iter()
             .enumerate()
             .map(|(i, &fault)| {
@@ -759,6 +761,9 @@ impl AssetPipeline {
                 }
             })
             .collect();
+        let spectrum = lanes
+            .first_mut()
+            .and_then(|lane| lane.analysed.spectrum.take());
         let summary = self.summarise(lanes);
         let message = DiagnosisMessage {
             schema_version: SCHEMA_VERSION,
@@ -795,7 +800,7 @@ impl AssetPipeline {
         self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
         if let Some(op) = op.filter(|_| !idle) {
             timed(Stage::View, || {
-                self.emit_view(w, op, message.window_index, out)
+                self.emit_view(w, op, message.window_index, spectrum.as_ref(), out)
             });
         }
         for event in self.alarms.evaluate(&self.asset, &input) {
@@ -809,6 +814,7 @@ impl AssetPipeline {
         w: &OwnedWindow,
         op: OperatingPointSi,
         window_index: u64,
+        measured_spectrum: Option<&crate::analysis::spectrum::AmplitudeSpectrum>,
         out: &mut Vec<Emitted>,
     ) {
         let base = self.settings.base();
@@ -819,6 +825,7 @@ impl AssetPipeline {
             time_ns: w.end_ns,
             channel: self.channels[0].name(),
             measured: &w.samples,
+            measured_spectrum,
             predicted: Some(&*predicted),
             fs_hz: w.fs_hz,
             pinion_rpm: op.pinion_rpm,
@@ -906,7 +913,7 @@ impl AssetPipeline {
         }
     }
 
-    /// The monitored channels `channels` of the window diagnosed (one alone as [`diagnose`]
+    /// The monitored channels `channels` of the window diagnosed (one alone as [`crate::diagnostics::pipeline::diagnose`]
     /// does; several together, [`diagnose_channels`]: the tach's work once, the Poincaré
     /// features of the first only) and matched against their banks, in that order.
     fn analyse(
@@ -929,15 +936,23 @@ impl AssetPipeline {
                 load_nm: op.map(|o| o.pinion_torque_nm),
             })
             .collect();
-        let results = match inputs.as_slice() {
-            [one] => vec![diagnose(one, self.settings.pipeline(), None)],
-            many => diagnose_channels(many, self.settings.pipeline()),
+        let (results, spectrum) = match inputs.as_slice() {
+            [one] => match diagnose_with_traces(one, self.settings.pipeline(), None) {
+                Ok((d, t)) => (vec![Ok(d)], t.spectrum_of_samples.then_some(t.spectrum)),
+                Err(e) => (vec![Err(e)], None),
+            },
+            many => (diagnose_channels(many, self.settings.pipeline()), None),
         };
-        channels
+        let mut analysed: Vec<Analysed> = channels
             .iter()
             .zip(results)
             .map(|(&channel, result)| self.match_bank(channel, result, op, spread))
-            .collect()
+            .collect();
+        // The view draws channel 0.
+        if let (Some(first), Some(0)) = (analysed.first_mut(), channels.first()) {
+            first.spectrum = spectrum;
+        }
+        analysed
     }
 
     /// One channel's diagnosis (or why there is none) with its bank's severity estimate.
@@ -988,6 +1003,7 @@ impl AssetPipeline {
         details.defect = Some(estimate.clone());
         Analysed {
             details: Some(details),
+            spectrum: None,
             defect: Some(estimate),
             bank_rpm: Some(bank_rpm),
             model_pending: false,
@@ -1181,6 +1197,8 @@ pub const STEADY_FRAMES_FOR_PLAYBACK: u32 = 10;
 #[derive(Debug, Clone, Default)]
 struct Analysed {
     details: Option<crate::diagnostics::report::Diagnosis>,
+    /// The spectrum of the channel's samples, where its diagnosis took one (for the view).
+    spectrum: Option<crate::analysis::spectrum::AmplitudeSpectrum>,
     defect: Option<DefectEstimate>,
     bank_rpm: Option<f64>,
     model_pending: bool,

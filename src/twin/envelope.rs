@@ -199,8 +199,8 @@ pub fn gearbox_hash(config: &Config) -> String {
 }
 
 impl EnvelopeBank {
-    /// Current file format (2: banks of [`SignatureBank::VERSION`] 3).
-    pub const VERSION: u32 = 2;
+    /// Current file format (3: banks of [`SignatureBank::VERSION`] 4).
+    pub const VERSION: u32 = 3;
 
     /// Builds the envelope of `base` (its operating point and defect are ignored); `progress`
     /// is called once per simulated run.

@@ -34,6 +34,8 @@ pub struct ViewInput<'a> {
     pub channel: &'a str,
     /// The measured window.
     pub measured: &'a [f64],
+    /// Its Hann amplitude spectrum (mean removed), where the diagnosis has it already.
+    pub measured_spectrum: Option<&'a AmplitudeSpectrum>,
     /// The twin's prediction over as many samples, when it ran for the whole window.
     pub predicted: Option<&'a [f64]>,
     /// Sample rate (Hz).
@@ -58,7 +60,10 @@ pub fn asset_view(input: &ViewInput<'_>) -> Option<AssetView> {
     let wheel_hz = mesh_hz / input.wheel_teeth.max(1) as f64;
     let f_max_hz = (VIEW_MESH_HARMONICS_SPAN * mesh_hz).min(0.5 * input.fs_hz);
     let predicted = input.predicted.filter(|p| p.len() == input.measured.len());
-    let spectrum = spectrum_view(input.measured, predicted, input.fs_hz, f_max_hz)?;
+    let spectrum = match input.measured_spectrum {
+        Some(m) => spectrum_view_of(m, predicted, input.fs_hz, f_max_hz),
+        None => spectrum_view(input.measured, predicted, input.fs_hz, f_max_hz)?,
+    };
     let quarter_mesh_s = 0.25 / mesh_hz;
     let mesh_section = |x: &[f64]| section(x, input.fs_hz, 1.0 / mesh_hz, quarter_mesh_s);
     let forcing_section = |x: &[f64]| section(x, input.fs_hz, 1.0 / wheel_hz, quarter_mesh_s);
@@ -97,7 +102,17 @@ pub fn spectrum_view(
     f_max_hz: f64,
 ) -> Option<ViewSpectrum> {
     let m = amplitude_spectrum(measured, fs_hz)?;
-    let (frequency_hz, measured) = peak_hold(&m, f_max_hz, VIEW_SPECTRUM_POINTS);
+    Some(spectrum_view_of(&m, predicted, fs_hz, f_max_hz))
+}
+
+/// [`spectrum_view`] from the measured window's spectrum `m` (the diagnosis's).
+pub fn spectrum_view_of(
+    m: &AmplitudeSpectrum,
+    predicted: Option<&[f64]>,
+    fs_hz: f64,
+    f_max_hz: f64,
+) -> ViewSpectrum {
+    let (frequency_hz, measured) = peak_hold(m, f_max_hz, VIEW_SPECTRUM_POINTS);
     let predicted = predicted
         .and_then(|p| amplitude_spectrum(p, fs_hz))
         .map(|p| peak_hold(&p, f_max_hz, VIEW_SPECTRUM_POINTS).1)
@@ -108,12 +123,12 @@ pub fn spectrum_view(
         .zip(&measured)
         .map(|(p, m)| 20.0 * ((m + floor) / (p + floor)).log10())
         .collect();
-    Some(ViewSpectrum {
+    ViewSpectrum {
         frequency_hz,
         measured,
         predicted,
         residual_db,
-    })
+    }
 }
 
 /// The median of `points`, at least the smallest positive normal number (so a noise-free record
@@ -343,6 +358,7 @@ mod tests {
             time_ns: 10,
             channel: "acc_pinion_x_mps2",
             measured: &x,
+            measured_spectrum: None,
             predicted: Some(&x[..10]),
             fs_hz: FS,
             pinion_rpm: 1200.0,
@@ -357,5 +373,51 @@ mod tests {
         assert!(v.spectrum.predicted.is_empty() && v.poincare.healthy_mesh.x.is_empty());
         assert!(!v.poincare.forcing.x.is_empty());
         assert!(*v.spectrum.frequency_hz.last().expect("points") <= 2100.0);
+    }
+
+    /// The view drawn from the diagnosis's spectrum of the window is the view that computes
+    /// it, bit for bit (both take the Hann spectrum of the mean-removed samples).
+    #[test]
+    fn the_view_from_the_diagnosis_spectrum_is_the_same() {
+        use crate::diagnostics::pipeline::{
+            diagnose_with_traces, PipelineConfig, SignalInput, SpeedSource,
+        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(2);
+        let x: Vec<f64> = tone(600.0, 1.0, 102_400)
+            .iter()
+            .zip(tone(620.0, 0.1, 102_400))
+            .map(|(a, b)| a + b + 0.3 + 0.05 * (rng.gen::<f64>() - 0.5))
+            .collect();
+        let predicted = tone(600.0, 0.9, 102_400);
+        let diagnosis_input = SignalInput {
+            samples: &x,
+            fs_hz: FS,
+            t0_s: 0.0,
+            pinion_teeth: 30,
+            wheel_teeth: 75,
+            speed: SpeedSource::ShaftHz(20.0),
+            load_nm: None,
+        };
+        let (_, traces) = diagnose_with_traces(&diagnosis_input, &PipelineConfig::default(), None)
+            .expect("diagnosis");
+        assert!(traces.spectrum_of_samples);
+        let view = |measured_spectrum| {
+            asset_view(&ViewInput {
+                asset: "wt-1",
+                window_index: 0,
+                time_ns: 0,
+                channel: "acc_pinion_x_mps2",
+                measured: &x,
+                measured_spectrum,
+                predicted: Some(&predicted),
+                fs_hz: FS,
+                pinion_rpm: 1200.0,
+                pinion_teeth: 30,
+                wheel_teeth: 75,
+            })
+            .expect("view")
+        };
+        assert_eq!(view(Some(&traces.spectrum)), view(None));
     }
 }

@@ -152,7 +152,7 @@ pub fn analyse(
     check_input(input)?;
     let sp = timed(Stage::Speed, || resolve_speed(input, cfg))?;
     let pin = analyse_shaft(input, &sp.pinion, input.pinion_teeth, cfg, ens_pinion)?;
-    let whl = analyse_shaft(input, &sp.wheel, input.wheel_teeth, cfg, ens_wheel)?;
+    let whl = analyse_wheel(input, &pin, &sp.wheel, cfg, ens_wheel)?;
     assemble(input, cfg, &sp, pin, whl)
 }
 
@@ -164,7 +164,7 @@ fn assemble(
     pin: ShaftResult,
     whl: ShaftResult,
 ) -> DiagResult<(Diagnosis, Traces)> {
-    let (spectrum, sidebands, broadband, signal_rms) =
+    let ((spectrum, sidebands, broadband, signal_rms), spectrum_of_samples) =
         timed(Stage::Sidebands, || spectral_of(input, sp, cfg))?;
     let m = pin.info.samples_per_rev / input.pinion_teeth;
     let poincare = timed(Stage::Poincare, || poincare_of(&pin, &whl, m, input, cfg))?;
@@ -213,6 +213,7 @@ fn assemble(
     d.features.values = feature_vector(&d)?;
     let traces = Traces {
         spectrum,
+        spectrum_of_samples,
         tsa_pinion: pin.tsa,
         tsa_wheel: whl.tsa,
         section: mesh_section(&pin.angle.data, m).0,
@@ -222,16 +223,20 @@ fn assemble(
 
 /// Step 4: lines, sidebands and broadband of the window, in the order domain when its speed
 /// moved (the window resampled to a uniform shaft angle at its mean speed), so that a gust does
-/// not smear the mesh lines that constant-speed signatures and baselines hold sharp.
+/// not smear the mesh lines that constant-speed signatures and baselines hold sharp; and
+/// whether the spectrum is of the samples as given (not resampled).
 fn spectral_of(
     input: &SignalInput,
     sp: &Speeds,
     cfg: &PipelineConfig,
 ) -> DiagResult<(
-    crate::analysis::spectrum::AmplitudeSpectrum,
-    ShaftSidebands,
-    BroadbandLevel,
-    f64,
+    (
+        crate::analysis::spectrum::AmplitudeSpectrum,
+        ShaftSidebands,
+        BroadbandLevel,
+        f64,
+    ),
+    bool,
 )> {
     match order_domain_signal(input, sp)? {
         Some((samples, fs_hz)) => {
@@ -240,9 +245,9 @@ fn spectral_of(
                 fs_hz,
                 ..input.clone()
             };
-            spectral_part(&resampled, sp.shaft_hz, cfg)
+            Ok((spectral_part(&resampled, sp.shaft_hz, cfg)?, false))
         }
-        None => spectral_part(input, sp.shaft_hz, cfg),
+        None => Ok((spectral_part(input, sp.shaft_hz, cfg)?, true)),
     }
 }
 
@@ -330,7 +335,7 @@ pub fn diagnose_channels(
         }
         let sp = timed(Stage::Speed, || resolve_speed(first, cfg))?;
         let pins = analyse_shaft_channels(inputs, &sp.pinion, first.pinion_teeth, cfg)?;
-        let whls = analyse_shaft_channels(inputs, &sp.wheel, first.wheel_teeth, cfg)?;
+        let whls = analyse_wheel_channels(inputs, &pins, &sp.wheel, cfg)?;
         Ok((sp, pins, whls))
     };
     let Ok((sp, pins, whls)) = shared() else {

@@ -8,7 +8,8 @@ use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::error::{DiagError, DiagResult};
 use crate::diagnostics::indicators::{compute_indicators, IndicatorEnsembles, Indicators};
 use crate::diagnostics::order::{
-    order_track, order_track_channels, AngleModel, AngleSignal, Interpolator, OrderTrackConfig,
+    geared_angle_signal, order_track, order_track_channels, AngleModel, AngleSignal, Interpolator,
+    OrderTrackConfig,
 };
 use crate::diagnostics::report::*;
 use crate::diagnostics::sidebands::{broadband_level, gear_lines, mesh_sidebands};
@@ -74,6 +75,94 @@ pub(super) fn analyse_shaft_channels(
             shaft_indicators(angle, tsa, teeth, cfg, &mut IndicatorEnsembles::default())
         })
         .collect())
+}
+
+/// The wheel's [`analyse_shaft`] from the pinion's angle-domain signal when it holds the
+/// wheel's revolutions ([`wheel_from_pinion`]), else by tracking the wheel's own pulses.
+pub(super) fn analyse_wheel(
+    input: &SignalInput,
+    pinion: &ShaftResult,
+    wheel_tach: &ValidatedTach,
+    cfg: &PipelineConfig,
+    ens: &mut IndicatorEnsembles,
+) -> DiagResult<ShaftResult> {
+    match wheel_from_pinion(input, &pinion.angle, wheel_tach, cfg) {
+        Some(angle) => wheel_indicators(input, angle, cfg, ens),
+        None => analyse_shaft(input, wheel_tach, input.wheel_teeth, cfg, ens),
+    }
+}
+
+/// [`analyse_wheel`] of signals on one clock, from their pinions' results (fresh indicator
+/// ensembles): the wheel's revolutions are cut from each pinion's angle-domain signal when the
+/// first one holds them, else tracked once for all ([`analyse_shaft_channels`]).
+pub(super) fn analyse_wheel_channels(
+    inputs: &[SignalInput],
+    pinions: &[DiagResult<ShaftResult>],
+    wheel_tach: &ValidatedTach,
+    cfg: &PipelineConfig,
+) -> DiagResult<Vec<DiagResult<ShaftResult>>> {
+    let first = &inputs[0];
+    let first_wheel = match pinions.first() {
+        Some(Ok(p)) => wheel_from_pinion(first, &p.angle, wheel_tach, cfg),
+        _ => None,
+    };
+    let Some(first_wheel) = first_wheel else {
+        return analyse_shaft_channels(inputs, wheel_tach, first.wheel_teeth, cfg);
+    };
+    let mut first_wheel = Some(first_wheel);
+    Ok(inputs
+        .iter()
+        .zip(pinions)
+        .map(|(input, pinion)| {
+            let pinion = pinion.as_ref().map_err(Clone::clone)?;
+            let angle = match first_wheel.take() {
+                Some(angle) => angle,
+                None => timed(Stage::Tsa, || {
+                    geared_angle_signal(&pinion.angle, input.pinion_teeth, input.wheel_teeth)
+                })
+                .ok_or(DiagError::NoRevolutions)?,
+            };
+            wheel_indicators(input, angle, cfg, &mut IndicatorEnsembles::default())
+        })
+        .collect())
+}
+
+/// The wheel's angle-domain signal cut from the pinion's ([`geared_angle_signal`]: both at
+/// m samples per mesh period, wheel revolution j starting at mesh period j·Z_w), when that is
+/// the wheel's own tracking's rate (Z_w·m samples per revolution, [`samples_per_rev`] at the
+/// wheel pulses' speed) and it holds a revolution. The wheel's pulses are the pinion's angle
+/// at whole wheel revolutions, so this is the wheel tracked through the pinion's angle model,
+/// which follows every pinion pulse where the wheel's own follows one in Z_w/Z_p; and it
+/// saves the second resampling of the window. The revolutions are those the pinion's signal
+/// covers whole: where a tach gap or the record's end cuts a pinion revolution, the wheel
+/// revolution across it is left out, as the wheel's own tracking leaves out one across a
+/// missing wheel pulse.
+fn wheel_from_pinion(
+    input: &SignalInput,
+    pinion_angle: &AngleSignal,
+    wheel_tach: &ValidatedTach,
+    cfg: &PipelineConfig,
+) -> Option<AngleSignal> {
+    let own = shaft_tracking(input, wheel_tach, input.wheel_teeth, cfg).samples_per_rev;
+    let per_mesh = pinion_angle.samples_per_rev / input.pinion_teeth;
+    if own != input.wheel_teeth * per_mesh {
+        return None;
+    }
+    let angle = timed(Stage::Tsa, || {
+        geared_angle_signal(pinion_angle, input.pinion_teeth, input.wheel_teeth)
+    })?;
+    (angle.samples_per_rev == own && angle.n_revs() > 0).then_some(angle)
+}
+
+/// The wheel's TSA and indicators from its angle-domain signal.
+fn wheel_indicators(
+    input: &SignalInput,
+    angle: AngleSignal,
+    cfg: &PipelineConfig,
+    ens: &mut IndicatorEnsembles,
+) -> DiagResult<ShaftResult> {
+    let tsa = timed(Stage::Tsa, || tsa_of(&angle, None))?;
+    shaft_indicators(angle, tsa, input.wheel_teeth, cfg, ens)
 }
 
 /// The order tracking of a shaft of `teeth` teeth: [`samples_per_rev`] at the tach's median
