@@ -53,7 +53,7 @@ impl PlaneGrid {
     }
 
     /// The grid of `points` (finite) with cells exactly `width` wide; `None` for a width that
-    /// is not positive and finite, or that would take more than [`MAX_CELLS_PER_SIDE`] cells
+    /// is not positive and finite, or that would take more than 256 cells
     /// a side (where [`PlaneGrid::new`] widens the cells instead).
     pub fn with_cell_width(points: &[[f64; 2]], width: f64) -> Option<Self> {
         if !(width.is_finite() && width > 0.0) {

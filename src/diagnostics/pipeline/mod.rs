@@ -9,12 +9,15 @@
 //! 1. Speed: validated tach pulses of the pinion shaft (f_p = revolutions / time span), a given f_p,
 //!    or the tacholess mesh-comb estimate ([`crate::diagnostics::speed::estimate_speed`], then
 //!    `speed_estimated = true`).
-//! 2. Each shaft is order-tracked with its own once-per-revolution pulses and time-synchronously
-//!    averaged: the pinion with the tach (or synthetic constant-speed pulses), the wheel with
-//!    pulses derived from the pinion's angle (θ_w = θ_p·Z_p/Z_w, linear within each pinion
-//!    revolution, none across tach gaps) or synthetic ones. Samples per revolution are Z·m with
-//!    m a multiple of 4 and Z·m·f ≥ fs (no aliasing into the angle domain) and ≥
-//!    `min_samples_per_rev`.
+//! 2. Each shaft is order-tracked and time-synchronously averaged. The pinion is tracked with
+//!    the tach (or synthetic constant-speed pulses). The wheel's pulses are derived from the
+//!    pinion's angle (θ_w = θ_p·Z_p/Z_w, linear within each pinion revolution, none across tach
+//!    gaps) or synthetic. At the same m samples per mesh period both shafts' angle-domain
+//!    signals lie on one grid of mesh angle, so the wheel's revolutions are cut from the
+//!    pinion's signal (`shaft::analyse_wheel`: the wheel through the pinion's angle model, one
+//!    resampling a window) and tracked from their own pulses only where m differs. Samples
+//!    per revolution are Z·m with m a multiple of 4 and Z·m·f ≥ fs (no aliasing into the angle
+//!    domain) and ≥ `min_samples_per_rev`.
 //! 3. Every indicator of the spec table for each TSA ([`crate::diagnostics::indicators::compute_indicators`],
 //!    NA4/NB4 against the caller's running ensembles; a fresh ensemble gives M = 1).
 //! 4. Hann amplitude spectrum of the mean-removed signal: carrier and sidebands ±1..=6 of both

@@ -343,6 +343,76 @@ fn five_smooth_at_most(n: usize) -> usize {
 mod tests {
     use super::*;
 
+    /// A record of a 20-Hz pinion with a tach, mesh and shaft tones and noise.
+    fn record(pinion_teeth: usize, wheel_teeth: usize, fs_hz: f64) -> (Vec<f64>, Vec<f64>) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+        let (f_p, n) = (20.0, (4.0 * fs_hz) as usize);
+        let f_m = f_p * pinion_teeth as f64;
+        let f_w = f_m / wheel_teeth as f64;
+        let x = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs_hz;
+                let c = |f: f64, a: f64| a * (2.0 * std::f64::consts::PI * f * t).cos();
+                c(f_m, 1.0) + c(f_m - f_w, 0.2) + c(f_p, 0.3) + 0.1 * (rng.gen::<f64>() - 0.5)
+            })
+            .collect();
+        let pulses = (0..80)
+            .map(|k| 0.013 + k as f64 / f_p)
+            .filter(|t| *t < 3.99)
+            .collect();
+        (x, pulses)
+    }
+
+    /// The wheel is cut from the pinion's signal where both take m samples per mesh period (as
+    /// many revolutions, at the rate its own tracking takes), and tracked from its own pulses
+    /// where they differ (a pinion of more teeth than its wheel at a high mesh frequency:
+    /// m = 8 for the pinion, 16 for the wheel), giving the old path's result exactly.
+    #[test]
+    fn the_wheel_is_cut_from_the_pinion_where_the_rates_agree() {
+        for (pinion_teeth, wheel_teeth, fs_hz, cut) in [
+            (25, 100, 25_600.0, true),
+            (32, 80, 25_600.0, true),
+            (80, 32, 12_800.0, false),
+        ] {
+            let (x, pulses) = record(pinion_teeth, wheel_teeth, fs_hz);
+            let input = SignalInput {
+                samples: &x,
+                fs_hz,
+                t0_s: 0.0,
+                pinion_teeth,
+                wheel_teeth,
+                speed: SpeedSource::Tach(pulses),
+                load_nm: None,
+            };
+            let cfg = PipelineConfig::default();
+            let sp = resolve_speed(&input, &cfg).unwrap();
+            let fresh = IndicatorEnsembles::default;
+            let pin = analyse_shaft(&input, &sp.pinion, pinion_teeth, &cfg, &mut fresh()).unwrap();
+            let own = analyse_shaft(&input, &sp.wheel, wheel_teeth, &cfg, &mut fresh()).unwrap();
+            let wheel = analyse_wheel(&input, &pin, &sp.wheel, &cfg, &mut fresh()).unwrap();
+            let from_pinion = wheel_from_pinion(&input, &pin.angle, &sp.wheel, &cfg);
+            assert_eq!(from_pinion.is_some(), cut, "{pinion_teeth}/{wheel_teeth}");
+            assert_eq!(wheel.info.samples_per_rev, own.info.samples_per_rev);
+            assert_eq!(wheel.info.revolutions, own.info.revolutions);
+            if cut {
+                let m = pin.info.samples_per_rev / pinion_teeth;
+                assert_eq!(wheel.info.samples_per_rev, wheel_teeth * m);
+                // The same averages to the two angle models' difference over constant-speed
+                // pulses: round-off.
+                let worst = wheel
+                    .tsa
+                    .iter()
+                    .zip(&own.tsa)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-9, "{pinion_teeth}/{wheel_teeth}: {worst:e}");
+            } else {
+                assert_eq!(wheel.tsa, own.tsa);
+            }
+        }
+    }
+
     #[test]
     fn order_domain_lengths_are_five_smooth() {
         assert!(is_five_smooth(1) && is_five_smooth(1536) && is_five_smooth(162));
