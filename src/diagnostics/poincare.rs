@@ -256,9 +256,9 @@ fn centred_rms(x: &[f64]) -> f64 {
 ///
 /// The neighbour of delay vector i is the j (|i − j| > 2, first in index order among equal
 /// distances) that minimises (s_i − s_j)² + (s_{i+1} − s_{j+1})²: the brute-force definition
-/// (the tests' brute force), found here exactly in a uniform grid of about two vectors per cell
-/// (`NeighbourGrid`): rings of cells around i's, stopping once a ring is farther than the best
-/// distance. O(N) for a cloud instead of O(N²), same result bit for bit.
+/// (the tests' brute force), found here exactly in a uniform grid of about two vectors a cell
+/// in the cloud's core (`NeighbourGrid`): rings of cells around i's, stopping once a ring is
+/// farther than the best distance. O(N) for a cloud instead of O(N²), same result bit for bit.
 pub fn prediction_error(s: &[f64]) -> f64 {
     let n = s.len();
     let sd = centred_rms(s);
