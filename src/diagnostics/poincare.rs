@@ -34,6 +34,14 @@
 //!   nonlinearity in time series: the method of surrogate data", Physica D 58, 1992). Noise gives
 //!   K ≈ 1 but fails the surrogate test, which is why K alone never suffices.
 //!
+//!   The test is run sequentially and stops at the first surrogate that predicts at least as
+//!   well as the data: from then on the data can no longer beat every surrogate, so the window
+//!   cannot be called chaotic, and the decision is the full test's. Its p-value is then Besag
+//!   and Clifford's sequential Monte Carlo p-value with h = 1 ("Sequential Monte Carlo
+//!   p-values", Biometrika 78, 1991): 1/L when surrogate L is the first not beaten, 1/(n + 1)
+//!   when the data beats all n. A noise window (the usual one) costs about two surrogates, not
+//!   nineteen.
+//!
 //! Long records are capped at `max_points` section points (the first ones) for the O(N²)
 //! estimators.
 
@@ -83,9 +91,11 @@ impl Default for PoincareConfig {
 pub struct SurrogateTest {
     /// Normalised nearest-neighbour prediction error of the section series.
     pub prediction_error: f64,
-    /// The same statistic for each surrogate.
+    /// The same statistic for each surrogate computed, in order: all `n_surrogates` when the
+    /// data beats every one, else up to the first that it does not beat (the test stops there).
     pub surrogate_errors: Vec<f64>,
-    /// Rank p-value (1 + #{surrogates ≤ data}) / (n + 1).
+    /// Sequential Monte Carlo p-value (Besag & Clifford 1991, h = 1): 1/L when surrogate L is
+    /// the first that the data does not beat, 1/(n + 1) when it beats all n (module docs).
     pub p_value: f64,
     /// True when the data beats every surrogate.
     pub rejects_linear_noise: bool,
@@ -549,19 +559,36 @@ fn phase_randomised(spectrum: &[Complex<f64>], rng: &mut impl Rng) -> Vec<f64> {
     inverse_real(spec)
 }
 
-/// Prediction error of the data against `n_surrogates` phase-randomised surrogates.
+/// Prediction error of the data against up to `n_surrogates` phase-randomised surrogates,
+/// stopping at the first that predicts at least as well as the data (module docs).
 fn surrogate_test(s: &[f64], cfg: &PoincareConfig) -> SurrogateTest {
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
     let e0 = prediction_error(s);
     let spectrum = forward_real(s);
-    let errs: Vec<f64> = (0..cfg.n_surrogates)
-        .map(|_| prediction_error(&phase_randomised(&spectrum, &mut rng)))
-        .collect();
-    let le = errs.iter().filter(|&&e| e <= e0).count();
+    let mut errs = Vec::with_capacity(cfg.n_surrogates);
+    for _ in 0..cfg.n_surrogates {
+        let e = prediction_error(&phase_randomised(&spectrum, &mut rng));
+        errs.push(e);
+        if e <= e0 {
+            break;
+        }
+    }
+    sequential_outcome(e0, errs, cfg.n_surrogates)
+}
+
+/// The test's outcome from the data's error `e0` and the surrogates' errors in the order
+/// computed (the last possibly the first not beaten) out of `n` planned.
+fn sequential_outcome(e0: f64, errs: Vec<f64>, n: usize) -> SurrogateTest {
+    let beaten_all = errs.len() == n && errs.iter().all(|&e| e > e0);
+    let p_value = if beaten_all {
+        1.0 / (n + 1) as f64
+    } else {
+        1.0 / errs.len().max(1) as f64
+    };
     SurrogateTest {
         prediction_error: e0,
-        p_value: (1 + le) as f64 / (errs.len() + 1) as f64,
-        rejects_linear_noise: le == 0 && !errs.is_empty(),
+        p_value,
+        rejects_linear_noise: beaten_all && n > 0,
         surrogate_errors: errs,
     }
 }
@@ -672,6 +699,54 @@ mod tests {
         assert!(f.zero_one_k.unwrap() > 0.8, "{f:?}");
         assert!(!f.chaotic, "{:?}", f.surrogate);
         assert!(f.spread > 1.0, "{f:?}");
+    }
+
+    /// The full test's errors: all `n_surrogates`, in the sequential test's random order.
+    fn all_surrogate_errors(s: &[f64], cfg: &PoincareConfig) -> (f64, Vec<f64>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
+        let spectrum = forward_real(s);
+        let errs = (0..cfg.n_surrogates)
+            .map(|_| prediction_error(&phase_randomised(&spectrum, &mut rng)))
+            .collect();
+        (prediction_error(s), errs)
+    }
+
+    /// The sequential test decides as the full rank test, keeps the full test's errors up to
+    /// the first not beaten, and reports Besag and Clifford's p-value: on noise (it stops
+    /// early, for several seeds) and on the logistic map (it runs all 19, p = 1/20).
+    #[test]
+    fn the_sequential_surrogate_test_decides_as_the_full_test() {
+        let g = Normal::new(0.0, 1.0).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let noise: Vec<f64> = (0..1500).map(|_| g.sample(&mut rng)).collect();
+        let mut v = 0.3;
+        let logistic: Vec<f64> = (0..1500)
+            .map(|_| {
+                v = 3.9 * v * (1.0 - v);
+                v
+            })
+            .collect();
+        let mut stopped_early = 0;
+        for (series, seed) in [(&noise, 1), (&noise, 2), (&noise, 3), (&noise, 4), (&logistic, 1)] {
+            let cfg = PoincareConfig {
+                seed,
+                ..PoincareConfig::default()
+            };
+            let (e0, all) = all_surrogate_errors(series, &cfg);
+            let test = surrogate_test(series, &cfg);
+            let first_not_beaten = all.iter().position(|&e| e <= e0);
+            let run = first_not_beaten.map_or(all.len(), |k| k + 1);
+            assert_eq!(test.prediction_error, e0);
+            assert_eq!(test.surrogate_errors, all[..run]);
+            assert_eq!(test.rejects_linear_noise, first_not_beaten.is_none());
+            let p = match first_not_beaten {
+                Some(k) => 1.0 / (k + 1) as f64,
+                None => 1.0 / 20.0,
+            };
+            assert_eq!(test.p_value, p, "{test:?}");
+            stopped_early += usize::from(run < all.len());
+        }
+        assert_eq!(stopped_early, 4, "noise stops early, the logistic map does not");
     }
 
     #[test]
