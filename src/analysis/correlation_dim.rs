@@ -147,49 +147,81 @@ pub fn correlation_dimension_of_points<const D: usize>(
 ) -> Result<f64, CorrelationDimError> {
     let coords = points.as_flattened();
     let (diameter, radii) = diameter_and_radii(coords, D, opts)?;
-    // The radii fit_slope may take (its own slack included), and one more, so that every
-    // cumulative sum it reads is complete.
-    let reach = opts.fit_max_frac * diameter * (1.0 + 1e-9);
-    let used = radii.partition_point(|&r| r <= reach).min(radii.len() - 1) + 1;
     let mut sorted: Vec<[f64; D]> = points.to_vec();
     sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let limit = radii[used - 1];
-    // Squared distances against the squares' thresholds: no root per pair.
-    let thresholds: Vec<f64> = radii[..used]
-        .iter()
-        .map(|&r| largest_square_within(r))
-        .collect();
-    let bins = RadiusBins::new(&thresholds);
-    let counts = swept_pair_counts(&sorted, limit, &bins);
+    // Only the radii that the fit reads need their sums: those inside its region.
+    let (fit_lo, fit_hi) = fit_bounds(diameter, opts);
+    let first = radii.partition_point(|&r| r < fit_lo);
+    let end = radii.partition_point(|&r| r <= fit_hi).max(first);
+    let counts = swept_pair_counts(&sorted, &radii[first..end]);
     let n = points.len() as f64;
     let pairs = n * (n - 1.0) / 2.0;
-    let mut cumulative = 0u64;
-    // Radii beyond `used` are outside the fit region: their sums are never read, and the
-    // fit's own filter drops them.
-    let correlation_sum: Vec<f64> = (0..radii.len())
-        .map(|k| {
-            if k < used {
-                cumulative += counts[k];
-                cumulative as f64 / pairs
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    fit_slope(&radii[..used], &correlation_sum[..used], diameter, opts).map(|(d, _, _)| d)
+    let mut correlation_sum = vec![0.0; radii.len()];
+    for (c, &count) in correlation_sum[first..end].iter_mut().zip(&counts) {
+        *c = count as f64 / pairs;
+    }
+    fit_slope(&radii, &correlation_sum, diameter, opts).map(|(d, _, _)| d)
 }
 
-/// Pairs of `points` (sorted by their first coordinate) per bin of squared distance: entry k
-/// counts the pairs whose squared distance is first within `bins`' threshold k; pairs beyond
-/// the last threshold are not counted, and those farther apart than `limit` in the first
-/// coordinate are not visited (their distance is beyond `limit`, the last threshold's root).
-fn swept_pair_counts<const D: usize>(
+/// Radii compared with each pair at once by [`swept_pair_counts`]: four AVX registers.
+const RADIUS_LANES: usize = 16;
+
+/// For each of `radii` (ascending), the pairs of `points` (sorted by their first coordinate)
+/// not farther apart than it, `C(r)·N(N−1)/2`.
+///
+/// Squared distances are compared with, for each radius, the largest double whose rounded
+/// root is within it ([`largest_square_within`]), so no root per pair; each pair is compared
+/// with [`RADIUS_LANES`] radii at once, the counts kept in registers: no branch and no
+/// histogram in memory (whose increments of the same few bins form a chain through the
+/// store). Pairs farther apart in the first coordinate than the largest radius of a group are
+/// never visited. One sweep per group of radii; the counts are exact integers.
+fn swept_pair_counts<const D: usize>(points: &[[f64; D]], radii: &[f64]) -> Vec<u64> {
+    let mut counts = Vec::with_capacity(radii.len());
+    for group in radii.chunks(RADIUS_LANES) {
+        // Padding thresholds below every squared distance count nothing.
+        let mut thresholds = [-1.0; RADIUS_LANES];
+        for (t, &r) in thresholds.iter_mut().zip(group) {
+            *t = largest_square_within(r);
+        }
+        let limit = group[group.len() - 1];
+        #[cfg(target_arch = "x86_64")]
+        let lanes = if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the running CPU has AVX2.
+            unsafe { sweep_avx2(points, limit, &thresholds) }
+        } else {
+            sweep(points, limit, &thresholds)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let lanes = sweep(points, limit, &thresholds);
+        counts.extend_from_slice(&lanes[..group.len()]);
+    }
+    counts
+}
+
+/// [`sweep`] compiled for AVX2 (the same integer counts).
+///
+/// # Safety
+/// The running CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sweep_avx2<const D: usize>(
     points: &[[f64; D]],
     limit: f64,
-    bins: &RadiusBins<'_>,
-) -> Vec<u64> {
-    let mut counts = vec![0u64; bins.radii.len()];
-    let beyond = bins.radii[bins.radii.len() - 1];
+    thresholds: &[f64; RADIUS_LANES],
+) -> [u64; RADIUS_LANES] {
+    sweep(points, limit, thresholds)
+}
+
+/// The pairs of `points` (sorted by their first coordinate) whose squared distance is within
+/// each of `thresholds`, visiting only pairs not farther apart than `limit` (at least the
+/// largest threshold's root) in the first coordinate: their distance is beyond it.
+#[inline(always)]
+fn sweep<const D: usize>(
+    points: &[[f64; D]],
+    limit: f64,
+    thresholds: &[f64; RADIUS_LANES],
+) -> [u64; RADIUS_LANES] {
+    let mut counts = [0u64; RADIUS_LANES];
     let mut end = 0;
     for (i, a) in points.iter().enumerate() {
         end = end.max(i + 1);
@@ -198,8 +230,8 @@ fn swept_pair_counts<const D: usize>(
         }
         for b in &points[i + 1..end] {
             let d2 = dist2(a, b);
-            if d2 <= beyond {
-                counts[bins.first_containing(d2)] += 1;
+            for (c, &t) in counts.iter_mut().zip(thresholds) {
+                *c += u64::from(d2 <= t);
             }
         }
     }
@@ -302,64 +334,6 @@ fn diameter_and_radii(
     Ok((diameter, radii))
 }
 
-/// `radii.partition_point(|&r| r < d)` (the first radius with d ≤ r) for d ≥ 0 from a table
-/// over the distance's float bits: positive floats order as their bit patterns, so the top
-/// [`RadiusBins::MANTISSA_BITS`] mantissa bits and the exponent cut the line into cells of at
-/// most 2⁻⁷ relative width; the table holds each cell's count of radii below its lower end.
-/// Where no cell holds two radii (the default 40 over three decades, or their squares over
-/// six, are 19 % and 42 % apart), the answer is that count plus one comparison with the next
-/// radius, with no branch in the O(N²) pair loop; otherwise the radii inside the cell are
-/// compared one by one. Distances beyond the last cell take the last cell's entry. Exactly
-/// the binary search's answer.
-struct RadiusBins<'a> {
-    radii: &'a [f64],
-    /// The radii, then +∞: the radius after the last has no distance beyond it.
-    padded: Vec<f64>,
-    first_cell: u64,
-    below: Vec<usize>,
-    one_per_cell: bool,
-}
-
-impl<'a> RadiusBins<'a> {
-    const MANTISSA_BITS: u32 = 7;
-    const SHIFT: u32 = 52 - Self::MANTISSA_BITS;
-
-    /// `radii`: positive, ascending, at least one.
-    fn new(radii: &'a [f64]) -> Self {
-        let cell_of = |r: f64| r.to_bits() >> Self::SHIFT;
-        let first_cell = radii.first().map_or(0, |&r| cell_of(r));
-        let last_cell = radii.last().map_or(0, |&r| cell_of(r));
-        let below = (first_cell..=last_cell)
-            .map(|c| {
-                let lower_end = f64::from_bits(c << Self::SHIFT);
-                radii.partition_point(|&r| r < lower_end)
-            })
-            .collect();
-        let one_per_cell = radii.windows(2).all(|w| cell_of(w[0]) != cell_of(w[1]));
-        RadiusBins {
-            radii,
-            padded: radii.iter().copied().chain([f64::INFINITY]).collect(),
-            first_cell,
-            below,
-            one_per_cell,
-        }
-    }
-
-    #[inline]
-    fn first_containing(&self, d: f64) -> usize {
-        let cell = ((d.to_bits() >> Self::SHIFT).saturating_sub(self.first_cell) as usize)
-            .min(self.below.len() - 1);
-        let mut k = self.below[cell];
-        if self.one_per_cell {
-            return k + usize::from(self.padded[k] < d);
-        }
-        while k < self.radii.len() && self.radii[k] < d {
-            k += 1;
-        }
-        k
-    }
-}
-
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
@@ -408,15 +382,23 @@ fn correlation_sums(coords: &[f64], dim: usize, radii: &[f64]) -> Vec<f64> {
 
 /// Ordinary least squares of `ln C` on `ln r` for radii inside the fit region with
 /// `C > 0`; returns (slope, R², number of radii used).
+/// The fit region's radii bounds: `fit_min_frac` and `fit_max_frac` of the diameter, widened
+/// by a small relative slack so that radii generated exactly at the bounds are included.
+fn fit_bounds(diameter: f64, opts: &CorrelationDimOptions) -> (f64, f64) {
+    (
+        opts.fit_min_frac * diameter * (1.0 - 1e-9),
+        opts.fit_max_frac * diameter * (1.0 + 1e-9),
+    )
+}
+
 fn fit_slope(
     radii: &[f64],
     c: &[f64],
     diameter: f64,
     opts: &CorrelationDimOptions,
 ) -> Result<(f64, f64, usize), CorrelationDimError> {
-    let (lo, hi) = (opts.fit_min_frac * diameter, opts.fit_max_frac * diameter);
-    // Small relative slack so radii generated exactly at the bounds are included.
-    let inside = |r: f64| r >= lo * (1.0 - 1e-9) && r <= hi * (1.0 + 1e-9);
+    let (lo, hi) = fit_bounds(diameter, opts);
+    let inside = |r: f64| r >= lo && r <= hi;
     let xy: Vec<(f64, f64)> = radii
         .iter()
         .zip(c)
@@ -443,37 +425,6 @@ fn fit_slope(
 
 #[cfg(test)]
 mod tests {
-
-    /// The bit-pattern table answers as the binary search does, at and around every radius,
-    /// below the first, beyond the last, and for random distances.
-    #[test]
-    fn radius_bins_equal_the_binary_search() {
-        let radii = log_spaced(1e-3 * 2.7, 2.7, 40);
-        // Several radii a cell: the comparisons one by one.
-        let dense = log_spaced(0.5, 0.6, 300);
-        let squares: Vec<f64> = radii.iter().map(|&r| largest_square_within(r)).collect();
-        let mut rng = StdRng::seed_from_u64(3);
-        for (used, one_per_cell) in [
-            (&radii[..27], true),
-            (&dense[..], false),
-            (&squares[..], true),
-        ] {
-            let bins = RadiusBins::new(used);
-            assert_eq!(bins.one_per_cell, one_per_cell);
-            let mut probes = vec![0.0, 1e-300, 1e-4, 5.0, 1e300];
-            for &r in used.iter().chain(&radii) {
-                probes.extend([r, r.next_up(), r.next_down(), r * 1.003, r * 0.997]);
-            }
-            probes.extend((0..10_000).map(|_| rng.gen::<f64>() * 0.4));
-            for d in probes {
-                assert_eq!(
-                    bins.first_containing(d),
-                    used.partition_point(|&r| r < d),
-                    "{d}"
-                );
-            }
-        }
-    }
 
     /// A squared distance is within the square threshold of a radius exactly when its root is
     /// within the radius: at and around every threshold and at random.
@@ -502,7 +453,8 @@ mod tests {
     }
 
     /// The swept count gives the full count's dimension bit for bit: a noisy cloud, a
-    /// circle and a cloud with repeated points.
+    /// circle, a cloud with repeated points and a Gaussian one, for one, two and several
+    /// groups of radii, and the same error where one radius is inside the fit region.
     #[test]
     fn dimension_from_the_fit_region_equals_the_full_count() {
         let mut rng = StdRng::seed_from_u64(5);
@@ -516,14 +468,33 @@ mod tests {
             })
             .collect();
         let repeated: Vec<[f64; 2]> = (0..900).map(|k| [(k % 7) as f64, (k % 5) as f64]).collect();
+        // Gaussian (Box-Muller): a dense core, where most pairs of the fit region are.
+        let gaussian: Vec<[f64; 2]> = (0..1_500)
+            .map(|_| {
+                let (u, v) = (1.0 - rng.gen::<f64>(), rng.gen::<f64>());
+                let r = (-2.0 * u.ln()).sqrt();
+                let a = 2.0 * std::f64::consts::PI * v;
+                [r * a.cos(), r * a.sin()]
+            })
+            .collect();
+        // One group of radii (the diagnosis's 14), two (the default's 17), several (200
+        // radii), and a single radius inside the fit region (no slope either way).
         for opts in [
             CorrelationDimOptions::default(),
             CorrelationDimOptions {
                 fit_min_frac: 0.01,
                 ..CorrelationDimOptions::default()
             },
+            CorrelationDimOptions {
+                n_radii: 200,
+                ..CorrelationDimOptions::default()
+            },
+            CorrelationDimOptions {
+                n_radii: 3,
+                ..CorrelationDimOptions::default()
+            },
         ] {
-            for pts in [&cloud, &circle, &repeated] {
+            for pts in [&cloud, &circle, &repeated, &gaussian] {
                 let full = correlation_dimension_points(pts, &opts).map(|r| r.dimension);
                 let swept = correlation_dimension_of_points(pts, &opts);
                 match (full, swept) {
