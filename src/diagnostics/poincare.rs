@@ -727,7 +727,13 @@ mod tests {
             })
             .collect();
         let mut stopped_early = 0;
-        for (series, seed) in [(&noise, 1), (&noise, 2), (&noise, 3), (&noise, 4), (&logistic, 1)] {
+        for (series, seed) in [
+            (&noise, 1),
+            (&noise, 2),
+            (&noise, 3),
+            (&noise, 4),
+            (&logistic, 1),
+        ] {
             let cfg = PoincareConfig {
                 seed,
                 ..PoincareConfig::default()
@@ -746,7 +752,10 @@ mod tests {
             assert_eq!(test.p_value, p, "{test:?}");
             stopped_early += usize::from(run < all.len());
         }
-        assert_eq!(stopped_early, 4, "noise stops early, the logistic map does not");
+        assert_eq!(
+            stopped_early, 4,
+            "noise stops early, the logistic map does not"
+        );
     }
 
     #[test]
