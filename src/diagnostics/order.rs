@@ -164,6 +164,27 @@ impl Kernel {
         Some((i as usize, s - i as f64))
     }
 
+    /// [`Kernel::push_channels`] at each of `group` in order; one channel through the
+    /// windowed sinc is evaluated at all of them in one body ([`SincPoly::eval_group`]), the
+    /// same values.
+    fn push_group(
+        &self,
+        xs: &[&[f64]],
+        len: usize,
+        group: [f64; GROUP],
+        out: &mut [Vec<f64>],
+    ) -> bool {
+        if let (Kernel::WindowedSinc(taps), [x], [o]) = (self, xs, &mut *out) {
+            let split = group.map(|s| self.split(len, s));
+            if split.iter().all(Option::is_some) {
+                let at = split.map(|p| p.unwrap_or_default());
+                o.extend(taps.eval_group(x, at));
+                return true;
+            }
+        }
+        group.iter().all(|&s| self.push_channels(xs, len, s, out))
+    }
+
     /// Each of `xs` (all of `len` samples) at position `s`, pushed onto its `out`, each value
     /// equal bit for bit to [`Kernel::eval`]'s: the windowed sinc's weights depend only on the
     /// position, so they are computed once for all channels. False if the support leaves
@@ -307,6 +328,37 @@ impl SincPoly {
         self.eval_lanes(x, i, f)
     }
 
+    /// [`SincPoly::eval`] at each (i, f) of `at`, the same values: the node's half-width in
+    /// one body ([`SincPoly::eval_group_fma`]), where the out-of-order core overlaps the
+    /// independent chains of multiply-adds that one value alone leaves waiting on each other.
+    fn eval_group(&self, x: &[f64], at: [(usize, f64); GROUP]) -> [f64; GROUP] {
+        #[cfg(target_arch = "x86_64")]
+        if self.fma && at.iter().all(|&(_, f)| (1e-12..=1.0 - 1e-12).contains(&f)) {
+            // SAFETY: `fma` is set only where the running CPU has AVX and FMA.
+            return unsafe { self.eval_group_fma(x, at) };
+        }
+        at.map(|(i, f)| self.eval(x, i, f))
+    }
+
+    /// [`SincPoly::eval_fma`] at each of `at` inside one body.
+    ///
+    /// # Safety
+    /// The running CPU must have AVX and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn eval_group_fma(&self, x: &[f64], at: [(usize, f64); GROUP]) -> [f64; GROUP] {
+        let operands = at.map(|(i, f)| self.operands(x, i, f));
+        let node = operands.iter().all(|(cell, _, window)| {
+            cell.len() == (POLY_DEGREE + 1) * NODE_QUADS && window.len() == NODE_QUADS * SINC_LANES
+        });
+        if !node {
+            return at.map(|(i, f)| self.eval(x, i, f));
+        }
+        // SAFETY: the lengths were just checked; AVX and FMA are the caller's promise.
+        let weights = operands.map(|(cell, s, _)| unsafe { weights_node_fma(cell, s) });
+        std::array::from_fn(|k| unsafe { dot_node_weights_fma(&weights[k], operands[k].2) })
+    }
+
     /// [`SincPoly::eval`] of each of `xs` at (i, f), pushed onto its `out`: the node's
     /// half-width computes the weights once ([`weights_fixed`]) and takes one dot product a
     /// channel ([`dot_weights`]), the same fused multiply-adds in the same order as
@@ -412,6 +464,9 @@ impl SincPoly {
         dot_any(cell, quads, s, window)
     }
 }
+
+/// Samples that [`resample_rev`] interpolates at once ([`Kernel::push_group`]).
+const GROUP: usize = 4;
 
 /// Quads of taps of the node's half-width 16, for which [`dot_fixed`] is compiled.
 const NODE_QUADS: usize = 8;
@@ -911,17 +966,27 @@ fn resample_rev(
     let (ta, tb, ma, mb) = times;
     let len = xs[0].len();
     let start = out[0].len();
-    for (&u, basis) in grid.u.iter().zip(&grid.basis) {
+    let position = |j: usize| {
         let t = match model {
-            AngleModel::Linear => ta + u * (tb - ta),
-            AngleModel::Cubic => hermite_time(ta, tb, ma, mb, basis),
+            AngleModel::Linear => ta + grid.u[j] * (tb - ta),
+            AngleModel::Cubic => hermite_time(ta, tb, ma, mb, &grid.basis[j]),
         };
-        if !kernel.push_channels(xs, len, (t - t0_s) * fs_hz, out) {
-            out.iter_mut().for_each(|o| o.truncate(start));
-            return false;
-        }
+        (t - t0_s) * fs_hz
+    };
+    // A few samples at a time: their kernels are independent chains that overlap.
+    let n = grid.u.len();
+    let mut pushed = true;
+    for j in (0..n - n % GROUP).step_by(GROUP) {
+        let group: [f64; GROUP] = std::array::from_fn(|k| position(j + k));
+        pushed = pushed && kernel.push_group(xs, len, group, out);
     }
-    true
+    for j in n - n % GROUP..n {
+        pushed = pushed && kernel.push_channels(xs, len, position(j), out);
+    }
+    if !pushed {
+        out.iter_mut().for_each(|o| o.truncate(start));
+    }
+    pushed
 }
 
 /// Computed order tracking: x sampled at `fs_hz` with sample 0 at time `t0_s` (same clock as the
@@ -1249,6 +1314,61 @@ mod tests {
             assert!(worst_weight < bound, "h {h}: weight error {worst_weight:e}");
         }
         assert!(worst_value < 1e-13, "value error {worst_value:e}");
+    }
+
+    /// Each tracked sample is the kernel's value at the angle model's time, bit for bit,
+    /// whether it was interpolated in a group of [`GROUP`] or alone (an odd revolution leaves a
+    /// remainder), for the node's kernel and others; a revolution whose kernel support leaves
+    /// the record is dropped whole.
+    #[test]
+    fn tracked_samples_are_the_kernel_at_the_model_times() {
+        use crate::diagnostics::tach::{validate_pulses, TachConfig};
+        let fs = 5000.0;
+        let x: Vec<f64> = (0..12_000)
+            .map(|i| (0.0731 * i as f64).sin() + 0.3 * (0.41 * i as f64).cos())
+            .collect();
+        // The first pulse 0.5 ms (2.5 samples) in: its revolution's first samples need taps
+        // before sample 0.
+        let pulses: Vec<f64> = (0..55)
+            .map(|k| 0.0005 + k as f64 / 25.0 * (1.0 - 0.002 * k as f64))
+            .collect();
+        let tach = validate_pulses(&pulses, &TachConfig::default()).unwrap();
+        let t = tach.times_s();
+        for (samples_per_rev, half_width) in [(203, 16), (200, 16), (203, 5)] {
+            let cfg = OrderTrackConfig {
+                samples_per_rev,
+                interpolator: Interpolator::WindowedSinc { half_width },
+                angle_model: AngleModel::Cubic,
+            };
+            let got = order_track(&x, fs, 0.0, &tach, &cfg).unwrap();
+            let kernel = Kernel::of(&cfg.interpolator);
+            let grid = RevolutionGrid::new(samples_per_rev);
+            let mut want = Vec::new();
+            let mut starts = Vec::new();
+            let last = t.len() - 1;
+            for k in 0..last {
+                let (ma, mb) = (tangent(t, k, 0, last), tangent(t, k + 1, 0, last));
+                let rev: Option<Vec<f64>> = grid
+                    .basis
+                    .iter()
+                    .map(|b| kernel.eval(&x, hermite_time(t[k], t[k + 1], ma, mb, b) * fs))
+                    .collect();
+                if let Some(rev) = rev {
+                    want.extend(rev);
+                    starts.push(t[k]);
+                }
+            }
+            assert_eq!(starts.len(), last - 1, "the first revolution is dropped");
+            assert_eq!(got.rev_start_s, starts);
+            assert_eq!(got.data.len(), want.len());
+            assert!(
+                got.data
+                    .iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{samples_per_rev} {half_width}"
+            );
+        }
     }
 
     /// Channels tracked together equal each channel tracked alone, bit for bit, for the
