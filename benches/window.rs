@@ -17,6 +17,8 @@ use geartwin::twin::signatures::record_channel_input;
 
 /// A 10-s record of `channels` with the node's sensor defaults and a pinion defect.
 fn record(channels: &[Channel]) -> (Config, SensorRecord) {
+    // The allocator as the `geartwin` process sets it: freed window buffers are kept.
+    geartwin::twin::memory::retain_freed_memory();
     let config = Config::paper()
         .with_override("defect.gear=pinion")
         .and_then(|c| c.with_override("defect.severity=0.4"))

@@ -93,6 +93,9 @@ enum Command {
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
     init_logging(&cli.log);
+    if !geartwin::twin::memory::retain_freed_memory() {
+        tracing::debug!("the C library kept its allocator settings (not glibc)");
+    }
     let result = match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),

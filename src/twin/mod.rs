@@ -25,6 +25,7 @@ pub mod envelope;
 pub mod fleet;
 pub mod latency;
 pub mod lattice;
+pub mod memory;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;
