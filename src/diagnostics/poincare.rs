@@ -292,11 +292,11 @@ pub fn prediction_error(s: &[f64]) -> f64 {
 /// fifteen at its centre). `per_side` (two vectors a cell over the bounding box) where the
 /// range is 0, and at most [`MAX_NEIGHBOUR_CELLS`].
 fn cells_across(v: &[f64], width: f64, per_side: usize) -> usize {
-    let mut sorted = v.to_vec();
-    let (q1, q3) = (sorted.len() / 4, 3 * sorted.len() / 4);
-    if sorted.len() < 8 || width.is_nan() || width <= 0.0 {
+    if v.len() < 8 || width.is_nan() || width <= 0.0 {
         return per_side;
     }
+    let mut sorted = v.to_vec();
+    let (q1, q3) = (sorted.len() / 4, 3 * sorted.len() / 4);
     let upper = *sorted.select_nth_unstable_by(q3, f64::total_cmp).1;
     let lower = *sorted[..q3].select_nth_unstable_by(q1, f64::total_cmp).1;
     let iqr = upper - lower;
