@@ -81,23 +81,121 @@ fn modules(root: &Path) -> BTreeMap<String, PathBuf> {
     out
 }
 
-/// The source without comments, string literals and the `#[cfg(test)]` part.
+/// The source without comments, string and char literals, and every item marked
+/// `#[cfg(test)]` (a `mod tests { … }`, a test-only helper function or struct, `mod x;`): all the
+/// code the library is built from, however far down the file it stands.
 fn code_of(text: &str) -> String {
-    let body = text.split("#[cfg(test)]").next().unwrap_or("");
-    let mut out = String::with_capacity(body.len());
-    for line in body.lines() {
-        let line = line.split("//").next().unwrap_or("");
-        let mut in_str = false;
-        for c in line.chars() {
-            if c == '"' {
-                in_str = !in_str;
-            } else if !in_str {
+    let stripped = strip_comments_and_strings(text);
+    let mut out = String::with_capacity(stripped.len());
+    let mut rest = stripped.as_str();
+    while let Some(at) = rest.find("#[cfg(test)]") {
+        out.push_str(&rest[..at]);
+        rest = skip_item(&rest[at + "#[cfg(test)]".len()..]);
+    }
+    out.push_str(rest);
+    out
+}
+
+/// `code` after its first item: up to its `;` or the brace that closes its body, whichever
+/// comes first (further attributes of the item included).
+fn skip_item(code: &str) -> &str {
+    let mut depth = 0usize;
+    for (i, c) in code.char_indices() {
+        match c {
+            ';' if depth == 0 => return &code[i + 1..],
+            '{' => depth += 1,
+            '}' => {
+                depth = depth.saturating_sub(1);
+                if depth == 0 {
+                    return &code[i + 1..];
+                }
+            }
+            _ => {}
+        }
+    }
+    ""
+}
+
+/// `text` with `//` and `/* */` comments, string literals (raw ones too) and char literals
+/// blanked out, so that neither a path in a doc comment nor a brace in a string counts.
+fn strip_comments_and_strings(text: &str) -> String {
+    let b: Vec<char> = text.chars().collect();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < b.len() {
+        let next = b.get(i + 1).copied();
+        match (b[i], next) {
+            ('/', Some('/')) => {
+                while i < b.len() && b[i] != '\n' {
+                    i += 1;
+                }
+            }
+            ('/', Some('*')) => {
+                let mut depth = 0;
+                while i < b.len() {
+                    if b[i] == '/' && b.get(i + 1) == Some(&'*') {
+                        depth += 1;
+                        i += 2;
+                    } else if b[i] == '*' && b.get(i + 1) == Some(&'/') {
+                        depth -= 1;
+                        i += 2;
+                        if depth == 0 {
+                            break;
+                        }
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+            ('r', Some('#' | '"')) if i == 0 || !is_ident(b[i - 1]) => {
+                let hashes = b[i + 1..].iter().take_while(|c| **c == '#').count();
+                if b.get(i + 1 + hashes) != Some(&'"') {
+                    out.push(b[i]);
+                    i += 1;
+                    continue;
+                }
+                i += hashes + 2;
+                while i < b.len() {
+                    if b[i] == '"'
+                        && b[i + 1..]
+                            .iter()
+                            .take(hashes)
+                            .filter(|c| **c == '#')
+                            .count()
+                            == hashes
+                    {
+                        i += 1 + hashes;
+                        break;
+                    }
+                    i += 1;
+                }
+            }
+            ('"', _) => {
+                i += 1;
+                while i < b.len() && b[i] != '"' {
+                    i += if b[i] == '\\' { 2 } else { 1 };
+                }
+                i += 1;
+            }
+            // A char literal ('x', '\n', '{'), not a lifetime ('a).
+            ('\'', _) if b.get(i + 2) == Some(&'\'') || next == Some('\\') => {
+                i += 1;
+                while i < b.len() && b[i] != '\'' {
+                    i += if b[i] == '\\' { 2 } else { 1 };
+                }
+                i += 1;
+            }
+            (c, _) => {
                 out.push(c);
+                i += 1;
             }
         }
-        out.push('\n');
     }
     out
+}
+
+fn is_ident(c: char) -> bool {
+    c.is_alphanumeric() || c == '_'
 }
 
 /// The paths a module names (`crate::…`, `super::…`, `self::…`), absolute, with `{…}` groups
@@ -224,6 +322,99 @@ fn modules_import_only_from_lower_layers() {
         wrong.is_empty(),
         "imports against the layering:\n{}",
         wrong.join("\n")
+    );
+}
+
+/// The may-import table of `docs/architecture.md`: layer → the layers it may import. The
+/// column reads `—` (nothing), `the library` (every layer), `everything above but X and Y` (the
+/// rows above it less those) or a comma-separated list of layers.
+fn may_import_table() -> BTreeMap<String, BTreeSet<String>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/architecture.md");
+    let text = std::fs::read_to_string(&path).expect("docs/architecture.md is readable");
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("| layer |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.trim_matches('|')
+                .split('|')
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect();
+    assert!(!rows.is_empty(), "no layer table in {}", path.display());
+    let names: Vec<String> = rows.iter().map(|r| r[0].clone()).collect();
+    let mut table = BTreeMap::new();
+    for (i, row) in rows.iter().enumerate() {
+        let cell = row.last().expect("a may-import column").as_str();
+        let allowed: BTreeSet<String> = if cell == "—" {
+            BTreeSet::new()
+        } else if cell == "the library" {
+            names.iter().cloned().collect()
+        } else if let Some(but) = cell.strip_prefix("everything above but ") {
+            let left_out: Vec<&str> = but.split([' ', ',']).filter(|w| *w != "and").collect();
+            names[..i]
+                .iter()
+                .filter(|n| !left_out.contains(&n.as_str()))
+                .cloned()
+                .collect()
+        } else {
+            cell.split(',').map(|w| w.trim().to_string()).collect()
+        };
+        for a in &allowed {
+            assert!(
+                names.contains(a),
+                "{}: may import `{a}`, not a layer",
+                row[0]
+            );
+        }
+        table.insert(row[0].clone(), allowed);
+    }
+    table
+}
+
+#[test]
+fn modules_import_only_what_the_layer_table_allows() {
+    let table = may_import_table();
+    for l in LAYERS {
+        assert!(
+            table.contains_key(*l),
+            "layer {l} is not in docs/architecture.md's table"
+        );
+    }
+    let mut wrong = Vec::new();
+    for (module, deps) in import_graph() {
+        let top = module.split("::").next().unwrap_or(&module);
+        let allowed = &table[top];
+        for dep in deps {
+            let dep_top = dep.split("::").next().unwrap_or(&dep);
+            if dep_top != top && !allowed.contains(dep_top) {
+                wrong.push(format!(
+                    "{module} imports {dep}: {top} may import {}",
+                    allowed.iter().cloned().collect::<Vec<_>>().join(", ")
+                ));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "imports the table of docs/architecture.md does not allow:\n{}",
+        wrong.join("\n")
+    );
+}
+
+#[test]
+fn test_code_is_left_out_wherever_it_stands() {
+    let code = "use crate::model::A;\n#[cfg(test)]\nfn helper() { crate::twin::X; }\n\
+                fn late() { let s = \"crate::rig::Y {\"; crate::daq::Z; }\n\
+                #[cfg(test)]\nmod tests { fn t() { crate::board::B; } }\n\
+                /* crate::plot::C */ fn after() { crate::analysis::D; let c = '{'; }\n";
+    let paths = named_paths("diagnostics", false, &code_of(code));
+    assert_eq!(
+        paths,
+        ["model::A", "daq::Z", "analysis::D"],
+        "code after the first test item is read, test items, strings and comments are not"
     );
 }
 

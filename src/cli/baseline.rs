@@ -6,11 +6,9 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 use super::signal_args::SignalArgs;
-use geartwin::diagnostics::baseline::BaselineConfig;
 use geartwin::diagnostics::drivetrain::{drivetrain_windows, DrivetrainConfig, DrivetrainSpec};
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainLearnConfig};
-use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
-use geartwin::diagnostics::pipeline::{window_features, PipelineConfig, Windowing};
+use geartwin::diagnostics::pipeline::Windowing;
 
 /// Arguments of `geartwin baseline`.
 #[derive(Debug, Args)]
@@ -31,16 +29,15 @@ enum BaselineCommand {
 #[derive(Debug, Args)]
 #[command(
     after_help = "Each FILE is split into N windows; every window is diagnosed on its \
-own (speed, TSA of both shafts, indicators, line amplitudes) and gives one feature vector. \
-Windows are grouped into pinion-speed bins (--bin-width-pct), each bin gets a shrunk-covariance \
-Mahalanobis baseline scaled so that HI = 1 is the alarm level. The baseline's window length is \
-the median window length; `diagnose --baseline` cuts records into windows of that length.\n\n\
-Example (SpectraQuest): geartwin baseline learn h30hz0.csv.gz h30hz10.csv.gz --fs 12800 \
---pinion-teeth 32 --wheel-teeth 80 --windows 8 --out baseline.json\n\n\
-With --gearbox (or several --column, or --tach-ppr) the baseline is the drivetrain's: per \
-operating bin (speed, and load with --load-nm) every stage, gear and bearing feature with its \
-within-run and between-run spread and a 1.5-dB run-to-run repeatability; bins sized by how fast \
-the features change with speed; --bin-width-pct, --margin-pct and --alarm-quantile do not apply. \
+own (speed, every stage's mesh lines and every gear's sideband family on every channel, bearing \
+envelope lines, rms) and gives one feature vector. The baseline holds, per operating bin (speed, \
+and load with --load-nm), every feature's mean with its within-run and between-run spread and a \
+1.5-dB run-to-run repeatability; bins are sized by how fast the features change with speed. \
+The baseline's window length is the median window length; `diagnose --baseline` cuts records \
+into windows of that length. Without --gearbox, --pinion-teeth/--wheel-teeth describe a \
+one-stage drivetrain.\n\n\
+Example (SpectraQuest): geartwin baseline learn h30hz0.csv.gz h30hz10.csv.gz --column a1 --fs \
+12800 --pinion-teeth 32 --wheel-teeth 80 --out baseline.json\n\n\
 Example (PHM 2009): geartwin baseline learn spur1_30hz_High_1.csv.gz spur1_30hz_High_2.csv.gz \
 --gearbox gearboxes/phm09-spur.toml --fs 66666.667 --column input_accel --column output_accel \
 --tach-column tach --out spur.json"
@@ -58,22 +55,17 @@ pub struct LearnArgs {
     /// Output baseline file (versioned JSON).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
-    /// Width of a speed bin, % of its lowest speed.
-    #[arg(long, value_name = "PCT", default_value_t = 5.0)]
-    bin_width_pct: f64,
-    /// Margin added on both sides of a bin's observed speed range, %.
-    #[arg(long, value_name = "PCT", default_value_t = 1.0)]
-    margin_pct: f64,
-    /// Fewest windows a speed bin may be learned from.
-    #[arg(long, value_name = "N", default_value_t = 8)]
+    /// Fewest windows an operating bin may be learned from.
+    #[arg(long, value_name = "N", default_value_t = 4)]
     min_windows: usize,
+    /// False-alarm probability per healthy record (the alarm limit is Bonferroni-corrected over
+    /// the features).
+    #[arg(long, value_name = "P", default_value_t = 0.01)]
+    alpha: f64,
     /// Pinion torque of the records (N·m): one value for all files, or one per file
     /// (comma-separated). Records at different loads become separate load bins.
     #[arg(long, value_name = "NM", value_delimiter = ',')]
     load_nm: Vec<f64>,
-    /// Chi-square quantile mapped to HI = 1 (1 − q is the healthy false-alarm rate per window).
-    #[arg(long, value_name = "Q", default_value_t = 0.999)]
-    alarm_quantile: f64,
 }
 
 /// Arguments of `geartwin baseline show`.
@@ -96,9 +88,6 @@ fn learn(args: LearnArgs) -> Result<()> {
     if args.windows == 0 {
         bail!("--windows must be at least 1");
     }
-    if args.signal.wants_drivetrain() {
-        return learn_drivetrain(&args);
-    }
     if !(args.load_nm.is_empty()
         || args.load_nm.len() == 1
         || args.load_nm.len() == args.files.len())
@@ -109,65 +98,7 @@ fn learn(args: LearnArgs) -> Result<()> {
             args.load_nm.len()
         );
     }
-    let cfg = PipelineConfig::default();
-    let mut all = Vec::new();
-    let mut lengths = Vec::new();
-    for (i, path) in args.files.iter().enumerate() {
-        let loaded = args.signal.load(path)?;
-        let mut input = args.signal.input(&loaded, &loaded.samples);
-        input.load_nm = load_of(&args, i, loaded.load_nm);
-        // A record that cannot be analysed (its speed not established, say) is reported and left
-        // out; the others are learned.
-        let w = match window_features(&input, &cfg, Windowing::Count(args.windows)) {
-            Ok(w) => w,
-            Err(e) => {
-                eprintln!("{}: left out: {e}", path.display());
-                continue;
-            }
-        };
-        eprintln!(
-            "{}: {} windows, pinion shaft {:.4}–{:.4} Hz",
-            path.display(),
-            w.len(),
-            w.iter().map(|x| x.shaft_hz).fold(f64::MAX, f64::min),
-            w.iter().map(|x| x.shaft_hz).fold(f64::MIN, f64::max)
-        );
-        lengths.push(loaded.samples.len() / args.windows);
-        all.extend(w);
-    }
-    if lengths.is_empty() {
-        bail!("no record could be used (each is listed above with the reason)");
-    }
-    lengths.sort_unstable();
-    let setup = BaselineSetup {
-        fs_hz: args.signal.fs,
-        pinion_teeth: args.signal.pinion_teeth,
-        wheel_teeth: args.signal.wheel_teeth,
-        window_s: lengths[lengths.len() / 2] as f64 / args.signal.fs,
-    };
-    let learn_cfg = LearnConfig {
-        baseline: BaselineConfig {
-            alarm_quantile: args.alarm_quantile,
-            ..BaselineConfig::default()
-        },
-        bin_width: args.bin_width_pct / 100.0,
-        margin: args.margin_pct / 100.0,
-        min_windows: args.min_windows,
-    };
-    let sources = args.files.iter().map(|p| p.display().to_string()).collect();
-    let set = BaselineSet::learn(&all, &setup, sources, &learn_cfg)?;
-    std::fs::write(&args.out, serde_json::to_string_pretty(&set)? + "\n")
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
-    println!(
-        "baseline: {} windows from {} files, {} speed bin(s) ({}), window {:.3} s → {}",
-        all.len(),
-        args.files.len(),
-        set.bins.len(),
-        set.describe_bins(),
-        set.window_s,
-        args.out.display()
-    );
-    Ok(())
+    learn_drivetrain(&args)
 }
 
 /// The load label of file `i` (--load-nm, one for all or one per file), else the file's own.
@@ -179,8 +110,9 @@ fn load_of(args: &LearnArgs, i: usize, file_load: Option<f64>) -> Option<f64> {
         .or(file_load)
 }
 
-/// `baseline learn --gearbox …`: windows of every record through the drivetrain diagnosis; a
-/// record whose speed cannot be established is reported and left out, the others learned.
+/// Windows of every record through the drivetrain diagnosis (the shorthand flags make a
+/// one-stage drivetrain); a record whose speed cannot be established is reported and left out,
+/// the others learned.
 fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
     let dt = args.signal.drivetrain()?;
     let spec = DrivetrainSpec::from_drivetrain(&dt);
@@ -200,7 +132,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
                 continue;
             }
         };
-        let mut input = args.signal.drivetrain_input(&loaded, &dt);
+        let mut input = args.signal.drivetrain_input(&loaded, &dt)?;
         input.load_nm = load_of(args, i, loaded.load_nm);
         if fs.is_some_and(|f: f64| (f - input.fs_hz).abs() > 1e-6 * f) {
             bail!(
@@ -245,8 +177,15 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
     };
     lengths.sort_unstable();
     let window_s = lengths[lengths.len() / 2] as f64 / fs;
+    if !(args.alpha > 0.0 && args.alpha < 1.0) {
+        bail!(
+            "--alpha must be a probability in (0, 1), got {}",
+            args.alpha
+        );
+    }
     let learn_cfg = DrivetrainLearnConfig {
         min_windows: args.min_windows,
+        alpha: args.alpha,
         ..DrivetrainLearnConfig::default()
     };
     let n_skipped = skipped.len();

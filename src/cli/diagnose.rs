@@ -5,75 +5,78 @@ use anyhow::{bail, Context, Result};
 
 use std::path::Path;
 
-use super::diagnose_args::file_title;
 pub use super::diagnose_args::DiagnoseArgs;
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DRIVETRAIN_BASELINE_FORMAT};
 use geartwin::diagnostics::health::BaselineSet;
-use geartwin::diagnostics::pipeline::{diagnose_with_traces, PipelineConfig};
-use geartwin::diagnostics::report::Diagnosis;
-use geartwin::diagnostics::Indicators;
-use geartwin::plot::diagnosis::diagnosis_figures;
+use geartwin::diagnostics::report::{Diagnosis, Verdict};
+use geartwin::diagnostics::DiagError;
 
-/// Runs `geartwin diagnose`.
+/// Runs `geartwin diagnose`: every record goes through the one drivetrain front end (the
+/// shorthand flags describe a one-stage drivetrain).
 pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
-    let n = span(&args, loaded.samples.len(), loaded.fs(&args.signal))?;
-    let baseline = args
+    let fs_hz = loaded.fs(&args.signal)?;
+    let n = span(&args, loaded.samples.len(), fs_hz)?;
+    let baseline = match args
         .baseline
         .as_deref()
         .map(load_any_baseline)
-        .transpose()?;
-    let drivetrain_baseline = match &baseline {
+        .transpose()?
+    {
+        Some(AnyBaseline::Stage(_)) => bail!(
+            "this baseline was learned by an earlier geartwin for one stage (format \
+             geartwin-baseline); learn it again with `geartwin baseline learn` and the same \
+             options"
+        ),
         Some(AnyBaseline::Drivetrain(b)) => Some(b),
-        _ => None,
+        None => None,
     };
-    if args.signal.wants_drivetrain() || drivetrain_baseline.is_some() {
-        if matches!(baseline, Some(AnyBaseline::Stage(_))) {
-            bail!(
-                "this baseline was learned for one stage; with --gearbox (or several --column, or \
-                 --tach-ppr) learn it with the same options: geartwin baseline learn --gearbox …"
-            );
+    let mut g = match super::diagnose_drivetrain::run(&args, &loaded, n, baseline.as_ref()) {
+        Ok(g) => g,
+        Err(e) if speed_not_established(&e) => {
+            // No speed, no verdict: say so in the output rather than fail, so that a
+            // monitoring script reads `unknown` and nothing alarms.
+            return print_unknown(&args, &e);
         }
-        let mut g = super::diagnose_drivetrain::run(&args, &loaded, n, drivetrain_baseline)?;
-        if args.twin {
-            let Some(d) = g.diagnosis.as_mut() else {
-                bail!("--twin: the drivetrain has no parallel stage for the twin to model");
-            };
-            apply_twin(&args, &loaded.column, loaded.fs(&args.signal), n, d)?;
-        }
-        if args.json {
-            println!("{}", serde_json::to_string_pretty(&g)?);
-        } else {
-            super::diagnose_drivetrain::print_summary(&args.input, &g);
-        }
-        return Ok(());
-    }
-    let baseline = match baseline {
-        Some(AnyBaseline::Stage(b)) => Some(b),
-        _ => None,
+        Err(e) => return Err(e),
     };
-    let mut input = args.signal.input(&loaded, &loaded.samples[..n]);
-    input.load_nm = args.load_nm.or(loaded.load_nm);
-    let (mut d, traces) =
-        diagnose_with_traces(&input, &PipelineConfig::default(), baseline.as_ref())
-            .with_context(|| format!("diagnosing {}", args.input.display()))?;
     if args.twin {
-        apply_twin(&args, &loaded.column, loaded.fs(&args.signal), n, &mut d)?;
-    }
-    if let Some(dir) = &args.figures {
-        let title = file_title(&args.input, &loaded.column);
-        let files = diagnosis_figures(dir, &d, &traces, &title)
-            .with_context(|| format!("writing figures into {}", dir.display()))?;
-        eprintln!(
-            "wrote {} figures (PNG and SVG) into {}",
-            files.len(),
-            dir.display()
-        );
+        let Some(d) = g.diagnosis.as_mut() else {
+            bail!("--twin: the drivetrain has no parallel stage for the twin to model");
+        };
+        apply_twin(&args, &loaded.column, fs_hz, n, d)?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&d)?);
+        println!("{}", serde_json::to_string_pretty(&g)?);
     } else {
-        print_table(&args.input, &loaded.column, &d);
+        super::diagnose_drivetrain::print_summary(&args.input, &g);
+    }
+    Ok(())
+}
+
+/// Whether `e` says that the record's speed could not be established.
+fn speed_not_established(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<DiagError>(),
+            Some(DiagError::SpeedNotEstablished { .. })
+        )
+    })
+}
+
+/// The output of a record whose speed could not be established: verdict `unknown`, the reason.
+fn print_unknown(args: &DiagnoseArgs, e: &anyhow::Error) -> Result<()> {
+    let reason = format!("{e:#}");
+    if args.json {
+        let v = serde_json::json!({
+            "verdict": Verdict::Unknown,
+            "verdict_reason": reason,
+            "speed_established": false,
+            "suspect": null,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("{}: verdict unknown: {reason}", args.input.display());
     }
     Ok(())
 }
@@ -87,7 +90,6 @@ fn apply_twin(
     d: &mut Diagnosis,
 ) -> Result<()> {
     let duration_s = samples as f64 / fs_hz;
-    use geartwin::diagnostics::report::Verdict;
     use geartwin::twin::bank::{cached_bank, default_cache_dir};
     use geartwin::twin::signatures::{estimate_defect, observable, verdict_of, SignatureSetup};
     // With a drivetrain file the model takes its twin stage's teeth (as the model commands do).
@@ -189,134 +191,4 @@ pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read baseline {}", path.display()))?;
     BaselineSet::from_json(&text).map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
-}
-
-/// Reads one indicator.
-type Getter = fn(&Indicators) -> f64;
-
-const INDICATOR_ROWS: [(&str, Getter); 13] = [
-    ("rms", |i| i.rms),
-    ("kurtosis", |i| i.kurtosis),
-    ("crest_factor", |i| i.crest_factor),
-    ("fm0", |i| i.fm0),
-    ("fm4", |i| i.fm4),
-    ("m6a", |i| i.m6a),
-    ("m8a", |i| i.m8a),
-    ("na4", |i| i.na4),
-    ("nb4", |i| i.nb4),
-    ("er", |i| i.er),
-    ("si", |i| i.si),
-    ("slf", |i| i.slf),
-    ("ser", |i| i.ser),
-];
-
-fn print_table(path: &Path, column: &str, d: &Diagnosis) {
-    println!(
-        "{}: {} samples at {} Hz ({:.3} s)",
-        file_title(path, column),
-        d.n_samples,
-        d.fs_hz,
-        d.duration_s
-    );
-    let how = match &d.speed_estimate {
-        Some(e) => format!(
-            "estimated from the spectrum, mesh line {:.1} dB",
-            e.mesh_snr_db
-        ),
-        None => format!("{:?}", d.speed_source).to_lowercase(),
-    };
-    println!(
-        "mesh {:.3} Hz | pinion shaft {:.4} Hz ({} teeth) | wheel shaft {:.4} Hz ({} teeth) | speed {how}",
-        d.mesh_frequency_hz, d.shaft_hz, d.pinion_teeth, d.wheel_shaft_hz, d.wheel_teeth
-    );
-    if !d.tach_gaps.is_empty() {
-        println!("tach gaps: {}", d.tach_gaps.len());
-    }
-    println!(
-        "\n{:<14} {:>13} {:>13}   (TSA: {} / {} revolutions)",
-        "indicator", "pinion", "wheel", d.tsa.pinion.revolutions, d.tsa.wheel.revolutions
-    );
-    for (name, get) in INDICATOR_ROWS {
-        println!(
-            "{name:<14} {:>13.5e} {:>13.5e}",
-            get(&d.indicators),
-            get(&d.indicators_wheel)
-        );
-    }
-    print_sidebands(d);
-    println!(
-        "\nbroadband between lines ({:.0}–{:.0} Hz): median {:.4e}, rms {:.4e} ({} bins); signal rms {:.4e}",
-        d.broadband.band_hz.0, d.broadband.band_hz.1, d.broadband.median, d.broadband.rms,
-        d.broadband.n_bins, d.signal_rms
-    );
-    print_poincare(d);
-    let hi = d
-        .health_indicator
-        .map_or("n/a".to_string(), |h| format!("{h:.3}"));
-    let verdict = serde_json::to_value(d.verdict)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
-    if let Some(e) = &d.defect {
-        println!(
-            "\nmodel-based defect: {} S = {:.3} [{:.3}, {:.3}]{} (χ² {:.1})",
-            e.location.as_str(),
-            e.severity,
-            e.severity_low,
-            e.severity_high,
-            if e.outside_bank {
-                ", outside the bank"
-            } else {
-                ""
-            },
-            e.distance_chi2
-        );
-    }
-    println!(
-        "\nhealth indicator {hi} → verdict {verdict} ({})",
-        d.verdict_reason
-    );
-}
-
-fn print_sidebands(d: &Diagnosis) {
-    println!("\nsidebands (Hann spectrum amplitudes) around h·f_m, k = 1…6:");
-    for (name, r) in [
-        ("pinion", &d.sidebands.pinion),
-        ("wheel", &d.sidebands.wheel),
-    ] {
-        for h in &r.harmonics {
-            let fmt = |v: &[f64]| {
-                v.iter()
-                    .map(|a| format!("{a:.3e}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
-            println!(
-                "  {name:<6} h={} carrier {:.4e} @ {:.2} Hz ± k·{:.3} Hz\n    lower {}\n    upper {}",
-                h.harmonic,
-                h.carrier,
-                h.harmonic as f64 * r.mesh_freq,
-                r.shaft_freq,
-                fmt(&h.lower),
-                fmt(&h.upper)
-            );
-        }
-    }
-}
-
-fn print_poincare(d: &Diagnosis) {
-    let Some(p) = &d.poincare else {
-        return;
-    };
-    let opt = |v: Option<f64>| v.map_or("n/a".to_string(), |x| format!("{x:.3}"));
-    println!(
-        "Poincaré (mesh section, {} points): {} clusters ({}), spread {:.3}, D2 {}, 0-1 K {}, chaotic {}",
-        p.n_points,
-        p.clusters,
-        if p.clusters_stable { "stable" } else { "not stable as points double" },
-        p.spread,
-        opt(p.correlation_dimension),
-        opt(p.zero_one_k),
-        if p.chaotic { "yes (surrogate test agrees)" } else { "no" }
-    );
 }

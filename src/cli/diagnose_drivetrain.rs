@@ -81,7 +81,7 @@ pub fn run(
 ) -> Result<GearboxDiagnosis> {
     let dt = args.signal.drivetrain()?;
     let spec = DrivetrainSpec::from_drivetrain(&dt);
-    let mut input = truncated(args.signal.drivetrain_input(loaded, &dt), n);
+    let mut input = truncated(args.signal.drivetrain_input(loaded, &dt)?, n);
     input.load_nm = args.load_nm.or(loaded.load_nm);
     let cfg = DrivetrainConfig::default();
     let a = diagnose_drivetrain(&input, &spec, &cfg)
@@ -96,8 +96,22 @@ pub fn run(
             .and_then(|h| h.suspect.as_ref())
             .map(|s| s.gear.as_str());
         let title = file_title(&args.input, &loaded.column);
-        let files = geartwin::plot::drivetrain::drivetrain_figures(dir, &a, suspect, &title)
-            .with_context(|| format!("writing figures into {}", dir.display()))?;
+        let mut files = Vec::new();
+        // The twin stage's own figures (TSA of both shafts, Poincaré cloud), then the
+        // drivetrain's, whose spectrum marks every stage and bearing.
+        let twin = spec.twin_stage.and_then(|i| a.stage_traces[i].as_ref());
+        if let (Some(d), Some(traces)) = (&a.twin_stage, twin) {
+            files.extend(
+                geartwin::plot::diagnosis::diagnosis_figures(dir, d, traces, &title)
+                    .with_context(|| format!("writing figures into {}", dir.display()))?,
+            );
+        }
+        files.extend(
+            geartwin::plot::drivetrain::drivetrain_figures(dir, &a, suspect, &title)
+                .with_context(|| format!("writing figures into {}", dir.display()))?,
+        );
+        files.sort();
+        files.dedup();
         eprintln!(
             "wrote {} figures (PNG and SVG) into {}",
             files.len(),

@@ -6,7 +6,6 @@ use clap::Args;
 use std::path::Path;
 
 use geartwin::diagnostics::drivetrain::{ChannelInput, DrivetrainInput, ReferenceSpeed};
-use geartwin::diagnostics::pipeline::{SignalInput, SpeedSource};
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
 use geartwin::input::{read_signal_file, ColumnSelector};
@@ -28,9 +27,10 @@ pub struct SignalArgs {
     /// Tach pulses per revolution of its shaft (overrides the drivetrain file's `[tach]`).
     #[arg(long, value_name = "N")]
     pub tach_ppr: Option<u32>,
-    /// Sample rate (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 25_600.0)]
-    pub fs: f64,
+    /// Sample rate (Hz) [default: the file's, where it states one (MAT, WAV, TDMS, MCAP), else
+    /// 25 600]. Given and stated by the file, the two must agree.
+    #[arg(long, value_name = "HZ")]
+    pub fs: Option<f64>,
     /// Teeth of the pinion: the gear on the shaft whose speed --shaft-hz / --tach-column give.
     #[arg(long, value_name = "Z", default_value_t = 25)]
     pub pinion_teeth: usize,
@@ -65,24 +65,42 @@ pub struct LoadedSignal {
     pub load_nm: Option<f64>,
 }
 
+/// The sample rate without --fs and without a rate in the file (the wind-turbine DAQ's).
+pub const DEFAULT_FS_HZ: f64 = 25_600.0;
+
 impl LoadedSignal {
-    /// The sample rate: the file's, else --fs.
-    pub fn fs(&self, args: &SignalArgs) -> f64 {
-        self.fs_hz.unwrap_or(args.fs)
+    /// The sample rate: the file's, else --fs, else [`DEFAULT_FS_HZ`]; a file's rate that
+    /// disagrees with --fs (by more than 1 ppm) is an error naming both.
+    pub fn fs(&self, args: &SignalArgs) -> Result<f64> {
+        sample_rate(self.fs_hz, args.fs)
+    }
+}
+
+/// The file's sample rate, else the given one, else [`DEFAULT_FS_HZ`]; the two disagreeing
+/// (by more than 1 ppm) is an error naming both.
+fn sample_rate(file: Option<f64>, given: Option<f64>) -> Result<f64> {
+    match (file, given) {
+        (Some(file), Some(given)) if (file - given).abs() > 1e-6 * file => bail!(
+            "--fs {given} Hz disagrees with the sample rate the file states, {file} Hz; leave \
+             --fs out to use the file's, or check the file"
+        ),
+        (Some(file), _) => Ok(file),
+        (None, given) => Ok(given.unwrap_or(DEFAULT_FS_HZ)),
     }
 }
 
 impl SignalArgs {
     /// Checks the numeric options.
     pub fn check(&self) -> Result<()> {
-        if !(self.fs.is_finite() && self.fs > 0.0) {
-            bail!("--fs must be a positive sample rate, got {}", self.fs);
+        if let Some(fs) = self.fs.filter(|f| !(f.is_finite() && *f > 0.0)) {
+            bail!("--fs must be a positive sample rate, got {fs}");
         }
         if self.pinion_teeth < 2 || self.wheel_teeth < 2 {
             bail!("--pinion-teeth and --wheel-teeth must be at least 2");
         }
         if let Some(f) = self.shaft_hz {
-            if !(f.is_finite() && f > 0.0 && f < self.fs / 2.0) {
+            let fs = self.fs.unwrap_or(DEFAULT_FS_HZ);
+            if !(f.is_finite() && f > 0.0 && f < fs / 2.0) {
                 bail!("--shaft-hz must be positive and below fs/2, got {f}");
             }
         }
@@ -109,7 +127,7 @@ impl SignalArgs {
             select.push(ColumnSelector::Named(t.clone()));
         }
         let file = read_signal_file(path, &select)?;
-        let fs = file.fs_hz.unwrap_or(self.fs);
+        let fs = sample_rate(file.fs_hz, self.fs).with_context(|| path.display().to_string())?;
         let mut cols = file.columns;
         let tach = match self.tach_column {
             Some(_) => {
@@ -160,12 +178,6 @@ impl SignalArgs {
         self.columns.first().map(String::as_str)
     }
 
-    /// Whether the drivetrain path applies: a drivetrain file, a tach with several pulses per
-    /// revolution, or several channels.
-    pub fn wants_drivetrain(&self) -> bool {
-        self.gearbox.is_some() || self.tach_ppr.is_some() || self.columns.len() > 1
-    }
-
     /// The drivetrain: the file's, else the one-stage shorthand; --tach-ppr overrides the
     /// file's pulses per revolution (on the file's tach shaft, else the reference shaft).
     pub fn drivetrain(&self) -> Result<Drivetrain> {
@@ -187,7 +199,7 @@ impl SignalArgs {
         &self,
         signal: &'a LoadedSignal,
         dt: &Drivetrain,
-    ) -> DrivetrainInput<'a> {
+    ) -> Result<DrivetrainInput<'a>> {
         let mut channels = vec![ChannelInput {
             name: signal.column.clone(),
             samples: &signal.samples,
@@ -204,30 +216,12 @@ impl SignalArgs {
             (None, Some(f)) => ReferenceSpeed::Given(f),
             (None, None) => ReferenceSpeed::Estimate,
         };
-        DrivetrainInput {
+        Ok(DrivetrainInput {
             channels,
-            fs_hz: signal.fs(self),
+            fs_hz: signal.fs(self)?,
             t0_s: 0.0,
             speed,
             load_nm: signal.load_nm,
-        }
-    }
-
-    /// The pipeline input for (a prefix of) a loaded signal.
-    pub fn input<'a>(&self, signal: &'a LoadedSignal, samples: &'a [f64]) -> SignalInput<'a> {
-        let speed = match (&signal.tach, self.shaft_hz) {
-            (Some(t), _) => SpeedSource::Tach(t.clone()),
-            (None, Some(f)) => SpeedSource::ShaftHz(f),
-            (None, None) => SpeedSource::Estimate,
-        };
-        SignalInput {
-            samples,
-            fs_hz: signal.fs(self),
-            t0_s: 0.0,
-            pinion_teeth: self.pinion_teeth,
-            wheel_teeth: self.wheel_teeth,
-            speed,
-            load_nm: signal.load_nm,
-        }
+        })
     }
 }

@@ -25,6 +25,7 @@
 //! * `c/<bearing>/<ftf|bpfo|bpfi|bsf>`: envelope-spectrum level at that fault frequency (±2 %);
 //! * `c/rms`: the signal RMS.
 
+use super::channel_check::check_channel;
 use super::drivetrain_speed::{
     coverage_at, estimate_reference_speed, DrivetrainSpeedConfig, DrivetrainSpeedEstimate,
     StageLines,
@@ -328,6 +329,7 @@ fn check_channels(input: &DrivetrainInput) -> DiagResult<usize> {
     let n = first.samples.len();
     for c in &input.channels {
         check_finite(c.samples, "signal")?;
+        check_channel(&c.name, c.samples)?;
         if c.samples.len() != n {
             return Err(DiagError::LengthMismatch {
                 what: "channels of one record",

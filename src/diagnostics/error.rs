@@ -10,6 +10,27 @@ use thiserror::Error;
 /// Result alias used throughout `crate::diagnostics`.
 pub type DiagResult<T> = Result<T, DiagError>;
 
+/// What is wrong with a channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChannelFault {
+    /// Every sample is exactly zero.
+    Zero,
+    /// At most [`super::channel_check::FLAT_MAX_LEVELS`] distinct values.
+    Flat,
+    /// Samples pinned at the extreme value in runs.
+    Clipped,
+}
+
+impl std::fmt::Display for ChannelFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ChannelFault::Zero => "all zeros",
+            ChannelFault::Flat => "flat",
+            ChannelFault::Clipped => "clipped",
+        })
+    }
+}
+
 /// Everything that can go wrong in the pure signal-processing core.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DiagError {
@@ -18,6 +39,19 @@ pub enum DiagError {
     Empty {
         /// Which input.
         what: &'static str,
+    },
+    /// A vibration channel that cannot carry vibration: all zeros, flat or clipped
+    /// ([`super::channel_check`]).
+    #[error(
+        "channel `{channel}` is {fault}: {detail}; check the sensor, its cable and the DAQ's range"
+    )]
+    DegenerateChannel {
+        /// The channel's name.
+        channel: String,
+        /// What is wrong.
+        fault: ChannelFault,
+        /// The evidence.
+        detail: String,
     },
     /// An input was shorter than the algorithm needs.
     #[error("too few samples in {what}: need at least {need}, got {got}")]

@@ -16,6 +16,7 @@
 //! [`crate::input`], the simulated DAQ is [`crate::daq`]).
 
 pub mod baseline;
+pub mod channel_check;
 pub mod cost;
 pub mod drivetrain;
 pub mod drivetrain_baseline;

@@ -112,9 +112,21 @@ fn parse_file(bytes: &[u8]) -> Result<Vec<Var>, String> {
     while r.remaining() > 0 {
         let at = r.pos();
         let var = top_element(&mut r).map_err(|e| format!("element at byte {at}: {e}"))?;
-        vars.extend(var.filter(|v| !v.name.is_empty()));
+        if let Some(var) = var.filter(|v| !v.name.is_empty()) {
+            keep_last(&mut vars, var);
+        }
     }
     Ok(vars)
+}
+
+/// Adds `var`, replacing an earlier variable of the same name in its place: MATLAB's `load`
+/// and SciPy's `loadmat` keep the last copy of a repeated name, and some DAQ software writes
+/// every variable twice, the first copy all zeros.
+fn keep_last(vars: &mut Vec<Var>, var: Var) {
+    match vars.iter_mut().find(|v| v.name == var.name) {
+        Some(earlier) => *earlier = var,
+        None => vars.push(var),
+    }
 }
 
 /// Checks the 128-byte header; returns whether the file is big-endian.
@@ -467,6 +479,23 @@ mod tests {
         v73.resize(512, b' ');
         let e = read_signal_file(&temp("v73.mat", &v73), &named(&["a1"])).expect_err("hdf5");
         assert!(e.to_string().contains("HDF5"), "{e}");
+    }
+
+    #[test]
+    fn a_repeated_variable_is_its_last_copy_as_matlab_reads_it() {
+        // Each variable twice, the first copy all zeros (make_fixtures.py, `mat_repeated`).
+        let f = read_signal_file(&fixture("mat_repeated.mat"), &named(&["ch1", "ch2"]))
+            .expect("repeated names");
+        assert_eq!(f.fs_hz, Some(25600.0), "the first copy's fs is 0");
+        for i in 0..1000 {
+            assert_quantised(f.columns[0].values[i], sine(50.0, 25600.0, i), 20);
+            let cos = (2.0 * std::f64::consts::PI * 120.0 * i as f64 / 25600.0).cos();
+            assert_quantised(f.columns[1].values[i], cos, 20);
+        }
+        let first = read_signal_file(&fixture("mat_repeated.mat"), &[ColumnSelector::First])
+            .expect("first");
+        assert_eq!(first.columns[0].name, "ch1");
+        assert!(first.columns[0].values.iter().any(|v| *v != 0.0));
     }
 
     #[test]

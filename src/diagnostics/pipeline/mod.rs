@@ -126,6 +126,7 @@ impl Default for PipelineConfig {
 
 fn check_input(input: &SignalInput) -> DiagResult<()> {
     check_finite(input.samples, "signal")?;
+    crate::diagnostics::channel_check::check_channel("signal", input.samples)?;
     check_positive(input.fs_hz, "fs_hz")?;
     if input.pinion_teeth < 2 || input.wheel_teeth < 2 {
         return Err(DiagError::InvalidParameter {
