@@ -676,6 +676,19 @@ pub enum FeatureRole {
         /// Gear index in the stage.
         gear: usize,
     },
+    /// The second mesh harmonic of stage `stage` over its first, on one channel.
+    StageRatio {
+        /// Stage index.
+        stage: usize,
+    },
+    /// The sideband family of gear `gear` of stage `stage` over the stage's first mesh
+    /// harmonic, on one channel.
+    GearRatio {
+        /// Stage index.
+        stage: usize,
+        /// Gear index in the stage.
+        gear: usize,
+    },
     /// An envelope level of bearing `bearing`.
     Bearing {
         /// Bearing index.
@@ -683,6 +696,45 @@ pub enum FeatureRole {
     },
     /// The overall signal level.
     Signal,
+}
+
+impl FeatureRole {
+    /// Whether the feature is a level (which follows the load), not a ratio of levels.
+    pub fn is_level(&self) -> bool {
+        !matches!(
+            self,
+            FeatureRole::StageRatio { .. } | FeatureRole::GearRatio { .. }
+        )
+    }
+}
+
+/// The level ratios of one stage on one channel: the second mesh harmonic over the first, and
+/// each gear's sideband family over the first mesh harmonic (the sideband energy ratio of
+/// Hanna et al., "Sideband energy ratio", 2011). Load scales a gearbox's lines together (the
+/// dynamic mesh force grows with the transmitted torque), so a ratio holds where a level moves
+/// with an operating point the baseline did not see; a local tooth fault or wear changes the
+/// shape of the mesh family, which a ratio sees.
+fn push_ratios(
+    feats: &mut Features,
+    channel: &str,
+    st: &StageSpec,
+    carriers: &[f64],
+    gears: &[GearChannel],
+    stage: usize,
+) -> DiagResult<()> {
+    let Some(&m1) = carriers.first() else {
+        return Ok(());
+    };
+    if let Some(&m2) = carriers.get(1) {
+        let name = format!("{channel}/{}/mesh2:mesh1", st.name);
+        feats.push(name, m2 / m1, FeatureRole::StageRatio { stage })?;
+    }
+    for (gi, g) in gears.iter().enumerate() {
+        let name = format!("{channel}/{}/sidebands:mesh1", st.gears[gi].name);
+        let role = FeatureRole::GearRatio { stage, gear: gi };
+        feats.push(name, g.sideband_rms / m1, role)?;
+    }
+    Ok(())
 }
 
 /// The pulses of a shaft turning `ratio` × the reference, from the reference's pulses.
@@ -1000,6 +1052,7 @@ pub fn analyse_drivetrain(
                 };
                 feats.push(name, g.sideband_rms, role)?;
             }
+            push_ratios(&mut feats, &ch.name, st, &cs.carriers, &cs.gears, si)?;
             stages[si].channels.push(StageChannel {
                 column: ch.name.clone(),
                 mesh_harmonics: cs.carriers,

@@ -14,7 +14,11 @@
 //! * a record's value of a feature is the median over its windows, so its own noise is
 //!   π/2 · s_w²/m for m windows.
 //!
-//! z_i = (x_i − μ_i)/σ_i with σ_i² = τ² + s_b² + s_w²(π/(2m) + 1/N). The alarm limit accounts
+//! z_i = (x_i − μ_i)/σ_i with σ_i² = τ² + τ_L² + s_b² + s_w²(π/(2m) + 1/N), where τ_L
+//! ([`DrivetrainLearnConfig::tau_load_ln`], 6 dB) applies to line levels in a bin learned without
+//! load labels, whose load is unseen (ratios of levels — mesh2/mesh1, a gear's sidebands over
+//! mesh1 — hold across loads and get none: on the SpectraQuest rig the healthy mesh line rises
+//! 4.7 dB between 30 % and 40 % load while its ratios move by 3 dB). The alarm limit accounts
 //! for how many features are tested: z_lim = Φ⁻¹(1 − α/(2p)) (Bonferroni over p features, α = 1 %
 //! per healthy record by default), and HI = max_i |z_i| / z_lim, so HI = 1 is the alarm level
 //! whatever the number of channels, stages and bearings. healthy < 1 ≤ alert < 2 ≤ danger.
@@ -66,10 +70,21 @@ pub struct DrivetrainLearnConfig {
     pub prior_slope: f64,
     /// Fewest windows a bin may be learned from.
     pub min_windows: usize,
+    /// Spread of a line *level* (ln units; 0.69 = 6 dB) allowed for the operating load where
+    /// the bin was learned without load labels: the load then varies unseen between runs and
+    /// records, and a level follows it (the dynamic mesh force grows with the transmitted
+    /// torque, a factor of 2 between quarter and half load); ratios of levels do not get it.
+    #[serde(default = "default_tau_load_ln")]
+    pub tau_load_ln: f64,
+}
+
+fn default_tau_load_ln() -> f64 {
+    6.0 / 20.0 * std::f64::consts::LN_10
 }
 
 impl Default for DrivetrainLearnConfig {
-    /// τ = 1.5 dB, α = 1 %, 2 % speed steps, half-widths 2–10 %, prior slope 2, ≥ 4 windows.
+    /// τ = 1.5 dB, α = 1 %, 2 % speed steps, half-widths 2–10 %, prior slope 2, ≥ 4 windows,
+    /// 6 dB for an unseen load.
     fn default() -> Self {
         Self {
             tau_ln: 1.5 / 20.0 * std::f64::consts::LN_10,
@@ -78,6 +93,7 @@ impl Default for DrivetrainLearnConfig {
             half_width: (0.02, 0.10),
             prior_slope: 2.0,
             min_windows: 4,
+            tau_load_ln: default_tau_load_ln(),
         }
     }
 }
@@ -475,11 +491,18 @@ impl DrivetrainBaseline {
         };
         let m = windows.len().max(1) as f64;
         let tau = self.learn.tau_ln;
+        let load_unseen = bin.load_nm.is_none();
         let devs: Vec<FeatureDeviation> = (0..self.feature_names.len())
             .map(|i| {
                 let x = median(&windows.iter().map(|w| w.values[i]).collect::<Vec<_>>());
                 let sw = bin.within_sd[i];
+                let tau_load = if load_unseen && self.feature_roles[i].is_level() {
+                    self.learn.tau_load_ln
+                } else {
+                    0.0
+                };
                 let var = tau * tau
+                    + tau_load * tau_load
                     + bin.between_sd[i].powi(2)
                     + sw * sw * (std::f64::consts::FRAC_PI_2 / m + 1.0 / bin.n_windows as f64);
                 let d = x - bin.mean[i];
@@ -682,6 +705,12 @@ mod tests {
             .collect()
     }
 
+    /// The windows labelled with one load (100 N·m), so that no unseen-load spread applies.
+    fn at_load(mut w: Vec<DrivetrainWindow>) -> Vec<DrivetrainWindow> {
+        w.iter_mut().for_each(|x| x.load_nm = Some(100.0));
+        w
+    }
+
     fn learn(w: &[DrivetrainWindow]) -> DrivetrainBaseline {
         DrivetrainBaseline::learn(
             w,
@@ -701,13 +730,13 @@ mod tests {
     /// rose 12 dB is an alarm with the pinion named and its evidence first.
     #[test]
     fn a_healthy_repeat_passes_and_a_rise_names_its_gear() {
-        let b = learn(&run(0, 30.0, [0.0; 3], 8, 1));
+        let b = learn(&at_load(run(0, 30.0, [0.0; 3], 8, 1)));
         let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
-        let repeat = run(1, 30.1, [db(1.0), db(-1.0), db(1.0)], 8, 2);
+        let repeat = at_load(run(1, 30.1, [db(1.0), db(-1.0), db(1.0)], 8, 2));
         let h = b.assess(&repeat, &names()).unwrap();
         assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
         assert!(h.suspect.is_none());
-        let damaged = run(2, 30.0, [db(2.0), db(12.0), db(1.0)], 8, 3);
+        let damaged = at_load(run(2, 30.0, [db(2.0), db(12.0), db(1.0)], 8, 3));
         let h = b.assess(&damaged, &names()).unwrap();
         assert!(
             matches!(h.verdict, Verdict::Alert | Verdict::Danger),
@@ -728,7 +757,7 @@ mod tests {
     /// record and 8 baseline windows, σ² = τ² + σ_w²(π/2 + 1/8) (σ_b = 0 with one run).
     #[test]
     fn z_follows_the_documented_spread() {
-        let w = run(0, 30.0, [0.0; 3], 8, 4);
+        let w = at_load(run(0, 30.0, [0.0; 3], 8, 4));
         let b = learn(&w);
         let sw = b.bins[0].within_sd[1];
         let test = vec![DrivetrainWindow {
@@ -747,6 +776,53 @@ mod tests {
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
         // Bonferroni over 3 features at α = 1 %: z_lim = Φ⁻¹(1 − 0.01/6) = 2.935.
         assert!((h.z_limit - 2.935).abs() < 2e-3, "{}", h.z_limit);
+    }
+
+    /// Learned without load labels, a level gets the unseen-load spread τ_L on top of τ and a
+    /// ratio of levels does not: z = Δ / √(τ² + τ_L² + …) for the level, Δ / √(τ² + …) for the
+    /// ratio, so a 12-dB rise of a level alone is no alarm, and of a ratio is one.
+    #[test]
+    fn an_unseen_load_widens_levels_not_ratios() {
+        let mut roles = roles();
+        roles[2] = FeatureRole::GearRatio { stage: 0, gear: 1 };
+        let w = run(0, 30.0, [0.0; 3], 8, 11);
+        let b = DrivetrainBaseline::learn(
+            &w,
+            names(),
+            roles,
+            spec(),
+            1000.0,
+            1.0,
+            Vec::new(),
+            Vec::new(),
+            &DrivetrainLearnConfig::default(),
+        )
+        .unwrap();
+        let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
+        let z_of = |h: &DrivetrainHealth, name: &str| {
+            h.deviations.iter().find(|d| d.feature == name).unwrap().z
+        };
+        let level_up = run(1, 30.0, [0.0, db(12.0), 0.0], 1, 12);
+        let h = b.assess(&level_up, &names()).unwrap();
+        let (tau, tau_l) = (b.learn.tau_ln, b.learn.tau_load_ln);
+        let bin = &b.bins[0];
+        let sw = bin.within_sd[1];
+        let rest = sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
+        let want =
+            (level_up[0].values[1] - bin.mean[1]) / (tau * tau + tau_l * tau_l + rest).sqrt();
+        assert!((z_of(&h, "pinion") - want).abs() < 1e-9, "{}", h.reason);
+        assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
+        let ratio_up = run(2, 30.0, [0.0, 0.0, db(12.0)], 1, 13);
+        let h = b.assess(&ratio_up, &names()).unwrap();
+        let sw = bin.within_sd[2];
+        let rest = sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
+        let want = (ratio_up[0].values[2] - bin.mean[2]) / (tau * tau + rest).sqrt();
+        assert!((z_of(&h, "wheel") - want).abs() < 1e-9, "{}", h.reason);
+        assert!(
+            matches!(h.verdict, Verdict::Alert | Verdict::Danger),
+            "{}",
+            h.reason
+        );
     }
 
     /// Bins: one bin gets the prior slope (±8.6 %); two bins 30 % apart are sized by their

@@ -22,13 +22,15 @@
 //!    the sidebands f/2 predicts stand at 70–90 % of the true ones' level.)
 //! 4. Refinement: every carrier ≥ 20 dB above the floor is located by interpolation and
 //!    f = Σ w f_h/(h m_i) / Σ w with w = (h m_i S)², as in [`super::speed`].
-//! 5. Confidence: the coverage and the score margin over the best candidate farther than 3 %
-//!    away. Coverage below [`DrivetrainSpeedConfig::min_coverage`] is an error that names the best
+//! 5. Confidence: the coverage (beside the chance coverage, the median over all candidates), the
+//!    runner-up (the best candidate farther than 3 % away) and 1/(1 + e^−Δ), Δ the score margin
+//!    over it (a log-likelihood ratio, since scores are sums of log levels). Coverage below [`DrivetrainSpeedConfig::min_coverage`] is an error that names the best
 //!    candidates: no speed is better than a confident wrong one.
 
 use super::error::{check_finite, check_positive, DiagError, DiagResult};
-use super::speed::{log_peak, noise_floor};
+use super::speed::{log_peak, noise_floor, SpeedEstimate, SpeedSource};
 use crate::analysis::spectrum::AmplitudeSpectrum;
+use crate::analysis::stats::median;
 use serde::{Deserialize, Serialize};
 
 /// Whitened level (S = A / floor) from which a predicted line counts as found (≈ 9.5 dB).
@@ -89,6 +91,19 @@ pub struct DrivetrainSpeedEstimate {
     pub runner_up_score: f64,
     /// Carriers that entered the refinement.
     pub carriers_refined: usize,
+    /// Median coverage over every candidate of the search: the share of predicted lines that a
+    /// speed picked at random finds in this spectrum (dense spectra find many by chance).
+    #[serde(default)]
+    pub chance_coverage: f64,
+    /// 1 / (1 + e^−(score − runner_up_score)): the scores are sums of log line levels, so their
+    /// difference is a log-likelihood ratio of the estimate against the best speed farther than
+    /// 3 % away, and this the estimate's probability between the two (0.5: a tie).
+    #[serde(default)]
+    pub confidence: f64,
+    /// Whitened level of each stage's first mesh harmonic at the estimate, 20·log10 S (dB above
+    /// the floor).
+    #[serde(default)]
+    pub mesh_snr_db: Vec<f64>,
 }
 
 /// The whitened spectrum the comb works on.
@@ -171,15 +186,16 @@ fn evaluate(
     (score, found, predicted.len())
 }
 
-/// The best-scoring candidate within [lo, hi] (Hz) on the grid of the fastest mesh.
-fn best_in(
+/// Every candidate within [lo, hi] (Hz) on the grid of the fastest mesh: (f, score,
+/// coverage).
+fn scan(
     lo: f64,
     hi: f64,
     lines: &[StageLines],
     m_max: f64,
     w: &Whitened,
     harmonics: usize,
-) -> Option<(f64, f64)> {
+) -> Vec<(f64, f64, f64)> {
     let res = w.spec.resolution;
     let (a, b) = (
         (lo * m_max / res).ceil() as usize,
@@ -188,9 +204,10 @@ fn best_in(
     (a.max(1)..=b)
         .map(|k| {
             let f = k as f64 * res / m_max;
-            (f, evaluate(f, lines, m_max, w, harmonics).0)
+            let (score, found, n) = evaluate(f, lines, m_max, w, harmonics);
+            (f, score, found as f64 / n.max(1) as f64)
         })
-        .max_by(|p, q| p.1.total_cmp(&q.1))
+        .collect()
 }
 
 fn check_lines(lines: &[StageLines]) -> DiagResult<f64> {
@@ -277,23 +294,23 @@ pub fn estimate_reference_speed(
             reason: format!("need 0 < lo < hi, got {lo}..{hi} Hz"),
         });
     }
-    let (best, _) = best_in(lo, hi, lines, m_max, &w, h).ok_or(DiagError::NoPeak {
-        lo_hz: lo * m_max,
-        hi_hz: hi * m_max,
-    })?;
-    let coverage_of = |f: f64| {
-        let (s, found, n) = evaluate(f, lines, m_max, &w, h);
-        (s, found, n, found as f64 / n.max(1) as f64)
-    };
-    let (score, found, predicted, coverage) = coverage_of(best);
-    let runner = [
-        best_in(lo, best * 0.97, lines, m_max, &w, h),
-        best_in(best * 1.03, hi, lines, m_max, &w, h),
-    ]
-    .into_iter()
-    .flatten()
-    .max_by(|p, q| p.1.total_cmp(&q.1))
-    .unwrap_or((f64::NAN, f64::NAN));
+    let grid = scan(lo, hi, lines, m_max, &w, h);
+    let best = grid
+        .iter()
+        .max_by(|p, q| p.1.total_cmp(&q.1))
+        .map(|p| p.0)
+        .ok_or(DiagError::NoPeak {
+            lo_hz: lo * m_max,
+            hi_hz: hi * m_max,
+        })?;
+    let (score, found, predicted) = evaluate(best, lines, m_max, &w, h);
+    let coverage = found as f64 / predicted.max(1) as f64;
+    let runner = grid
+        .iter()
+        .filter(|p| (p.0 - best).abs() > 0.03 * best)
+        .max_by(|p, q| p.1.total_cmp(&q.1))
+        .map_or((f64::NAN, f64::NAN), |p| (p.0, p.1));
+    let chance_coverage = median(&grid.iter().map(|p| p.2).collect::<Vec<_>>());
     if coverage < cfg.min_coverage {
         return Err(DiagError::SpeedNotEstablished {
             reason: format!(
@@ -309,6 +326,19 @@ pub fn estimate_reference_speed(
         });
     }
     let (reference_hz, carriers_refined) = refine(best, lines, &w, h);
+    let margin = score - runner.1;
+    let confidence = if margin.is_nan() {
+        1.0
+    } else {
+        1.0 / (1.0 + (-margin).exp())
+    };
+    let mesh_snr_db = lines
+        .iter()
+        .map(|l| {
+            let c = l.mesh_ratio * reference_hz / w.spec.resolution;
+            20.0 * log_peak(&w.s, c, 1.0) / std::f64::consts::LN_10
+        })
+        .collect();
     Ok(DrivetrainSpeedEstimate {
         reference_hz,
         mesh_frequencies_hz: lines.iter().map(|l| l.mesh_ratio * reference_hz).collect(),
@@ -319,6 +349,50 @@ pub fn estimate_reference_speed(
         runner_up_hz: runner.0,
         runner_up_score: runner.1,
         carriers_refined,
+        chance_coverage,
+        confidence,
+        mesh_snr_db,
+    })
+}
+
+/// The lines of one parallel stage whose pinion turns at the reference speed: mesh at Z_p·f,
+/// sidebands at the pinion's and the wheel's shaft speeds.
+pub fn one_stage_lines(pinion_teeth: usize, wheel_teeth: usize) -> Vec<StageLines> {
+    let zp = pinion_teeth as f64;
+    vec![StageLines {
+        name: "stage".into(),
+        mesh_ratio: zp,
+        sideband_ratios: vec![1.0, zp / wheel_teeth as f64],
+    }]
+}
+
+/// The tacholess speed of one stage's pinion shaft: [`estimate_reference_speed`] on
+/// [`one_stage_lines`] (the one estimator, for one stage as for a drivetrain), with the search
+/// bounded by `mesh_range_hz` when given, as the single-stage [`SpeedEstimate`].
+pub fn estimate_stage_speed(
+    x: &[f64],
+    fs_hz: f64,
+    pinion_teeth: usize,
+    wheel_teeth: usize,
+    mesh_range_hz: Option<(f64, f64)>,
+    cfg: &DrivetrainSpeedConfig,
+) -> DiagResult<SpeedEstimate> {
+    if pinion_teeth < 2 || wheel_teeth < 2 {
+        return Err(DiagError::InvalidParameter {
+            name: "teeth",
+            reason: format!("need >= 2 teeth, got {pinion_teeth} and {wheel_teeth}"),
+        });
+    }
+    let zp = pinion_teeth as f64;
+    let range = mesh_range_hz.map(|(lo, hi)| (lo / zp, hi / zp));
+    let lines = one_stage_lines(pinion_teeth, wheel_teeth);
+    let e = estimate_reference_speed(x, fs_hz, &lines, range, cfg)?;
+    Ok(SpeedEstimate {
+        mesh_frequency_hz: e.reference_hz * zp,
+        shaft_hz: e.reference_hz,
+        harmonics_used: e.carriers_refined,
+        mesh_snr_db: e.mesh_snr_db[0],
+        source: SpeedSource::SpectralMeshComb,
     })
 }
 
@@ -423,5 +497,139 @@ mod tests {
             "{err}"
         );
         assert!(err.to_string().contains("predicted"), "{err}");
+    }
+}
+
+#[cfg(test)]
+mod stage_speed_tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use std::f64::consts::PI;
+    use std::path::PathBuf;
+
+    #[test]
+    fn synthetic_mesh_with_harmonics_and_noise() {
+        let (fs, n, z) = (12_800.0, 65_536, 32usize);
+        let shaft = 29.7131;
+        let fm = shaft * z as f64;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let g = Normal::new(0.0, 1.0).unwrap();
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / fs;
+                let mut v = 0.0;
+                for (h, a) in [(1.0, 1.0), (2.0, 0.5), (3.0, 0.3)] {
+                    v += a * (2.0 * PI * h * fm * t + h).cos();
+                }
+                // A stronger distractor mesh (48 teeth on a 12 Hz shaft) and shaft sidebands.
+                v += 1.5 * (2.0 * PI * 571.3 * t).cos();
+                v += 0.2 * (2.0 * PI * (fm - shaft) * t).cos()
+                    + 0.2 * (2.0 * PI * (fm + shaft) * t).cos();
+                v + 0.5 * g.sample(&mut rng)
+            })
+            .collect();
+        let est =
+            estimate_stage_speed(&x, fs, z, 80, None, &DrivetrainSpeedConfig::default()).unwrap();
+        let err = (est.mesh_frequency_hz - fm).abs() / fm;
+        assert!(err < 5e-4, "{est:?} vs {fm}");
+        assert!((est.shaft_hz - shaft).abs() / shaft < 5e-4);
+        assert_eq!(est.source, SpeedSource::SpectralMeshComb);
+        assert!(est.harmonics_used >= 2);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let cfg = DrivetrainSpeedConfig::default();
+        assert!(estimate_stage_speed(&[], 1000.0, 32, 80, None, &cfg).is_err());
+        assert!(estimate_stage_speed(&[0.0; 100], 1000.0, 1, 80, None, &cfg).is_err());
+        let range = Some((300.0, 100.0));
+        assert!(estimate_stage_speed(&[0.0; 100], 1000.0, 20, 50, range, &cfg).is_err());
+    }
+
+    /// The data directory: $GEARTWIN_DATA_DIR, else `<crate>/../shared/data`, else /work/shared/data.
+    fn data_dir() -> Option<PathBuf> {
+        let candidates = [
+            std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
+            Some(PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/data"
+            ))),
+            Some(PathBuf::from("/work/shared/data")),
+        ];
+        candidates
+            .into_iter()
+            .flatten()
+            .find(|p| p.join("spectraquest-gfd").is_dir())
+    }
+
+    /// The first column (a1) of a gzip CSV with a header line, through the crate's own reader, so
+    /// that a bad value fails the test instead of being dropped.
+    fn read_gz_column(path: &std::path::Path) -> Vec<f64> {
+        crate::input::read_column(path, None)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .values
+    }
+
+    /// Real SpectraQuest data (healthy, 0 % load), channel a1: input 29.754 Hz, mesh 952.1 Hz.
+    #[test]
+    fn real_spectraquest_h30hz0() {
+        let Some(dir) = data_dir() else {
+            println!("SKIPPED: no spectraquest-gfd data directory (set GEARTWIN_DATA_DIR)");
+            return;
+        };
+        let x = read_gz_column(&dir.join("spectraquest-gfd/h30hz0.csv.gz"));
+        assert!(x.len() > 80_000, "read {} samples", x.len());
+        let est = estimate_stage_speed(
+            &x,
+            12_800.0,
+            32,
+            80,
+            None,
+            &DrivetrainSpeedConfig::default(),
+        )
+        .unwrap();
+        println!("h30hz0 a1: {est:?}");
+        assert!(
+            (est.mesh_frequency_hz - 952.1).abs() / 952.1 < 1e-3,
+            "{est:?}"
+        );
+        assert!((est.shaft_hz - 29.754).abs() / 29.754 < 1e-3, "{est:?}");
+    }
+
+    /// All loads, healthy and broken, channel a1: the mesh stays within 0.5 % of 952.1 Hz (README:
+    /// speed falls ~0.5 % by 90 % load) and healthy/broken at the same load agree to 0.05 %.
+    #[test]
+    fn real_spectraquest_all_loads_consistent() {
+        let Some(dir) = data_dir() else {
+            println!("SKIPPED: no spectraquest-gfd data directory (set GEARTWIN_DATA_DIR)");
+            return;
+        };
+        for load in [0, 10, 20, 30, 40] {
+            let mut mesh = [0.0; 2];
+            for (i, class) in ["h", "b"].iter().enumerate() {
+                let x =
+                    read_gz_column(&dir.join(format!("spectraquest-gfd/{class}30hz{load}.csv.gz")));
+                mesh[i] = estimate_stage_speed(
+                    &x,
+                    12_800.0,
+                    32,
+                    80,
+                    None,
+                    &DrivetrainSpeedConfig::default(),
+                )
+                .unwrap()
+                .mesh_frequency_hz;
+                assert!(
+                    (mesh[i] - 952.1).abs() / 952.1 < 5e-3,
+                    "{class}30hz{load}: {}",
+                    mesh[i]
+                );
+            }
+            assert!(
+                (mesh[0] - mesh[1]).abs() / mesh[0] < 5e-4,
+                "load {load}: {mesh:?}"
+            );
+        }
     }
 }

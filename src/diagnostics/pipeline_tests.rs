@@ -1,10 +1,10 @@
 //! End-to-end tests across modules: order tracking + TSA on a varying-speed signal, and the
 //! tacholess route (speed estimate → synthetic pulses → order tracking → indicators).
 
+use super::drivetrain_speed::{estimate_stage_speed, DrivetrainSpeedConfig};
 use super::indicators::{compute_indicators, IndicatorEnsembles};
 use super::order::{order_track, AngleModel, Interpolator, OrderTrackConfig};
 use super::signals::GearOrders;
-use super::speed::{estimate_speed, SpeedConfig};
 use super::tach::{synthetic_pulses, validate_pulses, TachConfig};
 use super::tsa::tsa_of;
 use crate::analysis::spectrum::AmplitudeSpectrum;
@@ -129,7 +129,8 @@ fn tsa_attenuates_asynchronous_noise_as_inverse_sqrt_n() {
 
 #[test]
 fn tacholess_route_gives_indicators() {
-    // Constant speed 29.7 Hz, 32-tooth pinion; the speed is estimated, pulses synthesised.
+    // Constant speed 29.7 Hz, 32-tooth pinion on an 80-tooth wheel; the speed is estimated,
+    // pulses synthesised. The mesh carries sidebands of both shafts (the comb looks for both).
     let (fs, dur, z, f_shaft) = (12_800.0, 8.0, 32usize, 29.7);
     let n = (fs * dur) as usize;
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
@@ -142,10 +143,15 @@ fn tacholess_route_gives_indicators() {
                 + 0.4 * (2.0 * PI * 2.0 * zf * th).cos()
                 + 0.1 * (2.0 * PI * (zf - 1.0) * th).cos()
                 + 0.1 * (2.0 * PI * (zf + 1.0) * th).cos()
+                + 0.2 * (2.0 * PI * 3.0 * zf * th).cos()
+                + 0.08 * (2.0 * PI * (zf - 0.4) * th).cos()
+                + 0.08 * (2.0 * PI * (zf + 0.4) * th).cos()
+                + 0.05 * (2.0 * PI * (2.0 * zf - 1.0) * th).cos()
+                + 0.05 * (2.0 * PI * (2.0 * zf + 1.0) * th).cos()
                 + 0.05 * g.sample(&mut rng)
         })
         .collect();
-    let est = estimate_speed(&x, fs, z, None, &SpeedConfig::default()).unwrap();
+    let est = estimate_stage_speed(&x, fs, z, 80, None, &DrivetrainSpeedConfig::default()).unwrap();
     assert!((est.shaft_hz - f_shaft).abs() / f_shaft < 2e-4, "{est:?}");
     let pulses = synthetic_pulses(est.shaft_hz, 0.0, dur).unwrap();
     let tach = validate_pulses(&pulses, &TachConfig::default()).unwrap();

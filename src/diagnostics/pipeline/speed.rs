@@ -2,9 +2,10 @@
 //! tacholess estimate, and the once-per-revolution pulses of both shafts.
 
 use super::*;
+use crate::diagnostics::drivetrain_speed::{estimate_stage_speed, DrivetrainSpeedConfig};
 use crate::diagnostics::error::{check_positive, DiagError, DiagResult};
 use crate::diagnostics::report::*;
-use crate::diagnostics::speed::{estimate_speed, SpeedEstimate};
+use crate::diagnostics::speed::SpeedEstimate;
 use crate::diagnostics::tach::{synthetic_pulses, validate_pulses, ValidatedTach};
 
 /// The resolved speed and the pulses of both shafts.
@@ -106,12 +107,13 @@ pub(super) fn resolve_speed(input: &SignalInput, cfg: &PipelineConfig) -> DiagRe
                 SpeedSource::EstimateInRange(lo, hi) => Some((lo, hi)),
                 _ => None,
             };
-            let e = estimate_speed(
+            let e = estimate_stage_speed(
                 input.samples,
                 input.fs_hz,
                 input.pinion_teeth,
+                input.wheel_teeth,
                 range,
-                &cfg.speed,
+                &speed_config(cfg),
             )?;
             (
                 e.shaft_hz,
@@ -138,12 +140,22 @@ pub(super) fn record_mesh_estimate(
     if input.speed != SpeedSource::Estimate {
         return Ok(None);
     }
-    let e = estimate_speed(
+    let e = estimate_stage_speed(
         input.samples,
         input.fs_hz,
         input.pinion_teeth,
+        input.wheel_teeth,
         None,
-        &cfg.speed,
+        &speed_config(cfg),
     )?;
     Ok(Some(e.mesh_frequency_hz))
+}
+
+/// The tacholess estimator's settings: the pipeline's harmonics and zero padding.
+fn speed_config(cfg: &PipelineConfig) -> DrivetrainSpeedConfig {
+    DrivetrainSpeedConfig {
+        harmonics: cfg.speed.harmonics,
+        oversample: cfg.speed.oversample,
+        ..DrivetrainSpeedConfig::default()
+    }
 }
