@@ -94,7 +94,7 @@ pub fn run(
         let suspect = health
             .as_ref()
             .and_then(|h| h.suspect.as_ref())
-            .map(|s| s.gear.as_str());
+            .and_then(|s| s.gear.as_deref());
         let title = file_title(&args.input, &loaded.column);
         let mut files = Vec::new();
         // The twin stage's own figures (TSA of both shafts, Poincaré cloud), then the
@@ -274,7 +274,21 @@ pub fn print_summary(path: &Path, g: &GearboxDiagnosis) {
             .unwrap_or_default(),
     );
     if let Some(s) = &g.suspect {
-        println!("suspect: {} ({}, shaft {:?})", s.gear, s.stage, s.shaft);
+        let what = match (&s.gear, &s.bearing, &s.stage) {
+            (Some(g), _, Some(st)) => format!("gear {g} ({st})"),
+            (Some(g), _, None) => format!("gear {g}"),
+            (None, Some(b), _) if s.alike.is_empty() => format!("bearing {b}"),
+            (None, Some(b), _) => format!("bearing {b} (or {})", s.alike.join(", ")),
+            (None, None, _) => "none".to_string(),
+        };
+        let kind = serde_json::to_value(s.fault_kind)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        println!(
+            "suspect: {what}, shaft {}, fault kind {kind}",
+            s.shaft.as_deref().unwrap_or("-")
+        );
         for e in s.evidence.iter().take(6) {
             println!(
                 "  {:<48} {:+6.1} dB  z {:+6.1}",

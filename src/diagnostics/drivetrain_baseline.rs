@@ -30,18 +30,24 @@
 //! constant displacement grow as f²), clamped to 2–10 %, and never past the geometric midpoint
 //! of the next bin. A record no bin covers is `unknown`.
 //!
-//! The suspect (when the verdict is alert or danger): a damaged tooth is a local fault that
-//! modulates the mesh once per revolution of its own gear, so the evidence for a gear is the
-//! largest rise z⁺ (positive z, any channel) of its own sideband family (spacing its own shaft's
-//! speed, around its own stage's mesh, at the orders no other gear on its shaft shares); a gear
-//! whose every order is shared with another gear of its shaft (the PHM 2009 idler's 96-tooth
-//! gear against its 48-tooth pinion) splits that evidence, ½·z⁺. Mesh-carrier levels change
-//! with load, wear, eccentricity and misalignment as much as with a damaged tooth, and they tell
-//! the stage, not the gear: they decide only when no gear's sidebands rose (the stage whose
-//! carriers, at harmonics no other stage shares, rose most; its gear with the larger sideband
-//! deviation). Falls are not evidence of damage (they count in the health indicator only). A
-//! gear is named only on evidence of at least half the alarm limit: an alarm raised by a
-//! bearing's envelope lines alone names no gear (`suspect` null; the deviations say what rose).
+//! The suspect (when the verdict is alert or danger), a gear or a bearing with the fault's kind:
+//! * a damaged tooth is a local fault that modulates the mesh once per revolution of its own
+//!   gear, so the evidence for a gear is the largest rise z⁺ (positive z, any channel) of its own
+//!   sideband family's level (spacing its own shaft's speed, around its own stage's mesh, at the
+//!   orders no other gear on its shaft shares; not its ratio to the mesh line, which also rises
+//!   where the carrier falls); a gear whose every
+//!   order is shared with another gear of its shaft (the PHM 2009 idler's 96-tooth gear against
+//!   its 48-tooth pinion) splits that evidence, ½·z⁺ (`fault_kind` `local_tooth`);
+//! * a bearing's evidence is the largest rise of its envelope lines (cage, races, ball spin); it
+//!   is named where it exceeds every gear's and no gear's evidence reaches the alarm limit (one
+//!   shaft's bearing lines fall on harmonics of another's: the PHM idler's inner-race line ×3
+//!   is the input shaft's) (`bearing`);
+//! * mesh-carrier levels change with load, wear, eccentricity and misalignment as much as with a
+//!   damaged tooth, and they tell the stage, not the gear: they decide only when neither rose
+//!   (the stage whose carriers, at harmonics no other stage shares, rose most; its gear with the
+//!   larger sideband deviation) (`distributed`);
+//! * evidence counts from half the alarm limit; an alarm that no rise of that size explains
+//!   (a fall, say) names the component of the largest deviation, so an alarm always names one.
 
 use super::baseline::chi2_quantile;
 use super::drivetrain::{family_is_shared, DrivetrainSpec, DrivetrainWindow, FeatureRole};
@@ -160,17 +166,47 @@ pub struct FeatureDeviation {
     pub z: f64,
 }
 
-/// The gear the evidence points to.
+/// What kind of fault the evidence suggests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKind {
+    /// A local tooth fault (crack, chip, broken tooth): the gear's own sideband family rose,
+    /// the mesh modulated once per revolution of that gear.
+    LocalTooth,
+    /// A distributed fault (eccentricity, wear, misalignment): the stage's mesh harmonics changed
+    /// with no sideband family of its own gear rising.
+    Distributed,
+    /// A rolling-element bearing: its envelope lines (cage, outer race, inner race, ball spin)
+    /// rose above every gear's evidence.
+    Bearing,
+}
+
+/// The component the evidence points to: a gear (with its stage) or a bearing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Suspect {
-    /// The gear, as the drivetrain file names it.
-    pub gear: String,
+    /// The gear, as the drivetrain file names it (null when a bearing is the suspect).
+    pub gear: Option<String>,
+    /// The bearing, as the drivetrain file names it (null when a gear is the suspect). Bearings of
+    /// one type on one shaft have the same fault frequencies and cannot be told apart; the first
+    /// in the file is named, the others are in `alike`.
+    #[serde(default)]
+    pub bearing: Option<String>,
+    /// Bearings indistinguishable from `bearing` (same shaft and fault frequencies).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alike: Vec<String>,
     /// Its shaft.
     pub shaft: Option<String>,
-    /// Its stage.
-    pub stage: String,
+    /// The gear's stage (null for a bearing).
+    pub stage: Option<String>,
+    /// The kind of fault the evidence suggests.
+    #[serde(default = "local_tooth")]
+    pub fault_kind: FaultKind,
     /// The features that point to it, largest |z| first.
     pub evidence: Vec<FeatureDeviation>,
+}
+
+fn local_tooth() -> FaultKind {
+    FaultKind::LocalTooth
 }
 
 /// The assessment of a record against a drivetrain baseline.
@@ -190,7 +226,7 @@ pub struct DrivetrainHealth {
     pub windows: usize,
     /// The largest deviations, largest |z| first (at most 12).
     pub deviations: Vec<FeatureDeviation>,
-    /// The suspect gear (none when healthy or unknown).
+    /// The suspect component (none when healthy or unknown).
     pub suspect: Option<Suspect>,
 }
 
@@ -552,7 +588,10 @@ impl DrivetrainBaseline {
         })
     }
 
-    /// The suspect gear (module docs).
+    /// The suspect component of an alarmed record (module docs): a gear on the rise of its own
+    /// sideband family's level, a bearing on the rise of its envelope
+    /// lines where that is larger and no gear's evidence reaches the alarm limit, else the stage whose own mesh lines rose most, else the component of the
+    /// largest deviation of any sign. An alarm always names a component.
     fn suspect(&self, devs: &[FeatureDeviation], min_evidence: f64) -> Option<Suspect> {
         let spec = &self.drivetrain;
         let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
@@ -563,69 +602,197 @@ impl DrivetrainBaseline {
                 .map(|(_, d)| d.z.max(0.0))
                 .fold(0.0, f64::max)
         };
-        let pick = |c: Vec<(usize, usize, f64)>| {
+        let pick = |c: Vec<(Component, f64)>| {
             c.into_iter()
-                .filter(|x| x.2 >= min_evidence)
-                .max_by(|a, b| a.2.total_cmp(&b.2))
+                .filter(|x| x.1 >= min_evidence)
+                .max_by(|a, b| a.1.total_cmp(&b.1))
         };
-        let mut own_scores = Vec::new();
+        let mut gears = Vec::new();
         for (s, st) in spec.stages.iter().enumerate() {
             for (g, gear) in st.gears.iter().enumerate() {
+                // The family's level, not its ratio to the mesh line: a ratio also rises where
+                // the carrier falls (PHM helical 5: stage 1's mesh line −12 dB, the input
+                // pinion's ratio +13 dB, its family unchanged).
                 let own = rises(&|r| *r == FeatureRole::Gear { stage: s, gear: g });
                 let share = if family_is_shared(spec, gear) {
                     0.5
                 } else {
                     1.0
                 };
-                own_scores.push((s, g, share * own));
+                gears.push((Component::Gear(s, g), share * own));
             }
         }
-        // No gear's sidebands rose: the stage whose own mesh carriers rose most, and its gear
-        // with the larger sideband deviation.
-        let by_carrier = || {
-            let mut c = Vec::new();
-            for (s, st) in spec.stages.iter().enumerate() {
-                let carrier = rises(&|r| match r {
+        let bearings: Vec<(Component, f64)> = (0..spec.bearings.len())
+            .map(|b| {
+                let own = rises(&|r| *r == FeatureRole::Bearing { bearing: b });
+                (Component::Bearing(b), own)
+            })
+            .collect();
+        let best_gear = pick(gears);
+        let best_bearing = pick(bearings);
+        // A gear whose own evidence reaches the alarm limit is named whatever a bearing shows
+        // (the envelope lines of one shaft's bearings fall on harmonics of another's, so a
+        // bearing's rise is the weaker evidence); below it, the larger evidence decides.
+        let chosen = match (best_gear, best_bearing) {
+            (Some(g), Some(b)) if b.1 > g.1 && g.1 < 2.0 * min_evidence => {
+                Some((b.0, FaultKind::Bearing))
+            }
+            (Some(g), _) => Some((g.0, FaultKind::LocalTooth)),
+            (None, Some(b)) => Some((b.0, FaultKind::Bearing)),
+            (None, None) => pick(self.by_carrier(devs)).map(|c| (c.0, FaultKind::Distributed)),
+        };
+        let (component, kind) = chosen.or_else(|| self.largest_deviation(devs))?;
+        Some(self.describe(component, kind, devs))
+    }
+
+    /// Candidates when no gear's sidebands and no bearing's lines rose: every gear of the stage
+    /// whose own mesh carriers (at harmonics no other stage shares) rose most, ranked by the
+    /// gear's sideband deviation.
+    fn by_carrier(&self, devs: &[FeatureDeviation]) -> Vec<(Component, f64)> {
+        let spec = &self.drivetrain;
+        let mut c = Vec::new();
+        for (s, st) in spec.stages.iter().enumerate() {
+            let carrier = self
+                .feature_roles
+                .iter()
+                .zip(devs)
+                .filter(|(r, _)| match r {
                     FeatureRole::Stage { stage, harmonic } => {
                         *stage == s && unique_mesh_line(spec, s, *harmonic)
                     }
                     _ => false,
-                });
-                for g in 0..st.gears.len() {
-                    let own = self
-                        .feature_roles
-                        .iter()
-                        .zip(devs)
-                        .filter(|(r, _)| **r == FeatureRole::Gear { stage: s, gear: g })
-                        .map(|(_, d)| d.z)
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    c.push((s, g, carrier + 1e-3 * own.tanh()));
-                }
+                })
+                .map(|(_, d)| d.z.max(0.0))
+                .fold(0.0, f64::max);
+            for g in 0..st.gears.len() {
+                let own = self
+                    .feature_roles
+                    .iter()
+                    .zip(devs)
+                    .filter(|(r, _)| **r == FeatureRole::Gear { stage: s, gear: g })
+                    .map(|(_, d)| d.z)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                c.push((Component::Gear(s, g), carrier + 1e-3 * own.tanh()));
             }
-            c
+        }
+        c
+    }
+
+    /// The component owning the largest |z| of all (rises and falls), for an alarm no rise
+    /// explains: a gear by its family or its stage's lines (a stage's line names the gear of
+    /// the stage with the larger own deviation), a bearing by its lines.
+    fn largest_deviation(&self, devs: &[FeatureDeviation]) -> Option<(Component, FaultKind)> {
+        let (role, _) = self
+            .feature_roles
+            .iter()
+            .zip(devs)
+            .filter(|(r, _)| **r != FeatureRole::Signal)
+            .max_by(|a, b| a.1.z.abs().total_cmp(&b.1.z.abs()))?;
+        let gear_dev = |s: usize, g: usize| {
+            self.feature_roles
+                .iter()
+                .zip(devs)
+                .filter(|(r, _)| own_family(r, s, g))
+                .map(|(_, d)| d.z.abs())
+                .fold(0.0, f64::max)
         };
-        let best = pick(own_scores).or_else(|| pick(by_carrier()));
-        let (s, g, _) = best?;
-        let gear = &spec.stages[s].gears[g];
+        let of_stage = |s: usize| {
+            let n = self.drivetrain.stages[s].gears.len();
+            let g = (0..n)
+                .max_by(|a, b| gear_dev(s, *a).total_cmp(&gear_dev(s, *b)))
+                .unwrap_or(0);
+            (Component::Gear(s, g), FaultKind::Distributed)
+        };
+        Some(match *role {
+            FeatureRole::Gear { stage, gear } | FeatureRole::GearRatio { stage, gear } => {
+                (Component::Gear(stage, gear), FaultKind::LocalTooth)
+            }
+            FeatureRole::Stage { stage, .. } | FeatureRole::StageRatio { stage } => of_stage(stage),
+            FeatureRole::Bearing { bearing } => (Component::Bearing(bearing), FaultKind::Bearing),
+            FeatureRole::Signal => return None,
+        })
+    }
+
+    /// The suspect's report: its names and the features that point to it.
+    fn describe(&self, c: Component, fault_kind: FaultKind, devs: &[FeatureDeviation]) -> Suspect {
+        let spec = &self.drivetrain;
+        let keep = |r: &FeatureRole| match (c, r) {
+            (Component::Gear(s, g), _) if own_family(r, s, g) => true,
+            (Component::Gear(s, _), FeatureRole::Stage { stage, .. })
+            | (Component::Gear(s, _), FeatureRole::StageRatio { stage }) => *stage == s,
+            (Component::Bearing(b), FeatureRole::Bearing { bearing }) => *bearing == b,
+            _ => false,
+        };
         let mut evidence: Vec<FeatureDeviation> = self
             .feature_roles
             .iter()
             .zip(devs)
-            .filter(|(r, _)| match r {
-                FeatureRole::Gear { stage, gear } => (*stage, *gear) == (s, g),
-                FeatureRole::Stage { stage, .. } => *stage == s,
-                _ => false,
-            })
+            .filter(|(r, _)| keep(r))
             .map(|(_, d)| d.clone())
             .collect();
         evidence.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
-        Some(Suspect {
-            gear: gear.name.clone(),
-            shaft: gear.shaft.clone(),
-            stage: spec.stages[s].name.clone(),
-            evidence,
-        })
+        match c {
+            Component::Gear(s, g) => {
+                let gear = &spec.stages[s].gears[g];
+                Suspect {
+                    gear: Some(gear.name.clone()),
+                    bearing: None,
+                    alike: Vec::new(),
+                    shaft: gear.shaft.clone(),
+                    stage: Some(spec.stages[s].name.clone()),
+                    fault_kind,
+                    evidence,
+                }
+            }
+            Component::Bearing(b) => {
+                let bearing = &spec.bearings[b];
+                let alike = spec
+                    .bearings
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, o)| *i != b && same_bearing_lines(o, bearing))
+                    .map(|(_, o)| o.name.clone())
+                    .collect();
+                Suspect {
+                    gear: None,
+                    bearing: Some(bearing.name.clone()),
+                    alike,
+                    shaft: Some(bearing.shaft.clone()),
+                    stage: None,
+                    fault_kind,
+                    evidence,
+                }
+            }
+        }
     }
+}
+
+/// A gear or a bearing of the drivetrain (indices into its stages' gears or its bearings).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Component {
+    /// Stage index, gear index in the stage.
+    Gear(usize, usize),
+    /// Bearing index.
+    Bearing(usize),
+}
+
+/// Whether `r` is gear `g` of stage `s`'s own sideband family, as a level or over the mesh line.
+fn own_family(r: &FeatureRole, s: usize, g: usize) -> bool {
+    matches!(r, FeatureRole::Gear { stage, gear } | FeatureRole::GearRatio { stage, gear }
+        if (*stage, *gear) == (s, g))
+}
+
+/// Two bearings with the same lines: on one shaft, with the same fault frequencies.
+fn same_bearing_lines(
+    a: &super::drivetrain::BearingSpec,
+    b: &super::drivetrain::BearingSpec,
+) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(1.0);
+    a.shaft == b.shaft
+        && close(a.ftf, b.ftf)
+        && close(a.bpfo, b.bpfo)
+        && close(a.bpfi, b.bpfi)
+        && close(a.bsf, b.bsf)
 }
 
 /// Whether mesh harmonic `h` of stage `s` is a line of that stage alone: not within 0.5 % of a
@@ -744,7 +911,9 @@ mod tests {
             h.reason
         );
         let s = h.suspect.unwrap();
-        assert_eq!(s.gear, "pinion 20T");
+        assert_eq!(s.gear.as_deref(), Some("pinion 20T"));
+        assert_eq!(s.fault_kind, FaultKind::LocalTooth);
+        assert!(s.bearing.is_none());
         assert_eq!(s.evidence[0].feature, "pinion");
         assert!(
             (s.evidence[0].change_db - 12.0).abs() < 1.0,
@@ -776,6 +945,82 @@ mod tests {
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
         // Bonferroni over 3 features at α = 1 %: z_lim = Φ⁻¹(1 − 0.01/6) = 2.935.
         assert!((h.z_limit - 2.935).abs() < 2e-3, "{}", h.z_limit);
+    }
+
+    /// The suspect's kind: a bearing whose envelope line rose above every gear's evidence is
+    /// named (with the bearing of the same type on its shaft as `alike`); a mesh line that rose
+    /// with no family rising is a distributed fault of its stage; an alarm on a fall alone still
+    /// names the component it belongs to.
+    #[test]
+    fn the_suspect_may_be_a_bearing_or_a_distributed_fault() {
+        let bearing = |name: &str| super::super::drivetrain::BearingSpec {
+            name: name.into(),
+            shaft: "in".into(),
+            shaft_ratio: 1.0,
+            ftf: 0.4,
+            bpfo: 3.1,
+            bpfi: 4.9,
+            bsf: 2.0,
+        };
+        let mut spec = spec();
+        spec.bearings = vec![bearing("in, drive end"), bearing("in, free end")];
+        let mut roles = roles();
+        roles.push(FeatureRole::Bearing { bearing: 0 });
+        roles.push(FeatureRole::Bearing { bearing: 1 });
+        let names: Vec<String> = ["mesh1", "pinion", "wheel", "b0/bpfo", "b1/bpfo"]
+            .map(String::from)
+            .to_vec();
+        let windows = |offset: [f64; 5], seed: u64| {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let g = Normal::new(0.0, 0.05).unwrap();
+            (0..8)
+                .map(|k| DrivetrainWindow {
+                    run: seed as usize,
+                    start_s: k as f64,
+                    reference_hz: 30.0,
+                    load_nm: Some(100.0),
+                    values: offset.iter().map(|o| o + g.sample(&mut rng)).collect(),
+                })
+                .collect::<Vec<_>>()
+        };
+        let b = DrivetrainBaseline::learn(
+            &windows([0.0; 5], 1),
+            names.clone(),
+            roles,
+            spec,
+            1000.0,
+            1.0,
+            Vec::new(),
+            Vec::new(),
+            &DrivetrainLearnConfig::default(),
+        )
+        .unwrap();
+        let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
+        let suspect = |offset: [f64; 5]| {
+            let h = b.assess(&windows(offset, 2), &names).unwrap();
+            assert!(
+                matches!(h.verdict, Verdict::Alert | Verdict::Danger),
+                "{}",
+                h.reason
+            );
+            h.suspect.expect("an alarm names a component")
+        };
+        let s = suspect([0.0, db(4.0), 0.0, db(15.0), db(15.0)]);
+        assert_eq!(s.bearing.as_deref(), Some("in, drive end"));
+        assert_eq!(s.alike, ["in, free end"]);
+        assert!(s.gear.is_none() && s.stage.is_none());
+        assert_eq!(s.fault_kind, FaultKind::Bearing);
+        assert_eq!(s.evidence[0].feature, "b0/bpfo");
+        let s = suspect([db(12.0), 0.0, db(-1.0), 0.0, 0.0]);
+        assert_eq!(s.fault_kind, FaultKind::Distributed);
+        assert_eq!(
+            s.gear.as_deref(),
+            Some("pinion 20T"),
+            "the larger own deviation"
+        );
+        let s = suspect([0.0, 0.0, db(-12.0), 0.0, 0.0]);
+        assert_eq!(s.gear.as_deref(), Some("wheel 50T"));
+        assert_eq!(s.fault_kind, FaultKind::LocalTooth);
     }
 
     /// Learned without load labels, a level gets the unseen-load spread τ_L on top of τ and a

@@ -250,7 +250,7 @@ fn row(r: &Record, h: &DrivetrainHealth) -> Row {
         file: r.file.clone(),
         verdict: h.verdict,
         hi: h.health_indicator,
-        suspect: h.suspect.as_ref().map(|s| s.gear.clone()),
+        suspect: h.suspect.as_ref().and_then(|s| s.gear.clone()),
     }
 }
 
