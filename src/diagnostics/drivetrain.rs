@@ -699,12 +699,19 @@ pub enum FeatureRole {
 }
 
 impl FeatureRole {
-    /// Whether the feature is a level (which follows the load), not a ratio of levels.
+    /// Whether the feature is a level, not a ratio of levels.
     pub fn is_level(&self) -> bool {
         !matches!(
             self,
             FeatureRole::StageRatio { .. } | FeatureRole::GearRatio { .. }
         )
+    }
+
+    /// Whether the feature is a level that carries the transmitted torque itself: a mesh line
+    /// (the dynamic mesh force grows with the load) or the overall level. A gear's sideband
+    /// family and a bearing's envelope lines are a fault's own evidence; they do not.
+    pub fn follows_load(&self) -> bool {
+        matches!(self, FeatureRole::Stage { .. } | FeatureRole::Signal)
     }
 }
 

@@ -14,11 +14,14 @@
 //! * a record's value of a feature is the median over its windows, so its own noise is
 //!   π/2 · s_w²/m for m windows.
 //!
-//! z_i = (x_i − μ_i)/σ_i with σ_i² = τ² + τ_L² + s_b² + s_w²(π/(2m) + 1/N), where τ_L
-//! ([`DrivetrainLearnConfig::tau_load_ln`], 6 dB) applies to line levels in a bin learned without
-//! load labels, whose load is unseen (ratios of levels — mesh2/mesh1, a gear's sidebands over
-//! mesh1 — hold across loads and get none: on the SpectraQuest rig the healthy mesh line rises
-//! 4.7 dB between 30 % and 40 % load while its ratios move by 3 dB). The alarm limit accounts
+//! z_i = (x_i − μ_i)/σ_i with σ_i² = τ_i² + τ_L² + s_b² + s_w²(π/(2m) + 1/N), where τ_i = τ for
+//! a level and √2·τ for a ratio of two levels (the difference of two logs, each repeatable to
+//! τ; on PHM 2009 a healthy repeat's stage-2 mesh2:mesh1 moved by 7 dB), and τ_L
+//! ([`DrivetrainLearnConfig::tau_load_ln`], 6 dB) applies to the mesh lines and the overall
+//! level in a bin learned without load labels, whose load is unseen: those carry the torque
+//! (on the SpectraQuest rig the healthy mesh line rises 4.7 dB between 30 % and 40 % load while
+//! its ratios — mesh2:mesh1, a gear's sidebands over mesh1 — move by 3 dB); a gear's sideband
+//! family and a bearing's lines are a fault's own evidence and keep τ. The alarm limit accounts
 //! for how many features are tested: z_lim = Φ⁻¹(1 − α/(2p)) (Bonferroni over p features, α = 1 %
 //! per healthy record by default), and HI = max_i |z_i| / z_lim, so HI = 1 is the alarm level
 //! whatever the number of channels, stages and bearings. healthy < 1 ≤ alert < 2 ≤ danger.
@@ -76,10 +79,11 @@ pub struct DrivetrainLearnConfig {
     pub prior_slope: f64,
     /// Fewest windows a bin may be learned from.
     pub min_windows: usize,
-    /// Spread of a line *level* (ln units; 0.69 = 6 dB) allowed for the operating load where
-    /// the bin was learned without load labels: the load then varies unseen between runs and
-    /// records, and a level follows it (the dynamic mesh force grows with the transmitted
-    /// torque, a factor of 2 between quarter and half load); ratios of levels do not get it.
+    /// Spread of a mesh line's level and the overall level (ln units; 0.69 = 6 dB) allowed for
+    /// the operating load where the bin was learned without load labels: the load then varies
+    /// unseen between runs and records, and these levels follow it (the dynamic mesh force
+    /// grows with the transmitted torque, a factor of 2 between quarter and half load).
+    /// Sideband families and bearing lines (a fault's own evidence) and ratios do not get it.
     #[serde(default = "default_tau_load_ln")]
     pub tau_load_ln: f64,
 }
@@ -532,12 +536,19 @@ impl DrivetrainBaseline {
             .map(|i| {
                 let x = median(&windows.iter().map(|w| w.values[i]).collect::<Vec<_>>());
                 let sw = bin.within_sd[i];
-                let tau_load = if load_unseen && self.feature_roles[i].is_level() {
+                let level = self.feature_roles[i].is_level();
+                // A ratio is the difference of two log levels, each repeatable to τ.
+                let tau_i = if level {
+                    tau
+                } else {
+                    std::f64::consts::SQRT_2 * tau
+                };
+                let tau_load = if load_unseen && self.feature_roles[i].follows_load() {
                     self.learn.tau_load_ln
                 } else {
                     0.0
                 };
-                let var = tau * tau
+                let var = tau_i * tau_i
                     + tau_load * tau_load
                     + bin.between_sd[i].powi(2)
                     + sw * sw * (std::f64::consts::FRAC_PI_2 / m + 1.0 / bin.n_windows as f64);
@@ -1023,11 +1034,12 @@ mod tests {
         assert_eq!(s.fault_kind, FaultKind::LocalTooth);
     }
 
-    /// Learned without load labels, a level gets the unseen-load spread τ_L on top of τ and a
-    /// ratio of levels does not: z = Δ / √(τ² + τ_L² + …) for the level, Δ / √(τ² + …) for the
-    /// ratio, so a 12-dB rise of a level alone is no alarm, and of a ratio is one.
+    /// Learned without load labels, a mesh line's level gets the unseen-load spread τ_L on top
+    /// of τ; a gear's sideband family keeps τ and a ratio of levels gets √2·τ: z = Δ / √(τ² +
+    /// τ_L² + …) for the mesh line, Δ / √(τ² + …) for the family, Δ / √(2τ² + …) for the ratio,
+    /// so a 12-dB rise of the mesh line alone is no alarm, and of the family or the ratio is one.
     #[test]
-    fn an_unseen_load_widens_levels_not_ratios() {
+    fn an_unseen_load_widens_the_mesh_lines_only() {
         let mut roles = roles();
         roles[2] = FeatureRole::GearRatio { stage: 0, gear: 1 };
         let w = run(0, 30.0, [0.0; 3], 8, 11);
@@ -1044,30 +1056,24 @@ mod tests {
         )
         .unwrap();
         let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
-        let z_of = |h: &DrivetrainHealth, name: &str| {
-            h.deviations.iter().find(|d| d.feature == name).unwrap().z
-        };
-        let level_up = run(1, 30.0, [0.0, db(12.0), 0.0], 1, 12);
-        let h = b.assess(&level_up, &names()).unwrap();
         let (tau, tau_l) = (b.learn.tau_ln, b.learn.tau_load_ln);
         let bin = &b.bins[0];
-        let sw = bin.within_sd[1];
-        let rest = sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
-        let want =
-            (level_up[0].values[1] - bin.mean[1]) / (tau * tau + tau_l * tau_l + rest).sqrt();
-        assert!((z_of(&h, "pinion") - want).abs() < 1e-9, "{}", h.reason);
-        assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
-        let ratio_up = run(2, 30.0, [0.0, 0.0, db(12.0)], 1, 13);
-        let h = b.assess(&ratio_up, &names()).unwrap();
-        let sw = bin.within_sd[2];
-        let rest = sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
-        let want = (ratio_up[0].values[2] - bin.mean[2]) / (tau * tau + rest).sqrt();
-        assert!((z_of(&h, "wheel") - want).abs() < 1e-9, "{}", h.reason);
-        assert!(
-            matches!(h.verdict, Verdict::Alert | Verdict::Danger),
-            "{}",
-            h.reason
-        );
+        let check = |i: usize, name: &str, var_tau: f64, alarm: bool| {
+            let mut offset = [0.0; 3];
+            offset[i] = db(12.0);
+            let test = run(1 + i, 30.0, offset, 1, 12 + i as u64);
+            let h = b.assess(&test, &names()).unwrap();
+            let sw = bin.within_sd[i];
+            let var = var_tau + sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
+            let want = (test[0].values[i] - bin.mean[i]) / var.sqrt();
+            let got = h.deviations.iter().find(|d| d.feature == name).unwrap().z;
+            assert!((got - want).abs() < 1e-9, "{name}: {got} vs {want}");
+            let alarmed = matches!(h.verdict, Verdict::Alert | Verdict::Danger);
+            assert_eq!(alarmed, alarm, "{name}: {}", h.reason);
+        };
+        check(0, "mesh1", tau * tau + tau_l * tau_l, false);
+        check(1, "pinion", tau * tau, true);
+        check(2, "wheel", 2.0 * tau * tau, true);
     }
 
     /// Bins: one bin gets the prior slope (±8.6 %); two bins 30 % apart are sized by their

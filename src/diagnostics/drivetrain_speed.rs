@@ -1,10 +1,11 @@
 //! Tacholess speed of a whole drivetrain: every stage's mesh line, its harmonics and the
 //! shaft-order sidebands of both its gears, tied together by the kinematics.
 //!
-//! A single mesh comb ([`super::speed::estimate_speed`]) can lock onto another stage's mesh or a
-//! comb of shaft harmonics; on a gearbox of several stages every candidate reference speed f
-//! predicts *all* lines at once (stage i meshes at m_i·f with sidebands at ±r·f for the shafts
-//! r of its gears), and only the true speed explains them together.
+//! A comb of one mesh and its ±shaft sidebands alone (the one-stage estimator this crate once
+//! had) can lock onto another stage's mesh or a comb of shaft harmonics; on a gearbox of
+//! several stages every candidate reference speed f predicts *all* lines at once (stage i meshes at m_i·f with sidebands at ±r·f for the shafts
+//! r of its gears), and only the true speed explains them together. One stage is a drivetrain of
+//! one stage ([`estimate_stage_speed`]): its mesh with the sidebands of both its gears' shafts.
 //!
 //! Method:
 //! 1. Hann amplitude spectrum, zero-padded `oversample`×, whitened by the piecewise-linear noise

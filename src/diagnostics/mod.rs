@@ -1,7 +1,7 @@
 //! Diagnostics: the pure signal-processing core (no I/O, no model), following
 //! `shared/spec/diagnostics.md`.
 //!
-//! Pipeline: [`tach::validate_pulses`] (or [`speed::estimate_speed`] +
+//! Pipeline: [`tach::validate_pulses`] (or [`drivetrain_speed::estimate_stage_speed`] +
 //! [`tach::synthetic_pulses`] without a tachometer) → [`order::order_track`] →
 //! [`tsa::tsa_of`] → [`signals::separate`] → [`indicators::compute_indicators`], with
 //! [`sidebands`] for line amplitudes of either shaft and [`baseline`] for the model-free health

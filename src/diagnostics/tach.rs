@@ -205,7 +205,7 @@ pub fn validate_pulses(times_s: &[f64], cfg: &TachConfig) -> DiagResult<Validate
 /// Synthetic once-per-revolution pulses for a constant shaft speed (the tacholess case):
 /// t_k = t0 + k / f_shaft for all t_k in `[t0, t0 + duration_s]`.
 ///
-/// Use it with a speed from [`crate::diagnostics::speed::estimate_speed`]; the outputs then carry the
+/// Use it with a speed from [`crate::diagnostics::drivetrain_speed::estimate_stage_speed`]; the outputs then carry the
 /// caveat that speed was estimated, not measured (spec step 1).
 pub fn synthetic_pulses(shaft_hz: f64, t0_s: f64, duration_s: f64) -> DiagResult<Vec<f64>> {
     check_positive(shaft_hz, "shaft_hz")?;

@@ -198,16 +198,7 @@ fn leave_one_load_out_separates_broken_from_healthy() {
     }
 }
 
-/// (b, strict) The healthy record is below HI 1 at *every* held-out load, including the ends of
-/// the load range where the baseline must extrapolate across load bins (the spec warns against
-/// exactly that). Known to fail at 40 %: the first mesh line of the healthy 40 % record lies
-/// ~9 σ above the 0–30 % healthy windows (load raises it, as damage does), healthy HI ≈ 1.66.
-/// Kept, ignored, so the gap stays visible: `cargo test --release --test real_data -- --ignored`.
-#[test]
-#[ignore = "fails at 40 % load (healthy HI ≈ 1.66): a baseline cannot extrapolate across load bins"]
-fn leave_one_load_out_strict_every_load() {
-    let Some(dir) = data_dir() else { return };
-    for f in leave_one_load_out(&dir) {
-        assert!(f.broken_hi >= 1.0 && f.healthy_hi < 1.0 && f.broken_hi > f.healthy_hi);
-    }
-}
+// The strict every-load version of this test, once ignored because the single-stage baseline
+// alarmed the healthy 40 % record (HI 1.66), is `drivetrains::
+// spectraquest_one_stage_leave_one_load_out_every_load`: the one front end's baseline, whose
+// level ratios hold across loads, passes it.

@@ -7,7 +7,7 @@
 //!
 //! Steps:
 //! 1. Speed: validated tach pulses of the pinion shaft (f_p = revolutions / time span), a given f_p,
-//!    or the tacholess mesh-comb estimate ([`crate::diagnostics::speed::estimate_speed`], then
+//!    or the tacholess mesh-comb estimate ([`crate::diagnostics::drivetrain_speed::estimate_stage_speed`], then
 //!    `speed_estimated = true`).
 //! 2. Each shaft is order-tracked and time-synchronously averaged. The pinion is tracked with
 //!    the tach (or synthetic constant-speed pulses). The wheel's pulses are derived from the
