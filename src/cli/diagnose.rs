@@ -15,6 +15,10 @@ use geartwin::diagnostics::DiagError;
 /// shorthand flags describe a one-stage drivetrain).
 pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
+    if args.twin {
+        // A wrong option is reported before any analysis.
+        check_twin_options(&args, &loaded.column)?;
+    }
     let fs_hz = loaded.fs(&args.signal)?;
     let n = span(&args, loaded.samples.len(), fs_hz)?;
     let baseline = match args
@@ -91,37 +95,14 @@ fn apply_twin(
 ) -> Result<()> {
     let duration_s = samples as f64 / fs_hz;
     use geartwin::twin::bank::{cached_bank, default_cache_dir};
-    use geartwin::twin::signatures::{estimate_defect, observable, verdict_of, SignatureSetup};
+    use geartwin::twin::signatures::{estimate_defect, verdict_of, SignatureSetup};
     // With a drivetrain file the model takes its twin stage's teeth (as the model commands do).
     let gearbox = super::model_args::GearboxArg {
         gearbox: args.signal.gearbox.clone(),
     };
     let config = gearbox.load(&args.model)?;
-    let (zp, zw) = (config.pinion.teeth as usize, config.wheel.teeth as usize);
-    if (zp, zw) != (d.pinion_teeth, d.wheel_teeth) {
-        bail!(
-            "--twin: the model has {zp} pinion and {zw} wheel teeth but the signal's stage has \
-             {} and {} (--pinion-teeth/--wheel-teeth or the drivetrain file's twin stage); make \
-             them agree",
-            d.pinion_teeth,
-            d.wheel_teeth
-        );
-    }
-    let name = match &args.observable {
-        Some(name) => name.clone(),
-        None if observable(column).is_some() => column.to_string(),
-        None => "acc_pinion_x_mps2".to_string(),
-    };
-    if observable(&name).is_none() {
-        bail!(
-            "--observable {name}: not a model observable; allowed: {}",
-            geartwin::daq::Channel::ALL
-                .iter()
-                .map(|c| c.name())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
+    check_twin_teeth(&config, d.pinion_teeth, d.wheel_teeth)?;
+    let name = twin_observable(args, column)?;
     // The bank is built at the measured speed, rounded to 0.1 rpm so nearby records share it.
     let rpm = (d.shaft_hz * 600.0).round() / 10.0;
     let config = config.with_override(&format!("operating.pinion_rpm={rpm}"))?;
@@ -140,6 +121,60 @@ fn apply_twin(
     }
     d.defect = Some(estimate);
     Ok(())
+}
+
+/// The model's teeth must be the twin stage's.
+fn check_twin_teeth(
+    config: &geartwin::model::config::Config,
+    pinion_teeth: usize,
+    wheel_teeth: usize,
+) -> Result<()> {
+    let (zp, zw) = (config.pinion.teeth as usize, config.wheel.teeth as usize);
+    if (zp, zw) != (pinion_teeth, wheel_teeth) {
+        bail!(
+            "--twin: the model has {zp} pinion and {zw} wheel teeth but the signal's stage has \
+             {pinion_teeth} and {wheel_teeth} (--pinion-teeth/--wheel-teeth or the drivetrain \
+             file's twin stage); make them agree"
+        );
+    }
+    Ok(())
+}
+
+/// `--twin`'s options checked before any analysis: the observable, and the model's teeth
+/// against the drivetrain's twin stage.
+fn check_twin_options(args: &DiagnoseArgs, column: &str) -> Result<()> {
+    twin_observable(args, column)?;
+    let dt = args.signal.drivetrain()?;
+    let spec = geartwin::diagnostics::drivetrain::DrivetrainSpec::from_drivetrain(&dt);
+    let Some(stage) = spec.twin_stage.map(|i| &spec.stages[i]) else {
+        bail!("--twin: the drivetrain has no parallel stage for the twin to model");
+    };
+    let gearbox = super::model_args::GearboxArg {
+        gearbox: args.signal.gearbox.clone(),
+    };
+    let config = gearbox.load(&args.model)?;
+    check_twin_teeth(&config, stage.gears[0].teeth, stage.gears[1].teeth)
+}
+
+/// The model observable `--twin` compares with (module docs of `--observable`), checked.
+fn twin_observable(args: &DiagnoseArgs, column: &str) -> Result<String> {
+    use geartwin::twin::signatures::observable;
+    let name = match &args.observable {
+        Some(name) => name.clone(),
+        None if observable(column).is_some() => column.to_string(),
+        None => "acc_pinion_x_mps2".to_string(),
+    };
+    if observable(&name).is_none() {
+        bail!(
+            "--observable {name}: not a model observable; allowed: {}",
+            geartwin::daq::Channel::ALL
+                .iter()
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(name)
 }
 
 /// Number of samples to analyse (all, or the first --window-s seconds).

@@ -167,7 +167,7 @@ mod tests {
         assert_eq!(fault_of(&vec![2.5; 1000]), Some(ChannelFault::Flat));
         let toggling: Vec<f64> = (0..1000).map(|i| 0.1 + 0.001 * (i % 2) as f64).collect();
         assert_eq!(fault_of(&toggling), Some(ChannelFault::Flat));
-        let e = check_channel("input_accel", &vec![0.0; 10]).unwrap_err();
+        let e = check_channel("input_accel", &[0.0; 10]).unwrap_err();
         assert!(e.to_string().contains("input_accel"), "{e}");
         assert!(e.to_string().contains("all zeros"), "{e}");
     }
