@@ -46,6 +46,7 @@ fn acquired_recording_reads_back_and_diagnoses() {
     assert_eq!(frames.len(), 3);
     let op = frames[0]
         .operating_point
+        .clone()
         .expect("the rig states its operating point");
     assert_eq!(
         (op.pinion_rpm, op.pinion_torque_nm),
@@ -314,6 +315,7 @@ fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
         assert_eq!(pinion, f.tach.pinion_pulse_times_ns);
         let op = f
             .operating_point
+            .clone()
             .expect("the rig states its operating point");
         assert_eq!(p["operating_point"]["pinion_rpm"].as_f64(), op.pinion_rpm);
         assert_eq!(

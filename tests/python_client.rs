@@ -156,3 +156,167 @@ fn python_subscribes_and_reads_the_recording() {
         "{counts}"
     );
 }
+
+/// The PHM 2009 records, from `$GEARTWIN_DATA_DIR` or `<crate>/../shared/data` (required in CI).
+fn phm_dir() -> Option<std::path::PathBuf> {
+    let found = [
+        std::env::var_os("GEARTWIN_DATA_DIR").map(std::path::PathBuf::from),
+        Some(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data").into()),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|p| p.join("phm09-gearbox"))
+    .find(|p| p.join("helical1_30hz_High_1.csv.gz").is_file());
+    if found.is_none() {
+        let msg = "no phm09-gearbox data (set GEARTWIN_DATA_DIR to the folder holding it)";
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        println!("SKIPPED: {msg}");
+    }
+    found
+}
+
+/// A real DAQ streams to the node: `geartwin twin --assets` (its own process) monitors three PHM
+/// 2009 helical runs published by an independent Python client as VibrationFrame v2 (the DAQ's
+/// channel names, the 10-pulse input tach, the load), against a baseline `geartwin baseline
+/// learn` made of other healthy runs. The held-out healthy repeat raises no damage alarm; the
+/// chipped and the broken idler pinion each raise an alarm on that gear, by its gearbox-file
+/// name, with `component_kind` gear; every frame is recorded (`inspect --json`).
+#[test]
+fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
+    let Some(data) = phm_dir() else { return };
+    ensure_python_packages();
+    let dir = common::temp_dir("daq-v2");
+    let gearbox = concat!(env!("CARGO_MANIFEST_DIR"), "/gearboxes/phm09-helical.toml");
+    let record = |name: &str| data.join(format!("{name}.csv.gz"));
+    // The healthy repeat helical1_30hz_High_2 is held out of the baseline.
+    let mut learn = vec!["baseline".to_string(), "learn".into()];
+    for r in [
+        "helical1_30hz_High_1",
+        "helical1_40hz_High_1",
+        "helical1_50hz_High_1",
+    ] {
+        learn.push(record(r).display().to_string());
+    }
+    let baseline = dir.join("helical.json");
+    learn.extend(
+        [
+            "--load-nm",
+            "20,20,20",
+            "--gearbox",
+            gearbox,
+            "--fs",
+            "66666.667",
+            "--column",
+            "input_accel",
+            "--column",
+            "output_accel",
+            "--tach-column",
+            "tach",
+            "--out",
+        ]
+        .map(String::from),
+    );
+    learn.push(baseline.display().to_string());
+    let args: Vec<&str> = learn.iter().map(String::as_str).collect();
+    let out = common::geartwin(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let runs = [
+        ("healthy", "helical1_30hz_High_2"),
+        ("chipped", "helical2_30hz_High_1"),
+        ("broken", "helical5_30hz_High_1"),
+    ];
+    let mut assets = String::new();
+    for (name, _) in runs {
+        // The baseline's path is relative to the assets file.
+        assets.push_str(&format!(
+            "[[asset]]\nname = \"{name}\"\ngearbox = \"{gearbox}\"\n\
+             channels = [\"input_accel\", \"output_accel\"]\nbaseline = \"helical.json\"\n\
+             window_s = 3.99\nhop_s = 3.99\nalarm = {{ persistence_k = 1, persistence_n = 1 }}\n\n"
+        ));
+    }
+    let assets_file = dir.join("assets.toml");
+    std::fs::write(&assets_file, assets).expect("assets file");
+
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let mcap = dir.join("run.mcap");
+    let twin = Command::new(env!("CARGO_BIN_EXE_geartwin"))
+        .args(["twin", "--listen", &endpoint, "--settle-s", "0", "--assets"])
+        .arg(&assets_file)
+        .arg("--record")
+        .arg(&mcap)
+        .args(["--duration", "300s"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("twin starts");
+    std::thread::sleep(Duration::from_secs(3));
+    let seen_path = dir.join("seen.json");
+    let mut daq = Command::new("python3");
+    daq.arg(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/python/daq_v2.py"
+    ))
+    .args(["--connect", &endpoint, "--out"])
+    .arg(&seen_path);
+    for (name, file) in runs {
+        daq.arg(format!("{name}={}", record(file).display()));
+    }
+    let daq = daq.output().expect("python DAQ runs");
+    let _ = Command::new("kill")
+        .args(["-TERM", &twin.id().to_string()])
+        .status();
+    let twin_out = twin.wait_with_output().expect("twin exits");
+    let log = String::from_utf8_lossy(&twin_out.stderr);
+    assert!(
+        daq.status.success(),
+        "DAQ: {}\ntwin: {log}",
+        String::from_utf8_lossy(&daq.stderr)
+    );
+    let seen: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&seen_path).expect("seen.json")).expect("json");
+    assert_eq!(seen["errors"].as_array().map(Vec::len), Some(0), "{seen}");
+    let damage_alarms = |asset: &str| -> Vec<String> {
+        seen["alarm"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter(|a| a["asset"] == asset && a["location"] != "sensor")
+            .filter(|a| a["state"] == "unacknowledged")
+            .map(|a| format!("{}/{}/{}", a["location"], a["level"], a["component_kind"]))
+            .collect()
+    };
+    let verdict = |asset: &str| seen["diagnosis"][asset][0]["verdict"].clone();
+    assert_eq!(verdict("healthy"), "healthy", "{seen}");
+    assert!(damage_alarms("healthy").is_empty(), "{seen}");
+    for asset in ["chipped", "broken"] {
+        assert!(
+            ["alert", "danger"].contains(&verdict(asset).as_str().unwrap_or("")),
+            "{seen}"
+        );
+        assert_eq!(
+            seen["diagnosis"][asset][0]["suspect"]["gear"], "idler pinion 24T",
+            "{seen}"
+        );
+        let alarms = damage_alarms(asset);
+        assert!(
+            alarms
+                .iter()
+                .any(|a| a.starts_with("\"idler pinion 24T\"/\"alert\"/\"gear\"")),
+            "{asset}: {alarms:?}"
+        );
+    }
+    // Every frame is in the recording (4 per run), read back by `inspect`.
+    let out = common::geartwin(&["inspect", &mcap.display().to_string(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let inspected: serde_json::Value = serde_json::from_slice(&out.stdout).expect("inspect json");
+    assert_eq!(inspected["per_schema"]["VibrationFrame"], 12, "{inspected}");
+}

@@ -31,6 +31,7 @@ fn alarm_event(i: u64) -> AlarmEvent {
     AlarmEvent {
         asset: "wt07-hss".into(),
         location: Location::Wheel,
+        component_kind: None,
         level: Level::Alert,
         state,
         previous_state: previous,
@@ -66,6 +67,7 @@ fn message(i: u64, samples: usize) -> RecordMessage {
                         .collect(),
                 }],
                 tach: FrameTach::default(),
+                tachs: Vec::new(),
                 operating_point: None,
             };
             RecordMessage::json(

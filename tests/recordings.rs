@@ -89,7 +89,7 @@ fn raised(alarms: &[AlarmEvent]) -> Vec<(Location, &'static str)> {
     alarms
         .iter()
         .filter(|e| e.state == AlarmState::Unacknowledged)
-        .map(|e| (e.location, e.level.as_str()))
+        .map(|e| (e.location.clone(), e.level.as_str()))
         .collect()
 }
 

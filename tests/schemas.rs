@@ -249,6 +249,11 @@ fn message(
         sensor_fault,
         details: Some(details),
         channels: vec![],
+        health_indicator: None,
+        verdict_reason: None,
+        reference_rpm: None,
+        suspect: None,
+        drivetrain: None,
         node: Some("twin-2".into()),
         ownership_epoch: Some(3),
     }
@@ -481,7 +486,7 @@ fn alarm_events_validate(estimates: &[DefectEstimate]) {
     };
     let mut events: Vec<AlarmEvent> = Vec::new();
     let mut n = AlarmNode::new(AlarmConfig::default()).expect("node");
-    let wa = |n: &AlarmNode| n.state(ASSET, Location::Wheel, Level::Alert);
+    let wa = |n: &AlarmNode| n.state(ASSET, &Location::Wheel, Level::Alert);
     let cmd = |n: &mut AlarmNode, events: &mut Vec<AlarmEvent>, action, t_s: u64| {
         let e = n
             .command(&command(Location::Wheel, Level::Alert, action), t_s * S)

@@ -238,7 +238,7 @@ fn decode_all<T: serde::de::DeserializeOwned>(sub: &zenoh::pubsub::Subscriber<Fi
 fn alarm_state(
     node: &TwinNode,
     asset: &str,
-    location: Location,
+    location: &Location,
     level: Level,
 ) -> Option<AlarmState> {
     node.status()
@@ -247,7 +247,7 @@ fn alarm_state(
         .find(|a| a.asset == asset)?
         .alarms
         .iter()
-        .find(|x| x.location == location && x.level == level)
+        .find(|x| x.location == *location && x.level == level)
         .map(|x| x.state)
 }
 
@@ -268,7 +268,7 @@ fn query_status(client: &Session, asset: &str) -> Option<NodeStatus> {
     serde_json::from_slice(&sample.payload().to_bytes()).ok()
 }
 
-fn command(asset: &str, location: Location, level: Level, user: &str, action: &str) -> Vec<u8> {
+fn command(asset: &str, location: &Location, level: Level, user: &str, action: &str) -> Vec<u8> {
     let mut c = serde_json::json!({"asset": asset, "location": location, "level": level,
         "user": user, "action": action});
     if action == "shelve" {
@@ -344,7 +344,7 @@ fn viewers_read_operators_command(
                     .iter()
                     .find(|x| x.state == AlarmState::Unacknowledged)
             })
-            .map(|x| (x.location, x.level))
+            .map(|x| (x.location.clone(), x.level))
     };
     // At least 90 % of the frames taken (a lost last frame shows in no counter), three windows
     // diagnosed, and the pinion defect has raised an alarm (k-of-n 3 of 5 over 5-s hops).
@@ -404,7 +404,7 @@ fn viewers_read_operators_command(
         window_index: 0,
         latest: None,
         alarms: vec![geartwin::alarm::AlarmSnapshot {
-            location,
+            location: location.clone(),
             level,
             own: AlarmState::Normal,
             shelve: None,
@@ -443,7 +443,7 @@ fn viewers_read_operators_command(
         "a viewer or DAQ became a member: {fleet:?}"
     );
     assert_eq!(
-        alarm_state(node, asset, location, level),
+        alarm_state(node, asset, &location, level),
         Some(AlarmState::Unacknowledged),
         "a forged state reached the node"
     );
@@ -463,14 +463,14 @@ fn viewers_read_operators_command(
         put_command_then_fence(
             viewer,
             asset,
-            command(asset, location, level, "viewer", action),
+            command(asset, &location, level, "viewer", action),
         );
         assert!(
             acks.try_recv().ok().flatten().is_none(),
             "the viewer's {action} reached the node"
         );
         assert_eq!(
-            alarm_state(node, asset, location, level),
+            alarm_state(node, asset, &location, level),
             Some(AlarmState::Unacknowledged),
             "the viewer's {action} changed the alarm"
         );
@@ -486,13 +486,13 @@ fn viewers_read_operators_command(
     operator
         .put(
             &key,
-            command(asset, location, level, "operator", "acknowledge"),
+            command(asset, &location, level, "operator", "acknowledge"),
         )
         .wait()
         .expect("operator ack");
     assert!(
         common::wait_until(Duration::from_secs(10), || alarm_state(
-            node, asset, location, level
+            node, asset, &location, level
         ) == Some(
             AlarmState::Acknowledged
         )),
@@ -500,12 +500,12 @@ fn viewers_read_operators_command(
         node.status()
     );
     operator
-        .put(&key, command(asset, location, level, "operator", "shelve"))
+        .put(&key, command(asset, &location, level, "operator", "shelve"))
         .wait()
         .expect("operator shelve");
     assert!(
         common::wait_until(Duration::from_secs(10), || alarm_state(
-            node, asset, location, level
+            node, asset, &location, level
         ) == Some(AlarmState::Shelved)),
         "the operator's shelve did not reach the node: {:?}",
         node.status()

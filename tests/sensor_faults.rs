@@ -44,7 +44,7 @@ fn raised(alarms: &[AlarmEvent]) -> Vec<Location> {
     alarms
         .iter()
         .filter(|e| e.state == AlarmState::Unacknowledged)
-        .map(|e| e.location)
+        .map(|e| e.location.clone())
         .collect()
 }
 

@@ -175,7 +175,7 @@ mod turbulence {
         alarms
             .iter()
             .filter(|e| e.state == AlarmState::Unacknowledged)
-            .map(|e| (e.location, e.time_ns))
+            .map(|e| (e.location.clone(), e.time_ns))
             .collect()
     }
 

@@ -145,6 +145,9 @@ pub struct AlarmConfig {
     pub wheel: LocationLimits,
     /// Pinion damage levels.
     pub pinion: LocationLimits,
+    /// The levels of every component of a drivetrain asset (gear or bearing), on its health
+    /// indicator: alert 1.0, danger 2.0 by default.
+    pub component: LocationLimits,
     /// The sensor-fault alarm, on the fault flag (1 faulted, 0 healthy): set at 1.0.
     pub sensor: LevelConfig,
     /// Maximum shelve time, one-shot and timed (s) (OPC UA Part 9 `MaxTimeShelved`).
@@ -161,6 +164,7 @@ impl Default for AlarmConfig {
         Self {
             wheel: LocationLimits::default(),
             pinion: LocationLimits::default(),
+            component: LocationLimits::new(HI_ALERT, HI_DANGER),
             sensor: LevelConfig {
                 set_limit: 1.0,
                 clear_fraction: 0.5,
@@ -186,8 +190,10 @@ impl AlarmConfig {
     }
 
     /// The level configuration of an alarm; `None` for a level the location lacks (sensor danger).
-    pub fn level(&self, key: AlarmKey) -> Option<&LevelConfig> {
-        match (key.location, key.level) {
+    pub fn level(&self, key: &AlarmKey) -> Option<&LevelConfig> {
+        match (&key.location, key.level) {
+            (Location::Component(_), Level::Alert) => Some(&self.component.alert),
+            (Location::Component(_), Level::Danger) => Some(&self.component.danger),
             (Location::Wheel, Level::Alert) => Some(&self.wheel.alert),
             (Location::Wheel, Level::Danger) => Some(&self.wheel.danger),
             (Location::Pinion, Level::Alert) => Some(&self.pinion.alert),
@@ -199,8 +205,10 @@ impl AlarmConfig {
 
     /// Checks every level and the quality limits.
     pub fn validate(&self) -> Result<(), AlarmError> {
-        for key in AlarmKey::ALL {
-            if let Some(level) = self.level(key) {
+        let component = [Level::Alert, Level::Danger]
+            .map(|l| AlarmKey::new(Location::Component("component".into()), l));
+        for key in AlarmKey::ALL.into_iter().chain(component) {
+            if let Some(level) = self.level(&key) {
                 level.validate(&key.to_string())?;
             }
         }

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::input::Evidence;
-use super::types::{AlarmState, Level, Location};
+use super::types::{AlarmState, ComponentKind, Level, Location};
 
 /// One alarm state change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -12,8 +12,12 @@ use super::types::{AlarmState, Level, Location};
 pub struct AlarmEvent {
     /// Asset (turbine) name.
     pub asset: String,
-    /// `wheel`, `pinion` or `sensor`.
+    /// `wheel`, `pinion`, `sensor`, or a drivetrain component's name.
     pub location: Location,
+    /// A drivetrain component's kind (`gear`, `bearing`); absent for the twin's and the sensor
+    /// alarms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component_kind: Option<ComponentKind>,
     /// `alert` or `danger`.
     pub level: Level,
     /// The state after the change.

@@ -68,6 +68,8 @@ pub struct AlarmInput {
     pub wheel: Option<f64>,
     /// Pinion scalar; `None`: no estimate, the pinion alarms hold.
     pub pinion: Option<f64>,
+    /// A drivetrain's components and their health indicators; a component left out holds.
+    pub components: Vec<(String, f64)>,
     /// A sensor fault in this record. It raises the sensor alarm (after its persistence) and
     /// suppresses the damage alarms at once, for this record (unless
     /// `damage_from_healthy_channels`).

@@ -44,7 +44,7 @@ pub use input::{AlarmInput, Evidence, Operating, SensorFault};
 pub use quality::{QualityMonitor, QualityReport};
 pub use snapshot::{AlarmSnapshot, ShelveSnapshot};
 pub use state::{Alarm, Transition};
-pub use types::{AlarmKey, AlarmState, Level, Location};
+pub use types::{AlarmKey, AlarmState, ComponentKind, Level, Location};
 
 /// The alarms of one asset, with the evidence of its latest record.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,10 +54,24 @@ struct AssetAlarms {
 }
 
 impl AssetAlarms {
-    fn new(config: &AlarmConfig) -> Self {
-        let alarms = AlarmKey::ALL
-            .iter()
-            .filter_map(|&k| config.level(k).map(|c| Alarm::new(k, *c)))
+    /// The five alarms of a twin asset, or, for a drivetrain asset, alert and danger of every
+    /// component and the sensor alarm.
+    fn new(config: &AlarmConfig, components: &[String]) -> Self {
+        let keys: Vec<AlarmKey> = if components.is_empty() {
+            AlarmKey::ALL.to_vec()
+        } else {
+            components
+                .iter()
+                .flat_map(|c| {
+                    [Level::Alert, Level::Danger]
+                        .map(|l| AlarmKey::new(Location::Component(c.clone()), l))
+                })
+                .chain([AlarmKey::new(Location::Sensor, Level::Alert)])
+                .collect()
+        };
+        let alarms = keys
+            .into_iter()
+            .filter_map(|k| config.level(&k).copied().map(|c| Alarm::new(k, c)))
             .collect();
         Self {
             alarms,
@@ -67,10 +81,10 @@ impl AssetAlarms {
 }
 
 /// Why an alarm is suppressed by design in this record, if it is.
-fn suppression(location: Location, input: &AlarmInput) -> Option<String> {
+fn suppression(location: &Location, input: &AlarmInput) -> Option<String> {
     match (input.operating, input.sensor_fault) {
         (Operating::Idle, _) => Some("machine idle".into()),
-        _ if location == Location::Sensor => None,
+        _ if *location == Location::Sensor => None,
         (Operating::OutOfBins, _) => Some("out of the operating bins".into()),
         (_, Some(f)) if !input.damage_from_healthy_channels => {
             Some(format!("sensor fault ({})", f.as_str()))
@@ -80,10 +94,15 @@ fn suppression(location: Location, input: &AlarmInput) -> Option<String> {
 }
 
 /// The value an alarm evaluates in this record.
-fn value(location: Location, input: &AlarmInput) -> Option<f64> {
+fn value(location: &Location, input: &AlarmInput) -> Option<f64> {
     match location {
         Location::Wheel => input.wheel,
         Location::Pinion => input.pinion,
+        Location::Component(name) => input
+            .components
+            .iter()
+            .find(|(c, _)| c == name)
+            .map(|(_, v)| *v),
         Location::Sensor => Some(if input.sensor_fault.is_some() {
             1.0
         } else {
@@ -96,6 +115,10 @@ fn value(location: Location, input: &AlarmInput) -> Option<f64> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AlarmNode {
     config: AlarmConfig,
+    /// The components of a drivetrain node (empty: the twin's wheel and pinion).
+    components: Vec<String>,
+    /// Their kinds.
+    component_kinds: BTreeMap<String, ComponentKind>,
     assets: BTreeMap<String, AssetAlarms>,
     quality: QualityMonitor,
 }
@@ -106,8 +129,24 @@ impl AlarmNode {
         config.validate()?;
         Ok(Self {
             config,
+            components: Vec::new(),
+            component_kinds: BTreeMap::new(),
             assets: BTreeMap::new(),
             quality: QualityMonitor::new(config.quality),
+        })
+    }
+
+    /// A node whose assets are drivetrains with these components (every gear and bearing of
+    /// the gearbox file, by name): alert and danger of each on its health indicator, and the
+    /// sensor alarm.
+    pub fn for_components(
+        config: AlarmConfig,
+        components: Vec<(String, ComponentKind)>,
+    ) -> Result<Self, AlarmError> {
+        Ok(Self {
+            components: components.iter().map(|c| c.0.clone()).collect(),
+            component_kinds: components.into_iter().collect(),
+            ..Self::new(config)?
         })
     }
 
@@ -118,18 +157,19 @@ impl AlarmNode {
 
     /// One record of one asset: the events of every alarm whose shown state changed.
     pub fn evaluate(&mut self, asset: &str, input: &AlarmInput) -> Vec<AlarmEvent> {
-        let config = self.config;
+        let (config, components) = (self.config, &self.components);
         let entry = self
             .assets
             .entry(asset.to_string())
-            .or_insert_with(|| AssetAlarms::new(&config));
+            .or_insert_with(|| AssetAlarms::new(&config, components));
         entry.evidence = input.evidence.clone();
         let mut changes = Vec::new();
         for alarm in &mut entry.alarms {
-            let loc = alarm.key().location;
+            let loc = &alarm.key().location;
             let why = suppression(loc, input);
-            if let Some(t) = alarm.evaluate(value(loc, input), why.as_deref(), input.time_ns) {
-                changes.push((alarm.key(), t));
+            let v = value(loc, input);
+            if let Some(t) = alarm.evaluate(v, why.as_deref(), input.time_ns) {
+                changes.push((alarm.key().clone(), t));
             }
         }
         self.publish(asset, changes, input.time_ns, None)
@@ -143,7 +183,7 @@ impl AlarmNode {
             let changes = self.assets.get_mut(&asset).map_or_else(Vec::new, |a| {
                 a.alarms
                     .iter_mut()
-                    .filter_map(|al| al.tick(time_ns).map(|t| (al.key(), t)))
+                    .filter_map(|al| al.tick(time_ns).map(|t| (al.key().clone(), t)))
                     .collect()
             });
             events.extend(self.publish(&asset, changes, time_ns, None));
@@ -154,7 +194,7 @@ impl AlarmNode {
     /// One operator command at `time_ns`. An invalid one changes nothing.
     pub fn command(&mut self, cmd: &AlarmCommand, time_ns: u64) -> Result<AlarmEvent, AlarmError> {
         let max_shelve_s = self.config.max_shelve_s;
-        let alarm = self.alarm_mut(&cmd.asset, cmd.location, cmd.level)?;
+        let alarm = self.alarm_mut(&cmd.asset, &cmd.location, cmd.level)?;
         let user = cmd.user.as_str();
         let t = match cmd.action {
             CommandAction::Acknowledge => alarm.acknowledge(user),
@@ -163,24 +203,27 @@ impl AlarmNode {
             CommandAction::RemoveFromService => alarm.remove_from_service(user),
             CommandAction::ReturnToService => alarm.return_to_service(user),
         }?;
-        let key = alarm.key();
+        let key = alarm.key().clone();
         let events = self.publish(&cmd.asset, vec![(key, t)], time_ns, Some(user));
         events.into_iter().next().ok_or(AlarmError::UnknownAlarm {
             asset: cmd.asset.clone(),
-            location: cmd.location,
+            location: cmd.location.clone(),
             level: cmd.level,
         })
     }
 
     /// The shown state of one alarm (`None`: unknown).
-    pub fn state(&self, asset: &str, location: Location, level: Level) -> Option<AlarmState> {
+    pub fn state(&self, asset: &str, location: &Location, level: Level) -> Option<AlarmState> {
         self.alarm(asset, location, level).map(Alarm::state)
     }
 
     /// Every alarm of an asset with its shown state, for the status queryable.
     pub fn states(&self, asset: &str) -> Vec<(AlarmKey, AlarmState)> {
         self.assets.get(asset).map_or_else(Vec::new, |a| {
-            a.alarms.iter().map(|al| (al.key(), al.state())).collect()
+            a.alarms
+                .iter()
+                .map(|al| (al.key().clone(), al.state()))
+                .collect()
         })
     }
 
@@ -196,9 +239,9 @@ impl AlarmNode {
     /// configuration no longer has is skipped; a snapshot that cannot be restored is an error
     /// and changes nothing.
     pub fn restore(&mut self, asset: &str, snapshots: &[AlarmSnapshot]) -> Result<(), AlarmError> {
-        let mut alarms = AssetAlarms::new(&self.config);
+        let mut alarms = AssetAlarms::new(&self.config, &self.components);
         for alarm in &mut alarms.alarms {
-            if let Some(s) = snapshots.iter().find(|s| s.key() == alarm.key()) {
+            if let Some(s) = snapshots.iter().find(|s| s.key() == *alarm.key()) {
                 *alarm = Alarm::restored(s, *alarm.config())?;
             }
         }
@@ -211,26 +254,30 @@ impl AlarmNode {
         self.quality.report(time_ns)
     }
 
-    fn alarm(&self, asset: &str, location: Location, level: Level) -> Option<&Alarm> {
-        let key = AlarmKey::new(location, level);
-        self.assets
-            .get(asset)
-            .and_then(|a| a.alarms.iter().find(|al| al.key() == key))
+    fn alarm(&self, asset: &str, location: &Location, level: Level) -> Option<&Alarm> {
+        self.assets.get(asset).and_then(|a| {
+            a.alarms
+                .iter()
+                .find(|al| al.key().location == *location && al.key().level == level)
+        })
     }
 
     fn alarm_mut(
         &mut self,
         asset: &str,
-        location: Location,
+        location: &Location,
         level: Level,
     ) -> Result<&mut Alarm, AlarmError> {
-        let key = AlarmKey::new(location, level);
         self.assets
             .get_mut(asset)
-            .and_then(|a| a.alarms.iter_mut().find(|al| al.key() == key))
+            .and_then(|a| {
+                a.alarms
+                    .iter_mut()
+                    .find(|al| al.key().location == *location && al.key().level == level)
+            })
             .ok_or_else(|| AlarmError::UnknownAlarm {
                 asset: asset.to_string(),
-                location,
+                location: location.clone(),
                 level,
             })
     }
@@ -256,12 +303,13 @@ impl AlarmNode {
         time_ns: u64,
         user: Option<&str>,
     ) -> AlarmEvent {
-        let node_alarm = (asset.to_string(), key);
+        let node_alarm = (asset.to_string(), key.clone());
+        let key_name = key.location.as_str().to_string();
         if t.activated {
             self.quality.record_activation(&node_alarm, time_ns);
         }
         let (severity, set_limit) = self
-            .alarm(asset, key.location, key.level)
+            .alarm(asset, &key.location, key.level)
             .map_or((0.0, 0.0), |a| (a.severity(), a.config().set_limit));
         let evidence = self
             .assets
@@ -271,6 +319,7 @@ impl AlarmNode {
         AlarmEvent {
             asset: asset.to_string(),
             location: key.location,
+            component_kind: self.component_kinds.get(&key_name).copied(),
             level: key.level,
             state: t.state,
             previous_state: t.previous,

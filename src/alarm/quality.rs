@@ -114,7 +114,7 @@ impl QualityMonitor {
             .iter()
             .map(|((asset, alarm), t)| ChatteringAlarm {
                 asset: asset.clone(),
-                alarm: *alarm,
+                alarm: alarm.clone(),
                 activations: count_since(t, time_ns, window),
             })
             .filter(|c| c.activations >= self.config.chatter_count)
@@ -168,7 +168,7 @@ mod tests {
         let mut q = QualityMonitor::new(QualityConfig::default());
         let locations = [Location::Wheel, Location::Pinion, Location::Sensor];
         for i in 0..10u64 {
-            q.record_activation(&alarm(locations[i as usize % 3]), i * 60 * S);
+            q.record_activation(&alarm(locations[i as usize % 3].clone()), i * 60 * S);
         }
         assert!(!q.is_flood(540 * S), "10 is not more than 10");
         q.record_activation(&alarm(Location::Wheel), 600 * S);

@@ -56,7 +56,7 @@ pub struct AlarmSnapshot {
 impl AlarmSnapshot {
     /// The alarm it is of.
     pub fn key(&self) -> AlarmKey {
-        AlarmKey::new(self.location, self.level)
+        AlarmKey::new(self.location.clone(), self.level)
     }
 
     /// Refuses a snapshot whose own state is a cover word.
@@ -67,7 +67,7 @@ impl AlarmSnapshot {
             | AlarmState::Acknowledged
             | AlarmState::ReturnedUnacknowledged => Ok(()),
             other => Err(AlarmError::InvalidSnapshot {
-                location: self.location,
+                location: self.location.clone(),
                 level: self.level,
                 reason: format!(
                     "own state `{other}` is a cover, not one of normal, unacknowledged, acknowledged, returned_unacknowledged"

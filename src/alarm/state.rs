@@ -107,7 +107,7 @@ impl Alarm {
     pub fn snapshot(&self) -> AlarmSnapshot {
         let (window, active, clear_since_ns) = self.detector.parts();
         AlarmSnapshot {
-            location: self.key.location,
+            location: self.key.location.clone(),
             level: self.key.level,
             own: self.own.state(),
             shelve: self.shelve.map(|s| ShelveSnapshot {
@@ -157,8 +157,8 @@ impl Alarm {
     }
 
     /// Which alarm.
-    pub fn key(&self) -> AlarmKey {
-        self.key
+    pub fn key(&self) -> &AlarmKey {
+        &self.key
     }
 
     /// Its configuration.

@@ -31,7 +31,7 @@ fn cmd(action: CommandAction) -> AlarmCommand {
 }
 
 fn wheel_alert(n: &AlarmNode) -> Option<AlarmState> {
-    n.state(ASSET, Location::Wheel, Level::Alert)
+    n.state(ASSET, &Location::Wheel, Level::Alert)
 }
 
 /// Raises the wheel alert (0.3: above alert 0.2, below danger 0.5) with three records from `t0_s`.
@@ -58,7 +58,7 @@ fn two_of_five_do_not_raise_the_third_does() {
     let events = n.evaluate(ASSET, &wheel(40, 0.3));
     assert_eq!(events.len(), 1);
     let e = &events[0];
-    assert_eq!((e.location, e.level), (Location::Wheel, Level::Alert));
+    assert_eq!((&e.location, e.level), (&Location::Wheel, Level::Alert));
     assert_eq!(
         (e.previous_state, e.state),
         (AlarmState::Normal, AlarmState::Unacknowledged)
@@ -66,7 +66,7 @@ fn two_of_five_do_not_raise_the_third_does() {
     assert_eq!(e.reason, "k-of-n 3/5 at or above 0.20");
     assert_eq!((e.severity, e.time_ns), (0.3, 40 * S));
     assert_eq!(
-        n.state(ASSET, Location::Wheel, Level::Danger),
+        n.state(ASSET, &Location::Wheel, Level::Danger),
         Some(AlarmState::Normal)
     );
 }
@@ -551,7 +551,7 @@ fn transitions(events: &[AlarmEvent]) -> Vec<(Location, Level, AlarmState, Alarm
         .iter()
         .map(|e| {
             (
-                e.location,
+                e.location.clone(),
                 e.level,
                 e.previous_state,
                 e.state,

@@ -7,10 +7,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::config::DefectGear;
 
-/// Where an alarm points: a defect location or the sensor itself.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[cfg_attr(test, derive(schemars::JsonSchema))]
-#[serde(rename_all = "lowercase")]
+/// Where an alarm points: a defect location of the twin's stage, the sensor itself, or a
+/// component (gear or bearing) of a drivetrain, by the name its gearbox file gives it.
+///
+/// On the wire a location is its name: `wheel`, `pinion`, `sensor`, or the component's name
+/// (`input pinion 16T`). [`Location::named`] is the one way from a name to a location, so a
+/// component a gearbox file calls `pinion` is the twin stage's pinion.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Location {
     /// Damage on the wheel (gear 1).
     Wheel,
@@ -18,15 +21,28 @@ pub enum Location {
     Pinion,
     /// Sensor fault (flat, noisy, missing data): its own alarm, which suppresses the others.
     Sensor,
+    /// Damage on a drivetrain's component, named as its gearbox file names it.
+    Component(String),
 }
 
 impl Location {
-    /// The wire word (`wheel`, `pinion`, `sensor`).
-    pub fn as_str(self) -> &'static str {
+    /// The location of a name (the wire form).
+    pub fn named(name: &str) -> Self {
+        match name {
+            "wheel" => Location::Wheel,
+            "pinion" => Location::Pinion,
+            "sensor" => Location::Sensor,
+            other => Location::Component(other.to_string()),
+        }
+    }
+
+    /// The wire word (`wheel`, `pinion`, `sensor`, or the component's name).
+    pub fn as_str(&self) -> &str {
         match self {
             Location::Wheel => "wheel",
             Location::Pinion => "pinion",
             Location::Sensor => "sensor",
+            Location::Component(name) => name,
         }
     }
 
@@ -39,10 +55,50 @@ impl Location {
         }
     }
 
-    /// True for the damage locations (wheel, pinion), whose alarms latch by default.
-    pub fn is_damage(self) -> bool {
+    /// True for the damage locations (wheel, pinion, components), whose alarms latch by default.
+    pub fn is_damage(&self) -> bool {
         !matches!(self, Location::Sensor)
     }
+}
+
+impl Serialize for Location {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for Location {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        if name.is_empty() {
+            return Err(serde::de::Error::custom(
+                "an alarm location is `wheel`, `pinion`, `sensor` or a component's name, not empty",
+            ));
+        }
+        Ok(Location::named(&name))
+    }
+}
+
+#[cfg(test)]
+impl schemars::JsonSchema for Location {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Location".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({ "type": "string" })
+    }
+}
+
+/// The kind of a drivetrain component an alarm points to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(rename_all = "lowercase")]
+pub enum ComponentKind {
+    /// A gear of a stage.
+    Gear,
+    /// A rolling-element bearing.
+    Bearing,
 }
 
 impl fmt::Display for Location {
@@ -79,9 +135,9 @@ impl fmt::Display for Level {
 }
 
 /// One alarm of an asset: a (location, level) pair. The sensor alarm has the `alert` level only.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct AlarmKey {
-    /// Wheel, pinion or sensor.
+    /// Wheel, pinion, sensor or a component.
     pub location: Location,
     /// Alert or danger.
     pub level: Level,

@@ -143,7 +143,7 @@ pub fn to_command(
     };
     Ok(AlarmCommand {
         asset: request.asset.clone(),
-        location: request.location,
+        location: request.location.clone(),
         level: request.level,
         user,
         action,
@@ -197,7 +197,7 @@ mod tests {
         let c = to_command(&r, &operator(), 3600).expect("allowed");
         assert_eq!(c.user, "anna");
         assert_eq!(c.action, CommandAction::Acknowledge);
-        assert_eq!((c.location, c.level), (Location::Pinion, Level::Alert));
+        assert_eq!((&c.location, c.level), (&Location::Pinion, Level::Alert));
         // The same JSON an operator console puts on …/alarm/ack.
         let wire = serde_json::to_value(&c).expect("json");
         assert_eq!(wire["action"], "acknowledge");

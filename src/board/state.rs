@@ -161,20 +161,20 @@ pub struct AssetBoard {
 impl AssetBoard {
     /// What the tile says: the most urgent active alarm, else the diagnosis' state.
     pub fn condition(&self) -> Condition {
-        let active = |loc: &dyn Fn(Location) -> bool, level: Level| {
+        let active = |loc: &dyn Fn(&Location) -> bool, level: Level| {
             self.alarms
                 .values()
-                .any(|a| loc(a.location) && a.level == level && a.active)
+                .any(|a| loc(&a.location) && a.level == level && a.active)
         };
-        let damage = |l: Location| l != Location::Sensor;
+        let damage = |l: &Location| *l != Location::Sensor;
         if active(&damage, Level::Danger) {
             return Condition::Danger;
         }
         if active(&damage, Level::Alert) {
             return Condition::Alert;
         }
-        if active(&|l| l == Location::Sensor, Level::Alert)
-            || active(&|l| l == Location::Sensor, Level::Danger)
+        if active(&|l| *l == Location::Sensor, Level::Alert)
+            || active(&|l| *l == Location::Sensor, Level::Danger)
         {
             return Condition::SensorFault;
         }
@@ -426,10 +426,10 @@ impl BoardState {
         let a = self.entry(&e.asset);
         a.node = e.node.clone().or(a.node.take());
         a.alarms.insert(
-            (e.location, e.level),
+            (e.location.clone(), e.level),
             AlarmRow {
                 asset: e.asset.clone(),
-                location: e.location,
+                location: e.location.clone(),
                 level: e.level,
                 state: e.state,
                 active: is_active(e.state),
@@ -469,10 +469,10 @@ impl BoardState {
             for alarm in &s.alarms {
                 let row = a
                     .alarms
-                    .entry((alarm.location, alarm.level))
+                    .entry((alarm.location.clone(), alarm.level))
                     .or_insert_with(|| AlarmRow {
                         asset: s.asset.clone(),
-                        location: alarm.location,
+                        location: alarm.location.clone(),
                         level: alarm.level,
                         state: AlarmState::Normal,
                         active: false,
@@ -480,7 +480,7 @@ impl BoardState {
                         since_ns: 0,
                         since_wall_ns: now_ns,
                         severity: 0.0,
-                        set_limit: set_limit(&limits, alarm.location, alarm.level),
+                        set_limit: set_limit(&limits, &alarm.location, alarm.level),
                         reason: String::new(),
                         user: None,
                         evidence: None,
@@ -512,10 +512,11 @@ impl BoardState {
 }
 
 /// The set limit of an alarm under `limits`.
-pub fn set_limit(limits: &AlarmConfig, location: Location, level: Level) -> f64 {
+pub fn set_limit(limits: &AlarmConfig, location: &Location, level: Level) -> f64 {
     let l = match location {
         Location::Wheel => &limits.wheel,
         Location::Pinion => &limits.pinion,
+        Location::Component(_) => &limits.component,
         Location::Sensor => return limits.sensor.set_limit,
     };
     match level {

@@ -2,19 +2,18 @@
 //! every shaft's speed, every stage's gears, the bearings, the envelope — and, with a drivetrain
 //! baseline, the verdict and the suspect gear named as the drivetrain file names it.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use serde::Serialize;
 use std::path::Path;
 
 use super::diagnose_args::{file_title, DiagnoseArgs};
 use super::signal_args::LoadedSignal;
 use geartwin::diagnostics::drivetrain::{
-    diagnose_drivetrain, drivetrain_windows, BearingReport, DrivetrainAnalysis, DrivetrainConfig,
-    DrivetrainInput, DrivetrainSpec, EnvelopeReport, ReferenceSpeedKind, ShaftReport, StageReport,
+    diagnose_drivetrain, BearingReport, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
+    DrivetrainSpec, EnvelopeReport, ReferenceSpeedKind, ShaftReport, StageReport,
 };
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use geartwin::diagnostics::drivetrain_speed::DrivetrainSpeedEstimate;
-use geartwin::diagnostics::pipeline::Windowing;
 use geartwin::diagnostics::report::{Diagnosis, SpeedKind, Verdict};
 use geartwin::drivetrain::Drivetrain;
 
@@ -128,34 +127,7 @@ fn assess(
     cfg: &DrivetrainConfig,
     a: &DrivetrainAnalysis,
 ) -> Result<DrivetrainHealth> {
-    if (b.fs_hz - input.fs_hz).abs() > 1e-6 * b.fs_hz {
-        bail!(
-            "the baseline was learned at fs {} Hz, this record is at {} Hz",
-            b.fs_hz,
-            input.fs_hz
-        );
-    }
-    let len = input.channels[0].samples.len();
-    let w = (b.window_s * input.fs_hz).round() as usize;
-    if w == 0 || w > len {
-        bail!(
-            "record ({:.3} s) shorter than the baseline window ({:.3} s)",
-            len as f64 / input.fs_hz,
-            b.window_s
-        );
-    }
-    if b.feature_names.len() != a.feature_names.len() || b.drivetrain.stages != spec.stages {
-        bail!(
-            "the baseline was learned on another drivetrain or other channels (baseline: {} \
-             features from {}; this record: {} features); learn it with the same --gearbox and \
-             --column options",
-            b.feature_names.len(),
-            b.sources.join(", "),
-            a.feature_names.len()
-        );
-    }
-    let (windows, names, _) = drivetrain_windows(input, spec, cfg, 0, Windowing::Length(w))?;
-    Ok(b.assess(&windows, &names)?)
+    Ok(b.assess_record(input, spec, cfg, a)?)
 }
 
 fn report(

@@ -55,6 +55,12 @@ pub struct TwinArgs {
     /// Monitor only these assets (repeatable); default: every asset seen.
     #[arg(long = "asset", value_name = "NAME")]
     assets: Vec<String>,
+    /// Monitor the real drivetrains of this assets file instead (one `[[asset]]` per asset:
+    /// name, gearbox, channels as the DAQ names them, baseline, window_s, hop_s, alarm; paths
+    /// relative to the file). Each window runs the drivetrain front end over all the asset's
+    /// channels, judges it against its baseline and raises alarms per gear and bearing.
+    #[arg(long = "assets", value_name = "FILE.toml", conflicts_with = "assets")]
+    assets_file: Option<PathBuf>,
     /// Node name (liveliness token and node status key).
     #[arg(long, default_value = "twin-1")]
     node: String,
@@ -135,8 +141,13 @@ pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
 
 /// Prints one alarm change as one line.
 pub fn alarm_line(e: &AlarmEvent) -> String {
+    // A component alarm evaluates its health indicator; the twin's, the severity S.
+    let what = match e.location {
+        geartwin::alarm::Location::Component(_) => "HI",
+        _ => "S",
+    };
     format!(
-        "ALARM {:<14} {:>6}/{:<6} {:>24} → {:<24} S = {:.3}  t = {:.1} s  {}",
+        "ALARM {:<14} {:>6}/{:<6} {:>24} → {:<24} {what} = {:.3}  t = {:.1} s  {}",
         e.asset,
         e.location.as_str(),
         e.level.as_str(),
@@ -185,6 +196,31 @@ pub fn run(args: TwinArgs) -> Result<()> {
     });
     let mut config = NodeConfig::new(settings, &args.node);
     config.assets = args.assets.clone();
+    if let Some(path) = &args.assets_file {
+        let file = geartwin::twin::assets::load(path)?;
+        for a in &file.assets {
+            eprintln!(
+                "asset `{}`: {} ({} stage(s), {} bearing(s)), channels {}, window {:.3} s every \
+                 {:.3} s, baseline {}",
+                a.name,
+                a.gearbox_path.display(),
+                a.spec.stages.len(),
+                a.spec.bearings.len(),
+                a.channels
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                a.window_s,
+                a.hop_s,
+                a.baseline_path.display()
+            );
+        }
+        config.assets = file.names();
+        config.capacity = config.capacity.max(file.assets.len());
+        config.max_known_assets = config.max_known_assets.max(file.assets.len());
+        config.drivetrain_assets = Some(Arc::new(file));
+    }
     config.queue_capacity = args.queue;
     config.queue_bytes = args.queue_mib.saturating_mul(1 << 20);
     if let Some(c) = args.capacity {

@@ -53,8 +53,12 @@
 //!   (a fall, say) names the component of the largest deviation, so an alarm always names one.
 
 use super::baseline::chi2_quantile;
-use super::drivetrain::{family_is_shared, DrivetrainSpec, DrivetrainWindow, FeatureRole};
+use super::drivetrain::{
+    drivetrain_windows, family_is_shared, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
+    DrivetrainSpec, DrivetrainWindow, FeatureRole,
+};
 use super::error::{DiagError, DiagResult};
+use super::pipeline::Windowing;
 use super::report::Verdict;
 use crate::analysis::stats::median;
 use serde::{Deserialize, Serialize};
@@ -161,6 +165,7 @@ pub struct DrivetrainBaseline {
 
 /// A feature's deviation from the baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct FeatureDeviation {
     /// Feature name.
     pub feature: String,
@@ -172,6 +177,7 @@ pub struct FeatureDeviation {
 
 /// What kind of fault the evidence suggests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum FaultKind {
     /// A local tooth fault (crack, chip, broken tooth): the gear's own sideband family rose,
@@ -187,6 +193,7 @@ pub enum FaultKind {
 
 /// The component the evidence points to: a gear (with its stage) or a bearing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct Suspect {
     /// The gear, as the drivetrain file names it (null when a bearing is the suspect).
     pub gear: Option<String>,
@@ -232,6 +239,42 @@ pub struct DrivetrainHealth {
     pub deviations: Vec<FeatureDeviation>,
     /// The suspect component (none when healthy or unknown).
     pub suspect: Option<Suspect>,
+    /// Every gear and bearing with its own health indicator (empty when unknown).
+    #[serde(default)]
+    pub components: Vec<ComponentHealth>,
+}
+
+/// One component's health in a record: what the per-component alarms evaluate.
+///
+/// A gear's own HI is the largest rise of its own sideband family over z_lim, a bearing's the
+/// largest rise of its envelope lines; the suspect carries the record's HI (the record's alarm
+/// is its alarm). So no component of a healthy record reaches 1, and an alarmed record's
+/// suspect always does. Where a gear's own evidence reaches the alarm limit, every bearing but
+/// the suspect is `masked`: a damaged tooth's impacts excite the envelope band, so all bearing
+/// lines rise with them (PHM 2009 helical 5, a broken idler pinion: all six bearings' lines
+/// rose by more than twice the limit), and their rise is no evidence of their own.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ComponentHealth {
+    /// The name in the gearbox file.
+    pub name: String,
+    /// `gear` or `bearing`.
+    pub kind: ComponentKindName,
+    /// Its health indicator (alert at 1).
+    pub health_indicator: f64,
+    /// Its evidence is explained by a gear's fault (a bearing while a gear's own evidence
+    /// reaches the alarm limit): reported, not alarmed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub masked: bool,
+}
+
+/// A component's kind, as [`ComponentHealth`] states it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ComponentKindName {
+    /// A gear.
+    Gear,
+    /// A bearing.
+    Bearing,
 }
 
 fn sd(v: &[f64], mean: f64) -> f64 {
@@ -521,6 +564,7 @@ impl DrivetrainBaseline {
             windows: windows.len(),
             deviations: Vec::new(),
             suspect: None,
+            components: Vec::new(),
         };
         let Some(bin) = self.bin_for(speed, load) else {
             let l = load.map_or(" (load not given)".to_string(), |l| format!(" at load {l}"));
@@ -567,6 +611,7 @@ impl DrivetrainBaseline {
         } else {
             self.suspect(&devs, 0.5 * z_limit)
         };
+        let components = self.component_health(&devs, z_limit, hi, suspect.as_ref());
         let mut sorted = devs.clone();
         sorted.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
         sorted.truncate(12);
@@ -596,7 +641,112 @@ impl DrivetrainBaseline {
             windows: windows.len(),
             deviations: sorted,
             suspect,
+            components,
         })
+    }
+
+    /// Judges a whole record (or a node's window): cuts it into windows of the baseline's
+    /// length and assesses them, after checking that the record is of this baseline's drivetrain,
+    /// channels and sample rate.
+    pub fn assess_record(
+        &self,
+        input: &DrivetrainInput,
+        spec: &DrivetrainSpec,
+        cfg: &DrivetrainConfig,
+        analysis: &DrivetrainAnalysis,
+    ) -> DiagResult<DrivetrainHealth> {
+        let invalid = |reason: String| DiagError::InvalidParameter {
+            name: "baseline",
+            reason,
+        };
+        if (self.fs_hz - input.fs_hz).abs() > 1e-6 * self.fs_hz {
+            return Err(invalid(format!(
+                "the baseline was learned at fs {} Hz, this record is at {} Hz",
+                self.fs_hz, input.fs_hz
+            )));
+        }
+        let len = input.channels.first().map_or(0, |c| c.samples.len());
+        let w = (self.window_s * input.fs_hz).round() as usize;
+        if w == 0 || w > len {
+            return Err(invalid(format!(
+                "record ({:.3} s) shorter than the baseline window ({:.3} s)",
+                len as f64 / input.fs_hz,
+                self.window_s
+            )));
+        }
+        if self.feature_names.len() != analysis.feature_names.len()
+            || self.drivetrain.stages != spec.stages
+        {
+            return Err(invalid(format!(
+                "the baseline was learned on another drivetrain or other channels (baseline: {} \
+                 features from {}; this record: {} features from channels {}); learn it with \
+                 the same gearbox and channels",
+                self.feature_names.len(),
+                self.sources.join(", "),
+                analysis.feature_names.len(),
+                input
+                    .channels
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        let (windows, names, _) = drivetrain_windows(input, spec, cfg, 0, Windowing::Length(w))?;
+        self.assess(&windows, &names)
+    }
+
+    /// Every gear's and bearing's own health indicator ([`ComponentHealth`]).
+    fn component_health(
+        &self,
+        devs: &[FeatureDeviation],
+        z_limit: f64,
+        hi: f64,
+        suspect: Option<&Suspect>,
+    ) -> Vec<ComponentHealth> {
+        let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
+            self.feature_roles
+                .iter()
+                .zip(devs)
+                .filter(|(r, _)| keep(r))
+                .map(|(_, d)| d.z.max(0.0))
+                .fold(0.0, f64::max)
+                / z_limit
+        };
+        let suspect_name = suspect.and_then(|s| s.gear.as_ref().or(s.bearing.as_ref()));
+        let mut out = Vec::new();
+        let spec = &self.drivetrain;
+        let mut gear_evidence: f64 = 0.0;
+        for (s, st) in spec.stages.iter().enumerate() {
+            for (g, gear) in st.gears.iter().enumerate() {
+                let own = rises(&|r| *r == FeatureRole::Gear { stage: s, gear: g });
+                // As the suspect weighs it: a family shared with another gear counts half.
+                let share = if family_is_shared(spec, gear) {
+                    0.5
+                } else {
+                    1.0
+                };
+                gear_evidence = gear_evidence.max(share * own);
+                out.push((gear.name.clone(), ComponentKindName::Gear, own));
+            }
+        }
+        for (b, bearing) in spec.bearings.iter().enumerate() {
+            let own = rises(&|r| *r == FeatureRole::Bearing { bearing: b });
+            out.push((bearing.name.clone(), ComponentKindName::Bearing, own));
+        }
+        out.into_iter()
+            .map(|(name, kind, own)| {
+                let is_suspect = suspect_name == Some(&name);
+                ComponentHealth {
+                    health_indicator: if is_suspect { own.max(hi) } else { own.min(hi) },
+                    masked: !is_suspect
+                        && kind == ComponentKindName::Bearing
+                        && gear_evidence >= 1.0,
+                    name,
+                    kind,
+                }
+            })
+            .collect()
     }
 
     /// The suspect component of an alarmed record (module docs): a gear on the rise of its own

@@ -139,6 +139,7 @@ mod tests {
         AlarmEvent {
             asset: "wt07-hss".into(),
             location: Location::Wheel,
+            component_kind: None,
             level,
             state,
             previous_state: previous,

@@ -9,7 +9,7 @@ use crate::daq::SensorError;
 use crate::daq::{SensorBlock, SensorConfig, SensorStream};
 use crate::model::{Config, GearModel, OperatingProfile, Operation};
 use crate::stream::messages::{
-    s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame, SCHEMA_VERSION,
+    s_to_ns, FrameChannel, FrameOperatingPoint, FrameTach, VibrationFrame, SCHEMA_VERSION,
 };
 
 /// What one simulated asset does.
@@ -150,9 +150,11 @@ impl RigAsset {
                 pinion_pulse_times_ns: to_rig(&self.block.pinion_tach_s),
                 wheel_pulse_times_ns: to_rig(&self.block.wheel_tach_s),
             },
-            operating_point: Some(OperatingPoint {
+            tachs: Vec::new(),
+            operating_point: Some(FrameOperatingPoint {
                 pinion_rpm: Some(op.pinion_rpm),
                 pinion_torque_nm: Some(op.pinion_torque_nm),
+                ..FrameOperatingPoint::default()
             }),
         };
         self.next_index += n as u64;

@@ -16,12 +16,22 @@ pub const VIBRATION_FRAME_NAME: &str = "VibrationFrame";
 /// Version of every message schema this build speaks.
 pub const SCHEMA_VERSION: u32 = 1;
 
-/// One block of samples of one asset (`schemas/VibrationFrame.json`, version 1).
+/// The frame schema versions this build reads: 1 (the rig's pinion and wheel tach, the
+/// model's channel names) and 2 (free channel names, a tach on any shaft, a DAQ's operating
+/// point).
+pub const FRAME_VERSIONS: [u32; 2] = [1, 2];
+
+/// One block of samples of one asset (`schemas/VibrationFrame.json`, versions 1 and 2).
+///
+/// Version 1 carries `tach` (once-per-revolution pulses of the pinion and the wheel) and an
+/// operating point of the pinion; version 2 carries `tachs` (any shaft, any pulses per
+/// revolution) and an operating point as a DAQ states it. [`VibrationFrame::tach_trains`] reads
+/// the pulses of either.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct VibrationFrame {
-    /// Always 1.
+    /// 1 or 2 ([`FRAME_VERSIONS`]).
     pub schema_version: u32,
     /// Asset id.
     pub asset: String,
@@ -33,11 +43,92 @@ pub struct VibrationFrame {
     pub sample_rate_hz: f64,
     /// The channels.
     pub channels: Vec<FrameChannel>,
-    /// Tachometer pulses inside the frame.
+    /// Version 1: once-per-revolution pulses of pinion and wheel inside the frame.
+    #[serde(default, skip_serializing_if = "FrameTach::is_empty")]
     pub tach: FrameTach,
+    /// Version 2: the tach trains inside the frame, one per shaft that has a tach.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tachs: Vec<ShaftTach>,
     /// Speed and torque when the source knows them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub operating_point: Option<OperatingPoint>,
+    pub operating_point: Option<FrameOperatingPoint>,
+}
+
+/// One tach train of a version-2 frame.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ShaftTach {
+    /// The shaft, as the asset's gearbox file names it.
+    pub shaft: String,
+    /// Pulses per revolution of that shaft.
+    pub pulses_per_rev: u32,
+    /// Pulse times inside the frame (ns).
+    pub pulse_times_ns: Vec<u64>,
+}
+
+/// A tach train of a frame of either version, borrowed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TachTrain<'a> {
+    /// The shaft.
+    pub shaft: &'a str,
+    /// Pulses per revolution.
+    pub pulses_per_rev: u32,
+    /// Pulse times (ns).
+    pub pulse_times_ns: &'a [u64],
+}
+
+impl VibrationFrame {
+    /// Every tach train of the frame: version 2's `tachs`, or version 1's pinion and wheel
+    /// trains (one pulse per revolution; an empty train is left out).
+    pub fn tach_trains(&self) -> Vec<TachTrain<'_>> {
+        let v1 = [
+            ("pinion", &self.tach.pinion_pulse_times_ns),
+            ("wheel", &self.tach.wheel_pulse_times_ns),
+        ];
+        let v1 = v1
+            .into_iter()
+            .filter(|(_, p)| !p.is_empty())
+            .map(|(shaft, p)| TachTrain {
+                shaft,
+                pulses_per_rev: 1,
+                pulse_times_ns: p,
+            });
+        self.tachs
+            .iter()
+            .map(|t| TachTrain {
+                shaft: &t.shaft,
+                pulses_per_rev: t.pulses_per_rev,
+                pulse_times_ns: &t.pulse_times_ns,
+            })
+            .chain(v1)
+            .collect()
+    }
+
+    /// The once-per-revolution pulses of `shaft` (ns): the v1 train of that name, or a v2 train
+    /// of one pulse per revolution; empty when the frame has none.
+    pub fn once_per_rev_pulses_ns(&self, shaft: &str) -> &[u64] {
+        self.tach_trains()
+            .into_iter()
+            .find(|t| t.shaft == shaft && t.pulses_per_rev == 1)
+            .map_or(&[], |t| t.pulse_times_ns)
+    }
+
+    /// The pinion's speed (rpm) the source states: v1 `pinion_rpm`, or v2 `speed_rpm` of the
+    /// shaft `pinion`.
+    pub fn stated_pinion_rpm(&self) -> Option<f64> {
+        let op = self.operating_point.as_ref()?;
+        op.pinion_rpm.or_else(|| {
+            op.speed_rpm
+                .filter(|_| op.speed_shaft.as_deref() == Some("pinion"))
+        })
+    }
+
+    /// The torque the source states (N·m): v1 `pinion_torque_nm` or v2 `torque_nm`.
+    pub fn stated_torque_nm(&self) -> Option<f64> {
+        let op = self.operating_point.as_ref()?;
+        op.pinion_torque_nm.or(op.torque_nm)
+    }
 }
 
 /// One channel of a frame.
@@ -45,7 +136,7 @@ pub struct VibrationFrame {
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FrameChannel {
-    /// Name, e.g. `acc_pinion_x_mps2`.
+    /// Name: a model observable (`acc_pinion_x_mps2`) or the DAQ's own (`input_accel`).
     pub name: String,
     /// Unit, e.g. `m/s^2`.
     pub unit: String,
@@ -53,7 +144,7 @@ pub struct FrameChannel {
     pub samples: Vec<f64>,
 }
 
-/// Once-per-revolution pulses of both shafts (ns).
+/// Once-per-revolution pulses of both shafts (ns), version 1.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
@@ -64,7 +155,39 @@ pub struct FrameTach {
     pub wheel_pulse_times_ns: Vec<u64>,
 }
 
-/// The operating point of a frame.
+impl FrameTach {
+    /// No pulse on either shaft.
+    pub fn is_empty(&self) -> bool {
+        self.pinion_pulse_times_ns.is_empty() && self.wheel_pulse_times_ns.is_empty()
+    }
+}
+
+/// The operating point a frame states: version 1 the pinion's, version 2 as a DAQ knows it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct FrameOperatingPoint {
+    /// v1: pinion speed (rpm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_rpm: Option<f64>,
+    /// v1: pinion torque (N·m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_torque_nm: Option<f64>,
+    /// v2: torque (N·m, or the unit the asset's baseline was learned in).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_nm: Option<f64>,
+    /// v2: power (kW).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power_kw: Option<f64>,
+    /// v2: speed (rpm) of `speed_shaft`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_rpm: Option<f64>,
+    /// v2: the shaft `speed_rpm` is of (the gearbox file's name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_shaft: Option<String>,
+}
+
+/// The operating point of a window, as a diagnosis reports it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
@@ -225,6 +348,23 @@ pub struct DiagnosisMessage {
     /// `details` is the primary's. Empty (and absent from the JSON) for one channel.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub channels: Vec<ChannelDiagnosis>,
+    /// A drivetrain asset: the health indicator against its baseline (alert at 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub health_indicator: Option<f64>,
+    /// A drivetrain asset: why this verdict.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict_reason: Option<String>,
+    /// A drivetrain asset: the reference shaft's speed (rpm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_rpm: Option<f64>,
+    /// A drivetrain asset: the suspect gear or bearing of an alarmed window (null otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suspect: Option<crate::diagnostics::drivetrain_baseline::Suspect>,
+    /// A drivetrain asset: every shaft, stage, gear, bearing and envelope band of the window and
+    /// the assessment with every component's HI ([`crate::twin::drivetrain_asset`]'s report,
+    /// kept as JSON: its shape is the front end's report types).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drivetrain: Option<serde_json::Value>,
     /// The node that produced this message (absent offline: replay and tests).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub node: Option<String>,
@@ -378,7 +518,7 @@ pub struct LatestDiagnosis {
 }
 
 /// One alarm's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AlarmStatus {

@@ -24,7 +24,7 @@ use prost_types::{
     OneofDescriptorProto,
 };
 
-use super::messages::{FrameChannel, FrameTach, OperatingPoint, VibrationFrame};
+use super::messages::{FrameChannel, FrameOperatingPoint, FrameTach, ShaftTach, VibrationFrame};
 
 /// The protobuf package of geartwin's messages.
 pub const PACKAGE: &str = "geartwin";
@@ -36,7 +36,7 @@ pub const FILE_NAME: &str = "VibrationFrame.proto";
 /// `geartwin.VibrationFrame` (`schemas/VibrationFrame.proto`).
 #[derive(Clone, PartialEq, Message)]
 pub struct ProtoVibrationFrame {
-    /// Always 1.
+    /// 1 or 2.
     #[prost(uint32, tag = "1")]
     pub schema_version: u32,
     /// Asset id.
@@ -60,6 +60,23 @@ pub struct ProtoVibrationFrame {
     /// Speed and torque, when known.
     #[prost(message, optional, tag = "8")]
     pub operating_point: Option<ProtoOperatingPoint>,
+    /// Version 2: the tach trains, one per shaft with a tach.
+    #[prost(message, repeated, tag = "9")]
+    pub tachs: Vec<ProtoShaftTach>,
+}
+
+/// `geartwin.ShaftTach` (version 2).
+#[derive(Clone, PartialEq, Message)]
+pub struct ProtoShaftTach {
+    /// The shaft, as the gearbox file names it.
+    #[prost(string, tag = "1")]
+    pub shaft: String,
+    /// Pulses per revolution.
+    #[prost(uint32, tag = "2")]
+    pub pulses_per_rev: u32,
+    /// Pulse times (ns, packed).
+    #[prost(uint64, repeated, tag = "3")]
+    pub pulse_times_ns: Vec<u64>,
 }
 
 /// `geartwin.FrameChannel`.
@@ -88,14 +105,72 @@ pub struct ProtoFrameTach {
 }
 
 /// `geartwin.OperatingPoint` (proto3 `optional` fields: absent is not 0).
-#[derive(Clone, Copy, PartialEq, Message)]
+#[derive(Clone, PartialEq, Message)]
 pub struct ProtoOperatingPoint {
-    /// Pinion speed (rpm).
+    /// v1: pinion speed (rpm).
     #[prost(double, optional, tag = "1")]
     pub pinion_rpm: Option<f64>,
-    /// Pinion torque (N·m).
+    /// v1: pinion torque (N·m).
     #[prost(double, optional, tag = "2")]
     pub pinion_torque_nm: Option<f64>,
+    /// v2: torque (N·m).
+    #[prost(double, optional, tag = "3")]
+    pub torque_nm: Option<f64>,
+    /// v2: power (kW).
+    #[prost(double, optional, tag = "4")]
+    pub power_kw: Option<f64>,
+    /// v2: speed (rpm) of `speed_shaft`.
+    #[prost(double, optional, tag = "5")]
+    pub speed_rpm: Option<f64>,
+    /// v2: the shaft of `speed_rpm`.
+    #[prost(string, optional, tag = "6")]
+    pub speed_shaft: Option<String>,
+}
+
+impl From<ProtoOperatingPoint> for FrameOperatingPoint {
+    fn from(op: ProtoOperatingPoint) -> Self {
+        Self {
+            pinion_rpm: op.pinion_rpm,
+            pinion_torque_nm: op.pinion_torque_nm,
+            torque_nm: op.torque_nm,
+            power_kw: op.power_kw,
+            speed_rpm: op.speed_rpm,
+            speed_shaft: op.speed_shaft,
+        }
+    }
+}
+
+impl From<FrameOperatingPoint> for ProtoOperatingPoint {
+    fn from(op: FrameOperatingPoint) -> Self {
+        Self {
+            pinion_rpm: op.pinion_rpm,
+            pinion_torque_nm: op.pinion_torque_nm,
+            torque_nm: op.torque_nm,
+            power_kw: op.power_kw,
+            speed_rpm: op.speed_rpm,
+            speed_shaft: op.speed_shaft,
+        }
+    }
+}
+
+impl From<ProtoShaftTach> for ShaftTach {
+    fn from(t: ProtoShaftTach) -> Self {
+        Self {
+            shaft: t.shaft,
+            pulses_per_rev: t.pulses_per_rev,
+            pulse_times_ns: t.pulse_times_ns,
+        }
+    }
+}
+
+impl From<ShaftTach> for ProtoShaftTach {
+    fn from(t: ShaftTach) -> Self {
+        Self {
+            shaft: t.shaft,
+            pulses_per_rev: t.pulses_per_rev,
+            pulse_times_ns: t.pulse_times_ns,
+        }
+    }
 }
 
 /// The fast decode path of [`ProtoVibrationFrame`]: the same fields, the channels as
@@ -118,6 +193,8 @@ struct FastVibrationFrame {
     tach: Option<ProtoFrameTach>,
     #[prost(message, optional, tag = "8")]
     operating_point: Option<ProtoOperatingPoint>,
+    #[prost(message, repeated, tag = "9")]
+    tachs: Vec<ProtoShaftTach>,
 }
 
 /// [`ProtoFrameChannel`] with its samples as the raw packed runs of field 3 (repeated, so that
@@ -167,10 +244,8 @@ impl FastVibrationFrame {
                 pinion_pulse_times_ns: tach.pinion_pulse_times_ns,
                 wheel_pulse_times_ns: tach.wheel_pulse_times_ns,
             },
-            operating_point: self.operating_point.map(|op| OperatingPoint {
-                pinion_rpm: op.pinion_rpm,
-                pinion_torque_nm: op.pinion_torque_nm,
-            }),
+            tachs: self.tachs.into_iter().map(ShaftTach::from).collect(),
+            operating_point: self.operating_point.map(FrameOperatingPoint::from),
         })
     }
 }
@@ -202,14 +277,12 @@ impl From<VibrationFrame> for ProtoVibrationFrame {
                     samples: c.samples,
                 })
                 .collect(),
-            tach: Some(ProtoFrameTach {
+            tach: (f.schema_version == 1).then_some(ProtoFrameTach {
                 pinion_pulse_times_ns: f.tach.pinion_pulse_times_ns,
                 wheel_pulse_times_ns: f.tach.wheel_pulse_times_ns,
             }),
-            operating_point: f.operating_point.map(|op| ProtoOperatingPoint {
-                pinion_rpm: op.pinion_rpm,
-                pinion_torque_nm: op.pinion_torque_nm,
-            }),
+            operating_point: f.operating_point.map(ProtoOperatingPoint::from),
+            tachs: f.tachs.into_iter().map(ProtoShaftTach::from).collect(),
         }
     }
 }
@@ -236,10 +309,8 @@ impl From<ProtoVibrationFrame> for VibrationFrame {
                 pinion_pulse_times_ns: tach.pinion_pulse_times_ns,
                 wheel_pulse_times_ns: tach.wheel_pulse_times_ns,
             },
-            operating_point: p.operating_point.map(|op| OperatingPoint {
-                pinion_rpm: op.pinion_rpm,
-                pinion_torque_nm: op.pinion_torque_nm,
-            }),
+            tachs: p.tachs.into_iter().map(ShaftTach::from).collect(),
+            operating_point: p.operating_point.map(FrameOperatingPoint::from),
         }
     }
 }
@@ -307,6 +378,15 @@ pub fn descriptor_set() -> FileDescriptorSet {
             message_field("channels", 6, Label::Repeated, "FrameChannel"),
             message_field("tach", 7, Label::Optional, "FrameTach"),
             message_field("operating_point", 8, Label::Optional, "OperatingPoint"),
+            message_field("tachs", 9, Label::Repeated, "ShaftTach"),
+        ],
+    );
+    let shaft_tach = message(
+        "ShaftTach",
+        vec![
+            field("shaft", 1, Label::Optional, Type::String),
+            field("pulses_per_rev", 2, Label::Optional, Type::Uint32),
+            field("pulse_times_ns", 3, Label::Repeated, Type::Uint64),
         ],
     );
     let channel = message(
@@ -324,18 +404,30 @@ pub fn descriptor_set() -> FileDescriptorSet {
             field("wheel_pulse_times_ns", 2, Label::Repeated, Type::Uint64),
         ],
     );
-    let mut rpm = field("pinion_rpm", 1, Label::Optional, Type::Double);
-    rpm.oneof_index = Some(0);
-    rpm.proto3_optional = Some(true);
-    let mut torque = field("pinion_torque_nm", 2, Label::Optional, Type::Double);
-    torque.oneof_index = Some(1);
-    torque.proto3_optional = Some(true);
-    let operating_point = message("OperatingPoint", vec![rpm, torque]);
+    let optional = [
+        ("pinion_rpm", Type::Double),
+        ("pinion_torque_nm", Type::Double),
+        ("torque_nm", Type::Double),
+        ("power_kw", Type::Double),
+        ("speed_rpm", Type::Double),
+        ("speed_shaft", Type::String),
+    ];
+    let op_fields = optional
+        .into_iter()
+        .zip(1..)
+        .map(|((name, ty), number)| {
+            let mut f = field(name, number, Label::Optional, ty);
+            f.oneof_index = Some(number - 1);
+            f.proto3_optional = Some(true);
+            f
+        })
+        .collect();
+    let operating_point = message("OperatingPoint", op_fields);
     FileDescriptorSet {
         file: vec![FileDescriptorProto {
             name: Some(FILE_NAME.to_string()),
             package: Some(PACKAGE.to_string()),
-            message_type: vec![vibration_frame, channel, tach, operating_point],
+            message_type: vec![vibration_frame, channel, tach, operating_point, shaft_tach],
             syntax: Some("proto3".to_string()),
             ..FileDescriptorProto::default()
         }],
@@ -396,11 +488,36 @@ mod tests {
         let op = (
             prop::option::of(0.0f64..5000.0),
             prop::option::of(0.0f64..1e5),
+            prop::option::of("[a-z]{1,8}"),
         )
-            .prop_map(|(pinion_rpm, pinion_torque_nm)| OperatingPoint {
-                pinion_rpm,
-                pinion_torque_nm,
+            .prop_map(|(rpm, torque, shaft)| match shaft {
+                // A version-2 point: speed of a named shaft, torque, power.
+                Some(s) => FrameOperatingPoint {
+                    torque_nm: torque,
+                    power_kw: rpm.map(|r| r * 0.5),
+                    speed_rpm: rpm,
+                    speed_shaft: Some(s),
+                    ..FrameOperatingPoint::default()
+                },
+                None => FrameOperatingPoint {
+                    pinion_rpm: rpm,
+                    pinion_torque_nm: torque,
+                    ..FrameOperatingPoint::default()
+                },
             });
+        let tachs = prop::collection::vec(
+            (
+                "[a-z]{1,8}",
+                1u32..64,
+                prop::collection::vec(any::<u64>(), 0..8),
+            )
+                .prop_map(|(shaft, pulses_per_rev, pulse_times_ns)| ShaftTach {
+                    shaft,
+                    pulses_per_rev,
+                    pulse_times_ns,
+                }),
+            0..3,
+        );
         (
             any::<u64>(),
             any::<u64>(),
@@ -410,20 +527,27 @@ mod tests {
             prop::collection::vec(any::<u64>(), 0..8),
             prop::option::of(op),
             "[A-Za-z0-9_.-]{1,16}",
+            tachs,
         )
             .prop_map(
-                |(sequence, start, fs, channels, pinion, wheel, operating_point, asset)| {
+                |(sequence, start, fs, channels, pinion, wheel, operating_point, asset, tachs)| {
                     VibrationFrame {
-                        schema_version: 1,
+                        schema_version: if tachs.is_empty() { 1 } else { 2 },
                         asset,
                         sequence,
                         start_time_ns: start,
                         sample_rate_hz: fs,
                         channels,
-                        tach: FrameTach {
-                            pinion_pulse_times_ns: pinion,
-                            wheel_pulse_times_ns: wheel,
+                        // Version 2 carries `tachs` and no `tach`.
+                        tach: if tachs.is_empty() {
+                            FrameTach {
+                                pinion_pulse_times_ns: pinion,
+                                wheel_pulse_times_ns: wheel,
+                            }
+                        } else {
+                            FrameTach::default()
                         },
+                        tachs,
                         operating_point,
                     }
                 },
@@ -457,7 +581,8 @@ mod tests {
                 "VibrationFrame",
                 "FrameChannel",
                 "FrameTach",
-                "OperatingPoint"
+                "OperatingPoint",
+                "ShaftTach"
             ]
         );
         assert_eq!(
@@ -469,7 +594,7 @@ mod tests {
         assert_eq!(samples.r#type(), Type::Double);
         assert_eq!(samples.label(), Label::Repeated);
         let op = &file.message_type[3];
-        assert_eq!(op.oneof_decl.len(), 2);
+        assert_eq!(op.oneof_decl.len(), 6);
         assert_eq!(op.oneof_decl[0].name(), "_pinion_rpm");
         assert_eq!(json_name("start_time_ns"), "startTimeNs");
     }

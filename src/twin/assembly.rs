@@ -3,7 +3,7 @@
 
 use crate::daq::SensorRecord;
 use crate::stream::messages::{
-    ns_to_s, s_to_ns, FrameChannel, FrameTach, OperatingPoint, VibrationFrame,
+    ns_to_s, s_to_ns, FrameChannel, FrameOperatingPoint, FrameTach, OperatingPoint, VibrationFrame,
 };
 
 /// Why frames could not be assembled into a record.
@@ -75,7 +75,12 @@ pub fn frames_from_record(
                     pinion_pulse_times_ns: inside(&record.pinion_tach_s),
                     wheel_pulse_times_ns: inside(&record.wheel_tach_s),
                 },
-                operating_point,
+                tachs: Vec::new(),
+                operating_point: operating_point.map(|op| FrameOperatingPoint {
+                    pinion_rpm: op.pinion_rpm,
+                    pinion_torque_nm: op.pinion_torque_nm,
+                    ..FrameOperatingPoint::default()
+                }),
             }
         })
         .collect()
@@ -188,7 +193,7 @@ pub fn assemble(
                     channel: channel.clone(),
                     fs_hz: f.sample_rate_hz,
                     t0_s: ns_to_s(f.start_time_ns),
-                    load_nm: f.operating_point.and_then(|op| op.pinion_torque_nm),
+                    load_nm: f.stated_torque_nm(),
                     ..Assembled::default()
                 },
                 f.sequence,
@@ -197,8 +202,11 @@ pub fn assemble(
         }
         if let Some((run, last, next_ns)) = current.as_mut() {
             run.samples.extend_from_slice(&ch.samples);
-            run.pinion_tach_s
-                .extend(f.tach.pinion_pulse_times_ns.iter().map(|t| ns_to_s(*t)));
+            run.pinion_tach_s.extend(
+                f.once_per_rev_pulses_ns("pinion")
+                    .iter()
+                    .map(|t| ns_to_s(*t)),
+            );
             run.frames_used += 1;
             *last = f.sequence;
             *next_ns =

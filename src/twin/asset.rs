@@ -453,7 +453,7 @@ impl AssetPipeline {
             frame.start_time_ns,
             frame.sample_rate_hz,
             measured[0],
-            &frame.tach.pinion_pulse_times_ns,
+            frame.once_per_rev_pulses_ns("pinion"),
         );
         for (window, samples) in self.extra_windows.iter_mut().zip(&measured[1..]) {
             window.push(
@@ -480,7 +480,7 @@ impl AssetPipeline {
     }
 
     fn update_operating_point(&mut self, frame: &VibrationFrame) {
-        for &t in &frame.tach.pinion_pulse_times_ns {
+        for &t in frame.once_per_rev_pulses_ns("pinion") {
             if let Some(prev) = self.last_pinion_pulse_ns {
                 if t > prev {
                     self.tach_rpm = Some(60e9 / (t - prev) as f64);
@@ -488,10 +488,8 @@ impl AssetPipeline {
             }
             self.last_pinion_pulse_ns = Some(t);
         }
-        if let Some(op) = frame.operating_point {
-            self.frame_op_rpm = op.pinion_rpm.or(self.frame_op_rpm);
-            self.torque_nm = op.pinion_torque_nm.or(self.torque_nm);
-        }
+        self.frame_op_rpm = frame.stated_pinion_rpm().or(self.frame_op_rpm);
+        self.torque_nm = frame.stated_torque_nm().or(self.torque_nm);
         if let Some(op) = self.operating_point() {
             self.op_history
                 .push_back((frame.start_time_ns, op.pinion_rpm, op.pinion_torque_nm));
@@ -784,6 +782,11 @@ impl AssetPipeline {
             verdict: summary.verdict,
             details: summary.details,
             channels: summary.channels,
+            health_indicator: None,
+            verdict_reason: None,
+            reference_rpm: None,
+            suspect: None,
+            drivetrain: None,
             node: self.owner.as_ref().map(|o| o.0.clone()),
             ownership_epoch: self.owner.as_ref().map(|o| o.1),
         };
@@ -1295,7 +1298,12 @@ mod tests {
                 samples,
             }],
             tach: FrameTach::default(),
-            operating_point: op,
+            tachs: Vec::new(),
+            operating_point: op.map(|op| crate::stream::messages::FrameOperatingPoint {
+                pinion_rpm: op.pinion_rpm,
+                pinion_torque_nm: op.pinion_torque_nm,
+                ..Default::default()
+            }),
         };
         serde_json::to_vec(&f).expect("json")
     }

@@ -20,12 +20,15 @@
 
 pub mod assembly;
 pub mod asset;
+pub mod assets;
 pub mod bank;
+pub mod drivetrain_asset;
 pub mod envelope;
 pub mod fleet;
 pub mod latency;
 pub mod lattice;
 pub mod memory;
+pub mod monitor;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;

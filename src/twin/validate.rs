@@ -4,7 +4,7 @@
 
 use crate::diagnostics::cost::{timed, Stage};
 use crate::stream::keys;
-use crate::stream::messages::{VibrationFrame, SCHEMA_VERSION};
+use crate::stream::messages::{VibrationFrame, FRAME_VERSIONS};
 use crate::stream::schemas::FrameEncoding;
 
 /// Limits on what a frame may be.
@@ -179,12 +179,13 @@ impl FrameValidator {
             sequence: f.sequence,
             what,
         };
-        if f.schema_version != SCHEMA_VERSION {
+        if !FRAME_VERSIONS.contains(&f.schema_version) {
             return Err(invalid(format!(
-                "schema_version {} is not the supported {SCHEMA_VERSION}",
+                "schema_version {} is not one of the supported {FRAME_VERSIONS:?}",
                 f.schema_version
             )));
         }
+        check_version_fields(f).map_err(invalid)?;
         if f.asset != self.asset {
             return Err(invalid(format!(
                 "asset `{}` does not match the key's asset `{}`",
@@ -239,10 +240,13 @@ impl FrameValidator {
                 f.sample_rate_hz, f.start_time_ns
             )));
         }
-        if let Some(op) = f.operating_point {
+        if let Some(op) = &f.operating_point {
             for (name, v) in [
                 ("operating_point.pinion_rpm", op.pinion_rpm),
                 ("operating_point.pinion_torque_nm", op.pinion_torque_nm),
+                ("operating_point.torque_nm", op.torque_nm),
+                ("operating_point.power_kw", op.power_kw),
+                ("operating_point.speed_rpm", op.speed_rpm),
             ] {
                 if v.is_some_and(|v| !v.is_finite() || v < 0.0) {
                     return Err(invalid(format!("{name} must be finite and ≥ 0")));
@@ -350,13 +354,25 @@ fn describe(channels: &[(String, String)]) -> String {
 fn clean_tach(f: &mut VibrationFrame, max_rpm: f64) -> Result<Vec<String>, Rejection> {
     let start = f.start_time_ns;
     let end = start + frame_duration_ns(f);
-    let min_period_ns = (60e9 / max_rpm) as u64;
     let sequence = f.sequence;
     let mut warnings = Vec::new();
-    for (shaft, pulses) in [
-        ("pinion", &mut f.tach.pinion_pulse_times_ns),
-        ("wheel", &mut f.tach.wheel_pulse_times_ns),
-    ] {
+    let mut trains: Vec<(String, u32, &mut Vec<u64>)> = vec![
+        ("pinion".into(), 1, &mut f.tach.pinion_pulse_times_ns),
+        ("wheel".into(), 1, &mut f.tach.wheel_pulse_times_ns),
+    ];
+    trains.extend(
+        f.tachs
+            .iter_mut()
+            .map(|t| (t.shaft.clone(), t.pulses_per_rev, &mut t.pulse_times_ns)),
+    );
+    for (shaft, ppr, pulses) in trains {
+        let invalid = |what: String| Rejection::Invalid { sequence, what };
+        if ppr == 0 {
+            return Err(invalid(format!(
+                "tach of shaft `{shaft}`: pulses_per_rev must be ≥ 1"
+            )));
+        }
+        let min_period_ns = (60e9 / (max_rpm * f64::from(ppr))) as u64;
         let before = pulses.len();
         pulses.dedup();
         if pulses.len() < before {
@@ -365,7 +381,6 @@ fn clean_tach(f: &mut VibrationFrame, max_rpm: f64) -> Result<Vec<String>, Rejec
                 before - pulses.len()
             ));
         }
-        let invalid = |what: String| Rejection::Invalid { sequence, what };
         if let Some(t) = pulses.iter().find(|t| **t < start || **t >= end) {
             return Err(invalid(format!(
                 "{shaft} tach pulse at {t} ns lies outside the frame [{start}, {end}) ns"
@@ -380,11 +395,39 @@ fn clean_tach(f: &mut VibrationFrame, max_rpm: f64) -> Result<Vec<String>, Rejec
             }
             if w[1] - w[0] < min_period_ns {
                 return Err(invalid(format!(
-                    "{shaft} tach pulses {} ns apart imply more than {max_rpm} rpm (implausible)",
+                    "{shaft} tach pulses {} ns apart imply more than {max_rpm} rpm at {ppr} \
+                     pulse(s) per revolution (implausible)",
                     w[1] - w[0]
                 )));
             }
         }
     }
     Ok(warnings)
+}
+
+/// Version 1 frames carry `tach` and the pinion's operating point; version 2 frames `tachs`
+/// and a DAQ's (one shaft named once).
+fn check_version_fields(f: &VibrationFrame) -> Result<(), String> {
+    let op = f.operating_point.clone().unwrap_or_default();
+    let v2_op = op.torque_nm.is_some()
+        || op.power_kw.is_some()
+        || op.speed_rpm.is_some()
+        || op.speed_shaft.is_some();
+    let v1_op = op.pinion_rpm.is_some() || op.pinion_torque_nm.is_some();
+    match f.schema_version {
+        1 if !f.tachs.is_empty() => Err("`tachs` is a version-2 field (this frame says version 1; use `tach`)".into()),
+        1 if v2_op => Err("operating_point of a version-1 frame has pinion_rpm and pinion_torque_nm only".into()),
+        2 if !f.tach.is_empty() => Err("`tach` is a version-1 field (this frame says version 2; use `tachs`)".into()),
+        2 if v1_op => Err("operating_point of a version-2 frame has torque_nm, power_kw, speed_rpm and speed_shaft".into()),
+        2 if op.speed_rpm.is_some() != op.speed_shaft.is_some() => {
+            Err("operating_point.speed_rpm needs speed_shaft (and the reverse)".into())
+        }
+        _ => {
+            let mut seen = std::collections::BTreeSet::new();
+            match f.tachs.iter().find(|t| !seen.insert(t.shaft.as_str())) {
+                Some(t) => Err(format!("two tach trains for shaft `{}`", t.shaft)),
+                None => Ok(()),
+            }
+        }
+    }
 }

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use geartwin::alarm::{AlarmCommand, CommandAction, Level, Location, ShelveRequest};
 use geartwin::stream::messages::{
-    FrameChannel, FrameTach, OperatingPoint, VibrationFrame, SCHEMA_VERSION,
+    FrameChannel, FrameOperatingPoint, FrameTach, VibrationFrame, SCHEMA_VERSION,
 };
 use geartwin::stream::schemas;
 use geartwin::twin::asset::{AssetPipeline, Emitted};
@@ -98,7 +98,7 @@ pub fn check_accepted(a: &Accepted, last: Option<u64>, limits: &FrameLimits) {
             "non-finite sample accepted"
         );
     }
-    if let Some(op) = f.operating_point {
+    if let Some(op) = &f.operating_point {
         for v in [op.pinion_rpm, op.pinion_torque_nm].into_iter().flatten() {
             assert!(v.is_finite() && v >= 0.0, "operating point {v}");
         }
@@ -215,10 +215,14 @@ impl FrameSpec {
             sample_rate_hz: self.sample_rate_hz,
             channels,
             tach: FrameTach::default(),
-            operating_point: self.operating_point.map(|(rpm, torque)| OperatingPoint {
-                pinion_rpm: rpm,
-                pinion_torque_nm: torque,
-            }),
+            tachs: Vec::new(),
+            operating_point: self
+                .operating_point
+                .map(|(rpm, torque)| FrameOperatingPoint {
+                    pinion_rpm: rpm,
+                    pinion_torque_nm: torque,
+                    ..FrameOperatingPoint::default()
+                }),
         };
         let duration = frame_duration_ns(&f) as f64;
         let at = |fractions: &[f64]| -> Vec<u64> {

@@ -253,7 +253,7 @@ impl Shared {
     /// Continues `pipeline` from a newer retained state heard from another node.
     pub(super) fn adopt(
         &self,
-        pipeline: &mut crate::twin::asset::AssetPipeline,
+        pipeline: &mut dyn crate::twin::monitor::AssetMonitor,
         state: &AssetState,
     ) {
         let asset = pipeline.asset().to_string();

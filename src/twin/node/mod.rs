@@ -27,8 +27,11 @@ use zenoh::key_expr::KeyExpr;
 use zenoh::{Session, Wait};
 
 use super::asset::{AssetPipeline, Emitted};
+use super::assets::AssetsFile;
 use super::bank::BankCache;
+use super::drivetrain_asset::DrivetrainAsset;
 use super::latency::LatencyWindow;
+use super::monitor::AssetMonitor;
 use super::retained::{AssetState, StateDir};
 use super::settings::TwinSettings;
 use crate::record::foxglove::{log_json, LogLevel};
@@ -70,6 +73,9 @@ pub struct NodeConfig {
     pub node_name: String,
     /// Assets to monitor; empty: every asset seen on `<prefix>/*/vibration`.
     pub assets: Vec<String>,
+    /// The drivetrains of an assets file (`twin --assets`): each of its assets runs the
+    /// drivetrain front end on the DAQ's own channels instead of the twin's stage pipeline.
+    pub drivetrain_assets: Option<Arc<AssetsFile>>,
     /// Frames queued per asset before new ones are dropped (and counted).
     pub queue_capacity: usize,
     /// Payload bytes queued per asset before new frames are dropped (and counted in
@@ -117,6 +123,7 @@ impl NodeConfig {
             settings: Arc::new(settings),
             node_name: node_name.to_string(),
             assets: Vec::new(),
+            drivetrain_assets: None,
             queue_capacity: 1200,
             queue_bytes: DEFAULT_QUEUE_BYTES,
             observer: None,
@@ -717,8 +724,7 @@ impl Shared {
         epoch: u64,
     ) -> std::io::Result<Worker> {
         let (queue, rx) = AssetQueue::new(self.config.queue_capacity, self.config.queue_bytes);
-        let mut pipeline =
-            AssetPipeline::new(asset, self.config.settings.clone(), self.banks.clone());
+        let mut pipeline = self.new_monitor(asset)?;
         if let Some(s) = state {
             if let Err(e) = pipeline.restore(s) {
                 tracing::error!(%asset, "retained state not restored, the asset starts afresh: {e}");
@@ -743,9 +749,33 @@ impl Shared {
         })
     }
 
+    /// The pipeline of `asset`: a drivetrain of the assets file, else the twin's stage.
+    fn new_monitor(&self, asset: &str) -> std::io::Result<Box<dyn AssetMonitor>> {
+        let spec = self
+            .config
+            .drivetrain_assets
+            .as_ref()
+            .and_then(|f| f.asset(asset).cloned());
+        Ok(match spec {
+            Some(spec) => Box::new(
+                DrivetrainAsset::new(
+                    spec,
+                    self.config.settings.prefix(),
+                    self.config.settings.limits(),
+                )
+                .map_err(|e| std::io::Error::other(e.to_string()))?,
+            ),
+            None => Box::new(AssetPipeline::new(
+                asset,
+                self.config.settings.clone(),
+                self.banks.clone(),
+            )),
+        })
+    }
+
     fn run_worker(
         &self,
-        mut pipeline: AssetPipeline,
+        mut pipeline: Box<dyn AssetMonitor>,
         rx: &Receiver<Job>,
         queue: &QueueState,
         status: &Mutex<AssetStatus>,
@@ -757,7 +787,7 @@ impl Shared {
         }
         while let Ok(job) = rx.recv() {
             queue.release(&job);
-            if count_drops(&mut pipeline, queue) {
+            if count_drops(pipeline.as_mut(), queue) {
                 if let Ok(mut s) = status.lock() {
                     *s = pipeline.status();
                 }
@@ -776,11 +806,11 @@ impl Shared {
                     break;
                 }
                 Job::Adopt(state) => {
-                    self.adopt(&mut pipeline, &state);
+                    self.adopt(pipeline.as_mut(), &state);
                     Vec::new()
                 }
             };
-            self.deliver(&mut pipeline, &emitted);
+            self.deliver(pipeline.as_mut(), &emitted);
             if pipeline.take_state_changed() {
                 self.retain(pipeline.retained(wall_ns()));
             }
@@ -798,7 +828,7 @@ impl Shared {
                 *s = pipeline.status();
             }
         }
-        count_drops(&mut pipeline, queue);
+        count_drops(pipeline.as_mut(), queue);
         let mut last = pipeline.retained(wall_ns());
         last.released = released;
         if released && pipeline.has_partial_window() {
@@ -814,7 +844,7 @@ impl Shared {
         pipeline.counters()
     }
 
-    fn deliver(&self, pipeline: &mut AssetPipeline, emitted: &[Emitted]) {
+    fn deliver(&self, pipeline: &mut dyn AssetMonitor, emitted: &[Emitted]) {
         let now = wall_ns();
         let mut recorded = 0;
         for e in emitted {
@@ -941,7 +971,7 @@ impl Shared {
 }
 
 /// Counts into `pipeline` the drops the callbacks made since the last call; true if any.
-fn count_drops(pipeline: &mut AssetPipeline, queue: &QueueState) -> bool {
+fn count_drops(pipeline: &mut dyn AssetMonitor, queue: &QueueState) -> bool {
     let overload = queue.dropped_overload.swap(0, Ordering::AcqRel);
     let bytes = queue.dropped_bytes.swap(0, Ordering::AcqRel);
     let commands = queue.dropped_commands.swap(0, Ordering::AcqRel);
