@@ -22,8 +22,10 @@ fn frames(n_s: f64) -> Vec<VibrationFrame> {
 fn shift(f: &mut VibrationFrame, by_ns: i64) {
     let mv = |t: &mut u64| *t = t.saturating_add_signed(by_ns);
     mv(&mut f.start_time_ns);
-    f.tach.pinion_pulse_times_ns.iter_mut().for_each(mv);
-    f.tach.wheel_pulse_times_ns.iter_mut().for_each(mv);
+    if let Some(t) = f.tach.as_mut() {
+        t.pinion_pulse_times_ns.iter_mut().for_each(mv);
+        t.wheel_pulse_times_ns.iter_mut().for_each(mv);
+    }
 }
 
 fn json(f: &VibrationFrame) -> Vec<u8> {
@@ -101,6 +103,23 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
         &serde_json::to_vec(&missing).expect("j"),
         "missing field `tach`",
     );
+    // Version 1 and 2 fields are not mixed: each says which version it belongs to.
+    let mut v1_with_tachs: serde_json::Value = serde_json::to_value(&next).expect("v");
+    v1_with_tachs["tachs"] = serde_json::json!([
+        {"shaft": "input", "pulses_per_rev": 10, "pulse_times_ns": []}
+    ]);
+    rejected(
+        &mut p,
+        &serde_json::to_vec(&v1_with_tachs).expect("j"),
+        "`tachs` is a version-2 field",
+    );
+    let mut v2_with_tach: serde_json::Value = serde_json::to_value(&next).expect("v");
+    v2_with_tach["schema_version"] = 2.into();
+    rejected(
+        &mut p,
+        &serde_json::to_vec(&v2_with_tach).expect("j"),
+        "`tach` is a version-1 field",
+    );
     // JSON has no NaN: serde writes null, and a huge literal overflows.
     let mut nan = next.clone();
     nan.channels[0].samples[7] = f64::NAN;
@@ -136,10 +155,12 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     shift(&mut past, -2_000_000_000);
     rejected(&mut p, &json(&past), "start time goes backwards");
     let mut fast = next.clone();
-    fast.tach.pinion_pulse_times_ns = vec![next.start_time_ns + 1_000, next.start_time_ns + 2_000];
+    fast.tach.as_mut().expect("v1 tach").pinion_pulse_times_ns =
+        vec![next.start_time_ns + 1_000, next.start_time_ns + 2_000];
     rejected(&mut p, &json(&fast), "implausible");
     let mut outside = next.clone();
-    outside.tach.wheel_pulse_times_ns = vec![next.start_time_ns + 500_000_000];
+    outside.tach.as_mut().expect("v1 tach").wheel_pulse_times_ns =
+        vec![next.start_time_ns + 500_000_000];
     rejected(&mut p, &json(&outside), "outside the frame");
     let mut wrong_asset = next.clone();
     wrong_asset.asset = "wt02".into();
@@ -150,9 +171,13 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     );
 
     // A duplicated pulse is repaired (dropped, logged), the frame accepted.
-    let dup_at = next.tach.pinion_pulse_times_ns.first().copied();
+    let dup_at = next.once_per_rev_pulses_ns("pinion").first().copied();
     if let Some(t) = dup_at {
-        next.tach.pinion_pulse_times_ns.insert(0, t);
+        next.tach
+            .as_mut()
+            .expect("v1 tach")
+            .pinion_pulse_times_ns
+            .insert(0, t);
         let out = p.on_frame(&json(&next));
         assert!(logs(&out)
             .iter()
@@ -196,7 +221,7 @@ fn bad_commands_are_refused_with_the_reason_and_change_nothing() {
     let before = p.status();
     for (payload, expect) in [
         (&b"not json"[..], "not an AlarmCommand"),
-        (br#"{"asset":"wt01","location":"gearbox","level":"alert","user":"a","action":"acknowledge"}"#, "unknown variant `gearbox`"),
+        (br#"{"asset":"wt01","location":"gearbox","level":"alert","user":"a","action":"acknowledge"}"#, "unknown alarm wt01/gearbox/alert"),
         (br#"{"asset":"wt09","location":"wheel","level":"alert","user":"a","action":"acknowledge"}"#, "command for asset `wt09`"),
         (br#"{"asset":"wt01","location":"wheel","level":"alert","user":"a","action":"acknowledge"}"#, "wheel"),
     ] {

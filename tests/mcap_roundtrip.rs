@@ -60,13 +60,10 @@ fn acquired_recording_reads_back_and_diagnoses() {
         assert_eq!(f.channels.len(), 2);
         assert_eq!(f.channels[0].samples.len(), 25_600);
         // 1015 rpm: 16.92 pinion revolutions per second, one pulse each.
-        assert!((16..=17).contains(&f.tach.pinion_pulse_times_ns.len()));
+        let pinion = f.once_per_rev_pulses_ns("pinion");
+        assert!((16..=17).contains(&pinion.len()));
         let next = f.start_time_ns + 1_000_000_000;
-        assert!(f
-            .tach
-            .pinion_pulse_times_ns
-            .iter()
-            .all(|t| *t >= f.start_time_ns && *t < next));
+        assert!(pinion.iter().all(|t| *t >= f.start_time_ns && *t < next));
     }
 
     let out = geartwin(&[
@@ -312,7 +309,7 @@ fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
         assert_eq!(samples, f.channels[0].samples, "frame {}", f.sequence);
         assert_eq!(p["channels"][0]["name"], f.channels[0].name.as_str());
         let pinion: Vec<u64> = serde_json::from_value(p["tach"]["pinion"].clone()).unwrap();
-        assert_eq!(pinion, f.tach.pinion_pulse_times_ns);
+        assert_eq!(pinion, f.once_per_rev_pulses_ns("pinion"));
         let op = f
             .operating_point
             .clone()

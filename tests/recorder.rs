@@ -66,7 +66,7 @@ fn message(i: u64, samples: usize) -> RecordMessage {
                         .map(|k| ((i * 7919 + k as u64 * 104_729) % 10_007) as f64 * 1e-3)
                         .collect(),
                 }],
-                tach: FrameTach::default(),
+                tach: Some(FrameTach::default()),
                 tachs: Vec::new(),
                 operating_point: None,
             };

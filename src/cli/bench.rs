@@ -77,6 +77,15 @@ pub struct BenchArgs {
     /// diagnosed against its own bank (built first, once per channel).
     #[arg(long, value_name = "N|NAMES", default_value = "1", requires = "twin")]
     channels: String,
+    /// Instead: the window cost of a two-channel PHM-like drivetrain asset of an assets file
+    /// (the PHM 2009 helical gearbox, 66 666.667 Hz, 3.99-s windows, 10-pulse input tach, four
+    /// 1-s JSON v2 frames per window, the baseline's verdict and the component alarms) and how
+    /// many such assets one node holds in real time on all cores.
+    #[arg(long, conflicts_with_all = ["twin", "wire"])]
+    drivetrain: bool,
+    /// Windows timed by --drivetrain (after one warm-up window).
+    #[arg(long, default_value_t = 9, value_name = "N", requires = "drivetrain")]
+    drivetrain_windows: usize,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -174,6 +183,20 @@ fn print_costs(c: &super::bench_twin::AssetCosts) {
 pub fn run(args: BenchArgs) -> Result<()> {
     if !args.twin.is_empty() {
         return run_twin_load(&args);
+    }
+    if args.drivetrain {
+        let d = super::bench_drivetrain::run(args.drivetrain_windows.max(1))?;
+        println!(
+            "drivetrain asset (2 channels × 66 666.667 Hz, 3.99-s window, JSON v2 frames): \
+             median {:.3} s per window, slowest of {} {:.3} s; {} cores hold {:.1} such assets \
+             in real time",
+            d.window_median_s, d.windows, d.window_max_s, d.cores, d.assets_in_real_time
+        );
+        if let Some(path) = &args.json {
+            let json = serde_json::json!({ "drivetrain": d });
+            std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
+        }
+        return Ok(());
     }
     if args.wire {
         let wire = super::bench_wire::measure(WIRE_REPEAT)?;

@@ -3,6 +3,7 @@
 mod acquire;
 mod baseline;
 mod bench;
+mod bench_drivetrain;
 mod bench_twin;
 mod bench_wire;
 mod bifurcate;

@@ -304,6 +304,14 @@ pub struct DrivetrainConfig {
     pub window_search: f64,
     /// Width of the envelope band as a share of fs.
     pub envelope_band_share: f64,
+    /// Check a tach's speed against the spectrum (the tacholess comb on the record): on by
+    /// default; a node checks the first window of a stream and trusts the tach after that.
+    #[serde(default = "checked")]
+    pub check_tach: bool,
+}
+
+fn checked() -> bool {
+    true
 }
 
 impl Default for DrivetrainConfig {
@@ -318,6 +326,7 @@ impl Default for DrivetrainConfig {
             speed: DrivetrainSpeedConfig::default(),
             window_search: 0.01,
             envelope_band_share: 1.0 / 16.0,
+            check_tach: true,
         }
     }
 }
@@ -1131,7 +1140,7 @@ pub fn diagnose_drivetrain(
     spec: &DrivetrainSpec,
     cfg: &DrivetrainConfig,
 ) -> DiagResult<DrivetrainAnalysis> {
-    let speed = resolve_reference_speed(input, spec, cfg, true)?;
+    let speed = resolve_reference_speed(input, spec, cfg, cfg.check_tach)?;
     analyse_drivetrain(input, spec, speed, cfg)
 }
 
@@ -1160,8 +1169,21 @@ pub fn drivetrain_windows(
     run: usize,
     window: super::pipeline::Windowing,
 ) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
+    let record = resolve_reference_speed(input, spec, cfg, cfg.check_tach)?;
+    drivetrain_windows_at(input, spec, cfg, run, window, &record)
+}
+
+/// [`drivetrain_windows`] at a record speed already resolved (by [`diagnose_drivetrain`] of the
+/// same record, whose `speed` it is): the record's speed is not established twice.
+pub fn drivetrain_windows_at(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    cfg: &DrivetrainConfig,
+    run: usize,
+    window: super::pipeline::Windowing,
+    record: &ResolvedSpeed,
+) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
     let n = check_channels(input)?;
-    let record = resolve_reference_speed(input, spec, cfg, true)?;
     let ranges = super::pipeline::windows(n, window)?;
     // The record established the speed; a short window's spectrum resolves too few lines for
     // the coverage test, so a window only refines it within ±window_search.

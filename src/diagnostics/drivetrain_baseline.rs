@@ -54,7 +54,7 @@
 
 use super::baseline::chi2_quantile;
 use super::drivetrain::{
-    drivetrain_windows, family_is_shared, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
+    drivetrain_windows_at, family_is_shared, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
     DrivetrainSpec, DrivetrainWindow, FeatureRole,
 };
 use super::error::{DiagError, DiagResult};
@@ -645,8 +645,9 @@ impl DrivetrainBaseline {
         })
     }
 
-    /// Judges a whole record (or a node's window): cuts it into windows of the baseline's
-    /// length and assesses them, after checking that the record is of this baseline's drivetrain,
+    /// Judges a whole record (or a node's window) that `analysis` (its [`super::drivetrain::diagnose_drivetrain`])
+    /// describes: cuts it into windows of the baseline's length at the analysis' speed and
+    /// assesses them, after checking that the record is of this baseline's drivetrain,
     /// channels and sample rate.
     pub fn assess_record(
         &self,
@@ -692,7 +693,8 @@ impl DrivetrainBaseline {
                     .join(", ")
             )));
         }
-        let (windows, names, _) = drivetrain_windows(input, spec, cfg, 0, Windowing::Length(w))?;
+        let (windows, names, _) =
+            drivetrain_windows_at(input, spec, cfg, 0, Windowing::Length(w), &analysis.speed)?;
         self.assess(&windows, &names)
     }
 

@@ -146,10 +146,10 @@ impl RigAsset {
                     },
                 })
                 .collect(),
-            tach: FrameTach {
+            tach: Some(FrameTach {
                 pinion_pulse_times_ns: to_rig(&self.block.pinion_tach_s),
                 wheel_pulse_times_ns: to_rig(&self.block.wheel_tach_s),
-            },
+            }),
             tachs: Vec::new(),
             operating_point: Some(FrameOperatingPoint {
                 pinion_rpm: Some(op.pinion_rpm),
@@ -227,7 +227,7 @@ mod tests {
             assert_eq!(a.gap, 0);
             assert_eq!(a.discontinuity, n == 0, "frame {n}");
             assert_eq!(f.start_time_ns, n * 100_000_000);
-            pulses.extend(f.tach.pinion_pulse_times_ns.iter().copied());
+            pulses.extend(f.once_per_rev_pulses_ns("pinion").iter().copied());
             n += 1;
         }
         assert_eq!(n, 10);
@@ -264,11 +264,11 @@ mod tests {
             v.accept_payload(&serde_json::to_vec(&f).expect("json"))
                 .expect("valid");
             let t0 = f.start_time_ns as f64 * 1e-9;
-            let op = f.operating_point.expect("op");
+            let op = f.operating_point.clone().expect("op");
             let mid = ramp.at(t0 + 0.05);
             assert!((op.pinion_rpm.expect("rpm") - mid.pinion_rpm).abs() < 1e-9);
             assert!((op.pinion_torque_nm.expect("T") - mid.pinion_torque_nm).abs() < 1e-6);
-            pulses.extend(f.tach.pinion_pulse_times_ns.iter().copied());
+            pulses.extend(f.once_per_rev_pulses_ns("pinion").iter().copied());
         }
         // Each revolution lasts 60 / n at its middle (to the nanosecond rounding of the
         // frame's timestamps).

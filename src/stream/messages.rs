@@ -43,9 +43,10 @@ pub struct VibrationFrame {
     pub sample_rate_hz: f64,
     /// The channels.
     pub channels: Vec<FrameChannel>,
-    /// Version 1: once-per-revolution pulses of pinion and wheel inside the frame.
-    #[serde(default, skip_serializing_if = "FrameTach::is_empty")]
-    pub tach: FrameTach,
+    /// Version 1 (required there): once-per-revolution pulses of pinion and wheel inside the
+    /// frame. Absent in version 2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tach: Option<FrameTach>,
     /// Version 2: the tach trains inside the frame, one per shaft that has a tach.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tachs: Vec<ShaftTach>,
@@ -82,12 +83,13 @@ impl VibrationFrame {
     /// Every tach train of the frame: version 2's `tachs`, or version 1's pinion and wheel
     /// trains (one pulse per revolution; an empty train is left out).
     pub fn tach_trains(&self) -> Vec<TachTrain<'_>> {
-        let v1 = [
-            ("pinion", &self.tach.pinion_pulse_times_ns),
-            ("wheel", &self.tach.wheel_pulse_times_ns),
-        ];
+        let v1 = self.tach.iter().flat_map(|t| {
+            [
+                ("pinion", &t.pinion_pulse_times_ns),
+                ("wheel", &t.wheel_pulse_times_ns),
+            ]
+        });
         let v1 = v1
-            .into_iter()
             .filter(|(_, p)| !p.is_empty())
             .map(|(shaft, p)| TachTrain {
                 shaft,

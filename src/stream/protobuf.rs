@@ -232,7 +232,7 @@ impl FastVibrationFrame {
                 samples,
             });
         }
-        let tach = self.tach.unwrap_or_default();
+        let tach = v1_tach(self.schema_version, self.tach);
         Some(VibrationFrame {
             schema_version: self.schema_version,
             asset: self.asset,
@@ -240,14 +240,25 @@ impl FastVibrationFrame {
             start_time_ns: self.start_time_ns,
             sample_rate_hz: self.sample_rate_hz,
             channels,
-            tach: FrameTach {
-                pinion_pulse_times_ns: tach.pinion_pulse_times_ns,
-                wheel_pulse_times_ns: tach.wheel_pulse_times_ns,
-            },
+            tach,
             tachs: self.tachs.into_iter().map(ShaftTach::from).collect(),
             operating_point: self.operating_point.map(FrameOperatingPoint::from),
         })
     }
+}
+
+/// The `tach` of a decoded frame: a version-1 frame's absent tach message reads as no pulses (the
+/// `.proto` says so); a version-2 frame keeps what was sent (none, or one the validator refuses).
+fn v1_tach(schema_version: u32, tach: Option<ProtoFrameTach>) -> Option<FrameTach> {
+    let t = if schema_version == 1 {
+        Some(tach.unwrap_or_default())
+    } else {
+        tach
+    };
+    t.map(|t| FrameTach {
+        pinion_pulse_times_ns: t.pinion_pulse_times_ns,
+        wheel_pulse_times_ns: t.wheel_pulse_times_ns,
+    })
 }
 
 /// A protobuf payload that is not a `geartwin.VibrationFrame`.
@@ -277,9 +288,9 @@ impl From<VibrationFrame> for ProtoVibrationFrame {
                     samples: c.samples,
                 })
                 .collect(),
-            tach: (f.schema_version == 1).then_some(ProtoFrameTach {
-                pinion_pulse_times_ns: f.tach.pinion_pulse_times_ns,
-                wheel_pulse_times_ns: f.tach.wheel_pulse_times_ns,
+            tach: f.tach.map(|t| ProtoFrameTach {
+                pinion_pulse_times_ns: t.pinion_pulse_times_ns,
+                wheel_pulse_times_ns: t.wheel_pulse_times_ns,
             }),
             operating_point: f.operating_point.map(ProtoOperatingPoint::from),
             tachs: f.tachs.into_iter().map(ProtoShaftTach::from).collect(),
@@ -289,7 +300,7 @@ impl From<VibrationFrame> for ProtoVibrationFrame {
 
 impl From<ProtoVibrationFrame> for VibrationFrame {
     fn from(p: ProtoVibrationFrame) -> Self {
-        let tach = p.tach.unwrap_or_default();
+        let tach = v1_tach(p.schema_version, p.tach);
         Self {
             schema_version: p.schema_version,
             asset: p.asset,
@@ -305,10 +316,7 @@ impl From<ProtoVibrationFrame> for VibrationFrame {
                     samples: c.samples,
                 })
                 .collect(),
-            tach: FrameTach {
-                pinion_pulse_times_ns: tach.pinion_pulse_times_ns,
-                wheel_pulse_times_ns: tach.wheel_pulse_times_ns,
-            },
+            tach,
             tachs: p.tachs.into_iter().map(ShaftTach::from).collect(),
             operating_point: p.operating_point.map(FrameOperatingPoint::from),
         }
@@ -539,14 +547,10 @@ mod tests {
                         sample_rate_hz: fs,
                         channels,
                         // Version 2 carries `tachs` and no `tach`.
-                        tach: if tachs.is_empty() {
-                            FrameTach {
-                                pinion_pulse_times_ns: pinion,
-                                wheel_pulse_times_ns: wheel,
-                            }
-                        } else {
-                            FrameTach::default()
-                        },
+                        tach: tachs.is_empty().then_some(FrameTach {
+                            pinion_pulse_times_ns: pinion,
+                            wheel_pulse_times_ns: wheel,
+                        }),
                         tachs,
                         operating_point,
                     }

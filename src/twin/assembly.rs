@@ -71,10 +71,10 @@ pub fn frames_from_record(
                         samples: s[a..b].to_vec(),
                     })
                     .collect(),
-                tach: FrameTach {
+                tach: Some(FrameTach {
                     pinion_pulse_times_ns: inside(&record.pinion_tach_s),
                     wheel_pulse_times_ns: inside(&record.wheel_tach_s),
-                },
+                }),
                 tachs: Vec::new(),
                 operating_point: operating_point.map(|op| FrameOperatingPoint {
                     pinion_rpm: op.pinion_rpm,

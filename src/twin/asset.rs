@@ -1297,7 +1297,7 @@ mod tests {
                 unit: channel.unit().into(),
                 samples,
             }],
-            tach: FrameTach::default(),
+            tach: Some(FrameTach::default()),
             tachs: Vec::new(),
             operating_point: op.map(|op| crate::stream::messages::FrameOperatingPoint {
                 pinion_rpm: op.pinion_rpm,

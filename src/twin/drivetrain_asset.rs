@@ -83,6 +83,10 @@ pub struct DrivetrainAsset {
     /// Frames lost by sequence gaps since the last window (s).
     lost_since_window_s: f64,
     warned_tach: bool,
+    /// The stream's tach was checked against the spectrum (on its first window): the tach's
+    /// pulses per revolution do not change mid-stream, and the check is a whole tacholess
+    /// estimate.
+    tach_checked: bool,
 }
 
 impl std::fmt::Debug for DrivetrainAsset {
@@ -121,6 +125,7 @@ impl DrivetrainAsset {
             torque_nm: None,
             lost_since_window_s: 0.0,
             warned_tach: false,
+            tach_checked: false,
             spec,
         })
     }
@@ -349,6 +354,7 @@ impl DrivetrainAsset {
             self.window = SignalWindow::new(len, hop);
         } else if discontinuity {
             self.window.reset();
+            self.tach_checked = false;
         }
         self.stream_time_ns = frame.start_time_ns;
         if let Some(t) = frame.stated_torque_nm() {
@@ -501,15 +507,21 @@ impl DrivetrainAsset {
     }
 
     fn analyse(
-        &self,
+        &mut self,
         input: &DrivetrainInput,
     ) -> Result<(DrivetrainAnalysis, DrivetrainHealth), String> {
         let spec = &self.spec.spec;
-        let a = diagnose_drivetrain(input, spec, &self.cfg).map_err(|e| e.to_string())?;
+        let tach = matches!(input.speed, ReferenceSpeed::Tach { .. });
+        let cfg = DrivetrainConfig {
+            check_tach: !self.tach_checked,
+            ..self.cfg
+        };
+        let a = diagnose_drivetrain(input, spec, &cfg).map_err(|e| e.to_string())?;
+        self.tach_checked |= tach;
         let h = self
             .spec
             .baseline
-            .assess_record(input, spec, &self.cfg, &a)
+            .assess_record(input, spec, &cfg, &a)
             .map_err(|e| e.to_string())?;
         Ok((a, h))
     }

@@ -356,10 +356,11 @@ fn clean_tach(f: &mut VibrationFrame, max_rpm: f64) -> Result<Vec<String>, Rejec
     let end = start + frame_duration_ns(f);
     let sequence = f.sequence;
     let mut warnings = Vec::new();
-    let mut trains: Vec<(String, u32, &mut Vec<u64>)> = vec![
-        ("pinion".into(), 1, &mut f.tach.pinion_pulse_times_ns),
-        ("wheel".into(), 1, &mut f.tach.wheel_pulse_times_ns),
-    ];
+    let mut trains: Vec<(String, u32, &mut Vec<u64>)> = Vec::new();
+    if let Some(t) = f.tach.as_mut() {
+        trains.push(("pinion".into(), 1, &mut t.pinion_pulse_times_ns));
+        trains.push(("wheel".into(), 1, &mut t.wheel_pulse_times_ns));
+    }
     trains.extend(
         f.tachs
             .iter_mut()
@@ -415,9 +416,10 @@ fn check_version_fields(f: &VibrationFrame) -> Result<(), String> {
         || op.speed_shaft.is_some();
     let v1_op = op.pinion_rpm.is_some() || op.pinion_torque_nm.is_some();
     match f.schema_version {
+        1 if f.tach.is_none() => Err("missing field `tach` (required in a version-1 frame; a version-2 frame has `tachs`)".into()),
         1 if !f.tachs.is_empty() => Err("`tachs` is a version-2 field (this frame says version 1; use `tach`)".into()),
         1 if v2_op => Err("operating_point of a version-1 frame has pinion_rpm and pinion_torque_nm only".into()),
-        2 if !f.tach.is_empty() => Err("`tach` is a version-1 field (this frame says version 2; use `tachs`)".into()),
+        2 if f.tach.is_some() => Err("`tach` is a version-1 field (this frame says version 2; use `tachs`)".into()),
         2 if v1_op => Err("operating_point of a version-2 frame has torque_nm, power_kw, speed_rpm and speed_shaft".into()),
         2 if op.speed_rpm.is_some() != op.speed_shaft.is_some() => {
             Err("operating_point.speed_rpm needs speed_shaft (and the reverse)".into())

@@ -58,8 +58,18 @@ impl Checked {
                 let decoded: VibrationFrame =
                     serde_json::from_slice(payload).expect("an accepted payload decodes");
                 let mut expected = decoded;
-                expected.tach.pinion_pulse_times_ns.dedup();
-                expected.tach.wheel_pulse_times_ns.dedup();
+                expected
+                    .tach
+                    .as_mut()
+                    .expect("v1 tach")
+                    .pinion_pulse_times_ns
+                    .dedup();
+                expected
+                    .tach
+                    .as_mut()
+                    .expect("v1 tach")
+                    .wheel_pulse_times_ns
+                    .dedup();
                 assert_eq!(
                     a.frame, expected,
                     "the frame is the payload, tach de-duplicated"
@@ -107,7 +117,8 @@ pub fn check_accepted(a: &Accepted, last: Option<u64>, limits: &FrameLimits) {
     let end = start
         .checked_add(frame_duration_ns(f))
         .expect("an accepted frame ends at a representable time");
-    for pulses in [&f.tach.pinion_pulse_times_ns, &f.tach.wheel_pulse_times_ns] {
+    let tach = f.tach.clone().unwrap_or_default();
+    for pulses in [&tach.pinion_pulse_times_ns, &tach.wheel_pulse_times_ns] {
         assert!(
             pulses.iter().all(|t| (start..end).contains(t)),
             "pulse outside [{start}, {end}): {pulses:?}"
@@ -214,7 +225,7 @@ impl FrameSpec {
             start_time_ns: self.start_time_ns,
             sample_rate_hz: self.sample_rate_hz,
             channels,
-            tach: FrameTach::default(),
+            tach: Some(FrameTach::default()),
             tachs: Vec::new(),
             operating_point: self
                 .operating_point
@@ -233,8 +244,8 @@ impl FrameSpec {
             t.sort_unstable();
             t
         };
-        f.tach.pinion_pulse_times_ns = at(&self.pinion);
-        f.tach.wheel_pulse_times_ns = at(&self.wheel);
+        f.tach.as_mut().expect("v1 tach").pinion_pulse_times_ns = at(&self.pinion);
+        f.tach.as_mut().expect("v1 tach").wheel_pulse_times_ns = at(&self.wheel);
         f
     }
 }
@@ -517,7 +528,7 @@ impl Source {
         self.sent = true;
         let mut frame = one_off.as_ref().unwrap_or(&self.spec).build();
         let (start, d) = (frame.start_time_ns, frame_duration_ns(&frame));
-        let p = &mut frame.tach.pinion_pulse_times_ns;
+        let p = &mut frame.tach.as_mut().expect("v1 tach").pinion_pulse_times_ns;
         match tach {
             Some(Step::Pulse(x)) => p.push((start as f64 + x * d as f64) as u64),
             Some(Step::DupPulses) => {
@@ -836,7 +847,7 @@ fn a_clean_stream_is_accepted_whole() {
                     if let Some(period) = pulse_every {
                         let end = f.start_time_ns + frame_duration_ns(&f);
                         let first_pulse = f.start_time_ns.div_ceil(period) * period;
-                        f.tach.pinion_pulse_times_ns =
+                        f.tach.as_mut().expect("v1 tach").pinion_pulse_times_ns =
                             (first_pulse..end).step_by(period as usize).collect();
                     }
                     json(&f)
