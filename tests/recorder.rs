@@ -353,9 +353,19 @@ fn rotation_by_size_gives_finished_files_that_add_up() {
         assert_eq!(r.first_log_time_ns, Some(next_time), "{}", file.display());
         next_time = r.last_log_time_ns.unwrap() + 1_000_000;
         if i + 1 < stats.files.len() {
-            // A file ends at the first chunk end past the limit: at most about half over.
-            let len = std::fs::metadata(file).unwrap().len();
-            assert!(len < 24 * 1024 * 2, "{}: {len}", file.display());
+            // A file ends at the first chunk end past the limit: at most about half over, plus
+            // the schema records every file carries (they grow with the schemas).
+            let schemas: usize = [
+                schemas::VIBRATION_FRAME,
+                ALARM_EVENT,
+                FOXGLOVE_LOG,
+                NODE_STATUS,
+            ]
+            .iter()
+            .map(|s| s.json.len())
+            .sum();
+            let len = std::fs::metadata(file).unwrap().len() as usize;
+            assert!(len < 24 * 1024 * 2 + schemas, "{}: {len}", file.display());
         }
         total += r.message_count;
     }

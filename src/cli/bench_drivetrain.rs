@@ -73,7 +73,10 @@ fn synthetic_record(spec: &DrivetrainSpec, seconds: f64, seed: u64) -> (Vec<Vec<
             })
         })
         .collect();
-    let phases: Vec<f64> = lines.iter().map(|_| rng.gen::<f64>() * 6.283).collect();
+    let phases: Vec<f64> = lines
+        .iter()
+        .map(|_| rng.gen::<f64>() * std::f64::consts::TAU)
+        .collect();
     for (c, ch) in channels.iter_mut().enumerate() {
         for (k, x) in ch.iter_mut().enumerate() {
             let t = k as f64 / FS_HZ;

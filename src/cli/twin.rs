@@ -33,7 +33,11 @@ output names its `node` and `ownership_epoch`. Each alarm change is one \
 line on stdout; on exit (duration, Ctrl-C or SIGTERM) the recording is finished and the counts of \
 every asset are printed.\n\n--gearbox FILE.toml: the twin models the drivetrain file's twin \
 stage (its pinion and wheel teeth); the signature bank and the configuration hash follow.\n\n\
---http ADDR serves the operator board from this process (see `geartwin board --help`); \
+--assets FILE.toml: monitor real drivetrains instead, from the DAQ's own channels \
+(VibrationFrame version 2: free channel names, `tachs` on any shaft, the DAQ's operating point): \
+each asset's window runs the drivetrain front end against its baseline (`geartwin baseline \
+learn --gearbox`), publishes the verdict and the suspect gear or bearing, and raises alert and \
+danger alarms per gear and bearing, named as the gearbox file names them.\n\n--http ADDR serves the operator board from this process (see `geartwin board --help`); \
 --foxglove ADDR the Foxglove WebSocket live view of the same topics."
 )]
 pub struct TwinArgs {

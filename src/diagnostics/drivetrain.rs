@@ -1183,6 +1183,42 @@ pub fn drivetrain_windows_at(
     window: super::pipeline::Windowing,
     record: &ResolvedSpeed,
 ) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
+    let analysed = drivetrain_window_analyses(input, spec, cfg, window, record)?;
+    Ok(windows_of_analyses(analysed, run, input.load_nm))
+}
+
+/// The feature windows of analysed windows (start time, analysis), with the feature names and
+/// roles (those of the last).
+pub fn windows_of_analyses(
+    analysed: Vec<(f64, DrivetrainAnalysis)>,
+    run: usize,
+    load_nm: Option<f64>,
+) -> (Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>) {
+    let mut out = Vec::new();
+    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    for (start_s, a) in analysed {
+        out.push(DrivetrainWindow {
+            run,
+            start_s,
+            reference_hz: a.speed.reference_hz,
+            load_nm,
+            values: a.features,
+        });
+        names = a.feature_names;
+        roles = a.feature_roles;
+    }
+    (out, names, roles)
+}
+
+/// Every window of the record analysed on its own, in parallel, at a record speed already
+/// resolved: (start time (s), analysis), in time order.
+pub fn drivetrain_window_analyses(
+    input: &DrivetrainInput,
+    spec: &DrivetrainSpec,
+    cfg: &DrivetrainConfig,
+    window: super::pipeline::Windowing,
+    record: &ResolvedSpeed,
+) -> DiagResult<Vec<(f64, DrivetrainAnalysis)>> {
     let n = check_channels(input)?;
     let ranges = super::pipeline::windows(n, window)?;
     // The record established the speed; a short window's spectrum resolves too few lines for
@@ -1222,20 +1258,7 @@ pub fn drivetrain_windows_at(
             Ok((wi.t0_s, analyse_drivetrain(&wi, spec, ws, &wcfg)?))
         })
         .collect::<DiagResult<Vec<_>>>()?;
-    let mut out = Vec::new();
-    let (mut names, mut roles) = (Vec::new(), Vec::new());
-    for (start_s, a) in analysed {
-        out.push(DrivetrainWindow {
-            run,
-            start_s,
-            reference_hz: a.speed.reference_hz,
-            load_nm: input.load_nm,
-            values: a.features,
-        });
-        names = a.feature_names;
-        roles = a.feature_roles;
-    }
-    Ok((out, names, roles))
+    Ok(analysed)
 }
 
 #[cfg(test)]

@@ -656,6 +656,20 @@ impl DrivetrainBaseline {
         cfg: &DrivetrainConfig,
         analysis: &DrivetrainAnalysis,
     ) -> DiagResult<DrivetrainHealth> {
+        let w = self.check_record(input, spec, analysis.feature_names.len())?;
+        let (windows, names, _) =
+            drivetrain_windows_at(input, spec, cfg, 0, Windowing::Length(w), &analysis.speed)?;
+        self.assess(&windows, &names)
+    }
+
+    /// Checks that a record is of this baseline (sample rate, length, drivetrain, the number of
+    /// features its channels give) and returns the baseline's window length in samples.
+    pub fn check_record(
+        &self,
+        input: &DrivetrainInput,
+        spec: &DrivetrainSpec,
+        features: usize,
+    ) -> DiagResult<usize> {
         let invalid = |reason: String| DiagError::InvalidParameter {
             name: "baseline",
             reason,
@@ -675,16 +689,14 @@ impl DrivetrainBaseline {
                 self.window_s
             )));
         }
-        if self.feature_names.len() != analysis.feature_names.len()
-            || self.drivetrain.stages != spec.stages
-        {
+        if self.feature_names.len() != features || self.drivetrain.stages != spec.stages {
             return Err(invalid(format!(
                 "the baseline was learned on another drivetrain or other channels (baseline: {} \
                  features from {}; this record: {} features from channels {}); learn it with \
                  the same gearbox and channels",
                 self.feature_names.len(),
                 self.sources.join(", "),
-                analysis.feature_names.len(),
+                features,
                 input
                     .channels
                     .iter()
@@ -693,9 +705,7 @@ impl DrivetrainBaseline {
                     .join(", ")
             )));
         }
-        let (windows, names, _) =
-            drivetrain_windows_at(input, spec, cfg, 0, Windowing::Length(w), &analysis.speed)?;
-        self.assess(&windows, &names)
+        Ok(w)
     }
 
     /// Every gear's and bearing's own health indicator ([`ComponentHealth`]).

@@ -22,10 +22,11 @@ use crate::alarm::{
 };
 use crate::diagnostics::channel_check::check_channel;
 use crate::diagnostics::drivetrain::{
-    diagnose_drivetrain, ChannelInput, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
-    ReferenceSpeed,
+    drivetrain_window_analyses, resolve_reference_speed, windows_of_analyses, ChannelInput,
+    DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput, ReferenceSpeed, ResolvedSpeed,
 };
 use crate::diagnostics::drivetrain_baseline::{ComponentKindName, DrivetrainHealth, Suspect};
+use crate::diagnostics::pipeline::Windowing;
 use crate::diagnostics::report::Verdict;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
 use crate::stream::keys;
@@ -47,9 +48,9 @@ pub struct DrivetrainWindowReport {
     pub reference_speed_source: crate::diagnostics::drivetrain::ReferenceSpeedKind,
     /// The tacholess estimate's evidence, when estimated.
     pub drivetrain_speed: Option<crate::diagnostics::drivetrain_speed::DrivetrainSpeedEstimate>,
-    /// Every shaft's speed.
+    /// Every shaft's speed (of the latest baseline window, as the lines below).
     pub shafts: Vec<crate::diagnostics::drivetrain::ShaftReport>,
-    /// Every stage.
+    /// Every stage, measured on the latest baseline-length window of the window.
     pub stages: Vec<crate::diagnostics::drivetrain::StageReport>,
     /// Every bearing.
     pub bearings: Vec<crate::diagnostics::drivetrain::BearingReport>,
@@ -59,6 +60,16 @@ pub struct DrivetrainWindowReport {
     pub channels: Vec<String>,
     /// The assessment against the baseline (with every component's HI).
     pub health: Option<DrivetrainHealth>,
+}
+
+/// What a window's analysis gives.
+struct Analysed {
+    /// The window's speed.
+    speed: ResolvedSpeed,
+    /// The latest baseline window's analysis (the report's stages, gears, bearings).
+    latest: DrivetrainAnalysis,
+    /// The verdict over all of them.
+    health: DrivetrainHealth,
 }
 
 /// The per-asset pipeline of a drivetrain asset.
@@ -462,9 +473,10 @@ impl DrivetrainAsset {
             None => self.analyse(&input),
         };
         let (analysis, health, reason) = match result {
-            Ok((a, h)) => {
-                let reason = h.reason.clone();
-                (Some(a), Some(h), reason)
+            Ok(a) => {
+                let reason = a.health.reason.clone();
+                let health = Some(a.health.clone());
+                (Some(a), health, reason)
             }
             Err(why) => {
                 out.push(self.log(
@@ -506,24 +518,34 @@ impl DrivetrainAsset {
         }
     }
 
-    fn analyse(
-        &mut self,
-        input: &DrivetrainInput,
-    ) -> Result<(DrivetrainAnalysis, DrivetrainHealth), String> {
+    /// The window's speed, its baseline windows (the verdict) and the latest of them (the
+    /// report). The front end runs on the baseline windows only: a second analysis of the whole
+    /// window would double the cost of an asset for a report of the same lines.
+    fn analyse(&mut self, input: &DrivetrainInput) -> Result<Analysed, String> {
         let spec = &self.spec.spec;
+        let baseline = &self.spec.baseline;
         let tach = matches!(input.speed, ReferenceSpeed::Tach { .. });
         let cfg = DrivetrainConfig {
             check_tach: !self.tach_checked,
             ..self.cfg
         };
-        let a = diagnose_drivetrain(input, spec, &cfg).map_err(|e| e.to_string())?;
+        let text = |e: crate::diagnostics::error::DiagError| e.to_string();
+        let speed = resolve_reference_speed(input, spec, &cfg, cfg.check_tach).map_err(text)?;
         self.tach_checked |= tach;
-        let h = self
-            .spec
-            .baseline
-            .assess_record(input, spec, &cfg, &a)
-            .map_err(|e| e.to_string())?;
-        Ok((a, h))
+        let w = baseline
+            .check_record(input, spec, baseline.feature_names.len())
+            .map_err(text)?;
+        let analysed = drivetrain_window_analyses(input, spec, &cfg, Windowing::Length(w), &speed)
+            .map_err(text)?;
+        let latest = analysed.last().map(|(_, a)| a.clone());
+        let (windows, names, _) = windows_of_analyses(analysed, 0, input.load_nm);
+        let health = baseline.assess(&windows, &names).map_err(text)?;
+        let latest = latest.ok_or("no baseline window in the window")?;
+        Ok(Analysed {
+            speed,
+            latest,
+            health,
+        })
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -531,7 +553,7 @@ impl DrivetrainAsset {
         &self,
         block: &SignalBlock,
         input: &DrivetrainInput,
-        analysis: Option<DrivetrainAnalysis>,
+        analysis: Option<Analysed>,
         health: Option<DrivetrainHealth>,
         verdict: Verdict,
         reason: &str,
@@ -543,10 +565,10 @@ impl DrivetrainAsset {
             reference_hz: a.speed.reference_hz,
             reference_speed_source: a.speed.kind,
             drivetrain_speed: a.speed.estimate,
-            shafts: a.shafts,
-            stages: a.stages,
-            bearings: a.bearings,
-            envelope: a.envelope,
+            shafts: a.latest.shafts,
+            stages: a.latest.stages,
+            bearings: a.latest.bearings,
+            envelope: a.latest.envelope,
             channels: input.channels.iter().map(|c| c.name.clone()).collect(),
             health: health.clone(),
         });

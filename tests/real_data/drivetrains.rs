@@ -685,3 +685,174 @@ fn spectraquest_one_stage_leave_one_load_out_every_load() {
     );
     assert!(wrong.is_empty(), "wrong verdicts:\n{}", wrong.join("\n"));
 }
+
+/// A drivetrain asset of an assets file, in process: its window of a broken idler pinion
+/// (PHM helical 5) raises the component alarms of `idler pinion 24T` and no bearing's (masked by
+/// the gear's evidence); an operator acknowledges the gear's alert by its name; the retained
+/// state restores into a new pipeline with that acknowledgement, and a held-out healthy
+/// repeat raises nothing.
+#[test]
+fn phm_component_alarms_acknowledge_and_survive_a_restart() {
+    use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
+    use geartwin::stream::messages::{
+        FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame,
+    };
+    use geartwin::stream::schemas::FrameEncoding;
+    use geartwin::twin::assets::{AssetChannel, AssetSpec, TwinMode};
+    use geartwin::twin::drivetrain_asset::DrivetrainAsset;
+    use geartwin::twin::validate::FrameLimits;
+    use std::sync::Arc;
+
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records: Vec<Record> = phm_records(&dir)
+        .into_iter()
+        .filter(|r| r.config == "helical")
+        .collect();
+    let (dt, spec) = gearbox("phm09-helical.toml");
+    let w = windows_of(&records, &spec, true);
+    let index = |f: &str| records.iter().position(|r| r.file.starts_with(f)).unwrap();
+    let train = [
+        index("helical1_30hz_High_1"),
+        index("helical1_40hz"),
+        index("helical1_50hz"),
+    ];
+    let baseline = learn(&w, &train, &spec, &records);
+    let asset = Arc::new(AssetSpec {
+        name: "r05".into(),
+        gearbox_path: "gearboxes/phm09-helical.toml".into(),
+        drivetrain: dt,
+        spec: spec.clone(),
+        channels: ["input_accel", "output_accel"]
+            .map(|c| AssetChannel {
+                name: c.into(),
+                on: None,
+            })
+            .to_vec(),
+        window_s: 3.99,
+        hop_s: 3.99,
+        baseline: Arc::new(baseline),
+        baseline_path: "in memory".into(),
+        alarm: {
+            let mut a = geartwin::alarm::AlarmConfig::health_indicator();
+            for l in [&mut a.component.alert, &mut a.component.danger] {
+                (l.persistence_k, l.persistence_n) = (1, 1);
+            }
+            a
+        },
+        twin: TwinMode::Off,
+    });
+    // Four v2 frames of a record, as a DAQ sends them.
+    let stream = |p: &mut DrivetrainAsset, r: &Record, t0_ns: u64| {
+        let per = r.channels[0].1.len() / 4;
+        let mut out = Vec::new();
+        for k in 0..4 {
+            let (a, b) = (k * per, (k + 1) * per);
+            let at = |i: usize| t0_ns + (i as f64 / r.fs_hz * 1e9).round() as u64;
+            let frame = VibrationFrame {
+                schema_version: 2,
+                asset: "r05".into(),
+                sequence: k as u64,
+                start_time_ns: at(a),
+                sample_rate_hz: r.fs_hz,
+                channels: r
+                    .channels
+                    .iter()
+                    .map(|(n, v)| FrameChannel {
+                        name: n.clone(),
+                        unit: "V".into(),
+                        samples: v[a..b].to_vec(),
+                    })
+                    .collect(),
+                tach: None,
+                tachs: vec![ShaftTach {
+                    shaft: "input".into(),
+                    pulses_per_rev: 10,
+                    pulse_times_ns: r
+                        .tach
+                        .iter()
+                        .flatten()
+                        .map(|t| t0_ns + (t * 1e9).round() as u64)
+                        .filter(|t| (at(a)..at(b)).contains(t))
+                        .collect(),
+                }],
+                operating_point: Some(FrameOperatingPoint {
+                    torque_nm: Some(20.0),
+                    ..FrameOperatingPoint::default()
+                }),
+            };
+            out.extend(
+                p.on_frame_encoded(&serde_json::to_vec(&frame).unwrap(), FrameEncoding::Json),
+            );
+        }
+        out
+    };
+    let events = |out: &[geartwin::twin::asset::Emitted]| -> Vec<AlarmEvent> {
+        out.iter()
+            .filter(|e| e.schema.name == "AlarmEvent")
+            .map(|e| serde_json::from_slice(&e.payload).unwrap())
+            .collect()
+    };
+    let gear = Location::named("idler pinion 24T");
+    let mut p = DrivetrainAsset::new(asset.clone(), "geartwin", FrameLimits::default()).unwrap();
+    let raised = events(&stream(
+        &mut p,
+        &records[index("helical5")],
+        1_000_000_000_000,
+    ));
+    let raised_at: Vec<(String, Level)> = raised
+        .iter()
+        .filter(|e| e.state == AlarmState::Unacknowledged)
+        .map(|e| (e.location.to_string(), e.level))
+        .collect();
+    assert!(
+        raised_at.contains(&("idler pinion 24T".into(), Level::Alert)),
+        "{raised_at:?}"
+    );
+    assert!(
+        raised.iter().all(|e| e.location == gear
+            && e.component_kind == Some(geartwin::alarm::ComponentKind::Gear)),
+        "only the broken gear alarms (the bearings are masked): {raised_at:?}"
+    );
+
+    let ack = serde_json::json!({"asset": "r05", "location": "idler pinion 24T", "level": "alert",
+        "user": "ana", "action": "acknowledge"});
+    let acked = events(&p.on_command(&serde_json::to_vec(&ack).unwrap()));
+    assert_eq!(acked.len(), 1);
+    assert_eq!(acked[0].state, AlarmState::Acknowledged);
+    assert_eq!(acked[0].user.as_deref(), Some("ana"));
+
+    // A restart: a new pipeline continues from the retained state.
+    let state = p.retained(0);
+    let json = serde_json::to_string(&state).unwrap();
+    let mut q = DrivetrainAsset::new(asset, "geartwin", FrameLimits::default()).unwrap();
+    q.restore(&serde_json::from_str(&json).unwrap()).unwrap();
+    let shown = |p: &DrivetrainAsset, level: Level| {
+        p.status()
+            .alarms
+            .iter()
+            .find(|a| a.location == gear && a.level == level)
+            .map(|a| a.state)
+    };
+    assert_eq!(shown(&q, Level::Alert), Some(AlarmState::Acknowledged));
+    assert_eq!(shown(&q, Level::Danger), shown(&p, Level::Danger));
+    // The healthy repeat, later on the same asset: healthy, no new alarm raised.
+    let out = stream(
+        &mut q,
+        &records[index("helical1_30hz_High_2")],
+        2_000_000_000_000,
+    );
+    let d: serde_json::Value = out
+        .iter()
+        .find(|e| e.schema.name == "Diagnosis")
+        .map(|e| serde_json::from_slice(&e.payload).unwrap())
+        .expect("a diagnosis");
+    assert_eq!(d["verdict"], "healthy", "{}", d["verdict_reason"]);
+    assert!(
+        events(&out).iter().all(
+            |e| e.state != AlarmState::Unacknowledged || e.previous_state != AlarmState::Normal
+        ),
+        "a healthy window raised an alarm"
+    );
+}
