@@ -136,14 +136,21 @@ fn every_schema_is_a_valid_draft_2020_12_schema() {
             "{}",
             def.name
         );
+        // VibrationFrame is at version 2 (a real DAQ's frames; version 1 still read).
+        let version = if def.name == schemas::VIBRATION_FRAME.name {
+            2
+        } else {
+            1
+        };
         assert_eq!(
             schema["$id"],
-            format!("https://geartwin.dev/schemas/{}/1", def.name)
+            format!("https://geartwin.dev/schemas/{}/{version}", def.name)
         );
         assert_eq!(schema["title"], def.name);
         let description = schema["description"].as_str().expect("a description");
         assert!(
-            description.contains("Version 1.") && description.contains("geartwin/"),
+            description.contains(&format!("Version {version}."))
+                && description.contains("geartwin/"),
             "{}: the description names the key expression and the version",
             def.name
         );
@@ -598,8 +605,13 @@ fn alarm_events_validate(estimates: &[DefectEstimate]) {
     rejects(&v, "wrong previous state", valid, |e| {
         e["previous_state"] = json!("Acknowledged")
     });
-    rejects(&v, "wrong location", valid, |e| {
-        e["location"] = json!("gearbox")
+    // A location is a name (a drivetrain component's, or wheel, pinion, sensor), never empty.
+    rejects(&v, "empty location", valid, |e| e["location"] = json!(""));
+    rejects(&v, "location not a name", valid, |e| {
+        e["location"] = json!(2)
+    });
+    rejects(&v, "wrong component kind", valid, |e| {
+        e["component_kind"] = json!("shaft")
     });
     rejects(&v, "wrong level", valid, |e| e["level"] = json!("warning"));
     rejects(&v, "string severity", valid, |e| {
