@@ -90,16 +90,8 @@ impl schemars::JsonSchema for Location {
     }
 }
 
-/// The kind of a drivetrain component an alarm points to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[cfg_attr(test, derive(schemars::JsonSchema))]
-#[serde(rename_all = "lowercase")]
-pub enum ComponentKind {
-    /// A gear of a stage.
-    Gear,
-    /// A rolling-element bearing.
-    Bearing,
-}
+/// The kind of a drivetrain component an alarm points to (the front end's own word).
+pub use crate::diagnostics::drivetrain_baseline::ComponentKind;
 
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -258,7 +258,7 @@ pub struct ComponentHealth {
     /// The name in the gearbox file.
     pub name: String,
     /// `gear` or `bearing`.
-    pub kind: ComponentKindName,
+    pub kind: ComponentKind,
     /// Its health indicator (alert at 1).
     pub health_indicator: f64,
     /// Its evidence is explained by a gear's fault (a bearing while a gear's own evidence
@@ -269,8 +269,9 @@ pub struct ComponentHealth {
 
 /// A component's kind, as [`ComponentHealth`] states it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
-pub enum ComponentKindName {
+pub enum ComponentKind {
     /// A gear.
     Gear,
     /// A bearing.
@@ -739,21 +740,19 @@ impl DrivetrainBaseline {
                     1.0
                 };
                 gear_evidence = gear_evidence.max(share * own);
-                out.push((gear.name.clone(), ComponentKindName::Gear, own));
+                out.push((gear.name.clone(), ComponentKind::Gear, own));
             }
         }
         for (b, bearing) in spec.bearings.iter().enumerate() {
             let own = rises(&|r| *r == FeatureRole::Bearing { bearing: b });
-            out.push((bearing.name.clone(), ComponentKindName::Bearing, own));
+            out.push((bearing.name.clone(), ComponentKind::Bearing, own));
         }
         out.into_iter()
             .map(|(name, kind, own)| {
                 let is_suspect = suspect_name == Some(&name);
                 ComponentHealth {
                     health_indicator: if is_suspect { own.max(hi) } else { own.min(hi) },
-                    masked: !is_suspect
-                        && kind == ComponentKindName::Bearing
-                        && gear_evidence >= 1.0,
+                    masked: !is_suspect && kind == ComponentKind::Bearing && gear_evidence >= 1.0,
                     name,
                     kind,
                 }

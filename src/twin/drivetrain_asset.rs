@@ -25,7 +25,7 @@ use crate::diagnostics::drivetrain::{
     drivetrain_window_analyses, resolve_reference_speed, windows_of_analyses, ChannelInput,
     DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput, ReferenceSpeed, ResolvedSpeed,
 };
-use crate::diagnostics::drivetrain_baseline::{ComponentKindName, DrivetrainHealth, Suspect};
+use crate::diagnostics::drivetrain_baseline::{DrivetrainHealth, Suspect};
 use crate::diagnostics::pipeline::Windowing;
 use crate::diagnostics::report::Verdict;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
@@ -714,13 +714,4 @@ pub fn component_names(spec: &AssetSpec) -> Vec<(String, ComponentKind)> {
         .iter()
         .map(|b| (b.name.clone(), ComponentKind::Bearing));
     gears.chain(bearings).collect()
-}
-
-impl From<ComponentKindName> for ComponentKind {
-    fn from(k: ComponentKindName) -> Self {
-        match k {
-            ComponentKindName::Gear => ComponentKind::Gear,
-            ComponentKindName::Bearing => ComponentKind::Bearing,
-        }
-    }
 }
