@@ -320,3 +320,114 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
     let inspected: serde_json::Value = serde_json::from_slice(&out.stdout).expect("inspect json");
     assert_eq!(inspected["per_schema"]["VibrationFrame"], 12, "{inspected}");
 }
+
+/// Online commissioning through the node, from an independent Python client over Zenoh, in
+/// separate processes: an asset with no baseline file (`commission = { windows = 4 }`) learns
+/// its 30 Hz bin from two healthy PHM runs streamed hours apart (two periods); Python's query
+/// of `geartwin/c30/commission` shows it armed from 4 windows of 2 periods; `finish` on
+/// `…/commission/command` ends the learning; the node is stopped and started again on the same
+/// `--state-dir`, and the commissioning it answers is the one it had.
+#[test]
+fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart() {
+    let Some(data) = phm_dir() else { return };
+    ensure_python_packages();
+    let dir = common::temp_dir("commission");
+    let gearbox = concat!(env!("CARGO_MANIFEST_DIR"), "/gearboxes/phm09-helical.toml");
+    let assets_file = dir.join("assets.toml");
+    std::fs::write(
+        &assets_file,
+        format!(
+            "[[asset]]\nname = \"c30\"\ngearbox = \"{gearbox}\"\n\
+             channels = [\"input_accel\", \"output_accel\"]\nwindow_s = 1.9\n\
+             commission = {{ windows = 4, window_s = 0.475 }}\n"
+        ),
+    )
+    .expect("assets file");
+    let state_dir = dir.join("state");
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let start_node = || {
+        let child = Command::new(env!("CARGO_BIN_EXE_geartwin"))
+            .args(["twin", "--listen", &endpoint, "--settle-s", "0", "--assets"])
+            .arg(&assets_file)
+            .arg("--state-dir")
+            .arg(&state_dir)
+            .args(["--duration", "300s"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("twin starts");
+        std::thread::sleep(Duration::from_secs(3));
+        child
+    };
+    let stop_node = |child: std::process::Child| {
+        let _ = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status();
+        let out = child.wait_with_output().expect("twin exits");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let client = |out: &std::path::Path, extra: &[String]| -> serde_json::Value {
+        let run = Command::new("python3")
+            .arg(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/tests/python/commission_client.py"
+            ))
+            .args(["--connect", &endpoint, "--asset", "c30", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .expect("python client runs");
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        serde_json::from_slice(&std::fs::read(out).expect("client output")).expect("json")
+    };
+
+    let node = start_node();
+    let mut args: Vec<String> = ["--expect-diagnoses", "4", "--command", "finish"]
+        .map(String::from)
+        .to_vec();
+    for r in ["helical1_30hz_High_1", "helical1_30hz_High_2"] {
+        args.push(data.join(format!("{r}.csv.gz")).display().to_string());
+    }
+    let seen = client(&dir.join("learn.json"), &args);
+    let log = stop_node(node);
+    assert_eq!(seen["errors"].as_array().map(Vec::len), Some(0), "{seen}");
+    let verdicts: Vec<&str> = seen["diagnosis"]
+        .as_array()
+        .expect("diagnoses")
+        .iter()
+        .filter_map(|d| d["verdict"].as_str())
+        .collect();
+    assert_eq!(verdicts, ["commissioning"; 4], "{seen}\n{log}");
+    let before = &seen["before"][0];
+    assert_eq!(before["asset"], "c30", "{seen}");
+    assert_eq!(before["phase"], "learning", "{seen}");
+    let bins = before["bins"].as_array().expect("bins");
+    assert_eq!(bins.len(), 1, "{seen}");
+    assert_eq!(
+        (
+            &bins[0]["state"],
+            &bins[0]["source"],
+            &bins[0]["windows"],
+            &bins[0]["periods"]
+        ),
+        (
+            &serde_json::json!("armed"),
+            &serde_json::json!("commissioned"),
+            &serde_json::json!(4),
+            &serde_json::json!(2)
+        ),
+        "{seen}"
+    );
+    let after = &seen["after"][0];
+    assert_eq!(after["phase"], "finished", "{seen}\n{log}");
+
+    // Restarted on the same state folder: the node answers the same commissioning.
+    let node = start_node();
+    let again = client(&dir.join("again.json"), &[]);
+    let log = stop_node(node);
+    assert_eq!(&again["before"][0], after, "{again}\n{log}");
+}

@@ -41,6 +41,9 @@ pub enum Operating {
     Idle,
     /// Running outside every baseline or signature bin: the damage alarms are suppressed.
     OutOfBins,
+    /// Running in an operating bin still learned online (commissioning): the damage alarms
+    /// are suppressed.
+    Commissioning,
 }
 
 /// The evidence of an event: what the alarm was fed when it changed.

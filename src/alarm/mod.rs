@@ -86,6 +86,9 @@ fn suppression(location: &Location, input: &AlarmInput) -> Option<String> {
         (Operating::Idle, _) => Some("machine idle".into()),
         _ if *location == Location::Sensor => None,
         (Operating::OutOfBins, _) => Some("out of the operating bins".into()),
+        (Operating::Commissioning, _) => {
+            Some("commissioning: the operating bin is still learned online".into())
+        }
         (_, Some(f)) if !input.damage_from_healthy_channels => {
             Some(format!("sensor fault ({})", f.as_str()))
         }

@@ -209,8 +209,10 @@ pub fn run(windows: usize) -> Result<DrivetrainBench> {
             .collect(),
         window_s: WINDOW_S,
         hop_s: WINDOW_S,
-        baseline: Arc::new(baseline),
-        baseline_path: "synthetic".into(),
+        analysis_window_s: baseline.window_s,
+        baseline: Some(Arc::new(baseline)),
+        baseline_path: Some("synthetic".into()),
+        commission: None,
         alarm: geartwin::alarm::AlarmConfig::health_indicator(),
         twin: TwinMode::Off,
     };

@@ -205,7 +205,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
         for a in &file.assets {
             eprintln!(
                 "asset `{}`: {} ({} stage(s), {} bearing(s)), channels {}, window {:.3} s every \
-                 {:.3} s, baseline {}",
+                 {:.3} s, {}",
                 a.name,
                 a.gearbox_path.display(),
                 a.spec.stages.len(),
@@ -217,7 +217,7 @@ pub fn run(args: TwinArgs) -> Result<()> {
                     .join(", "),
                 a.window_s,
                 a.hop_s,
-                a.baseline_path.display()
+                reference_of(a)
             );
         }
         config.assets = file.names();
@@ -357,4 +357,23 @@ pub fn print_report(report: &NodeReport) {
             report.node.worker_spawn_failures, report.node.serialize_failures
         );
     }
+}
+
+/// What an asset is judged against, for the start-up lines.
+fn reference_of(a: &geartwin::twin::assets::AssetSpec) -> String {
+    let file = a
+        .baseline_path
+        .as_ref()
+        .map(|p| format!("baseline {}", p.display()));
+    let commission = a.commission.map(|c| {
+        format!(
+            "commissioning online ({} windows of {:.3} s from ≥ {} periods per bin)",
+            c.windows, c.window_s, c.periods
+        )
+    });
+    [file, commission]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>()
+        .join(" and ")
 }

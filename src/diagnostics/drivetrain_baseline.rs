@@ -302,7 +302,7 @@ fn group_by(
 }
 
 /// Loads within 10 % (at least 1 unit) are one load bin; unlabelled windows form their own.
-fn same_load(a: Option<f64>, b: Option<f64>) -> bool {
+pub(crate) fn same_load(a: Option<f64>, b: Option<f64>) -> bool {
     match (a, b) {
         (None, None) => true,
         (Some(x), Some(y)) => (x - y).abs() <= 0.1 * x.abs().max(1.0),
@@ -487,6 +487,73 @@ impl DrivetrainBaseline {
             skipped,
             bins,
         })
+    }
+
+    /// A baseline with no bin yet, to be filled by [`Self::arm_bin`] (online commissioning,
+    /// [`super::commissioning`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn without_bins(
+        feature_names: Vec<String>,
+        feature_roles: Vec<FeatureRole>,
+        drivetrain: DrivetrainSpec,
+        fs_hz: f64,
+        window_s: f64,
+        sources: Vec<String>,
+        cfg: &DrivetrainLearnConfig,
+    ) -> Self {
+        Self {
+            format: DRIVETRAIN_BASELINE_FORMAT.into(),
+            version: DRIVETRAIN_BASELINE_VERSION,
+            fs_hz,
+            window_s,
+            drivetrain,
+            feature_names,
+            feature_roles,
+            learn: *cfg,
+            sources,
+            skipped: Vec::new(),
+            bins: Vec::new(),
+        }
+    }
+
+    /// Learns one more bin from `windows` (all of one operating point; `run` tells the
+    /// periods apart) exactly as [`Self::learn`] learns a bin that has no neighbour, then
+    /// narrows it so that it does not reach into a bin of the same load already in `others`
+    /// or in `self` (those are kept as they are: a bin in use does not move).
+    pub fn arm_bin(
+        &mut self,
+        windows: &[DrivetrainWindow],
+        others: &[OperatingBin],
+    ) -> DiagResult<&OperatingBin> {
+        let p = self.feature_names.len();
+        if windows.is_empty() {
+            return Err(DiagError::Empty {
+                what: "windows of the bin to arm",
+            });
+        }
+        if let Some(w) = windows.iter().find(|w| w.values.len() != p) {
+            return Err(DiagError::LengthMismatch {
+                what: "window features",
+                expected: p,
+                got: w.values.len(),
+            });
+        }
+        let group: Vec<&DrivetrainWindow> = windows.iter().collect();
+        let mut bin = [learn_bin(&group, p)];
+        size_bins(&mut bin, &self.learn);
+        let [mut bin] = bin;
+        for other in others.iter().chain(&self.bins) {
+            if !same_load(other.load_nm, bin.load_nm) {
+                continue;
+            }
+            if other.reference_hz < bin.reference_hz {
+                bin.reference_hz_min = bin.reference_hz_min.max(other.reference_hz_max);
+            } else {
+                bin.reference_hz_max = bin.reference_hz_max.min(other.reference_hz_min);
+            }
+        }
+        self.bins.push(bin);
+        Ok(&self.bins[self.bins.len() - 1])
     }
 
     /// Reads a baseline file's text, refusing another format or version.

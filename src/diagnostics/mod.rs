@@ -17,6 +17,7 @@
 
 pub mod baseline;
 pub mod channel_check;
+pub mod commissioning;
 pub mod cost;
 pub mod drivetrain;
 pub mod drivetrain_baseline;

@@ -83,6 +83,9 @@ pub enum Verdict {
     Danger,
     /// No baseline, or the speed is outside every baseline bin.
     Unknown,
+    /// The operating bin is still being learned online (online commissioning,
+    /// [`super::commissioning`]): nothing damage-related alarms.
+    Commissioning,
 }
 
 impl Verdict {

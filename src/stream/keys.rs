@@ -59,6 +59,17 @@ pub fn asset_state(prefix: &str, asset: &str) -> String {
     format!("{prefix}/{asset}/state")
 }
 
+/// `<prefix>/<asset>/commission`: a drivetrain asset's online commissioning (queryable: its
+/// bins and their state).
+pub fn commission(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/commission")
+}
+
+/// `<prefix>/<asset>/commission/command`: `finish` or `reset` the commissioning.
+pub fn commission_command(prefix: &str, asset: &str) -> String {
+    format!("{prefix}/{asset}/commission/command")
+}
+
 /// `<prefix>/@fleet/<node>/<capacity>`: the liveliness token of a fleet member, with the most
 /// assets it takes (a token has no payload, so the capacity is in the key).
 pub fn fleet_member(prefix: &str, node: &str, capacity: usize) -> String {

@@ -467,6 +467,10 @@ pub struct AssetStatus {
     /// Its ownership epoch of the asset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ownership_epoch: Option<u64>,
+    /// A drivetrain asset's online commissioning (what `…/commission` answers); absent
+    /// without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub commission: Option<crate::diagnostics::commissioning::CommissionStatus>,
 }
 
 /// Counters of one asset's input, so that every frame is accounted for:
@@ -589,6 +593,14 @@ pub struct AssetState {
     pub latest: Option<LatestDiagnosis>,
     /// Every alarm's retained state.
     pub alarms: Vec<crate::alarm::AlarmSnapshot>,
+    /// A drivetrain asset's online commissioning: the bins it armed and those it is learning
+    /// ([`crate::diagnostics::commissioning::Commissioning`]); absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(
+        test,
+        schemars(with = "Option<serde_json::Map<String, serde_json::Value>>")
+    )]
+    pub commission: Option<crate::diagnostics::commissioning::Commissioning>,
 }
 
 impl AssetState {

@@ -436,6 +436,12 @@ fn committed_schemas_agree_with_the_rust_types() {
     all.extend(differences::<AssetState>(schemas::ASSET_STATE));
     all.extend(differences::<AssetView>(schemas::ASSET_VIEW));
     all.extend(differences::<OwnershipChange>(schemas::OWNERSHIP_CHANGE));
+    all.extend(differences::<
+        crate::diagnostics::commissioning::CommissionStatus,
+    >(schemas::COMMISSION_STATUS));
+    all.extend(differences::<
+        crate::diagnostics::commissioning::CommissionCommand,
+    >(schemas::COMMISSION_COMMAND));
     // Foxglove's published schema requires nothing (none of its generated schemas do) and is
     // not ours to edit: that we always write every field is fine; names, types and values
     // must still agree.

@@ -210,6 +210,18 @@ pub const ASSET_VIEW: SchemaDef = SchemaDef {
     json: include_str!("../../schemas/AssetView.json"),
     encoding: FrameEncoding::Json,
 };
+/// `schemas/CommissionStatus.json`: a drivetrain asset's online commissioning.
+pub const COMMISSION_STATUS: SchemaDef = SchemaDef {
+    name: "CommissionStatus",
+    json: include_str!("../../schemas/CommissionStatus.json"),
+    encoding: FrameEncoding::Json,
+};
+/// `schemas/CommissionCommand.json`: `finish` or `reset` a commissioning.
+pub const COMMISSION_COMMAND: SchemaDef = SchemaDef {
+    name: "CommissionCommand",
+    json: include_str!("../../schemas/CommissionCommand.json"),
+    encoding: FrameEncoding::Json,
+};
 /// `schemas/foxglove.Log.json`: Foxglove's log message, for alarm events and rejected inputs.
 pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
     name: "foxglove.Log",
@@ -218,7 +230,7 @@ pub const FOXGLOVE_LOG: SchemaDef = SchemaDef {
 };
 
 /// Every schema, in the order above.
-pub const ALL: [SchemaDef; 10] = [
+pub const ALL: [SchemaDef; 12] = [
     VIBRATION_FRAME,
     TWIN_STATE,
     DIAGNOSIS,
@@ -228,6 +240,8 @@ pub const ALL: [SchemaDef; 10] = [
     ASSET_STATE,
     OWNERSHIP_CHANGE,
     ASSET_VIEW,
+    COMMISSION_STATUS,
+    COMMISSION_COMMAND,
     FOXGLOVE_LOG,
 ];
 

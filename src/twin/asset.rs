@@ -186,6 +186,7 @@ impl AssetPipeline {
             window_index: self.window_index,
             latest: self.latest.clone(),
             alarms: self.alarms.snapshot(&self.asset),
+            commission: None,
         }
     }
 
@@ -276,6 +277,7 @@ impl AssetPipeline {
             prediction_error: self.prediction_error.clone(),
             node: self.owner.as_ref().map(|o| o.0.clone()),
             ownership_epoch: self.owner.as_ref().map(|o| o.1),
+            commission: None,
         }
     }
 
@@ -309,6 +311,26 @@ impl AssetPipeline {
         };
         self.on_rejected(&rejection, &[], FrameEncoding::Json, &mut out);
         out
+    }
+
+    /// One payload from `<prefix>/<asset>/alarm/ack`.
+    /// One payload from `<prefix>/<asset>/commission/command`: refused, and said so, as the
+    /// twin's stage is judged against its signature bank and learns no baseline online.
+    pub fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        let why = "commissioning command refused: this asset is the twin's gear stage, which \
+                   has no online commissioning (only a drivetrain asset of `--assets` with \
+                   `commission = { windows = N }` has)";
+        tracing::warn!(asset = %self.asset, "{why}");
+        vec![
+            Emitted {
+                key: keys::commission_command(self.settings.prefix(), &self.asset),
+                schema: schemas::COMMISSION_COMMAND,
+                payload: payload.to_vec(),
+                time_ns: self.stream_time_ns,
+                publish: false,
+            },
+            self.log(LogLevel::Warning, why),
+        ]
     }
 
     /// One payload from `<prefix>/<asset>/alarm/ack`.

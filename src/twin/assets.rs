@@ -23,6 +23,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 
 use crate::alarm::{AlarmConfig, LevelConfig};
+use crate::diagnostics::commissioning::{CommissionConfig, DEFAULT_PERIOD_GAP_S, MIN_PERIODS};
 use crate::diagnostics::drivetrain::DrivetrainSpec;
 use crate::diagnostics::drivetrain_baseline::DrivetrainBaseline;
 use crate::drivetrain::Drivetrain;
@@ -50,6 +51,9 @@ pub const ALARM_KEYS: &[&str] = &[
     "off_delay_s",
     "latching",
 ];
+
+/// The keys of an asset's `commission` table.
+pub const COMMISSION_KEYS: &[&str] = &["windows", "periods", "period_gap_s", "window_s"];
 
 /// Baseline windows in a node window when `window_s` is not given.
 pub const DEFAULT_BASELINE_WINDOWS_PER_WINDOW: f64 = 4.0;
@@ -99,10 +103,15 @@ pub struct AssetSpec {
     pub window_s: f64,
     /// Hop between windows (s).
     pub hop_s: f64,
-    /// The healthy baseline.
-    pub baseline: Arc<DrivetrainBaseline>,
+    /// The healthy baseline of the file, if one is given.
+    pub baseline: Option<Arc<DrivetrainBaseline>>,
     /// The baseline file.
-    pub baseline_path: PathBuf,
+    pub baseline_path: Option<PathBuf>,
+    /// Online commissioning ([`crate::diagnostics::commissioning`]), if asked for.
+    pub commission: Option<CommissionConfig>,
+    /// Length of the windows the features are taken on (s): the baseline file's, else the
+    /// commissioning's.
+    pub analysis_window_s: f64,
     /// The alarm configuration of the asset (component limits with its overrides).
     pub alarm: AlarmConfig,
     /// The model-based layer.
@@ -229,33 +238,54 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         Drivetrain::load(&gearbox_path).map_err(|e| (place("gearbox"), e.to_string()))?;
     let spec = DrivetrainSpec::from_drivetrain(&drivetrain);
     let channels = parse_channels(table.get("channels"), &drivetrain, &place)?;
-    if table.contains_key("commission") {
-        return Err((
-            place("commission"),
-            "online commissioning is not available in this build; learn the baseline with \
-             `geartwin baseline learn` from healthy records and give it as `baseline`"
-                .into(),
-        ));
-    }
-    let baseline_path = path_of("baseline")?.ok_or_else(|| {
-        (
-            place("baseline"),
-            "missing (a file from `geartwin baseline learn`)".to_string(),
-        )
-    })?;
-    let baseline =
-        load_baseline(&baseline_path, &spec, &channels).map_err(|m| (place("baseline"), m))?;
+    let baseline_path = path_of("baseline")?;
+    let baseline = baseline_path
+        .as_ref()
+        .map(|p| load_baseline(p, &spec, &channels).map_err(|m| (place("baseline"), m)))
+        .transpose()?;
+    let commission = parse_commission(table.get("commission"), baseline.as_ref(), &place)?;
     let window_s = match number(table, "window_s", &place)? {
         Some(w) if w > 0.0 && w.is_finite() => w,
         Some(w) => return Err((place("window_s"), format!("must be > 0 s, got {w}"))),
-        None => DEFAULT_BASELINE_WINDOWS_PER_WINDOW * baseline.window_s,
+        None => match (&baseline, &commission) {
+            (Some(b), _) => DEFAULT_BASELINE_WINDOWS_PER_WINDOW * b.window_s,
+            (None, Some(c)) if c.window_s > 0.0 => DEFAULT_BASELINE_WINDOWS_PER_WINDOW * c.window_s,
+            _ => {
+                return Err((
+                    place("window_s"),
+                    "missing: without a baseline file give the node window (s), or \
+                     `commission.window_s` (the baseline window; the node window is then 4 of them)"
+                        .into(),
+                ))
+            }
+        },
     };
-    if window_s < baseline.window_s {
+    let commission = commission.map(|c| CommissionConfig {
+        window_s: if c.window_s > 0.0 {
+            c.window_s
+        } else {
+            window_s / DEFAULT_BASELINE_WINDOWS_PER_WINDOW
+        },
+        ..c
+    });
+    let analysis_window_s = match (&baseline, &commission) {
+        (Some(b), _) => b.window_s,
+        (None, Some(c)) => c.window_s,
+        (None, None) => {
+            return Err((
+                place("baseline"),
+                "missing: give `baseline` (a file from `geartwin baseline learn`), \
+                 `commission = { windows = N }` (learn it online), or both"
+                    .into(),
+            ))
+        }
+    };
+    if window_s < analysis_window_s {
         return Err((
             place("window_s"),
             format!(
-                "{window_s} s is shorter than the baseline's window of {:.3} s; give at least that",
-                baseline.window_s
+                "{window_s} s is shorter than the baseline's window of {analysis_window_s:.3} s; \
+                 give at least that"
             ),
         ));
     }
@@ -292,8 +322,10 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         channels,
         window_s,
         hop_s,
-        baseline: Arc::new(baseline),
+        baseline: baseline.map(Arc::new),
         baseline_path,
+        commission,
+        analysis_window_s,
         alarm,
         twin,
     })
@@ -407,6 +439,80 @@ fn load_baseline(
         ));
     }
     Ok(b)
+}
+
+/// `commission = { windows = N, periods = 2, period_gap_s = 600, window_s = W }`; `window_s`
+/// (the baseline window) is 0 here when not given and not fixed by the baseline file.
+fn parse_commission(
+    value: Option<&toml::Value>,
+    baseline: Option<&DrivetrainBaseline>,
+    place: &dyn Fn(&str) -> String,
+) -> Result<Option<CommissionConfig>, Failure> {
+    let Some(value) = value else {
+        return Ok(None);
+    };
+    let table = value.as_table().ok_or_else(|| {
+        (
+            place("commission"),
+            "must be a table, e.g. { windows = 20 }".to_string(),
+        )
+    })?;
+    let mut config = CommissionConfig {
+        windows: 0,
+        periods: MIN_PERIODS,
+        period_gap_s: DEFAULT_PERIOD_GAP_S,
+        window_s: baseline.map_or(0.0, |b| b.window_s),
+    };
+    for (key, v) in table {
+        let at = || place(&format!("commission.{key}"));
+        let seconds = || -> Result<f64, Failure> {
+            v.as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .filter(|x| *x > 0.0 && x.is_finite())
+                .ok_or_else(|| (at(), format!("must be a number of seconds > 0, got {v}")))
+        };
+        let count = |least: i64| -> Result<usize, Failure> {
+            v.as_integer()
+                .filter(|i| *i >= least)
+                .map(|i| i as usize)
+                .ok_or_else(|| (at(), format!("must be a whole number ≥ {least}, got {v}")))
+        };
+        match key.as_str() {
+            "windows" => config.windows = count(1)?,
+            "periods" => config.periods = count(MIN_PERIODS as i64)?,
+            "period_gap_s" => config.period_gap_s = seconds()?,
+            "window_s" => {
+                let w = seconds()?;
+                if let Some(b) = baseline {
+                    if (w - b.window_s).abs() > 1e-9 * b.window_s {
+                        return Err((
+                            at(),
+                            format!(
+                                "{w} s differs from the baseline file's window of {} s: the \
+                                 commissioned bins are judged beside the file's, on the same \
+                                 features; leave it out",
+                                b.window_s
+                            ),
+                        ));
+                    }
+                }
+                config.window_s = w;
+            }
+            _ => {
+                return Err((
+                    at(),
+                    format!("unknown key; allowed: {}", COMMISSION_KEYS.join(", ")),
+                ))
+            }
+        }
+    }
+    if config.windows == 0 {
+        return Err((
+            place("commission.windows"),
+            "missing: the node windows a bin is armed from (a whole number ≥ 1)".into(),
+        ));
+    }
+    Ok(Some(config))
 }
 
 fn parse_alarm(
@@ -538,15 +644,49 @@ mod tests {
         assert!(e.place.contains("key `channels`"), "{e}");
         assert!(e.message.contains("input, idler, output"), "{e}");
 
-        let e = load_text(&entry("commission = { windows = 8 }\n")).expect_err("commission");
-        assert!(e.place.contains("key `commission`"), "{e}");
+        let e = load_text(&entry("commission = { window = 8 }\n")).expect_err("commission");
+        assert!(e.place.contains("key `commission.window`"), "{e}");
+        assert!(e.message.contains("windows, periods, period_gap_s"), "{e}");
+        let e = load_text(&entry("commission = { windows = 8, periods = 1 }\n"))
+            .expect_err("one period");
+        assert!(
+            e.place.contains("commission.periods") && e.message.contains("≥ 2"),
+            "{e}"
+        );
+        let e = load_text(&entry("commission = { period_gap_s = 60 }\n")).expect_err("windows");
+        assert!(e.place.contains("commission.windows"), "{e}");
+        let e = load_text(&entry("commission = { windows = 8 }\n")).expect_err("no window");
+        assert!(e.place.contains("key `window_s`"), "{e}");
 
         let e = load_text(&entry("")).expect_err("no baseline");
         assert!(e.place.contains("key `baseline`"), "{e}");
+        assert!(e.message.contains("commission"), "{e}");
 
         let e = load_text("[[assets]]\nname = \"x\"\n").expect_err("top-level key");
         assert!(e.place.contains("`assets`"), "{e}");
         assert!(e.to_string().starts_with("assets file "), "{e}");
+    }
+
+    #[test]
+    fn commissioning_alone_sets_the_windows_from_either_length() {
+        let file = load_text(&entry("commission = { windows = 8, window_s = 0.5 }\n"))
+            .expect("commissioning asset");
+        let a = &file.assets[0];
+        assert!(a.baseline.is_none());
+        assert_eq!((a.window_s, a.analysis_window_s), (2.0, 0.5));
+        let c = a.commission.expect("commission");
+        assert_eq!(
+            (c.windows, c.periods, c.period_gap_s, c.window_s),
+            (8, 2, 600.0, 0.5)
+        );
+        let file = load_text(&entry(
+            "window_s = 3.0\ncommission = { windows = 3, periods = 3, period_gap_s = 60 }\n",
+        ))
+        .expect("commissioning asset");
+        let a = &file.assets[0];
+        assert_eq!((a.window_s, a.analysis_window_s), (3.0, 0.75));
+        let c = a.commission.expect("commission");
+        assert_eq!((c.windows, c.periods, c.period_gap_s), (3, 3, 60.0));
     }
 
     #[test]

@@ -21,11 +21,14 @@ use crate::alarm::{
     Operating, SensorFault,
 };
 use crate::diagnostics::channel_check::check_channel;
+use crate::diagnostics::commissioning::{
+    CommissionAction, CommissionCommand, CommissionStatus, Commissioning, LearnWindow, Progress,
+};
 use crate::diagnostics::drivetrain::{
     drivetrain_window_analyses, resolve_reference_speed, windows_of_analyses, ChannelInput,
     DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput, ReferenceSpeed, ResolvedSpeed,
 };
-use crate::diagnostics::drivetrain_baseline::{DrivetrainHealth, Suspect};
+use crate::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use crate::diagnostics::pipeline::Windowing;
 use crate::diagnostics::report::Verdict;
 use crate::record::foxglove::{alarm_log, log_json, LogLevel};
@@ -98,6 +101,10 @@ pub struct DrivetrainAsset {
     /// pulses per revolution do not change mid-stream, and the check is a whole tacholess
     /// estimate.
     tach_checked: bool,
+    /// The online commissioning, when the asset has one.
+    commission: Option<Commissioning>,
+    /// The stream restarted (sequence restart, gap) since the last window: a new period.
+    stream_restarted: bool,
 }
 
 impl std::fmt::Debug for DrivetrainAsset {
@@ -137,6 +144,8 @@ impl DrivetrainAsset {
             lost_since_window_s: 0.0,
             warned_tach: false,
             tach_checked: false,
+            commission: spec.commission.map(Commissioning::new),
+            stream_restarted: false,
             spec,
         })
     }
@@ -169,6 +178,7 @@ impl DrivetrainAsset {
             window_index: self.window_index,
             latest: self.latest.clone(),
             alarms: self.alarms.snapshot(&self.spec.name),
+            commission: self.commission.clone(),
         }
     }
 
@@ -180,6 +190,15 @@ impl DrivetrainAsset {
         }
         self.latest = state.latest.clone();
         self.window_index = state.window_index;
+        // A kept commissioning continues where its settings are still those of the file
+        // (another `windows` or window length starts afresh, as a changed asset should).
+        if let (Some(mine), Some(kept)) = (&mut self.commission, &state.commission) {
+            if kept.config == mine.config {
+                *mine = kept.clone();
+            } else {
+                tracing::warn!(asset = %self.spec.name, "the commissioning settings changed; the kept commissioning is not used");
+            }
+        }
         self.revision = state.revision;
         self.state_changed = true;
         Ok(())
@@ -226,7 +245,14 @@ impl DrivetrainAsset {
             prediction_error: None,
             node: self.owner.as_ref().map(|o| o.0.clone()),
             ownership_epoch: self.owner.as_ref().map(|o| o.1),
+            commission: self.commission_status(),
         }
+    }
+
+    /// What `…/commission` answers (none without commissioning).
+    pub fn commission_status(&self) -> Option<CommissionStatus> {
+        let c = self.commission.as_ref()?;
+        Some(c.status(&self.spec.name, self.spec.baseline.as_deref()))
     }
 
     /// One payload from `<prefix>/<asset>/vibration`, recorded as it arrived.
@@ -293,6 +319,75 @@ impl DrivetrainAsset {
             }
         }
         out
+    }
+
+    /// One payload from `<prefix>/<asset>/commission/command` (`finish` or `reset`,
+    /// [`crate::diagnostics::commissioning`]).
+    pub fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        let key = keys::commission_command(&self.prefix, &self.spec.name);
+        let mut out = vec![Emitted {
+            key: key.clone(),
+            schema: schemas::COMMISSION_COMMAND,
+            payload: payload.to_vec(),
+            time_ns: self.stream_time_ns,
+            publish: false,
+        }];
+        match self.apply_commission_command(payload, &key) {
+            Ok(done) => {
+                tracing::info!(asset = %self.spec.name, "{done}");
+                self.state_changed = true;
+                out.push(self.log(LogLevel::Info, &done));
+            }
+            Err(why) => {
+                tracing::warn!(asset = %self.spec.name, "commissioning command refused: {why}");
+                out.push(self.log(
+                    LogLevel::Warning,
+                    &format!("commissioning command refused: {why}"),
+                ));
+            }
+        }
+        out
+    }
+
+    fn apply_commission_command(&mut self, payload: &[u8], key: &str) -> Result<String, String> {
+        let cmd: CommissionCommand =
+            serde_json::from_slice(payload).map_err(|e| format!("not a CommissionCommand: {e}"))?;
+        if cmd.asset != self.spec.name {
+            return Err(format!(
+                "command for asset `{}` arrived on `{key}`",
+                cmd.asset
+            ));
+        }
+        let Some(commission) = self.commission.as_mut() else {
+            return Err(format!(
+                "asset `{}` has no commissioning (give `commission = {{ windows = N }}` in the \
+                 assets file)",
+                self.spec.name
+            ));
+        };
+        let by = &cmd.user;
+        match cmd.command {
+            CommissionAction::Finish => {
+                let others = self
+                    .spec
+                    .baseline
+                    .as_ref()
+                    .map_or(&[][..], |b| b.bins.as_slice());
+                let (armed, dropped) = commission
+                    .finish(self.stream_time_ns, others)
+                    .map_err(|e| e.to_string())?;
+                Ok(format!(
+                    "commissioning finished by {by}: {armed} bin(s) armed as they were, {dropped} \
+                     with too few windows dropped; operating points no bin covers are now unknown"
+                ))
+            }
+            CommissionAction::Reset => {
+                commission.reset();
+                Ok(format!(
+                    "commissioning reset by {by}: every commissioned bin forgotten, learning again"
+                ))
+            }
+        }
     }
 
     fn on_rejected(&mut self, rejection: &Rejection, bytes: usize, out: &mut Vec<Emitted>) {
@@ -367,6 +462,7 @@ impl DrivetrainAsset {
             self.window.reset();
             self.tach_checked = false;
         }
+        self.stream_restarted |= discontinuity || gap > 0;
         self.stream_time_ns = frame.start_time_ns;
         if let Some(t) = frame.stated_torque_nm() {
             self.torque_nm = Some(t);
@@ -470,7 +566,7 @@ impl DrivetrainAsset {
         };
         let result = match &flat {
             Some(why) => Err(why.clone()),
-            None => self.analyse(&input),
+            None => self.analyse(&input, block),
         };
         let (analysis, health, reason) = match result {
             Ok(a) => {
@@ -521,31 +617,144 @@ impl DrivetrainAsset {
     /// The window's speed, its baseline windows (the verdict) and the latest of them (the
     /// report). The front end runs on the baseline windows only: a second analysis of the whole
     /// window would double the cost of an asset for a report of the same lines.
-    fn analyse(&mut self, input: &DrivetrainInput) -> Result<Analysed, String> {
-        let spec = &self.spec.spec;
-        let baseline = &self.spec.baseline;
+    fn analyse(
+        &mut self,
+        input: &DrivetrainInput,
+        block: &SignalBlock,
+    ) -> Result<Analysed, String> {
+        let spec = self.spec.clone();
         let tach = matches!(input.speed, ReferenceSpeed::Tach { .. });
         let cfg = DrivetrainConfig {
             check_tach: !self.tach_checked,
             ..self.cfg
         };
         let text = |e: crate::diagnostics::error::DiagError| e.to_string();
-        let speed = resolve_reference_speed(input, spec, &cfg, cfg.check_tach).map_err(text)?;
+        let speed =
+            resolve_reference_speed(input, &spec.spec, &cfg, cfg.check_tach).map_err(text)?;
         self.tach_checked |= tach;
-        let w = baseline
-            .check_record(input, spec, baseline.feature_names.len())
-            .map_err(text)?;
-        let analysed = drivetrain_window_analyses(input, spec, &cfg, Windowing::Length(w), &speed)
-            .map_err(text)?;
+        let w = self.analysis_window_len(input).map_err(text)?;
+        let analysed =
+            drivetrain_window_analyses(input, &spec.spec, &cfg, Windowing::Length(w), &speed)
+                .map_err(text)?;
         let latest = analysed.last().map(|(_, a)| a.clone());
-        let (windows, names, _) = windows_of_analyses(analysed, 0, input.load_nm);
-        let health = baseline.assess(&windows, &names).map_err(text)?;
+        let (windows, names, roles) = windows_of_analyses(analysed, 0, input.load_nm);
+        let health = self
+            .judge(windows, &names, &roles, input.fs_hz, block)
+            .map_err(text)?;
         let latest = latest.ok_or("no baseline window in the window")?;
         Ok(Analysed {
             speed,
             latest,
             health,
         })
+    }
+
+    /// The baseline window in samples: the file's (checked against the record), else the
+    /// commissioning's.
+    fn analysis_window_len(
+        &self,
+        input: &DrivetrainInput,
+    ) -> crate::diagnostics::error::DiagResult<usize> {
+        if let Some(b) = &self.spec.baseline {
+            return b.check_record(input, &self.spec.spec, b.feature_names.len());
+        }
+        let len = input.channels.first().map_or(0, |c| c.samples.len());
+        let w = (self.spec.analysis_window_s * input.fs_hz).round() as usize;
+        if w == 0 || w > len {
+            return Err(crate::diagnostics::error::DiagError::InvalidParameter {
+                name: "window_s",
+                reason: format!(
+                    "the window ({:.3} s) is shorter than the commissioning's baseline window \
+                     ({:.3} s)",
+                    len as f64 / input.fs_hz,
+                    self.spec.analysis_window_s
+                ),
+            });
+        }
+        Ok(w)
+    }
+
+    /// The verdict of a window's baseline windows: against the file's bin that covers its
+    /// operating point, else a commissioned one, else (while commissioning) learned from.
+    fn judge(
+        &mut self,
+        windows: Vec<crate::diagnostics::drivetrain::DrivetrainWindow>,
+        names: &[String],
+        roles: &[crate::diagnostics::drivetrain::FeatureRole],
+        fs_hz: f64,
+        block: &SignalBlock,
+    ) -> crate::diagnostics::error::DiagResult<DrivetrainHealth> {
+        let speed = crate::analysis::stats::median(
+            &windows.iter().map(|w| w.reference_hz).collect::<Vec<_>>(),
+        );
+        let load = windows.first().and_then(|w| w.load_nm);
+        let file = self.spec.baseline.clone();
+        let covered = |b: &DrivetrainBaseline| b.bin_for(speed, load).is_some();
+        let Some(commission) = self.commission.as_mut() else {
+            let file = file.ok_or(crate::diagnostics::error::DiagError::Empty {
+                what: "baseline (neither a file nor commissioning)",
+            })?;
+            return file.assess(&windows, names);
+        };
+        let judged_by = file
+            .as_deref()
+            .filter(|b| covered(b))
+            .or(commission.baseline().filter(|b| covered(b)));
+        if let Some(b) = judged_by {
+            let health = b.assess(&windows, names);
+            commission.judged_elsewhere(block.end_ns);
+            return health;
+        }
+        if !commission.is_learning() {
+            commission.judged_elsewhere(block.end_ns);
+            let b = file.as_deref().or(commission.baseline());
+            return match b {
+                Some(b) => b.assess(&windows, names),
+                None => Ok(commissioning_health(
+                    Verdict::Unknown,
+                    windows.len(),
+                    format!(
+                        "commissioning finished with no bin armed: reference speed {speed:.4} \
+                         Hz is outside every bin; `reset` the commissioning to learn again"
+                    ),
+                    commission,
+                )),
+            };
+        }
+        let restarted = std::mem::take(&mut self.stream_restarted);
+        let others = file.as_ref().map_or(&[][..], |b| b.bins.as_slice());
+        let n = windows.len();
+        let progress = commission.learn(LearnWindow {
+            windows,
+            names,
+            roles,
+            drivetrain: &self.spec.spec,
+            fs_hz,
+            start_ns: block.start_ns,
+            end_ns: block.end_ns,
+            restarted,
+            others,
+        })?;
+        self.state_changed = true;
+        let load_text = load.map_or(" (load not stated)".to_string(), |l| format!(" at {l} N·m"));
+        let reason = match progress {
+            Progress::Learning { windows, periods } => format!(
+                "commissioning: the bin of {speed:.3} Hz{load_text} holds {windows}/{} windows \
+                 from {periods}/{} periods; nothing damage-related alarms until it is armed",
+                commission.config.windows, commission.config.periods
+            ),
+            Progress::Armed(bin) => format!(
+                "commissioning: this window armed the bin {:.3}–{:.3} Hz{load_text} ({} windows, \
+                 {} periods); later windows there are judged against it",
+                bin.reference_hz_min, bin.reference_hz_max, bin.n_windows, bin.n_runs
+            ),
+        };
+        Ok(commissioning_health(
+            Verdict::Commissioning,
+            n,
+            reason,
+            commission,
+        ))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -615,6 +824,7 @@ impl DrivetrainAsset {
     ) -> AlarmInput {
         let operating = match health {
             Some(h) if h.verdict == Verdict::Unknown => Operating::OutOfBins,
+            Some(h) if h.verdict == Verdict::Commissioning => Operating::Commissioning,
             _ => Operating::Running,
         };
         AlarmInput {
@@ -698,6 +908,30 @@ impl DrivetrainAsset {
                 tracing::error!(asset = %self.spec.name, %key, "message not sent: it cannot be serialised: {e}");
             }
         }
+    }
+}
+
+/// The health of a window not judged against a bin (commissioning, or none armed).
+fn commissioning_health(
+    verdict: Verdict,
+    windows: usize,
+    reason: String,
+    commission: &Commissioning,
+) -> DrivetrainHealth {
+    DrivetrainHealth {
+        verdict,
+        health_indicator: None,
+        reason,
+        z_limit: commission
+            .learned
+            .as_ref()
+            .and_then(|b| b.z_limit().ok())
+            .unwrap_or(0.0),
+        bin_reference_hz: None,
+        windows,
+        deviations: Vec::new(),
+        suspect: None,
+        components: Vec::new(),
     }
 }
 

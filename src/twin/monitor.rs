@@ -43,6 +43,8 @@ pub trait AssetMonitor: Send {
     fn on_oversize(&mut self, bytes: usize) -> Vec<Emitted>;
     /// One alarm command payload.
     fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted>;
+    /// One commissioning command payload.
+    fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted>;
 }
 
 impl AssetMonitor for AssetPipeline {
@@ -93,6 +95,9 @@ impl AssetMonitor for AssetPipeline {
     }
     fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
         AssetPipeline::on_command(self, payload)
+    }
+    fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        AssetPipeline::on_commission_command(self, payload)
     }
 }
 
@@ -150,5 +155,8 @@ impl AssetMonitor for DrivetrainAsset {
     }
     fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
         DrivetrainAsset::on_command(self, payload)
+    }
+    fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
+        DrivetrainAsset::on_commission_command(self, payload)
     }
 }

@@ -694,10 +694,6 @@ fn spectraquest_one_stage_leave_one_load_out_every_load() {
 #[test]
 fn phm_component_alarms_acknowledge_and_survive_a_restart() {
     use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
-    use geartwin::stream::messages::{
-        FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame,
-    };
-    use geartwin::stream::schemas::FrameEncoding;
     use geartwin::twin::assets::{AssetChannel, AssetSpec, TwinMode};
     use geartwin::twin::drivetrain_asset::DrivetrainAsset;
     use geartwin::twin::validate::FrameLimits;
@@ -732,8 +728,10 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
             .to_vec(),
         window_s: 3.99,
         hop_s: 3.99,
-        baseline: Arc::new(baseline),
-        baseline_path: "in memory".into(),
+        analysis_window_s: baseline.window_s,
+        baseline: Some(Arc::new(baseline)),
+        baseline_path: Some("in memory".into()),
+        commission: None,
         alarm: {
             let mut a = geartwin::alarm::AlarmConfig::health_indicator();
             for l in [&mut a.component.alert, &mut a.component.danger] {
@@ -743,51 +741,7 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
         },
         twin: TwinMode::Off,
     });
-    // Four v2 frames of a record, as a DAQ sends them.
-    let stream = |p: &mut DrivetrainAsset, r: &Record, t0_ns: u64| {
-        let per = r.channels[0].1.len() / 4;
-        let mut out = Vec::new();
-        for k in 0..4 {
-            let (a, b) = (k * per, (k + 1) * per);
-            let at = |i: usize| t0_ns + (i as f64 / r.fs_hz * 1e9).round() as u64;
-            let frame = VibrationFrame {
-                schema_version: 2,
-                asset: "r05".into(),
-                sequence: k as u64,
-                start_time_ns: at(a),
-                sample_rate_hz: r.fs_hz,
-                channels: r
-                    .channels
-                    .iter()
-                    .map(|(n, v)| FrameChannel {
-                        name: n.clone(),
-                        unit: "V".into(),
-                        samples: v[a..b].to_vec(),
-                    })
-                    .collect(),
-                tach: None,
-                tachs: vec![ShaftTach {
-                    shaft: "input".into(),
-                    pulses_per_rev: 10,
-                    pulse_times_ns: r
-                        .tach
-                        .iter()
-                        .flatten()
-                        .map(|t| t0_ns + (t * 1e9).round() as u64)
-                        .filter(|t| (at(a)..at(b)).contains(t))
-                        .collect(),
-                }],
-                operating_point: Some(FrameOperatingPoint {
-                    torque_nm: Some(20.0),
-                    ..FrameOperatingPoint::default()
-                }),
-            };
-            out.extend(
-                p.on_frame_encoded(&serde_json::to_vec(&frame).unwrap(), FrameEncoding::Json),
-            );
-        }
-        out
-    };
+    let stream = |p: &mut DrivetrainAsset, r: &Record, t0_ns: u64| stream_phm(p, r, "r05", t0_ns);
     let events = |out: &[geartwin::twin::asset::Emitted]| -> Vec<AlarmEvent> {
         out.iter()
             .filter(|e| e.schema.name == "AlarmEvent")
@@ -855,4 +809,253 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
         ),
         "a healthy window raised an alarm"
     );
+}
+
+/// Four v2 frames of a PHM record, as a DAQ sends them (sequence from 0: a new stream), into
+/// the pipeline; what it emitted.
+fn stream_phm(
+    p: &mut geartwin::twin::drivetrain_asset::DrivetrainAsset,
+    r: &Record,
+    asset: &str,
+    t0_ns: u64,
+) -> Vec<geartwin::twin::asset::Emitted> {
+    use geartwin::stream::messages::{
+        FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame,
+    };
+    use geartwin::stream::schemas::FrameEncoding;
+    let per = r.channels[0].1.len() / 4;
+    let mut out = Vec::new();
+    for k in 0..4 {
+        let (a, b) = (k * per, (k + 1) * per);
+        let at = |i: usize| t0_ns + (i as f64 / r.fs_hz * 1e9).round() as u64;
+        let frame = VibrationFrame {
+            schema_version: 2,
+            asset: asset.into(),
+            sequence: k as u64,
+            start_time_ns: at(a),
+            sample_rate_hz: r.fs_hz,
+            channels: r
+                .channels
+                .iter()
+                .map(|(n, v)| FrameChannel {
+                    name: n.clone(),
+                    unit: "V".into(),
+                    samples: v[a..b].to_vec(),
+                })
+                .collect(),
+            tach: None,
+            tachs: vec![ShaftTach {
+                shaft: "input".into(),
+                pulses_per_rev: 10,
+                pulse_times_ns: r
+                    .tach
+                    .iter()
+                    .flatten()
+                    .map(|t| t0_ns + (t * 1e9).round() as u64)
+                    .filter(|t| (at(a)..at(b)).contains(t))
+                    .collect(),
+            }],
+            operating_point: Some(FrameOperatingPoint {
+                torque_nm: Some(20.0),
+                ..FrameOperatingPoint::default()
+            }),
+        };
+        out.extend(p.on_frame_encoded(&serde_json::to_vec(&frame).unwrap(), FrameEncoding::Json));
+    }
+    out
+}
+
+/// Online commissioning on real PHM 2009 helical runs, through the drivetrain pipeline: an
+/// asset with no baseline file learns its 30 Hz bin from two separate healthy runs (two
+/// periods; each run is one stream of 2 node windows) while every verdict is `commissioning`
+/// and nothing alarms; the bin is armed by the window that completes it; the commissioning
+/// survives a restart (retained state through JSON); the chipped idler pinion (helical 2) is
+/// then alarmed on that gear; `finish` arms the 40 Hz bin seen once and leaves 50 Hz `unknown`;
+/// `reset` forgets every bin. Commands for another asset or malformed are refused and change
+/// nothing.
+#[test]
+fn phm_commissioning_online_learns_arms_survives_a_restart_and_alarms() {
+    use geartwin::diagnostics::commissioning::{
+        ArmedBy, CommissionBinSource, CommissionBinState, CommissionConfig, CommissionPhase,
+    };
+    use geartwin::twin::assets::{AssetChannel, AssetSpec, TwinMode};
+    use geartwin::twin::drivetrain_asset::DrivetrainAsset;
+    use geartwin::twin::validate::FrameLimits;
+    use std::sync::Arc;
+
+    let Some(dir) = data_dir("phm09-gearbox", "labels.json") else {
+        return;
+    };
+    let records: Vec<Record> = phm_records(&dir)
+        .into_iter()
+        .filter(|r| r.config == "helical")
+        .collect();
+    let (dt, spec) = gearbox("phm09-helical.toml");
+    let index = |f: &str| records.iter().position(|r| r.file.starts_with(f)).unwrap();
+    let config = CommissionConfig {
+        windows: 4,
+        periods: 2,
+        period_gap_s: 600.0,
+        window_s: 0.475,
+    };
+    let asset = Arc::new(AssetSpec {
+        name: "c30".into(),
+        gearbox_path: "gearboxes/phm09-helical.toml".into(),
+        drivetrain: dt,
+        spec,
+        channels: ["input_accel", "output_accel"]
+            .map(|c| AssetChannel {
+                name: c.into(),
+                on: None,
+            })
+            .to_vec(),
+        window_s: 1.9,
+        hop_s: 1.9,
+        baseline: None,
+        baseline_path: None,
+        commission: Some(config),
+        analysis_window_s: config.window_s,
+        alarm: {
+            let mut a = geartwin::alarm::AlarmConfig::health_indicator();
+            for l in [&mut a.component.alert, &mut a.component.danger] {
+                (l.persistence_k, l.persistence_n) = (1, 1);
+            }
+            a
+        },
+        twin: TwinMode::Off,
+    });
+    let of = |out: &[geartwin::twin::asset::Emitted], schema: &str| -> Vec<serde_json::Value> {
+        out.iter()
+            .filter(|e| e.schema.name == schema)
+            .map(|e| serde_json::from_slice(&e.payload).unwrap())
+            .collect()
+    };
+    let verdicts = |out: &[geartwin::twin::asset::Emitted]| -> Vec<String> {
+        of(out, "Diagnosis")
+            .iter()
+            .map(|d| d["verdict"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let s = 1_000_000_000u64;
+    let mut p = DrivetrainAsset::new(asset.clone(), "geartwin", FrameLimits::default()).unwrap();
+
+    // Period 1 at 30 Hz, then 40 Hz (its own bin), all commissioning, no alarm.
+    let out = stream_phm(
+        &mut p,
+        &records[index("helical1_30hz_High_1")],
+        "c30",
+        1000 * s,
+    );
+    assert_eq!(verdicts(&out), ["commissioning", "commissioning"]);
+    let d = &of(&out, "Diagnosis")[1];
+    assert!(
+        d["verdict_reason"]
+            .as_str()
+            .unwrap()
+            .contains("2/4 windows from 1/2 periods"),
+        "{}",
+        d["verdict_reason"]
+    );
+    let out40 = stream_phm(&mut p, &records[index("helical1_40hz")], "c30", 1010 * s);
+    assert_eq!(verdicts(&out40), ["commissioning", "commissioning"]);
+    // Every damage alarm is suppressed by design while its bin learns; none is raised.
+    let alarms = [of(&out, "AlarmEvent"), of(&out40, "AlarmEvent")].concat();
+    assert!(
+        alarms.iter().all(|e| e["state"] == "suppressed"
+            && e["reason"].as_str().unwrap().contains("commissioning")),
+        "{alarms:?}"
+    );
+    let status = p.commission_status().expect("commissioning");
+    assert_eq!(status.bins.len(), 2);
+    assert!(status
+        .bins
+        .iter()
+        .all(|b| b.state == CommissionBinState::Learning && b.windows == 2 && b.periods == 1));
+
+    // Period 2 at 30 Hz: the second window completes 4 windows from 2 periods and arms.
+    let out = stream_phm(
+        &mut p,
+        &records[index("helical1_30hz_High_2")],
+        "c30",
+        2000 * s,
+    );
+    assert_eq!(verdicts(&out), ["commissioning", "commissioning"]);
+    let reason = of(&out, "Diagnosis")[1]["verdict_reason"].to_string();
+    assert!(reason.contains("armed the bin"), "{reason}");
+    let status = p.commission_status().expect("commissioning");
+    let armed: Vec<_> = status
+        .bins
+        .iter()
+        .filter(|b| b.state == CommissionBinState::Armed)
+        .collect();
+    assert_eq!(armed.len(), 1, "{status:?}");
+    assert_eq!(armed[0].source, CommissionBinSource::Commissioned);
+    assert_eq!((armed[0].windows, armed[0].periods), (4, 2));
+    assert_eq!(armed[0].armed_by, Some(ArmedBy::Windows));
+    assert!(armed[0].reference_hz_min < 29.93 && armed[0].reference_hz_max > 29.93);
+
+    // A restart: the commissioning continues from the retained state.
+    let json = serde_json::to_string(&p.retained(0)).unwrap();
+    let mut q = DrivetrainAsset::new(asset.clone(), "geartwin", FrameLimits::default()).unwrap();
+    q.restore(&serde_json::from_str(&json).unwrap()).unwrap();
+    assert_eq!(q.commission_status(), p.commission_status());
+
+    // The chipped idler pinion at 30 Hz is judged against the commissioned bin and alarms.
+    let out = stream_phm(&mut q, &records[index("helical2")], "c30", 3000 * s);
+    let v = verdicts(&out);
+    assert!(
+        v.iter().all(|v| v == "alert" || v == "danger"),
+        "{v:?}: {}",
+        of(&out, "Diagnosis")[0]["verdict_reason"]
+    );
+    let raised: Vec<String> = of(&out, "AlarmEvent")
+        .iter()
+        .filter(|e| e["state"] == "unacknowledged")
+        .map(|e| e["location"].as_str().unwrap().to_string())
+        .collect();
+    assert!(raised.iter().any(|l| l == "idler pinion 24T"), "{raised:?}");
+
+    // Refused commands change nothing.
+    let before = q.commission_status();
+    for bad in [
+        serde_json::json!({"asset": "other", "user": "ana", "command": "finish"}),
+        serde_json::json!({"asset": "c30", "user": "ana", "command": "arm"}),
+    ] {
+        let out = q.on_commission_command(&serde_json::to_vec(&bad).unwrap());
+        let log = of(&out, "foxglove.Log");
+        assert!(
+            log[0]["message"].as_str().unwrap().contains("refused"),
+            "{log:?}"
+        );
+    }
+    assert_eq!(q.commission_status(), before);
+
+    // finish: the 40 Hz bin (8 baseline windows of one period) is armed as it was; 50 Hz,
+    // never seen, is unknown from now on.
+    let finish = serde_json::json!({"asset": "c30", "user": "ana", "command": "finish"});
+    q.on_commission_command(&serde_json::to_vec(&finish).unwrap());
+    let status = q.commission_status().unwrap();
+    assert_eq!(status.phase, CommissionPhase::Finished);
+    assert_eq!(
+        status
+            .bins
+            .iter()
+            .filter(|b| b.armed_by == Some(ArmedBy::Finish))
+            .count(),
+        1
+    );
+    let out = stream_phm(&mut q, &records[index("helical1_50hz")], "c30", 4000 * s);
+    assert_eq!(verdicts(&out), ["unknown", "unknown"]);
+
+    // reset: every commissioned bin forgotten, the next window learns again.
+    let reset = serde_json::json!({"asset": "c30", "user": "ana", "command": "reset"});
+    q.on_commission_command(&serde_json::to_vec(&reset).unwrap());
+    assert!(q.commission_status().unwrap().bins.is_empty());
+    let out = stream_phm(
+        &mut q,
+        &records[index("helical1_30hz_High_1")],
+        "c30",
+        5000 * s,
+    );
+    assert_eq!(verdicts(&out), ["commissioning", "commissioning"]);
 }

@@ -34,6 +34,7 @@ use super::latency::LatencyWindow;
 use super::monitor::AssetMonitor;
 use super::retained::{AssetState, StateDir};
 use super::settings::TwinSettings;
+use crate::diagnostics::commissioning::CommissionStatus;
 use crate::record::foxglove::{log_json, LogLevel};
 use crate::stream::keys;
 pub use crate::stream::messages::NodeCounters;
@@ -146,7 +147,8 @@ enum Job {
     /// A frame's payload, its encoding (from the sample's Zenoh encoding) and when it arrived.
     Frame(Vec<u8>, FrameEncoding, Instant),
     Oversize(usize),
-    Command(Vec<u8>),
+    /// An operator command (an alarm's, or the commissioning's).
+    Command(CommandKind, Vec<u8>),
     /// The node stops: finish the queue, store the state.
     Stop,
     /// The asset goes to another node: finish the queue, publish the state as released.
@@ -156,13 +158,22 @@ enum Job {
     Adopt(Box<AssetState>),
 }
 
+/// Which operator command a [`Job::Command`] carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum CommandKind {
+    /// On `<prefix>/<asset>/alarm/ack`.
+    Alarm,
+    /// On `<prefix>/<asset>/commission/command`.
+    Commission,
+}
+
 impl Job {
     /// What the job holds of the queue: (frames, bytes).
     fn held(&self) -> (usize, usize) {
         match self {
             Job::Frame(p, _, _) => (1, p.len()),
             Job::Oversize(_) => (1, 0),
-            Job::Command(_) | Job::Stop | Job::Release | Job::Adopt(_) => (0, 0),
+            Job::Command(..) | Job::Stop | Job::Release | Job::Adopt(_) => (0, 0),
         }
     }
 }
@@ -257,8 +268,8 @@ impl AssetQueue {
     }
 
     /// Queues an alarm command without waiting; one that finds no room is counted.
-    fn offer_command(&self, payload: Vec<u8>) -> Result<(), Refused> {
-        match self.tx.try_send(Job::Command(payload)) {
+    fn offer_command(&self, kind: CommandKind, payload: Vec<u8>) -> Result<(), Refused> {
+        match self.tx.try_send(Job::Command(kind, payload)) {
             Ok(()) => Ok(()),
             Err(TrySendError::Full(_)) => {
                 self.state.dropped_commands.fetch_add(1, Ordering::Relaxed);
@@ -333,6 +344,8 @@ pub struct TwinNode {
 struct Declarations {
     _frames: zenoh::pubsub::Subscriber<()>,
     _commands: zenoh::pubsub::Subscriber<()>,
+    _commission_commands: zenoh::pubsub::Subscriber<()>,
+    _commission_status: zenoh::query::Queryable<()>,
     _status: zenoh::query::Queryable<()>,
     _node_status: zenoh::query::Queryable<()>,
     _states: zenoh::pubsub::Subscriber<()>,
@@ -492,9 +505,23 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
     let s = shared.clone();
     let commands = session
         .declare_subscriber(&ack_key)
-        .callback(move |sample| s.route_command(&sample))
+        .callback(move |sample| s.route_command(&sample, CommandKind::Alarm))
         .wait()
         .map_err(io("subscriber", &ack_key))?;
+    let commission_key = keys::every_asset(&prefix, "commission/command");
+    let s = shared.clone();
+    let commission_commands = session
+        .declare_subscriber(&commission_key)
+        .callback(move |sample| s.route_command(&sample, CommandKind::Commission))
+        .wait()
+        .map_err(io("subscriber", &commission_key))?;
+    let commission_status_key = keys::every_asset(&prefix, "commission");
+    let s = shared.clone();
+    let commission_status = session
+        .declare_queryable(&commission_status_key)
+        .callback(move |query| s.answer_commission(&query))
+        .wait()
+        .map_err(io("queryable", &commission_status_key))?;
     let status_key = keys::every_asset(&prefix, "status");
     let s = shared.clone();
     let status = session
@@ -559,6 +586,8 @@ fn declare(shared: &Arc<Shared>) -> Result<Declarations, SessionError> {
     Ok(Declarations {
         _frames: frames,
         _commands: commands,
+        _commission_commands: commission_commands,
+        _commission_status: commission_status,
         _status: status,
         _node_status: node_status,
         _states: states,
@@ -633,9 +662,13 @@ impl Shared {
         }
     }
 
-    fn route_command(self: &Arc<Self>, sample: &zenoh::sample::Sample) {
+    fn route_command(self: &Arc<Self>, sample: &zenoh::sample::Sample, kind: CommandKind) {
         let prefix = self.config.settings.prefix();
         let key = sample.key_expr().as_str();
+        let what = match kind {
+            CommandKind::Alarm => "alarm command",
+            CommandKind::Commission => "commissioning command",
+        };
         let asset = super::validate::asset_of_key(prefix, key);
         if asset.is_some_and(|a| self.queue_of(a).is_none() && self.owned_elsewhere(a)) {
             // Its owner takes it; every node hears every command.
@@ -644,23 +677,23 @@ impl Shared {
         let found = asset.and_then(|a| self.queue_of(a));
         let (Some(asset), Some(queue)) = (asset, found) else {
             self.unknown_commands.fetch_add(1, Ordering::Relaxed);
-            tracing::warn!(%key, "alarm command for an unknown asset");
+            tracing::warn!(%key, "{what} for an unknown asset");
             self.record_node_log(
                 LogLevel::Warning,
-                &format!("alarm command on `{key}` refused: unknown asset"),
+                &format!("{what} on `{key}` refused: unknown asset"),
             );
             return;
         };
         let payload = sample.payload().to_bytes().into_owned();
         let head: String = String::from_utf8_lossy(&payload[..payload.len().min(240)]).into();
         // Never block in a Zenoh callback: a command that finds no room is dropped, and said so.
-        match queue.offer_command(payload) {
+        match queue.offer_command(kind, payload) {
             Ok(()) => {}
             Err(Refused::Closed) => {
-                tracing::error!(%asset, %key, command = %head, "alarm command dropped: the asset's worker has stopped");
+                tracing::error!(%asset, %key, command = %head, "{what} dropped: the asset's worker has stopped");
                 self.record_node_log(
                     LogLevel::Error,
-                    &format!("alarm command on `{key}` dropped, the asset's worker has stopped; send it again: {head}"),
+                    &format!("{what} on `{key}` dropped, the asset's worker has stopped; send it again: {head}"),
                 );
             }
             Err(_) => {
@@ -670,11 +703,11 @@ impl Shared {
                     %key,
                     command = %head,
                     dropped = n,
-                    "alarm command dropped: the asset's queue is full; the operator must send it again"
+                    "{what} dropped: the asset's queue is full; the operator must send it again"
                 );
                 self.record_node_log(
                     LogLevel::Error,
-                    &format!("alarm command on `{key}` dropped, the asset's queue is full; send it again: {head}"),
+                    &format!("{what} on `{key}` dropped, the asset's queue is full; send it again: {head}"),
                 );
             }
         }
@@ -799,7 +832,10 @@ impl Shared {
                     pipeline.on_frame_encoded(&payload, encoding)
                 }
                 Job::Oversize(size) => pipeline.on_oversize(size),
-                Job::Command(payload) => pipeline.on_command(&payload),
+                Job::Command(CommandKind::Alarm, payload) => pipeline.on_command(&payload),
+                Job::Command(CommandKind::Commission, payload) => {
+                    pipeline.on_commission_command(&payload)
+                }
                 Job::Stop => break,
                 Job::Release => {
                     released = true;
@@ -946,7 +982,40 @@ impl Shared {
         self.reply(query, &key, &self.node_status(None));
     }
 
+    /// Answers `<prefix>/<asset>/commission` for every asset this node runs with commissioning.
+    fn answer_commission(&self, query: &zenoh::query::Query) {
+        let prefix = self.config.settings.prefix();
+        let answers: Vec<CommissionStatus> = self
+            .workers
+            .lock()
+            .map(|w| {
+                w.values()
+                    .filter_map(|worker| worker.status.lock().ok()?.commission.clone())
+                    .collect()
+            })
+            .unwrap_or_default();
+        for status in answers {
+            let key = keys::commission(prefix, &status.asset);
+            let Ok(k) = KeyExpr::try_from(key.as_str()) else {
+                continue;
+            };
+            if query.key_expr().intersects(&k) {
+                self.reply_json(query, &key, &status, schemas::COMMISSION_STATUS);
+            }
+        }
+    }
+
     fn reply(&self, query: &zenoh::query::Query, key: &str, status: &NodeStatus) {
+        self.reply_json(query, key, status, schemas::NODE_STATUS);
+    }
+
+    fn reply_json<T: serde::Serialize>(
+        &self,
+        query: &zenoh::query::Query,
+        key: &str,
+        status: &T,
+        schema: schemas::SchemaDef,
+    ) {
         let payload = match json_payload(status, &self.serialize_failures, key) {
             Ok(p) => p,
             Err(e) => {
@@ -962,7 +1031,7 @@ impl Shared {
         };
         if let Err(e) = query
             .reply(key, payload)
-            .encoding(json_encoding(schemas::NODE_STATUS))
+            .encoding(json_encoding(schema))
             .wait()
         {
             tracing::warn!(%key, "status reply failed: {e}");
