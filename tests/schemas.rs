@@ -865,6 +865,7 @@ fn node_statuses_validate() {
                 prediction_error: Some("twin model at 1015 rpm, 2500 N·m: invalid setting".into()),
                 node: Some("node-a".into()),
                 ownership_epoch: Some(2),
+                commission: None,
             },
             AssetStatus {
                 asset: "wt08".into(),
@@ -878,6 +879,7 @@ fn node_statuses_validate() {
                 prediction_error: None,
                 node: None,
                 ownership_epoch: None,
+                commission: None,
             },
             AssetStatus {
                 asset: "wt09".into(),
@@ -887,6 +889,7 @@ fn node_statuses_validate() {
                 prediction_error: None,
                 node: Some("node-a".into()),
                 ownership_epoch: Some(1),
+                commission: None,
             },
         ],
         recorder: Some(RecorderStatus {

@@ -415,6 +415,7 @@ fn viewers_read_operators_command(
             window: Vec::new(),
             clear_since_ns: None,
         }],
+        commission: None,
     };
     let mut claims = Vec::new();
     for (who, session) in [("viewer", viewer), ("daq", daq)] {

@@ -3,6 +3,7 @@
 //! server-sent events, the commands, and the MCAP download. Every request passes the
 //! authentication of [`super::auth`]; every parameter is checked before it is used.
 
+use std::collections::BTreeMap;
 use std::convert::Infallible;
 use std::net::SocketAddr;
 use std::sync::atomic::Ordering;
@@ -26,6 +27,7 @@ use super::error::BoardError;
 use super::feed::{wall_ns, Shared};
 use super::state::{AlarmRow, AssetBoard, BoardState};
 use crate::stream::keys;
+use crate::stream::messages::DiagnosisMessage;
 
 /// How often the live updates look for changes.
 pub const LIVE_TICK: Duration = Duration::from_millis(500);
@@ -471,8 +473,94 @@ fn asset_json(state: &BoardState, a: &AssetBoard, who: &Principal, with_view: bo
         "sidebands": d.details.as_ref().map(|x| &x.sidebands),
         "indicators": d.details.as_ref().map(|x| &x.indicators),
     })));
+    v["drivetrain"] = a
+        .diagnosis
+        .as_ref()
+        .map_or(Value::Null, |d| drivetrain_json(d, a));
     if with_view {
         v["view"] = json!(a.view);
     }
     v
+}
+
+/// What the asset page draws of a drivetrain asset's latest window: the verdict and why
+/// (commissioning progress included), every gear (by stage) and bearing with its own HI and
+/// the state of its alarms, and the envelope spectrum with every bearing's fault lines.
+/// Null for the twin's stage (its Diagnosis has no `drivetrain`).
+pub fn drivetrain_json(d: &DiagnosisMessage, a: &AssetBoard) -> Value {
+    let Some(dt) = d.drivetrain.as_ref() else {
+        return Value::Null;
+    };
+    let hi_of: BTreeMap<&str, (&Value, &Value)> = dt["health"]["components"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|c| Some((c["name"].as_str()?, (&c["health_indicator"], &c["masked"]))))
+        .collect();
+    let alarms_of = |name: &str| -> Value {
+        a.alarms
+            .values()
+            .filter(|r| r.location.to_string() == name)
+            .map(|r| json!({ "level": r.level, "state": r.state, "active": r.active }))
+            .collect()
+    };
+    let component = |name: &str, extra: Value| {
+        let (hi, masked) = hi_of
+            .get(name)
+            .copied()
+            .unwrap_or((&Value::Null, &Value::Null));
+        let mut c = json!({
+            "name": name,
+            "health_indicator": hi,
+            "masked": masked.as_bool().unwrap_or(false),
+            "alarms": alarms_of(name),
+        });
+        if let (Some(c), Some(e)) = (c.as_object_mut(), extra.as_object()) {
+            c.extend(e.clone());
+        }
+        c
+    };
+    let stages: Vec<Value> = dt["stages"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|st| {
+            let gears: Vec<Value> = st["gears"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|g| {
+                    component(
+                        g["name"].as_str().unwrap_or(""),
+                        json!({ "teeth": g["teeth"], "shaft": g["shaft"], "shaft_hz": g["shaft_hz"] }),
+                    )
+                })
+                .collect();
+            json!({ "name": st["name"], "mesh_frequency_hz": st["mesh_frequency_hz"], "gears": gears })
+        })
+        .collect();
+    let bearings: Vec<Value> = dt["bearings"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|b| {
+            component(
+                b["name"].as_str().unwrap_or(""),
+                json!({ "shaft": b["shaft"], "ftf_hz": b["ftf_hz"], "bpfo_hz": b["bpfo_hz"],
+                        "bpfi_hz": b["bpfi_hz"], "bsf_hz": b["bsf_hz"] }),
+            )
+        })
+        .collect();
+    json!({
+        "verdict": d.verdict,
+        "verdict_reason": d.verdict_reason,
+        "health_indicator": d.health_indicator,
+        "suspect": d.suspect,
+        "reference_shaft": dt["reference_shaft"],
+        "reference_hz": dt["reference_hz"],
+        "reference_speed_source": dt["reference_speed_source"],
+        "stages": stages,
+        "bearings": bearings,
+        "envelope_spectrum": dt["envelope_spectrum"],
+    })
 }

@@ -244,6 +244,14 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         .map(|p| load_baseline(p, &spec, &channels).map_err(|m| (place("baseline"), m)))
         .transpose()?;
     let commission = parse_commission(table.get("commission"), baseline.as_ref(), &place)?;
+    if baseline.is_none() && commission.is_none() {
+        return Err((
+            place("baseline"),
+            "missing: give `baseline` (a file from `geartwin baseline learn`), \
+             `commission = { windows = N }` (learn it online), or both"
+                .into(),
+        ));
+    }
     let window_s = match number(table, "window_s", &place)? {
         Some(w) if w > 0.0 && w.is_finite() => w,
         Some(w) => return Err((place("window_s"), format!("must be > 0 s, got {w}"))),
@@ -268,18 +276,12 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         },
         ..c
     });
-    let analysis_window_s = match (&baseline, &commission) {
-        (Some(b), _) => b.window_s,
-        (None, Some(c)) => c.window_s,
-        (None, None) => {
-            return Err((
-                place("baseline"),
-                "missing: give `baseline` (a file from `geartwin baseline learn`), \
-                 `commission = { windows = N }` (learn it online), or both"
-                    .into(),
-            ))
-        }
-    };
+    // One of the two is there (refused above otherwise).
+    let analysis_window_s = baseline
+        .as_ref()
+        .map(|b| b.window_s)
+        .or(commission.map(|c| c.window_s))
+        .unwrap_or(window_s / DEFAULT_BASELINE_WINDOWS_PER_WINDOW);
     if window_s < analysis_window_s {
         return Err((
             place("window_s"),

@@ -63,6 +63,62 @@ pub struct DrivetrainWindowReport {
     pub channels: Vec<String>,
     /// The assessment against the baseline (with every component's HI).
     pub health: Option<DrivetrainHealth>,
+    /// The envelope spectrum of the first channel (latest baseline window), for the board's
+    /// figure with the bearings' fault lines.
+    pub envelope_spectrum: Option<EnvelopeSpectrumView>,
+}
+
+/// An envelope spectrum cut for a figure: from 0 Hz up to [`envelope_view_max_hz`], at most
+/// [`ENVELOPE_VIEW_POINTS`] points (the largest amplitude of each group of bins, so no line is
+/// lost).
+#[derive(Debug, Clone, Serialize)]
+pub struct EnvelopeSpectrumView {
+    /// The channel.
+    pub channel: String,
+    /// Band the envelope was demodulated from (Hz).
+    pub band_hz: (f64, f64),
+    /// Spacing of the points (Hz).
+    pub resolution_hz: f64,
+    /// Amplitude of the envelope at k · resolution_hz.
+    pub amplitudes: Vec<f64>,
+}
+
+/// Most points of an [`EnvelopeSpectrumView`].
+pub const ENVELOPE_VIEW_POINTS: usize = 1000;
+
+/// The figure's upper frequency: 3.5 times the highest bearing fault frequency (three
+/// harmonics of every line), 500 Hz without bearings.
+pub fn envelope_view_max_hz(bearings: &[crate::diagnostics::drivetrain::BearingReport]) -> f64 {
+    let top = bearings
+        .iter()
+        .flat_map(|b| [b.ftf_hz, b.bpfo_hz, b.bpfi_hz, b.bsf_hz])
+        .fold(0.0, f64::max);
+    if top > 0.0 {
+        3.5 * top
+    } else {
+        500.0
+    }
+}
+
+fn envelope_view(analysis: &DrivetrainAnalysis, channel: &str) -> Option<EnvelopeSpectrumView> {
+    let env = analysis.envelope_spectra.first()?;
+    let df = env.spectrum.resolution;
+    if df.is_nan() || df <= 0.0 {
+        return None;
+    }
+    let max_hz = envelope_view_max_hz(&analysis.bearings);
+    let n = ((max_hz / df).ceil() as usize + 1).min(env.spectrum.amplitudes.len());
+    let group = n.div_ceil(ENVELOPE_VIEW_POINTS).max(1);
+    let amplitudes = env.spectrum.amplitudes[..n]
+        .chunks(group)
+        .map(|c| c.iter().copied().fold(0.0, f64::max))
+        .collect();
+    Some(EnvelopeSpectrumView {
+        channel: channel.to_string(),
+        band_hz: env.band_hz,
+        resolution_hz: df * group as f64,
+        amplitudes,
+    })
 }
 
 /// What a window's analysis gives.
@@ -769,7 +825,9 @@ impl DrivetrainAsset {
         sensor_fault: Option<SensorFault>,
     ) -> DiagnosisMessage {
         let suspect: Option<Suspect> = health.as_ref().and_then(|h| h.suspect.clone());
+        let first = input.channels.first().map_or("", |c| c.name.as_str());
         let drivetrain = analysis.map(|a| DrivetrainWindowReport {
+            envelope_spectrum: envelope_view(&a.latest, first),
             reference_shaft: self.spec.spec.reference_shaft.clone(),
             reference_hz: a.speed.reference_hz,
             reference_speed_source: a.speed.kind,

@@ -219,6 +219,7 @@ mod tests {
                 window: vec![true, false, true],
                 clear_since_ns: None,
             }],
+            commission: None,
         }
     }
 

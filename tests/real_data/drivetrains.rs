@@ -750,11 +750,8 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
     };
     let gear = Location::named("idler pinion 24T");
     let mut p = DrivetrainAsset::new(asset.clone(), "geartwin", FrameLimits::default()).unwrap();
-    let raised = events(&stream(
-        &mut p,
-        &records[index("helical5")],
-        1_000_000_000_000,
-    ));
+    let broken_out = stream(&mut p, &records[index("helical5")], 1_000_000_000_000);
+    let raised = events(&broken_out);
     let raised_at: Vec<(String, Level)> = raised
         .iter()
         .filter(|e| e.state == AlarmState::Unacknowledged)
@@ -768,6 +765,57 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
         raised.iter().all(|e| e.location == gear
             && e.component_kind == Some(geartwin::alarm::ComponentKind::Gear)),
         "only the broken gear alarms (the bearings are masked): {raised_at:?}"
+    );
+
+    // The board's asset page of that window: the gear with its HI and alarm, the bearings
+    // masked, the envelope spectrum up to 3.5× the highest bearing line.
+    let mut board =
+        geartwin::board::state::BoardState::new(geartwin::alarm::AlarmConfig::default());
+    for e in &broken_out {
+        if matches!(e.schema.name, "Diagnosis" | "AlarmEvent") {
+            board
+                .ingest("geartwin", &e.key, &e.payload, 1)
+                .unwrap_or_else(|why| panic!("{}: {why}", e.key));
+        }
+    }
+    let a = board.asset("r05").expect("the board knows r05");
+    let view = geartwin::board::http::drivetrain_json(a.diagnosis.as_ref().expect("diagnosis"), a);
+    let gears: Vec<&serde_json::Value> = view["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .flat_map(|s| s["gears"].as_array().expect("gears"))
+        .collect();
+    assert_eq!(gears.len(), 4, "{view}");
+    let idler = gears
+        .iter()
+        .find(|g| g["name"] == "idler pinion 24T")
+        .expect("the idler pinion");
+    assert!(
+        idler["health_indicator"].as_f64().expect("HI") >= 1.0,
+        "{idler}"
+    );
+    assert!(
+        idler["alarms"]
+            .as_array()
+            .expect("alarms")
+            .iter()
+            .any(|x| x["level"] == "alert" && x["state"] == "unacknowledged"),
+        "{idler}"
+    );
+    let bearings = view["bearings"].as_array().expect("bearings");
+    assert_eq!(bearings.len(), spec.bearings.len());
+    assert!(bearings.iter().all(|b| b["masked"] == true), "{view}");
+    let env = &view["envelope_spectrum"];
+    let top = bearings
+        .iter()
+        .flat_map(|b| ["ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"].map(|k| b[k].as_f64().unwrap()))
+        .fold(0.0, f64::max);
+    let points = env["amplitudes"].as_array().expect("envelope").len() as f64;
+    let span = points * env["resolution_hz"].as_f64().expect("resolution");
+    assert!(
+        span >= 3.5 * top && points <= 1000.0,
+        "{points} points over {span} Hz, top line {top} Hz"
     );
 
     let ack = serde_json::json!({"asset": "r05", "location": "idler pinion 24T", "level": "alert",

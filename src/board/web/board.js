@@ -340,6 +340,66 @@ function drawSpectrum(view) {
   }, [s.frequency_hz, hasTwin ? s.residual_db : s.frequency_hz.map(() => null)]);
 }
 
+// The fault lines of every bearing (fundamental solid, 2× and 3× dashed).
+const BEARING_LINES = [["ftf_hz", "#8a6d3b"], ["bpfo_hz", "#c0392b"], ["bpfi_hz", "#2874a6"], ["bsf_hz", "#7d3c98"]];
+function bearingMarks(bearings) {
+  return (u) => {
+    const ctx = u.ctx;
+    ctx.save();
+    ctx.lineWidth = 1;
+    for (const b of bearings) {
+      for (const [key, color] of BEARING_LINES) {
+        for (const h of [1, 2, 3]) {
+          const x = u.valToPos(h * b[key], "x", true);
+          if (!isFinite(x) || x < u.bbox.left || x > u.bbox.left + u.bbox.width) continue;
+          ctx.strokeStyle = color;
+          ctx.globalAlpha = h === 1 ? 0.7 : 0.4;
+          ctx.setLineDash(h === 1 ? [] : [3, 3]);
+          ctx.beginPath();
+          ctx.moveTo(x, u.bbox.top);
+          ctx.lineTo(x, u.bbox.top + u.bbox.height);
+          ctx.stroke();
+        }
+      }
+    }
+    ctx.restore();
+  };
+}
+
+function alarmWords(alarms) {
+  const on = alarms.filter((x) => x.state !== "normal");
+  return on.length ? on.map((x) => `${x.level} ${words(x.state)}`).join(", ") : "normal";
+}
+
+// A drivetrain asset: its components with HI and alarms, the envelope spectrum with marks.
+function renderDrivetrain(a) {
+  const dt = a.drivetrain;
+  const box = $("drivetrain");
+  box.hidden = !dt;
+  for (const s of document.querySelectorAll(".twin-only")) s.hidden = !!dt;
+  if (!dt) return;
+  $("drivetrain-reason").textContent = `${words(dt.verdict)}: ${dt.verdict_reason || ""}`;
+  const row = (where, c, details) => el("tr", { class: c.masked ? "masked" : "", "data-component": c.name },
+    el("td", {}, where), el("td", {}, c.name), el("td", {}, fmt(c.health_indicator)),
+    el("td", {}, alarmWords(c.alarms)), el("td", {}, details + (c.masked ? " (masked: a gear's evidence explains it)" : "")));
+  const rows = [];
+  for (const st of dt.stages) {
+    for (const g of st.gears) rows.push(row(st.name, g, `${g.teeth} teeth, shaft ${g.shaft || "—"} ${fmt(g.shaft_hz)} Hz, mesh ${fmt(st.mesh_frequency_hz, 1)} Hz`));
+  }
+  for (const b of dt.bearings) rows.push(row(b.shaft, b, `FTF ${fmt(b.ftf_hz)} · BPFO ${fmt(b.bpfo_hz)} · BPFI ${fmt(b.bpfi_hz)} · BSF ${fmt(b.bsf_hz)} Hz`));
+  renderIfChanged($("component-rows"), JSON.stringify(rows.map((r) => r.textContent)), () => rows);
+  const env = dt.envelope_spectrum;
+  if (env) {
+    const f = env.amplitudes.map((_, k) => k * env.resolution_hz);
+    chart("envelope-chart", {
+      scales: { x: { time: false }, y: { distr: 3 } },
+      axes: [{ label: "frequency (Hz)" }, { label: `envelope of ${env.channel}`, values: logTicks, size: 60 }],
+      series: [{ label: "Hz" }, { label: "envelope", stroke: css("--measured") }],
+      hooks: { draw: [bearingMarks(dt.bearings)] },
+    }, [f, env.amplitudes.map((v) => Math.max(v, 1e-9))]);
+  }
+}
+
 function drawCloud(id, measured, healthy) {
   const c = $(id);
   const ctx = c.getContext("2d");
@@ -406,7 +466,8 @@ function renderAsset(a, nowNs) {
   const tw = a.twin;
   $("summary").replaceChildren(el("dl", {},
     el("div", {}, el("dt", {}, "node"), el("dd", {}, a.node || "—")),
-    el("div", {}, el("dt", {}, "speed"), el("dd", {}, a.pinion_rpm ? `${fmt(a.pinion_rpm, 0)} rpm` : "—")),
+    el("div", {}, el("dt", {}, "speed"), el("dd", {}, a.pinion_rpm ? `${fmt(a.pinion_rpm, 0)} rpm`
+      : a.drivetrain && a.drivetrain.reference_hz ? `${fmt(a.drivetrain.reference_hz * 60, 0)} rpm (${a.drivetrain.reference_shaft})` : "—")),
     el("div", {}, el("dt", {}, "torque"), el("dd", {}, a.pinion_torque_nm ? `${fmt(a.pinion_torque_nm, 0)} N·m` : "—")),
     el("div", {}, el("dt", {}, "severity"), el("dd", {}, d && d.location !== "none" ? `${d.location} S = ${fmt(d.severity)} [${fmt(d.severity_low)}–${fmt(d.severity_high)}]` : "none")),
     el("div", {}, el("dt", {}, "HI"), el("dd", {}, fmt(a.health_indicator))),
@@ -414,6 +475,7 @@ function renderAsset(a, nowNs) {
     el("div", {}, el("dt", {}, "alarm age"), el("dd", {}, age(a.alarm_since_wall_ns, nowNs))),
     el("div", {}, el("dt", {}, "window"), el("dd", {}, a.window_index ?? "—"))));
   renderEvidence(a);
+  renderDrivetrain(a);
   drawTrends(a);
   if (a.view) {
     drawSpectrum(a.view);

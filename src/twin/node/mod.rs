@@ -1129,22 +1129,31 @@ mod tests {
         assert_eq!(queue.offer_frame(frame(10)), Err(Refused::Frames));
         for _ in 0..COMMAND_HEADROOM {
             assert_eq!(
-                queue.offer_command(b"{}".to_vec()),
+                queue.offer_command(CommandKind::Alarm, b"{}".to_vec()),
                 Ok(()),
                 "commands have room"
             );
         }
         let started = Instant::now();
-        assert_eq!(queue.offer_command(b"{}".to_vec()), Err(Refused::Commands));
+        assert_eq!(
+            queue.offer_command(CommandKind::Alarm, b"{}".to_vec()),
+            Err(Refused::Commands)
+        );
         assert!(started.elapsed() < std::time::Duration::from_millis(100));
         assert_eq!(queue.state.dropped_commands.load(Ordering::Relaxed), 1);
         assert_eq!(queue.state.dropped_overload.load(Ordering::Relaxed), 1);
         // Once the worker takes a job, the next command finds room.
         let job = rx.recv().expect("job");
         queue.state.release(&job);
-        assert_eq!(queue.offer_command(b"{}".to_vec()), Ok(()));
+        assert_eq!(
+            queue.offer_command(CommandKind::Alarm, b"{}".to_vec()),
+            Ok(())
+        );
         drop(rx);
-        assert_eq!(queue.offer_command(b"{}".to_vec()), Err(Refused::Closed));
+        assert_eq!(
+            queue.offer_command(CommandKind::Alarm, b"{}".to_vec()),
+            Err(Refused::Closed)
+        );
     }
 
     #[test]
