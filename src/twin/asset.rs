@@ -8,6 +8,8 @@ use std::sync::Arc;
 use serde_json::json;
 
 use super::bank::{BankAnswer, BankCache};
+pub use super::outputs::Emitted;
+use super::outputs::Outputs;
 pub use super::predictor::quantize;
 use super::predictor::{ChannelComparison, OperatingPointSi, Predictor};
 use super::retained::{AssetState, STATE_VERSION};
@@ -27,7 +29,7 @@ use crate::diagnostics::report::Diagnosis;
 use crate::diagnostics::report::Verdict;
 use crate::diagnostics::signatures::{combine_estimates, DefectEstimate};
 use crate::model::DefectGear;
-use crate::record::foxglove::{alarm_log, log_json, LogLevel};
+use crate::record::foxglove::LogLevel;
 use crate::stream::keys;
 use crate::stream::messages::{
     AlarmStatus, AssetCounters, AssetStatus, ChannelDiagnosis, DiagnosisMessage, LatestDiagnosis,
@@ -35,21 +37,6 @@ use crate::stream::messages::{
 };
 use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 use crate::twin::signatures::verdict_with_limits;
-
-/// One message the pipeline produced: published on `key` (unless `publish` is false) and recorded.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Emitted {
-    /// Key expression (also the MCAP topic).
-    pub key: String,
-    /// Its schema.
-    pub schema: SchemaDef,
-    /// The payload: JSON, or protobuf for an input frame that arrived so (`schema.encoding`).
-    pub payload: Vec<u8>,
-    /// Stream time of the message (ns).
-    pub time_ns: u64,
-    /// False for what goes to the recording only (input frames, logs).
-    pub publish: bool,
-}
 
 /// The per-asset pipeline.
 pub struct AssetPipeline {
@@ -321,14 +308,14 @@ impl AssetPipeline {
                    has no online commissioning (only a drivetrain asset of `--assets` with \
                    `commission = { windows = N }` has)";
         tracing::warn!(asset = %self.asset, "{why}");
+        let key = keys::commission_command(self.settings.prefix(), &self.asset);
         vec![
-            Emitted {
-                key: keys::commission_command(self.settings.prefix(), &self.asset),
-                schema: schemas::COMMISSION_COMMAND,
-                payload: payload.to_vec(),
-                time_ns: self.stream_time_ns,
-                publish: false,
-            },
+            self.outputs().command(
+                key,
+                schemas::COMMISSION_COMMAND,
+                payload,
+                self.stream_time_ns,
+            ),
             self.log(LogLevel::Warning, why),
         ]
     }
@@ -336,13 +323,13 @@ impl AssetPipeline {
     /// One payload from `<prefix>/<asset>/alarm/ack`.
     pub fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
         let key = keys::alarm_ack(self.settings.prefix(), &self.asset);
-        let mut out = vec![Emitted {
-            key: key.clone(),
-            schema: schemas::ALARM_COMMAND,
-            payload: payload.to_vec(),
-            time_ns: self.stream_time_ns,
-            publish: false,
-        }];
+        let command = self.outputs().command(
+            key.clone(),
+            schemas::ALARM_COMMAND,
+            payload,
+            self.stream_time_ns,
+        );
+        let mut out = vec![command];
         let result = serde_json::from_slice::<AlarmCommand>(payload)
             .map_err(|e| format!("not an AlarmCommand: {e}"))
             .and_then(|cmd| {
@@ -1120,33 +1107,17 @@ impl AssetPipeline {
     }
 
     fn emit_alarm(&mut self, event: &AlarmEvent, out: &mut Vec<Emitted>) {
-        let key = keys::alarm(self.settings.prefix(), &self.asset);
         self.state_changed = true;
-        match &self.owner {
-            Some((node, epoch)) => {
-                let stamped = AlarmEvent {
-                    node: Some(node.clone()),
-                    ownership_epoch: Some(*epoch),
-                    ..event.clone()
-                };
-                self.push_json(
-                    out,
-                    key,
-                    schemas::ALARM_EVENT,
-                    &stamped,
-                    event.time_ns,
-                    true,
-                );
-            }
-            None => self.push_json(out, key, schemas::ALARM_EVENT, event, event.time_ns, true),
-        }
-        out.push(Emitted {
-            key: keys::log(self.settings.prefix(), &self.asset),
-            schema: schemas::FOXGLOVE_LOG,
-            payload: alarm_log(event),
-            time_ns: event.time_ns,
-            publish: false,
-        });
+        let outputs = Outputs {
+            prefix: self.settings.prefix(),
+            asset: &self.asset,
+        };
+        outputs.push_alarm(
+            out,
+            &mut self.counters.serialize_failures,
+            event,
+            self.owner.as_ref(),
+        );
     }
 
     fn input_record(&self, payload: &[u8], encoding: FrameEncoding, time_ns: u64) -> Emitted {
@@ -1160,17 +1131,17 @@ impl AssetPipeline {
     }
 
     fn log(&self, level: LogLevel, message: &str) -> Emitted {
-        Emitted {
-            key: keys::log(self.settings.prefix(), &self.asset),
-            schema: schemas::FOXGLOVE_LOG,
-            payload: log_json(level, &self.asset, message, self.stream_time_ns),
-            time_ns: self.stream_time_ns,
-            publish: false,
+        self.outputs().log(level, message, self.stream_time_ns)
+    }
+
+    fn outputs(&self) -> Outputs<'_> {
+        Outputs {
+            prefix: self.settings.prefix(),
+            asset: &self.asset,
         }
     }
 
-    /// Pushes `value` as JSON onto `out`; a value that cannot be serialised is counted and
-    /// logged, never sent as an empty payload.
+    /// Pushes `value` as JSON onto `out` ([`Outputs::push_json`]).
     fn push_json<T: serde::Serialize>(
         &mut self,
         out: &mut Vec<Emitted>,
@@ -1180,32 +1151,12 @@ impl AssetPipeline {
         time_ns: u64,
         publish: bool,
     ) {
-        match serde_json::to_vec(value) {
-            Ok(payload) => out.push(Emitted {
-                key,
-                schema,
-                payload,
-                time_ns,
-                publish,
-            }),
-            Err(e) => {
-                self.counters.serialize_failures += 1;
-                tracing::error!(
-                    asset = %self.asset,
-                    %key,
-                    schema = schema.name,
-                    failures = self.counters.serialize_failures,
-                    "message not sent: it cannot be serialised: {e}"
-                );
-                out.push(self.log(
-                    LogLevel::Error,
-                    &format!(
-                        "{} on `{key}` not sent: it cannot be serialised: {e}",
-                        schema.name
-                    ),
-                ));
-            }
-        }
+        let outputs = Outputs {
+            prefix: self.settings.prefix(),
+            asset: &self.asset,
+        };
+        let failures = &mut self.counters.serialize_failures;
+        outputs.push_json(out, failures, key, schema, value, time_ns, publish);
     }
 }
 

@@ -11,8 +11,9 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use super::asset::Emitted;
 use super::assets::AssetSpec;
+use super::outputs::Emitted;
+use super::outputs::Outputs;
 use super::retained::{AssetState, STATE_VERSION};
 use super::validate::{Accepted, FrameLimits, FrameValidator, Rejection};
 use super::window::{SignalBlock, SignalWindow};
@@ -31,7 +32,7 @@ use crate::diagnostics::drivetrain::{
 use crate::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use crate::diagnostics::pipeline::Windowing;
 use crate::diagnostics::report::Verdict;
-use crate::record::foxglove::{alarm_log, log_json, LogLevel};
+use crate::record::foxglove::LogLevel;
 use crate::stream::keys;
 use crate::stream::messages::{
     AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis, OperatingPoint,
@@ -343,13 +344,13 @@ impl DrivetrainAsset {
     /// One payload from `<prefix>/<asset>/alarm/ack`.
     pub fn on_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
         let key = keys::alarm_ack(&self.prefix, &self.spec.name);
-        let mut out = vec![Emitted {
-            key: key.clone(),
-            schema: schemas::ALARM_COMMAND,
-            payload: payload.to_vec(),
-            time_ns: self.stream_time_ns,
-            publish: false,
-        }];
+        let command = self.outputs().command(
+            key.clone(),
+            schemas::ALARM_COMMAND,
+            payload,
+            self.stream_time_ns,
+        );
+        let mut out = vec![command];
         let result = serde_json::from_slice::<AlarmCommand>(payload)
             .map_err(|e| format!("not an AlarmCommand: {e}"))
             .and_then(|cmd| {
@@ -381,13 +382,13 @@ impl DrivetrainAsset {
     /// [`crate::diagnostics::commissioning`]).
     pub fn on_commission_command(&mut self, payload: &[u8]) -> Vec<Emitted> {
         let key = keys::commission_command(&self.prefix, &self.spec.name);
-        let mut out = vec![Emitted {
-            key: key.clone(),
-            schema: schemas::COMMISSION_COMMAND,
-            payload: payload.to_vec(),
-            time_ns: self.stream_time_ns,
-            publish: false,
-        }];
+        let command = self.outputs().command(
+            key.clone(),
+            schemas::COMMISSION_COMMAND,
+            payload,
+            self.stream_time_ns,
+        );
+        let mut out = vec![command];
         match self.apply_commission_command(payload, &key) {
             Ok(done) => {
                 tracing::info!(asset = %self.spec.name, "{done}");
@@ -916,34 +917,27 @@ impl DrivetrainAsset {
     }
 
     fn emit_alarm(&mut self, event: AlarmEvent, out: &mut Vec<Emitted>) {
-        let key = keys::alarm(&self.prefix, &self.spec.name);
         self.state_changed = true;
-        let stamped = AlarmEvent {
-            node: self.owner.as_ref().map(|o| o.0.clone()),
-            ownership_epoch: self.owner.as_ref().map(|o| o.1),
-            ..event
+        let outputs = Outputs {
+            prefix: &self.prefix,
+            asset: &self.spec.name,
         };
-        out.push(Emitted {
-            key: keys::log(&self.prefix, &self.spec.name),
-            schema: schemas::FOXGLOVE_LOG,
-            payload: alarm_log(&stamped),
-            time_ns: stamped.time_ns,
-            publish: false,
-        });
-        let time_ns = stamped.time_ns;
-        self.push_json(out, key, schemas::ALARM_EVENT, &stamped, time_ns, true);
+        let failures = &mut self.counters.serialize_failures;
+        outputs.push_alarm(out, failures, &event, self.owner.as_ref());
     }
 
     fn log(&self, level: LogLevel, message: &str) -> Emitted {
-        Emitted {
-            key: keys::log(&self.prefix, &self.spec.name),
-            schema: schemas::FOXGLOVE_LOG,
-            payload: log_json(level, &self.spec.name, message, self.stream_time_ns),
-            time_ns: self.stream_time_ns,
-            publish: false,
+        self.outputs().log(level, message, self.stream_time_ns)
+    }
+
+    fn outputs(&self) -> Outputs<'_> {
+        Outputs {
+            prefix: &self.prefix,
+            asset: &self.spec.name,
         }
     }
 
+    /// Pushes `value` as JSON onto `out` ([`Outputs::push_json`]).
     fn push_json<T: Serialize>(
         &mut self,
         out: &mut Vec<Emitted>,
@@ -953,19 +947,12 @@ impl DrivetrainAsset {
         time_ns: u64,
         publish: bool,
     ) {
-        match serde_json::to_vec(value) {
-            Ok(payload) => out.push(Emitted {
-                key,
-                schema,
-                payload,
-                time_ns,
-                publish,
-            }),
-            Err(e) => {
-                self.counters.serialize_failures += 1;
-                tracing::error!(asset = %self.spec.name, %key, "message not sent: it cannot be serialised: {e}");
-            }
-        }
+        let outputs = Outputs {
+            prefix: &self.prefix,
+            asset: &self.spec.name,
+        };
+        let failures = &mut self.counters.serialize_failures;
+        outputs.push_json(out, failures, key, schema, value, time_ns, publish);
     }
 }
 

@@ -32,6 +32,7 @@ pub mod monitor;
 #[cfg(feature = "zenoh")]
 pub mod node;
 pub mod offline;
+pub mod outputs;
 pub mod predictor;
 pub mod retained;
 pub mod settings;
