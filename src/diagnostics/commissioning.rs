@@ -579,48 +579,11 @@ impl Commissioning {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diagnostics::drivetrain::{GearSpec, StageSpec};
+    use crate::diagnostics::drivetrain_baseline::tests::{self as baseline_tests, spec};
     use crate::diagnostics::report::Verdict;
-    use crate::drivetrain::{GearRole, StageKind};
-
-    fn spec() -> DrivetrainSpec {
-        let gear = |name: &str, shaft: &str, teeth, ratio, role| GearSpec {
-            name: String::from(name),
-            role,
-            shaft: Some(shaft.into()),
-            teeth,
-            shaft_ratio: ratio,
-            fault_ratio: ratio,
-        };
-        DrivetrainSpec {
-            reference_shaft: "in".into(),
-            shafts: Vec::new(),
-            stages: vec![StageSpec {
-                name: "s".into(),
-                kind: StageKind::Parallel,
-                mesh_ratio: 20.0,
-                gears: vec![
-                    gear("pinion 20T", "in", 20, 1.0, GearRole::Pinion),
-                    gear("wheel 50T", "out", 50, 0.4, GearRole::Wheel),
-                ],
-            }],
-            bearings: Vec::new(),
-            twin_stage: Some(0),
-        }
-    }
 
     fn names() -> (Vec<String>, Vec<FeatureRole>) {
-        (
-            vec!["mesh1".into(), "pinion".into(), "wheel".into()],
-            vec![
-                FeatureRole::Stage {
-                    stage: 0,
-                    harmonic: 1,
-                },
-                FeatureRole::Gear { stage: 0, gear: 0 },
-                FeatureRole::Gear { stage: 0, gear: 1 },
-            ],
-        )
+        (baseline_tests::names(), baseline_tests::roles())
     }
 
     fn config() -> CommissionConfig {

@@ -369,6 +369,21 @@ fn learn_bin(group: &[&DrivetrainWindow], p: usize) -> OperatingBin {
     }
 }
 
+/// Some windows (`what` when none), each with the `p` features of the baseline.
+fn check_windows(windows: &[DrivetrainWindow], p: usize, what: &'static str) -> DiagResult<()> {
+    if windows.is_empty() || p == 0 {
+        return Err(DiagError::Empty { what });
+    }
+    match windows.iter().find(|w| w.values.len() != p) {
+        Some(w) => Err(DiagError::LengthMismatch {
+            what: "window features",
+            expected: p,
+            got: w.values.len(),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// 90th percentile over features of |Δμ/Δ ln f| between two bins.
 fn level_slope(a: &OperatingBin, b: &OperatingBin) -> f64 {
     let dl = (b.reference_hz / a.reference_hz).ln().abs().max(1e-6);
@@ -436,18 +451,7 @@ impl DrivetrainBaseline {
         cfg: &DrivetrainLearnConfig,
     ) -> DiagResult<Self> {
         let p = feature_names.len();
-        if windows.is_empty() || p == 0 {
-            return Err(DiagError::Empty {
-                what: "healthy windows (every record was left out)",
-            });
-        }
-        if let Some(w) = windows.iter().find(|w| w.values.len() != p) {
-            return Err(DiagError::LengthMismatch {
-                what: "window features",
-                expected: p,
-                got: w.values.len(),
-            });
-        }
+        check_windows(windows, p, "healthy windows (every record was left out)")?;
         let mut bins = Vec::new();
         let loads = group_by(
             windows.iter().collect(),
@@ -526,18 +530,7 @@ impl DrivetrainBaseline {
         others: &[OperatingBin],
     ) -> DiagResult<&OperatingBin> {
         let p = self.feature_names.len();
-        if windows.is_empty() {
-            return Err(DiagError::Empty {
-                what: "windows of the bin to arm",
-            });
-        }
-        if let Some(w) = windows.iter().find(|w| w.values.len() != p) {
-            return Err(DiagError::LengthMismatch {
-                what: "window features",
-                expected: p,
-                got: w.values.len(),
-            });
-        }
+        check_windows(windows, p, "windows of the bin to arm")?;
         let group: Vec<&DrivetrainWindow> = windows.iter().collect();
         let mut bin = [learn_bin(&group, p)];
         size_bins(&mut bin, &self.learn);
@@ -1044,7 +1037,7 @@ fn unique_mesh_line(spec: &DrivetrainSpec, s: usize, h: usize) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::diagnostics::drivetrain::{DrivetrainSpec, GearSpec, StageSpec};
     use crate::drivetrain::{GearRole, StageKind};
@@ -1062,8 +1055,9 @@ mod tests {
         }
     }
 
-    /// One stage 20/50: features mesh1, pinion sidebands, wheel sidebands.
-    fn spec() -> DrivetrainSpec {
+    /// One stage 20/50: features mesh1, pinion sidebands, wheel sidebands (also the
+    /// commissioning's tests' drivetrain).
+    pub(crate) fn spec() -> DrivetrainSpec {
         DrivetrainSpec {
             reference_shaft: "in".into(),
             shafts: Vec::new(),
@@ -1081,7 +1075,7 @@ mod tests {
         }
     }
 
-    fn roles() -> Vec<FeatureRole> {
+    pub(crate) fn roles() -> Vec<FeatureRole> {
         vec![
             FeatureRole::Stage {
                 stage: 0,
@@ -1092,7 +1086,7 @@ mod tests {
         ]
     }
 
-    fn names() -> Vec<String> {
+    pub(crate) fn names() -> Vec<String> {
         ["mesh1", "pinion", "wheel"].map(String::from).to_vec()
     }
 
