@@ -159,20 +159,36 @@ fn python_subscribes_and_reads_the_recording() {
 
 /// The PHM 2009 records, from `$GEARTWIN_DATA_DIR` or `<crate>/../shared/data` (required in CI).
 fn phm_dir() -> Option<std::path::PathBuf> {
-    let found = [
-        std::env::var_os("GEARTWIN_DATA_DIR").map(std::path::PathBuf::from),
-        Some(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data").into()),
-    ]
-    .into_iter()
-    .flatten()
-    .map(|p| p.join("phm09-gearbox"))
-    .find(|p| p.join("helical1_30hz_High_1.csv.gz").is_file());
-    if found.is_none() {
-        let msg = "no phm09-gearbox data (set GEARTWIN_DATA_DIR to the folder holding it)";
-        assert!(std::env::var_os("CI").is_none(), "{msg}");
-        println!("SKIPPED: {msg}");
-    }
-    found
+    common::shared_data("phm09-gearbox", "helical1_30hz_High_1.csv.gz")
+}
+
+/// `geartwin twin --assets FILE` in its own process, listening on `endpoint`, with `extra`
+/// arguments, for at most 300 s; given 3 s to declare itself.
+fn start_assets_node(
+    endpoint: &str,
+    assets: &std::path::Path,
+    extra: &[&std::ffi::OsStr],
+) -> std::process::Child {
+    let child = Command::new(env!("CARGO_BIN_EXE_geartwin"))
+        .args(["twin", "--listen", endpoint, "--settle-s", "0", "--assets"])
+        .arg(assets)
+        .args(extra)
+        .args(["--duration", "300s"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("twin starts");
+    std::thread::sleep(Duration::from_secs(3));
+    child
+}
+
+/// Stops a node as an operator does (SIGTERM) and returns what it wrote on stderr.
+fn stop_node(child: std::process::Child) -> String {
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let out = child.wait_with_output().expect("twin exits");
+    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// A real DAQ streams to the node: `geartwin twin --assets` (its own process) monitors three PHM
@@ -244,17 +260,11 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
 
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
     let mcap = dir.join("run.mcap");
-    let twin = Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(["twin", "--listen", &endpoint, "--settle-s", "0", "--assets"])
-        .arg(&assets_file)
-        .arg("--record")
-        .arg(&mcap)
-        .args(["--duration", "300s"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("twin starts");
-    std::thread::sleep(Duration::from_secs(3));
+    let twin = start_assets_node(
+        &endpoint,
+        &assets_file,
+        &["--record".as_ref(), mcap.as_ref()],
+    );
     let seen_path = dir.join("seen.json");
     let mut daq = Command::new("python3");
     daq.arg(concat!(
@@ -267,11 +277,7 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
         daq.arg(format!("{name}={}", record(file).display()));
     }
     let daq = daq.output().expect("python DAQ runs");
-    let _ = Command::new("kill")
-        .args(["-TERM", &twin.id().to_string()])
-        .status();
-    let twin_out = twin.wait_with_output().expect("twin exits");
-    let log = String::from_utf8_lossy(&twin_out.stderr);
+    let log = stop_node(twin);
     assert!(
         daq.status.success(),
         "DAQ: {}\ntwin: {log}",
@@ -346,25 +352,11 @@ fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart
     let state_dir = dir.join("state");
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
     let start_node = || {
-        let child = Command::new(env!("CARGO_BIN_EXE_geartwin"))
-            .args(["twin", "--listen", &endpoint, "--settle-s", "0", "--assets"])
-            .arg(&assets_file)
-            .arg("--state-dir")
-            .arg(&state_dir)
-            .args(["--duration", "300s"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("twin starts");
-        std::thread::sleep(Duration::from_secs(3));
-        child
-    };
-    let stop_node = |child: std::process::Child| {
-        let _ = Command::new("kill")
-            .args(["-TERM", &child.id().to_string()])
-            .status();
-        let out = child.wait_with_output().expect("twin exits");
-        String::from_utf8_lossy(&out.stderr).into_owned()
+        start_assets_node(
+            &endpoint,
+            &assets_file,
+            &["--state-dir".as_ref(), state_dir.as_ref()],
+        )
     };
     let client = |out: &std::path::Path, extra: &[String]| -> serde_json::Value {
         let run = Command::new("python3")

@@ -6,6 +6,30 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+/// The folder `sub` of the shared real data (holding `probe`), from `$GEARTWIN_DATA_DIR` or
+/// `<crate>/../shared/data`. Without it a test fails when `CI` is set and is skipped, with a
+/// message, otherwise.
+pub fn shared_data(sub: &str, probe: &str) -> Option<PathBuf> {
+    let candidates = [
+        std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
+        Some(PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data"
+        ))),
+    ];
+    let found = candidates
+        .into_iter()
+        .flatten()
+        .map(|p| p.join(sub))
+        .find(|p| p.join(probe).is_file());
+    if found.is_none() {
+        let msg = format!("no {sub} data (set GEARTWIN_DATA_DIR to the folder holding it)");
+        assert!(std::env::var_os("CI").is_none(), "{msg}");
+        println!("SKIPPED: {msg}");
+    }
+    found
+}
+
 /// Installs `packages` with pip unless `python3 -c check` already succeeds (the check imports
 /// what the test needs, and may assert versions).
 pub fn ensure_python_packages(check: &str, packages: &[&str]) {

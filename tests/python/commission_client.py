@@ -20,7 +20,7 @@ import time
 import zenoh
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daq_v2 import frames_of, read_record  # noqa: E402
+from daq_v2 import frames_of, peer_config, read_record  # noqa: E402
 
 
 def query(session, key):
@@ -44,11 +44,7 @@ def main() -> int:
     ap.add_argument("records", nargs="*")
     args = ap.parse_args()
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
-    conf.insert_json5("listen/endpoints", "[]")
+    conf = peer_config(args.connect)
 
     lock = threading.Lock()
     seen = {"diagnosis": [], "before": [], "after": [], "errors": []}

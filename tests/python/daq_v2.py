@@ -47,6 +47,16 @@ def rising_edges_s(tach):
     return out
 
 
+def peer_config(endpoint):
+    """A peer that connects to `endpoint` only: multicast scouting off, no listener."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("listen/endpoints", "[]")
+    return conf
+
+
 def frames_of(asset, cols, n_frames, torque, t0_ns):
     n = len(cols["input_accel"])
     per = n // n_frames
@@ -82,11 +92,7 @@ def main() -> int:
     ap.add_argument("records", nargs="+")
     args = ap.parse_args()
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
-    conf.insert_json5("listen/endpoints", "[]")
+    conf = peer_config(args.connect)
 
     lock = threading.Lock()
     seen = {"diagnosis": {}, "alarm": [], "errors": []}

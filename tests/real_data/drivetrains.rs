@@ -24,31 +24,12 @@ use geartwin::diagnostics::report::Verdict;
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
 use geartwin::input::{read_signal_file, ColumnSelector};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const PHM_FS: f64 = 200_000.0 / 3.0;
 const WINDOWS: usize = 8;
 
-fn data_dir(sub: &str, probe: &str) -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
-        Some(PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data"
-        ))),
-    ];
-    let found = candidates
-        .into_iter()
-        .flatten()
-        .map(|p| p.join(sub))
-        .find(|p| p.join(probe).is_file());
-    if found.is_none() {
-        let msg = format!("no {sub} data (set GEARTWIN_DATA_DIR to the folder holding it)");
-        assert!(std::env::var_os("CI").is_none(), "{msg}");
-        println!("SKIPPED: {msg}");
-    }
-    found
-}
+use crate::common::shared_data as data_dir;
 
 fn gearbox(name: &str) -> (Drivetrain, DrivetrainSpec) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

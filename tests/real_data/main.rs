@@ -14,6 +14,8 @@ use geartwin::diagnostics::report::{Diagnosis, WindowFeatures};
 use geartwin::input::read_column;
 use std::path::PathBuf;
 
+#[path = "../common/mod.rs"]
+mod common;
 mod drivetrains;
 
 const FS: f64 = 12_800.0;
@@ -22,24 +24,7 @@ const LOADS: [u32; 5] = [0, 10, 20, 30, 40];
 const WINDOWS: usize = 8;
 
 fn data_dir() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("GEARTWIN_DATA_DIR").map(PathBuf::from),
-        Some(PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data"
-        ))),
-    ];
-    let found = candidates
-        .into_iter()
-        .flatten()
-        .map(|p| p.join("spectraquest-gfd"))
-        .find(|p| p.join("h30hz0.csv.gz").is_file());
-    if found.is_none() {
-        let msg = "no spectraquest-gfd data (set GEARTWIN_DATA_DIR to the folder holding it)";
-        assert!(std::env::var_os("CI").is_none(), "{msg}");
-        println!("SKIPPED: {msg}");
-    }
-    found
+    common::shared_data("spectraquest-gfd", "h30hz0.csv.gz")
 }
 
 fn samples(dir: &std::path::Path, class: &str, load: u32) -> Vec<f64> {
