@@ -26,6 +26,9 @@ fn shift(f: &mut VibrationFrame, by_ns: i64) {
         t.pinion_pulse_times_ns.iter_mut().for_each(mv);
         t.wheel_pulse_times_ns.iter_mut().for_each(mv);
     }
+    for t in &mut f.tachs {
+        t.pulse_times_ns.iter_mut().for_each(mv);
+    }
 }
 
 fn json(f: &VibrationFrame) -> Vec<u8> {
@@ -96,7 +99,10 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
         &serde_json::to_vec(&extra).expect("j"),
         "unknown field `gain_db`",
     );
-    let mut missing: serde_json::Value = serde_json::to_value(&next).expect("v");
+    // The rig speaks version 2; the same frame as a version-1 publisher sends it.
+    let v1_next = common::as_version_1(&next);
+    // A version-1 frame without its required `tach`.
+    let mut missing: serde_json::Value = serde_json::to_value(&v1_next).expect("v");
     missing.as_object_mut().expect("o").remove("tach");
     rejected(
         &mut p,
@@ -104,7 +110,7 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
         "missing field `tach`",
     );
     // Version 1 and 2 fields are not mixed: each says which version it belongs to.
-    let mut v1_with_tachs: serde_json::Value = serde_json::to_value(&next).expect("v");
+    let mut v1_with_tachs: serde_json::Value = serde_json::to_value(&v1_next).expect("v");
     v1_with_tachs["tachs"] = serde_json::json!([
         {"shaft": "input", "pulses_per_rev": 10, "pulse_times_ns": []}
     ]);
@@ -113,7 +119,7 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
         &serde_json::to_vec(&v1_with_tachs).expect("j"),
         "`tachs` is a version-2 field",
     );
-    let mut v2_with_tach: serde_json::Value = serde_json::to_value(&next).expect("v");
+    let mut v2_with_tach: serde_json::Value = serde_json::to_value(&v1_next).expect("v");
     v2_with_tach["schema_version"] = 2.into();
     rejected(
         &mut p,
@@ -155,12 +161,11 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     shift(&mut past, -2_000_000_000);
     rejected(&mut p, &json(&past), "start time goes backwards");
     let mut fast = next.clone();
-    fast.tach.as_mut().expect("v1 tach").pinion_pulse_times_ns =
+    *fast.pulses_mut("pinion").expect("a pinion tach") =
         vec![next.start_time_ns + 1_000, next.start_time_ns + 2_000];
     rejected(&mut p, &json(&fast), "implausible");
     let mut outside = next.clone();
-    outside.tach.as_mut().expect("v1 tach").wheel_pulse_times_ns =
-        vec![next.start_time_ns + 500_000_000];
+    *outside.pulses_mut("wheel").expect("a wheel tach") = vec![next.start_time_ns + 500_000_000];
     rejected(&mut p, &json(&outside), "outside the frame");
     let mut wrong_asset = next.clone();
     wrong_asset.asset = "wt02".into();
@@ -173,10 +178,8 @@ fn every_kind_of_bad_frame_is_rejected_counted_logged_and_the_pipeline_goes_on()
     // A duplicated pulse is repaired (dropped, logged), the frame accepted.
     let dup_at = next.once_per_rev_pulses_ns("pinion").first().copied();
     if let Some(t) = dup_at {
-        next.tach
-            .as_mut()
-            .expect("v1 tach")
-            .pinion_pulse_times_ns
+        next.pulses_mut("pinion")
+            .expect("a pinion tach")
             .insert(0, t);
         let out = p.on_frame(&json(&next));
         assert!(logs(&out)

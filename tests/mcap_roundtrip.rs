@@ -49,9 +49,11 @@ fn acquired_recording_reads_back_and_diagnoses() {
         .clone()
         .expect("the rig states its operating point");
     assert_eq!(
-        (op.pinion_rpm, op.pinion_torque_nm),
+        (frames[0].stated_pinion_rpm(), frames[0].stated_torque_nm()),
         (Some(1015.0), Some(234.0))
     );
+    assert_eq!(frames[0].schema_version, 2, "the rig publishes version 2");
+    assert_eq!(op.speed_shaft.as_deref(), Some("pinion"));
     let a = geartwin::twin::assembly::assemble(&frames, None, None).unwrap();
     assert_eq!(a.load_nm, Some(234.0));
     for (i, f) in frames.iter().enumerate() {
@@ -150,8 +152,13 @@ fn write_mixed(file: &std::path::Path, asset: &str, n_s: f64, json: usize) -> Ve
     use geartwin::record::mcap_file::McapRecorder;
     use geartwin::stream::schemas::FrameEncoding;
     let mut rig = common::rig(asset, 3, n_s, vec![]);
-    let frames: Vec<VibrationFrame> =
+    let mut frames: Vec<VibrationFrame> =
         std::iter::from_fn(|| rig.next_frame().expect("frame")).collect();
+    // The rig speaks version 2; the last frame comes from a version-1 publisher, so both
+    // versions cross each encoding's reader.
+    if let Some(last) = frames.last_mut() {
+        *last = common::as_version_1(last);
+    }
     let mut rec = McapRecorder::create(file).unwrap();
     for (i, f) in frames.iter().enumerate() {
         let encoding = if i < json {
@@ -308,18 +315,35 @@ fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
             serde_json::from_value(p["channels"][0]["samples"].clone()).unwrap();
         assert_eq!(samples, f.channels[0].samples, "frame {}", f.sequence);
         assert_eq!(p["channels"][0]["name"], f.channels[0].name.as_str());
-        let pinion: Vec<u64> = serde_json::from_value(p["tach"]["pinion"].clone()).unwrap();
-        assert_eq!(pinion, f.once_per_rev_pulses_ns("pinion"));
+        assert_eq!(p["schema_version"], f.schema_version);
+        let trains: Vec<serde_json::Value> = f
+            .tach_trains()
+            .iter()
+            .map(|t| {
+                serde_json::json!({"shaft": t.shaft, "pulses_per_rev": t.pulses_per_rev,
+                    "pulse_times_ns": t.pulse_times_ns})
+            })
+            .collect();
+        assert_eq!(
+            p["tachs"],
+            serde_json::Value::from(trains),
+            "frame {}",
+            f.sequence
+        );
         let op = f
             .operating_point
             .clone()
             .expect("the rig states its operating point");
-        assert_eq!(p["operating_point"]["pinion_rpm"].as_f64(), op.pinion_rpm);
-        assert_eq!(
-            p["operating_point"]["pinion_torque_nm"].as_f64(),
-            op.pinion_torque_nm
-        );
+        assert_eq!(p["operating_point"], serde_json::to_value(&op).unwrap());
     }
+    let versions: Vec<u64> = py
+        .iter()
+        .filter_map(|p| p["schema_version"].as_u64())
+        .collect();
+    assert!(
+        versions.contains(&1) && versions.contains(&2),
+        "{versions:?}"
+    );
     // The generic reader counts the protobuf frames and flags nothing.
     let generic = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_mcap.py");
     let out = Command::new("python3")

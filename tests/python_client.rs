@@ -169,8 +169,20 @@ fn start_assets_node(
     assets: &std::path::Path,
     extra: &[&std::ffi::OsStr],
 ) -> std::process::Child {
+    assets_node(&["--listen".as_ref(), endpoint.as_ref()], assets, extra)
+}
+
+/// `geartwin twin --assets FILE` in its own process with the Zenoh arguments `zenoh` and
+/// `extra`, for at most 300 s; given 3 s to declare itself.
+fn assets_node(
+    zenoh: &[&std::ffi::OsStr],
+    assets: &std::path::Path,
+    extra: &[&std::ffi::OsStr],
+) -> std::process::Child {
     let child = Command::new(env!("CARGO_BIN_EXE_geartwin"))
-        .args(["twin", "--listen", endpoint, "--settle-s", "0", "--assets"])
+        .arg("twin")
+        .args(zenoh)
+        .args(["--settle-s", "0", "--assets"])
         .arg(assets)
         .args(extra)
         .args(["--duration", "300s"])
@@ -260,10 +272,16 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
 
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
     let mcap = dir.join("run.mcap");
+    let http = format!("127.0.0.1:{}", common::free_port());
     let twin = start_assets_node(
         &endpoint,
         &assets_file,
-        &["--record".as_ref(), mcap.as_ref()],
+        &[
+            "--record".as_ref(),
+            mcap.as_ref(),
+            "--http".as_ref(),
+            http.as_ref(),
+        ],
     );
     let seen_path = dir.join("seen.json");
     let mut daq = Command::new("python3");
@@ -277,12 +295,14 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
         daq.arg(format!("{name}={}", record(file).display()));
     }
     let daq = daq.output().expect("python DAQ runs");
+    let page = drivetrain_page(&format!("http://{http}/"), "broken", &dir);
     let log = stop_node(twin);
     assert!(
         daq.status.success(),
         "DAQ: {}\ntwin: {log}",
         String::from_utf8_lossy(&daq.stderr)
     );
+    check_drivetrain_page(&page, &log);
     let seen: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&seen_path).expect("seen.json")).expect("json");
     assert_eq!(seen["errors"].as_array().map(Vec::len), Some(0), "{seen}");
@@ -327,21 +347,106 @@ fn a_python_daq_streams_real_phm_runs_to_the_drivetrain_node() {
     assert_eq!(inspected["per_schema"]["VibrationFrame"], 12, "{inspected}");
 }
 
+/// What a headless Chromium saw of the board's page of the drivetrain asset `asset`
+/// (`tests/python/board_drivetrain.py`).
+fn drivetrain_page(url: &str, asset: &str, dir: &std::path::Path) -> serde_json::Value {
+    common::ensure_python_packages("import playwright.sync_api", &["playwright==1.66.1"]);
+    assert!(
+        std::path::Path::new("/usr/bin/chromium").exists(),
+        "Debian's chromium is needed (apt-get install chromium; .ci/run installs it)"
+    );
+    let shots = dir.join("shots");
+    std::fs::create_dir_all(&shots).expect("shots dir");
+    let run = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/board_drivetrain.py"
+        ))
+        .args(["--url", url, "--asset", asset, "--out"])
+        .arg(&shots)
+        .output()
+        .expect("python runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&run.stdout).expect("json")
+}
+
+/// The page of the broken idler pinion's asset: every gear (4) and bearing (6) of the helical
+/// gearbox file, the broken gear with HI ≥ 1 and its alert, the twin's sections hidden, the
+/// envelope spectrum drawn with the bearings' legend, no console error.
+fn check_drivetrain_page(page: &serde_json::Value, log: &str) {
+    assert_eq!(page["errors"], serde_json::json!([]), "{page}");
+    let rows = page["components"].as_array().expect("component rows");
+    assert_eq!(rows.len(), 10, "{page}\n{log}");
+    let idler = rows
+        .iter()
+        .find(|r| r["component"] == "idler pinion 24T")
+        .expect("the idler pinion's row");
+    let cell = |k: usize| idler["cells"][k].as_str().unwrap_or_default().to_string();
+    let hi: f64 = cell(2).parse().unwrap_or(f64::NAN);
+    assert!(hi >= 1.0, "{idler}");
+    assert!(cell(3).contains("alert"), "{idler}");
+    assert!(
+        rows.iter()
+            .filter(|r| r["component"] != "idler pinion 24T")
+            .all(|r| !r["cells"][3]
+                .as_str()
+                .unwrap_or("")
+                .contains("unacknowledged")),
+        "only the broken gear alarms: {page}"
+    );
+    assert_eq!(page["twin_sections_visible"], 0, "{page}");
+    for line in ["FTF", "BPFO", "BPFI", "BSF"] {
+        assert!(
+            page["legend"].as_str().unwrap_or("").contains(line),
+            "{page}"
+        );
+    }
+    assert!(page["envelope_colours"].as_u64() > Some(4), "{page}");
+}
+
 /// Online commissioning through the node, from an independent Python client over Zenoh, in
 /// separate processes: an asset with no baseline file (`commission = { windows = 4 }`) learns
 /// its 30 Hz bin from two healthy PHM runs streamed hours apart (two periods); Python's query
 /// of `geartwin/c30/commission` shows it armed from 4 windows of 2 periods; `finish` on
 /// `…/commission/command` ends the learning; the node is stopped and started again on the same
 /// `--state-dir`, and the commissioning it answers is the one it had.
-#[test]
-fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart() {
-    let Some(data) = phm_dir() else { return };
-    ensure_python_packages();
-    let dir = common::temp_dir("commission");
+/// `tests/python/commission_client.py` on `asset` through `endpoint` with `extra` arguments (the
+/// records it streams, the diagnoses it waits for, a command): what it saw.
+fn commission_client(
+    endpoint: &str,
+    asset: &str,
+    out: &std::path::Path,
+    extra: &[String],
+) -> serde_json::Value {
+    let run = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/commission_client.py"
+        ))
+        .args(["--connect", endpoint, "--asset", asset, "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("python client runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(out).expect("client output")).expect("json")
+}
+
+/// The assets file of the commissioning tests: the PHM helical gearbox as asset `c30`, both
+/// accelerometers, 1.9-s node windows, a bin armed after 4 windows of 0.475 s.
+fn commissioning_assets(dir: &std::path::Path) -> std::path::PathBuf {
     let gearbox = concat!(env!("CARGO_MANIFEST_DIR"), "/gearboxes/phm09-helical.toml");
-    let assets_file = dir.join("assets.toml");
+    let path = dir.join("assets.toml");
     std::fs::write(
-        &assets_file,
+        &path,
         format!(
             "[[asset]]\nname = \"c30\"\ngearbox = \"{gearbox}\"\n\
              channels = [\"input_accel\", \"output_accel\"]\nwindow_s = 1.9\n\
@@ -349,6 +454,15 @@ fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart
         ),
     )
     .expect("assets file");
+    path
+}
+
+#[test]
+fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart() {
+    let Some(data) = phm_dir() else { return };
+    ensure_python_packages();
+    let dir = common::temp_dir("commission");
+    let assets_file = commissioning_assets(&dir);
     let state_dir = dir.join("state");
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
     let start_node = || {
@@ -359,22 +473,7 @@ fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart
         )
     };
     let client = |out: &std::path::Path, extra: &[String]| -> serde_json::Value {
-        let run = Command::new("python3")
-            .arg(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/tests/python/commission_client.py"
-            ))
-            .args(["--connect", &endpoint, "--asset", "c30", "--out"])
-            .arg(out)
-            .args(extra)
-            .output()
-            .expect("python client runs");
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        serde_json::from_slice(&std::fs::read(out).expect("client output")).expect("json")
+        commission_client(&endpoint, "c30", out, extra)
     };
 
     let node = start_node();
@@ -422,4 +521,125 @@ fn a_python_client_commissions_a_drivetrain_and_the_node_keeps_it_over_a_restart
     let again = client(&dir.join("again.json"), &[]);
     let log = stop_node(node);
     assert_eq!(&again["before"][0], after, "{again}\n{log}");
+}
+
+/// Which node answers for `asset` on `geartwin/*/status` (none yet: `None`).
+fn owner_of(client: &zenoh::Session, asset: &str) -> Option<String> {
+    use zenoh::Wait;
+    let replies = client
+        .get("geartwin/*/status")
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .ok()?;
+    let mut owners = Vec::new();
+    while let Ok(reply) = replies.recv() {
+        let Ok(sample) = reply.result() else { continue };
+        let Ok(v) = serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
+        else {
+            continue;
+        };
+        let runs = v["assets"]
+            .as_array()
+            .is_some_and(|a| a.iter().any(|x| x["asset"] == asset));
+        if runs {
+            owners.push(v["node"].as_str().unwrap_or_default().to_string());
+        }
+    }
+    (owners.len() == 1).then(|| owners.remove(0))
+}
+
+/// A commissioning survives the failover of its node: two nodes (own processes, own state
+/// folders, one router) share the assets file; the owner learns one period of a PHM run and is
+/// SIGKILLed; the other takes the asset over with the pending windows it heard as the
+/// retained state, answers the same commissioning, and arms the bin on the second period
+/// streamed to it.
+#[test]
+fn a_commissioning_survives_the_failover_of_its_node() {
+    let Some(data) = phm_dir() else { return };
+    ensure_python_packages();
+    let dir = common::temp_dir("commission-failover");
+    let assets_file = commissioning_assets(&dir);
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let mut router = Command::new(env!("CARGO_BIN_EXE_geartwin"))
+        .args(["router", "--listen", &endpoint])
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("router starts");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut nodes: std::collections::BTreeMap<String, std::process::Child> = ["na", "nb"]
+        .into_iter()
+        .map(|name| {
+            let state = dir.join(name);
+            let zenoh = [
+                "--connect".as_ref(),
+                endpoint.as_ref(),
+                "--node".as_ref(),
+                name.as_ref(),
+            ];
+            let extra = ["--state-dir".as_ref(), state.as_os_str()];
+            (name.to_string(), assets_node(&zenoh, &assets_file, &extra))
+        })
+        .collect();
+    let client = {
+        use zenoh::Wait;
+        zenoh::open(
+            session::config(Role::Client, &SessionOptions::connect_to(&endpoint)).expect("config"),
+        )
+        .wait()
+        .expect("client session")
+    };
+    let mut owner = None;
+    common::wait_until(Duration::from_secs(20), || {
+        owner = owner_of(&client, "c30");
+        owner.is_some()
+    });
+    let owner = owner.expect("one node owns c30");
+    let record = |r: &str| data.join(format!("{r}.csv.gz")).display().to_string();
+
+    // The first period, learned by the owner.
+    let args = [
+        "--expect-diagnoses".into(),
+        "4".into(),
+        record("helical1_30hz_High_1"),
+    ];
+    let first = commission_client(&endpoint, "c30", &dir.join("first.json"), &args);
+    let pending = first["before"][0].clone();
+    assert_eq!(pending["phase"], "learning", "{first}");
+    assert_eq!(pending["bins"][0]["state"], "learning", "{first}");
+    assert_eq!(pending["bins"][0]["source"], "pending", "{first}");
+    assert_eq!(pending["bins"][0]["periods"], 1, "{first}");
+
+    // The owner dies; the survivor takes the asset with what it heard.
+    let mut killed = nodes.remove(&owner).expect("the owner's process");
+    let _ = killed.kill();
+    let _ = killed.wait();
+    let survivor = nodes.keys().next().expect("a survivor").clone();
+    assert!(
+        common::wait_until(Duration::from_secs(30), || owner_of(&client, "c30")
+            .as_deref()
+            == Some(survivor.as_str())),
+        "{survivor} did not take c30 over from {owner}"
+    );
+    let taken = commission_client(&endpoint, "c30", &dir.join("taken.json"), &[]);
+    assert_eq!(taken["before"][0], pending, "{taken}");
+
+    // The second period, streamed to the survivor, arms the bin with both periods.
+    let args = [
+        "--expect-diagnoses".into(),
+        "4".into(),
+        record("helical1_30hz_High_2"),
+    ];
+    let second = commission_client(&endpoint, "c30", &dir.join("second.json"), &args);
+    let bin = &second["before"][0]["bins"][0];
+    assert_eq!(
+        (&bin["state"], &bin["periods"]),
+        (&serde_json::json!("armed"), &serde_json::json!(2)),
+        "{second}"
+    );
+    for (_, child) in nodes {
+        let log = stop_node(child);
+        assert!(!log.contains("panicked"), "{log}");
+    }
+    let _ = router.kill();
+    let _ = router.wait();
 }

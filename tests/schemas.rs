@@ -182,24 +182,35 @@ fn vibration_frames_validate() {
             pinion_torque_nm: None,
         }),
     ];
-    let (mut valid, mut with_op) = (None, None);
+    // `frames_from_record` writes version 2; a version-1 publisher's frames of the same record
+    // (`tach`, the pinion's operating point) are checked too.
+    let (mut valid, mut with_op, mut v1, mut v1_op) = (None, None, None, None);
     for op in points {
         let frames = frames_from_record(&rec, ASSET, 4096, op);
         assert!(frames.len() > 5);
         for f in &frames {
+            assert_eq!(f.schema_version, 2);
             let value = check(&v, &format!("frame {} ({op:?})", f.sequence), f);
             assert_eq!(value.get("operating_point").is_some(), op.is_some());
+            let old = common::as_version_1(f);
+            let old = check(&v, &format!("v1 frame {} ({op:?})", f.sequence), &old);
             if op.is_some_and(|p| p.pinion_rpm.is_some()) {
                 with_op.get_or_insert_with(|| value.clone());
+                v1_op.get_or_insert_with(|| old.clone());
             }
             valid.get_or_insert(value);
+            v1.get_or_insert(old);
         }
     }
     let (valid, with_op) = (valid.unwrap(), with_op.unwrap());
+    let (v1, v1_op) = (v1.unwrap(), v1_op.unwrap());
     rejects(&v, "extra operating-point field", &with_op, |f| {
         obj(&mut f["operating_point"]).insert("pinion_hz".into(), json!(16.9));
     });
     rejects(&v, "string rpm", &with_op, |f| {
+        f["operating_point"]["speed_rpm"] = json!("1015")
+    });
+    rejects(&v, "v1 string rpm", &v1_op, |f| {
         f["operating_point"]["pinion_rpm"] = json!("1015")
     });
     rejects(&v, "extra field", &valid, |f| {
@@ -208,14 +219,26 @@ fn vibration_frames_validate() {
     rejects(&v, "extra channel field", &valid, |f| {
         obj(&mut f["channels"][0]).insert("gain".into(), json!(1.0));
     });
-    rejects(&v, "missing tach", &valid, |f| {
+    rejects(&v, "extra tach-train field", &valid, |f| {
+        obj(&mut f["tachs"][0]).insert("gain".into(), json!(1.0));
+    });
+    rejects(&v, "zero pulses per revolution", &valid, |f| {
+        f["tachs"][0]["pulses_per_rev"] = json!(0)
+    });
+    rejects(&v, "v1 missing tach", &v1, |f| {
         obj(f).remove("tach");
+    });
+    rejects(&v, "v2 with a v1 tach", &valid, |f| {
+        obj(f).insert("tach".into(), v1["tach"].clone());
     });
     rejects(&v, "string rate", &valid, |f| {
         f["sample_rate_hz"] = json!("25600")
     });
-    rejects(&v, "schema_version 2", &valid, |f| {
+    rejects(&v, "schema_version 2 of a v1 frame", &v1, |f| {
         f["schema_version"] = json!(2)
+    });
+    rejects(&v, "schema_version 3", &valid, |f| {
+        f["schema_version"] = json!(3)
     });
     rejects(&v, "negative sequence", &valid, |f| {
         f["sequence"] = json!(-1)

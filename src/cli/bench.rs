@@ -86,6 +86,33 @@ pub struct BenchArgs {
     /// Windows timed by --drivetrain (after one warm-up window).
     #[arg(long, default_value_t = 9, value_name = "N", requires = "drivetrain")]
     drivetrain_windows: usize,
+    /// With --drivetrain: also run a node holding this many such assets (a comma-separated
+    /// list of counts, each a level), fed in real time over loopback Zenoh and recording
+    /// everything; reports the diagnosis latency (p50, p95, p99, max) and whether every frame
+    /// was taken and recorded.
+    #[arg(
+        long,
+        value_name = "N,N,…",
+        value_delimiter = ',',
+        requires = "drivetrain"
+    )]
+    drivetrain_assets: Vec<usize>,
+    /// Wire format of the --drivetrain-assets DAQs' frames: json or protobuf.
+    #[arg(
+        long,
+        value_name = "json|protobuf",
+        default_value = "json",
+        requires = "drivetrain"
+    )]
+    drivetrain_encoding: geartwin::stream::schemas::FrameEncoding,
+    /// Stream seconds per level of --drivetrain-assets.
+    #[arg(
+        long,
+        default_value_t = 60.0,
+        value_name = "S",
+        requires = "drivetrain"
+    )]
+    drivetrain_stream_s: f64,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -179,24 +206,66 @@ fn print_costs(c: &super::bench_twin::AssetCosts) {
     );
 }
 
+/// `geartwin bench --drivetrain [--drivetrain-assets N,…]`.
+fn run_drivetrain(args: &BenchArgs) -> Result<()> {
+    let d = super::bench_drivetrain::run(args.drivetrain_windows.max(1))?;
+    println!(
+        "drivetrain asset (2 channels × 66 666.667 Hz, 3.99-s window, JSON v2 frames): \
+         median {:.3} s per window, slowest of {} {:.3} s; {} cores hold {:.1} such assets \
+         in real time by throughput",
+        d.window_median_s, d.windows, d.window_max_s, d.cores, d.assets_in_real_time
+    );
+    let levels = super::bench_drivetrain_load::run(
+        &args.drivetrain_assets,
+        args.drivetrain_stream_s,
+        args.drivetrain_encoding,
+    )?;
+    for l in &levels {
+        println!(
+            "{:>4} drivetrain assets in one node, {:.0} s of {} frames: frames {} put, {} received, {} lost, \
+             {} dropped, {}/{} recorded/read back; {} windows ({} unknown); latency p50 {:.3} s \
+             p99 {:.3} s max {:.3} s; second half (steady) p50 {:.3} s p95 {:.3} s p99 {:.3} s \
+             max {:.3} s; first windows p50 {:.3} s max {:.3} s; DAQ lateness p99 {:.3} s; real \
+             time (steady p99 < {} s): {}",
+            l.assets,
+            l.stream_s,
+            l.encoding,
+            l.published,
+            l.received,
+            l.lost_by_gap,
+            l.dropped_overload,
+            l.recorded_frames[0],
+            l.recorded_frames[1],
+            l.diagnosed,
+            l.unknown_verdicts,
+            l.latency_s[0],
+            l.latency_s[2],
+            l.latency_s[3],
+            l.steady_latency_s[0],
+            l.steady_latency_s[1],
+            l.steady_latency_s[2],
+            l.steady_latency_s[3],
+            l.first_window_latency_s[0],
+            l.first_window_latency_s[1],
+            l.publish_lateness_s[0],
+            super::bench_drivetrain_load::P99_TARGET_S,
+            if l.real_time { "yes" } else { "no" }
+        );
+    }
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({ "drivetrain": d, "drivetrain_load": levels });
+        std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
+    }
+    Ok(())
+}
+
 /// Runs `geartwin bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if !args.twin.is_empty() {
         return run_twin_load(&args);
     }
     if args.drivetrain {
-        let d = super::bench_drivetrain::run(args.drivetrain_windows.max(1))?;
-        println!(
-            "drivetrain asset (2 channels × 66 666.667 Hz, 3.99-s window, JSON v2 frames): \
-             median {:.3} s per window, slowest of {} {:.3} s; {} cores hold {:.1} such assets \
-             in real time",
-            d.window_median_s, d.windows, d.window_max_s, d.cores, d.assets_in_real_time
-        );
-        if let Some(path) = &args.json {
-            let json = serde_json::json!({ "drivetrain": d });
-            std::fs::write(path, serde_json::to_string_pretty(&json)? + "\n")?;
-        }
-        return Ok(());
+        return run_drivetrain(&args);
     }
     if args.wire {
         let wire = super::bench_wire::measure(WIRE_REPEAT)?;

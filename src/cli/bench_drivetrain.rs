@@ -32,8 +32,8 @@ use geartwin::twin::validate::FrameLimits;
 const GEARBOX: &str = include_str!("../../gearboxes/phm09-helical.toml");
 const FS_HZ: f64 = 66_666.667;
 const INPUT_HZ: f64 = 30.0;
-const WINDOW_S: f64 = 3.99;
-const FRAME_S: f64 = 1.0;
+pub(super) const WINDOW_S: f64 = 3.99;
+pub(super) const FRAME_S: f64 = 1.0;
 const CHANNELS: [&str; 2] = ["input_accel", "output_accel"];
 
 /// The figures of `bench --drivetrain`.
@@ -143,8 +143,14 @@ fn baseline(spec: &DrivetrainSpec, cfg: &DrivetrainConfig) -> Result<DrivetrainB
     )?)
 }
 
-/// The JSON v2 frames of one record, from `t0_ns` on, numbered from `sequence`.
-fn frames(channels: &[Vec<f64>], pulses: &[f64], t0_ns: u64, sequence: u64) -> Vec<Vec<u8>> {
+/// The v2 frames of `asset` of one record in `encoding`, from `t0_ns` on, numbered from
+/// `sequence`.
+pub(super) fn frames(
+    asset: &str,
+    (channels, pulses): (&[Vec<f64>], &[f64]),
+    (t0_ns, sequence): (u64, u64),
+    encoding: FrameEncoding,
+) -> Result<Vec<Vec<u8>>> {
     let per = (FRAME_S * FS_HZ).round() as usize;
     let n = channels[0].len();
     (0..n / per)
@@ -154,7 +160,7 @@ fn frames(channels: &[Vec<f64>], pulses: &[f64], t0_ns: u64, sequence: u64) -> V
             let end_ns = t0_ns + (b as f64 / FS_HZ * 1e9).round() as u64;
             let frame = VibrationFrame {
                 schema_version: 2,
-                asset: "bench".into(),
+                asset: asset.into(),
                 sequence: sequence + i as u64,
                 start_time_ns: start_ns,
                 sample_rate_hz: FS_HZ,
@@ -183,39 +189,63 @@ fn frames(channels: &[Vec<f64>], pulses: &[f64], t0_ns: u64, sequence: u64) -> V
                     ..FrameOperatingPoint::default()
                 }),
             };
-            serde_json::to_vec(&frame).unwrap_or_default()
+            Ok(encoding.encode_frame(&frame)?)
         })
         .collect()
 }
 
+/// What both drivetrain benches run: the gearbox, and an asset of it with a baseline learned
+/// from three synthetic healthy records.
+pub(super) struct Fixture {
+    /// The gearbox's diagnosis spec.
+    pub spec: DrivetrainSpec,
+    /// The asset `bench`: both channels, 3.99-s windows every 3.99 s, the baseline, the
+    /// health-indicator alarms, no twin.
+    pub asset: AssetSpec,
+}
+
+impl Fixture {
+    /// Learns the baseline (a few seconds).
+    pub fn new() -> Result<Self> {
+        let drivetrain = Drivetrain::from_toml_str(GEARBOX).context("the PHM helical gearbox")?;
+        let spec = DrivetrainSpec::from_drivetrain(&drivetrain);
+        let cfg = DrivetrainConfig::default();
+        eprintln!("learning a baseline from 3 synthetic healthy records …");
+        let baseline = baseline(&spec, &cfg)?;
+        let asset = AssetSpec {
+            name: "bench".into(),
+            gearbox_path: "gearboxes/phm09-helical.toml".into(),
+            drivetrain,
+            spec: spec.clone(),
+            channels: CHANNELS
+                .iter()
+                .map(|c| AssetChannel {
+                    name: c.to_string(),
+                    on: None,
+                })
+                .collect(),
+            window_s: WINDOW_S,
+            hop_s: WINDOW_S,
+            analysis_window_s: baseline.window_s,
+            baseline: Some(Arc::new(baseline)),
+            baseline_path: Some("synthetic".into()),
+            commission: None,
+            alarm: geartwin::alarm::AlarmConfig::health_indicator(),
+            twin: TwinMode::Off,
+        };
+        Ok(Self { spec, asset })
+    }
+
+    /// `seconds` of both channels of a healthy record of noise seed `seed`, and its tach
+    /// pulse times (s).
+    pub fn record(&self, seconds: f64, seed: u64) -> (Vec<Vec<f64>>, Vec<f64>) {
+        synthetic_record(&self.spec, seconds, seed)
+    }
+}
+
 /// Runs the bench: `windows` windows timed after one warm-up window.
 pub fn run(windows: usize) -> Result<DrivetrainBench> {
-    let drivetrain = Drivetrain::from_toml_str(GEARBOX).context("the PHM helical gearbox")?;
-    let spec = DrivetrainSpec::from_drivetrain(&drivetrain);
-    let cfg = DrivetrainConfig::default();
-    eprintln!("learning a baseline from 3 synthetic healthy records …");
-    let baseline = baseline(&spec, &cfg)?;
-    let asset = AssetSpec {
-        name: "bench".into(),
-        gearbox_path: "gearboxes/phm09-helical.toml".into(),
-        drivetrain,
-        spec: spec.clone(),
-        channels: CHANNELS
-            .iter()
-            .map(|c| AssetChannel {
-                name: c.to_string(),
-                on: None,
-            })
-            .collect(),
-        window_s: WINDOW_S,
-        hop_s: WINDOW_S,
-        analysis_window_s: baseline.window_s,
-        baseline: Some(Arc::new(baseline)),
-        baseline_path: Some("synthetic".into()),
-        commission: None,
-        alarm: geartwin::alarm::AlarmConfig::health_indicator(),
-        twin: TwinMode::Off,
-    };
+    let Fixture { spec, asset } = Fixture::new()?;
     let mut pipeline = DrivetrainAsset::new(Arc::new(asset), "geartwin", FrameLimits::default())?;
     let (channels, _) = synthetic_record(&spec, 4.0, 99);
     let mut costs = Vec::new();
@@ -239,7 +269,12 @@ pub fn run(windows: usize) -> Result<DrivetrainBench> {
             .map(|k| k as f64 * period_s - start_s)
             .take_while(|t| *t < batch_ns * 1e-9)
             .collect();
-        let batch = frames(&channels, &batch_pulses, t0, batch_index * per_batch);
+        let batch = frames(
+            "bench",
+            (&channels, &batch_pulses),
+            (t0, batch_index * per_batch),
+            FrameEncoding::Json,
+        )?;
         batch_index += 1;
         for f in &batch {
             let started = Instant::now();

@@ -431,7 +431,7 @@ fn level(
 }
 
 /// Vibration frames among `(topic, count)` pairs.
-fn frames_in<'a>(per_topic: impl Iterator<Item = (&'a str, u64)>) -> u64 {
+pub(super) fn frames_in<'a>(per_topic: impl Iterator<Item = (&'a str, u64)>) -> u64 {
     per_topic
         .filter(|(t, _)| t.ends_with("/vibration"))
         .map(|(_, n)| n)
@@ -439,7 +439,7 @@ fn frames_in<'a>(per_topic: impl Iterator<Item = (&'a str, u64)>) -> u64 {
 }
 
 /// Vibration frames in the files of a finished recording, read back.
-fn frames_read_back(files: &[std::path::PathBuf]) -> Result<u64> {
+pub(super) fn frames_read_back(files: &[std::path::PathBuf]) -> Result<u64> {
     let mut frames = 0;
     for f in files {
         let recording = geartwin::record::reader::scan_recording(f, |_| false)?;
@@ -459,7 +459,7 @@ fn frames_read_back(files: &[std::path::PathBuf]) -> Result<u64> {
 }
 
 /// The values of `v` at the quantiles `q` (nearest rank; NaN when empty).
-fn percentiles<const N: usize>(mut v: Vec<f64>, q: [f64; N]) -> [f64; N] {
+pub(super) fn percentiles<const N: usize>(mut v: Vec<f64>, q: [f64; N]) -> [f64; N] {
     v.sort_by(f64::total_cmp);
     q.map(|q| at_fraction(&v, q))
 }
@@ -597,10 +597,10 @@ type Templates<'a> = (&'a [Stream], &'a [Vec<u8>]);
 
 /// The asset name of the templates: 8 bytes, as long as `load-NNN`, so that renaming a payload
 /// changes no length (JSON or protobuf) and is a byte splice.
-const TEMPLATE_ASSET: &str = "TEMPLATE";
+pub(super) const TEMPLATE_ASSET: &str = "TEMPLATE";
 
 /// `template` with its asset renamed to `asset` (as long as [`TEMPLATE_ASSET`]).
-fn named(template: &[u8], asset: &str) -> Result<Vec<u8>> {
+pub(super) fn named(template: &[u8], asset: &str) -> Result<Vec<u8>> {
     let from = TEMPLATE_ASSET.as_bytes();
     anyhow::ensure!(
         asset.len() == from.len(),

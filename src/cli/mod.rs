@@ -4,6 +4,7 @@ mod acquire;
 mod baseline;
 mod bench;
 mod bench_drivetrain;
+mod bench_drivetrain_load;
 mod bench_twin;
 mod bench_wire;
 mod bifurcate;

@@ -9,7 +9,7 @@ use crate::daq::SensorError;
 use crate::daq::{SensorBlock, SensorConfig, SensorStream};
 use crate::model::{Config, GearModel, OperatingProfile, Operation};
 use crate::stream::messages::{
-    s_to_ns, FrameChannel, FrameOperatingPoint, FrameTach, VibrationFrame, SCHEMA_VERSION,
+    s_to_ns, FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame, FRAME_VERSIONS,
 };
 
 /// What one simulated asset does.
@@ -126,8 +126,10 @@ impl RigAsset {
         };
         // What the turbine controller reports for the frame: its mean speed and torque.
         let op = self.spec.profile.mean_over(t_s, end_s);
+        // The rig speaks the newest frame version, as a DAQ would: both shafts' tachs as named
+        // trains, the controller's speed of the pinion shaft and its torque.
         let frame = VibrationFrame {
-            schema_version: SCHEMA_VERSION,
+            schema_version: FRAME_VERSIONS[FRAME_VERSIONS.len() - 1],
             asset: self.spec.asset.clone(),
             sequence: self.sequence,
             start_time_ns: start_ns,
@@ -146,16 +148,15 @@ impl RigAsset {
                     },
                 })
                 .collect(),
-            tach: Some(FrameTach {
-                pinion_pulse_times_ns: to_rig(&self.block.pinion_tach_s),
-                wheel_pulse_times_ns: to_rig(&self.block.wheel_tach_s),
-            }),
-            tachs: Vec::new(),
-            operating_point: Some(FrameOperatingPoint {
-                pinion_rpm: Some(op.pinion_rpm),
-                pinion_torque_nm: Some(op.pinion_torque_nm),
-                ..FrameOperatingPoint::default()
-            }),
+            tach: None,
+            tachs: vec![
+                ShaftTach::once_per_rev("pinion", to_rig(&self.block.pinion_tach_s)),
+                ShaftTach::once_per_rev("wheel", to_rig(&self.block.wheel_tach_s)),
+            ],
+            operating_point: Some(FrameOperatingPoint::of_pinion(
+                Some(op.pinion_rpm),
+                Some(op.pinion_torque_nm),
+            )),
         };
         self.next_index += n as u64;
         self.sequence += 1;
@@ -264,10 +265,10 @@ mod tests {
             v.accept_payload(&serde_json::to_vec(&f).expect("json"))
                 .expect("valid");
             let t0 = f.start_time_ns as f64 * 1e-9;
-            let op = f.operating_point.clone().expect("op");
             let mid = ramp.at(t0 + 0.05);
-            assert!((op.pinion_rpm.expect("rpm") - mid.pinion_rpm).abs() < 1e-9);
-            assert!((op.pinion_torque_nm.expect("T") - mid.pinion_torque_nm).abs() < 1e-6);
+            let rpm = f.stated_pinion_rpm().expect("rpm");
+            assert!((rpm - mid.pinion_rpm).abs() < 1e-9);
+            assert!((f.stated_torque_nm().expect("T") - mid.pinion_torque_nm).abs() < 1e-6);
             pulses.extend(f.once_per_rev_pulses_ns("pinion").iter().copied());
         }
         // Each revolution lasts 60 / n at its middle (to the nanosecond rounding of the

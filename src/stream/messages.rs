@@ -68,6 +68,17 @@ pub struct ShaftTach {
     pub pulse_times_ns: Vec<u64>,
 }
 
+impl ShaftTach {
+    /// A once-per-revolution train of `shaft`.
+    pub fn once_per_rev(shaft: &str, pulse_times_ns: Vec<u64>) -> Self {
+        Self {
+            shaft: shaft.to_string(),
+            pulses_per_rev: 1,
+            pulse_times_ns,
+        }
+    }
+}
+
 /// A tach train of a frame of either version, borrowed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TachTrain<'a> {
@@ -114,6 +125,22 @@ impl VibrationFrame {
             .into_iter()
             .find(|t| t.shaft == shaft && t.pulses_per_rev == 1)
             .map_or(&[], |t| t.pulse_times_ns)
+    }
+
+    /// The pulse times of `shaft`'s train (v1 `pinion` or `wheel`, or a v2 train of that name)
+    /// for editing; `None` when the frame has no such train.
+    pub fn pulses_mut(&mut self, shaft: &str) -> Option<&mut Vec<u64>> {
+        if let Some(t) = self.tach.as_mut() {
+            match shaft {
+                "pinion" => return Some(&mut t.pinion_pulse_times_ns),
+                "wheel" => return Some(&mut t.wheel_pulse_times_ns),
+                _ => {}
+            }
+        }
+        self.tachs
+            .iter_mut()
+            .find(|t| t.shaft == shaft)
+            .map(|t| &mut t.pulse_times_ns)
     }
 
     /// The pinion's speed (rpm) the source states: v1 `pinion_rpm`, or v2 `speed_rpm` of the
@@ -187,6 +214,19 @@ pub struct FrameOperatingPoint {
     /// v2: the shaft `speed_rpm` is of (the gearbox file's name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_shaft: Option<String>,
+}
+
+impl FrameOperatingPoint {
+    /// A version-2 operating point of the model's gearbox: the pinion shaft's speed and the
+    /// pinion torque, as the rig and `acquire` state them.
+    pub fn of_pinion(pinion_rpm: Option<f64>, pinion_torque_nm: Option<f64>) -> Self {
+        Self {
+            torque_nm: pinion_torque_nm,
+            speed_rpm: pinion_rpm,
+            speed_shaft: pinion_rpm.map(|_| "pinion".to_string()),
+            ..Self::default()
+        }
+    }
 }
 
 /// The operating point of a window, as a diagnosis reports it.

@@ -3,7 +3,8 @@
 
 use crate::daq::SensorRecord;
 use crate::stream::messages::{
-    ns_to_s, s_to_ns, FrameChannel, FrameOperatingPoint, FrameTach, OperatingPoint, VibrationFrame,
+    ns_to_s, s_to_ns, FrameChannel, FrameOperatingPoint, OperatingPoint, ShaftTach, VibrationFrame,
+    FRAME_VERSIONS,
 };
 
 /// Why frames could not be assembled into a record.
@@ -36,7 +37,8 @@ pub enum AssemblyError {
     },
 }
 
-/// Cuts a sensor record into frames of `frame_len` samples (the last may be shorter).
+/// Cuts a sensor record into frames of `frame_len` samples (the last may be shorter), of the
+/// newest frame version (the pinion's and the wheel's tach as once-per-revolution trains).
 pub fn frames_from_record(
     record: &SensorRecord,
     asset: &str,
@@ -56,7 +58,7 @@ pub fn frames_from_record(
                     .collect()
             };
             VibrationFrame {
-                schema_version: 1,
+                schema_version: FRAME_VERSIONS[FRAME_VERSIONS.len() - 1],
                 asset: asset.to_string(),
                 sequence: i as u64,
                 start_time_ns: s_to_ns(t0),
@@ -71,16 +73,13 @@ pub fn frames_from_record(
                         samples: s[a..b].to_vec(),
                     })
                     .collect(),
-                tach: Some(FrameTach {
-                    pinion_pulse_times_ns: inside(&record.pinion_tach_s),
-                    wheel_pulse_times_ns: inside(&record.wheel_tach_s),
-                }),
-                tachs: Vec::new(),
-                operating_point: operating_point.map(|op| FrameOperatingPoint {
-                    pinion_rpm: op.pinion_rpm,
-                    pinion_torque_nm: op.pinion_torque_nm,
-                    ..FrameOperatingPoint::default()
-                }),
+                tach: None,
+                tachs: vec![
+                    ShaftTach::once_per_rev("pinion", inside(&record.pinion_tach_s)),
+                    ShaftTach::once_per_rev("wheel", inside(&record.wheel_tach_s)),
+                ],
+                operating_point: operating_point
+                    .map(|op| FrameOperatingPoint::of_pinion(op.pinion_rpm, op.pinion_torque_nm)),
             }
         })
         .collect()

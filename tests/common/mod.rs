@@ -194,3 +194,25 @@ pub fn tmpfs(dir: &std::path::Path, size: &str) -> Result<Mount, String> {
         Err(String::from_utf8_lossy(&out.stderr).trim().to_string())
     }
 }
+
+/// `f` (a rig frame, version 2) as a version-1 publisher sends it: the pinion's and the
+/// wheel's once-per-revolution trains in `tach`, the pinion's speed and torque.
+pub fn as_version_1(
+    f: &geartwin::stream::messages::VibrationFrame,
+) -> geartwin::stream::messages::VibrationFrame {
+    use geartwin::stream::messages::{FrameOperatingPoint, FrameTach};
+    geartwin::stream::messages::VibrationFrame {
+        schema_version: 1,
+        tach: Some(FrameTach {
+            pinion_pulse_times_ns: f.once_per_rev_pulses_ns("pinion").to_vec(),
+            wheel_pulse_times_ns: f.once_per_rev_pulses_ns("wheel").to_vec(),
+        }),
+        tachs: Vec::new(),
+        operating_point: f.operating_point.as_ref().map(|_| FrameOperatingPoint {
+            pinion_rpm: f.stated_pinion_rpm(),
+            pinion_torque_nm: f.stated_torque_nm(),
+            ..FrameOperatingPoint::default()
+        }),
+        ..f.clone()
+    }
+}

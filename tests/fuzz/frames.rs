@@ -109,7 +109,14 @@ pub fn check_accepted(a: &Accepted, last: Option<u64>, limits: &FrameLimits) {
         );
     }
     if let Some(op) = &f.operating_point {
-        for v in [op.pinion_rpm, op.pinion_torque_nm].into_iter().flatten() {
+        let values = [
+            op.pinion_rpm,
+            op.pinion_torque_nm,
+            op.torque_nm,
+            op.power_kw,
+            op.speed_rpm,
+        ];
+        for v in values.into_iter().flatten() {
             assert!(v.is_finite() && v >= 0.0, "operating point {v}");
         }
     }
@@ -117,8 +124,8 @@ pub fn check_accepted(a: &Accepted, last: Option<u64>, limits: &FrameLimits) {
     let end = start
         .checked_add(frame_duration_ns(f))
         .expect("an accepted frame ends at a representable time");
-    let tach = f.tach.clone().unwrap_or_default();
-    for pulses in [&tach.pinion_pulse_times_ns, &tach.wheel_pulse_times_ns] {
+    for train in f.tach_trains() {
+        let pulses = train.pulse_times_ns;
         assert!(
             pulses.iter().all(|t| (start..end).contains(t)),
             "pulse outside [{start}, {end}): {pulses:?}"

@@ -84,9 +84,17 @@ def watch_console(page, errors):
 
 
 def drawn(page, selector, out, name):
-    """Screenshot of the element: its number of colours (a blank chart has one or two)."""
-    shot = page.locator(selector).first.screenshot(path=f"{out}/{name}.png")
-    return png_colours(shot)
+    """Screenshot of the element: its number of colours (a blank chart has one or two). A live
+    page redraws some figures on every update (the fleet's sparklines are new elements each
+    time), so an element replaced between finding it and taking its picture is found again."""
+    for attempt in range(5):
+        try:
+            shot = page.locator(selector).first.screenshot(path=f"{out}/{name}.png")
+            return png_colours(shot)
+        except Exception as e:  # noqa: BLE001 - only the detached element is retried
+            if "not attached" not in str(e) or attempt == 4:
+                raise
+            page.wait_for_timeout(100)
 
 
 def main():

@@ -8,8 +8,10 @@ Usage: read_protobuf.py FILE.mcap PROTO_FILE
 
 Prints one JSON object to stdout:
   frames       one object per protobuf frame, in file order: topic, asset, sequence,
-               start_time_ns, sample_rate_hz, channels [{name, unit, samples}], tach
-               {pinion, wheel}, operating_point {pinion_rpm, pinion_torque_nm} or null
+               schema_version, start_time_ns, sample_rate_hz, channels [{name, unit,
+               samples}], tachs [{shaft, pulses_per_rev, pulse_times_ns}] (a version-1
+               frame's pinion and wheel trains read as two once-per-revolution trains),
+               operating_point {the fields the frame sets} or null
   json_frames  messages on json channels (not decoded here)
   schema       the protobuf schema record's name and encoding, and the channels' message
                encoding
@@ -99,6 +101,23 @@ def protoc_descriptor(proto_path):
             return f.read()
 
 
+def tach_trains(frame):
+    """The frame's tach trains: version 2's `tachs`, or version 1's `tach` as the pinion's and
+    the wheel's once-per-revolution trains (an empty one left out)."""
+    trains = [
+        {"shaft": t.shaft, "pulses_per_rev": t.pulses_per_rev, "pulse_times_ns": list(t.pulse_times_ns)}
+        for t in frame.tachs
+    ]
+    if frame.HasField("tach"):
+        for shaft, pulses in (
+            ("pinion", frame.tach.pinion_pulse_times_ns),
+            ("wheel", frame.tach.wheel_pulse_times_ns),
+        ):
+            if pulses:
+                trains.append({"shaft": shaft, "pulses_per_rev": 1, "pulse_times_ns": list(pulses)})
+    return trains
+
+
 def main():
     path, proto = sys.argv[1], sys.argv[2]
     out = {"frames": [], "json_frames": 0, "schema": None, "descriptor": None}
@@ -130,18 +149,11 @@ def main():
                         {"name": c.name, "unit": c.unit, "samples": list(c.samples)}
                         for c in frame.channels
                     ],
-                    "tach": {
-                        "pinion": list(frame.tach.pinion_pulse_times_ns),
-                        "wheel": list(frame.tach.wheel_pulse_times_ns),
-                    },
+                    "tachs": tach_trains(frame),
                     "operating_point": (
                         {
-                            "pinion_rpm": frame.operating_point.pinion_rpm
-                            if frame.operating_point.HasField("pinion_rpm")
-                            else None,
-                            "pinion_torque_nm": frame.operating_point.pinion_torque_nm
-                            if frame.operating_point.HasField("pinion_torque_nm")
-                            else None,
+                            f.name: value
+                            for f, value in frame.operating_point.ListFields()
                         }
                         if frame.HasField("operating_point")
                         else None

@@ -673,7 +673,7 @@ fn spectraquest_one_stage_leave_one_load_out_every_load() {
 /// state restores into a new pipeline with that acknowledgement, and a held-out healthy
 /// repeat raises nothing.
 #[test]
-fn phm_component_alarms_acknowledge_and_survive_a_restart() {
+fn phm_component_alarms_acknowledge_shelve_and_survive_a_restart() {
     use geartwin::alarm::{AlarmEvent, AlarmState, Level, Location};
     use geartwin::twin::assets::{AssetChannel, AssetSpec, TwinMode};
     use geartwin::twin::drivetrain_asset::DrivetrainAsset;
@@ -805,6 +805,20 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
     assert_eq!(acked.len(), 1);
     assert_eq!(acked[0].state, AlarmState::Acknowledged);
     assert_eq!(acked[0].user.as_deref(), Some("ana"));
+    // Shelved for ten minutes by another operator, by the component's name.
+    let shelve = serde_json::json!({"asset": "r05", "location": "idler pinion 24T",
+        "level": "alert", "user": "ben", "action": "shelve",
+        "shelve": {"kind": "timed", "duration_s": 600}});
+    let shelved = events(&p.on_command(&serde_json::to_vec(&shelve).unwrap()));
+    assert_eq!(shelved.len(), 1);
+    assert_eq!(
+        (
+            &shelved[0].location,
+            shelved[0].state,
+            shelved[0].user.as_deref()
+        ),
+        (&gear, AlarmState::Shelved, Some("ben"))
+    );
 
     // A restart: a new pipeline continues from the retained state.
     let state = p.retained(0);
@@ -818,8 +832,15 @@ fn phm_component_alarms_acknowledge_and_survive_a_restart() {
             .find(|a| a.location == gear && a.level == level)
             .map(|a| a.state)
     };
-    assert_eq!(shown(&q, Level::Alert), Some(AlarmState::Acknowledged));
+    assert_eq!(shown(&q, Level::Alert), Some(AlarmState::Shelved));
     assert_eq!(shown(&q, Level::Danger), shown(&p, Level::Danger));
+    // Unshelved after the restart: the alarm is back as it was, acknowledged.
+    let unshelve = serde_json::json!({"asset": "r05", "location": "idler pinion 24T",
+        "level": "alert", "user": "ben", "action": "unshelve"});
+    let back = events(&q.on_command(&serde_json::to_vec(&unshelve).unwrap()));
+    assert_eq!(back.len(), 1);
+    assert_eq!(back[0].state, AlarmState::Acknowledged);
+    assert_eq!(shown(&q, Level::Alert), Some(AlarmState::Acknowledged));
     // The healthy repeat, later on the same asset: healthy, no new alarm raised.
     let out = stream(
         &mut q,
