@@ -111,6 +111,10 @@ pub struct DrivetrainSpeedEstimate {
 struct Whitened {
     spec: AmplitudeSpectrum,
     s: Vec<f64>,
+    /// ln max(s, 1) per bin: a line's log peak is the largest of these over its tolerance
+    /// (ln is increasing, so this is [`log_peak`] of `s`), taken once per bin instead of once
+    /// per line of every candidate of the scan.
+    log_s: Vec<f64>,
     /// Natural (unpadded) bin width (Hz).
     natural_hz: f64,
 }
@@ -125,25 +129,39 @@ fn whiten(x: &[f64], fs_hz: f64, oversample: usize) -> DiagResult<Whitened> {
         .iter()
         .zip(&floor)
         .map(|(a, f)| a / f)
-        .collect();
+        .collect::<Vec<f64>>();
+    let log_s = s.iter().map(|v| v.max(1.0).ln()).collect();
     Ok(Whitened {
         natural_hz: spec.resolution * oversample as f64,
         spec,
         s,
+        log_s,
     })
 }
 
-/// Predicted lines of candidate `f` (Hz): (frequency, tolerance in Hz, weight).
-fn predicted_lines(
+/// [`log_peak`] of the whitened spectrum from its per-bin logarithms: ln of the largest value
+/// (at least 1) within `w` bins of bin position `c`.
+fn log_peak_of(w: &Whitened, c: f64, width: f64) -> f64 {
+    let lo = (c - width).floor().max(0.0) as usize;
+    let hi = ((c + width).ceil() as usize).min(w.log_s.len().saturating_sub(1));
+    if lo > hi {
+        return 0.0;
+    }
+    w.log_s[lo..=hi].iter().fold(0.0f64, |m, &v| m.max(v))
+}
+
+/// Calls `line(frequency, tolerance in Hz, weight)` for each predicted line of candidate `f`
+/// (Hz), in a fixed order; nothing is allocated, as the scan calls it for every candidate.
+fn for_each_predicted_line(
     f: f64,
     lines: &[StageLines],
     m_max: f64,
     w: &Whitened,
     harmonics: usize,
-) -> Vec<(f64, f64, f64)> {
+    mut line: impl FnMut(f64, f64, f64),
+) {
     let res = w.spec.resolution;
     let top = 0.9 * w.spec.max_freq();
-    let mut out = Vec::new();
     for st in lines {
         for h in 1..=harmonics {
             let c = h as f64 * st.mesh_ratio * f;
@@ -151,18 +169,17 @@ fn predicted_lines(
             if c >= top {
                 break;
             }
-            out.push((c, tol, 1.0));
+            line(c, tol, 1.0);
             for r in &st.sideband_ratios {
                 let off = r * f;
                 if off < 4.0 * w.natural_hz || c - off <= 0.0 {
                     continue;
                 }
-                out.push((c - off, tol + 0.5 * res, 0.5));
-                out.push((c + off, tol + 0.5 * res, 0.5));
+                line(c - off, tol + 0.5 * res, 0.5);
+                line(c + off, tol + 0.5 * res, 0.5);
             }
         }
     }
-    out
 }
 
 /// Comb score and (found, predicted) line counts of candidate `f`.
@@ -174,17 +191,15 @@ fn evaluate(
     harmonics: usize,
 ) -> (f64, usize, usize) {
     let res = w.spec.resolution;
-    let mut score = 0.0;
-    let mut found = 0;
-    let predicted = predicted_lines(f, lines, m_max, w, harmonics);
-    for &(c, tol, weight) in &predicted {
-        let lp = log_peak(&w.s, c / res, tol / res);
+    let found_at = LINE_FOUND.ln();
+    let (mut score, mut found, mut predicted) = (0.0, 0, 0);
+    for_each_predicted_line(f, lines, m_max, w, harmonics, |c, tol, weight| {
+        let lp = log_peak_of(w, c / res, tol / res);
         score += weight * lp;
-        if lp >= LINE_FOUND.ln() {
-            found += 1;
-        }
-    }
-    (score, found, predicted.len())
+        found += usize::from(lp >= found_at);
+        predicted += 1;
+    });
+    (score, found, predicted)
 }
 
 /// Every candidate within [lo, hi] (Hz) on the grid of the fastest mesh: (f, score,
@@ -463,6 +478,24 @@ mod tests {
                 sideband_ratios: vec![1.0 / 3.0, 0.2],
             },
         ]
+    }
+
+    #[test]
+    fn the_per_bin_logarithms_give_the_log_peak_of_the_spectrum_exactly() {
+        use rand::Rng;
+        let x = two_stage_signal(29.3, 12_800.0, 2.0, 7);
+        let w = whiten(&x, 12_800.0, 4).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let n = w.s.len() as f64;
+        for _ in 0..20_000 {
+            let c = rng.gen_range(-5.0..n + 5.0);
+            let width = rng.gen_range(0.0..6.0);
+            assert_eq!(
+                log_peak_of(&w, c, width).to_bits(),
+                log_peak(&w.s, c, width).to_bits(),
+                "bin {c}, width {width}"
+            );
+        }
     }
 
     #[test]
