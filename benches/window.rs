@@ -45,7 +45,7 @@ fn one_channel(c: &mut Criterion) {
     let mut group = c.benchmark_group("window");
     group.sample_size(10);
     group.bench_function("diagnose_1_channel", |b| {
-        b.iter(|| black_box(diagnose(&x, &cfg, None).expect("a diagnosis")))
+        b.iter(|| black_box(diagnose(&x, &cfg).expect("a diagnosis")))
     });
     let tach = validate_pulses(&record.pinion_tach_s, &TachConfig::default()).expect("pulses");
     let shaft_hz = 1.0 / tach.median_period_s();

@@ -63,7 +63,7 @@
 //!     speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
 //!     load_nm: Some(config.load.pinion_torque_nm),
 //! };
-//! let diagnosis = diagnose(&input, &PipelineConfig::default(), None)?;
+//! let diagnosis = diagnose(&input, &PipelineConfig::default())?;
 //! // The mesh frequency is Z_pinion times the pinion's shaft speed.
 //! let mesh_hz = config.pinion.teeth as f64 * config.operating.pinion_rpm / 60.0;
 //! assert!((diagnosis.mesh_frequency_hz - mesh_hz).abs() < 1e-6 * mesh_hz);

@@ -209,7 +209,9 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
     Ok(())
 }
 
-fn show_drivetrain(path: &std::path::Path, set: &DrivetrainBaseline) -> Result<()> {
+fn show(args: ShowArgs) -> Result<()> {
+    let set = super::diagnose::load_baseline(&args.file)?;
+    let path = &args.file;
     println!(
         "{} (format {} v{}): fs {} Hz, window {:.3} s, reference shaft `{}`",
         path.display(),
@@ -229,40 +231,5 @@ fn show_drivetrain(path: &std::path::Path, set: &DrivetrainBaseline) -> Result<(
         set.z_limit()?,
         set.describe_bins()
     );
-    Ok(())
-}
-
-fn show(args: ShowArgs) -> Result<()> {
-    let set = match super::diagnose::load_any_baseline(&args.file)? {
-        super::diagnose::AnyBaseline::Stage(s) => s,
-        super::diagnose::AnyBaseline::Drivetrain(d) => return show_drivetrain(&args.file, &d),
-    };
-    println!(
-        "{} (format {} v{}): fs {} Hz, pinion {} / wheel {} teeth, window {:.3} s",
-        args.file.display(),
-        set.format,
-        set.version,
-        set.fs_hz,
-        set.pinion_teeth,
-        set.wheel_teeth,
-        set.window_s
-    );
-    println!("sources: {}", set.sources.join(", "));
-    println!(
-        "features ({}): {}",
-        set.feature_names.len(),
-        set.feature_names.join(", ")
-    );
-    for (i, b) in set.bins.iter().enumerate() {
-        println!(
-            "bin {i}: pinion shaft {:.4}–{:.4} Hz, {} windows, shrinkage λ {:.3}, alarm q {}, typical healthy HI {:.3}",
-            b.shaft_hz_min,
-            b.shaft_hz_max,
-            b.n_windows,
-            b.baseline.shrinkage,
-            b.baseline.alarm_quantile,
-            b.baseline.typical_healthy_hi()
-        );
-    }
     Ok(())
 }

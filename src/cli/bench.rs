@@ -536,7 +536,7 @@ fn diagnostics_seconds(repeat: usize) -> Result<(f64, f64)> {
         .map(|_| {
             pool.install(|| {
                 let start = Instant::now();
-                diagnose(&input, &pipeline, None)?;
+                diagnose(&input, &pipeline)?;
                 Ok(start.elapsed().as_secs_f64())
             })
         })
@@ -598,7 +598,7 @@ fn signature_run_split(repeat: usize) -> Result<(f64, f64, f64)> {
             let input =
                 record_input(&record, &config).ok_or_else(|| anyhow::anyhow!("no channel"))?;
             let start = Instant::now();
-            diagnose(&input, &setup.pipeline, None)?;
+            diagnose(&input, &setup.pipeline)?;
             front.push(start.elapsed().as_secs_f64());
             Ok(())
         })?;

@@ -6,8 +6,7 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 
 pub use super::diagnose_args::DiagnoseArgs;
-use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DRIVETRAIN_BASELINE_FORMAT};
-use geartwin::diagnostics::health::BaselineSet;
+use geartwin::diagnostics::drivetrain_baseline::DrivetrainBaseline;
 use geartwin::diagnostics::report::{Diagnosis, Verdict};
 use geartwin::diagnostics::DiagError;
 
@@ -21,20 +20,7 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
     }
     let fs_hz = loaded.fs(&args.signal)?;
     let n = span(&args, loaded.samples.len(), fs_hz)?;
-    let baseline = match args
-        .baseline
-        .as_deref()
-        .map(load_any_baseline)
-        .transpose()?
-    {
-        Some(AnyBaseline::Stage(_)) => bail!(
-            "this baseline was learned by an earlier geartwin for one stage (format \
-             geartwin-baseline); learn it again with `geartwin baseline learn` and the same \
-             options"
-        ),
-        Some(AnyBaseline::Drivetrain(b)) => Some(b),
-        None => None,
-    };
+    let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let mut g = match super::diagnose_drivetrain::run(&args, &loaded, n, baseline.as_ref()) {
         Ok(g) => g,
         Err(e) if speed_not_established(&e) => {
@@ -196,34 +182,10 @@ fn span(args: &DiagnoseArgs, len: usize, fs_hz: f64) -> Result<usize> {
     Ok(n)
 }
 
-/// A baseline of either kind.
-pub enum AnyBaseline {
-    /// One stage (`geartwin-baseline`).
-    Stage(BaselineSet),
-    /// A drivetrain (`geartwin-drivetrain-baseline`).
-    Drivetrain(DrivetrainBaseline),
-}
-
-/// Reads a baseline file of either kind (told by its `format`).
-pub fn load_any_baseline(path: &Path) -> Result<AnyBaseline> {
+/// Reads and checks a drivetrain baseline file.
+pub fn load_baseline(path: &Path) -> Result<DrivetrainBaseline> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read baseline {}", path.display()))?;
-    let is_drivetrain = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_string))
-        .is_some_and(|f| f == DRIVETRAIN_BASELINE_FORMAT);
-    if is_drivetrain {
-        DrivetrainBaseline::from_json(&text)
-            .map(AnyBaseline::Drivetrain)
-            .map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
-    } else {
-        load_baseline(path).map(AnyBaseline::Stage)
-    }
-}
-
-/// Reads and checks a baseline file.
-pub fn load_baseline(path: &Path) -> Result<BaselineSet> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read baseline {}", path.display()))?;
-    BaselineSet::from_json(&text).map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
+    DrivetrainBaseline::from_json(&text)
+        .map_err(|e| anyhow::anyhow!("baseline {}: {e}", path.display()))
 }

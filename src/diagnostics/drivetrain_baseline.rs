@@ -52,7 +52,7 @@
 //! * evidence counts from half the alarm limit; an alarm that no rise of that size explains
 //!   (a fall, say) names the component of the largest deviation, so an alarm always names one.
 
-use super::baseline::chi2_quantile;
+use super::chi2::chi2_quantile;
 use super::drivetrain::{
     drivetrain_windows_at, family_is_shared, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
     DrivetrainSpec, DrivetrainWindow, FeatureRole,
@@ -65,6 +65,10 @@ use serde::{Deserialize, Serialize};
 
 /// Format tag of drivetrain baseline files.
 pub const DRIVETRAIN_BASELINE_FORMAT: &str = "geartwin-drivetrain-baseline";
+
+/// The `format` of the one-stage baselines that geartwin wrote before every record went through
+/// the drivetrain front end; refused by [`DrivetrainBaseline::from_json`] with advice.
+pub const ONE_STAGE_BASELINE_FORMAT: &str = "geartwin-baseline";
 /// Current version of that format.
 pub const DRIVETRAIN_BASELINE_VERSION: u32 = 1;
 
@@ -551,6 +555,16 @@ impl DrivetrainBaseline {
 
     /// Reads a baseline file's text, refusing another format or version.
     pub fn from_json(text: &str) -> Result<Self, String> {
+        let format = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|v| v.get("format")?.as_str().map(str::to_string));
+        if format.as_deref() == Some(ONE_STAGE_BASELINE_FORMAT) {
+            return Err(format!(
+                "format {ONE_STAGE_BASELINE_FORMAT} is the one-stage baseline of an earlier \
+                 geartwin, which no longer reads it; learn it again with `geartwin baseline \
+                 learn` and the same options (it writes {DRIVETRAIN_BASELINE_FORMAT})"
+            ));
+        }
         let b: Self =
             serde_json::from_str(text).map_err(|e| format!("not a drivetrain baseline: {e}"))?;
         if b.format != DRIVETRAIN_BASELINE_FORMAT || b.version != DRIVETRAIN_BASELINE_VERSION {
@@ -1350,5 +1364,18 @@ pub(crate) mod tests {
         let text = serde_json::to_string(&b).unwrap();
         assert_eq!(DrivetrainBaseline::from_json(&text).unwrap(), b);
         assert!(DrivetrainBaseline::from_json("{\"format\": \"x\"}").is_err());
+    }
+
+    /// A one-stage baseline of an earlier geartwin is refused with what to do, not with a
+    /// missing-field message.
+    #[test]
+    fn an_earlier_one_stage_baseline_is_refused_with_advice() {
+        let old = r#"{"format": "geartwin-baseline", "version": 3, "fs_hz": 12800.0, "bins": []}"#;
+        let e = DrivetrainBaseline::from_json(old).unwrap_err();
+        assert!(
+            e.contains("one-stage baseline of an earlier geartwin"),
+            "{e}"
+        );
+        assert!(e.contains("geartwin baseline learn"), "{e}");
     }
 }

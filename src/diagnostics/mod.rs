@@ -4,19 +4,19 @@
 //! Pipeline: [`tach::validate_pulses`] (or [`drivetrain_speed::estimate_stage_speed`] +
 //! [`tach::synthetic_pulses`] without a tachometer) → [`order::order_track`] →
 //! [`tsa::tsa_of`] → [`signals::separate`] → [`indicators::compute_indicators`], with
-//! [`sidebands`] for line amplitudes of either shaft and [`baseline`] for the model-free health
-//! indicator. Every function takes plain slices and returns plain structs or a
+//! [`sidebands`] for line amplitudes of either shaft. Every function takes plain slices and returns plain structs or a
 //! [`error::DiagError`].
 //!
-//! [`pipeline::diagnose`] runs the whole chain on one signal (with [`poincare`] features and,
-//! given a [`health::BaselineSet`], the health indicator over the [`features`] vector), filling
-//! the types of [`report`]; [`drivetrain`] does the same for a whole gearbox of several stages.
+//! [`pipeline::diagnose`] runs the whole chain on one stage's signal (with [`poincare`] features
+//! and the [`features`] vector), filling the types of [`report`]; [`drivetrain`] runs it on every
+//! stage of a gearbox, and [`drivetrain_baseline`] learns the healthy baseline of a drivetrain
+//! (its limit from [`chi2`]) and judges a window against it.
 //! [`signatures`] holds the model-based defect-severity bank and the estimate against it (the
 //! model runs that fill a bank are in [`crate::twin::signatures`], files are read by
 //! [`crate::input`], the simulated DAQ is [`crate::daq`]).
 
-pub mod baseline;
 pub mod channel_check;
+pub mod chi2;
 pub mod commissioning;
 pub mod cost;
 pub mod drivetrain;
@@ -25,7 +25,6 @@ pub mod drivetrain_speed;
 pub mod envelope;
 pub mod error;
 pub mod features;
-pub mod health;
 pub mod indicators;
 
 pub mod order;

@@ -1,5 +1,5 @@
-//! The report types of the single-stage front end: a [`Diagnosis`] and its parts, the
-//! [`Traces`] for figures and the [`WindowFeatures`] baselines learn from. Types only: the
+//! The report types of the single-stage front end: a [`Diagnosis`] and its parts, and the
+//! [`Traces`] for figures. Types only: the
 //! computations that fill them are in [`super::pipeline`].
 
 use crate::analysis::spectrum::AmplitudeSpectrum;
@@ -115,16 +115,6 @@ pub struct ResidualMoments {
     pub wheel_m4: f64,
 }
 
-/// NA4 with a frozen (healthy-baseline) denominator, both shafts (`diagnostics.md`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(schemars::JsonSchema))]
-pub struct Na4Star {
-    /// Pinion shaft.
-    pub pinion: f64,
-    /// Wheel shaft.
-    pub wheel: f64,
-}
-
 /// The feature vector of the baseline (names from [`crate::diagnostics::features`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
@@ -133,20 +123,6 @@ pub struct FeatureValues {
     pub names: Vec<String>,
     /// Values, in order.
     pub values: Vec<f64>,
-}
-
-/// The health assessment against a baseline.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(schemars::JsonSchema))]
-pub struct HealthAssessment {
-    /// Shaft-speed range (Hz) of the bin used.
-    pub bin_shaft_hz: (f64, f64),
-    /// Window length (s) of the baseline.
-    pub window_s: f64,
-    /// HI of each window, in time order.
-    pub window_hi: Vec<f64>,
-    /// HI of a typical healthy window, √(p/χ²_p(q)).
-    pub typical_healthy_hi: f64,
 }
 
 /// The diagnosis of one signal. JSON keys are the field names.
@@ -195,12 +171,10 @@ pub struct Diagnosis {
     pub poincare: Option<PoincareFeatures>,
     /// The baseline feature vector of this signal.
     pub features: FeatureValues,
-    /// Median window HI against the baseline (absent without one or out of its bins).
+    /// The drivetrain baseline's health indicator of the window (absent without a baseline or
+    /// out of its bins; [`crate::diagnostics::drivetrain_baseline`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub health_indicator: Option<f64>,
-    /// Details of the assessment (absent without one).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub health: Option<HealthAssessment>,
     /// healthy / alert / danger / unknown.
     pub verdict: Verdict,
     /// Why the verdict is what it is.
@@ -209,10 +183,6 @@ pub struct Diagnosis {
     pub defect: Option<crate::diagnostics::signatures::DefectEstimate>,
     /// (μ2, μ4) of the residual r of the pinion and of the wheel TSA.
     pub residual_moments: ResidualMoments,
-    /// NA4* = μ4(r) / (μ2 of the healthy baseline's residuals)², median over the baseline's
-    /// windows; present with a baseline that holds residual variances.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub na4_star: Option<Na4Star>,
 }
 
 /// Angle-domain traces for figures (not part of the JSON).
@@ -229,21 +199,4 @@ pub struct Traces {
     pub tsa_wheel: Vec<f64>,
     /// Poincaré section points (x(θ), x(θ + quarter mesh period)).
     pub section: Vec<[f64; 2]>,
-}
-
-/// Shaft speed and feature vector of one window.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WindowFeatures {
-    /// Start of the window (s).
-    pub start_s: f64,
-    /// Pinion shaft speed of the window (Hz).
-    pub shaft_hz: f64,
-    /// The feature vector ([`crate::diagnostics::features::FEATURES`]).
-    pub values: Vec<f64>,
-    /// Residual moments of the window's TSAs (for NA4* baselines).
-    #[serde(default)]
-    pub residual: ResidualMoments,
-    /// The record's load label (N·m), when known.
-    #[serde(default)]
-    pub load_nm: Option<f64>,
 }

@@ -16,7 +16,7 @@ use super::retained::{AssetState, STATE_VERSION};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
 use super::view::{asset_view, ViewInput};
-use super::window::{Window, WindowBuffer};
+use super::window::{SignalBlock, SignalWindow};
 use crate::alarm::{
     AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
 };
@@ -42,13 +42,12 @@ use crate::twin::signatures::verdict_with_limits;
 pub struct AssetPipeline {
     asset: String,
     settings: Arc<TwinSettings>,
+    /// The asset's bank cache (its steady periods; each channel's banks are `channel_banks`).
     banks: Arc<BankCache>,
     validator: FrameValidator,
-    /// The primary channel's window (with the tach).
-    window: WindowBuffer,
-    /// The windows of the other monitored channels, fed the same frames.
-    extra_windows: Vec<WindowBuffer>,
-    /// The bank cache of each monitored channel (the primary's is `banks`).
+    /// Every monitored channel's window, in channel order, with the pinion tach.
+    window: SignalWindow,
+    /// The bank cache of each monitored channel, in channel order.
     channel_banks: Vec<Arc<BankCache>>,
     window_fs_hz: f64,
     predictor: Option<Predictor>,
@@ -113,8 +112,7 @@ impl AssetPipeline {
         Self {
             asset: asset.to_string(),
             validator: FrameValidator::new(asset, settings.limits()),
-            window: WindowBuffer::new(len, hop),
-            extra_windows: vec![WindowBuffer::new(len, hop); channels.len() - 1],
+            window: SignalWindow::new(len, hop),
             channel_banks,
             window_fs_hz: fs,
             predictor: None,
@@ -447,7 +445,6 @@ impl AssetPipeline {
         }
         if discontinuity {
             self.window.reset();
-            self.extra_windows.iter_mut().for_each(WindowBuffer::reset);
             self.last_pinion_pulse_ns = None;
         }
         self.stream_time_ns = frame.start_time_ns;
@@ -457,22 +454,19 @@ impl AssetPipeline {
             .map(|&i| frame.channels[i].samples.as_slice())
             .collect();
         timed(Stage::Twin, || self.twin_state(&frame, &measured, out));
+        let named: Vec<(&str, &[f64])> = self
+            .channels
+            .iter()
+            .zip(&measured)
+            .map(|(c, samples)| (c.name(), *samples))
+            .collect();
         self.window.push(
             frame.sequence,
             frame.start_time_ns,
             frame.sample_rate_hz,
-            measured[0],
-            frame.once_per_rev_pulses_ns("pinion"),
+            &named,
+            &[(PINION, 1, frame.once_per_rev_pulses_ns(PINION))],
         );
-        for (window, samples) in self.extra_windows.iter_mut().zip(&measured[1..]) {
-            window.push(
-                frame.sequence,
-                frame.start_time_ns,
-                frame.sample_rate_hz,
-                samples,
-                &[],
-            );
-        }
         let end_ns = frame.start_time_ns + super::validate::frame_duration_ns(&frame);
         for event in self.alarms.tick(end_ns) {
             self.emit_alarm(&event, out);
@@ -483,13 +477,12 @@ impl AssetPipeline {
     fn resize_window(&mut self, fs_hz: f64) {
         let len = (self.settings.window_s() * fs_hz).round() as usize;
         let hop = (self.settings.hop_s() * fs_hz).round() as usize;
-        self.window = WindowBuffer::new(len, hop);
-        self.extra_windows = vec![WindowBuffer::new(len, hop); self.channels.len() - 1];
+        self.window = SignalWindow::new(len, hop);
         self.window_fs_hz = fs_hz;
     }
 
     fn update_operating_point(&mut self, frame: &VibrationFrame) {
-        for &t in frame.once_per_rev_pulses_ns("pinion") {
+        for &t in frame.once_per_rev_pulses_ns(PINION) {
             if let Some(prev) = self.last_pinion_pulse_ns {
                 if t > prev {
                     self.tach_rpm = Some(60e9 / (t - prev) as f64);
@@ -713,28 +706,14 @@ impl AssetPipeline {
     }
 
     fn diagnose_due_windows(&mut self, out: &mut Vec<Emitted>) {
-        loop {
-            let Some(window) = self.window.next_window() else {
-                return;
-            };
-            let mut window = OwnedWindow::from(&window);
-            self.window.consumed();
-            // The other channels' buffers got the same frames, so their windows are due too.
-            for extra in &mut self.extra_windows {
-                window.extra.push(
-                    extra
-                        .next_window()
-                        .map_or_else(Vec::new, |w| w.samples.to_vec()),
-                );
-                extra.consumed();
-            }
+        while let Some(window) = self.window.next_block() {
             self.diagnose_window(&window, out);
         }
     }
 
-    fn diagnose_window(&mut self, w: &OwnedWindow, out: &mut Vec<Emitted>) {
+    fn diagnose_window(&mut self, w: &SignalBlock, out: &mut Vec<Emitted>) {
         let faults: Vec<Option<SensorFault>> = (0..self.channels.len())
-            .map(|i| self.sensor_fault(w.channel(i), i))
+            .map(|i| self.sensor_fault(w.samples(i), i))
             .collect();
         self.rms_ratio_db_sums.iter_mut().for_each(|s| *s = 0.0);
         self.rms_ratio_frames = 0;
@@ -743,7 +722,7 @@ impl AssetPipeline {
         let op = window_op.map(|(op, _)| op);
         let spread = window_op.map_or((0.0, 0.0), |(_, s)| s);
         let idle = op.is_none_or(|op| op.pinion_rpm < self.settings.idle_rpm())
-            || w.pinion_tach_s.len() < 2;
+            || w.pulses_s(PINION).len() < 2;
         let diagnosed: Vec<usize> = (0..faults.len())
             .filter(|&i| !idle && faults[i] != Some(SensorFault::Flat))
             .collect();
@@ -823,7 +802,7 @@ impl AssetPipeline {
     /// The window's [`AssetView`] on `<prefix>/<asset>/view`.
     fn emit_view(
         &mut self,
-        w: &OwnedWindow,
+        w: &SignalBlock,
         op: OperatingPointSi,
         window_index: u64,
         measured_spectrum: Option<&crate::analysis::spectrum::AmplitudeSpectrum>,
@@ -836,7 +815,7 @@ impl AssetPipeline {
             window_index,
             time_ns: w.end_ns,
             channel: self.channels[0].name(),
-            measured: &w.samples,
+            measured: w.samples(0),
             measured_spectrum,
             predicted: Some(&*predicted),
             fs_hz: w.fs_hz,
@@ -931,7 +910,7 @@ impl AssetPipeline {
     fn analyse(
         &mut self,
         channels: &[usize],
-        w: &OwnedWindow,
+        w: &SignalBlock,
         op: Option<OperatingPointSi>,
         spread: (f64, f64),
     ) -> Vec<Analysed> {
@@ -939,17 +918,17 @@ impl AssetPipeline {
         let inputs: Vec<SignalInput> = channels
             .iter()
             .map(|&channel| SignalInput {
-                samples: w.channel(channel),
+                samples: w.samples(channel),
                 fs_hz: w.fs_hz,
                 t0_s: 0.0,
                 pinion_teeth: base.pinion.teeth as usize,
                 wheel_teeth: base.wheel.teeth as usize,
-                speed: SpeedSource::Tach(w.pinion_tach_s.clone()),
+                speed: SpeedSource::Tach(w.pulses_s(PINION).to_vec()),
                 load_nm: op.map(|o| o.pinion_torque_nm),
             })
             .collect();
         let (results, spectrum) = match inputs.as_slice() {
-            [one] => match diagnose_with_traces(one, self.settings.pipeline(), None) {
+            [one] => match diagnose_with_traces(one, self.settings.pipeline()) {
                 Ok((d, t)) => (vec![Ok(d)], t.spectrum_of_samples.then_some(t.spectrum)),
                 Err(e) => (vec![Err(e)], None),
             },
@@ -1164,6 +1143,9 @@ impl AssetPipeline {
 /// of its length.
 pub const MISSING_FRACTION: f64 = 0.1;
 
+/// The twin's pinion shaft, as frames name its tach train.
+const PINION: &str = "pinion";
+
 /// Frames in a row at one quantized operating point after which the twin is played back from
 /// the point's steady period instead of integrated (1 s of 100-ms frames): a point that moves
 /// keeps the integrating twin, which follows it.
@@ -1200,43 +1182,6 @@ struct WindowSummary {
     verdict: Verdict,
     details: Option<crate::diagnostics::report::Diagnosis>,
     channels: Vec<ChannelDiagnosis>,
-}
-
-/// A window copied out of the buffer, so the buffer can move on while it is diagnosed.
-#[derive(Debug, Clone)]
-struct OwnedWindow {
-    samples: Vec<f64>,
-    /// The other monitored channels' samples over the same span, in channel order.
-    extra: Vec<Vec<f64>>,
-    fs_hz: f64,
-    start_ns: u64,
-    end_ns: u64,
-    pinion_tach_s: Vec<f64>,
-    frame_sequences: [u64; 2],
-}
-
-impl From<&Window<'_>> for OwnedWindow {
-    fn from(w: &Window<'_>) -> Self {
-        Self {
-            samples: w.samples.to_vec(),
-            extra: Vec::new(),
-            fs_hz: w.fs_hz,
-            start_ns: w.start_ns,
-            end_ns: w.end_ns,
-            pinion_tach_s: w.pinion_tach_s.to_vec(),
-            frame_sequences: w.frame_sequences,
-        }
-    }
-}
-
-impl OwnedWindow {
-    /// Monitored channel `i`'s samples (0: the primary).
-    fn channel(&self, i: usize) -> &[f64] {
-        match i {
-            0 => &self.samples,
-            _ => &self.extra[i - 1],
-        }
-    }
 }
 
 #[cfg(test)]

@@ -108,7 +108,7 @@ pub fn simulated_diagnosis(
     };
     let record = sensor::acquire(&model, setup.duration_s, &sensor)?;
     let input = record_input(&record, config).ok_or(SignatureRunError::NoChannel)?;
-    Ok(diagnose(&input, &setup.pipeline, None)?)
+    Ok(diagnose(&input, &setup.pipeline)?)
 }
 
 /// The front end's input for the first channel of a simulated record, with the pinion tach as
@@ -185,7 +185,7 @@ pub fn simulated_features_batch(
         .zip(runs)
         .map(|(record, (config, _))| {
             let input = record_input(record, config).ok_or(SignatureRunError::NoChannel)?;
-            Ok(diagnose(&input, &setup.pipeline, None)?.features.values)
+            Ok(diagnose(&input, &setup.pipeline)?.features.values)
         })
         .collect()
 }

@@ -399,8 +399,8 @@ mod tests {
             speed: SpeedSource::ShaftHz(20.0),
             load_nm: None,
         };
-        let (_, traces) = diagnose_with_traces(&diagnosis_input, &PipelineConfig::default(), None)
-            .expect("diagnosis");
+        let (_, traces) =
+            diagnose_with_traces(&diagnosis_input, &PipelineConfig::default()).expect("diagnosis");
         assert!(traces.spectrum_of_samples);
         let view = |measured_spectrum| {
             asset_view(&ViewInput {

@@ -6,11 +6,7 @@
 //! `<crate>/../shared/data/spectraquest-gfd/`. Without them the tests fail when `CI` is set and
 //! are skipped with a message otherwise.
 
-use geartwin::diagnostics::health::{BaselineSet, BaselineSetup, LearnConfig};
-use geartwin::diagnostics::pipeline::{
-    diagnose, window_features, PipelineConfig, SignalInput, SpeedSource, Windowing,
-};
-use geartwin::diagnostics::report::{Diagnosis, WindowFeatures};
+use geartwin::diagnostics::pipeline::{diagnose, PipelineConfig, SignalInput, SpeedSource};
 use geartwin::input::read_column;
 use std::path::PathBuf;
 
@@ -20,8 +16,6 @@ mod drivetrains;
 
 const FS: f64 = 12_800.0;
 const LOADS: [u32; 5] = [0, 10, 20, 30, 40];
-/// Windows per training file (each ~0.9–1.1 s).
-const WINDOWS: usize = 8;
 
 fn data_dir() -> Option<PathBuf> {
     common::shared_data("spectraquest-gfd", "h30hz0.csv.gz")
@@ -63,7 +57,7 @@ fn mesh_frequency_and_speed_on_every_record() {
         let mut speeds = Vec::new();
         for load in LOADS {
             let x = samples(&dir, class, load);
-            let d = diagnose(&input(&x), &cfg(), None).unwrap();
+            let d = diagnose(&input(&x), &cfg()).unwrap();
             println!(
                 "{class}     {load:>3}  {:.5}  {:.3}  {:.4}",
                 d.shaft_hz, d.mesh_frequency_hz, d.wheel_shaft_hz
@@ -95,95 +89,6 @@ fn mesh_frequency_and_speed_on_every_record() {
     }
 }
 
-/// Record-level HI (median over windows) of one record against a baseline.
-fn record_hi(x: &[f64], set: &BaselineSet) -> Diagnosis {
-    let d = diagnose(&input(x), &cfg(), Some(set)).unwrap();
-    assert!(d.health_indicator.is_some(), "{}", d.verdict_reason);
-    d
-}
-
-struct Fold {
-    load: u32,
-    healthy_hi: f64,
-    broken_hi: f64,
-}
-
-/// Leave-one-load-out: baseline from the healthy records of the other loads, HI of the healthy
-/// and broken records at the held-out load.
-fn leave_one_load_out(dir: &std::path::Path) -> Vec<Fold> {
-    let healthy: Vec<Vec<f64>> = LOADS.iter().map(|&l| samples(dir, "h", l)).collect();
-    let feats: Vec<Vec<WindowFeatures>> = healthy
-        .iter()
-        .map(|x| window_features(&input(x), &cfg(), Windowing::Count(WINDOWS)).unwrap())
-        .collect();
-    let mut folds = Vec::new();
-    for (i, &load) in LOADS.iter().enumerate() {
-        let train: Vec<WindowFeatures> = (0..LOADS.len())
-            .filter(|&j| j != i)
-            .flat_map(|j| feats[j].clone())
-            .collect();
-        let mut lens: Vec<usize> = (0..LOADS.len())
-            .filter(|&j| j != i)
-            .map(|j| healthy[j].len() / WINDOWS)
-            .collect();
-        lens.sort_unstable();
-        let setup = BaselineSetup {
-            fs_hz: FS,
-            pinion_teeth: 32,
-            wheel_teeth: 80,
-            window_s: lens[lens.len() / 2] as f64 / FS,
-        };
-        let set = BaselineSet::learn(&train, &setup, Vec::new(), &LearnConfig::default()).unwrap();
-        let h = record_hi(&healthy[i], &set);
-        let b = record_hi(&samples(dir, "b", load), &set);
-        folds.push(Fold {
-            load,
-            healthy_hi: h.health_indicator.unwrap_or(f64::NAN),
-            broken_hi: b.health_indicator.unwrap_or(f64::NAN),
-        });
-    }
-    println!("held-out load   HI healthy   HI broken   (baseline: healthy records of the other loads, {WINDOWS} windows each)");
-    for f in &folds {
-        println!(
-            "{:>8} %      {:>8.3}     {:>8.3}",
-            f.load, f.healthy_hi, f.broken_hi
-        );
-    }
-    folds
-}
-
-/// (b) What holds at every held-out load: every broken record is flagged (HI ≥ 1) and scores
-/// above the healthy record of its load; the healthy record is below 1 wherever its load lies
-/// inside the range of the training loads (10–30 %).
-#[test]
-fn leave_one_load_out_separates_broken_from_healthy() {
-    let Some(dir) = data_dir() else { return };
-    for f in leave_one_load_out(&dir) {
-        assert!(
-            f.broken_hi >= 1.0,
-            "load {}: broken HI {}",
-            f.load,
-            f.broken_hi
-        );
-        assert!(
-            f.broken_hi > f.healthy_hi,
-            "load {}: broken {} vs healthy {}",
-            f.load,
-            f.broken_hi,
-            f.healthy_hi
-        );
-        if f.load > LOADS[0] && f.load < LOADS[LOADS.len() - 1] {
-            assert!(
-                f.healthy_hi < 1.0,
-                "load {}: healthy HI {}",
-                f.load,
-                f.healthy_hi
-            );
-        }
-    }
-}
-
-// The strict every-load version of this test, once ignored because the single-stage baseline
-// alarmed the healthy 40 % record (HI 1.66), is `drivetrains::
-// spectraquest_one_stage_leave_one_load_out_every_load`: the one front end's baseline, whose
-// level ratios hold across loads, passes it.
+// Leave-one-load-out of the healthy baseline on these records is
+// `drivetrains::spectraquest_one_stage_leave_one_load_out_every_load`: the one front end's
+// baseline, whose level ratios hold across loads, at every held-out load.

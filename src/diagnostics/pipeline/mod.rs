@@ -24,9 +24,10 @@
 //!    shafts around mesh harmonics 1..=3 (fewer if 3·f_m + 6·f_p reaches Nyquist), and the
 //!    broadband level between the stage's discrete lines.
 //! 5. Poincaré features of the pinion's angle-domain signal ([`super::poincare`]).
-//! 6. With a [`BaselineSet`]: the record is cut into windows of the baseline's length, each window
-//!    goes through steps 1–4 on its own (as in learning), and the health indicator is the median
-//!    window HI against the speed bin that holds the record's shaft speed (none: `unknown`).
+//!
+//! The verdict is `unknown` here: the healthy baseline is the drivetrain's
+//! ([`crate::diagnostics::drivetrain_baseline`]), which judges this stage's features with those of
+//! every other stage, channel and bearing.
 
 mod shaft;
 mod speed;
@@ -34,13 +35,12 @@ mod windows;
 
 pub use shaft::samples_per_rev;
 pub use speed::derive_wheel_pulses;
-pub use windows::{window_features, windows, Windowing};
+pub use windows::{windows, Windowing};
 
-use self::{shaft::*, speed::*, windows::*};
+use self::{shaft::*, speed::*};
 use crate::diagnostics::cost::{timed, Stage};
 use crate::diagnostics::error::{check_finite, check_positive, DiagError, DiagResult};
 use crate::diagnostics::features::{feature_names, feature_vector};
-use crate::diagnostics::health::BaselineSet;
 use crate::diagnostics::indicators::IndicatorEnsembles;
 use crate::diagnostics::poincare::{
     forcing_section, mesh_section, poincare_features, PoincareConfig,
@@ -60,12 +60,10 @@ pub enum SpeedSource {
     /// Estimated from the spectrum (mesh line, its harmonics and ±f_p sidebands).
     Estimate,
     /// Estimated as [`SpeedSource::Estimate`], with the mesh line searched only in this range
-    /// (Hz). Windows of a record use ±[`WINDOW_SEARCH`] around the whole record's estimate.
+    /// (Hz); the drivetrain searches a window around its record's estimate
+    /// ([`crate::diagnostics::drivetrain::DrivetrainConfig`]'s `window_search`).
     EstimateInRange(f64, f64),
 }
-
-/// Relative half-width of the mesh search range of a window around its record's estimate.
-pub const WINDOW_SEARCH: f64 = 0.03;
 
 /// One signal to diagnose.
 #[derive(Debug, Clone, PartialEq)]
@@ -202,7 +200,6 @@ fn assemble(
             values: Vec::new(),
         },
         health_indicator: None,
-        health: None,
         verdict: Verdict::Unknown,
         verdict_reason: "no baseline given".into(),
         defect: None,
@@ -212,7 +209,6 @@ fn assemble(
             wheel_m2: whl.residual.0,
             wheel_m4: whl.residual.1,
         },
-        na4_star: None,
     };
     d.features.values = feature_vector(&d)?;
     let traces = Traces {
@@ -274,31 +270,22 @@ fn poincare_of(
 }
 
 /// The diagnosis of one signal (module docs): indicators of both shafts, sidebands, broadband,
-/// Poincaré features and, with a baseline, the health indicator and verdict. Pure: no I/O.
-pub fn diagnose(
-    input: &SignalInput,
-    cfg: &PipelineConfig,
-    baseline: Option<&BaselineSet>,
-) -> DiagResult<Diagnosis> {
-    diagnose_with_traces(input, cfg, baseline).map(|(d, _)| d)
+/// Poincaré features. Pure: no I/O.
+pub fn diagnose(input: &SignalInput, cfg: &PipelineConfig) -> DiagResult<Diagnosis> {
+    diagnose_with_traces(input, cfg).map(|(d, _)| d)
 }
 
 /// [`diagnose`], also returning the traces for figures.
 pub fn diagnose_with_traces(
     input: &SignalInput,
     cfg: &PipelineConfig,
-    baseline: Option<&BaselineSet>,
 ) -> DiagResult<(Diagnosis, Traces)> {
-    let (mut d, traces) = analyse(
+    analyse(
         input,
         cfg,
         &mut IndicatorEnsembles::default(),
         &mut IndicatorEnsembles::default(),
-    )?;
-    if let Some(set) = baseline {
-        assess(&mut d, input, cfg, set)?;
-    }
-    Ok((d, traces))
+    )
 }
 
 /// The diagnoses of several signals recorded together (a turbine's accelerometers on one
@@ -326,7 +313,7 @@ pub fn diagnose_channels(
         inputs
             .iter()
             .enumerate()
-            .map(|(i, input)| diagnose(input, cfg_of(i), None))
+            .map(|(i, input)| diagnose(input, cfg_of(i)))
             .collect()
     };
     if inputs.len() < 2 || !share_clock_and_speed(inputs) {
@@ -439,7 +426,7 @@ mod tests {
                 poincare: None,
                 ..PipelineConfig::default()
             };
-            let d = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg, None).unwrap();
+            let d = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg).unwrap();
             let (pl, pu) = first(&d.sidebands.pinion);
             let (wl, wu) = first(&d.sidebands.wheel);
             for (got, want, what) in [
@@ -479,8 +466,8 @@ mod tests {
     fn estimated_and_given_speed_agree() {
         let x = gear_signal(8.0, (0.2, 0.15), (0.04, 0.03));
         let cfg = PipelineConfig::default();
-        let given = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg, None).unwrap();
-        let est = diagnose(&input(&x, SpeedSource::Estimate), &cfg, None).unwrap();
+        let given = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg).unwrap();
+        let est = diagnose(&input(&x, SpeedSource::Estimate), &cfg).unwrap();
         assert!(est.speed_estimated && !given.speed_estimated);
         assert_eq!(est.speed_source, SpeedKind::SpectralMeshComb);
         close(est.shaft_hz, FP, 2e-4, "estimated shaft speed");
@@ -514,8 +501,8 @@ mod tests {
             poincare: None,
             ..PipelineConfig::default()
         };
-        let d = diagnose(&input(&x, SpeedSource::Tach(pulses.clone())), &cfg, None).unwrap();
-        let g = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg, None).unwrap();
+        let d = diagnose(&input(&x, SpeedSource::Tach(pulses.clone())), &cfg).unwrap();
+        let g = diagnose(&input(&x, SpeedSource::ShaftHz(FP)), &cfg).unwrap();
         assert_eq!(d.speed_source, SpeedKind::Tachometer);
         close(d.shaft_hz, FP, 1e-9, "tach speed");
         close(d.indicators.si, g.indicators.si, 0.01, "si");
@@ -546,7 +533,6 @@ mod tests {
         let d = diagnose(
             &input(&x, SpeedSource::ShaftHz(FP)),
             &PipelineConfig::default(),
-            None,
         )
         .unwrap();
         let v = serde_json::to_value(&d).unwrap();
@@ -610,7 +596,7 @@ mod tests {
             let together = diagnose_channels(&inputs, &cfg);
             assert_eq!(together.len(), 3);
             for (i, (got, x)) in together.iter().zip(&inputs).enumerate() {
-                let alone = diagnose(x, if i == 0 { &cfg } else { &no_poincare }, None).unwrap();
+                let alone = diagnose(x, if i == 0 { &cfg } else { &no_poincare }).unwrap();
                 let got = got.as_ref().unwrap();
                 assert_eq!(got.poincare.is_some(), i == 0);
                 assert_eq!(
@@ -627,7 +613,7 @@ mod tests {
             input(short, SpeedSource::ShaftHz(FP)),
         ];
         let got = diagnose_channels(&mixed, &cfg);
-        let alone = diagnose(&mixed[1], &no_poincare, None).unwrap();
+        let alone = diagnose(&mixed[1], &no_poincare).unwrap();
         assert_eq!(got[1].as_ref().unwrap(), &alone);
         let estimated = [
             input(&signals[0], SpeedSource::Estimate),
@@ -636,7 +622,7 @@ mod tests {
         let got = diagnose_channels(&estimated, &cfg);
         assert_eq!(
             got[1].as_ref().unwrap(),
-            &diagnose(&estimated[1], &no_poincare, None).unwrap()
+            &diagnose(&estimated[1], &no_poincare).unwrap()
         );
         assert!(got[0].as_ref().unwrap().poincare.is_some());
     }
@@ -667,11 +653,11 @@ mod tests {
             load_nm: None,
         };
         let cfg = PipelineConfig::default();
-        let _ = diagnose(&inp, &cfg, None).unwrap();
+        let _ = diagnose(&inp, &cfg).unwrap();
         let runs = 3;
         let t = std::time::Instant::now();
         for _ in 0..runs {
-            let d = diagnose(&inp, &cfg, None).unwrap();
+            let d = diagnose(&inp, &cfg).unwrap();
             assert!((d.shaft_hz - fp).abs() < 1e-2);
         }
         let per = t.elapsed().as_secs_f64() / runs as f64;

@@ -132,25 +132,6 @@ pub(super) fn resolve_speed(input: &SignalInput, cfg: &PipelineConfig) -> DiagRe
     })
 }
 
-/// The whole record's tacholess mesh estimate (Hz), when its speed source is [`SpeedSource::Estimate`].
-pub(super) fn record_mesh_estimate(
-    input: &SignalInput,
-    cfg: &PipelineConfig,
-) -> DiagResult<Option<f64>> {
-    if input.speed != SpeedSource::Estimate {
-        return Ok(None);
-    }
-    let e = estimate_stage_speed(
-        input.samples,
-        input.fs_hz,
-        input.pinion_teeth,
-        input.wheel_teeth,
-        None,
-        &speed_config(cfg),
-    )?;
-    Ok(Some(e.mesh_frequency_hz))
-}
-
 /// The tacholess estimator's settings: the pipeline's harmonics and zero padding.
 fn speed_config(cfg: &PipelineConfig) -> DrivetrainSpeedConfig {
     DrivetrainSpeedConfig {
