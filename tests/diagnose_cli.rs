@@ -164,7 +164,14 @@ fn baseline_learn_then_diagnose_gives_a_health_indicator() {
         serde_json::from_str(&std::fs::read_to_string(&bl).unwrap()).unwrap();
     // The shorthand flags learn the baseline of a one-stage drivetrain (the one front end).
     assert_eq!(saved["format"], "geartwin-drivetrain-baseline");
-    assert_eq!(saved["version"], 1);
+    assert_eq!(saved["version"], 2);
+    // Each feature's key is typed: the channel, the component, the quantity, the role.
+    let key = &saved["features"][0];
+    assert_eq!(key["channel"], "a1", "{key}");
+    assert!(
+        key["quantity"].is_string() && key["role"]["kind"].is_string(),
+        "{key}"
+    );
     assert_eq!(
         saved["drivetrain"]["stages"].as_array().map(Vec::len),
         Some(1)

@@ -118,7 +118,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
     let spec = DrivetrainSpec::from_drivetrain(&dt);
     let cfg = DrivetrainConfig::default();
     let mut all = Vec::new();
-    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    let mut keys = Vec::new();
     let (mut sources, mut skipped, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
     let mut fs = None;
     let progress = super::progress::bar(args.files.len() as u64, "records");
@@ -144,7 +144,12 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
         }
         fs = Some(input.fs_hz);
         match drivetrain_windows(&input, &spec, &cfg, i, Windowing::Count(args.windows)) {
-            Ok((w, n, r)) => {
+            Ok((_, k)) if !keys.is_empty() && k != keys => {
+                let why = "its features differ from the first record's (another channel list?)";
+                progress.suspend(|| eprintln!("{}: left out: {why}", path.display()));
+                skipped.push(format!("{}: {why}", path.display()));
+            }
+            Ok((w, k)) => {
                 let lo = w.iter().map(|x| x.reference_hz).fold(f64::MAX, f64::min);
                 let hi = w.iter().map(|x| x.reference_hz).fold(f64::MIN, f64::max);
                 progress.suspend(|| {
@@ -157,8 +162,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
                 });
                 lengths.push(loaded.samples.len() / args.windows);
                 all.extend(w);
-                names = n;
-                roles = r;
+                keys = k;
                 sources.push(path.display().to_string());
             }
             Err(e) => {
@@ -189,9 +193,8 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
         ..DrivetrainLearnConfig::default()
     };
     let n_skipped = skipped.len();
-    let set = DrivetrainBaseline::learn(
-        &all, names, roles, spec, fs, window_s, sources, skipped, &learn_cfg,
-    )?;
+    let set =
+        DrivetrainBaseline::learn(&all, keys, spec, fs, window_s, sources, skipped, &learn_cfg)?;
     std::fs::write(&args.out, serde_json::to_string_pretty(&set)? + "\n")
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!(
@@ -202,7 +205,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
         set.bins.len(),
         set.describe_bins(),
         set.window_s,
-        set.feature_names.len(),
+        set.features.len(),
         set.z_limit()?,
         args.out.display()
     );
@@ -227,7 +230,7 @@ fn show(args: ShowArgs) -> Result<()> {
     }
     println!(
         "features ({}), alarm at |z| >= {:.2}; bins: {}",
-        set.feature_names.len(),
+        set.features.len(),
         set.z_limit()?,
         set.describe_bins()
     );

@@ -117,10 +117,10 @@ fn input<'a>(channels: &'a [Vec<f64>], pulses: &[f64]) -> DrivetrainInput<'a> {
 }
 
 fn baseline(spec: &DrivetrainSpec, cfg: &DrivetrainConfig) -> Result<DrivetrainBaseline> {
-    let (mut all, mut names, mut roles) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut all, mut keys) = (Vec::new(), Vec::new());
     for seed in 1..=3 {
         let (ch, pulses) = synthetic_record(spec, 4.0, seed);
-        let (w, n, r) = drivetrain_windows(
+        let (w, k) = drivetrain_windows(
             &input(&ch, &pulses),
             spec,
             cfg,
@@ -128,12 +128,11 @@ fn baseline(spec: &DrivetrainSpec, cfg: &DrivetrainConfig) -> Result<DrivetrainB
             Windowing::Count(8),
         )?;
         all.extend(w);
-        (names, roles) = (n, r);
+        keys = k;
     }
     Ok(DrivetrainBaseline::learn(
         &all,
-        names,
-        roles,
+        keys,
         spec.clone(),
         FS_HZ,
         0.5,

@@ -28,7 +28,7 @@
 //! drops the rest and stops learning (an operating point no bin covers is then `unknown`);
 //! `reset` forgets every commissioned bin and learns again from the next window.
 
-use super::drivetrain::{DrivetrainSpec, DrivetrainWindow, FeatureRole};
+use super::drivetrain::{DrivetrainSpec, DrivetrainWindow, FeatureKey};
 use super::drivetrain_baseline::{
     same_load, DrivetrainBaseline, DrivetrainLearnConfig, OperatingBin,
 };
@@ -155,10 +155,8 @@ pub struct ArmedBin {
 pub struct LearnWindow<'a> {
     /// Its baseline windows' features.
     pub windows: Vec<DrivetrainWindow>,
-    /// Their names.
-    pub names: &'a [String],
-    /// What each describes.
-    pub roles: &'a [FeatureRole],
+    /// What each of their features measures.
+    pub keys: &'a [FeatureKey],
     /// The drivetrain.
     pub drivetrain: &'a DrivetrainSpec,
     /// Sample rate (Hz).
@@ -498,8 +496,7 @@ impl Commissioning {
     fn check_features(&mut self, w: &LearnWindow<'_>) -> DiagResult<()> {
         let learned = self.learned.get_or_insert_with(|| {
             DrivetrainBaseline::without_bins(
-                w.names.to_vec(),
-                w.roles.to_vec(),
+                w.keys.to_vec(),
                 w.drivetrain.clone(),
                 w.fs_hz,
                 self.config.window_s,
@@ -507,14 +504,14 @@ impl Commissioning {
                 &DrivetrainLearnConfig::default(),
             )
         });
-        if learned.feature_names.as_slice() != w.names {
+        if learned.features.as_slice() != w.keys {
             return Err(DiagError::InvalidParameter {
                 name: "commission",
                 reason: format!(
                     "the window gives {} features, the commissioned bins have {} (channels or \
                      gearbox changed?); `reset` the commissioning to learn anew",
-                    w.names.len(),
-                    learned.feature_names.len()
+                    w.keys.len(),
+                    learned.features.len()
                 ),
             });
         }
@@ -582,10 +579,6 @@ mod tests {
     use crate::diagnostics::drivetrain_baseline::tests::{self as baseline_tests, spec};
     use crate::diagnostics::report::Verdict;
 
-    fn names() -> (Vec<String>, Vec<FeatureRole>) {
-        (baseline_tests::names(), baseline_tests::roles())
-    }
-
     fn config() -> CommissionConfig {
         CommissionConfig {
             windows: 4,
@@ -613,12 +606,11 @@ mod tests {
     }
 
     fn feed(c: &mut Commissioning, hz: f64, level: f64, k: u64, t_s: u64) -> Progress {
-        let (n, r) = names();
+        let keys = baseline_tests::keys();
         let spec = spec();
         c.learn(LearnWindow {
             windows: node_window(hz, level, k),
-            names: &n,
-            roles: &r,
+            keys: &keys,
             drivetrain: &spec,
             fs_hz: 1000.0,
             start_ns: t_s * 1_000_000_000,
@@ -658,14 +650,14 @@ mod tests {
         assert!(c.pending.is_empty());
         // The same operating point is now judged: healthy at the learned level, alarmed at
         // +6 dB on the pinion's family.
-        let (n, _) = names();
-        let healthy = b.assess(&node_window(30.0, 1.0, 0), &n).expect("assess");
+        let keys = baseline_tests::keys();
+        let healthy = b.assess(&node_window(30.0, 1.0, 0), &keys).expect("assess");
         assert_eq!(healthy.verdict, Verdict::Healthy, "{}", healthy.reason);
         let mut w = node_window(30.0, 1.0, 0);
         for x in &mut w {
             x.values[1] += 0.69;
         }
-        let faulty = b.assess(&w, &n).expect("assess");
+        let faulty = b.assess(&w, &keys).expect("assess");
         assert_ne!(faulty.verdict, Verdict::Healthy, "{}", faulty.reason);
         assert_eq!(
             faulty.suspect.and_then(|s| s.gear).as_deref(),

@@ -14,7 +14,9 @@
 //! a planetary stage has no shaft-synchronous TSA of its planets, so only its Hann-spectrum
 //! sidebands at each member's fault frequency are measured.
 //!
-//! Features (natural logs of positive levels, per channel `c`):
+//! Features (natural logs of positive levels, per channel `c`), each with its typed
+//! [`FeatureKey`] (channel, component, quantity, role) and named by it
+//! `c/<component>/<quantity>`:
 //! * `c/<stage>/mesh<h>`: carrier of mesh harmonic h = 1, 2;
 //! * `c/<gear>/sidebands`: √(Σ_h Σ_{k=1..3} A(h f_m ± k f_g)²), the gear's own sideband family
 //!   around the usable mesh harmonics — a damaged tooth modulates the mesh once per revolution of
@@ -649,12 +651,10 @@ pub struct DrivetrainAnalysis {
     pub bearings: Vec<BearingReport>,
     /// Demodulation band per channel.
     pub envelope: Vec<EnvelopeReport>,
-    /// Feature names (module docs), in order.
-    pub feature_names: Vec<String>,
-    /// Feature values.
+    /// What each feature measures (module docs), in order.
+    pub feature_keys: Vec<FeatureKey>,
+    /// Feature values (ln of the level or ratio), in the order of `feature_keys`.
     pub features: Vec<f64>,
-    /// Which part of the drivetrain each feature describes.
-    pub feature_roles: Vec<FeatureRole>,
     /// The single-stage diagnosis of the twin stage on the first channel (none without a
     /// parallel stage).
     pub twin_stage: Option<Diagnosis>,
@@ -665,6 +665,49 @@ pub struct DrivetrainAnalysis {
     /// Spectrum and TSAs of each parallel stage on the first channel (None: planetary), for
     /// figures (the TSA of a suspect gear).
     pub stage_traces: Vec<Option<Traces>>,
+}
+
+/// The typed key of one feature: the channel it is measured on, the component it describes
+/// (a stage, gear or bearing, as the gearbox file names it; none for the channel's overall
+/// level), the quantity, and its role in the evidence. Its [`FeatureKey::name`],
+/// `channel/component/quantity` (`channel/rms` for the overall level), is how reports print it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FeatureKey {
+    /// The channel (column) it is measured on.
+    pub channel: String,
+    /// The stage, gear or bearing it describes; `None` for the channel's overall level.
+    pub component: Option<String>,
+    /// The quantity: `mesh1`, `mesh2`, `sidebands`, `mesh2:mesh1`, `sidebands:mesh1`, `ftf`,
+    /// `bpfo`, `bpfi`, `bsf` or `rms`.
+    pub quantity: String,
+    /// Which part of the drivetrain it is evidence for.
+    pub role: FeatureRole,
+}
+
+impl FeatureKey {
+    /// A key of `quantity` of `component` on `channel`.
+    pub fn new(channel: &str, component: Option<&str>, quantity: &str, role: FeatureRole) -> Self {
+        Self {
+            channel: channel.to_string(),
+            component: component.map(str::to_string),
+            quantity: quantity.to_string(),
+            role,
+        }
+    }
+
+    /// `channel/component/quantity`, or `channel/quantity` without a component.
+    pub fn name(&self) -> String {
+        match &self.component {
+            Some(c) => format!("{}/{c}/{}", self.channel, self.quantity),
+            None => format!("{}/{}", self.channel, self.quantity),
+        }
+    }
+}
+
+impl std::fmt::Display for FeatureKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name())
+    }
 }
 
 /// What a feature describes: the evidence behind a suspect gear.
@@ -742,13 +785,14 @@ fn push_ratios(
         return Ok(());
     };
     if let Some(&m2) = carriers.get(1) {
-        let name = format!("{channel}/{}/mesh2:mesh1", st.name);
-        feats.push(name, m2 / m1, FeatureRole::StageRatio { stage })?;
+        let role = FeatureRole::StageRatio { stage };
+        let key = FeatureKey::new(channel, Some(&st.name), "mesh2:mesh1", role);
+        feats.push(key, m2 / m1)?;
     }
     for (gi, g) in gears.iter().enumerate() {
-        let name = format!("{channel}/{}/sidebands:mesh1", st.gears[gi].name);
         let role = FeatureRole::GearRatio { stage, gear: gi };
-        feats.push(name, g.sideband_rms / m1, role)?;
+        let key = FeatureKey::new(channel, Some(&st.gears[gi].name), "sidebands:mesh1", role);
+        feats.push(key, g.sideband_rms / m1)?;
     }
     Ok(())
 }
@@ -773,22 +817,20 @@ fn family_rms(r: &SidebandReport) -> f64 {
 /// Accumulates the feature vector.
 #[derive(Default)]
 struct Features {
-    names: Vec<String>,
+    keys: Vec<FeatureKey>,
     values: Vec<f64>,
-    roles: Vec<FeatureRole>,
 }
 
 impl Features {
-    fn push(&mut self, name: String, level: f64, role: FeatureRole) -> DiagResult<()> {
+    fn push(&mut self, key: FeatureKey, level: f64) -> DiagResult<()> {
         if !(level.is_finite() && level > 0.0) {
             return Err(DiagError::InvalidParameter {
                 name: "feature",
-                reason: format!("`{name}` is {level}, not a positive level"),
+                reason: format!("`{key}` is {level}, not a positive level"),
             });
         }
-        self.names.push(name);
+        self.keys.push(key);
         self.values.push(level.ln());
-        self.roles.push(role);
         Ok(())
     }
 }
@@ -1053,20 +1095,26 @@ pub fn analyse_drivetrain(
         for (si, st) in spec.stages.iter().enumerate() {
             let cs = stage_on_channel(input, ch, &hann, spec, st, &speed, cfg)?;
             for (h, c) in cs.carriers.iter().take(2).enumerate() {
-                let name = format!("{}/{}/mesh{}", ch.name, st.name, h + 1);
                 let role = FeatureRole::Stage {
                     stage: si,
                     harmonic: h + 1,
                 };
-                feats.push(name, *c, role)?;
+                let quantity = format!("mesh{}", h + 1);
+                feats.push(
+                    FeatureKey::new(&ch.name, Some(&st.name), &quantity, role),
+                    *c,
+                )?;
             }
             for (gi, g) in cs.gears.iter().enumerate() {
-                let name = format!("{}/{}/sidebands", ch.name, st.gears[gi].name);
                 let role = FeatureRole::Gear {
                     stage: si,
                     gear: gi,
                 };
-                feats.push(name, g.sideband_rms, role)?;
+                let gear = Some(st.gears[gi].name.as_str());
+                feats.push(
+                    FeatureKey::new(&ch.name, gear, "sidebands", role),
+                    g.sideband_rms,
+                )?;
             }
             push_ratios(&mut feats, &ch.name, st, &cs.carriers, &cs.gears, si)?;
             stages[si].channels.push(StageChannel {
@@ -1093,8 +1141,8 @@ pub fn analyse_drivetrain(
                 ("bpfi", levels.bpfi),
                 ("bsf", levels.bsf),
             ] {
-                let name = format!("{}/{}/{what}", ch.name, b.name);
-                feats.push(name, v, FeatureRole::Bearing { bearing: bi })?;
+                let role = FeatureRole::Bearing { bearing: bi };
+                feats.push(FeatureKey::new(&ch.name, Some(&b.name), what, role), v)?;
             }
             bearings[bi].channels.push(BearingChannel {
                 column: ch.name.clone(),
@@ -1102,7 +1150,10 @@ pub fn analyse_drivetrain(
             });
         }
         let rms = (centred.iter().map(|v| v * v).sum::<f64>() / centred.len() as f64).sqrt();
-        feats.push(format!("{}/rms", ch.name), rms, FeatureRole::Signal)?;
+        feats.push(
+            FeatureKey::new(&ch.name, None, "rms", FeatureRole::Signal),
+            rms,
+        )?;
         envelope.push(EnvelopeReport {
             column: ch.name.clone(),
             band_hz: band,
@@ -1124,9 +1175,8 @@ pub fn analyse_drivetrain(
         stages,
         bearings,
         envelope,
-        feature_names: feats.names,
+        feature_keys: feats.keys,
         features: feats.values,
-        feature_roles: feats.roles,
         twin_stage: twin,
         spectrum,
         envelope_spectra,
@@ -1155,20 +1205,20 @@ pub struct DrivetrainWindow {
     pub reference_hz: f64,
     /// Load label of the record.
     pub load_nm: Option<f64>,
-    /// Feature values (names: [`DrivetrainAnalysis::feature_names`]).
+    /// Feature values (keys: [`DrivetrainAnalysis::feature_keys`]).
     pub values: Vec<f64>,
 }
 
 /// Cuts the record into `count` windows of equal length (or windows of `length` samples) and
 /// analyses each on its own, in parallel; a tacholess window searches ±`window_search` around the record's
-/// speed. Returns the windows and the feature names.
+/// speed. Returns the windows and the keys of their features.
 pub fn drivetrain_windows(
     input: &DrivetrainInput,
     spec: &DrivetrainSpec,
     cfg: &DrivetrainConfig,
     run: usize,
     window: super::pipeline::Windowing,
-) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
+) -> DiagResult<(Vec<DrivetrainWindow>, Vec<FeatureKey>)> {
     let record = resolve_reference_speed(input, spec, cfg, cfg.check_tach)?;
     drivetrain_windows_at(input, spec, cfg, run, window, &record)
 }
@@ -1182,20 +1232,20 @@ pub fn drivetrain_windows_at(
     run: usize,
     window: super::pipeline::Windowing,
     record: &ResolvedSpeed,
-) -> DiagResult<(Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>)> {
+) -> DiagResult<(Vec<DrivetrainWindow>, Vec<FeatureKey>)> {
     let analysed = drivetrain_window_analyses(input, spec, cfg, window, record)?;
     Ok(windows_of_analyses(analysed, run, input.load_nm))
 }
 
-/// The feature windows of analysed windows (start time, analysis), with the feature names and
-/// roles (those of the last).
+/// The feature windows of analysed windows (start time, analysis), with the keys of their
+/// features (those of the last).
 pub fn windows_of_analyses(
     analysed: Vec<(f64, DrivetrainAnalysis)>,
     run: usize,
     load_nm: Option<f64>,
-) -> (Vec<DrivetrainWindow>, Vec<String>, Vec<FeatureRole>) {
+) -> (Vec<DrivetrainWindow>, Vec<FeatureKey>) {
     let mut out = Vec::new();
-    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    let mut keys = Vec::new();
     for (start_s, a) in analysed {
         out.push(DrivetrainWindow {
             run,
@@ -1204,10 +1254,9 @@ pub fn windows_of_analyses(
             load_nm,
             values: a.features,
         });
-        names = a.feature_names;
-        roles = a.feature_roles;
+        keys = a.feature_keys;
     }
-    (out, names, roles)
+    (out, keys)
 }
 
 /// Every window of the record analysed on its own, in parallel, at a record speed already
@@ -1378,15 +1427,20 @@ mod tests {
             (c[0] - 1.25).abs() < 0.01 && (c[1] - 0.5).abs() < 0.01,
             "{c:?}"
         );
-        assert!(a
-            .feature_names
+        let names: Vec<String> = a.feature_keys.iter().map(FeatureKey::name).collect();
+        assert!(names.iter().any(|n| n == "acc/input pinion 32T/sidebands"));
+        assert!(names.iter().any(|n| n == "acc/input bearing/bpfo"));
+        assert!(names.iter().any(|n| n == "acc/rms"));
+        let bpfo = a
+            .feature_keys
             .iter()
-            .any(|n| n == "acc/input pinion 32T/sidebands"));
-        assert!(a
-            .feature_names
-            .iter()
-            .any(|n| n == "acc/input bearing/bpfo"));
-        assert_eq!(a.features.len(), a.feature_roles.len());
+            .find(|k| k.quantity == "bpfo")
+            .unwrap();
+        assert_eq!(
+            (bpfo.channel.as_str(), bpfo.component.as_deref()),
+            ("acc", Some("input bearing"))
+        );
+        assert_eq!(a.features.len(), a.feature_keys.len());
     }
 
     /// The 96-tooth idler gear shares every mesh order with the 48-tooth pinion on its shaft;
@@ -1413,7 +1467,7 @@ mod tests {
     #[test]
     fn windows_carry_every_feature() {
         let (x, p) = signal(0.02, 2.0);
-        let (w, names, roles) = drivetrain_windows(
+        let (w, keys) = drivetrain_windows(
             &input(&x, &p),
             &spec(),
             &DrivetrainConfig::default(),
@@ -1422,10 +1476,12 @@ mod tests {
         )
         .unwrap();
         assert_eq!(w.len(), 4);
-        assert!(w
+        assert!(w.iter().all(|w| w.run == 3 && w.values.len() == keys.len()));
+        // Every key is of the record's one channel, and only the overall level has no component.
+        assert!(keys.iter().all(|k| k.channel == "acc"));
+        assert!(keys
             .iter()
-            .all(|w| w.run == 3 && w.values.len() == names.len()));
-        assert_eq!(names.len(), roles.len());
+            .all(|k| k.component.is_none() == (k.role == FeatureRole::Signal)));
         assert!(w.iter().all(|w| (w.reference_hz - F_IN).abs() < 1e-3));
     }
 

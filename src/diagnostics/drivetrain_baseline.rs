@@ -55,7 +55,7 @@
 use super::chi2::chi2_quantile;
 use super::drivetrain::{
     drivetrain_windows_at, family_is_shared, DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput,
-    DrivetrainSpec, DrivetrainWindow, FeatureRole,
+    DrivetrainSpec, DrivetrainWindow, FeatureKey, FeatureRole,
 };
 use super::error::{DiagError, DiagResult};
 use super::pipeline::Windowing;
@@ -65,12 +65,13 @@ use serde::{Deserialize, Serialize};
 
 /// Format tag of drivetrain baseline files.
 pub const DRIVETRAIN_BASELINE_FORMAT: &str = "geartwin-drivetrain-baseline";
+/// Current version of that format (2: each feature's typed [`FeatureKey`], not a name and a
+/// role side by side).
+pub const DRIVETRAIN_BASELINE_VERSION: u32 = 2;
 
 /// The `format` of the one-stage baselines that geartwin wrote before every record went through
 /// the drivetrain front end; refused by [`DrivetrainBaseline::from_json`] with advice.
 pub const ONE_STAGE_BASELINE_FORMAT: &str = "geartwin-baseline";
-/// Current version of that format.
-pub const DRIVETRAIN_BASELINE_VERSION: u32 = 1;
 
 /// Settings of [`DrivetrainBaseline::learn`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -139,8 +140,11 @@ pub struct OperatingBin {
     pub between_sd: Vec<f64>,
 }
 
-/// A healthy baseline of one drivetrain (module docs), saved as versioned JSON.
+/// A healthy baseline of one drivetrain (module docs), saved as versioned JSON. Version 1
+/// documents (a feature's name and role side by side) are read too, their keys recovered from
+/// the names, so a node's retained commissioning survives the upgrade.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "BaselineDocument")]
 pub struct DrivetrainBaseline {
     /// [`DRIVETRAIN_BASELINE_FORMAT`].
     pub format: String,
@@ -152,10 +156,8 @@ pub struct DrivetrainBaseline {
     pub window_s: f64,
     /// The kinematics it was learned with.
     pub drivetrain: DrivetrainSpec,
-    /// Feature names.
-    pub feature_names: Vec<String>,
-    /// What each feature describes.
-    pub feature_roles: Vec<FeatureRole>,
+    /// What each feature measures, in the order of the bins' statistics.
+    pub features: Vec<FeatureKey>,
     /// Learning settings.
     pub learn: DrivetrainLearnConfig,
     /// Training records used.
@@ -165,6 +167,84 @@ pub struct DrivetrainBaseline {
     pub skipped: Vec<String>,
     /// The bins, by load then speed.
     pub bins: Vec<OperatingBin>,
+}
+
+/// A baseline document as read: version 2's `features`, or version 1's `feature_names` and
+/// `feature_roles`.
+#[derive(Deserialize)]
+struct BaselineDocument {
+    format: String,
+    version: u32,
+    fs_hz: f64,
+    window_s: f64,
+    drivetrain: DrivetrainSpec,
+    #[serde(default)]
+    features: Vec<FeatureKey>,
+    #[serde(default)]
+    feature_names: Vec<String>,
+    #[serde(default)]
+    feature_roles: Vec<FeatureRole>,
+    learn: DrivetrainLearnConfig,
+    sources: Vec<String>,
+    #[serde(default)]
+    skipped: Vec<String>,
+    bins: Vec<OperatingBin>,
+}
+
+impl TryFrom<BaselineDocument> for DrivetrainBaseline {
+    type Error = String;
+
+    fn try_from(d: BaselineDocument) -> Result<Self, String> {
+        let (version, features) = if d.version == 1 {
+            (
+                DRIVETRAIN_BASELINE_VERSION,
+                keys_of_version_1(&d.feature_names, &d.feature_roles)?,
+            )
+        } else {
+            (d.version, d.features)
+        };
+        Ok(Self {
+            format: d.format,
+            version,
+            fs_hz: d.fs_hz,
+            window_s: d.window_s,
+            drivetrain: d.drivetrain,
+            features,
+            learn: d.learn,
+            sources: d.sources,
+            skipped: d.skipped,
+            bins: d.bins,
+        })
+    }
+}
+
+/// The keys of a version-1 document: its names were `channel/component/quantity`, and
+/// `channel/rms` for the overall level (role `signal`); the channel is what precedes the first
+/// `/` (the component, for the overall level: none).
+fn keys_of_version_1(names: &[String], roles: &[FeatureRole]) -> Result<Vec<FeatureKey>, String> {
+    if names.len() != roles.len() {
+        return Err(format!(
+            "version 1: {} feature names but {} roles",
+            names.len(),
+            roles.len()
+        ));
+    }
+    names
+        .iter()
+        .zip(roles)
+        .map(|(name, role)| {
+            let bad = || format!("version 1: feature name `{name}` is not channel/…/quantity");
+            let (rest, quantity) = name.rsplit_once('/').ok_or_else(bad)?;
+            let (channel, component) = match role {
+                FeatureRole::Signal => (rest, None),
+                _ => rest
+                    .split_once('/')
+                    .map(|(c, comp)| (c, Some(comp)))
+                    .ok_or_else(bad)?,
+            };
+            Ok(FeatureKey::new(channel, component, quantity, *role))
+        })
+        .collect()
 }
 
 /// A feature's deviation from the baseline.
@@ -445,8 +525,7 @@ impl DrivetrainBaseline {
     #[allow(clippy::too_many_arguments)]
     pub fn learn(
         windows: &[DrivetrainWindow],
-        feature_names: Vec<String>,
-        feature_roles: Vec<FeatureRole>,
+        features: Vec<FeatureKey>,
         drivetrain: DrivetrainSpec,
         fs_hz: f64,
         window_s: f64,
@@ -454,7 +533,7 @@ impl DrivetrainBaseline {
         skipped: Vec<String>,
         cfg: &DrivetrainLearnConfig,
     ) -> DiagResult<Self> {
-        let p = feature_names.len();
+        let p = features.len();
         check_windows(windows, p, "healthy windows (every record was left out)")?;
         let mut bins = Vec::new();
         let loads = group_by(
@@ -488,8 +567,7 @@ impl DrivetrainBaseline {
             fs_hz,
             window_s,
             drivetrain,
-            feature_names,
-            feature_roles,
+            features,
             learn: *cfg,
             sources,
             skipped,
@@ -501,8 +579,7 @@ impl DrivetrainBaseline {
     /// [`super::commissioning`]).
     #[allow(clippy::too_many_arguments)]
     pub fn without_bins(
-        feature_names: Vec<String>,
-        feature_roles: Vec<FeatureRole>,
+        features: Vec<FeatureKey>,
         drivetrain: DrivetrainSpec,
         fs_hz: f64,
         window_s: f64,
@@ -515,8 +592,7 @@ impl DrivetrainBaseline {
             fs_hz,
             window_s,
             drivetrain,
-            feature_names,
-            feature_roles,
+            features,
             learn: *cfg,
             sources,
             skipped: Vec::new(),
@@ -533,7 +609,7 @@ impl DrivetrainBaseline {
         windows: &[DrivetrainWindow],
         others: &[OperatingBin],
     ) -> DiagResult<&OperatingBin> {
-        let p = self.feature_names.len();
+        let p = self.features.len();
         check_windows(windows, p, "windows of the bin to arm")?;
         let group: Vec<&DrivetrainWindow> = windows.iter().collect();
         let mut bin = [learn_bin(&group, p)];
@@ -600,9 +676,14 @@ impl DrivetrainBaseline {
         })
     }
 
+    /// Each feature's role, in order.
+    fn roles(&self) -> impl Iterator<Item = &FeatureRole> {
+        self.features.iter().map(|k| &k.role)
+    }
+
     /// The alarm limit on |z| for this baseline's number of features.
     pub fn z_limit(&self) -> DiagResult<f64> {
-        let p = self.feature_names.len().max(1) as f64;
+        let p = self.features.len().max(1) as f64;
         Ok(chi2_quantile(1, 1.0 - self.learn.alpha / p)?.sqrt())
     }
 
@@ -610,15 +691,16 @@ impl DrivetrainBaseline {
     pub fn assess(
         &self,
         windows: &[DrivetrainWindow],
-        feature_names: &[String],
+        features: &[FeatureKey],
     ) -> DiagResult<DrivetrainHealth> {
         let z_limit = self.z_limit()?;
-        if feature_names != self.feature_names.as_slice() {
-            let missing: Vec<&String> = self
-                .feature_names
+        if features != self.features.as_slice() {
+            let missing: Vec<String> = self
+                .features
                 .iter()
-                .filter(|n| !feature_names.contains(n))
+                .filter(|k| !features.contains(k))
                 .take(5)
+                .map(FeatureKey::name)
                 .collect();
             return Err(DiagError::InvalidParameter {
                 name: "baseline",
@@ -651,18 +733,18 @@ impl DrivetrainBaseline {
         let m = windows.len().max(1) as f64;
         let tau = self.learn.tau_ln;
         let load_unseen = bin.load_nm.is_none();
-        let devs: Vec<FeatureDeviation> = (0..self.feature_names.len())
+        let devs: Vec<FeatureDeviation> = (0..self.features.len())
             .map(|i| {
                 let x = median(&windows.iter().map(|w| w.values[i]).collect::<Vec<_>>());
                 let sw = bin.within_sd[i];
-                let level = self.feature_roles[i].is_level();
+                let level = self.features[i].role.is_level();
                 // A ratio is the difference of two log levels, each repeatable to τ.
                 let tau_i = if level {
                     tau
                 } else {
                     std::f64::consts::SQRT_2 * tau
                 };
-                let tau_load = if load_unseen && self.feature_roles[i].follows_load() {
+                let tau_load = if load_unseen && self.features[i].role.follows_load() {
                     self.learn.tau_load_ln
                 } else {
                     0.0
@@ -673,7 +755,7 @@ impl DrivetrainBaseline {
                     + sw * sw * (std::f64::consts::FRAC_PI_2 / m + 1.0 / bin.n_windows as f64);
                 let d = x - bin.mean[i];
                 FeatureDeviation {
-                    feature: self.feature_names[i].clone(),
+                    feature: self.features[i].name(),
                     change_db: d * 20.0 / std::f64::consts::LN_10,
                     z: d / var.sqrt(),
                 }
@@ -731,10 +813,10 @@ impl DrivetrainBaseline {
         cfg: &DrivetrainConfig,
         analysis: &DrivetrainAnalysis,
     ) -> DiagResult<DrivetrainHealth> {
-        let w = self.check_record(input, spec, analysis.feature_names.len())?;
-        let (windows, names, _) =
+        let w = self.check_record(input, spec, analysis.feature_keys.len())?;
+        let (windows, keys) =
             drivetrain_windows_at(input, spec, cfg, 0, Windowing::Length(w), &analysis.speed)?;
-        self.assess(&windows, &names)
+        self.assess(&windows, &keys)
     }
 
     /// Checks that a record is of this baseline (sample rate, length, drivetrain, the number of
@@ -764,12 +846,12 @@ impl DrivetrainBaseline {
                 self.window_s
             )));
         }
-        if self.feature_names.len() != features || self.drivetrain.stages != spec.stages {
+        if self.features.len() != features || self.drivetrain.stages != spec.stages {
             return Err(invalid(format!(
                 "the baseline was learned on another drivetrain or other channels (baseline: {} \
                  features from {}; this record: {} features from channels {}); learn it with \
                  the same gearbox and channels",
-                self.feature_names.len(),
+                self.features.len(),
                 self.sources.join(", "),
                 features,
                 input
@@ -792,8 +874,7 @@ impl DrivetrainBaseline {
         suspect: Option<&Suspect>,
     ) -> Vec<ComponentHealth> {
         let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
-            self.feature_roles
-                .iter()
+            self.roles()
                 .zip(devs)
                 .filter(|(r, _)| keep(r))
                 .map(|(_, d)| d.z.max(0.0))
@@ -841,8 +922,7 @@ impl DrivetrainBaseline {
     fn suspect(&self, devs: &[FeatureDeviation], min_evidence: f64) -> Option<Suspect> {
         let spec = &self.drivetrain;
         let rises = |keep: &dyn Fn(&FeatureRole) -> bool| {
-            self.feature_roles
-                .iter()
+            self.roles()
                 .zip(devs)
                 .filter(|(r, _)| keep(r))
                 .map(|(_, d)| d.z.max(0.0))
@@ -899,8 +979,7 @@ impl DrivetrainBaseline {
         let mut c = Vec::new();
         for (s, st) in spec.stages.iter().enumerate() {
             let carrier = self
-                .feature_roles
-                .iter()
+                .roles()
                 .zip(devs)
                 .filter(|(r, _)| match r {
                     FeatureRole::Stage { stage, harmonic } => {
@@ -912,8 +991,7 @@ impl DrivetrainBaseline {
                 .fold(0.0, f64::max);
             for g in 0..st.gears.len() {
                 let own = self
-                    .feature_roles
-                    .iter()
+                    .roles()
                     .zip(devs)
                     .filter(|(r, _)| **r == FeatureRole::Gear { stage: s, gear: g })
                     .map(|(_, d)| d.z)
@@ -929,14 +1007,12 @@ impl DrivetrainBaseline {
     /// the stage with the larger own deviation), a bearing by its lines.
     fn largest_deviation(&self, devs: &[FeatureDeviation]) -> Option<(Component, FaultKind)> {
         let (role, _) = self
-            .feature_roles
-            .iter()
+            .roles()
             .zip(devs)
             .filter(|(r, _)| **r != FeatureRole::Signal)
             .max_by(|a, b| a.1.z.abs().total_cmp(&b.1.z.abs()))?;
         let gear_dev = |s: usize, g: usize| {
-            self.feature_roles
-                .iter()
+            self.roles()
                 .zip(devs)
                 .filter(|(r, _)| own_family(r, s, g))
                 .map(|(_, d)| d.z.abs())
@@ -970,8 +1046,7 @@ impl DrivetrainBaseline {
             _ => false,
         };
         let mut evidence: Vec<FeatureDeviation> = self
-            .feature_roles
-            .iter()
+            .roles()
             .zip(devs)
             .filter(|(r, _)| keep(r))
             .map(|(_, d)| d.clone())
@@ -1100,8 +1175,22 @@ pub(crate) mod tests {
         ]
     }
 
-    pub(crate) fn names() -> Vec<String> {
-        ["mesh1", "pinion", "wheel"].map(String::from).to_vec()
+    /// A test feature `quantity` on channel `acc` (no component): named `acc/<quantity>`.
+    fn key(quantity: &str, role: FeatureRole) -> FeatureKey {
+        FeatureKey::new("acc", None, quantity, role)
+    }
+
+    /// The features of [`spec`]: its mesh line and both gears' families.
+    pub(crate) fn keys() -> Vec<FeatureKey> {
+        with_roles(&["mesh1", "pinion", "wheel"], roles())
+    }
+
+    fn with_roles(quantities: &[&str], roles: Vec<FeatureRole>) -> Vec<FeatureKey> {
+        quantities
+            .iter()
+            .zip(roles)
+            .map(|(q, r)| key(q, r))
+            .collect()
     }
 
     /// `n` windows of run `run` at `hz`: level `offset` + N(0, 0.05) on each feature.
@@ -1128,8 +1217,7 @@ pub(crate) mod tests {
     fn learn(w: &[DrivetrainWindow]) -> DrivetrainBaseline {
         DrivetrainBaseline::learn(
             w,
-            names(),
-            roles(),
+            keys(),
             spec(),
             1000.0,
             1.0,
@@ -1147,11 +1235,11 @@ pub(crate) mod tests {
         let b = learn(&at_load(run(0, 30.0, [0.0; 3], 8, 1)));
         let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
         let repeat = at_load(run(1, 30.1, [db(1.0), db(-1.0), db(1.0)], 8, 2));
-        let h = b.assess(&repeat, &names()).unwrap();
+        let h = b.assess(&repeat, &keys()).unwrap();
         assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
         assert!(h.suspect.is_none());
         let damaged = at_load(run(2, 30.0, [db(2.0), db(12.0), db(1.0)], 8, 3));
-        let h = b.assess(&damaged, &names()).unwrap();
+        let h = b.assess(&damaged, &keys()).unwrap();
         assert!(
             matches!(h.verdict, Verdict::Alert | Verdict::Danger),
             "{}",
@@ -1161,7 +1249,7 @@ pub(crate) mod tests {
         assert_eq!(s.gear.as_deref(), Some("pinion 20T"));
         assert_eq!(s.fault_kind, FaultKind::LocalTooth);
         assert!(s.bearing.is_none());
-        assert_eq!(s.evidence[0].feature, "pinion");
+        assert_eq!(s.evidence[0].feature, "acc/pinion");
         assert!(
             (s.evidence[0].change_db - 12.0).abs() < 1.0,
             "{:?}",
@@ -1180,13 +1268,13 @@ pub(crate) mod tests {
             values: vec![0.0, b.bins[0].mean[1] + 1.0, 0.0],
             ..w[0].clone()
         }];
-        let h = b.assess(&test, &names()).unwrap();
+        let h = b.assess(&test, &keys()).unwrap();
         let tau = b.learn.tau_ln;
         let want = 1.0 / (tau * tau + sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125)).sqrt();
         let got = h
             .deviations
             .iter()
-            .find(|d| d.feature == "pinion")
+            .find(|d| d.feature == "acc/pinion")
             .unwrap()
             .z;
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
@@ -1214,9 +1302,7 @@ pub(crate) mod tests {
         let mut roles = roles();
         roles.push(FeatureRole::Bearing { bearing: 0 });
         roles.push(FeatureRole::Bearing { bearing: 1 });
-        let names: Vec<String> = ["mesh1", "pinion", "wheel", "b0/bpfo", "b1/bpfo"]
-            .map(String::from)
-            .to_vec();
+        let keys = with_roles(&["mesh1", "pinion", "wheel", "b0/bpfo", "b1/bpfo"], roles);
         let windows = |offset: [f64; 5], seed: u64| {
             let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
             let g = Normal::new(0.0, 0.05).unwrap();
@@ -1232,8 +1318,7 @@ pub(crate) mod tests {
         };
         let b = DrivetrainBaseline::learn(
             &windows([0.0; 5], 1),
-            names.clone(),
-            roles,
+            keys.clone(),
             spec,
             1000.0,
             1.0,
@@ -1244,7 +1329,7 @@ pub(crate) mod tests {
         .unwrap();
         let db = |d: f64| d / 20.0 * std::f64::consts::LN_10;
         let suspect = |offset: [f64; 5]| {
-            let h = b.assess(&windows(offset, 2), &names).unwrap();
+            let h = b.assess(&windows(offset, 2), &keys).unwrap();
             assert!(
                 matches!(h.verdict, Verdict::Alert | Verdict::Danger),
                 "{}",
@@ -1257,7 +1342,7 @@ pub(crate) mod tests {
         assert_eq!(s.alike, ["in, free end"]);
         assert!(s.gear.is_none() && s.stage.is_none());
         assert_eq!(s.fault_kind, FaultKind::Bearing);
-        assert_eq!(s.evidence[0].feature, "b0/bpfo");
+        assert_eq!(s.evidence[0].feature, "acc/b0/bpfo");
         let s = suspect([db(12.0), 0.0, db(-1.0), 0.0, 0.0]);
         assert_eq!(s.fault_kind, FaultKind::Distributed);
         assert_eq!(
@@ -1279,10 +1364,10 @@ pub(crate) mod tests {
         let mut roles = roles();
         roles[2] = FeatureRole::GearRatio { stage: 0, gear: 1 };
         let w = run(0, 30.0, [0.0; 3], 8, 11);
+        let keys = with_roles(&["mesh1", "pinion", "wheel"], roles);
         let b = DrivetrainBaseline::learn(
             &w,
-            names(),
-            roles,
+            keys.clone(),
             spec(),
             1000.0,
             1.0,
@@ -1298,7 +1383,7 @@ pub(crate) mod tests {
             let mut offset = [0.0; 3];
             offset[i] = db(12.0);
             let test = run(1 + i, 30.0, offset, 1, 12 + i as u64);
-            let h = b.assess(&test, &names()).unwrap();
+            let h = b.assess(&test, &keys).unwrap();
             let sw = bin.within_sd[i];
             let var = var_tau + sw * sw * (std::f64::consts::FRAC_PI_2 + 0.125);
             let want = (test[0].values[i] - bin.mean[i]) / var.sqrt();
@@ -1307,9 +1392,9 @@ pub(crate) mod tests {
             let alarmed = matches!(h.verdict, Verdict::Alert | Verdict::Danger);
             assert_eq!(alarmed, alarm, "{name}: {}", h.reason);
         };
-        check(0, "mesh1", tau * tau + tau_l * tau_l, false);
-        check(1, "pinion", tau * tau, true);
-        check(2, "wheel", 2.0 * tau * tau, true);
+        check(0, "acc/mesh1", tau * tau + tau_l * tau_l, false);
+        check(1, "acc/pinion", tau * tau, true);
+        check(2, "acc/wheel", 2.0 * tau * tau, true);
     }
 
     /// Bins: one bin gets the prior slope (±8.6 %); two bins 30 % apart are sized by their
@@ -1325,7 +1410,7 @@ pub(crate) mod tests {
         let two = learn(&w);
         assert_eq!(two.bins.len(), 2);
         assert!(two.bins[0].reference_hz_max <= two.bins[1].reference_hz_min);
-        let h = two.assess(&run(2, 35.0, [0.5; 3], 4, 8), &names()).unwrap();
+        let h = two.assess(&run(2, 35.0, [0.5; 3], 4, 8), &keys()).unwrap();
         assert_eq!(h.verdict, Verdict::Unknown);
         assert!(
             h.reason.contains("outside every baseline bin"),
@@ -1337,10 +1422,7 @@ pub(crate) mod tests {
         let b = learn(&loaded);
         let mut other = run(1, 30.0, [0.0; 3], 4, 10);
         other.iter_mut().for_each(|w| w.load_nm = Some(150.0));
-        assert_eq!(
-            b.assess(&other, &names()).unwrap().verdict,
-            Verdict::Unknown
-        );
+        assert_eq!(b.assess(&other, &keys()).unwrap().verdict, Verdict::Unknown);
     }
 
     /// Two runs that differ more than their windows scatter give a between-run spread, so a
@@ -1352,7 +1434,7 @@ pub(crate) mod tests {
         let b = learn(&w);
         assert!(b.bins[0].between_sd[1] > 0.3, "{:?}", b.bins[0].between_sd);
         assert_eq!(b.bins[0].n_runs, 2);
-        let h = b.assess(&run(2, 30.0, [0.9; 3], 8, 13), &names()).unwrap();
+        let h = b.assess(&run(2, 30.0, [0.9; 3], 8, 13), &keys()).unwrap();
         assert_eq!(h.verdict, Verdict::Healthy, "{}", h.reason);
     }
 
@@ -1360,10 +1442,44 @@ pub(crate) mod tests {
     fn another_feature_list_is_an_error() {
         let b = learn(&run(0, 30.0, [0.0; 3], 8, 14));
         let w = run(1, 30.0, [0.0; 3], 4, 15);
-        assert!(b.assess(&w, &["x".to_string()]).is_err());
+        assert!(b.assess(&w, &[key("x", FeatureRole::Signal)]).is_err());
         let text = serde_json::to_string(&b).unwrap();
         assert_eq!(DrivetrainBaseline::from_json(&text).unwrap(), b);
         assert!(DrivetrainBaseline::from_json("{\"format\": \"x\"}").is_err());
+    }
+
+    /// A version-1 document (names and roles side by side) reads as the same baseline with
+    /// typed keys: a node's retained commissioning survives the upgrade.
+    #[test]
+    fn a_version_1_document_reads_with_its_keys_recovered() {
+        let mut b = learn(&run(0, 30.0, [0.0; 3], 8, 21));
+        b.features = vec![
+            FeatureKey::new("acc x", Some("stage 1"), "mesh1", roles()[0]),
+            FeatureKey::new("acc x", Some("pinion 20T"), "sidebands", roles()[1]),
+            FeatureKey::new("acc x", None, "rms", FeatureRole::Signal),
+        ];
+        let mut v = serde_json::to_value(&b).unwrap();
+        let doc = v.as_object_mut().unwrap();
+        let keys = doc.remove("features").unwrap();
+        let names: Vec<String> = b.features.iter().map(FeatureKey::name).collect();
+        let roles: Vec<serde_json::Value> = keys
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|k| k["role"].clone())
+            .collect();
+        doc.insert("feature_names".into(), serde_json::json!(names));
+        doc.insert("feature_roles".into(), serde_json::json!(roles));
+        doc.insert("version".into(), serde_json::json!(1));
+        let back = DrivetrainBaseline::from_json(&v.to_string()).unwrap();
+        assert_eq!(back, b);
+        doc_with_bad_name_is_refused(v);
+    }
+
+    fn doc_with_bad_name_is_refused(mut v: serde_json::Value) {
+        v["feature_names"][0] = serde_json::json!("mesh1");
+        let e = DrivetrainBaseline::from_json(&v.to_string()).unwrap_err();
+        assert!(e.contains("`mesh1` is not channel/…/quantity"), "{e}");
     }
 
     /// A one-stage baseline of an earlier geartwin is refused with what to do, not with a

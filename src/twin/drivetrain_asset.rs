@@ -694,9 +694,9 @@ impl DrivetrainAsset {
             drivetrain_window_analyses(input, &spec.spec, &cfg, Windowing::Length(w), &speed)
                 .map_err(text)?;
         let latest = analysed.last().map(|(_, a)| a.clone());
-        let (windows, names, roles) = windows_of_analyses(analysed, 0, input.load_nm);
+        let (windows, keys) = windows_of_analyses(analysed, 0, input.load_nm);
         let health = self
-            .judge(windows, &names, &roles, input.fs_hz, block)
+            .judge(windows, &keys, input.fs_hz, block)
             .map_err(text)?;
         let latest = latest.ok_or("no baseline window in the window")?;
         Ok(Analysed {
@@ -713,7 +713,7 @@ impl DrivetrainAsset {
         input: &DrivetrainInput,
     ) -> crate::diagnostics::error::DiagResult<usize> {
         if let Some(b) = &self.spec.baseline {
-            return b.check_record(input, &self.spec.spec, b.feature_names.len());
+            return b.check_record(input, &self.spec.spec, b.features.len());
         }
         let len = input.channels.first().map_or(0, |c| c.samples.len());
         let w = (self.spec.analysis_window_s * input.fs_hz).round() as usize;
@@ -736,8 +736,7 @@ impl DrivetrainAsset {
     fn judge(
         &mut self,
         windows: Vec<crate::diagnostics::drivetrain::DrivetrainWindow>,
-        names: &[String],
-        roles: &[crate::diagnostics::drivetrain::FeatureRole],
+        keys: &[crate::diagnostics::drivetrain::FeatureKey],
         fs_hz: f64,
         block: &SignalBlock,
     ) -> crate::diagnostics::error::DiagResult<DrivetrainHealth> {
@@ -751,14 +750,14 @@ impl DrivetrainAsset {
             let file = file.ok_or(crate::diagnostics::error::DiagError::Empty {
                 what: "baseline (neither a file nor commissioning)",
             })?;
-            return file.assess(&windows, names);
+            return file.assess(&windows, keys);
         };
         let judged_by = file
             .as_deref()
             .filter(|b| covered(b))
             .or(commission.baseline().filter(|b| covered(b)));
         if let Some(b) = judged_by {
-            let health = b.assess(&windows, names);
+            let health = b.assess(&windows, keys);
             commission.judged_elsewhere(block.end_ns);
             return health;
         }
@@ -766,7 +765,7 @@ impl DrivetrainAsset {
             commission.judged_elsewhere(block.end_ns);
             let b = file.as_deref().or(commission.baseline());
             return match b {
-                Some(b) => b.assess(&windows, names),
+                Some(b) => b.assess(&windows, keys),
                 None => Ok(commissioning_health(
                     Verdict::Unknown,
                     windows.len(),
@@ -783,8 +782,7 @@ impl DrivetrainAsset {
         let n = windows.len();
         let progress = commission.learn(LearnWindow {
             windows,
-            names,
-            roles,
+            keys,
             drivetrain: &self.spec.spec,
             fs_hz,
             start_ns: block.start_ns,

@@ -14,7 +14,7 @@
 
 use geartwin::diagnostics::drivetrain::{
     diagnose_drivetrain, drivetrain_windows, ChannelInput, DrivetrainConfig, DrivetrainInput,
-    DrivetrainSpec, DrivetrainWindow, FeatureRole, ReferenceSpeed,
+    DrivetrainSpec, DrivetrainWindow, FeatureKey, ReferenceSpeed,
 };
 use geartwin::diagnostics::drivetrain_baseline::{
     DrivetrainBaseline, DrivetrainHealth, DrivetrainLearnConfig,
@@ -159,27 +159,23 @@ fn expected_gear(file: &str) -> Option<&'static str> {
 /// Windows of every record, computed once.
 struct Windows {
     per_record: Vec<Vec<DrivetrainWindow>>,
-    names: Vec<String>,
-    roles: Vec<FeatureRole>,
+    keys: Vec<FeatureKey>,
 }
 
 fn windows_of(records: &[Record], spec: &DrivetrainSpec, use_tach: bool) -> Windows {
     let cfg = DrivetrainConfig::default();
     let mut per_record = Vec::new();
-    let (mut names, mut roles) = (Vec::new(), Vec::new());
+    let mut keys = Vec::new();
     for (i, r) in records.iter().enumerate() {
-        let (w, n, ro) =
+        let (w, k) =
             drivetrain_windows(&r.input(use_tach), spec, &cfg, i, Windowing::Count(WINDOWS))
                 .unwrap_or_else(|e| panic!("{}: {e}", r.file));
         per_record.push(w);
-        names = n;
-        roles = ro;
+        // Every record of one drivetrain and channel list has the same features.
+        assert!(keys.is_empty() || k == keys, "{}: other features", r.file);
+        keys = k;
     }
-    Windows {
-        per_record,
-        names,
-        roles,
-    }
+    Windows { per_record, keys }
 }
 
 fn learn(
@@ -195,8 +191,7 @@ fn learn(
     let len = records[train[0]].channels[0].1.len() / WINDOWS;
     DrivetrainBaseline::learn(
         &wins,
-        w.names.clone(),
-        w.roles.clone(),
+        w.keys.clone(),
         spec.clone(),
         records[train[0]].fs_hz,
         len as f64 / records[train[0]].fs_hz,
@@ -266,7 +261,7 @@ fn phm_leave_one_run_out(records: &[Record], config: &str, use_tach: bool) -> Ve
             .filter(|&j| j != i && owned[j].healthy)
             .collect();
         let b = learn(&w, &train, &spec, &owned);
-        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        let h = b.assess(&w.per_record[i], &w.keys).unwrap();
         rows.push(row(r, &h));
     }
     rows
@@ -467,7 +462,7 @@ fn spectraquest_speed_and_leave_one_load_out() {
     for &i in &healthy {
         let train: Vec<usize> = healthy.iter().copied().filter(|&j| j != i).collect();
         let b = learn(&w, &train, &spec, &records);
-        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        let h = b.assess(&w.per_record[i], &w.keys).unwrap();
         assert_eq!(
             h.verdict,
             Verdict::Unknown,
@@ -486,8 +481,7 @@ fn spectraquest_speed_and_leave_one_load_out() {
             .collect();
         let b2 = DrivetrainBaseline::learn(
             &unlabelled,
-            w.names.clone(),
-            w.roles.clone(),
+            w.keys.clone(),
             spec.clone(),
             12_800.0,
             b.window_s,
@@ -504,7 +498,7 @@ fn spectraquest_speed_and_leave_one_load_out() {
                 x
             })
             .collect();
-        let h2 = b2.assess(&test, &w.names).unwrap();
+        let h2 = b2.assess(&test, &w.keys).unwrap();
         let load = records[i].load.unwrap();
         if load > 0.0 && load < 40.0 {
             assert_eq!(
@@ -519,7 +513,7 @@ fn spectraquest_speed_and_leave_one_load_out() {
     }
     let b = learn(&w, &healthy, &spec, &records);
     for i in (0..records.len()).filter(|&i| !records[i].healthy) {
-        let h = b.assess(&w.per_record[i], &w.names).unwrap();
+        let h = b.assess(&w.per_record[i], &w.keys).unwrap();
         assert!(
             matches!(h.verdict, Verdict::Alert | Verdict::Danger),
             "{}: {}",
@@ -649,7 +643,7 @@ fn spectraquest_one_stage_leave_one_load_out_every_load() {
         let b = learn(&w, &train, &spec, &records);
         for class in ["h", "b"] {
             let i = records.iter().position(|r| r.file == name(class)).unwrap();
-            let h = b.assess(&w.per_record[i], &w.names).unwrap();
+            let h = b.assess(&w.per_record[i], &w.keys).unwrap();
             let right = match class {
                 "h" => h.verdict == Verdict::Healthy,
                 _ => matches!(h.verdict, Verdict::Alert | Verdict::Danger),
