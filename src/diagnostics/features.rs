@@ -1,4 +1,7 @@
-//! The feature vector of the model-free healthy baseline — defined here and nowhere else.
+//! The feature vector of one stage's diagnosis (`Diagnosis::features`), which the twin's
+//! defect-severity signature banks are built from and matched against
+//! ([`super::signatures`]) — defined here and nowhere else. (The drivetrain baseline has its
+//! own typed features, [`super::drivetrain::FeatureKey`].)
 //!
 //! Choice (from the SpectraQuest data, `shared/data/spectraquest-gfd/README.md`): ratio
 //! indicators barely separate healthy from broken-tooth records, while the *absolute* level of
@@ -7,7 +10,7 @@
 //! the signal RMS, of the three mesh-harmonic amplitudes and of the four first-order sidebands of
 //! the first mesh harmonic (pinion and wheel shaft), alongside the logs of the TSA ratio
 //! indicators of both shafts. Logs make multiplicative changes additive and the moment ratios
-//! closer to Gaussian, which the Mahalanobis distance of [`super::baseline`] assumes.
+//! closer to Gaussian, which the bank's χ² match assumes.
 //!
 //! Line amplitudes come from the Hann amplitude spectrum of the record (`Diagnosis::sidebands`,
 //! Hz); ratio indicators from each shaft's TSA (`Diagnosis::indicators`, `indicators_wheel`).
