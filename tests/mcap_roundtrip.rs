@@ -271,7 +271,6 @@ fn protobuf_frames_read_back_with_their_descriptor_set() {
 /// numbers, types, labels, oneofs) as the set geartwin writes.
 #[test]
 fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
-    use std::process::Command;
     const PACKAGES: [&str; 4] = ["mcap", "mcap-protobuf-support", "protobuf", "grpcio-tools"];
     common::ensure_python_packages(
         "import mcap, mcap_protobuf.decoder, google.protobuf, grpc_tools",
@@ -280,21 +279,8 @@ fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
     let dir = temp_dir("python-protobuf");
     let file = dir.join("mixed.mcap");
     let frames = write_mixed(&file, "wt-py", 1.0, 2);
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_protobuf.py");
     let proto = concat!(env!("CARGO_MANIFEST_DIR"), "/schemas/VibrationFrame.proto");
-    let out = Command::new("python3")
-        .arg(script)
-        .arg(&file)
-        .arg(proto)
-        .output()
-        .expect("python runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let v = common::python_json("read_protobuf.py", [file.as_os_str(), proto.as_ref()]);
     assert_eq!(v["json_frames"], 2);
     assert_eq!(v["schema"]["name"], "geartwin.VibrationFrame");
     assert_eq!(v["schema"]["encoding"], "protobuf");
@@ -345,18 +331,7 @@ fn python_reads_the_protobuf_frames_and_protoc_agrees_with_the_descriptor() {
         "{versions:?}"
     );
     // The generic reader counts the protobuf frames and flags nothing.
-    let generic = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/read_mcap.py");
-    let out = Command::new("python3")
-        .arg(generic)
-        .arg(&file)
-        .output()
-        .expect("python runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let g = common::python_json("read_mcap.py", [&file]);
     assert_eq!(g["per_schema"]["geartwin.VibrationFrame"], frames.len() - 2);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -128,20 +128,7 @@ fn python_subscribes_and_reads_the_recording() {
         "no alarm for py-p40: {seen}"
     );
 
-    let out = Command::new("python3")
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/python/read_mcap.py"
-        ))
-        .arg(&mcap)
-        .output()
-        .expect("python reader runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let counts: serde_json::Value = serde_json::from_slice(&out.stdout).expect("counts json");
+    let counts = common::python_json("read_mcap.py", [&mcap]);
     for (topic, n) in &stats.per_topic {
         assert_eq!(
             counts["per_topic"][topic].as_u64(),
@@ -357,21 +344,11 @@ fn drivetrain_page(url: &str, asset: &str, dir: &std::path::Path) -> serde_json:
     );
     let shots = dir.join("shots");
     std::fs::create_dir_all(&shots).expect("shots dir");
-    let run = Command::new("python3")
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/python/board_drivetrain.py"
-        ))
-        .args(["--url", url, "--asset", asset, "--out"])
-        .arg(&shots)
-        .output()
-        .expect("python runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    serde_json::from_slice(&run.stdout).expect("json")
+    let shots = shots.to_string_lossy();
+    common::python_json(
+        "board_drivetrain.py",
+        ["--url", url, "--asset", asset, "--out", &shots],
+    )
 }
 
 /// The page of the broken idler pinion's asset: every gear (4) and bearing (6) of the helical

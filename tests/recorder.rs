@@ -144,21 +144,11 @@ fn python_read(path: &Path, allow_truncated: bool) -> Option<serde_json::Value> 
         eprintln!("python3 with mcap and jsonschema not found: the Python check is skipped");
         return None;
     }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_mcap.py");
-    let mut cmd = Command::new("python3");
-    cmd.arg(&script).arg(path);
+    let mut args = vec![path.as_os_str()];
     if allow_truncated {
-        cmd.arg("--allow-truncated");
+        args.push("--allow-truncated".as_ref());
     }
-    let out = cmd.output().expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "read_mcap.py {}: {}\n{}",
-        path.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    Some(serde_json::from_slice(&out.stdout).expect("read_mcap.py prints JSON"))
+    Some(common::python_json("read_mcap.py", args))
 }
 
 fn validator(schema: &SchemaDef) -> jsonschema::Validator {

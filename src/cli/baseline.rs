@@ -205,7 +205,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
         set.bins.len(),
         set.describe_bins(),
         set.window_s,
-        set.features.len(),
+        set.feature_keys.len(),
         set.z_limit()?,
         args.out.display()
     );
@@ -230,7 +230,7 @@ fn show(args: ShowArgs) -> Result<()> {
     }
     println!(
         "features ({}), alarm at |z| >= {:.2}; bins: {}",
-        set.features.len(),
+        set.feature_keys.len(),
         set.z_limit()?,
         set.describe_bins()
     );

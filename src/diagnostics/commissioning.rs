@@ -30,7 +30,7 @@
 
 use super::drivetrain::{DrivetrainSpec, DrivetrainWindow, FeatureKey};
 use super::drivetrain_baseline::{
-    same_load, DrivetrainBaseline, DrivetrainLearnConfig, OperatingBin,
+    key_mismatch, same_load, DrivetrainBaseline, DrivetrainLearnConfig, OperatingBin,
 };
 use super::error::{DiagError, DiagResult};
 use crate::analysis::stats::median;
@@ -504,14 +504,13 @@ impl Commissioning {
                 &DrivetrainLearnConfig::default(),
             )
         });
-        if learned.features.as_slice() != w.keys {
+        if learned.feature_keys.as_slice() != w.keys {
             return Err(DiagError::InvalidParameter {
                 name: "commission",
                 reason: format!(
-                    "the window gives {} features, the commissioned bins have {} (channels or \
-                     gearbox changed?); `reset` the commissioning to learn anew",
-                    w.keys.len(),
-                    learned.features.len()
+                    "the window's features are not the commissioned bins' (channels or gearbox \
+                     changed?): {}; `reset` the commissioning to learn anew",
+                    key_mismatch(&learned.feature_keys, w.keys)
                 ),
             });
         }

@@ -156,8 +156,9 @@ pub struct DrivetrainBaseline {
     pub window_s: f64,
     /// The kinematics it was learned with.
     pub drivetrain: DrivetrainSpec,
-    /// What each feature measures, in the order of the bins' statistics.
-    pub features: Vec<FeatureKey>,
+    /// What each feature measures, in the order of the bins' statistics (JSON `features`).
+    #[serde(rename = "features")]
+    pub feature_keys: Vec<FeatureKey>,
     /// Learning settings.
     pub learn: DrivetrainLearnConfig,
     /// Training records used.
@@ -196,20 +197,19 @@ impl TryFrom<BaselineDocument> for DrivetrainBaseline {
 
     fn try_from(d: BaselineDocument) -> Result<Self, String> {
         let (version, features) = if d.version == 1 {
-            (
-                DRIVETRAIN_BASELINE_VERSION,
-                keys_of_version_1(&d.feature_names, &d.feature_roles)?,
-            )
+            let keys = keys_of_version_1(&d.feature_names, &d.feature_roles, &d.drivetrain)?;
+            (DRIVETRAIN_BASELINE_VERSION, keys)
         } else {
             (d.version, d.features)
         };
+        check_bins_hold(&d.bins, features.len())?;
         Ok(Self {
             format: d.format,
             version,
             fs_hz: d.fs_hz,
             window_s: d.window_s,
             drivetrain: d.drivetrain,
-            features,
+            feature_keys: features,
             learn: d.learn,
             sources: d.sources,
             skipped: d.skipped,
@@ -218,10 +218,48 @@ impl TryFrom<BaselineDocument> for DrivetrainBaseline {
     }
 }
 
-/// The keys of a version-1 document: its names were `channel/component/quantity`, and
-/// `channel/rms` for the overall level (role `signal`); the channel is what precedes the first
-/// `/` (the component, for the overall level: none).
-fn keys_of_version_1(names: &[String], roles: &[FeatureRole]) -> Result<Vec<FeatureKey>, String> {
+/// Where two feature lists part: their lengths, and the first position whose keys differ, with
+/// both keys (name and role), for messages.
+pub(crate) fn key_mismatch(learned: &[FeatureKey], given: &[FeatureKey]) -> String {
+    let first = learned.iter().zip(given).position(|(a, b)| a != b);
+    let at = first.map_or(String::new(), |i| {
+        format!(
+            "; feature {i} is `{}` ({:?}) in the baseline, `{}` ({:?}) here",
+            learned[i], learned[i].role, given[i], given[i].role
+        )
+    });
+    format!(
+        "{} features learned, {} given{at}",
+        learned.len(),
+        given.len()
+    )
+}
+
+/// A document's features and every bin's statistics agree in number (and there are features).
+fn check_bins_hold(bins: &[OperatingBin], p: usize) -> Result<(), String> {
+    if p == 0 {
+        return Err("the document holds no features".into());
+    }
+    for (i, b) in bins.iter().enumerate() {
+        let lens = [b.mean.len(), b.within_sd.len(), b.between_sd.len()];
+        if lens.iter().any(|&n| n != p) {
+            return Err(format!(
+                "bin {i} holds {lens:?} statistics (mean, within_sd, between_sd) for {p} features"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The keys of a version-1 document, whose names were `channel/component/quantity` and
+/// `channel/rms` for the overall level: the component is the one the role names in the
+/// document's drivetrain, the quantity follows it, and the channel is what precedes it (a
+/// channel or component may itself hold a `/`).
+fn keys_of_version_1(
+    names: &[String],
+    roles: &[FeatureRole],
+    drivetrain: &DrivetrainSpec,
+) -> Result<Vec<FeatureKey>, String> {
     if names.len() != roles.len() {
         return Err(format!(
             "version 1: {} feature names but {} roles",
@@ -233,18 +271,39 @@ fn keys_of_version_1(names: &[String], roles: &[FeatureRole]) -> Result<Vec<Feat
         .iter()
         .zip(roles)
         .map(|(name, role)| {
-            let bad = || format!("version 1: feature name `{name}` is not channel/…/quantity");
-            let (rest, quantity) = name.rsplit_once('/').ok_or_else(bad)?;
-            let (channel, component) = match role {
-                FeatureRole::Signal => (rest, None),
-                _ => rest
-                    .split_once('/')
-                    .map(|(c, comp)| (c, Some(comp)))
-                    .ok_or_else(bad)?,
+            let component = component_of(role, drivetrain)
+                .ok_or_else(|| format!("version 1: `{name}`: {role:?} is not in the drivetrain"))?;
+            let split = match component {
+                Some(c) => name.rsplit_once(&format!("/{c}/")),
+                None => name.rsplit_once('/'),
             };
+            let bad = || {
+                let c = component.unwrap_or("");
+                format!("version 1: feature name `{name}` is not channel/{c}/quantity")
+            };
+            let (channel, quantity) = split
+                .filter(|(ch, q)| !ch.is_empty() && !q.is_empty())
+                .ok_or_else(bad)?;
             Ok(FeatureKey::new(channel, component, quantity, *role))
         })
         .collect()
+}
+
+/// The name of the stage, gear or bearing a role describes (`Some(None)` for the overall level;
+/// `None` where the drivetrain has no such part).
+fn component_of<'a>(role: &FeatureRole, d: &'a DrivetrainSpec) -> Option<Option<&'a str>> {
+    let stage = |s: usize| d.stages.get(s);
+    let name = match *role {
+        FeatureRole::Stage { stage: s, .. } | FeatureRole::StageRatio { stage: s } => {
+            &stage(s)?.name
+        }
+        FeatureRole::Gear { stage: s, gear } | FeatureRole::GearRatio { stage: s, gear } => {
+            &stage(s)?.gears.get(gear)?.name
+        }
+        FeatureRole::Bearing { bearing } => &d.bearings.get(bearing)?.name,
+        FeatureRole::Signal => return Some(None),
+    };
+    Some(Some(name.as_str()))
 }
 
 /// A feature's deviation from the baseline.
@@ -567,7 +626,7 @@ impl DrivetrainBaseline {
             fs_hz,
             window_s,
             drivetrain,
-            features,
+            feature_keys: features,
             learn: *cfg,
             sources,
             skipped,
@@ -592,7 +651,7 @@ impl DrivetrainBaseline {
             fs_hz,
             window_s,
             drivetrain,
-            features,
+            feature_keys: features,
             learn: *cfg,
             sources,
             skipped: Vec::new(),
@@ -609,7 +668,7 @@ impl DrivetrainBaseline {
         windows: &[DrivetrainWindow],
         others: &[OperatingBin],
     ) -> DiagResult<&OperatingBin> {
-        let p = self.features.len();
+        let p = self.feature_keys.len();
         check_windows(windows, p, "windows of the bin to arm")?;
         let group: Vec<&DrivetrainWindow> = windows.iter().collect();
         let mut bin = [learn_bin(&group, p)];
@@ -678,12 +737,12 @@ impl DrivetrainBaseline {
 
     /// Each feature's role, in order.
     fn roles(&self) -> impl Iterator<Item = &FeatureRole> {
-        self.features.iter().map(|k| &k.role)
+        self.feature_keys.iter().map(|k| &k.role)
     }
 
     /// The alarm limit on |z| for this baseline's number of features.
     pub fn z_limit(&self) -> DiagResult<f64> {
-        let p = self.features.len().max(1) as f64;
+        let p = self.feature_keys.len().max(1) as f64;
         Ok(chi2_quantile(1, 1.0 - self.learn.alpha / p)?.sqrt())
     }
 
@@ -694,19 +753,13 @@ impl DrivetrainBaseline {
         features: &[FeatureKey],
     ) -> DiagResult<DrivetrainHealth> {
         let z_limit = self.z_limit()?;
-        if features != self.features.as_slice() {
-            let missing: Vec<String> = self
-                .features
-                .iter()
-                .filter(|k| !features.contains(k))
-                .take(5)
-                .map(FeatureKey::name)
-                .collect();
+        if features != self.feature_keys.as_slice() {
             return Err(DiagError::InvalidParameter {
                 name: "baseline",
                 reason: format!(
                     "the record's features differ from the baseline's (channels, drivetrain or \
-                     bearings changed?); missing for example: {missing:?}"
+                     bearings changed?): {}",
+                    key_mismatch(&self.feature_keys, features)
                 ),
             });
         }
@@ -733,18 +786,18 @@ impl DrivetrainBaseline {
         let m = windows.len().max(1) as f64;
         let tau = self.learn.tau_ln;
         let load_unseen = bin.load_nm.is_none();
-        let devs: Vec<FeatureDeviation> = (0..self.features.len())
+        let devs: Vec<FeatureDeviation> = (0..self.feature_keys.len())
             .map(|i| {
                 let x = median(&windows.iter().map(|w| w.values[i]).collect::<Vec<_>>());
                 let sw = bin.within_sd[i];
-                let level = self.features[i].role.is_level();
+                let level = self.feature_keys[i].role.is_level();
                 // A ratio is the difference of two log levels, each repeatable to τ.
                 let tau_i = if level {
                     tau
                 } else {
                     std::f64::consts::SQRT_2 * tau
                 };
-                let tau_load = if load_unseen && self.features[i].role.follows_load() {
+                let tau_load = if load_unseen && self.feature_keys[i].role.follows_load() {
                     self.learn.tau_load_ln
                 } else {
                     0.0
@@ -755,7 +808,7 @@ impl DrivetrainBaseline {
                     + sw * sw * (std::f64::consts::FRAC_PI_2 / m + 1.0 / bin.n_windows as f64);
                 let d = x - bin.mean[i];
                 FeatureDeviation {
-                    feature: self.features[i].name(),
+                    feature: self.feature_keys[i].name(),
                     change_db: d * 20.0 / std::f64::consts::LN_10,
                     z: d / var.sqrt(),
                 }
@@ -846,12 +899,12 @@ impl DrivetrainBaseline {
                 self.window_s
             )));
         }
-        if self.features.len() != features || self.drivetrain.stages != spec.stages {
+        if self.feature_keys.len() != features || self.drivetrain.stages != spec.stages {
             return Err(invalid(format!(
                 "the baseline was learned on another drivetrain or other channels (baseline: {} \
                  features from {}; this record: {} features from channels {}); learn it with \
                  the same gearbox and channels",
-                self.features.len(),
+                self.feature_keys.len(),
                 self.sources.join(", "),
                 features,
                 input
@@ -1128,7 +1181,7 @@ fn unique_mesh_line(spec: &DrivetrainSpec, s: usize, h: usize) -> bool {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::diagnostics::drivetrain::{DrivetrainSpec, GearSpec, StageSpec};
+    use crate::diagnostics::drivetrain::{BearingSpec, DrivetrainSpec, GearSpec, StageSpec};
     use crate::drivetrain::{GearRole, StageKind};
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
@@ -1453,15 +1506,36 @@ pub(crate) mod tests {
     #[test]
     fn a_version_1_document_reads_with_its_keys_recovered() {
         let mut b = learn(&run(0, 30.0, [0.0; 3], 8, 21));
-        b.features = vec![
-            FeatureKey::new("acc x", Some("stage 1"), "mesh1", roles()[0]),
-            FeatureKey::new("acc x", Some("pinion 20T"), "sidebands", roles()[1]),
-            FeatureKey::new("acc x", None, "rms", FeatureRole::Signal),
+        b.drivetrain.bearings = vec![BearingSpec {
+            name: "in, drive end".into(),
+            shaft: "in".into(),
+            shaft_ratio: 1.0,
+            ftf: 0.4,
+            bpfo: 3.1,
+            bpfi: 4.9,
+            bsf: 2.0,
+        }];
+        // A channel named with a `/`, as a TDMS group/channel column is.
+        b.feature_keys = vec![
+            FeatureKey::new(
+                "g/acc",
+                Some("s"),
+                "mesh2:mesh1",
+                FeatureRole::StageRatio { stage: 0 },
+            ),
+            FeatureKey::new(
+                "g/acc",
+                Some("in, drive end"),
+                "bpfo",
+                FeatureRole::Bearing { bearing: 0 },
+            ),
+            FeatureKey::new("g/acc", None, "rms", FeatureRole::Signal),
         ];
         let mut v = serde_json::to_value(&b).unwrap();
         let doc = v.as_object_mut().unwrap();
         let keys = doc.remove("features").unwrap();
-        let names: Vec<String> = b.features.iter().map(FeatureKey::name).collect();
+        let names: Vec<String> = b.feature_keys.iter().map(FeatureKey::name).collect();
+        assert_eq!(names[1], "g/acc/in, drive end/bpfo");
         let roles: Vec<serde_json::Value> = keys
             .as_array()
             .unwrap()
@@ -1473,13 +1547,28 @@ pub(crate) mod tests {
         doc.insert("version".into(), serde_json::json!(1));
         let back = DrivetrainBaseline::from_json(&v.to_string()).unwrap();
         assert_eq!(back, b);
-        doc_with_bad_name_is_refused(v);
+        let mut bad = v.clone();
+        bad["feature_names"][0] = serde_json::json!("mesh2:mesh1");
+        let e = DrivetrainBaseline::from_json(&bad.to_string()).unwrap_err();
+        assert!(e.contains("`mesh2:mesh1` is not channel/s/quantity"), "{e}");
+        let mut bad = v;
+        bad["feature_names"].as_array_mut().unwrap().pop();
+        let e = DrivetrainBaseline::from_json(&bad.to_string()).unwrap_err();
+        assert!(e.contains("2 feature names but 3 roles"), "{e}");
     }
 
-    fn doc_with_bad_name_is_refused(mut v: serde_json::Value) {
-        v["feature_names"][0] = serde_json::json!("mesh1");
+    /// A document whose bins do not hold one statistic per feature is refused on reading, not
+    /// left to fail (or index out of range) when a window is judged.
+    #[test]
+    fn a_document_whose_bins_do_not_fit_its_features_is_refused() {
+        let b = learn(&run(0, 30.0, [0.0; 3], 8, 22));
+        let mut v = serde_json::to_value(&b).unwrap();
+        v["bins"][0]["mean"].as_array_mut().unwrap().pop();
         let e = DrivetrainBaseline::from_json(&v.to_string()).unwrap_err();
-        assert!(e.contains("`mesh1` is not channel/…/quantity"), "{e}");
+        assert!(e.contains("bin 0 holds [2, 3, 3] statistics"), "{e}");
+        v["features"] = serde_json::json!([]);
+        let e = DrivetrainBaseline::from_json(&v.to_string()).unwrap_err();
+        assert!(e.contains("holds no features"), "{e}");
     }
 
     /// A one-stage baseline of an earlier geartwin is refused with what to do, not with a

@@ -115,7 +115,8 @@ pub struct ResidualMoments {
     pub wheel_m4: f64,
 }
 
-/// The feature vector of the baseline (names from [`crate::diagnostics::features`]).
+/// The feature vector of one stage that the twin's signature banks hold (names from
+/// [`crate::diagnostics::features`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct FeatureValues {
@@ -169,7 +170,7 @@ pub struct Diagnosis {
     pub signal_rms: f64,
     /// Poincaré features (`None` when disabled).
     pub poincare: Option<PoincareFeatures>,
-    /// The baseline feature vector of this signal.
+    /// The signature-bank feature vector of this signal.
     pub features: FeatureValues,
     /// The drivetrain baseline's health indicator of the window (absent without a baseline or
     /// out of its bins; [`crate::diagnostics::drivetrain_baseline`]).

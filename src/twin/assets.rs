@@ -423,7 +423,7 @@ fn load_baseline(
     }
     // The baseline's features are named by channel: every one must be the asset's.
     let names: BTreeSet<&str> = channels.iter().map(|c| c.name.as_str()).collect();
-    let learned: BTreeSet<&str> = b.features.iter().map(|k| k.channel.as_str()).collect();
+    let learned: BTreeSet<&str> = b.feature_keys.iter().map(|k| k.channel.as_str()).collect();
     if learned != names {
         return Err(format!(
             "{} was learned on channels [{}], the asset lists [{}]; give the same channels",

@@ -713,7 +713,7 @@ impl DrivetrainAsset {
         input: &DrivetrainInput,
     ) -> crate::diagnostics::error::DiagResult<usize> {
         if let Some(b) = &self.spec.baseline {
-            return b.check_record(input, &self.spec.spec, b.features.len());
+            return b.check_record(input, &self.spec.spec, b.feature_keys.len());
         }
         let len = input.channels.first().map_or(0, |c| c.samples.len());
         let w = (self.spec.analysis_window_s * input.fs_hz).round() as usize;

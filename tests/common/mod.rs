@@ -47,6 +47,29 @@ pub fn ensure_python_packages(check: &str, packages: &[&str]) {
     }
 }
 
+/// Runs `tests/python/<script>` with `args` under `python3`, asserts that it exited with
+/// success (its stderr and stdout in the message) and returns what it printed as JSON.
+pub fn python_json<I, S>(script: &str, args: I) -> serde_json::Value
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/");
+    let out = Command::new("python3")
+        .arg(format!("{path}{script}"))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("python3 {script} does not start: {e}"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{script}: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("{script} printed no JSON ({e}): {stdout}"))
+}
+
 /// Runs the built `geartwin` binary with `args`.
 pub fn geartwin(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_geartwin"))

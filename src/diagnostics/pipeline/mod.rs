@@ -57,12 +57,10 @@ pub enum SpeedSource {
     Tach(Vec<f64>),
     /// A known, constant pinion shaft frequency (Hz).
     ShaftHz(f64),
-    /// Estimated from the spectrum (mesh line, its harmonics and ±f_p sidebands).
+    /// Estimated from the spectrum (mesh line, its harmonics and ±f_p sidebands). (A window
+    /// of a record searched only around the record's speed is the drivetrain's
+    /// [`crate::diagnostics::drivetrain::ReferenceSpeed::EstimateInRange`].)
     Estimate,
-    /// Estimated as [`SpeedSource::Estimate`], with the mesh line searched only in this range
-    /// (Hz); the drivetrain searches a window around its record's estimate
-    /// ([`crate::diagnostics::drivetrain::DrivetrainConfig`]'s `window_search`).
-    EstimateInRange(f64, f64),
 }
 
 /// One signal to diagnose.

@@ -102,17 +102,13 @@ pub(super) fn resolve_speed(input: &SignalInput, cfg: &PipelineConfig) -> DiagRe
             check_positive(*f, "shaft_hz")?;
             (*f, SpeedKind::Given, None, synthetic(*f)?)
         }
-        SpeedSource::Estimate | SpeedSource::EstimateInRange(..) => {
-            let range = match input.speed {
-                SpeedSource::EstimateInRange(lo, hi) => Some((lo, hi)),
-                _ => None,
-            };
+        SpeedSource::Estimate => {
             let e = estimate_stage_speed(
                 input.samples,
                 input.fs_hz,
                 input.pinion_teeth,
                 input.wheel_teeth,
-                range,
+                None,
                 &speed_config(cfg),
             )?;
             (
