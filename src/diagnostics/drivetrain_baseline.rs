@@ -1217,6 +1217,19 @@ pub(crate) mod tests {
         }
     }
 
+    /// A bearing on the input shaft (its fault orders those of a small deep-groove bearing).
+    fn bearing(name: &str) -> BearingSpec {
+        BearingSpec {
+            name: name.into(),
+            shaft: "in".into(),
+            shaft_ratio: 1.0,
+            ftf: 0.4,
+            bpfo: 3.1,
+            bpfi: 4.9,
+            bsf: 2.0,
+        }
+    }
+
     pub(crate) fn roles() -> Vec<FeatureRole> {
         vec![
             FeatureRole::Stage {
@@ -1341,15 +1354,6 @@ pub(crate) mod tests {
     /// names the component it belongs to.
     #[test]
     fn the_suspect_may_be_a_bearing_or_a_distributed_fault() {
-        let bearing = |name: &str| super::super::drivetrain::BearingSpec {
-            name: name.into(),
-            shaft: "in".into(),
-            shaft_ratio: 1.0,
-            ftf: 0.4,
-            bpfo: 3.1,
-            bpfi: 4.9,
-            bsf: 2.0,
-        };
         let mut spec = spec();
         spec.bearings = vec![bearing("in, drive end"), bearing("in, free end")];
         let mut roles = roles();
@@ -1506,15 +1510,7 @@ pub(crate) mod tests {
     #[test]
     fn a_version_1_document_reads_with_its_keys_recovered() {
         let mut b = learn(&run(0, 30.0, [0.0; 3], 8, 21));
-        b.drivetrain.bearings = vec![BearingSpec {
-            name: "in, drive end".into(),
-            shaft: "in".into(),
-            shaft_ratio: 1.0,
-            ftf: 0.4,
-            bpfo: 3.1,
-            bpfi: 4.9,
-            bsf: 2.0,
-        }];
+        b.drivetrain.bearings = vec![bearing("in, drive end")];
         // A channel named with a `/`, as a TDMS group/channel column is.
         b.feature_keys = vec![
             FeatureKey::new(
