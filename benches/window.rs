@@ -53,7 +53,7 @@ fn one_channel(c: &mut Criterion) {
         samples_per_rev: samples_per_rev(
             config.pinion.teeth as usize,
             shaft_hz,
-            record.fs_hz,
+            record.signals.fs_hz,
             cfg.min_samples_per_rev,
         ),
         ..OrderTrackConfig::default()
@@ -61,8 +61,14 @@ fn one_channel(c: &mut Criterion) {
     group.bench_function("order_track_pinion", |b| {
         b.iter(|| {
             black_box(
-                order_track(&record.samples[0], record.fs_hz, record.t0_s, &tach, &ot)
-                    .expect("revolutions"),
+                order_track(
+                    record.signals.samples(0),
+                    record.signals.fs_hz,
+                    record.signals.t0_s,
+                    &tach,
+                    &ot,
+                )
+                .expect("revolutions"),
             )
         })
     });
@@ -72,7 +78,7 @@ fn one_channel(c: &mut Criterion) {
 fn eight_channels(c: &mut Criterion) {
     let (config, record) = record(&Channel::ACCELEROMETERS);
     let cfg = PipelineConfig::default();
-    let inputs: Vec<SignalInput> = (0..record.samples.len())
+    let inputs: Vec<SignalInput> = (0..record.signals.channels.len())
         .map(|i| input(&record, &config, i))
         .collect();
     let mut group = c.benchmark_group("window");

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 /// The library's top-level modules, lowest layer first. A module may import from the ones
 /// before it, never from itself-or-later ones (its own submodules aside).
 const LAYERS: &[&str] = &[
+    "signal",
     "model",
     "drivetrain",
     "analysis",

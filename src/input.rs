@@ -83,6 +83,8 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+use crate::signal::{SignalChannel, Signals};
+
 /// Errors while reading a signal file; each names the file and, where it applies, the line.
 #[derive(Debug, Error)]
 pub enum InputError {
@@ -252,15 +254,6 @@ impl ColumnSelector {
     }
 }
 
-/// One column read from a file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Column {
-    /// Its header name (MAT: variable or `name[j]`; WAV: `chN`; TDMS: channel name).
-    pub name: String,
-    /// Its values, one per data row (sample), in file order.
-    pub values: Vec<f64>,
-}
-
 /// The file formats [`read_signal_file`] reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FileFormat {
@@ -299,8 +292,8 @@ impl fmt::Display for FileFormat {
 /// The selected signals of a file, with the sample rate the file states.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalFile {
-    /// The selected columns, in the order of the selectors.
-    pub columns: Vec<Column>,
+    /// The selected columns, variables or channels, in the order of the selectors.
+    pub channels: Vec<SignalChannel>,
     /// The sample rate stated in the file (Hz): MAT `fs` variable, WAV header, TDMS
     /// `1/wf_increment`; `None` for CSV or when the file states none.
     pub fs_hz: Option<f64>,
@@ -308,12 +301,23 @@ pub struct SignalFile {
     pub format: FileFormat,
 }
 
+impl SignalFile {
+    /// The file's channels as signals sampled at `fs_hz` from 0 s.
+    pub fn into_signals(self, fs_hz: f64) -> Signals {
+        Signals {
+            fs_hz,
+            t0_s: 0.0,
+            channels: self.channels,
+        }
+    }
+}
+
 /// Reads the selected signals of a CSV, gzip CSV, MAT, WAV or TDMS file, detecting the format
 /// from its first bytes (module docs).
 pub fn read_signal_file(path: &Path, select: &[ColumnSelector]) -> Result<SignalFile, InputError> {
     match detect(path)? {
         FileFormat::Csv => Ok(SignalFile {
-            columns: read_columns(path, select)?,
+            channels: read_columns(path, select)?,
             fs_hz: None,
             format: FileFormat::Csv,
         }),
@@ -398,10 +402,10 @@ fn pick(
 fn finish(
     path: &Path,
     format: FileFormat,
-    columns: Vec<Column>,
+    columns: Vec<SignalChannel>,
     fs_hz: Option<f64>,
 ) -> Result<SignalFile, InputError> {
-    if let Some(c) = columns.iter().find(|c| c.values.is_empty()) {
+    if let Some(c) = columns.iter().find(|c| c.samples.is_empty()) {
         return Err(InputError::Format {
             path: path.to_path_buf(),
             format,
@@ -409,11 +413,11 @@ fn finish(
         });
     }
     check_finite(path, format, &columns)?;
-    let len = columns.first().map_or(0, |c| c.values.len());
-    if columns.iter().any(|c| c.values.len() != len) {
+    let len = columns.first().map_or(0, |c| c.samples.len());
+    if columns.iter().any(|c| c.samples.len() != len) {
         let each: Vec<String> = columns
             .iter()
-            .map(|c| format!("{}: {}", c.name, c.values.len()))
+            .map(|c| format!("{}: {}", c.name, c.samples.len()))
             .collect();
         return Err(InputError::Mismatch {
             path: path.to_path_buf(),
@@ -421,20 +425,24 @@ fn finish(
         });
     }
     Ok(SignalFile {
-        columns,
+        channels: columns,
         fs_hz,
         format,
     })
 }
 
 /// [`InputError::NonFinite`] for the first non-finite sample, counting all of them.
-fn check_finite(path: &Path, format: FileFormat, columns: &[Column]) -> Result<(), InputError> {
+fn check_finite(
+    path: &Path,
+    format: FileFormat,
+    columns: &[SignalChannel],
+) -> Result<(), InputError> {
     let count: usize = columns
         .iter()
-        .map(|c| c.values.iter().filter(|v| !v.is_finite()).count())
+        .map(|c| c.samples.iter().filter(|v| !v.is_finite()).count())
         .sum();
     let first = columns.iter().find_map(|c| {
-        let i = c.values.iter().position(|v| !v.is_finite())?;
+        let i = c.samples.iter().position(|v| !v.is_finite())?;
         Some((c, i))
     });
     match first {
@@ -444,7 +452,7 @@ fn check_finite(path: &Path, format: FileFormat, columns: &[Column]) -> Result<(
             format,
             column: c.name.clone(),
             index,
-            value: c.values[index],
+            value: c.samples[index],
             count,
         }),
     }
@@ -561,15 +569,15 @@ mod tests {
         let f = read_signal_file(&p, &[ColumnSelector::Named("a1".into())]).expect("csv");
         assert_eq!(f.format, FileFormat::Csv);
         assert_eq!(f.fs_hz, None);
-        assert_eq!(f.columns[0].values, vec![1.5, 2.5]);
+        assert_eq!(f.channels[0].samples, vec![1.5, 2.5]);
     }
 
     #[test]
     fn finish_checks_lengths_and_finiteness() {
         let p = Path::new("x.mat");
-        let col = |name: &str, values: Vec<f64>| Column {
+        let col = |name: &str, values: Vec<f64>| SignalChannel {
             name: name.into(),
-            values,
+            samples: values,
         };
         let e = finish(
             p,

@@ -14,6 +14,8 @@
 //!                            input (files) ─┘        plot (figures of analysis and diagnostics)
 //! ```
 //!
+//! - [`signal`]: the one multichannel signal type (rate, start time, named channels), owned or
+//!   borrowed, that DAQ blocks, files, windows and the drivetrain input all are;
 //! - [`model`]: the nonlinear 8-DOF helical gear pair (physics only, no I/O);
 //! - [`drivetrain`]: the description of a gearbox (shafts, stages, bearings, tach) and its
 //!   kinematics;
@@ -55,9 +57,9 @@
 //! let model = GearModel::new(&config)?;
 //! let record = acquire(&model, 2.0, &SensorConfig::default())?;
 //! let input = SignalInput {
-//!     samples: &record.samples[0],
-//!     fs_hz: record.fs_hz,
-//!     t0_s: record.t0_s,
+//!     samples: record.signals.samples(0),
+//!     fs_hz: record.signals.fs_hz,
+//!     t0_s: record.signals.t0_s,
 //!     pinion_teeth: config.pinion.teeth as usize,
 //!     wheel_teeth: config.wheel.teeth as usize,
 //!     speed: SpeedSource::Tach(record.pinion_tach_s.clone()),
@@ -89,6 +91,7 @@ pub mod model;
 pub mod plot;
 pub mod record;
 pub mod rig;
+pub mod signal;
 pub mod stream;
 pub mod twin;
 

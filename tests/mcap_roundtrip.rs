@@ -54,8 +54,23 @@ fn acquired_recording_reads_back_and_diagnoses() {
     );
     assert_eq!(frames[0].schema_version, 2, "the rig publishes version 2");
     assert_eq!(op.speed_shaft.as_deref(), Some("pinion"));
-    let a = geartwin::twin::assembly::assemble(&frames, None, None).unwrap();
+    let a = geartwin::twin::assembly::assemble(&frames, None, &[]).unwrap();
     assert_eq!(a.load_nm, Some(234.0));
+    assert_eq!(
+        a.signals.names().collect::<Vec<_>>(),
+        [&frames[0].channels[0].name]
+    );
+    // Both channels at once: one multichannel record, each channel its frames' samples in order.
+    let names: Vec<String> = frames[0].channels.iter().map(|c| c.name.clone()).collect();
+    let both = geartwin::twin::assembly::assemble(&frames, None, &names).unwrap();
+    assert_eq!(both.signals.check(), Ok(frames.len() * 25_600));
+    for (k, name) in names.iter().enumerate() {
+        let joined: Vec<f64> = frames
+            .iter()
+            .flat_map(|f| f.channels[k].samples.iter().copied())
+            .collect();
+        assert_eq!(both.signals.channel(name), Some(joined.as_slice()));
+    }
     for (i, f) in frames.iter().enumerate() {
         assert_eq!(f.sequence, i as u64);
         assert_eq!(f.sample_rate_hz, 25_600.0);
@@ -135,14 +150,18 @@ fn assembly_reports_gaps_repeats_and_bad_samples() {
     frames[3].channels[0].samples[10] = f64::NAN;
     let repeated = frames[1].clone();
     frames.insert(2, repeated);
-    let a = assemble(&frames, None, None).unwrap();
+    let a = assemble(&frames, None, &[]).unwrap();
     let text = a.problems.join("\n");
+    let bad = format!(
+        "frame 3: channel `{}` sample 10 is not finite",
+        frames[4].channels[0].name
+    );
     assert!(text.contains("frame 1: sequence repeated"), "{text}");
-    assert!(text.contains("frame 3: sample 10 is not finite"), "{text}");
+    assert!(text.contains(&bad), "{text}");
     assert!(text.contains("frame 4: does not follow frame 2"), "{text}");
     assert_eq!(a.frames_used, 3, "frames 0, 1, 2 form the longest run");
-    assert_eq!(a.samples.len(), 3 * 25_600);
-    let err = assemble(&frames, Some("nope"), None).unwrap_err();
+    assert_eq!(a.signals.len(), 3 * 25_600);
+    let err = assemble(&frames, Some("nope"), &[]).unwrap_err();
     assert!(err.to_string().contains("gearbox-1"), "{err}");
 }
 

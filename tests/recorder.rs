@@ -134,21 +134,15 @@ fn counts_by_topic_mcap_stream(bytes: &[u8]) -> (BTreeMap<String, u64>, Option<S
     (counts, error)
 }
 
-/// Python's non-seeking reader on `path`, if python3 with `mcap` and `jsonschema` is here.
-fn python_read(path: &Path, allow_truncated: bool) -> Option<serde_json::Value> {
-    let have = Command::new("python3")
-        .args(["-c", "import mcap, jsonschema"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        eprintln!("python3 with mcap and jsonschema not found: the Python check is skipped");
-        return None;
-    }
+/// Python's non-seeking reader on `path` (`mcap` and `jsonschema` installed first where they
+/// are missing; a failed install fails the test, it never skips the check).
+fn python_read(path: &Path, allow_truncated: bool) -> serde_json::Value {
+    common::ensure_python_packages("import mcap, jsonschema", &["mcap", "jsonschema"]);
     let mut args = vec![path.as_os_str()];
     if allow_truncated {
         args.push("--allow-truncated".as_ref());
     }
-    Some(common::python_json("read_mcap.py", args))
+    common::python_json("read_mcap.py", args)
 }
 
 fn validator(schema: &SchemaDef) -> jsonschema::Validator {
@@ -247,12 +241,11 @@ fn messages_of_several_schemas_read_back_with_every_reader() {
     assert_eq!(meta.metadata["node"], "test-node");
 
     // Python's non-seeking reader, each message validated against its schema.
-    if let Some(py) = python_read(&path, false) {
-        assert_eq!(py["messages"], n);
-        assert_eq!(py["per_topic"], serde_json::to_value(&expected).unwrap());
-        assert_eq!(py["encodings"], serde_json::json!([["jsonschema", "json"]]));
-        assert_eq!(py["metadata"]["geartwin"]["node"], "test-node");
-    }
+    let py = python_read(&path, false);
+    assert_eq!(py["messages"], n);
+    assert_eq!(py["per_topic"], serde_json::to_value(&expected).unwrap());
+    assert_eq!(py["encodings"], serde_json::json!([["jsonschema", "json"]]));
+    assert_eq!(py["metadata"]["geartwin"]["node"], "test-node");
 }
 
 #[test]
@@ -441,10 +434,9 @@ fn a_copy_taken_after_a_flush_holds_every_flushed_message() {
         error.is_some(),
         "the crate's streaming reader reports the missing end"
     );
-    if let Some(py) = python_read(&copy, true) {
-        assert_eq!(py["messages"], 40);
-        assert!(py["invalid"].as_array().unwrap().is_empty());
-    }
+    let py = python_read(&copy, true);
+    assert_eq!(py["messages"], 40);
+    assert!(py["invalid"].as_array().unwrap().is_empty());
 
     let stats = recorder.finish().unwrap();
     assert_eq!(stats.written, 80);
@@ -467,9 +459,8 @@ fn the_flush_timer_bounds_what_a_kill_loses() {
     std::fs::copy(&path, &copy).unwrap();
     let r = read_recording(&copy).unwrap();
     assert_eq!(r.message_count, 30, "{:?}", r.problems);
-    if let Some(py) = python_read(&copy, true) {
-        assert_eq!(py["messages"], 30);
-    }
+    let py = python_read(&copy, true);
+    assert_eq!(py["messages"], 30);
     recorder.finish().unwrap();
 }
 
@@ -533,6 +524,7 @@ fn a_killed_recorder_leaves_every_flushed_message() {
         .args([
             "--exact",
             "child_recording_until_killed",
+            "--ignored",
             "--nocapture",
             "--test-threads",
             "1",
@@ -566,17 +558,15 @@ fn a_killed_recorder_leaves_every_flushed_message() {
     let bytes = std::fs::read(&path).unwrap();
     let (counts, _) = counts_by_topic_mcap_stream(&bytes);
     assert_eq!(counts.values().sum::<u64>(), r.message_count);
-    if let Some(py) = python_read(&path, true) {
-        assert_eq!(py["messages"], r.message_count);
-    }
+    let py = python_read(&path, true);
+    assert_eq!(py["messages"], r.message_count);
 }
 
-/// The child of the test above; does nothing unless started by it.
+/// The child of the test above, run by it (ignored by a plain run: alone it has no folder).
 #[test]
+#[ignore = "the child process of a_killed_recorder_leaves_every_flushed_message"]
 fn child_recording_until_killed() {
-    let Some(dir) = std::env::var_os("GEARTWIN_KILL_CHILD_DIR") else {
-        return;
-    };
+    let dir = std::env::var_os("GEARTWIN_KILL_CHILD_DIR").expect("started by its parent test");
     let path = PathBuf::from(dir).join("killed.mcap");
     let mut c = config(RecordTarget::File(path));
     c.flush_interval = Duration::from_secs(3600);
@@ -712,10 +702,9 @@ fn a_full_disk_drops_counts_and_recording_resumes_on_a_tmpfs() {
     check_accounting(&stats, next);
     let last = read_recording(stats.files.last().unwrap()).unwrap();
     assert!(last.message_count >= 100);
-    if let Some(py) = python_read(&stats.files[0], true) {
-        let ours = read_recording(&stats.files[0]).unwrap().message_count;
-        assert_eq!(py["messages"], ours);
-    }
+    let py = python_read(&stats.files[0], true);
+    let ours = read_recording(&stats.files[0]).unwrap().message_count;
+    assert_eq!(py["messages"], ours);
 }
 
 /// Runs the recorder under a file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored) in a child
@@ -732,6 +721,7 @@ fn a_file_size_limit_drops_counts_and_recording_resumes() {
         .args([
             "--exact",
             "child_recording_under_a_file_size_limit",
+            "--ignored",
             "--nocapture",
             "--test-threads",
             "1",
@@ -751,12 +741,11 @@ fn a_file_size_limit_drops_counts_and_recording_resumes() {
     assert!(stats["files"].as_array().unwrap().len() >= 3, "{stats}");
 }
 
-/// The child of the test above; does nothing unless started by it.
+/// The child of the test above, run by it (ignored by a plain run: alone it has no folder).
 #[test]
+#[ignore = "the child process of a_file_size_limit_drops_counts_and_recording_resumes"]
 fn child_recording_under_a_file_size_limit() {
-    let Some(dir) = std::env::var_os("GEARTWIN_FSIZE_CHILD_DIR") else {
-        return;
-    };
+    let dir = std::env::var_os("GEARTWIN_FSIZE_CHILD_DIR").expect("started by its parent test");
     let dir = PathBuf::from(dir);
     // This process is the child's own: a global subscriber sees the recorder thread's warnings.
     let log = Captured::default();

@@ -253,7 +253,7 @@ fn message(
     defect: Option<DefectEstimate>,
     sensor_fault: Option<SensorFault>,
 ) -> DiagnosisMessage {
-    let start = s_to_ns(rec.t0_s);
+    let start = s_to_ns(rec.signals.t0_s);
     DiagnosisMessage {
         schema_version: SCHEMA_VERSION,
         asset: ASSET.into(),

@@ -13,16 +13,19 @@ ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 SRC = os.path.join(ROOT, "src")
 # Lowest layer first, as in src/architecture_tests.rs; placed in rows (one row per layer band).
 ROWS = [
+    ["signal"],
     ["model", "drivetrain"],
     ["analysis", "daq"],
     ["diagnostics", "input"],
     ["alarm"],
     ["stream"],
     ["record", "rig"],
-    ["twin", "plot"],
+    ["twin"],
+    ["plot"],
     ["cli"],
 ]
 ROLE = {
+    "signal": "multichannel signals",
     "model": "8-DOF gear pair",
     "drivetrain": "gearbox kinematics",
     "analysis": "sections, spectra, chaos",
@@ -39,24 +42,44 @@ ROLE = {
 }
 
 
-def top_level_imports():
-    deps = defaultdict(set)
+def rust_files():
+    """Every `.rs` file under src/: (its folder, its name, its normalised path)."""
     for dirpath, _, files in os.walk(SRC):
         for f in files:
-            if not f.endswith(".rs"):
-                continue
-            path = os.path.join(dirpath, f)
-            rel = os.path.relpath(path, SRC)
-            top = rel.split(os.sep)[0].removesuffix(".rs")
-            if top in ("lib", "main", "architecture_tests"):
-                continue
-            text = open(path, encoding="utf-8").read().split("#[cfg(test)]")[0]
-            text = re.sub(r"//.*", "", text)
-            pattern = r"\bgeartwin::([a-z_]+)" if top == "cli" else r"\bcrate::([a-z_]+)"
-            for m in re.finditer(pattern, text):
-                target = m.group(1)
-                if target != top and target in ROLE:
-                    deps[top].add(target)
+            if f.endswith(".rs"):
+                yield dirpath, f, os.path.normpath(os.path.join(dirpath, f))
+
+
+def test_only_files():
+    """Files of modules declared `#[cfg(test)] mod x;` (and `tests.rs`, `*_tests.rs`)."""
+    out = set()
+    for dirpath, f, path in rust_files():
+        if f == "tests.rs" or f.endswith("_tests.rs"):
+            out.add(path)
+        text = open(path, encoding="utf-8").read()
+        here = dirpath if f in ("mod.rs", "lib.rs") else os.path.join(dirpath, f[:-3])
+        for m in re.finditer(r"#\[cfg\(test\)\]\s*mod (\w+);", text):
+            out.add(os.path.normpath(os.path.join(here, m.group(1) + ".rs")))
+            out.add(os.path.normpath(os.path.join(here, m.group(1), "mod.rs")))
+    return out
+
+
+def top_level_imports():
+    deps = defaultdict(set)
+    tests = test_only_files()
+    for _, _, path in rust_files():
+        if path in tests:
+            continue
+        top = os.path.relpath(path, SRC).split(os.sep)[0].removesuffix(".rs")
+        if top in ("lib", "main", "architecture_tests"):
+            continue
+        text = open(path, encoding="utf-8").read().split("#[cfg(test)]\nmod tests {")[0]
+        text = re.sub(r"//.*", "", text)
+        pattern = r"\bgeartwin::([a-z_]+)" if top == "cli" else r"\bcrate::([a-z_]+)"
+        for m in re.finditer(pattern, text):
+            target = m.group(1)
+            if target != top and target in ROLE:
+                deps[top].add(target)
     return deps
 
 

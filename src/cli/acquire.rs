@@ -100,16 +100,16 @@ pub fn run(args: AcquireArgs) -> Result<()> {
     } else {
         Box::new(std::io::BufWriter::new(file))
     };
-    let names: Vec<&str> = record.channels.iter().map(|c| c.name()).collect();
+    let names: Vec<&str> = record.signals.names().collect();
     writeln!(out, "t_s,{},tach_pinion_v,tach_wheel_v", names.join(","))?;
     let pinion_period = 1.0 / model.derived.speeds.pinion_hz;
     let wheel_period = 1.0 / model.derived.speeds.wheel_hz;
-    let dt = 1.0 / record.fs_hz;
+    let dt = 1.0 / record.signals.fs_hz;
     for k in 0..record.len() {
         let t = record.time_s(k);
         write!(out, "{t}")?;
-        for ch in &record.samples {
-            write!(out, ",{}", ch[k])?;
+        for ch in &record.signals.channels {
+            write!(out, ",{}", ch.samples[k])?;
         }
         let p = pulse_level(t, &record.pinion_tach_s, pinion_period, dt);
         let w = pulse_level(t, &record.wheel_tach_s, wheel_period, dt);
@@ -121,7 +121,7 @@ pub fn run(args: AcquireArgs) -> Result<()> {
         "wrote {} samples × {} channels at {} Hz ({} pinion and {} wheel pulses) to {}",
         record.len(),
         names.len(),
-        record.fs_hz,
+        record.signals.fs_hz,
         record.pinion_tach_s.len(),
         record.wheel_tach_s.len(),
         args.out.display()
@@ -141,7 +141,7 @@ fn write_mcap(
         pinion_rpm: Some(config.operating.pinion_rpm),
         pinion_torque_nm: Some(config.load.pinion_torque_nm),
     };
-    let frame_len = record.fs_hz.round() as usize;
+    let frame_len = record.signals.fs_hz.round() as usize;
     let frames =
         geartwin::twin::assembly::frames_from_record(record, &args.asset, frame_len, Some(op));
     let mut recorder = McapRecorder::create(&args.out)?;
@@ -153,7 +153,7 @@ fn write_mcap(
         "wrote {} frames ({} samples at {} Hz) of asset {} to {}",
         frames.len(),
         record.len(),
-        record.fs_hz,
+        record.signals.fs_hz,
         args.asset,
         args.out.display()
     );

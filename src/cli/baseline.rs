@@ -134,15 +134,15 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
         };
         let mut input = args.signal.drivetrain_input(&loaded, &dt)?;
         input.load_nm = load_of(args, i, loaded.load_nm);
-        if fs.is_some_and(|f: f64| (f - input.fs_hz).abs() > 1e-6 * f) {
+        if fs.is_some_and(|f: f64| (f - input.signals.fs_hz).abs() > 1e-6 * f) {
             bail!(
                 "{}: sample rate {} Hz differs from the first record's {} Hz",
                 path.display(),
-                input.fs_hz,
+                input.signals.fs_hz,
                 fs.unwrap_or_default()
             );
         }
-        fs = Some(input.fs_hz);
+        fs = Some(input.signals.fs_hz);
         match drivetrain_windows(&input, &spec, &cfg, i, Windowing::Count(args.windows)) {
             Ok((_, k)) if !keys.is_empty() && k != keys => {
                 let why = "its features differ from the first record's (another channel list?)";
@@ -160,7 +160,7 @@ fn learn_drivetrain(args: &LearnArgs) -> Result<()> {
                         spec.reference_shaft
                     )
                 });
-                lengths.push(loaded.samples.len() / args.windows);
+                lengths.push(loaded.signals.len() / args.windows);
                 all.extend(w);
                 keys = k;
                 sources.push(path.display().to_string());

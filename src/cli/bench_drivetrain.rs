@@ -16,12 +16,12 @@ use rand_distr::{Distribution, Normal};
 
 use geartwin::analysis::stats;
 use geartwin::diagnostics::drivetrain::{
-    drivetrain_windows, ChannelInput, DrivetrainConfig, DrivetrainInput, DrivetrainSpec,
-    ReferenceSpeed,
+    drivetrain_windows, DrivetrainConfig, DrivetrainInput, DrivetrainSpec, ReferenceSpeed,
 };
 use geartwin::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainLearnConfig};
 use geartwin::diagnostics::pipeline::Windowing;
 use geartwin::drivetrain::Drivetrain;
+use geartwin::signal::{SignalChannel, Signals};
 use geartwin::stream::messages::{FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame};
 use geartwin::stream::schemas::FrameEncoding;
 use geartwin::twin::assets::{AssetChannel, AssetSpec, TwinMode};
@@ -98,16 +98,18 @@ fn synthetic_record(spec: &DrivetrainSpec, seconds: f64, seed: u64) -> (Vec<Vec<
 
 fn input<'a>(channels: &'a [Vec<f64>], pulses: &[f64]) -> DrivetrainInput<'a> {
     DrivetrainInput {
-        channels: channels
-            .iter()
-            .zip(CHANNELS)
-            .map(|(s, name)| ChannelInput {
-                name: name.to_string(),
-                samples: s,
-            })
-            .collect(),
-        fs_hz: FS_HZ,
-        t0_s: 0.0,
+        signals: Signals {
+            fs_hz: FS_HZ,
+            t0_s: 0.0,
+            channels: channels
+                .iter()
+                .zip(CHANNELS)
+                .map(|(s, name)| SignalChannel {
+                    name: name.to_string(),
+                    samples: s.as_slice(),
+                })
+                .collect(),
+        },
         speed: ReferenceSpeed::Tach {
             pulses_s: pulses.to_vec(),
             pulses_per_rev: 10,

@@ -16,10 +16,10 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
     let loaded = args.signal.load(&args.input)?;
     if args.twin {
         // A wrong option is reported before any analysis.
-        check_twin_options(&args, &loaded.column)?;
+        check_twin_options(&args, loaded.first_channel())?;
     }
-    let fs_hz = loaded.fs(&args.signal)?;
-    let n = span(&args, loaded.samples.len(), fs_hz)?;
+    let fs_hz = loaded.signals.fs_hz;
+    let n = span(&args, loaded.signals.len(), fs_hz)?;
     let baseline = args.baseline.as_deref().map(load_baseline).transpose()?;
     let mut g = match super::diagnose_drivetrain::run(&args, &loaded, n, baseline.as_ref()) {
         Ok(g) => g,
@@ -34,7 +34,7 @@ pub fn run(args: DiagnoseArgs) -> Result<()> {
         let Some(d) = g.diagnosis.as_mut() else {
             bail!("--twin: the drivetrain has no parallel stage for the twin to model");
         };
-        apply_twin(&args, &loaded.column, fs_hz, n, d)?;
+        apply_twin(&args, loaded.first_channel(), fs_hz, n, d)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&g)?);

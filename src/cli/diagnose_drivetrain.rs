@@ -63,14 +63,6 @@ pub struct VerdictOnly {
     pub verdict_reason: String,
 }
 
-/// The prefix of every channel of a loaded signal.
-fn truncated<'a>(mut input: DrivetrainInput<'a>, n: usize) -> DrivetrainInput<'a> {
-    for c in &mut input.channels {
-        c.samples = &c.samples[..n];
-    }
-    input
-}
-
 /// Runs the drivetrain diagnosis of `loaded` (its first `n` samples).
 pub fn run(
     args: &DiagnoseArgs,
@@ -80,7 +72,8 @@ pub fn run(
 ) -> Result<GearboxDiagnosis> {
     let dt = args.signal.drivetrain()?;
     let spec = DrivetrainSpec::from_drivetrain(&dt);
-    let mut input = truncated(args.signal.drivetrain_input(loaded, &dt)?, n);
+    let mut input = args.signal.drivetrain_input(loaded, &dt)?;
+    input.signals = loaded.signals.slice(0..n);
     input.load_nm = args.load_nm.or(loaded.load_nm);
     let cfg = DrivetrainConfig::default();
     let a = diagnose_drivetrain(&input, &spec, &cfg)
@@ -94,7 +87,7 @@ pub fn run(
             .as_ref()
             .and_then(|h| h.suspect.as_ref())
             .and_then(|s| s.gear.as_deref());
-        let title = file_title(&args.input, &loaded.column);
+        let title = file_title(&args.input, loaded.first_channel());
         let mut files = Vec::new();
         // The twin stage's own figures (TSA of both shafts, Poincaré cloud), then the
         // drivetrain's, whose spectrum marks every stage and bearing.
@@ -169,7 +162,7 @@ fn report(
         stages: a.stages,
         bearings: a.bearings,
         envelope: a.envelope,
-        channels: input.channels.iter().map(|c| c.name.clone()).collect(),
+        channels: input.signals.names().map(String::from).collect(),
         suspect: health.as_ref().and_then(|h| h.suspect.clone()),
         drivetrain_health: health,
     }

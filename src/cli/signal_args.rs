@@ -5,10 +5,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::Path;
 
-use geartwin::diagnostics::drivetrain::{ChannelInput, DrivetrainInput, ReferenceSpeed};
+use geartwin::diagnostics::drivetrain::{DrivetrainInput, ReferenceSpeed};
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
 use geartwin::input::{read_signal_file, ColumnSelector};
+use geartwin::signal::Signals;
 
 /// Signal options (defaults: the wind-turbine high-speed stage; for the SpectraQuest rig pass
 /// `--fs 12800 --pinion-teeth 32 --wheel-teeth 80`).
@@ -51,16 +52,11 @@ pub struct SignalArgs {
 
 /// A signal read from a file.
 pub struct LoadedSignal {
-    /// The vibration samples (the first channel).
-    pub samples: Vec<f64>,
-    /// The column they came from.
-    pub column: String,
-    /// Further channels (--column repeated): name and samples.
-    pub others: Vec<(String, Vec<f64>)>,
+    /// The vibration channels (--column, in order; the first column without it), at the
+    /// file's sample rate, else --fs, else [`DEFAULT_FS_HZ`].
+    pub signals: Signals,
     /// Tach pulse times (s, sample 0 at 0), if a tach column was given or the file carries them.
     pub tach: Option<Vec<f64>>,
-    /// The sample rate the file states (MCAP frames), overriding --fs.
-    pub fs_hz: Option<f64>,
     /// The pinion torque the file states (MCAP frames), N·m.
     pub load_nm: Option<f64>,
 }
@@ -69,10 +65,9 @@ pub struct LoadedSignal {
 pub const DEFAULT_FS_HZ: f64 = 25_600.0;
 
 impl LoadedSignal {
-    /// The sample rate: the file's, else --fs, else [`DEFAULT_FS_HZ`]; a file's rate that
-    /// disagrees with --fs (by more than 1 ppm) is an error naming both.
-    pub fn fs(&self, args: &SignalArgs) -> Result<f64> {
-        sample_rate(self.fs_hz, args.fs)
+    /// The name of the first vibration channel.
+    pub fn first_channel(&self) -> &str {
+        self.signals.names().next().unwrap_or_default()
     }
 }
 
@@ -128,24 +123,20 @@ impl SignalArgs {
         }
         let file = read_signal_file(path, &select)?;
         let fs = sample_rate(file.fs_hz, self.fs).with_context(|| path.display().to_string())?;
-        let mut cols = file.columns;
+        let mut signals = file.into_signals(fs);
         let tach = match self.tach_column {
             Some(_) => {
-                let t = cols.pop().context("tach column missing")?;
+                let t = signals.channels.pop().context("tach column missing")?;
                 Some(
-                    pulse_train_rising_edges(&t.values, fs, 0.0)
+                    pulse_train_rising_edges(&t.samples, fs, 0.0)
                         .with_context(|| format!("{}: tach column `{}`", path.display(), t.name))?,
                 )
             }
             None => None,
         };
-        let first = cols.remove(0);
         Ok(LoadedSignal {
-            samples: first.values,
-            column: first.name,
-            others: cols.into_iter().map(|c| (c.name, c.values)).collect(),
+            signals,
             tach,
-            fs_hz: file.fs_hz,
             load_nm: None,
         })
     }
@@ -156,26 +147,24 @@ impl SignalArgs {
         for p in &reading.problems {
             eprintln!("warning: {}: {p}", path.display());
         }
-        let a = geartwin::twin::assembly::assemble(&reading.frames, asset, self.first_column())
+        let a = geartwin::twin::assembly::assemble(&reading.frames, asset, &self.columns)
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         for p in &a.problems {
             eprintln!("warning: {}: {p}", path.display());
         }
         let tach = (!a.pinion_tach_s.is_empty())
-            .then(|| a.pinion_tach_s.iter().map(|t| t - a.t0_s).collect());
+            .then(|| a.pinion_tach_s.iter().map(|t| t - a.signals.t0_s).collect());
+        let fs = sample_rate(Some(a.signals.fs_hz), self.fs)
+            .with_context(|| path.display().to_string())?;
         Ok(LoadedSignal {
-            samples: a.samples,
-            column: a.channel,
-            others: Vec::new(),
+            signals: Signals {
+                fs_hz: fs,
+                t0_s: 0.0,
+                ..a.signals
+            },
             tach,
-            fs_hz: Some(a.fs_hz),
             load_nm: a.load_nm,
         })
-    }
-
-    /// The first --column, if any.
-    pub fn first_column(&self) -> Option<&str> {
-        self.columns.first().map(String::as_str)
     }
 
     /// The drivetrain: the file's, else the one-stage shorthand; --tach-ppr overrides the
@@ -200,14 +189,6 @@ impl SignalArgs {
         signal: &'a LoadedSignal,
         dt: &Drivetrain,
     ) -> Result<DrivetrainInput<'a>> {
-        let mut channels = vec![ChannelInput {
-            name: signal.column.clone(),
-            samples: &signal.samples,
-        }];
-        channels.extend(signal.others.iter().map(|(n, v)| ChannelInput {
-            name: n.clone(),
-            samples: v,
-        }));
         let speed = match (&signal.tach, self.shaft_hz) {
             (Some(t), _) => ReferenceSpeed::Tach {
                 pulses_s: t.clone(),
@@ -217,9 +198,7 @@ impl SignalArgs {
             (None, None) => ReferenceSpeed::Estimate,
         };
         Ok(DrivetrainInput {
-            channels,
-            fs_hz: signal.fs(self)?,
-            t0_s: 0.0,
+            signals: signal.signals.view(),
             speed,
             load_nm: signal.load_nm,
         })

@@ -212,19 +212,7 @@ fn acquire_lanes(
 ) -> Result<Vec<SensorRecord>, SensorError> {
     let mut records: Vec<SensorRecord> = streams
         .iter()
-        .map(|s| {
-            let total = (duration_s * s.fs_hz()).round() as usize;
-            SensorRecord {
-                fs_hz: s.fs_hz(),
-                t0_s: s.t0_s(),
-                channels: s.channels().to_vec(),
-                samples: vec![Vec::with_capacity(total); s.channels().len()],
-                pinion_tach_s: Vec::new(),
-                wheel_tach_s: Vec::new(),
-                noise_rms: s.noise_rms().to_vec(),
-                resampler: s.resampler_info(),
-            }
-        })
+        .map(|s| s.empty_record((duration_s * s.fs_hz()).round() as usize))
         .collect();
     let mut left: Vec<usize> = streams
         .iter()
@@ -238,11 +226,7 @@ fn acquire_lanes(
             }
             let n = (*left).min(16 * CHUNK);
             stream.next_block_into(n, &mut block)?;
-            for (r, b) in record.samples.iter_mut().zip(&block.samples) {
-                r.extend_from_slice(b);
-            }
-            record.pinion_tach_s.extend_from_slice(&block.pinion_tach_s);
-            record.wheel_tach_s.extend_from_slice(&block.wheel_tach_s);
+            record.append(&block);
             *left -= n;
         }
     }
@@ -295,7 +279,7 @@ mod tests {
         assert_eq!(records.len(), models.len());
         for (i, ((m, c), r)) in models.iter().zip(&configs).zip(&records).enumerate() {
             let expected = acquire(m, duration, c).expect("record");
-            assert!(!expected.samples[0].is_empty());
+            assert!(!expected.is_empty());
             assert_eq!(*r, expected, "record {i}");
         }
     }

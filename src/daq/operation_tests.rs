@@ -56,8 +56,8 @@ fn a_constant_profile_is_the_constant_speed_model_bit_for_bit() {
         defect_changes: vec![],
     };
     let profiled = acquire_with_operation(&model, 0.5, &sensor(), &operation).unwrap();
-    assert_eq!(plain.t0_s, profiled.t0_s);
-    assert_eq!(plain.samples, profiled.samples);
+    assert_eq!(plain.signals.t0_s, profiled.signals.t0_s);
+    assert_eq!(plain.signals, profiled.signals);
     assert_eq!(plain.pinion_tach_s, profiled.pinion_tach_s);
     assert_eq!(plain.wheel_tach_s, profiled.wheel_tach_s);
 }
@@ -87,18 +87,24 @@ fn a_defect_change_leaves_the_signal_before_it_and_settles_on_the_defective_mode
     let changed = acquire_with_operation(&healthy, 0.8, &sensor, &operation).unwrap();
     let plain = acquire(&healthy, 0.8, &sensor).unwrap();
     let direct = acquire(&defective, 0.8, &sensor).unwrap();
-    let fs = changed.fs_hz;
+    let fs = changed.signals.fs_hz;
     // The anti-alias filter reaches 1024 model steps (≈ 5 ms) either side of a sample.
     let k = (0.1 * fs) as usize - 256;
-    assert_eq!(changed.samples[0][..k], plain.samples[0][..k]);
-    assert_ne!(changed.samples[0][k + 512..], plain.samples[0][k + 512..]);
+    assert_eq!(
+        changed.signals.samples(0)[..k],
+        plain.signals.samples(0)[..k]
+    );
+    assert_ne!(
+        changed.signals.samples(0)[k + 512..],
+        plain.signals.samples(0)[k + 512..]
+    );
     // Same shaft angles, same noise draws: once the onset's transient has died away the
     // record is the defective model's steady state.
     let tail = (0.6 * fs) as usize;
-    let scale = rms_about_mean(&direct.samples[0][tail..]);
-    let worst = changed.samples[0][tail..]
+    let scale = rms_about_mean(&direct.signals.samples(0)[tail..]);
+    let worst = changed.signals.samples(0)[tail..]
         .iter()
-        .zip(&direct.samples[0][tail..])
+        .zip(&direct.signals.samples(0)[tail..])
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     eprintln!(
@@ -125,7 +131,7 @@ fn a_slow_ramp_follows_the_quasi_static_solution_and_the_tach_the_shaft() {
         defect_changes: vec![],
     };
     let rec = acquire_with_operation(&model, 20.0, &clean, &operation).unwrap();
-    let fs = rec.fs_hz;
+    let fs = rec.signals.fs_hz;
     for t_mid in [4.0, 10.0, 16.0] {
         let at = ramp.at(t_mid);
         let constant = model_at(at.pinion_rpm, at.pinion_torque_nm);
@@ -154,7 +160,7 @@ fn a_slow_ramp_follows_the_quasi_static_solution_and_the_tach_the_shaft() {
     let pulses = &rec.pinion_tach_s;
     assert!(pulses.len() > 300);
     for w in pulses.windows(2) {
-        let mid = 0.5 * (w[0] + w[1]) - rec.t0_s;
+        let mid = 0.5 * (w[0] + w[1]) - rec.signals.t0_s;
         let expected = 60.0 / ramp.at(mid).pinion_rpm;
         assert!(
             ((w[1] - w[0]) - expected).abs() < 1e-6 * expected,

@@ -190,9 +190,10 @@ mod tests {
             played.follow(t, point).expect("follow");
             let a = integrated.next_block(2560).expect("block");
             let b = played.next_block(2560).expect("block");
-            for ((peak, xs), ys) in scale.iter_mut().zip(&a.samples).zip(&b.samples) {
-                *peak = xs.iter().fold(*peak, |m, x| m.max(x.abs()));
-                for (x, y) in xs.iter().zip(ys) {
+            let pairs = a.signals.channels.iter().zip(&b.signals.channels);
+            for (peak, (xs, ys)) in scale.iter_mut().zip(pairs) {
+                *peak = xs.samples.iter().fold(*peak, |m, x| m.max(x.abs()));
+                for (x, y) in xs.samples.iter().zip(&ys.samples) {
                     worst = worst.max((x - y).abs() / peak.max(f64::MIN_POSITIVE));
                 }
             }

@@ -1,21 +1,17 @@
-//! Blocks and records of DAQ samples: what the simulated DAQ yields.
+//! Blocks and records of DAQ samples: what the simulated DAQ yields. Both are [`Signals`], each
+//! channel named as [`Channel::name`] names it, with the tach pulses beside them.
 
 use super::channel::Channel;
 use super::resampler::ResamplerInfo;
+use crate::signal::Signals;
 
 /// A block of consecutive DAQ samples, as the real-time rig publishes it.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SensorBlock {
     /// Index of the block's first sample in its stream.
     pub first_index: u64,
-    /// Time (s) of the block's first sample; sample k is at `t0_s + k / fs_hz`.
-    pub t0_s: f64,
-    /// Sampling rate (Hz).
-    pub fs_hz: f64,
-    /// The channels, in the order of `samples`.
-    pub channels: Vec<Channel>,
-    /// Samples per channel, in the channel's unit.
-    pub samples: Vec<Vec<f64>>,
+    /// The channels; sample k of the block is at `signals.t0_s + k / signals.fs_hz`.
+    pub signals: Signals,
     /// Pinion tach pulses (s) with `t0_s ≤ t < t0_s + len / fs_hz`.
     pub pinion_tach_s: Vec<f64>,
     /// Wheel tach pulses (s) in the same interval.
@@ -25,7 +21,7 @@ pub struct SensorBlock {
 impl SensorBlock {
     /// Samples per channel.
     pub fn len(&self) -> usize {
-        self.samples.first().map_or(0, Vec::len)
+        self.signals.len()
     }
 
     /// True when the block has no samples.
@@ -35,27 +31,27 @@ impl SensorBlock {
 
     /// Time (s) of sample k of the block.
     pub fn time_s(&self, k: usize) -> f64 {
-        self.t0_s + k as f64 / self.fs_hz
+        self.signals.time_s(k)
     }
 
     /// The samples of one channel, if recorded.
     pub fn channel(&self, channel: Channel) -> Option<&[f64]> {
-        let i = self.channels.iter().position(|c| *c == channel)?;
-        Some(&self.samples[i])
+        self.signals.channel(channel.name())
+    }
+
+    /// Appends the next block of the record's stream: its samples and tach pulses.
+    pub fn append(&mut self, block: &SensorBlock) {
+        self.signals.append(&block.signals);
+        self.pinion_tach_s.extend_from_slice(&block.pinion_tach_s);
+        self.wheel_tach_s.extend_from_slice(&block.wheel_tach_s);
     }
 }
 
 /// A whole acquisition (see [`super::acquire`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorRecord {
-    /// Sampling rate (Hz).
-    pub fs_hz: f64,
-    /// Time (s) of sample 0 (since the model's t = 0); sample k is at `t0_s + k / fs_hz`.
-    pub t0_s: f64,
-    /// The channels, in the order of `samples`.
-    pub channels: Vec<Channel>,
-    /// Samples per channel, in the channel's unit.
-    pub samples: Vec<Vec<f64>>,
+    /// The channels; `signals.t0_s` is the time of sample 0 since the model's t = 0.
+    pub signals: Signals,
     /// Pinion tach pulses (s) inside the record.
     pub pinion_tach_s: Vec<f64>,
     /// Wheel tach pulses (s) inside the record.
@@ -69,7 +65,7 @@ pub struct SensorRecord {
 impl SensorRecord {
     /// Samples per channel.
     pub fn len(&self) -> usize {
-        self.samples.first().map_or(0, Vec::len)
+        self.signals.len()
     }
 
     /// True when the record has no samples.
@@ -79,12 +75,18 @@ impl SensorRecord {
 
     /// Time (s) of sample k.
     pub fn time_s(&self, k: usize) -> f64 {
-        self.t0_s + k as f64 / self.fs_hz
+        self.signals.time_s(k)
     }
 
     /// The samples of one channel, if recorded.
     pub fn channel(&self, channel: Channel) -> Option<&[f64]> {
-        let i = self.channels.iter().position(|c| *c == channel)?;
-        Some(&self.samples[i])
+        self.signals.channel(channel.name())
+    }
+
+    /// Appends the next block of the record's stream: its samples and tach pulses.
+    pub fn append(&mut self, block: &SensorBlock) {
+        self.signals.append(&block.signals);
+        self.pinion_tach_s.extend_from_slice(&block.pinion_tach_s);
+        self.wheel_tach_s.extend_from_slice(&block.wheel_tach_s);
     }
 }

@@ -17,6 +17,7 @@ use super::resampler::{
 };
 use super::warp::{FollowError, ProfileWarp, TimeWarp};
 use crate::model::{DefectGear, GearModel, OperatingProfile, OperatingSample, Operation};
+use crate::signal::Signals;
 
 /// How long a live warp keeps the pieces behind the model's horizon (s): the tach and the
 /// resampler look back less than a DAQ chunk.
@@ -369,6 +370,22 @@ impl SensorStream {
         self.stage.info
     }
 
+    /// An empty record of this stream's channels, with room for `total` samples each.
+    pub(super) fn empty_record(&self, total: usize) -> SensorRecord {
+        let mut signals = Signals::new(self.fs, self.t0);
+        signals.set_names(self.channels.iter().map(|c| c.name()));
+        for c in &mut signals.channels {
+            c.samples.reserve(total);
+        }
+        SensorRecord {
+            signals,
+            pinion_tach_s: Vec::new(),
+            wheel_tach_s: Vec::new(),
+            noise_rms: self.noise_rms.clone(),
+            resampler: self.stage.info,
+        }
+    }
+
     /// The next `n` samples per channel.
     pub fn next_block(&mut self, n: usize) -> Result<SensorBlock, SensorError> {
         let mut block = SensorBlock::default();
@@ -384,22 +401,21 @@ impl SensorStream {
         block: &mut SensorBlock,
     ) -> Result<(), SensorError> {
         self.fill_queue(n)?;
-        let n_ch = self.channels.len();
         block.first_index = self.emitted;
-        block.t0_s = self.next_time_s();
-        block.fs_hz = self.fs;
-        block.channels.clear();
-        block.channels.extend_from_slice(&self.channels);
-        block.samples.resize_with(n_ch, Vec::new);
-        for (out, q) in block.samples.iter_mut().zip(&self.queue) {
-            out.clear();
-            out.extend_from_slice(&q[self.head..self.head + n]);
+        block.signals.t0_s = self.next_time_s();
+        block.signals.fs_hz = self.fs;
+        block
+            .signals
+            .set_names(self.channels.iter().map(|c| c.name()));
+        for (out, q) in block.signals.channels.iter_mut().zip(&self.queue) {
+            out.samples.clear();
+            out.samples.extend_from_slice(&q[self.head..self.head + n]);
         }
         if self.noisy {
             for j in 0..n {
-                for (out, rms) in block.samples.iter_mut().zip(&self.noise_rms) {
+                for (out, rms) in block.signals.channels.iter_mut().zip(&self.noise_rms) {
                     let z: f64 = self.rng.sample(StandardNormal);
-                    out[j] += rms * z;
+                    out.samples[j] += rms * z;
                 }
             }
         }
@@ -481,27 +497,13 @@ pub fn acquire_with_operation(
     }
     let mut stream = SensorStream::with_operation(model.clone(), config, operation)?;
     let total = (duration_s * stream.fs).round() as usize;
-    let n_ch = stream.channels.len();
-    let mut record = SensorRecord {
-        fs_hz: stream.fs,
-        t0_s: stream.t0,
-        channels: stream.channels.clone(),
-        samples: vec![Vec::with_capacity(total); n_ch],
-        pinion_tach_s: Vec::new(),
-        wheel_tach_s: Vec::new(),
-        noise_rms: stream.noise_rms.clone(),
-        resampler: stream.stage.info,
-    };
+    let mut record = stream.empty_record(total);
     let mut block = SensorBlock::default();
     let mut left = total;
     while left > 0 {
         let n = left.min(16 * CHUNK);
         stream.next_block_into(n, &mut block)?;
-        for (r, b) in record.samples.iter_mut().zip(&block.samples) {
-            r.extend_from_slice(b);
-        }
-        record.pinion_tach_s.extend_from_slice(&block.pinion_tach_s);
-        record.wheel_tach_s.extend_from_slice(&block.wheel_tach_s);
+        record.append(&block);
         left -= n;
     }
     Ok(record)

@@ -128,7 +128,7 @@ fn pinion_acceleration_peaks_at_mesh_harmonics_with_the_model_amplitude() {
     let rec = acquire(&model, n as f64 / DEFAULT_FS_HZ, &SensorConfig::default()).unwrap();
     assert_eq!(rec.len(), n);
     let x = rec.channel(Channel::AccPinionX).unwrap();
-    let spec = amplitude_spectrum(x, rec.fs_hz, &SpectrumOptions::default()).unwrap();
+    let spec = amplitude_spectrum(x, rec.signals.fs_hz, &SpectrumOptions::default()).unwrap();
     let df = spec.bin_width();
     // The largest line (above 50 Hz) is a mesh harmonic, and every harmonic's peak is
     // within one bin of h·f_m.
@@ -196,11 +196,11 @@ fn tach_intervals_are_the_shaft_periods() {
         for t in pulses.iter() {
             let m = t / period;
             assert!((m - m.round()).abs() * period < 1e-9);
-            assert!(*t >= rec.t0_s && *t < rec.time_s(rec.len()));
+            assert!(*t >= rec.signals.t0_s && *t < rec.time_s(rec.len()));
         }
     }
     // Samples start at the end of the transient, in model time.
-    assert!((rec.t0_s - 600.0 * tm).abs() < 1e-12);
+    assert!((rec.signals.t0_s - 600.0 * tm).abs() < 1e-12);
 }
 
 #[test]
@@ -213,23 +213,23 @@ fn transient_setting_moves_the_first_sample() {
         ..SensorConfig::default()
     };
     let rec = acquire(&model, 0.1, &from_start).unwrap();
-    assert_eq!(rec.t0_s, 0.0);
+    assert_eq!(rec.signals.t0_s, 0.0);
     assert_eq!(rec.pinion_tach_s[0], 0.0, "t = 0 is a revolution start");
     assert_eq!(rec.wheel_tach_s[0], 0.0);
     // Before the model starts the DTE is held at its initial (static) value.
     let static_dte = model.derived.static_dte_m;
     assert!(
-        (rec.samples[0][0] / static_dte - 1.0).abs() < 0.05,
+        (rec.signals.samples(0)[0] / static_dte - 1.0).abs() < 0.05,
         "{}",
-        rec.samples[0][0]
+        rec.signals.samples(0)[0]
     );
     let short = SensorConfig {
         transient_mesh_periods: Some(100),
         ..SensorConfig::default()
     };
     let rec = acquire(&model, 0.1, &short).unwrap();
-    assert!((rec.t0_s - 100.0 * tm).abs() < 1e-12);
-    assert!(rec.samples[0].iter().all(|v| v.is_finite()));
+    assert!((rec.signals.t0_s - 100.0 * tm).abs() < 1e-12);
+    assert!(rec.signals.samples(0).iter().all(|v| v.is_finite()));
 }
 
 #[test]
@@ -267,8 +267,14 @@ fn order_tracking_with_the_tach_removes_the_fluctuation() {
         let rec = acquire(&model, 3.0, cfg).unwrap();
         let tach = validate_pulses(&rec.pinion_tach_s, &TachConfig::default()).unwrap();
         let x = rec.channel(Channel::AccPinionX).unwrap();
-        let angle =
-            order_track(x, rec.fs_hz, rec.t0_s, &tach, &OrderTrackConfig::default()).unwrap();
+        let angle = order_track(
+            x,
+            rec.signals.fs_hz,
+            rec.signals.t0_s,
+            &tach,
+            &OrderTrackConfig::default(),
+        )
+        .unwrap();
         let tsa = tsa_of(&angle, None).unwrap();
         let spec = AmplitudeSpectrum::from_tsa(&tsa.signal, 1).unwrap();
         (spec.amplitudes[25], rec)
@@ -285,7 +291,7 @@ fn order_tracking_with_the_tach_removes_the_fluctuation() {
     let fm = model.derived.speeds.mesh_hz;
     let spec = amplitude_spectrum(
         rec.channel(Channel::AccPinionX).unwrap(),
-        rec.fs_hz,
+        rec.signals.fs_hz,
         &SpectrumOptions::default(),
     )
     .unwrap();
@@ -321,25 +327,28 @@ fn noise_has_the_requested_snr_and_is_reproducible() {
         };
         let noisy = acquire(&model, duration, &cfg).unwrap();
         for c in 0..2 {
-            let noise: Vec<f64> = noisy.samples[c]
+            let noise: Vec<f64> = noisy
+                .signals
+                .samples(c)
                 .iter()
-                .zip(&clean.samples[c])
+                .zip(clean.signals.samples(c))
                 .map(|(a, b)| a - b)
                 .collect();
-            let measured = 10.0 * (variance(&clean.samples[c]) / variance(&noise)).log10();
+            let measured = 10.0 * (variance(clean.signals.samples(c)) / variance(&noise)).log10();
             eprintln!(
                 "{}: requested SNR {snr_db} dB, measured {measured:.3} dB",
-                clean.channels[c]
+                clean.signals.channels[c].name
             );
             assert!((measured - snr_db).abs() < 0.3, "{measured} vs {snr_db}");
             let mean = noise.iter().sum::<f64>() / noise.len() as f64;
             assert!(mean.abs() < 0.05 * noisy.noise_rms[c]);
         }
         let again = acquire(&model, duration, &cfg).unwrap();
-        assert_eq!(again.samples, noisy.samples, "same seed, same samples");
+        assert_eq!(again.signals, noisy.signals, "same seed, same samples");
         let other = acquire(&model, duration, &SensorConfig { seed: 8, ..cfg }).unwrap();
         assert_ne!(
-            other.samples[0], noisy.samples[0],
+            other.signals.samples(0),
+            noisy.signals.samples(0),
             "other seed, other noise"
         );
     }
@@ -351,9 +360,11 @@ fn noise_has_the_requested_snr_and_is_reproducible() {
     };
     let noisy = acquire(&model, duration, &cfg).unwrap();
     for (c, want) in [0.5, 1e-7].into_iter().enumerate() {
-        let noise: Vec<f64> = noisy.samples[c]
+        let noise: Vec<f64> = noisy
+            .signals
+            .samples(c)
             .iter()
-            .zip(&clean.samples[c])
+            .zip(clean.signals.samples(c))
             .map(|(a, b)| a - b)
             .collect();
         let rms = variance(&noise).sqrt();
@@ -382,7 +393,8 @@ fn blocks_of_any_size_concatenate_to_the_one_shot_record() {
     let one_shot = acquire(&model, total as f64 / cfg.fs_hz, &cfg).unwrap();
     let mut stream = SensorStream::new(model.clone(), &cfg).unwrap();
     let sizes = [1usize, 7, 256, 1000, 3, 4097, 255, 513];
-    let mut samples = vec![Vec::new(); 3];
+    let mut signals = one_shot.signals.clone();
+    signals.channels.iter_mut().for_each(|c| c.samples.clear());
     let (mut pinion, mut wheel) = (Vec::new(), Vec::new());
     let mut got = 0;
     let mut i = 0;
@@ -390,19 +402,17 @@ fn blocks_of_any_size_concatenate_to_the_one_shot_record() {
         let n = sizes[i % sizes.len()].min(total - got);
         let b = stream.next_block(n).unwrap();
         assert_eq!(b.first_index, got as u64);
-        assert_eq!(b.t0_s, one_shot.time_s(got));
+        assert_eq!(b.signals.t0_s, one_shot.time_s(got));
         for t in b.pinion_tach_s.iter().chain(&b.wheel_tach_s) {
-            assert!(*t >= b.t0_s && *t < b.time_s(n));
+            assert!(*t >= b.signals.t0_s && *t < b.time_s(n));
         }
-        for (s, bs) in samples.iter_mut().zip(&b.samples) {
-            s.extend_from_slice(bs);
-        }
+        signals.append(&b.signals);
         pinion.extend_from_slice(&b.pinion_tach_s);
         wheel.extend_from_slice(&b.wheel_tach_s);
         got += n;
         i += 1;
     }
-    assert_eq!(samples, one_shot.samples, "bit-exact");
+    assert_eq!(signals, one_shot.signals, "bit-exact");
     assert_eq!(pinion, one_shot.pinion_tach_s);
     assert_eq!(wheel, one_shot.wheel_tach_s);
 }
@@ -524,11 +534,11 @@ fn the_45_degree_accelerometers_combine_x_and_y() {
         ..SensorConfig::default()
     };
     let record = acquire(&model, 0.05, &cfg).unwrap();
-    let s = &record.samples;
+    let s: Vec<&[f64]> = (0..6).map(|i| record.signals.samples(i)).collect();
     let peak = s[2].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let r2 = std::f64::consts::FRAC_1_SQRT_2;
     for (x, y, xy) in [(0, 1, 2), (3, 4, 5)] {
-        for ((a, b), c) in s[x].iter().zip(&s[y]).zip(&s[xy]) {
+        for ((a, b), c) in s[x].iter().zip(s[y]).zip(s[xy]) {
             assert!((c - (a + b) * r2).abs() <= 1e-12 * peak);
         }
     }

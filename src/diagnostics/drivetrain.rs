@@ -42,6 +42,7 @@ use super::tach::{validate_pulses, Gap, TachConfig, ValidatedTach};
 use crate::analysis::spectrum::AmplitudeSpectrum;
 use crate::drivetrain::{Drivetrain, Gearing};
 pub use crate::drivetrain::{GearRole, StageKind};
+use crate::signal::{SignalChannel, SignalsView};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -244,24 +245,11 @@ pub enum ReferenceSpeed {
     EstimateInRange(f64, f64),
 }
 
-/// One channel of a record.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ChannelInput<'a> {
-    /// Its name (column, variable, channel).
-    pub name: String,
-    /// Uniform samples.
-    pub samples: &'a [f64],
-}
-
 /// A record of one drivetrain: channels sampled together, and the speed source.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DrivetrainInput<'a> {
-    /// The channels, all of one length.
-    pub channels: Vec<ChannelInput<'a>>,
-    /// Sample rate (Hz).
-    pub fs_hz: f64,
-    /// Time of sample 0 (s).
-    pub t0_s: f64,
+    /// The channels (all of one length), their rate and the time of sample 0.
+    pub signals: SignalsView<'a>,
     /// The speed source.
     pub speed: ReferenceSpeed,
     /// Load (N·m, or the unit the user learns baselines with), when known.
@@ -334,22 +322,11 @@ impl Default for DrivetrainConfig {
 }
 
 fn check_channels(input: &DrivetrainInput) -> DiagResult<usize> {
-    let first = input.channels.first().ok_or(DiagError::Empty {
-        what: "channels (give at least one)",
-    })?;
-    let n = first.samples.len();
-    for c in &input.channels {
+    let n = input.signals.check()?;
+    for c in &input.signals.channels {
         check_finite(c.samples, "signal")?;
         check_channel(&c.name, c.samples)?;
-        if c.samples.len() != n {
-            return Err(DiagError::LengthMismatch {
-                what: "channels of one record",
-                expected: n,
-                got: c.samples.len(),
-            });
-        }
     }
-    check_positive(input.fs_hz, "fs_hz")?;
     Ok(n)
 }
 
@@ -400,8 +377,8 @@ fn estimate_on_channels(
 ) -> DiagResult<DrivetrainSpeedEstimate> {
     let mut best: Option<DrivetrainSpeedEstimate> = None;
     let mut first_err = None;
-    for c in &input.channels {
-        match estimate_reference_speed(c.samples, input.fs_hz, lines, range, &cfg.speed) {
+    for c in &input.signals.channels {
+        match estimate_reference_speed(c.samples, input.signals.fs_hz, lines, range, &cfg.speed) {
             Ok(e) if best.as_ref().is_none_or(|b| e.coverage > b.coverage) => best = Some(e),
             Ok(_) => {}
             Err(e) => first_err = first_err.or(Some(e)),
@@ -431,10 +408,10 @@ fn check_tach_against_spectrum(
         return Ok(());
     }
     let mut cov: f64 = 0.0;
-    for c in &input.channels {
+    for c in &input.signals.channels {
         cov = cov.max(coverage_at(
             c.samples,
-            input.fs_hz,
+            input.signals.fs_hz,
             lines,
             tach_hz,
             &cfg.speed,
@@ -474,12 +451,12 @@ pub fn resolve_reference_speed(
             pulses_s,
             pulses_per_rev,
         } => {
-            let n = input.channels[0].samples.len();
-            let end = input.t0_s + n as f64 / input.fs_hz;
+            let n = input.signals.len();
+            let end = input.signals.t0_s + n as f64 / input.signals.fs_hz;
             let inside: Vec<f64> = pulses_s
                 .iter()
                 .copied()
-                .filter(|t| *t >= input.t0_s && *t <= end)
+                .filter(|t| *t >= input.signals.t0_s && *t <= end)
                 .collect();
             let (rev, gaps) = once_per_rev(&inside, *pulses_per_rev)?;
             let f = mean_speed(&rev);
@@ -850,8 +827,8 @@ fn parallel_stage(
     };
     let si = SignalInput {
         samples,
-        fs_hz: input.fs_hz,
-        t0_s: input.t0_s,
+        fs_hz: input.signals.fs_hz,
+        t0_s: input.signals.t0_s,
         pinion_teeth: pinion.teeth,
         wheel_teeth: wheel.teeth,
         speed: source,
@@ -945,7 +922,7 @@ fn same_shaft_teeth(spec: &DrivetrainSpec, g: &GearSpec) -> Vec<usize> {
 
 fn stage_on_channel(
     input: &DrivetrainInput,
-    ch: &ChannelInput,
+    ch: &SignalChannel<&[f64]>,
     spec_hann: &AmplitudeSpectrum,
     spec_all: &DrivetrainSpec,
     stage: &StageSpec,
@@ -976,13 +953,19 @@ fn stage_on_channel(
                     &others,
                     mesh,
                     g.shaft_ratio * f,
-                    input.fs_hz,
+                    input.signals.fs_hz,
                     wanted,
                 )?;
                 (fam, Some(ind))
             }
             _ => (
-                gear_family(spec_hann, mesh, g.fault_ratio * f, input.fs_hz, wanted)?,
+                gear_family(
+                    spec_hann,
+                    mesh,
+                    g.fault_ratio * f,
+                    input.signals.fs_hz,
+                    wanted,
+                )?,
                 None,
             ),
         };
@@ -999,7 +982,8 @@ fn stage_on_channel(
             let z = stage.gears[0].teeth;
             (1..=wanted)
                 .take_while(|h| {
-                    ((h * z) as f64) < sp.max_freq() && *h as f64 * mesh < 0.45 * input.fs_hz
+                    ((h * z) as f64) < sp.max_freq()
+                        && *h as f64 * mesh < 0.45 * input.signals.fs_hz
                 })
                 .map(|h| sp.line_amplitude((h * z) as f64).map_err(DiagError::from))
                 .collect::<DiagResult<Vec<f64>>>()?
@@ -1085,10 +1069,10 @@ pub fn analyse_drivetrain(
     let mut twin: Option<Diagnosis> = None;
     let mut first_spectrum = None;
     let mut stage_traces = vec![None; spec.stages.len()];
-    for (ci, ch) in input.channels.iter().enumerate() {
+    for (ci, ch) in input.signals.channels.iter().enumerate() {
         let mean = ch.samples.iter().sum::<f64>() / ch.samples.len() as f64;
         let centred: Vec<f64> = ch.samples.iter().map(|v| v - mean).collect();
-        let hann = AmplitudeSpectrum::from_time_signal(&centred, input.fs_hz, 1)?;
+        let hann = AmplitudeSpectrum::from_time_signal(&centred, input.signals.fs_hz, 1)?;
         if ci == 0 {
             first_spectrum = Some(hann.clone());
         }
@@ -1131,8 +1115,12 @@ pub fn analyse_drivetrain(
                 }
             }
         }
-        let band = strongest_band(&centred, input.fs_hz, cfg.envelope_band_share * input.fs_hz)?;
-        let env = envelope_spectrum(&centred, input.fs_hz, band)?;
+        let band = strongest_band(
+            &centred,
+            input.signals.fs_hz,
+            cfg.envelope_band_share * input.signals.fs_hz,
+        )?;
+        let env = envelope_spectrum(&centred, input.signals.fs_hz, band)?;
         for (bi, b) in spec.bearings.iter().enumerate() {
             let levels = bearing_levels(&env, b, f);
             for (what, v) in [
@@ -1291,20 +1279,12 @@ pub fn drivetrain_window_analyses(
                 other => other.clone(),
             };
             let wi = DrivetrainInput {
-                channels: input
-                    .channels
-                    .iter()
-                    .map(|c| ChannelInput {
-                        name: c.name.clone(),
-                        samples: &c.samples[r.clone()],
-                    })
-                    .collect(),
-                t0_s: input.t0_s + r.start as f64 / input.fs_hz,
+                signals: input.signals.slice(r),
                 speed,
                 ..input.clone()
             };
             let ws = resolve_reference_speed(&wi, spec, &wcfg, false)?;
-            Ok((wi.t0_s, analyse_drivetrain(&wi, spec, ws, &wcfg)?))
+            Ok((wi.signals.t0_s, analyse_drivetrain(&wi, spec, ws, &wcfg)?))
         })
         .collect::<DiagResult<Vec<_>>>()?;
     Ok(analysed)
@@ -1313,6 +1293,7 @@ pub fn drivetrain_window_analyses(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::signal::{SignalError, Signals};
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
@@ -1379,12 +1360,14 @@ mod tests {
 
     fn input<'a>(x: &'a [f64], pulses: &[f64]) -> DrivetrainInput<'a> {
         DrivetrainInput {
-            channels: vec![ChannelInput {
-                name: "acc".into(),
-                samples: x,
-            }],
-            fs_hz: FS,
-            t0_s: 0.0,
+            signals: Signals {
+                fs_hz: FS,
+                t0_s: 0.0,
+                channels: vec![SignalChannel {
+                    name: "acc".into(),
+                    samples: x,
+                }],
+            },
             speed: ReferenceSpeed::Tach {
                 pulses_s: pulses.to_vec(),
                 pulses_per_rev: 10,
@@ -1489,11 +1472,14 @@ mod tests {
     fn channels_of_different_lengths_are_an_error() {
         let (x, p) = signal(0.0, 1.0);
         let mut i = input(&x, &p);
-        i.channels.push(ChannelInput {
+        i.signals.channels.push(SignalChannel {
             name: "short".into(),
             samples: &x[..100],
         });
         let e = diagnose_drivetrain(&i, &spec(), &DrivetrainConfig::default()).unwrap_err();
-        assert!(matches!(e, DiagError::LengthMismatch { .. }), "{e}");
+        assert!(
+            matches!(e, DiagError::Signals(SignalError::Lengths { len: 100, .. })),
+            "{e}"
+        );
     }
 }

@@ -884,18 +884,18 @@ impl DrivetrainBaseline {
             name: "baseline",
             reason,
         };
-        if (self.fs_hz - input.fs_hz).abs() > 1e-6 * self.fs_hz {
+        if (self.fs_hz - input.signals.fs_hz).abs() > 1e-6 * self.fs_hz {
             return Err(invalid(format!(
                 "the baseline was learned at fs {} Hz, this record is at {} Hz",
-                self.fs_hz, input.fs_hz
+                self.fs_hz, input.signals.fs_hz
             )));
         }
-        let len = input.channels.first().map_or(0, |c| c.samples.len());
-        let w = (self.window_s * input.fs_hz).round() as usize;
+        let len = input.signals.len();
+        let w = (self.window_s * input.signals.fs_hz).round() as usize;
         if w == 0 || w > len {
             return Err(invalid(format!(
                 "record ({:.3} s) shorter than the baseline window ({:.3} s)",
-                len as f64 / input.fs_hz,
+                len as f64 / input.signals.fs_hz,
                 self.window_s
             )));
         }
@@ -907,12 +907,7 @@ impl DrivetrainBaseline {
                 self.feature_keys.len(),
                 self.sources.join(", "),
                 features,
-                input
-                    .channels
-                    .iter()
-                    .map(|c| c.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                input.signals.names().collect::<Vec<_>>().join(", ")
             )));
         }
         Ok(w)

@@ -602,7 +602,7 @@ mod stage_speed_tests {
     fn read_gz_column(path: &std::path::Path) -> Vec<f64> {
         crate::input::read_column(path, None)
             .unwrap_or_else(|e| panic!("{e}"))
-            .values
+            .samples
     }
 
     /// Real SpectraQuest data (healthy, 0 % load), channel a1: input 29.754 Hz, mesh 952.1 Hz.

@@ -79,6 +79,9 @@ pub enum DiagError {
         /// Why it is invalid.
         reason: String,
     },
+    /// Channels that are not one multichannel record (lengths, names, rate).
+    #[error("{0}")]
+    Signals(#[from] crate::signal::SignalError),
     /// Two slices that must have the same length do not.
     #[error("length mismatch in {what}: expected {expected}, got {got}")]
     LengthMismatch {

@@ -1,7 +1,7 @@
 //! CSV and gzip CSV with a header line (see the parent module's docs for the rules), parsed by
 //! the `csv` crate, so quoted fields (`"a,b"`, `"1.5"`) are read as CSV defines them.
 
-use super::{Column, ColumnSelector, FileFormat, InputError};
+use super::{ColumnSelector, FileFormat, InputError, SignalChannel};
 use ::csv::{ByteRecord, ErrorKind, Reader, ReaderBuilder, Terminator, Trim};
 use flate2::read::MultiGzDecoder;
 use std::fs::File;
@@ -251,7 +251,10 @@ struct BadTally {
 }
 
 /// Reads the selected columns of a CSV or gzip CSV file with a header line (module docs).
-pub fn read_columns(path: &Path, select: &[ColumnSelector]) -> Result<Vec<Column>, InputError> {
+pub fn read_columns(
+    path: &Path,
+    select: &[ColumnSelector],
+) -> Result<Vec<SignalChannel>, InputError> {
     let mut rdr = reader(path)?;
     let mut record = ByteRecord::new();
     match rdr.read_byte_record(&mut record) {
@@ -307,7 +310,10 @@ pub fn read_columns(path: &Path, select: &[ColumnSelector]) -> Result<Vec<Column
     Ok(cols
         .into_iter()
         .zip(out)
-        .map(|((_, name), values)| Column { name, values })
+        .map(|((_, name), values)| SignalChannel {
+            name,
+            samples: values,
+        })
         .collect())
 }
 
@@ -335,7 +341,7 @@ fn read_row(
 }
 
 /// Reads one column (first if `column` is `None`) of a CSV or gzip CSV file.
-pub fn read_column(path: &Path, column: Option<&str>) -> Result<Column, InputError> {
+pub fn read_column(path: &Path, column: Option<&str>) -> Result<SignalChannel, InputError> {
     let mut cols = read_columns(path, &[ColumnSelector::from_option(column)])?;
     Ok(cols.remove(0))
 }
@@ -373,9 +379,9 @@ mod tests {
             )
             .unwrap();
             assert_eq!(c[0].name, "a1");
-            assert_eq!(c[0].values, vec![1.5, -2e-3]);
+            assert_eq!(c[0].samples, vec![1.5, -2e-3]);
             assert_eq!(c[1].name, "t");
-            assert_eq!(read_column(&p, None).unwrap().values, vec![0.0, 1.0]);
+            assert_eq!(read_column(&p, None).unwrap().samples, vec![0.0, 1.0]);
         }
     }
 
@@ -389,8 +395,8 @@ mod tests {
         )
         .unwrap();
         assert_eq!(c[0].name, "a,b");
-        assert_eq!(c[0].values, vec![1.5, -2e-3]);
-        assert_eq!(c[1].values, vec![0.0, 1.0]);
+        assert_eq!(c[0].samples, vec![1.5, -2e-3]);
+        assert_eq!(c[1].samples, vec![0.0, 1.0]);
         // The quoted comma in row 2 is one field, so `a2` reads `x,y` there: a bad value.
         match read_column(&p, Some("a2")).unwrap_err() {
             InputError::BadValue { line, value, .. } => {

@@ -32,7 +32,9 @@
 //! read too.
 
 use super::bytes::{decode, Num, Reader};
-use super::{finish, pick, Column, ColumnSelector, FileFormat, InputError, Offer, SignalFile};
+use super::{
+    finish, pick, ColumnSelector, FileFormat, InputError, Offer, SignalChannel, SignalFile,
+};
 use flate2::read::ZlibDecoder;
 use std::io::Read;
 use std::path::Path;
@@ -95,9 +97,9 @@ pub(super) fn read(path: &Path, select: &[ColumnSelector]) -> Result<SignalFile,
     let picked = pick(path, FileFormat::Mat, &offers, &skipped, select)?;
     let columns = picked
         .into_iter()
-        .map(|i| Column {
+        .map(|i| SignalChannel {
             name: offers[i].name.clone(),
-            values: values[i].clone(),
+            samples: values[i].clone(),
         })
         .collect();
     finish(path, FileFormat::Mat, columns, fs_hz)
@@ -400,22 +402,22 @@ mod tests {
             let f = read_signal_file(&fixture(name), &sel).expect(name);
             assert_eq!(f.format, FileFormat::Mat);
             assert_eq!(f.fs_hz, Some(12800.0));
-            let c = &f.columns;
+            let c = &f.channels;
             assert_eq!(c[0].name, "a1");
             assert_eq!(c[1].name, "acc[0]");
             for i in 0..1000 {
                 let s = sine(50.0, 12800.0, i);
                 let cos = (2.0 * std::f64::consts::PI * 120.0 * i as f64 / 12800.0).cos();
-                assert_quantised(c[0].values[i], s, 20);
-                assert_eq!(c[1].values[i], c[0].values[i]);
-                assert_quantised(c[2].values[i], cos, 20);
-                assert_quantised(c[3].values[i], 16384.0 * s, 0);
-                assert_eq!(c[4].values[i], if i % 64 < 4 { 5.0 } else { 0.0 });
-                assert_eq!(c[5].values[i], 100_000.0 * i as f64 - 5e7);
+                assert_quantised(c[0].samples[i], s, 20);
+                assert_eq!(c[1].samples[i], c[0].samples[i]);
+                assert_quantised(c[2].samples[i], cos, 20);
+                assert_quantised(c[3].samples[i], 16384.0 * s, 0);
+                assert_eq!(c[4].samples[i], if i % 64 < 4 { 5.0 } else { 0.0 });
+                assert_eq!(c[5].samples[i], 100_000.0 * i as f64 - 5e7);
             }
-            assert_eq!(c[6].values, c[3].values);
+            assert_eq!(c[6].samples, c[3].samples);
             let first = read_signal_file(&fixture(name), &[ColumnSelector::First]).expect("first");
-            assert_eq!(first.columns[0].name, "a1");
+            assert_eq!(first.channels[0].name, "a1");
         }
     }
 
@@ -488,14 +490,14 @@ mod tests {
             .expect("repeated names");
         assert_eq!(f.fs_hz, Some(25600.0), "the first copy's fs is 0");
         for i in 0..1000 {
-            assert_quantised(f.columns[0].values[i], sine(50.0, 25600.0, i), 20);
+            assert_quantised(f.channels[0].samples[i], sine(50.0, 25600.0, i), 20);
             let cos = (2.0 * std::f64::consts::PI * 120.0 * i as f64 / 25600.0).cos();
-            assert_quantised(f.columns[1].values[i], cos, 20);
+            assert_quantised(f.channels[1].samples[i], cos, 20);
         }
         let first = read_signal_file(&fixture("mat_repeated.mat"), &[ColumnSelector::First])
             .expect("first");
-        assert_eq!(first.columns[0].name, "ch1");
-        assert!(first.columns[0].values.iter().any(|v| *v != 0.0));
+        assert_eq!(first.channels[0].name, "ch1");
+        assert!(first.channels[0].samples.iter().any(|v| *v != 0.0));
     }
 
     #[test]

@@ -18,7 +18,9 @@
 //! and covers the layout that NI software and `nptdms` write for plain acquisitions.
 
 use super::bytes::{decode, Num, Reader};
-use super::{finish, pick, Column, ColumnSelector, FileFormat, InputError, Offer, SignalFile};
+use super::{
+    finish, pick, ColumnSelector, FileFormat, InputError, Offer, SignalChannel, SignalFile,
+};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -87,9 +89,9 @@ pub(super) fn read(path: &Path, select: &[ColumnSelector]) -> Result<SignalFile,
     let columns = picked
         .iter()
         .zip(&chosen)
-        .map(|(&i, ch)| Column {
+        .map(|(&i, ch)| SignalChannel {
             name: offers[i].name.clone(),
-            values: values(&bytes, ch),
+            samples: values(&bytes, ch),
         })
         .collect();
     finish(path, FileFormat::Tdms, columns, fs_hz)
@@ -461,14 +463,14 @@ mod tests {
         assert_eq!(f.format, FileFormat::Tdms);
         let fs = f.fs_hz.expect("fs");
         assert!((fs - 66666.67).abs() < 1e-6, "{fs}");
-        assert_eq!(f.columns[1].name, "tach");
+        assert_eq!(f.channels[1].name, "tach");
         for i in 0..1000 {
-            assert_quantised(f.columns[0].values[i], sine(50.0, 66666.67, i), 20);
-            assert_eq!(f.columns[1].values[i], if i % 64 < 4 { 5.0 } else { 0.0 });
-            assert_eq!(f.columns[2].values[i], i as f64 - 500.0);
+            assert_quantised(f.channels[0].samples[i], sine(50.0, 66666.67, i), 20);
+            assert_eq!(f.channels[1].samples[i], if i % 64 < 4 { 5.0 } else { 0.0 });
+            assert_eq!(f.channels[2].samples[i], i as f64 - 500.0);
         }
         let first = read_signal_file(&fixture("tdms_vibration.tdms"), &[ColumnSelector::First]);
-        assert_eq!(first.expect("first").columns[0].name, "input_accel");
+        assert_eq!(first.expect("first").channels[0].name, "input_accel");
     }
 
     #[test]

@@ -8,7 +8,9 @@
 //! * [`SignalFile::fs_hz`] is the header's sample rate.
 //! * A data chunk that ends early (a truncated file) or mid-frame is an error, not a short read.
 
-use super::{finish, pick, Column, ColumnSelector, FileFormat, InputError, Offer, SignalFile};
+use super::{
+    finish, pick, ColumnSelector, FileFormat, InputError, Offer, SignalChannel, SignalFile,
+};
 use hound::{SampleFormat, WavReader};
 use std::fs::File;
 use std::io::BufReader;
@@ -42,9 +44,9 @@ pub(super) fn read(path: &Path, select: &[ColumnSelector]) -> Result<SignalFile,
     let channels = samples(&mut wav, n).map_err(bad)?;
     let columns = picked
         .into_iter()
-        .map(|i| Column {
+        .map(|i| SignalChannel {
             name: offers[i].name.clone(),
-            values: channels[i].clone(),
+            samples: channels[i].clone(),
         })
         .collect();
     finish(
@@ -106,15 +108,15 @@ mod tests {
         let f =
             read_signal_file(&fixture("wav_i16_stereo.wav"), &named(&["ch1", "ch2"])).expect("wav");
         assert_eq!((f.format, f.fs_hz), (FileFormat::Wav, Some(8000.0)));
-        assert_eq!(f.columns[0].values.len(), 1000);
+        assert_eq!(f.channels[0].samples.len(), 1000);
         for i in 0..1000 {
             let cos = (2.0 * std::f64::consts::PI * 120.0 * i as f64 / 8000.0).cos();
             assert_quantised(
-                f.columns[0].values[i] * 32768.0,
+                f.channels[0].samples[i] * 32768.0,
                 16384.0 * sine(50.0, 8000.0, i),
                 0,
             );
-            assert_quantised(f.columns[1].values[i] * 32768.0, -8192.0 * cos, 0);
+            assert_quantised(f.channels[1].samples[i] * 32768.0, -8192.0 * cos, 0);
         }
     }
 
@@ -122,9 +124,9 @@ mod tests {
     fn reads_scipy_f32_mono() {
         let f =
             read_signal_file(&fixture("wav_f32_mono.wav"), &[ColumnSelector::First]).expect("wav");
-        assert_eq!(f.columns[0].name, "ch1");
+        assert_eq!(f.channels[0].name, "ch1");
         assert_eq!(f.fs_hz, Some(12800.0));
-        for (i, v) in f.columns[0].values.iter().enumerate() {
+        for (i, v) in f.channels[0].samples.iter().enumerate() {
             assert_quantised(*v, sine(50.0, 12800.0, i), 10);
         }
     }
@@ -155,21 +157,24 @@ mod tests {
             }
         });
         let f = read_signal_file(&p, &named(&["ch2", "ch1"])).expect("16-bit");
-        assert_eq!(f.columns[0].values, vec![32767.0 / 32768.0, -1.0 / 32768.0]);
-        assert_eq!(f.columns[1].values, vec![-1.0, 0.5]);
+        assert_eq!(
+            f.channels[0].samples,
+            vec![32767.0 / 32768.0, -1.0 / 32768.0]
+        );
+        assert_eq!(f.channels[1].samples, vec![-1.0, 0.5]);
         let p = hound_file("h24.wav", spec(1, 24, SampleFormat::Int), |w| {
             w.write_sample(-(1i32 << 23)).expect("write");
             w.write_sample(1i32 << 22).expect("write");
         });
         let f = read_signal_file(&p, &[ColumnSelector::First]).expect("24-bit");
-        assert_eq!(f.columns[0].values, vec![-1.0, 0.5]);
+        assert_eq!(f.channels[0].samples, vec![-1.0, 0.5]);
         let p = hound_file("hf.wav", spec(1, 32, SampleFormat::Float), |w| {
             w.write_sample(0.25f32).expect("write");
             w.write_sample(-1.5f32).expect("write");
         });
         let f = read_signal_file(&p, &[ColumnSelector::First]).expect("float");
         assert_eq!(
-            (f.columns[0].values.clone(), f.fs_hz),
+            (f.channels[0].samples.clone(), f.fs_hz),
             (vec![0.25, -1.5], Some(48_000.0))
         );
         let p = hound_file("hnan.wav", spec(1, 32, SampleFormat::Float), |w| {

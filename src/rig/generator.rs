@@ -135,16 +135,16 @@ impl RigAsset {
             start_time_ns: start_ns,
             sample_rate_hz: fs,
             channels: self
-                .block
-                .channels
+                .stream
+                .channels()
                 .iter()
-                .zip(&self.block.samples)
+                .zip(&self.block.signals.channels)
                 .map(|(c, s)| FrameChannel {
                     name: c.name().to_string(),
                     unit: c.unit().to_string(),
                     samples: match self.spec.resolution_digits {
-                        Some(d) => s.iter().map(|x| quantize(*x, d)).collect(),
-                        None => s.clone(),
+                        Some(d) => s.samples.iter().map(|x| quantize(*x, d)).collect(),
+                        None => s.samples.clone(),
                     },
                 })
                 .collect(),

@@ -1,7 +1,8 @@
 //! Frame assembly and validation (the manipulation layer of `architecture.md`): frames of one
 //! asset → one continuous record, with every gap, repeat and inconsistency reported.
 
-use crate::daq::SensorRecord;
+use crate::daq::{Channel, SensorRecord};
+use crate::signal::Signals;
 use crate::stream::messages::{
     ns_to_s, s_to_ns, FrameChannel, FrameOperatingPoint, OperatingPoint, ShaftTach, VibrationFrame,
     FRAME_VERSIONS,
@@ -62,15 +63,17 @@ pub fn frames_from_record(
                 asset: asset.to_string(),
                 sequence: i as u64,
                 start_time_ns: s_to_ns(t0),
-                sample_rate_hz: record.fs_hz,
+                sample_rate_hz: record.signals.fs_hz,
                 channels: record
+                    .signals
                     .channels
                     .iter()
-                    .zip(&record.samples)
-                    .map(|(c, s)| FrameChannel {
-                        name: c.name().to_string(),
-                        unit: c.unit().to_string(),
-                        samples: s[a..b].to_vec(),
+                    .map(|c| FrameChannel {
+                        name: c.name.clone(),
+                        unit: Channel::from_name(&c.name)
+                            .map_or("", Channel::unit)
+                            .to_string(),
+                        samples: c.samples[a..b].to_vec(),
                     })
                     .collect(),
                 tach: None,
@@ -85,17 +88,12 @@ pub fn frames_from_record(
         .collect()
 }
 
-/// One channel of one asset assembled from its frames.
+/// The channels of one asset assembled from its frames.
 #[derive(Debug, Clone, Default)]
 pub struct Assembled {
-    /// Channel name.
-    pub channel: String,
-    /// Sample rate (Hz).
-    pub fs_hz: f64,
-    /// Time of sample 0 (s).
-    pub t0_s: f64,
-    /// The samples of the longest run of consecutive frames.
-    pub samples: Vec<f64>,
+    /// The samples of the longest run of consecutive frames, every selected channel; sample 0
+    /// at the run's first frame's start time (s).
+    pub signals: Signals,
     /// Pinion tach pulses in that run (s).
     pub pinion_tach_s: Vec<f64>,
     /// Frames used.
@@ -106,15 +104,15 @@ pub struct Assembled {
     pub problems: Vec<String>,
 }
 
-/// Assembles `channel` (or the first channel) of `asset`'s frames (or the only asset's) into the
-/// longest run of consecutive, consistent frames. A frame is rejected (and named in `problems`)
-/// for a repeated or backwards sequence number, a changed sample rate, a missing channel,
-/// non-finite samples, or a start time that does not follow on; a skipped sequence number ends a
-/// run and is reported as a gap.
+/// Assembles `channels` (none: the first channel) of `asset`'s frames (or the only asset's) into
+/// the longest run of consecutive, consistent frames. A frame is rejected (and named in
+/// `problems`) for a repeated or backwards sequence number, a changed sample rate, a missing
+/// channel, non-finite samples, or a start time that does not follow on; a skipped sequence
+/// number ends a run and is reported as a gap.
 pub fn assemble(
     frames: &[VibrationFrame],
     asset: Option<&str>,
-    channel: Option<&str>,
+    channels: &[String],
 ) -> Result<Assembled, AssemblyError> {
     let assets: std::collections::BTreeSet<&str> =
         frames.iter().map(|f| f.asset.as_str()).collect();
@@ -135,34 +133,29 @@ pub fn assemble(
         }
     };
     let mine: Vec<&VibrationFrame> = frames.iter().filter(|f| f.asset == asset).collect();
-    let channel = match channel {
-        Some(c) => c.to_string(),
-        None => mine[0]
+    let wanted: Vec<String> = match channels {
+        [] => mine[0]
             .channels
-            .first()
+            .iter()
+            .take(1)
             .map(|c| c.name.clone())
-            .unwrap_or_default(),
+            .collect(),
+        some => some.to_vec(),
     };
     let mut runs: Vec<Assembled> = Vec::new();
     let mut current: Option<(Assembled, u64, u64)> = None; // (run, last sequence, next start ns)
     let mut problems = Vec::new();
     for f in mine {
-        let Some(ch) = f.channels.iter().find(|c| c.name == channel) else {
-            let names: Vec<&str> = f.channels.iter().map(|c| c.name.as_str()).collect();
-            problems.push(format!(
-                "frame {}: no channel `{channel}` (has {})",
-                f.sequence,
-                names.join(", ")
-            ));
-            continue;
+        let chs = match selected_channels(f, &wanted) {
+            Ok(chs) => chs,
+            Err(why) => {
+                problems.push(why);
+                continue;
+            }
         };
-        if let Some(k) = ch.samples.iter().position(|v| !v.is_finite()) {
-            problems.push(format!("frame {}: sample {k} is not finite", f.sequence));
-            continue;
-        }
         let follows = current.as_ref().is_some_and(|(run, last, next_ns)| {
             f.sequence == last + 1
-                && f.sample_rate_hz == run.fs_hz
+                && f.sample_rate_hz == run.signals.fs_hz
                 && f.start_time_ns.abs_diff(*next_ns) <= 1_000
         });
         if let Some((run, last, _)) = &current {
@@ -178,7 +171,7 @@ pub fn assemble(
                     "frame {}: does not follow frame {last} (gap of {} frames, rate {} → {} Hz)",
                     f.sequence,
                     f.sequence - last - 1,
-                    run.fs_hz,
+                    run.signals.fs_hz,
                     f.sample_rate_hz
                 ));
             }
@@ -189,9 +182,10 @@ pub fn assemble(
             }
             current = Some((
                 Assembled {
-                    channel: channel.clone(),
-                    fs_hz: f.sample_rate_hz,
-                    t0_s: ns_to_s(f.start_time_ns),
+                    signals: wanted.iter().fold(
+                        Signals::new(f.sample_rate_hz, ns_to_s(f.start_time_ns)),
+                        |s, name| s.with_channel(name.clone(), Vec::new()),
+                    ),
                     load_nm: f.stated_torque_nm(),
                     ..Assembled::default()
                 },
@@ -200,7 +194,9 @@ pub fn assemble(
             ));
         }
         if let Some((run, last, next_ns)) = current.as_mut() {
-            run.samples.extend_from_slice(&ch.samples);
+            for (held, ch) in run.signals.channels.iter_mut().zip(&chs) {
+                held.samples.extend_from_slice(&ch.samples);
+            }
             run.pinion_tach_s.extend(
                 f.once_per_rev_pulses_ns("pinion")
                     .iter()
@@ -208,20 +204,57 @@ pub fn assemble(
             );
             run.frames_used += 1;
             *last = f.sequence;
-            *next_ns =
-                f.start_time_ns + (ch.samples.len() as f64 / f.sample_rate_hz * 1e9).round() as u64;
+            *next_ns = f.start_time_ns
+                + (chs[0].samples.len() as f64 / f.sample_rate_hz * 1e9).round() as u64;
         }
     }
     runs.extend(current.map(|(run, _, _)| run));
     let mut best = runs
         .into_iter()
-        .max_by_key(|r| r.samples.len())
+        .max_by_key(|r| r.signals.len())
         .ok_or_else(|| AssemblyError::NoUsableFrame {
             asset: asset.to_string(),
             problems: problems.clone(),
         })?;
     best.problems = problems;
     Ok(best)
+}
+
+/// The `wanted` channels of frame `f`, in order, each present, of one length and finite;
+/// otherwise what is wrong, naming the frame.
+fn selected_channels<'f>(
+    f: &'f VibrationFrame,
+    wanted: &[String],
+) -> Result<Vec<&'f FrameChannel>, String> {
+    let mut chs = Vec::with_capacity(wanted.len());
+    for name in wanted {
+        let Some(ch) = f.channels.iter().find(|c| &c.name == name) else {
+            let names: Vec<&str> = f.channels.iter().map(|c| c.name.as_str()).collect();
+            return Err(format!(
+                "frame {}: no channel `{name}` (has {})",
+                f.sequence,
+                names.join(", ")
+            ));
+        };
+        if let Some(k) = ch.samples.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "frame {}: channel `{name}` sample {k} is not finite",
+                f.sequence
+            ));
+        }
+        chs.push(ch);
+    }
+    let n = chs.first().map_or(0, |c| c.samples.len());
+    if let Some(c) = chs.iter().find(|c| c.samples.len() != n) {
+        return Err(format!(
+            "frame {}: channel `{}` has {} samples, `{}` {n}",
+            f.sequence,
+            c.name,
+            c.samples.len(),
+            wanted[0]
+        ));
+    }
+    Ok(chs)
 }
 
 fn names(set: &std::collections::BTreeSet<&str>) -> Vec<String> {

@@ -713,7 +713,7 @@ impl AssetPipeline {
 
     fn diagnose_window(&mut self, w: &SignalBlock, out: &mut Vec<Emitted>) {
         let faults: Vec<Option<SensorFault>> = (0..self.channels.len())
-            .map(|i| self.sensor_fault(w.samples(i), i))
+            .map(|i| self.sensor_fault(w.signals.samples(i), i))
             .collect();
         self.rms_ratio_db_sums.iter_mut().for_each(|s| *s = 0.0);
         self.rms_ratio_frames = 0;
@@ -815,10 +815,10 @@ impl AssetPipeline {
             window_index,
             time_ns: w.end_ns,
             channel: self.channels[0].name(),
-            measured: w.samples(0),
+            measured: w.signals.samples(0),
             measured_spectrum,
             predicted: Some(&*predicted),
-            fs_hz: w.fs_hz,
+            fs_hz: w.signals.fs_hz,
             pinion_rpm: op.pinion_rpm,
             pinion_teeth: base.pinion.teeth as usize,
             wheel_teeth: base.wheel.teeth as usize,
@@ -918,8 +918,8 @@ impl AssetPipeline {
         let inputs: Vec<SignalInput> = channels
             .iter()
             .map(|&channel| SignalInput {
-                samples: w.samples(channel),
-                fs_hz: w.fs_hz,
+                samples: w.signals.samples(channel),
+                fs_hz: w.signals.fs_hz,
                 t0_s: 0.0,
                 pinion_teeth: base.pinion.teeth as usize,
                 wheel_teeth: base.wheel.teeth as usize,

@@ -26,8 +26,8 @@ use crate::diagnostics::commissioning::{
     CommissionAction, CommissionCommand, CommissionStatus, Commissioning, LearnWindow, Progress,
 };
 use crate::diagnostics::drivetrain::{
-    drivetrain_window_analyses, resolve_reference_speed, windows_of_analyses, ChannelInput,
-    DrivetrainAnalysis, DrivetrainConfig, DrivetrainInput, ReferenceSpeed, ResolvedSpeed,
+    drivetrain_window_analyses, resolve_reference_speed, windows_of_analyses, DrivetrainAnalysis,
+    DrivetrainConfig, DrivetrainInput, ReferenceSpeed, ResolvedSpeed,
 };
 use crate::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use crate::diagnostics::pipeline::Windowing;
@@ -597,10 +597,11 @@ impl DrivetrainAsset {
         let window_s = (block.end_ns - block.start_ns) as f64 * 1e-9;
         let missing = self.lost_since_window_s > super::asset::MISSING_FRACTION * window_s;
         self.lost_since_window_s = 0.0;
-        let flat: Option<String> = block
-            .channels
-            .iter()
-            .find_map(|(name, x)| check_channel(name, x).err().map(|e| e.to_string()));
+        let flat: Option<String> = block.signals.channels.iter().find_map(|c| {
+            check_channel(&c.name, &c.samples)
+                .err()
+                .map(|e| e.to_string())
+        });
         let sensor_fault = match (&flat, missing) {
             (Some(_), _) => Some(SensorFault::Flat),
             (None, true) => Some(SensorFault::Missing),
@@ -608,16 +609,7 @@ impl DrivetrainAsset {
         };
         let speed = self.speed_of(block, out);
         let input = DrivetrainInput {
-            channels: block
-                .channels
-                .iter()
-                .map(|(name, samples)| ChannelInput {
-                    name: name.clone(),
-                    samples,
-                })
-                .collect(),
-            fs_hz: block.fs_hz,
-            t0_s: 0.0,
+            signals: block.signals.view(),
             speed,
             load_nm: self.torque_nm,
         };
@@ -696,7 +688,7 @@ impl DrivetrainAsset {
         let latest = analysed.last().map(|(_, a)| a.clone());
         let (windows, keys) = windows_of_analyses(analysed, 0, input.load_nm);
         let health = self
-            .judge(windows, &keys, input.fs_hz, block)
+            .judge(windows, &keys, input.signals.fs_hz, block)
             .map_err(text)?;
         let latest = latest.ok_or("no baseline window in the window")?;
         Ok(Analysed {
@@ -715,15 +707,15 @@ impl DrivetrainAsset {
         if let Some(b) = &self.spec.baseline {
             return b.check_record(input, &self.spec.spec, b.feature_keys.len());
         }
-        let len = input.channels.first().map_or(0, |c| c.samples.len());
-        let w = (self.spec.analysis_window_s * input.fs_hz).round() as usize;
+        let len = input.signals.len();
+        let w = (self.spec.analysis_window_s * input.signals.fs_hz).round() as usize;
         if w == 0 || w > len {
             return Err(crate::diagnostics::error::DiagError::InvalidParameter {
                 name: "window_s",
                 reason: format!(
                     "the window ({:.3} s) is shorter than the commissioning's baseline window \
                      ({:.3} s)",
-                    len as f64 / input.fs_hz,
+                    len as f64 / input.signals.fs_hz,
                     self.spec.analysis_window_s
                 ),
             });
@@ -824,7 +816,7 @@ impl DrivetrainAsset {
         sensor_fault: Option<SensorFault>,
     ) -> DiagnosisMessage {
         let suspect: Option<Suspect> = health.as_ref().and_then(|h| h.suspect.clone());
-        let first = input.channels.first().map_or("", |c| c.name.as_str());
+        let first = input.signals.names().next().unwrap_or_default();
         let drivetrain = analysis.map(|a| DrivetrainWindowReport {
             envelope_spectrum: envelope_view(&a.latest, first),
             reference_shaft: self.spec.spec.reference_shaft.clone(),
@@ -835,7 +827,7 @@ impl DrivetrainAsset {
             stages: a.latest.stages,
             bearings: a.latest.bearings,
             envelope: a.latest.envelope,
-            channels: input.channels.iter().map(|c| c.name.clone()).collect(),
+            channels: input.signals.names().map(String::from).collect(),
             health: health.clone(),
         });
         let reference_rpm = drivetrain.as_ref().map(|d| d.reference_hz * 60.0);
@@ -846,11 +838,7 @@ impl DrivetrainAsset {
             window_start_ns: block.start_ns,
             time_ns: block.end_ns,
             frame_sequences: block.frame_sequences,
-            channel: block
-                .channels
-                .first()
-                .map(|c| c.0.clone())
-                .unwrap_or_default(),
+            channel: block.signals.names().next().unwrap_or_default().into(),
             operating_point: OperatingPoint {
                 pinion_rpm: None,
                 pinion_torque_nm: self.torque_nm,

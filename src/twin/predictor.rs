@@ -200,7 +200,7 @@ impl Predictor {
     /// The latest frame's prediction of monitored channel `channel` (0 the primary), as
     /// compared in [`Predictor::step_channels`]; empty before the first step.
     pub fn last_prediction(&self, channel: usize) -> &[f64] {
-        self.block.samples.get(channel).map_or(&[], Vec::as_slice)
+        self.block.signals.samples(channel)
     }
 
     /// Advances the model by one frame of `measured` samples at operating point `op` (the
@@ -255,10 +255,10 @@ impl Predictor {
         self.stream.next_block_into(n, &mut self.block)?;
         let mesh_hz = self.mesh_hz * op.pinion_rpm / self.start.pinion_rpm;
         compared.clear();
-        for (predicted, measured) in self.block.samples.iter().zip(measured) {
-            compared.push(compare(predicted, measured, fs, mesh_hz));
+        for (predicted, measured) in self.block.signals.channels.iter().zip(measured) {
+            compared.push(compare(&predicted.samples, measured, fs, mesh_hz));
         }
-        let dte = &self.block.samples[self.channels.len()];
+        let dte = self.block.signals.samples(self.channels.len());
         let (dte_mean, dte_rms) = mean_rms(dte);
         Ok(TwinPrediction {
             dte_mean_m: dte_mean,
@@ -483,7 +483,7 @@ mod tests {
                 .stream
                 .next_block_into(2560, &mut truth.block)
                 .expect("block");
-            let measured = truth.block.samples[0].clone();
+            let measured = truth.block.signals.samples(0).to_vec();
             let (p, m, r) = twin.step(&measured, op).expect("step");
             assert!((p.acc_rms_mps2 - m.acc_rms_mps2).abs() <= 1e-12 * p.acc_rms_mps2);
             assert!(r.rms_ratio_db.abs() < 1e-9 && r.mesh_amplitude_mps2.abs() < 1e-9);
@@ -511,8 +511,8 @@ mod tests {
         let long = crate::daq::acquire(&model, 1.0, &measurement).expect("measurement filter");
         let short = crate::daq::acquire(&model, 1.0, &prediction_sensor(&monitored, fs))
             .expect("prediction filter");
-        assert_eq!(short.samples.len(), 2);
-        for (a, b) in long.samples.iter().zip(&short.samples) {
+        assert_eq!(short.signals.channels.len(), 2);
+        for (a, b) in (0..2).map(|i| (long.signals.samples(i), short.signals.samples(i))) {
             let (ra, rb) = (mean_rms(a).1, mean_rms(b).1);
             let (ta, tb) = (
                 tone_amplitude(a, fs, mesh_hz),

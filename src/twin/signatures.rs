@@ -127,9 +127,9 @@ pub fn record_channel_input<'a>(
     channel: usize,
 ) -> Option<SignalInput<'a>> {
     Some(SignalInput {
-        samples: record.samples.get(channel)?,
-        fs_hz: record.fs_hz,
-        t0_s: record.t0_s,
+        samples: record.signals.channels.get(channel)?.samples.as_slice(),
+        fs_hz: record.signals.fs_hz,
+        t0_s: record.signals.t0_s,
         pinion_teeth: config.pinion.teeth as usize,
         wheel_teeth: config.wheel.teeth as usize,
         speed: SpeedSource::Tach(record.pinion_tach_s.clone()),

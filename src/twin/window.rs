@@ -5,6 +5,8 @@
 
 use std::collections::VecDeque;
 
+use crate::signal::Signals;
+
 /// One tach train held by a [`SignalWindow`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct HeldTach {
@@ -23,9 +25,7 @@ pub struct HeldTach {
 pub struct SignalWindow {
     len: usize,
     hop: usize,
-    fs_hz: f64,
-    names: Vec<String>,
-    channels: Vec<Vec<f64>>,
+    held: Signals,
     tachs: Vec<HeldTach>,
     origin_ns: u64,
     first_index: u64,
@@ -35,14 +35,13 @@ pub struct SignalWindow {
 /// A window of a [`SignalWindow`], copied out (the buffer moves on while it is diagnosed).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalBlock {
-    /// Sample rate (Hz).
-    pub fs_hz: f64,
+    /// The channels, by name, each `len` samples; on the window's own clock (sample 0 at
+    /// `t0_s` = 0 s, as the tach pulses).
+    pub signals: Signals,
     /// Time of sample 0 (ns).
     pub start_ns: u64,
     /// Time just after the last sample (ns).
     pub end_ns: u64,
-    /// The channels, by name, each `len` samples.
-    pub channels: Vec<(String, Vec<f64>)>,
     /// Every tach train: shaft, pulses per revolution, pulse times in s from sample 0.
     pub tachs: Vec<(String, u32, Vec<f64>)>,
     /// Sequence numbers of the first and last frame that contributed.
@@ -50,11 +49,6 @@ pub struct SignalBlock {
 }
 
 impl SignalBlock {
-    /// Channel `i`'s samples (in the order pushed).
-    pub fn samples(&self, i: usize) -> &[f64] {
-        &self.channels[i].1
-    }
-
     /// The pulses (s from sample 0) of the first tach train on `shaft`; empty without one.
     pub fn pulses_s(&self, shaft: &str) -> &[f64] {
         self.tachs
@@ -82,12 +76,15 @@ impl SignalWindow {
 
     /// Samples held per channel.
     pub fn held(&self) -> usize {
-        self.channels.first().map_or(0, Vec::len)
+        self.held.len()
     }
 
     /// Empties the buffer; the next frame starts a new stream.
     pub fn reset(&mut self) {
-        self.channels.iter_mut().for_each(Vec::clear);
+        self.held
+            .channels
+            .iter_mut()
+            .for_each(|c| c.samples.clear());
         self.tachs.iter_mut().for_each(|t| t.pulses_ns.clear());
         self.frames.clear();
         self.first_index = 0;
@@ -103,23 +100,19 @@ impl SignalWindow {
         channels: &[(&str, &[f64])],
         tachs: &[(&str, u32, &[u64])],
     ) {
-        let names_changed = self.names.len() != channels.len()
-            || self.names.iter().zip(channels).any(|(a, b)| a != b.0);
-        if names_changed {
-            self.names = channels.iter().map(|c| c.0.to_string()).collect();
-            self.channels = vec![Vec::new(); channels.len()];
+        if self.held.set_names(channels.iter().map(|c| c.0)) {
             self.tachs.clear();
             self.frames.clear();
         }
         if self.held() == 0 && self.frames.is_empty() {
             self.origin_ns = start_ns;
             self.first_index = 0;
-            self.fs_hz = fs_hz;
+            self.held.fs_hz = fs_hz;
         }
         let index = self.first_index + self.held() as u64;
         self.frames.push_back((sequence, index));
-        for (buf, (_, samples)) in self.channels.iter_mut().zip(channels) {
-            buf.extend_from_slice(samples);
+        for (buf, (_, samples)) in self.held.channels.iter_mut().zip(channels) {
+            buf.samples.extend_from_slice(samples);
         }
         for (shaft, ppr, pulses) in tachs {
             let held = match self
@@ -143,21 +136,18 @@ impl SignalWindow {
 
     /// The next window, copied out, if one is due; the buffer then moves on by `hop`.
     pub fn next_block(&mut self) -> Option<SignalBlock> {
-        if self.held() < self.len || self.channels.is_empty() {
+        if self.held() < self.len || self.held.channels.is_empty() {
             return None;
         }
         let start_ns = self.time_ns(self.first_index);
         let end_ns = self.time_ns(self.first_index + self.len as u64);
         let block = SignalBlock {
-            fs_hz: self.fs_hz,
+            signals: Signals {
+                t0_s: 0.0,
+                ..self.held.slice(0..self.len).copied()
+            },
             start_ns,
             end_ns,
-            channels: self
-                .names
-                .iter()
-                .zip(&self.channels)
-                .map(|(n, c)| (n.clone(), c[..self.len].to_vec()))
-                .collect(),
             tachs: self
                 .tachs
                 .iter()
@@ -177,8 +167,8 @@ impl SignalWindow {
             ],
         };
         let drop = self.hop.min(self.held());
-        for c in &mut self.channels {
-            c.drain(..drop);
+        for c in &mut self.held.channels {
+            c.samples.drain(..drop);
         }
         self.first_index += drop as u64;
         let t = self.time_ns(self.first_index);
@@ -195,7 +185,7 @@ impl SignalWindow {
 
     fn time_ns(&self, index: u64) -> u64 {
         self.origin_ns
-            .saturating_add((index as f64 * 1e9 / self.fs_hz).round() as u64)
+            .saturating_add((index as f64 * 1e9 / self.held.fs_hz).round() as u64)
     }
 }
 
@@ -226,7 +216,7 @@ mod tests {
             )],
         );
         let block = w.next_block().expect("window");
-        assert_eq!(block.samples(0), &[4.0, 5.0, 6.0, 7.0]);
+        assert_eq!(block.signals.samples(0), &[4.0, 5.0, 6.0, 7.0]);
         assert_eq!(block.frame_sequences, [5, 5]);
         assert_eq!(block.start_ns, 1_000_000_000_000);
         assert_eq!(block.pulses_s("pinion"), &[0.0, 2.0]);
@@ -255,15 +245,18 @@ mod tests {
             }
         }
         // 24 samples: windows at 0, 5, 10 (the last that fits is 10..20).
-        let starts: Vec<f64> = blocks.iter().map(|b| b.channels[0].1[0]).collect();
+        let starts: Vec<f64> = blocks.iter().map(|b| b.signals.samples(0)[0]).collect();
         assert_eq!(starts, vec![0.0, 5.0, 10.0]);
         for b in &blocks {
-            let first = b.channels[0].1[0];
-            assert_eq!(b.channels[0].0, "a");
-            assert!(b.channels[1]
-                .1
+            let first = b.signals.samples(0)[0];
+            assert_eq!(b.signals.names().collect::<Vec<_>>(), ["a", "b"]);
+            assert_eq!(b.signals.fs_hz, 1000.0);
+            assert!(b
+                .signals
+                .channel("b")
+                .unwrap_or_default()
                 .iter()
-                .zip(&b.channels[0].1)
+                .zip(b.signals.samples(0))
                 .all(|(x, y)| *x == -*y));
             assert_eq!(b.start_ns, first as u64 * 1_000_000);
             // Pulses at samples 1, 5, 9, … inside [first, first + 10), in s from the start.

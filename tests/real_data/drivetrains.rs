@@ -13,8 +13,8 @@
 //! tests fail when `CI` is set and are skipped with a message otherwise.
 
 use geartwin::diagnostics::drivetrain::{
-    diagnose_drivetrain, drivetrain_windows, ChannelInput, DrivetrainConfig, DrivetrainInput,
-    DrivetrainSpec, DrivetrainWindow, FeatureKey, ReferenceSpeed,
+    diagnose_drivetrain, drivetrain_windows, DrivetrainConfig, DrivetrainInput, DrivetrainSpec,
+    DrivetrainWindow, FeatureKey, ReferenceSpeed,
 };
 use geartwin::diagnostics::drivetrain_baseline::{
     DrivetrainBaseline, DrivetrainHealth, DrivetrainLearnConfig,
@@ -24,6 +24,7 @@ use geartwin::diagnostics::report::Verdict;
 use geartwin::diagnostics::tach::pulse_train_rising_edges;
 use geartwin::drivetrain::Drivetrain;
 use geartwin::input::{read_signal_file, ColumnSelector};
+use geartwin::signal::{SignalChannel, Signals};
 use std::path::Path;
 
 const PHM_FS: f64 = 200_000.0 / 3.0;
@@ -43,9 +44,8 @@ fn gearbox(name: &str) -> (Drivetrain, DrivetrainSpec) {
 /// One record: its channels, tach pulses and labels.
 struct Record {
     file: String,
-    channels: Vec<(String, Vec<f64>)>,
+    signals: Signals,
     tach: Option<Vec<f64>>,
-    fs_hz: f64,
     load: Option<f64>,
     healthy: bool,
     /// Tach speed of the reference shaft from the labels (PHM) or the README (SpectraQuest).
@@ -66,16 +66,7 @@ impl Record {
             _ => ReferenceSpeed::Estimate,
         };
         DrivetrainInput {
-            channels: self
-                .channels
-                .iter()
-                .map(|(n, v)| ChannelInput {
-                    name: n.clone(),
-                    samples: v,
-                })
-                .collect(),
-            fs_hz: self.fs_hz,
-            t0_s: 0.0,
+            signals: self.signals.view(),
             speed,
             load_nm: self.load,
         }
@@ -92,11 +83,11 @@ fn phm_records(dir: &Path) -> Vec<Record> {
             .iter()
             .map(|c| ColumnSelector::Named(c.to_string()))
             .collect();
-        let mut cols = read_signal_file(&dir.join(&file), &select)
+        let mut signals = read_signal_file(&dir.join(&file), &select)
             .unwrap_or_else(|e| panic!("{e}"))
-            .columns;
-        let tach = cols.pop().unwrap();
-        let pulses = pulse_train_rising_edges(&tach.values, PHM_FS, 0.0).unwrap();
+            .into_signals(PHM_FS);
+        let tach = signals.channels.pop().unwrap();
+        let pulses = pulse_train_rising_edges(&tach.samples, PHM_FS, 0.0).unwrap();
         out.push(Record {
             config: if file.starts_with("spur") {
                 "spur".into()
@@ -104,9 +95,8 @@ fn phm_records(dir: &Path) -> Vec<Record> {
                 "helical".into()
             },
             file,
-            channels: cols.into_iter().map(|c| (c.name, c.values)).collect(),
+            signals,
             tach: Some(pulses),
-            fs_hz: PHM_FS,
             // Loaded as the hidden check loads them (`--load-nm`): High and Low as two values.
             load: Some(if l["load"] == "High" { 20.0 } else { 10.0 }),
             healthy: l["healthy"].as_bool().unwrap(),
@@ -125,15 +115,13 @@ fn spectraquest_records(dir: &Path) -> Vec<Record> {
     for class in ["h", "b"] {
         for load in [0u32, 10, 20, 30, 40] {
             let file = format!("{class}30hz{load}.csv.gz");
-            let col = read_signal_file(&dir.join(&file), &[ColumnSelector::Named("a1".into())])
+            let signals = read_signal_file(&dir.join(&file), &[ColumnSelector::Named("a1".into())])
                 .unwrap_or_else(|e| panic!("{e}"))
-                .columns
-                .remove(0);
+                .into_signals(12_800.0);
             out.push(Record {
                 file,
-                channels: vec![(col.name, col.values)],
+                signals,
                 tach: None,
-                fs_hz: 12_800.0,
                 load: Some(load as f64),
                 healthy: class == "h",
                 reference_hz: (load == 0).then_some(952.1 / 32.0),
@@ -188,13 +176,13 @@ fn learn(
         .iter()
         .flat_map(|&i| w.per_record[i].clone())
         .collect();
-    let len = records[train[0]].channels[0].1.len() / WINDOWS;
+    let len = records[train[0]].signals.len() / WINDOWS;
     DrivetrainBaseline::learn(
         &wins,
         w.keys.clone(),
         spec.clone(),
-        records[train[0]].fs_hz,
-        len as f64 / records[train[0]].fs_hz,
+        records[train[0]].signals.fs_hz,
+        len as f64 / records[train[0]].signals.fs_hz,
         train.iter().map(|&i| records[i].file.clone()).collect(),
         Vec::new(),
         &DrivetrainLearnConfig::default(),
@@ -244,9 +232,8 @@ fn phm_leave_one_run_out(records: &[Record], config: &str, use_tach: bool) -> Ve
         .iter()
         .map(|r| Record {
             file: r.file.clone(),
-            channels: r.channels.clone(),
+            signals: r.signals.clone(),
             tach: r.tach.clone(),
-            fs_hz: r.fs_hz,
             load: r.load,
             healthy: r.healthy,
             reference_hz: r.reference_hz,
@@ -547,13 +534,13 @@ fn tacholess_speed_on_every_channel_of_every_record() {
     let mut cases: Vec<(String, String, Vec<f64>, f64, DrivetrainSpec, f64)> = Vec::new();
     for r in phm_records(&phm) {
         let (_, spec) = gearbox(&format!("phm09-{}.toml", r.config));
-        for (name, x) in &r.channels {
+        for c in &r.signals.channels {
             let want = r.reference_hz.unwrap();
             cases.push((
                 r.file.clone(),
-                name.clone(),
-                x.clone(),
-                r.fs_hz,
+                c.name.clone(),
+                c.samples.clone(),
+                r.signals.fs_hz,
                 spec.clone(),
                 want,
             ));
@@ -566,11 +553,11 @@ fn tacholess_speed_on_every_channel_of_every_record() {
                 .iter()
                 .map(|c| ColumnSelector::Named(c.to_string()))
                 .collect();
-            for c in read_signal_file(&sq.join(&file), &cols).unwrap().columns {
+            for c in read_signal_file(&sq.join(&file), &cols).unwrap().channels {
                 cases.push((
                     file.clone(),
                     c.name,
-                    c.values,
+                    c.samples,
                     12_800.0,
                     one_stage.clone(),
                     952.1 / 32.0,
@@ -582,12 +569,14 @@ fn tacholess_speed_on_every_channel_of_every_record() {
     let mut wrong = Vec::new();
     for (file, channel, x, fs_hz, spec, want) in &cases {
         let input = DrivetrainInput {
-            channels: vec![ChannelInput {
-                name: channel.clone(),
-                samples: x,
-            }],
-            fs_hz: *fs_hz,
-            t0_s: 0.0,
+            signals: Signals {
+                fs_hz: *fs_hz,
+                t0_s: 0.0,
+                channels: vec![SignalChannel {
+                    name: channel.clone(),
+                    samples: x.as_slice(),
+                }],
+            },
             speed: ReferenceSpeed::Estimate,
             load_nm: None,
         };
@@ -867,24 +856,25 @@ fn stream_phm(
         FrameChannel, FrameOperatingPoint, ShaftTach, VibrationFrame,
     };
     use geartwin::stream::schemas::FrameEncoding;
-    let per = r.channels[0].1.len() / 4;
+    let per = r.signals.len() / 4;
     let mut out = Vec::new();
     for k in 0..4 {
         let (a, b) = (k * per, (k + 1) * per);
-        let at = |i: usize| t0_ns + (i as f64 / r.fs_hz * 1e9).round() as u64;
+        let at = |i: usize| t0_ns + (i as f64 / r.signals.fs_hz * 1e9).round() as u64;
         let frame = VibrationFrame {
             schema_version: 2,
             asset: asset.into(),
             sequence: k as u64,
             start_time_ns: at(a),
-            sample_rate_hz: r.fs_hz,
+            sample_rate_hz: r.signals.fs_hz,
             channels: r
+                .signals
                 .channels
                 .iter()
-                .map(|(n, v)| FrameChannel {
-                    name: n.clone(),
+                .map(|c| FrameChannel {
+                    name: c.name.clone(),
                     unit: "V".into(),
-                    samples: v[a..b].to_vec(),
+                    samples: c.samples[a..b].to_vec(),
                 })
                 .collect(),
             tach: None,

@@ -25,7 +25,7 @@ fn samples(dir: &std::path::Path, class: &str, load: u32) -> Vec<f64> {
     let path = dir.join(format!("{class}30hz{load}.csv.gz"));
     read_column(&path, Some("a1"))
         .unwrap_or_else(|e| panic!("{e}"))
-        .values
+        .samples
 }
 
 fn input(x: &[f64]) -> SignalInput<'_> {
