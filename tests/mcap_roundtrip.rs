@@ -99,6 +99,23 @@ fn acquired_recording_reads_back_and_diagnoses() {
     assert_eq!(d["speed_estimated"], false, "the frames carry the tach");
     assert!((d["shaft_hz"].as_f64().unwrap() - 1015.0 / 60.0).abs() < 1e-3);
     assert_eq!(d["n_samples"], 3 * 25_600);
+    assert_eq!(d["channels"], serde_json::json!(["acc_wheel_y_mps2"]));
+
+    // Both channels of the frames, diagnosed together as one record.
+    let mut args = vec!["diagnose", file.to_str().unwrap()];
+    for n in &names {
+        args.extend(["--column", n.as_str()]);
+    }
+    args.push("--json");
+    let out = geartwin(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let d: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(d["channels"], serde_json::json!(names));
+    assert!((d["shaft_hz"].as_f64().unwrap() - 1015.0 / 60.0).abs() < 1e-3);
 }
 
 #[test]
