@@ -492,3 +492,92 @@ planets = 3
         );
     }
 }
+
+/// `acquire --severity-profile`: a profile that holds S = 0.3 is the configured defect of 0.3
+/// sample for sample; a defect that grows from nothing leaves the healthy record untouched until
+/// it starts, and its effect grows with it.
+#[test]
+fn acquire_follows_a_severity_profile() {
+    let dir = temp_dir("severity-profile");
+    let acquire = |name: &str, extra: &[&str]| -> Vec<f64> {
+        let out = dir.join(name);
+        let mut args = vec![
+            "acquire",
+            "--duration-s",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = geartwin(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (header, rows) = read_csv(&out);
+        column(&header, &rows, "acc_pinion_x_mps2")
+    };
+    let held = dir.join("held.csv");
+    std::fs::write(&held, "t_s,gear,severity\n0,pinion,0.3\n2,pinion,0.3\n").unwrap();
+    let configured = acquire(
+        "configured.csv",
+        &[
+            "--set",
+            "defect.gear=pinion",
+            "--set",
+            "defect.severity=0.3",
+        ],
+    );
+    assert_eq!(
+        acquire(
+            "held_profile.csv",
+            &["--severity-profile", held.to_str().unwrap()]
+        ),
+        configured
+    );
+
+    let growth = dir.join("growth.csv");
+    std::fs::write(
+        &growth,
+        "# a crack from 1 s\n0,pinion,0\n1,pinion,0\n3,pinion,0.4\n",
+    )
+    .unwrap();
+    let healthy = acquire("healthy.csv", &[]);
+    let grown = acquire(
+        "grown.csv",
+        &["--severity-profile", growth.to_str().unwrap()],
+    );
+    let fs = 25_600.0;
+    let onset = (0.95 * fs) as usize;
+    assert_eq!(grown[..onset], healthy[..onset], "no defect before 1 s");
+    let rms_diff = |a: f64, b: f64| {
+        let (i, j) = ((a * fs) as usize, (b * fs) as usize);
+        let n = (j - i) as f64;
+        (grown[i..j]
+            .iter()
+            .zip(&healthy[i..j])
+            .map(|(g, h)| (g - h).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    };
+    let (early, late) = (rms_diff(1.2, 1.7), rms_diff(2.5, 3.0));
+    assert!(
+        early > 0.0 && late > 2.0 * early,
+        "early {early}, late {late}"
+    );
+
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "0,pinion,0.1\n1,gearbox,0.2\n").unwrap();
+    let out = dir.join("bad_out.csv");
+    let o = geartwin(&[
+        "acquire",
+        "--out",
+        out.to_str().unwrap(),
+        "--severity-profile",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("line 2: gear `gearbox` is not one of wheel, pinion"),
+        "{err}"
+    );
+}

@@ -7,8 +7,9 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use super::model_args::{GearboxArg, ModelArgs};
-use geartwin::daq::{acquire, SensorConfig, SpeedFluctuation};
-use geartwin::model::GearModel;
+use geartwin::daq::{acquire_with_operation, SensorConfig, SpeedFluctuation};
+use geartwin::model::{GearModel, Operation};
+use geartwin::rig::{SeverityProfile, SEVERITY_STEP_S};
 
 /// Share of a revolution a tach pulse stays high.
 const PULSE_DUTY: f64 = 0.1;
@@ -58,11 +59,28 @@ pub struct AcquireArgs {
     /// … and its period (s).
     #[arg(long, value_name = "S")]
     fluctuation_period_s: Option<f64>,
+    /// A growing defect: CSV rows `t_s,gear,severity` (gear wheel or pinion), linear between
+    /// rows of the same gear, held after the last; it replaces the configuration's defect
+    /// (`rig --severity-profile` takes the same file).
+    #[arg(long, value_name = "FILE.csv")]
+    severity_profile: Option<PathBuf>,
 }
 
 /// Runs `geartwin acquire`.
 pub fn run(args: AcquireArgs) -> Result<()> {
-    let config = args.gearbox.load(&args.model)?;
+    let mut config = args.gearbox.load(&args.model)?;
+    let mut operation = Operation::default();
+    if let Some(path) = &args.severity_profile {
+        let events = SeverityProfile::from_file(path)
+            .with_context(|| format!("--severity-profile {}", path.display()))?
+            .defect_events(args.duration_s, SEVERITY_STEP_S);
+        // The state at 0 is the model's own (its transient runs with it); the rest are changes.
+        if let Some(first) = events.first() {
+            config.defect.gear = first.gear;
+            config.defect.severity = first.severity;
+        }
+        operation.defect_changes = events.into_iter().filter(|e| e.at_s > 0.0).collect();
+    }
     let model = GearModel::new(&config)?;
     let sensor = SensorConfig {
         fs_hz: args.fs,
@@ -78,7 +96,7 @@ pub fn run(args: AcquireArgs) -> Result<()> {
         },
         ..SensorConfig::default()
     };
-    let record = acquire(&model, args.duration_s, &sensor)?;
+    let record = acquire_with_operation(&model, args.duration_s, &sensor, &operation)?;
     if record.is_empty() {
         bail!(
             "the record is empty: --duration-s {} at {} Hz",

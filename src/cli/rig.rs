@@ -12,7 +12,8 @@ use geartwin::daq::SensorConfig;
 use geartwin::model::OperatingProfile;
 use geartwin::rig::publisher::{publish_rig_with, Congestion, PublishOptions, Rate};
 use geartwin::rig::{
-    parse_duration_s, profile_from_file, turbine_profile, DefectEvent, RigAsset, RigSpec, WindSpec,
+    parse_duration_s, profile_from_file, turbine_profile, DefectEvent, RigAsset, RigSpec,
+    SeverityProfile, WindSpec, SEVERITY_STEP_S,
 };
 use geartwin::stream::schemas::FrameEncoding;
 use geartwin::stream::session::{self, Role};
@@ -23,7 +24,8 @@ use geartwin::stream::session::{self, Role};
     after_help = "Examples:\n  geartwin rig --duration 60s --defect pinion:0.4@30s\n  \
 geartwin rig --assets 20 --rate max --duration 30s\n  geartwin rig --asset wt01 --asset wt02 \
 --pinion-rpm 1300 --snr-db 15\n  geartwin rig --gearbox gearboxes/phm09-spur.toml --duration 30s\n  \
-geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --encoding protobuf \
+geartwin rig --speed-profile gusts.csv --duration 10m\n  geartwin rig --severity-profile \
+growth.csv --duration 10m\n  geartwin rig --encoding protobuf \
 --duration 60s\n  geartwin rig --channels 8 --duration 60s\n  geartwin rig --wind 9 --turbulence 0.15 \
 --duration 10m --defect pinion:0.3@5m\n\n\
 --gearbox FILE.toml simulates the drivetrain file's twin stage (its pinion and wheel teeth).\n\n\
@@ -62,6 +64,11 @@ pub struct RigArgs {
     /// Defect event GEAR:SEVERITY@TIME, e.g. pinion:0.4@30s (repeatable; applies to every asset).
     #[arg(long = "defect", value_name = "GEAR:S@T")]
     defects: Vec<DefectEvent>,
+    /// A growing defect: CSV rows `t_s,gear,severity` (gear wheel or pinion; a header line and
+    /// # comments are skipped), linear between rows of the same gear, held after the last
+    /// (applies to every asset; the model takes it on a 0.05-s grid).
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "defects")]
+    severity_profile: Option<PathBuf>,
     /// Noise as signal-to-noise ratio (dB).
     #[arg(long, default_value_t = 20.0, value_name = "DB")]
     snr_db: f64,
@@ -135,6 +142,12 @@ pub fn run(args: RigArgs) -> Result<()> {
         bail!("--frame-ms and --fs-hz must be > 0");
     }
     let frame_len = ((args.frame_ms * 1e-3 * args.fs_hz).round() as usize).max(1);
+    let defects = match &args.severity_profile {
+        Some(path) => SeverityProfile::from_file(path)
+            .with_context(|| format!("--severity-profile {}", path.display()))?
+            .defect_events(duration_s, SEVERITY_STEP_S),
+        None => args.defects.clone(),
+    };
     let channels: Vec<String> = geartwin::daq::Channel::parse_list(&args.channels)
         .with_context(|| format!("--channels {}", args.channels))?
         .iter()
@@ -166,7 +179,7 @@ pub fn run(args: RigArgs) -> Result<()> {
                 },
                 frame_len,
                 profile: profile.clone(),
-                defects: args.defects.clone(),
+                defects: defects.clone(),
                 duration_s,
                 resolution_digits: Some(args.resolution_digits),
             })

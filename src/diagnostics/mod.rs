@@ -30,6 +30,7 @@ pub mod indicators;
 pub mod order;
 pub mod pipeline;
 pub mod poincare;
+pub mod prognosis;
 pub mod report;
 pub mod sidebands;
 pub mod signals;
