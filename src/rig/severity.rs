@@ -231,7 +231,7 @@ mod tests {
         let s = |t: f64| p.at(t).1;
         assert_eq!(p.at(0.0), (DefectGear::Pinion, 0.05));
         assert!((s(50.0) - 0.15).abs() < 1e-15);
-        assert!((s(99.999) - 0.25).abs() < 1e-6);
+        assert!((s(99.999) - (0.25 - 0.002 * 0.001)).abs() < 1e-12);
         assert_eq!(s(100.0), 0.3);
         assert!((s(150.0) - 0.4).abs() < 1e-15);
         assert_eq!(s(200.0), 0.5);
