@@ -20,6 +20,25 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     (header, rows)
 }
 
+/// `geartwin acquire --duration-s <seconds> --out <dir>/<name> <extra…>`: its output and file.
+fn acquire_into(
+    dir: &Path,
+    name: &str,
+    seconds: &str,
+    extra: &[&str],
+) -> (std::process::Output, std::path::PathBuf) {
+    let out_file = dir.join(name);
+    let mut args = vec![
+        "acquire",
+        "--duration-s",
+        seconds,
+        "--out",
+        out_file.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    (geartwin(&args), out_file)
+}
+
 fn column(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
     let i = header
         .iter()
@@ -366,18 +385,7 @@ fn gearbox_file_sets_the_twin_stage_teeth_of_the_model_commands() {
     let article = root.join("gearboxes/article-stage.toml");
     let spur = root.join("gearboxes/phm09-spur.toml");
     let dir = temp_dir("gearbox");
-    let acquire = |name: &str, extra: &[&str]| {
-        let out_file = dir.join(name);
-        let mut args = vec![
-            "acquire",
-            "--duration-s",
-            "2",
-            "--out",
-            out_file.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        (geartwin(&args), out_file)
-    };
+    let acquire = |name: &str, extra: &[&str]| acquire_into(&dir, name, "2", extra);
     // "(P pinion and W wheel pulses)" of acquire's summary line.
     let pulses = |stdout: &[u8]| -> (f64, f64) {
         let text = String::from_utf8_lossy(stdout).to_string();
@@ -500,16 +508,7 @@ planets = 3
 fn acquire_follows_a_severity_profile() {
     let dir = temp_dir("severity-profile");
     let acquire = |name: &str, extra: &[&str]| -> Vec<f64> {
-        let out = dir.join(name);
-        let mut args = vec![
-            "acquire",
-            "--duration-s",
-            "3",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = geartwin(&args);
+        let (o, out) = acquire_into(&dir, name, "3", extra);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let (header, rows) = read_csv(&out);
         column(&header, &rows, "acc_pinion_x_mps2")
