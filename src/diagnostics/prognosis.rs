@@ -12,16 +12,20 @@
 //! y_m(S) = ∫ dS / S^m = S^(1−m) / (1−m)   (m ≠ 1),   ln S   (m = 1)
 //! ```
 //!
-//! is linear in time, y = A + C·t, so every law is a weighted linear regression of y_m(S_i) on
-//! t_i (weights from each point's σ_S through dy = dS / S^m). Its Gaussian posterior (flat prior,
-//! noise scale from the residuals) is exact for the regression and is updated by every new
-//! window: it is the Bayesian filter of the law's two static parameters.
+//! is linear in time, y = A + C·t. Each law is fitted by least squares in S itself
+//! (Gauss–Newton on S(t) = y_m⁻¹(A + C·t), started from the weighted straight-line fit of
+//! y_m(S_i) on t_i with σ_y = σ_S / S^m): fitting in y would truncate and bend the noise of small
+//! values. Its posterior is the Laplace approximation about the optimum (flat prior, the noise
+//! scale from the residuals), refitted on every new window: the Bayesian filter of the law's two
+//! static parameters.
 //!
 //! # Choosing the law, and the interval
 //!
 //! The exponents of [`PrognosisConfig::exponents`] are weighed by their evidence: each law's
-//! χ² of the observed S against its fitted curve (one common noise scale, the best law's), as
-//! exp(−χ²/2) with equal priors (every law has two parameters, so no penalty differs). The
+//! χ² of the observed S against its fitted curve (one common noise scale: the best law's χ² per
+//! degree of freedom, inflated by (1 + ρ)/(1 − ρ) for the lag-1 autocorrelation ρ of its
+//! residuals), as exp(−χ²/2) with equal priors (every law has two parameters, so no penalty
+//! differs). The
 //! RUL distribution is the mixture over laws of the failure times of posterior draws (a fixed
 //! seed: the same history gives the same answer, so a replay equals the live run):
 //! t_f = t̄ + (y_m(S_fail) − A)/C. The median and the 5 % and 95 % quantiles are reported.
