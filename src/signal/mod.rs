@@ -81,11 +81,6 @@ impl<S: AsRef<[f64]>> Signals<S> {
         self.t0_s + k as f64 / self.fs_hz
     }
 
-    /// Duration (s) of the samples: `len / fs_hz`.
-    pub fn duration_s(&self) -> f64 {
-        self.len() as f64 / self.fs_hz
-    }
-
     /// The samples of the channel named `name`, if there is one.
     pub fn channel(&self, name: &str) -> Option<&[f64]> {
         self.channels
@@ -182,14 +177,6 @@ impl Signals {
             samples,
         });
         self
-    }
-
-    /// The samples of the channel named `name`, to change, if there is one.
-    pub fn channel_mut(&mut self, name: &str) -> Option<&mut Vec<f64>> {
-        self.channels
-            .iter_mut()
-            .find(|c| c.name == name)
-            .map(|c| &mut c.samples)
     }
 
     /// Makes the channels exactly `names`, in order, keeping their buffers (and so their
