@@ -9,9 +9,9 @@ use std::path::Path;
 use super::schedule::DefectEvent;
 use crate::model::DefectGear;
 
-/// The grid (s) on which a profile's severity is handed to the model: a tooth defect acts once
-/// per revolution of its gear (≈ 0.06 s for the paper's pinion at 1015 rpm), so a finer grid
-/// would change nothing the model sees.
+/// The grid (s) on which a profile's severity is handed to the model, of the order of one
+/// revolution of the paper's pinion (≈ 0.06 s at 1015 rpm), whose defective tooth meshes once
+/// per revolution.
 pub const SEVERITY_STEP_S: f64 = 0.05;
 
 /// What is wrong with a severity profile (lines counted from 1).
