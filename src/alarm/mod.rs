@@ -220,6 +220,14 @@ impl AlarmNode {
         self.alarm(asset, location, level).map(Alarm::state)
     }
 
+    /// Whether one alarm's condition holds (its limit met k of n times), whatever covers it
+    /// (shelved, acknowledged or not): the prognosis starts at a component's first alert
+    /// condition, not at its annunciation.
+    pub fn condition_active(&self, asset: &str, location: &Location, level: Level) -> bool {
+        self.alarm(asset, location, level)
+            .is_some_and(Alarm::condition_active)
+    }
+
     /// Every alarm of an asset with its shown state, for the status queryable.
     pub fn states(&self, asset: &str) -> Vec<(AlarmKey, AlarmState)> {
         self.assets.get(asset).map_or_else(Vec::new, |a| {

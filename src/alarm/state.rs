@@ -103,6 +103,11 @@ impl Alarm {
         }
     }
 
+    /// Whether its condition holds (the level detector is active), under any cover.
+    pub fn condition_active(&self) -> bool {
+        self.detector.is_active()
+    }
+
     /// Its retained state ([`super::snapshot`]).
     pub fn snapshot(&self) -> AlarmSnapshot {
         let (window, active, clear_since_ns) = self.detector.parts();

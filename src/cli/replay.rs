@@ -60,6 +60,9 @@ struct TwinOptions {
     /// Signature cache folder.
     #[arg(long, value_name = "DIR")]
     cache: Option<PathBuf>,
+    /// The failure severity of the prognosis (default: the live run's, else 0.7).
+    #[arg(long, value_name = "S")]
+    failure_severity: Option<f64>,
     #[command(flatten)]
     model: super::model_args::ModelArgs,
 }
@@ -151,6 +154,14 @@ fn diagnose(args: &ReplayArgs, recording: &Recording, inputs: &[&RecordedMessage
             .cache
             .clone()
             .unwrap_or(defaults.cache_dir.clone()),
+        prognosis: geartwin::diagnostics::prognosis::PrognosisConfig {
+            failure_threshold: args
+                .twin
+                .failure_severity
+                .or_else(|| recorded_setting(recording, "failure_severity"))
+                .unwrap_or(defaults.prognosis.failure_threshold),
+            ..defaults.prognosis.clone()
+        },
         ..defaults
     })?;
     let banks = Arc::new(BankCache::new(

@@ -10,6 +10,7 @@ use super::board_args::BoardArgs;
 use super::model_args::{GearboxArg, ModelArgs};
 use super::zenoh_args::{wait_until_stopped, ZenohArgs};
 use geartwin::alarm::AlarmEvent;
+use geartwin::diagnostics::prognosis::PrognosisConfig;
 use geartwin::record::recorder::{RecordTarget, Recorder, RecorderConfig};
 use geartwin::rig::parse_duration_s;
 use geartwin::stream::schemas;
@@ -74,6 +75,11 @@ pub struct TwinArgs {
     /// Time between windows (s), at most the window.
     #[arg(long, default_value_t = 10.0, value_name = "S")]
     hop_s: f64,
+    /// The severity at which a gear counts as failed: each gear's remaining useful life is the
+    /// time until its fitted severity trend reaches it (Diagnosis `prognosis`, from the gear's
+    /// first alert on).
+    #[arg(long, default_value_t = 0.7, value_name = "S")]
+    failure_severity: f64,
     /// Monitored channels: a count N (the first N of the eight high-speed-stage accelerometers
     /// acc_pinion_{x,y,z,xy45}, acc_wheel_{x,y,z,xy45}, as `geartwin rig --channels N` sends
     /// them) or comma-separated names. Each is diagnosed against its own signature bank and
@@ -131,14 +137,19 @@ pub fn settings(args: &TwinArgs) -> Result<TwinSettings> {
         window_s: args.window_s,
         hop_s: args.hop_s,
         cache_dir: args.cache.clone().unwrap_or(defaults.cache_dir.clone()),
+        prognosis: PrognosisConfig {
+            failure_threshold: args.failure_severity,
+            ..defaults.prognosis.clone()
+        },
         ..defaults
     })
     .map_err(|e| {
         anyhow::anyhow!(
-            "--window-s {} / --hop-s {} / --channels {}: {e}",
+            "--window-s {} / --hop-s {} / --channels {} / --failure-severity {}: {e}",
             args.window_s,
             args.hop_s,
-            args.channels
+            args.channels,
+            args.failure_severity
         )
     })
 }
@@ -305,6 +316,10 @@ pub fn metadata(settings: &TwinSettings, node: &str) -> std::collections::BTreeM
     m.insert("config_toml".into(), settings.base().to_toml_string());
     m.insert("window_s".into(), settings.window_s().to_string());
     m.insert("hop_s".into(), settings.hop_s().to_string());
+    m.insert(
+        "failure_severity".into(),
+        settings.prognosis().failure_threshold.to_string(),
+    );
     let channels: Vec<&str> = settings.channels().iter().map(|c| c.name()).collect();
     m.insert("channels".into(), channels.join(","));
     m.insert("prefix".into(), settings.prefix().to_string());

@@ -92,6 +92,7 @@ impl Default for PrognosisConfig {
 
 /// One observation of the indicator.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct DamagePoint {
     /// Stream time (s).
     pub t_s: f64,
@@ -103,6 +104,7 @@ pub struct DamagePoint {
 
 /// The history of one component's indicator, kept across windows and restarts (serde).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct DamageHistory {
     /// The points, oldest first.
     pub points: Vec<DamagePoint>,
@@ -281,6 +283,7 @@ fn candidate_laws(points: &[DamagePoint], cfg: &PrognosisConfig) -> Vec<Law> {
 /// The best law's fitted curve, S(t) = floor + y_m⁻¹(a + c·(t − t_ref_s)) with y_m of the module
 /// docs, for a display to draw.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
 pub struct FittedCurve {
     /// The exponent m of dS/dt = C·(S − floor)^m.
     pub exponent: f64,

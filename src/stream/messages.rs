@@ -407,6 +407,10 @@ pub struct DiagnosisMessage {
     /// kept as JSON: its shape is the front end's report types).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drivetrain: Option<serde_json::Value>,
+    /// The remaining useful life of the gear that fails first, from its severity history
+    /// ([`crate::twin::prognostics`]); absent before any gear's first alert.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prognosis: Option<PrognosisMessage>,
     /// The node that produced this message (absent offline: replay and tests).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub node: Option<String>,
@@ -414,6 +418,66 @@ pub struct DiagnosisMessage {
     /// a consumer drops output of a lower epoch than one it has seen (absent offline).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ownership_epoch: Option<u64>,
+}
+
+/// Whether a [`PrognosisMessage`] gives a date.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum PrognosisStatus {
+    /// A remaining life with its 90 % interval.
+    Estimate,
+    /// The severity does not clearly grow: no date (`note` says why).
+    Flat,
+    /// Too few windows since the first alert to fit a trend.
+    TooFewPoints,
+    /// The severity is at or above the failure threshold.
+    AtThreshold,
+}
+
+/// One component's remaining useful life ([`crate::diagnostics::prognosis`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PrognosisMessage {
+    /// The component (`pinion`, `wheel`).
+    pub component: String,
+    /// Whether there is a date.
+    pub status: PrognosisStatus,
+    /// The growth law with the most evidence (`linear`, `exponential`, `power_m<m>`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// Its share of the evidence (0–1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_weight: Option<f64>,
+    /// Median remaining time to the failure threshold from `since_ns` (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rul_s: Option<f64>,
+    /// 5 % quantile of the remaining time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rul_low_s: Option<f64>,
+    /// 95 % quantile of the remaining time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rul_high_s: Option<f64>,
+    /// The severity counted as failure (`--failure-severity`).
+    pub failure_threshold: f64,
+    /// The time the remaining life counts from: the diagnosis time of the window (ns).
+    pub since_ns: u64,
+    /// The predicted failure date, `since_ns` + `rul_s` (ns).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure_ns: Option<u64>,
+    /// The component's first alert (ns): the trend is fitted from there on (and from earlier
+    /// points above the defect level).
+    pub alert_since_ns: u64,
+    /// Points in the component's history.
+    pub points: u64,
+    /// The fitted curve of the best law, to draw: S(t) = floor + y⁻¹(a + c·(t − t_ref_s)), t in
+    /// seconds of the frames' clock.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curve: Option<crate::diagnostics::prognosis::FittedCurve>,
+    /// Why there is no date, in words.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 /// One channel's diagnosis of a window of a multi-channel asset.
@@ -641,6 +705,12 @@ pub struct AssetState {
         schemars(with = "Option<serde_json::Map<String, serde_json::Value>>")
     )]
     pub commission: Option<crate::diagnostics::commissioning::Commissioning>,
+    /// The latest prognosis ([`DiagnosisMessage::prognosis`]); absent before any alert.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prognosis: Option<PrognosisMessage>,
+    /// Every component's severity history, by name, that the prognosis continues from.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub damage: std::collections::BTreeMap<String, crate::diagnostics::prognosis::DamageHistory>,
 }
 
 impl AssetState {

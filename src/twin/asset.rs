@@ -12,13 +12,15 @@ pub use super::outputs::Emitted;
 use super::outputs::Outputs;
 pub use super::predictor::quantize;
 use super::predictor::{ChannelComparison, OperatingPointSi, Predictor};
+use super::prognostics::{Prognostics, WindowTimes};
 use super::retained::{AssetState, STATE_VERSION};
 use super::settings::TwinSettings;
 use super::validate::{Accepted, FrameValidator, Rejection};
 use super::view::{asset_view, ViewInput};
 use super::window::{SignalBlock, SignalWindow};
 use crate::alarm::{
-    AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Operating, SensorFault,
+    AlarmCommand, AlarmEvent, AlarmInput, AlarmNode, Evidence, Level, Location, Operating,
+    SensorFault,
 };
 use crate::daq::Channel;
 use crate::diagnostics::cost::{timed, Stage};
@@ -33,7 +35,7 @@ use crate::record::foxglove::LogLevel;
 use crate::stream::keys;
 use crate::stream::messages::{
     AlarmStatus, AssetCounters, AssetStatus, ChannelDiagnosis, DiagnosisMessage, LatestDiagnosis,
-    OperatingPoint, TwinChannelState, TwinState, VibrationFrame, SCHEMA_VERSION,
+    OperatingPoint, PrognosisMessage, TwinChannelState, TwinState, VibrationFrame, SCHEMA_VERSION,
 };
 use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 use crate::twin::signatures::verdict_with_limits;
@@ -87,6 +89,8 @@ pub struct AssetPipeline {
     /// The twin's prediction of the primary channel over the latest window length of frames it
     /// ran for without a break (for the [`AssetView`]).
     predicted_tail: std::collections::VecDeque<f64>,
+    /// Each gear's severity history and remaining life.
+    prognostics: Prognostics,
 }
 
 impl std::fmt::Debug for AssetPipeline {
@@ -141,6 +145,7 @@ impl AssetPipeline {
             state_changed: false,
             revision: 0,
             predicted_tail: std::collections::VecDeque::with_capacity(len),
+            prognostics: Prognostics::new(settings.prognosis().clone()),
             settings,
             banks,
         }
@@ -172,6 +177,8 @@ impl AssetPipeline {
             latest: self.latest.clone(),
             alarms: self.alarms.snapshot(&self.asset),
             commission: None,
+            prognosis: self.prognostics.latest().cloned(),
+            damage: self.prognostics.histories().clone(),
         }
     }
 
@@ -183,6 +190,8 @@ impl AssetPipeline {
             self.alarms.restore(&self.asset, &state.alarms)?;
         }
         self.latest = state.latest.clone();
+        self.prognostics
+            .restore(&state.damage, state.prognosis.as_ref());
         self.window_index = state.window_index;
         self.revision = state.revision;
         self.state_changed = true;
@@ -751,7 +760,7 @@ impl AssetPipeline {
             .first_mut()
             .and_then(|lane| lane.analysed.spectrum.take());
         let summary = self.summarise(lanes);
-        let message = DiagnosisMessage {
+        let mut message = DiagnosisMessage {
             schema_version: SCHEMA_VERSION,
             asset: self.asset.clone(),
             window_index: self.window_index,
@@ -775,6 +784,7 @@ impl AssetPipeline {
             reference_rpm: None,
             suspect: None,
             drivetrain: None,
+            prognosis: None,
             node: self.owner.as_ref().map(|o| o.0.clone()),
             ownership_epoch: self.owner.as_ref().map(|o| o.1),
         };
@@ -787,6 +797,9 @@ impl AssetPipeline {
             defect: summary.defect,
         });
         let input = self.alarm_input(&message, idle, summary.fault, summary.partial_fault);
+        // The alarms first: the window that raises a gear's first alert starts its prognosis.
+        let events = self.alarms.evaluate(&self.asset, &input);
+        message.prognosis = self.prognose(w, &message);
         let key = keys::diagnosis(self.settings.prefix(), &self.asset);
         self.push_json(out, key, schemas::DIAGNOSIS, &message, w.end_ns, true);
         if let Some(op) = op.filter(|_| !idle) {
@@ -794,9 +807,31 @@ impl AssetPipeline {
                 self.emit_view(w, op, message.window_index, spectrum.as_ref(), out)
             });
         }
-        for event in self.alarms.evaluate(&self.asset, &input) {
+        for event in events {
             self.emit_alarm(&event, out);
         }
+    }
+
+    /// The window's point in every gear's severity history and the prognosis of the gear that
+    /// fails first; a window with a sensor fault adds no point.
+    fn prognose(
+        &mut self,
+        w: &SignalBlock,
+        message: &DiagnosisMessage,
+    ) -> Option<PrognosisMessage> {
+        let (alarms, asset) = (&self.alarms, self.asset.as_str());
+        let estimate = message
+            .defect
+            .as_ref()
+            .filter(|_| message.sensor_fault.is_none());
+        let times = WindowTimes {
+            start_ns: w.start_ns,
+            end_ns: w.end_ns,
+        };
+        self.prognostics.update(times, estimate, |gear| {
+            Location::from_defect(gear)
+                .is_some_and(|l| alarms.condition_active(asset, &l, Level::Alert))
+        })
     }
 
     /// The window's [`AssetView`] on `<prefix>/<asset>/view`.

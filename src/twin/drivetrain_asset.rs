@@ -236,6 +236,8 @@ impl DrivetrainAsset {
             latest: self.latest.clone(),
             alarms: self.alarms.snapshot(&self.spec.name),
             commission: self.commission.clone(),
+            prognosis: None,
+            damage: Default::default(),
         }
     }
 
@@ -855,6 +857,7 @@ impl DrivetrainAsset {
             reference_rpm,
             suspect,
             drivetrain: drivetrain.and_then(|d| serde_json::to_value(d).ok()),
+            prognosis: None,
             node: self.owner.as_ref().map(|o| o.0.clone()),
             ownership_epoch: self.owner.as_ref().map(|o| o.1),
         }

@@ -10,6 +10,7 @@
 //! - [`lattice`]: the envelope cells a node builds for itself under varying operation;
 //! - [`bank`]: signature banks per operating point, shared by the assets, and their disk cache;
 //! - [`asset`]: one asset's pipeline, from frame to alarm, independent of the wall clock;
+//! - [`prognostics`]: each gear's severity history and its remaining useful life;
 //! - [`settings`]: what every pipeline shares;
 //! - [`latency`]: the node's diagnosis latencies in bounded memory;
 //! - [`node`]: the Zenoh node hosting many pipelines;
@@ -34,6 +35,7 @@ pub mod node;
 pub mod offline;
 pub mod outputs;
 pub mod predictor;
+pub mod prognostics;
 pub mod retained;
 pub mod settings;
 pub mod signatures;

@@ -220,6 +220,8 @@ mod tests {
                 clear_since_ns: None,
             }],
             commission: None,
+            prognosis: None,
+            damage: Default::default(),
         }
     }
 

@@ -17,6 +17,7 @@ use super::validate::FrameLimits;
 use crate::alarm::{AlarmConfig, AlarmError};
 use crate::daq::Channel;
 use crate::diagnostics::pipeline::PipelineConfig;
+use crate::diagnostics::prognosis::PrognosisConfig;
 use crate::model::Config;
 use crate::stream::keys::DEFAULT_PREFIX;
 
@@ -57,12 +58,14 @@ pub struct TwinOptions {
     pub flat_rms: f64,
     /// A window whose RMS exceeds the healthy twin's by more than this is a noisy sensor (dB).
     pub noisy_db: f64,
+    /// The prognosis of every gear (its failure threshold is `--failure-severity`).
+    pub prognosis: PrognosisConfig,
 }
 
 impl Default for TwinOptions {
     /// The paper's gearbox, `acc_pinion_x_mps2` at 25.6 kHz, 10-s windows every 10 s, default
     /// limits and alarms, the default signature setup and cache, idle below 60 rpm, a twin that
-    /// follows ±20 % in speed, flat below 1 µm/s², noisy above +12 dB.
+    /// follows ±20 % in speed, flat below 1 µm/s², noisy above +12 dB, failure at S = 0.7.
     fn default() -> Self {
         let signatures = SignatureSetup::default();
         Self {
@@ -81,6 +84,7 @@ impl Default for TwinOptions {
             follow_range: 0.2,
             flat_rms: 1e-6,
             noisy_db: 12.0,
+            prognosis: PrognosisConfig::default(),
         }
     }
 }
@@ -203,6 +207,14 @@ impl TwinSettings {
                 allowed: "a finite number ≥ 0".into(),
             });
         }
+        let failure = options.prognosis.failure_threshold;
+        if !(failure.is_finite() && failure > 0.0 && failure <= 1.0) {
+            return Err(SettingsError::OutOfRange {
+                option: "failure_severity",
+                value: failure,
+                allowed: "a severity 0 < S ≤ 1".into(),
+            });
+        }
         validate_channels(&options.channels)?;
         options.alarm.validate()?;
         let config_hash = options.base.hash_hex();
@@ -278,6 +290,11 @@ impl TwinSettings {
     pub fn signatures(&self) -> &SignatureSetup {
         &self.options.signatures
     }
+    /// The prognosis settings.
+    pub fn prognosis(&self) -> &PrognosisConfig {
+        &self.options.prognosis
+    }
+
     /// Signature cache folder.
     pub fn cache_dir(&self) -> &Path {
         &self.options.cache_dir
