@@ -12,16 +12,19 @@ use geartwin::alarm::{
 };
 use geartwin::daq::{acquire, SensorConfig, SensorRecord};
 use geartwin::diagnostics::pipeline::{diagnose, PipelineConfig, SignalInput, SpeedSource};
+use geartwin::diagnostics::prognosis::PrognosisConfig;
 use geartwin::diagnostics::report::{Diagnosis, Verdict};
 use geartwin::diagnostics::signatures::DefectEstimate;
 use geartwin::model::{Config, DefectGear, GearModel};
 use geartwin::stream::messages::{
     s_to_ns, AlarmStatus, AssetCounters, AssetStatus, ChannelDiagnosis, DiagnosisMessage,
-    LatestDiagnosis, NodeCounters, NodeStatus, OperatingPoint, RecorderStatus, TwinChannelState,
-    TwinMeasured, TwinPrediction, TwinResidual, TwinState, SCHEMA_VERSION,
+    LatestDiagnosis, NodeCounters, NodeStatus, OperatingPoint, PrognosisMessage, PrognosisStatus,
+    RecorderStatus, TwinChannelState, TwinMeasured, TwinPrediction, TwinResidual, TwinState,
+    SCHEMA_VERSION,
 };
 use geartwin::stream::schemas::{self, SchemaDef};
 use geartwin::twin::assembly::frames_from_record;
+use geartwin::twin::prognostics::{Prognostics, WindowTimes};
 use geartwin::twin::signatures::{
     build_bank, estimate_defect, record_input, verdict_of, SignatureSetup,
 };
@@ -281,9 +284,40 @@ fn message(
         reference_rpm: None,
         suspect: None,
         drivetrain: None,
+        prognosis: None,
         node: Some("twin-2".into()),
         ownership_epoch: Some(3),
     }
+}
+
+/// The prognoses of a pinion severity that grows linearly (with a wobble) through its alert:
+/// the first answer (too few points) and the last (an estimate with its curve).
+fn prognoses() -> (PrognosisMessage, PrognosisMessage) {
+    let mut stage = Prognostics::new(PrognosisConfig::default());
+    let mut answers = Vec::new();
+    for k in 0..60u64 {
+        let s = 0.05 + 0.004 * k as f64 + 0.003 * (k as f64 * 2.1).sin();
+        let estimate = DefectEstimate {
+            location: DefectGear::Pinion,
+            severity: s,
+            severity_low: s - 0.01,
+            severity_high: s + 0.01,
+            outside_bank: false,
+            distance_chi2: 3.0,
+        };
+        let times = WindowTimes {
+            start_ns: k * 5_000_000_000,
+            end_ns: k * 5_000_000_000 + 10_000_000_000,
+        };
+        answers.extend(stage.update(times, Some(&estimate), |g| {
+            g == DefectGear::Pinion && s >= 0.2
+        }));
+    }
+    let first = answers.first().expect("an answer after the alert").clone();
+    let last = answers.last().expect("an answer").clone();
+    assert_eq!(first.status, PrognosisStatus::TooFewPoints);
+    assert_eq!(last.status, PrognosisStatus::Estimate);
+    (first, last)
 }
 
 /// The diagnoses of the test: (what, message); also feeds the alarm test with real estimates.
@@ -368,6 +402,13 @@ fn diagnosed() -> Diagnosed {
             format!("{gear:?} 0.3"),
             message(5 + i as u64, &rec, d, Some(est), None),
         ));
+    }
+    // A growing pinion defect: its prognosis before a date and with one.
+    let (early, dated) = prognoses();
+    for (what, p) in [("prognosis pending", early), ("prognosis", dated)] {
+        let (_, mut m) = messages[5].clone();
+        m.prognosis = Some(p);
+        messages.push((what.into(), m));
     }
     // A two-channel asset: each channel's own diagnosis, the second one flat.
     let (_, pinion) = messages[5].clone();

@@ -416,6 +416,8 @@ fn viewers_read_operators_command(
             clear_since_ns: None,
         }],
         commission: None,
+        prognosis: None,
+        damage: Default::default(),
     };
     let mut claims = Vec::new();
     for (who, session) in [("viewer", viewer), ("daq", daq)] {

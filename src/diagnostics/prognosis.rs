@@ -799,7 +799,8 @@ mod tests {
     #[test]
     #[ignore = "a survey over laws: cargo test --release --lib prognosis::tests::survey -- --ignored --nocapture"]
     fn survey() {
-        let laws: Vec<(&str, Box<dyn Fn(f64) -> f64>)> = vec![
+        type Law = Box<dyn Fn(f64) -> f64>;
+        let laws: Vec<(&str, Law)> = vec![
             ("exp", Box::new(|t| 0.05 * (t / 150.0).exp())),
             ("linear", Box::new(|t| 0.05 + 0.001 * t)),
             ("quadratic", Box::new(|t| 0.05 + 4e-6 * t * t)),
