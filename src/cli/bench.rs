@@ -113,6 +113,11 @@ pub struct BenchArgs {
         requires = "drivetrain"
     )]
     drivetrain_stream_s: f64,
+    /// Instead: Saxena et al.'s prognostic metrics (α–λ accuracy, relative accuracy, prognostic
+    /// horizon, interval coverage) of the node's prognosis on simulated run-to-failure streams,
+    /// seven growth laws × 20 noise seeds, and the cost of one window's prognosis.
+    #[arg(long, conflicts_with_all = ["twin", "wire", "drivetrain"])]
+    prognostics: bool,
     /// Write the figures as JSON to this file as well.
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -266,6 +271,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     if args.drivetrain {
         return run_drivetrain(&args);
+    }
+    if args.prognostics {
+        return super::bench_prognostics::run(args.json.as_deref());
     }
     if args.wire {
         let wire = super::bench_wire::measure(WIRE_REPEAT)?;

@@ -5,6 +5,7 @@ mod baseline;
 mod bench;
 mod bench_drivetrain;
 mod bench_drivetrain_load;
+mod bench_prognostics;
 mod bench_twin;
 mod bench_wire;
 mod bifurcate;
@@ -19,6 +20,7 @@ mod diagnose_drivetrain;
 mod fleet_sim;
 mod inspect;
 mod model_args;
+mod prognose;
 mod progress;
 mod record;
 mod replay;
@@ -89,6 +91,9 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// A recording's channels, counts, time range, metadata and alarm timeline, finished or not.
     Inspect(inspect::InspectArgs),
+    /// Each gear's remaining useful life over recordings, with Saxena's metrics and the α–λ
+    /// chart against a known growth.
+    Prognose(prognose::PrognoseArgs),
 }
 
 /// Parses the command line and runs the subcommand; errors go to stderr with their causes.
@@ -116,6 +121,7 @@ pub fn run() -> ExitCode {
         Command::Replay(args) => replay::run(args),
         Command::Record(args) => record::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Prognose(args) => prognose::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

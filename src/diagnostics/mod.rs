@@ -31,6 +31,7 @@ pub mod order;
 pub mod pipeline;
 pub mod poincare;
 pub mod prognosis;
+pub mod prognostic_metrics;
 pub mod report;
 pub mod sidebands;
 pub mod signals;

@@ -46,7 +46,10 @@ use serde::{Deserialize, Serialize};
 pub struct PrognosisConfig {
     /// The indicator value at which the component counts as failed (`--failure-severity`).
     pub failure_threshold: f64,
-    /// Points below this value are not fitted (no defect established there).
+    /// Points below this value are not fitted before the first alert: half the alert limit
+    /// (0.2), below which the severity estimate is least linear (its sidebands near the noise
+    /// floor; on the rig it reads small severities a few per cent high, which bends the fitted
+    /// law; README, "Prognostics").
     pub min_value: f64,
     /// Points needed since the first alert.
     pub min_points: usize,
@@ -77,7 +80,7 @@ impl Default for PrognosisConfig {
     fn default() -> Self {
         Self {
             failure_threshold: 0.7,
-            min_value: 0.02,
+            min_value: 0.1,
             min_points: 6,
             exponents: (-4..=16).map(|k| 0.25 * f64::from(k)).collect(),
             draws: 2000,
