@@ -656,7 +656,8 @@ mod tests {
         let t_mid = t_a + 0.5 * (t_f - t_a);
         let mut outside = Vec::new();
         for seed in 0..10 {
-            let h = history(&law, 5.0, t_mid, 0.015, seed);
+            // σ = 0.007: the twin's severity error on the rig at 20 dB (README).
+            let h = history(&law, 5.0, t_mid, 0.007, seed);
             let Prognosis::Estimate(e) = h.prognose(&PrognosisConfig::default()) else {
                 panic!("no estimate: {:?}", h.prognose(&PrognosisConfig::default()));
             };
