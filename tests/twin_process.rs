@@ -139,6 +139,104 @@ fn sigterm_finishes_the_recording_and_replay_equals_the_live_run() {
     );
 }
 
+/// Issue 35's check, compressed to 300 s of stream at 5× real time: a pinion defect grows from
+/// 0.05 as e^(t/102.3) (0.2 at 141.8 s, 0.7 at 270.0 s); at the window nearest the midpoint of
+/// the two crossings the node's published median RUL is within 30 % of the truth and its 90 %
+/// interval holds it; `geartwin prognose` over the recording gives the node's answers again.
+#[test]
+fn a_growing_defect_gets_a_remaining_life_that_holds_the_truth() {
+    let dir = temp_dir("prognosis-live");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let profile = dir.join("growth.csv");
+    let rows: String = (0..=60)
+        .map(|k| {
+            let t = 5.0 * k as f64;
+            format!("{t},pinion,{:.6}\n", 0.05 * (t / 102.3).exp())
+        })
+        .collect();
+    std::fs::write(&profile, format!("t_s,gear,severity\n{rows}")).expect("profile");
+    let (t_a, t_f) = (102.3 * 4f64.ln(), 102.3 * 14f64.ln());
+    let mcap = dir.join("life.mcap");
+    let twin = start_twin(&endpoint, &mcap, "5");
+    wait_for_file(&mcap);
+    rig(
+        &endpoint,
+        &[
+            "--duration",
+            "300s",
+            "--rate",
+            "5",
+            "--severity-profile",
+            profile.to_str().expect("path"),
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    signal(&twin, "-TERM");
+    let out = twin.wait_with_output().expect("twin exits");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let json = dir.join("prognose.json");
+    let prognose = geartwin(&[
+        "prognose",
+        mcap.to_str().expect("path"),
+        "--truth",
+        profile.to_str().expect("path"),
+        "--out-dir",
+        dir.to_str().expect("path"),
+        "--json",
+        json.to_str().expect("path"),
+    ]);
+    let text = String::from_utf8_lossy(&prognose.stdout);
+    assert!(
+        prognose.status.success(),
+        "{}",
+        String::from_utf8_lossy(&prognose.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("json")).expect("json");
+    let windows = report["wt01"]["windows"].as_array().expect("windows");
+    let dated = windows.iter().filter(|w| !w["recorded"].is_null()).count();
+    assert!(
+        text.contains(&format!(
+            "{dated} of {dated} windows equal the prognosis the node published"
+        )),
+        "{text}"
+    );
+    let t_mid = t_a + 0.5 * (t_f - t_a);
+    let nearest = windows
+        .iter()
+        .min_by(|a, b| {
+            let d =
+                |w: &serde_json::Value| (w["time_ns"].as_f64().unwrap_or(0.0) * 1e-9 - t_mid).abs();
+            d(a).total_cmp(&d(b))
+        })
+        .expect("a window");
+    let t = nearest["time_ns"].as_f64().expect("time") * 1e-9;
+    let truth = t_f - t;
+    let p = &nearest["recorded"];
+    let rul = p["rul_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no date at {t} s: {p}\n{text}"));
+    let (low, high) = (
+        p["rul_low_s"].as_f64().expect("low"),
+        p["rul_high_s"].as_f64().expect("high"),
+    );
+    assert_eq!(p["component"], "pinion");
+    assert!(
+        (rul - truth).abs() < 0.3 * truth,
+        "at {t} s: median {rul} s vs {truth} s\n{text}"
+    );
+    assert!(
+        low <= truth && truth <= high,
+        "at {t} s: [{low}, {high}] s vs {truth} s\n{text}"
+    );
+    assert!(dir.join("prognosis-wt01.svg").exists(), "the α–λ chart");
+}
+
 #[test]
 fn sigkill_leaves_a_file_readable_up_to_the_last_flush() {
     let dir = temp_dir("sigkill");
