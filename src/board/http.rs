@@ -448,6 +448,7 @@ fn asset_json(state: &BoardState, a: &AssetBoard, who: &Principal, with_view: bo
     v["me"] = json!({ "name": who.name, "role": who.role });
     v["limits"] = limits_json(limits);
     v["trend"] = json!(a.trend);
+    v["prognosis"] = json!(a.diagnosis.as_ref().and_then(|d| d.prognosis.as_ref()));
     v["events"] = json!(a.events.iter().rev().collect::<Vec<_>>());
     v["evidence"] = a
         .alarms

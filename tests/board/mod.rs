@@ -233,12 +233,19 @@ fn the_board_in_chromium_shows_the_alarm_acknowledges_it_and_refuses_a_viewer() 
         "residual-chart_colours",
         "poincare-mesh_colours",
         "poincare-forcing_colours",
+        "prognosis-chart_colours",
     ] {
         assert!(
             seen[chart].as_u64() > Some(4),
             "{chart} looks blank: {seen}"
         );
     }
+    // A defect that holds at 0.35 does not grow: the board says there is no date, and why.
+    assert!(
+        seen["prognosis_text"].as_str().is_some_and(|t| t.starts_with("pinion: ")
+            && (t.contains("no date") || t.contains("fails (S = 0.7)"))),
+        "{seen}"
+    );
     assert_eq!(seen["download_status"], 200);
     assert_eq!(seen["download_magic"], "894d434150300d0a", "MCAP magic");
     assert!(

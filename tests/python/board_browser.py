@@ -144,6 +144,10 @@ def main():
         for name in ["poincare-mesh", "poincare-forcing"]:
             seen[f"{name}_colours"] = drawn(asset_page, f"#{name}", a.out, name)
         seen["asset_page_text"] = asset_page.locator("#evidence").inner_text()[:300]
+        # The pinion's remaining life: shown once the alert has held for a few windows.
+        asset_page.locator("#prognosis-text").filter(has_text="pinion").first.wait_for(timeout=60_000)
+        seen["prognosis_text"] = asset_page.locator("#prognosis-text").inner_text()
+        seen["prognosis-chart_colours"] = drawn(asset_page, "#prognosis-chart canvas", a.out, "prognosis-chart")
         asset_page.screenshot(path=f"{a.out}/board-asset.png", full_page=True)
         link = asset_page.locator("#download-link").get_attribute("href")
         download = asset_page.request.get(a.url.rstrip("/") + link)

@@ -316,6 +316,71 @@ function drawTrends(a) {
   }, [x, t.map((p) => p.health_indicator)]);
 }
 
+/** S(t) of a fitted law: floor + y⁻¹(a + c·(t − t_ref)), y(d) = d^(1−m)/(1−m) or ln d (m = 1). */
+function lawValue(curve, tS) {
+  const y = curve.a + curve.c * (tS - curve.t_ref_s);
+  const m = curve.exponent;
+  if (m === 1) return curve.floor + Math.exp(y);
+  const base = (1 - m) * y;
+  return base > 0 ? curve.floor + Math.pow(base, 1 / (1 - m)) : null;
+}
+
+// The prognosis chart's failure lines, replaced at every update (a uPlot hook is bound once).
+let prognosisLines = [];
+
+function failureLines() {
+  return (u) => {
+    const ctx = u.ctx;
+    ctx.save();
+    for (const [x, color, dash] of prognosisLines) {
+      const px = u.valToPos(x, "x", true);
+      ctx.strokeStyle = color;
+      ctx.setLineDash(dash);
+      ctx.beginPath();
+      ctx.moveTo(px, u.bbox.top);
+      ctx.lineTo(px, u.bbox.top + u.bbox.height);
+      ctx.stroke();
+    }
+    ctx.restore();
+  };
+}
+
+function renderPrognosis(a) {
+  const p = a.prognosis;
+  const section = $("prognosis");
+  section.hidden = !p;
+  if (!p) return;
+  const wall = isWallTime(p.since_ns);
+  const when = (ns) => wall ? new Date(ns / 1e6).toISOString().replace(".000", "") : `${fmt(ns / 1e9, 1)} s (stream time)`;
+  const text = p.status === "estimate"
+    ? `${p.component}: fails (S = ${fmt(p.failure_threshold)}) in ${fmt(p.rul_s, 0)} s, 90 %: ${fmt(p.rul_low_s, 0)}–${fmt(p.rul_high_s, 0)} s; predicted date ${when(p.failure_ns)}; law ${p.model} (weight ${fmt(p.model_weight)}), first alert ${when(p.alert_since_ns)}`
+    : `${p.component}: ${p.note || p.status}`;
+  $("prognosis-text").textContent = text;
+  const t = a.trend;
+  const key = p.component === "wheel" ? "wheel_severity" : "pinion_severity";
+  const x = t.map((q) => q.time_ns / 1e9);
+  const measured = t.map((q) => q[key]);
+  const sinceS = p.since_ns / 1e9;
+  const endS = p.rul_high_s != null ? sinceS + p.rul_high_s : sinceS;
+  const xs = x.slice();
+  const steps = 40;
+  for (let k = 1; k <= steps; k++) xs.push(sinceS + (endS - sinceS) * k / steps);
+  const fitted = p.curve ? xs.map((s) => {
+    const v = lawValue(p.curve, s);
+    return v === null || v > 1.5 ? null : v;
+  }) : xs.map(() => null);
+  prognosisLines = p.rul_s != null ? [[sinceS + p.rul_s, css("--danger"), []],
+    [sinceS + p.rul_low_s, css("--danger"), [6, 4]], [sinceS + p.rul_high_s, css("--danger"), [6, 4]]] : [];
+  chart("prognosis-chart", {
+    scales: { x: { time: wall }, y: { range: [0, Math.max(1, p.failure_threshold * 1.2)] } },
+    axes: [wall ? {} : { label: "stream time (s)" }, { label: "S" }],
+    series: [{ label: "time" },
+      { label: `${p.component} S`, stroke: css(p.component === "wheel" ? "--wheel" : "--pinion"), spanGaps: false },
+      { label: "fitted law", stroke: css("--measured"), dash: [4, 3], spanGaps: false }],
+    hooks: { draw: [limitLines([[p.failure_threshold, css("--danger")]]), failureLines()] },
+  }, [xs, measured.concat(new Array(steps).fill(null)), fitted]);
+}
+
 function drawSpectrum(view) {
   const s = view.spectrum;
   const floor = (v) => Math.max(v, 1e-6);
@@ -477,6 +542,7 @@ function renderAsset(a, nowNs) {
   renderEvidence(a);
   renderDrivetrain(a);
   drawTrends(a);
+  renderPrognosis(a);
   if (a.view) {
     drawSpectrum(a.view);
     drawCloud("poincare-mesh", a.view.poincare.mesh, a.view.poincare.healthy_mesh);
