@@ -233,6 +233,7 @@ impl Fixture {
             commission: None,
             alarm: geartwin::alarm::AlarmConfig::health_indicator(),
             twin: TwinMode::Off,
+            failure_hi: geartwin::twin::assets::DEFAULT_FAILURE_HI,
         };
         Ok(Self { spec, asset })
     }

@@ -440,7 +440,8 @@ pub enum PrognosisStatus {
 #[cfg_attr(test, derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PrognosisMessage {
-    /// The component (`pinion`, `wheel`).
+    /// The component: `pinion` or `wheel` of the twin stage, or a drivetrain asset's gear or
+    /// bearing as its gearbox file names it (its indicator then is the HI).
     pub component: String,
     /// Whether there is a date.
     pub status: PrognosisStatus,

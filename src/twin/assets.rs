@@ -12,6 +12,7 @@
 //! hop_s = 4.0                                   # default: window_s
 //! alarm = { persistence_k = 1, persistence_n = 1, danger_hi = 2.0 }
 //! twin = "off"                                  # the model-based layer (off by default)
+//! failure_hi = 2.0                              # prognosis: the HI counted as failure
 //! ```
 //!
 //! Every error names the file, the asset and the key, and says what is allowed.
@@ -40,7 +41,12 @@ pub const ASSET_KEYS: &[&str] = &[
     "commission",
     "alarm",
     "twin",
+    "failure_hi",
 ];
+
+/// The health indicator at which a component counts as failed for its prognosis when the
+/// asset does not say (`failure_hi`): twice the alert level, the default danger limit.
+pub const DEFAULT_FAILURE_HI: f64 = 2.0;
 
 /// The keys of an asset's `alarm` table.
 pub const ALARM_KEYS: &[&str] = &[
@@ -116,6 +122,9 @@ pub struct AssetSpec {
     pub alarm: AlarmConfig,
     /// The model-based layer.
     pub twin: TwinMode,
+    /// The health indicator at which a component counts as failed: its prognosis is the time
+    /// until its HI trend reaches it (default [`DEFAULT_FAILURE_HI`]).
+    pub failure_hi: f64,
 }
 
 /// A checked assets file.
@@ -302,6 +311,17 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         None => window_s,
     };
     let alarm = parse_alarm(table.get("alarm"), &place)?;
+    let failure_hi = match table.get("failure_hi") {
+        None => DEFAULT_FAILURE_HI,
+        Some(toml::Value::Float(x)) if x.is_finite() && *x > 1.0 => *x,
+        Some(toml::Value::Integer(x)) if *x > 1 => *x as f64,
+        Some(v) => {
+            return Err((
+                place("failure_hi"),
+                format!("must be a health indicator above the alert level 1, got {v}"),
+            ))
+        }
+    };
     let twin = match table.get("twin") {
         None => TwinMode::Off,
         Some(toml::Value::String(s)) if s == "off" => TwinMode::Off,
@@ -330,6 +350,7 @@ fn parse_asset(index: usize, entry: &toml::Value, dir: &Path) -> Result<AssetSpe
         analysis_window_s,
         alarm,
         twin,
+        failure_hi,
     })
 }
 

@@ -14,12 +14,13 @@ use serde::Serialize;
 use super::assets::AssetSpec;
 use super::outputs::Emitted;
 use super::outputs::Outputs;
+use super::prognostics::{Prognostics, WindowTimes};
 use super::retained::{AssetState, STATE_VERSION};
 use super::validate::{Accepted, FrameLimits, FrameValidator, Rejection};
 use super::window::{SignalBlock, SignalWindow};
 use crate::alarm::{
-    AlarmCommand, AlarmError, AlarmEvent, AlarmInput, AlarmNode, ComponentKind, Evidence,
-    Operating, SensorFault,
+    AlarmCommand, AlarmError, AlarmEvent, AlarmInput, AlarmNode, ComponentKind, Evidence, Level,
+    Location, Operating, SensorFault,
 };
 use crate::diagnostics::channel_check::check_channel;
 use crate::diagnostics::commissioning::{
@@ -31,12 +32,13 @@ use crate::diagnostics::drivetrain::{
 };
 use crate::diagnostics::drivetrain_baseline::{DrivetrainBaseline, DrivetrainHealth, Suspect};
 use crate::diagnostics::pipeline::Windowing;
+use crate::diagnostics::prognosis::PrognosisConfig;
 use crate::diagnostics::report::Verdict;
 use crate::record::foxglove::LogLevel;
 use crate::stream::keys;
 use crate::stream::messages::{
     AlarmStatus, AssetCounters, AssetStatus, DiagnosisMessage, LatestDiagnosis, OperatingPoint,
-    VibrationFrame, SCHEMA_VERSION,
+    PrognosisMessage, VibrationFrame, SCHEMA_VERSION,
 };
 use crate::stream::schemas::{self, FrameEncoding, SchemaDef};
 
@@ -162,7 +164,17 @@ pub struct DrivetrainAsset {
     commission: Option<Commissioning>,
     /// The stream restarted (sequence restart, gap) since the last window: a new period.
     stream_restarted: bool,
+    /// Each component's health-indicator history and remaining life.
+    prognostics: Prognostics,
 }
+
+/// The standard uncertainty given to a component's health indicator in its history: every
+/// window weighs the same (the fit's noise scale comes from the residuals).
+pub const HI_SIGMA: f64 = 0.1;
+
+/// Before a component's first alert its HI is fitted from this value on: half the alert level
+/// (1), as the twin's severities are from half their alert limit.
+pub const HI_MIN_VALUE: f64 = 0.5;
 
 impl std::fmt::Debug for DrivetrainAsset {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -203,6 +215,11 @@ impl DrivetrainAsset {
             tach_checked: false,
             commission: spec.commission.map(Commissioning::new),
             stream_restarted: false,
+            prognostics: Prognostics::new(PrognosisConfig {
+                failure_threshold: spec.failure_hi,
+                min_value: HI_MIN_VALUE,
+                ..PrognosisConfig::default()
+            }),
             spec,
         })
     }
@@ -236,8 +253,8 @@ impl DrivetrainAsset {
             latest: self.latest.clone(),
             alarms: self.alarms.snapshot(&self.spec.name),
             commission: self.commission.clone(),
-            prognosis: None,
-            damage: Default::default(),
+            prognosis: self.prognostics.latest().cloned(),
+            damage: self.prognostics.histories().clone(),
         }
     }
 
@@ -249,6 +266,8 @@ impl DrivetrainAsset {
         }
         self.latest = state.latest.clone();
         self.window_index = state.window_index;
+        self.prognostics
+            .restore(&state.damage, state.prognosis.as_ref());
         // A kept commissioning continues where its settings are still those of the file
         // (another `windows` or window length starts afresh, as a changed asset should).
         if let (Some(mine), Some(kept)) = (&mut self.commission, &state.commission) {
@@ -635,7 +654,7 @@ impl DrivetrainAsset {
         };
         let verdict = health.as_ref().map_or(Verdict::Unknown, |h| h.verdict);
         self.counters.diagnosed += 1;
-        let message = self.diagnosis_message(
+        let mut message = self.diagnosis_message(
             block,
             &input,
             analysis,
@@ -650,6 +669,11 @@ impl DrivetrainAsset {
             defect: None,
         });
         self.state_changed = true;
+        let alarm_input = self.alarm_input(time_ns, health.as_ref(), sensor_fault, &message);
+        // The alarms first: the window that raises a component's first alert starts its
+        // prognosis.
+        let events = self.alarms.evaluate(&self.spec.name, &alarm_input);
+        message.prognosis = self.prognose(block, health.as_ref(), sensor_fault.is_some());
         self.push_json(
             out,
             keys::diagnosis(&self.prefix, &self.spec.name),
@@ -659,10 +683,37 @@ impl DrivetrainAsset {
             true,
         );
         self.window_index += 1;
-        let input = self.alarm_input(time_ns, health.as_ref(), sensor_fault, &message);
-        for event in self.alarms.evaluate(&self.spec.name, &input) {
+        for event in events {
             self.emit_alarm(event, out);
         }
+    }
+
+    /// The window's point in every unmasked component's HI history and the prognosis of the
+    /// component that fails first; a window with a sensor fault or no health adds no point.
+    fn prognose(
+        &mut self,
+        block: &SignalBlock,
+        health: Option<&DrivetrainHealth>,
+        sensor_fault: bool,
+    ) -> Option<PrognosisMessage> {
+        let points: Vec<(&str, f64, f64)> = health
+            .filter(|h| !sensor_fault && h.verdict != Verdict::Unknown)
+            .map(|h| {
+                h.components
+                    .iter()
+                    .filter(|c| !c.masked && c.health_indicator.is_finite())
+                    .map(|c| (c.name.as_str(), c.health_indicator, HI_SIGMA))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let (alarms, asset) = (&self.alarms, self.spec.name.as_str());
+        let times = WindowTimes {
+            start_ns: block.start_ns,
+            end_ns: block.end_ns,
+        };
+        self.prognostics.update_components(times, &points, |name| {
+            alarms.condition_active(asset, &Location::named(name), Level::Alert)
+        })
     }
 
     /// The window's speed, its baseline windows (the verdict) and the latest of them (the

@@ -63,23 +63,46 @@ impl Prognostics {
         estimate: Option<&DefectEstimate>,
         alerted: impl Fn(DefectGear) -> bool,
     ) -> Option<PrognosisMessage> {
+        let points: Vec<(&str, f64, f64)> = estimate
+            .filter(|e| !e.outside_bank)
+            .map(|e| {
+                let sigma = (0.5 * (e.severity_high - e.severity_low) / BAND_DELTA_CHI2.sqrt())
+                    .max(MIN_SEVERITY_SIGMA);
+                GEARS
+                    .iter()
+                    .map(|(gear, name)| {
+                        let value = if e.location == *gear { e.severity } else { 0.0 };
+                        (*name, value, sigma)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        self.update_components(times, &points, |name| {
+            GEARS.iter().any(|(gear, n)| *n == name && alerted(*gear))
+        })
+    }
+
+    /// Adds a window's indicator per component, `(name, value, σ)` (a drivetrain asset's
+    /// components' health indicators), and answers for the component that fails first;
+    /// `alerted(name)` says whether its alert condition holds now.
+    pub fn update_components(
+        &mut self,
+        times: WindowTimes,
+        points: &[(&str, f64, f64)],
+        alerted: impl Fn(&str) -> bool,
+    ) -> Option<PrognosisMessage> {
         let mid_s = 0.5 * (times.start_ns as f64 + times.end_ns as f64) * 1e-9;
-        if let Some(e) = estimate.filter(|e| !e.outside_bank) {
-            let sigma = (0.5 * (e.severity_high - e.severity_low) / (BAND_DELTA_CHI2.sqrt()))
-                .max(MIN_SEVERITY_SIGMA);
-            for (gear, name) in GEARS {
-                let value = if e.location == gear { e.severity } else { 0.0 };
-                let point = DamagePoint {
-                    t_s: mid_s,
-                    value,
-                    sigma,
-                };
-                self.histories.entry(name.to_string()).or_default().push(
-                    point,
-                    alerted(gear),
-                    &self.config,
-                );
-            }
+        for &(name, value, sigma) in points {
+            let point = DamagePoint {
+                t_s: mid_s,
+                value,
+                sigma,
+            };
+            self.histories.entry(name.to_string()).or_default().push(
+                point,
+                alerted(name),
+                &self.config,
+            );
         }
         self.histories
             .retain(|_, h| !h.points.is_empty() || h.alert_since_s.is_some());
@@ -277,6 +300,42 @@ mod tests {
                 assert_eq!(b.update(window(k), Some(&e), alerted), out_a, "window {k}");
             }
         }
+    }
+
+    #[test]
+    fn a_drivetrain_component_gets_the_date_its_health_indicator_reaches_the_threshold() {
+        let cfg = PrognosisConfig {
+            failure_threshold: 2.0,
+            min_value: 0.5,
+            ..PrognosisConfig::default()
+        };
+        let mut stage = Prognostics::new(cfg);
+        let mut last = None;
+        for k in 0..60u64 {
+            // The bearing's HI rises 0.02 per window from 0.3 (alert at 1 from k = 35 on);
+            // the gear stays at 0.4.
+            let hi = 0.3 + 0.02 * k as f64 + 0.01 * (k as f64 * 1.7).sin();
+            let points = [("input bearing", hi, 0.1), ("input pinion 16T", 0.4, 0.1)];
+            last = stage
+                .update_components(window(k), &points, |name| {
+                    name == "input bearing" && hi >= 1.0
+                })
+                .or(last);
+        }
+        let m = last.expect("a prognosis");
+        assert_eq!(m.component, "input bearing");
+        assert_eq!(m.failure_threshold, 2.0);
+        // 2.0 at k = 85 (middle 5 s after its start), from the end of window 59.
+        let truth_s = (85.0 - 59.0) * 5.0 - 5.0;
+        let rul = m.rul_s.expect("estimate");
+        assert!(
+            (rul - truth_s).abs() < 0.15 * truth_s,
+            "{rul} vs {truth_s}: {m:?}"
+        );
+        assert!(
+            !stage.histories().contains_key("input pinion 16T"),
+            "a component below half the alert level and never alerted keeps nothing"
+        );
     }
 
     #[test]

@@ -242,8 +242,10 @@ fn the_board_in_chromium_shows_the_alarm_acknowledges_it_and_refuses_a_viewer() 
     }
     // A defect that holds at 0.35 does not grow: the board says there is no date, and why.
     assert!(
-        seen["prognosis_text"].as_str().is_some_and(|t| t.starts_with("pinion: ")
-            && (t.contains("no date") || t.contains("fails (S = 0.7)"))),
+        seen["prognosis_text"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("pinion: ")
+                && (t.contains("no date") || t.contains("fails (S = 0.7)"))),
         "{seen}"
     );
     assert_eq!(seen["download_status"], 200);

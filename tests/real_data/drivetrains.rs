@@ -704,6 +704,7 @@ fn phm_component_alarms_acknowledge_shelve_and_survive_a_restart() {
             a
         },
         twin: TwinMode::Off,
+        failure_hi: geartwin::twin::assets::DEFAULT_FAILURE_HI,
     });
     let stream = |p: &mut DrivetrainAsset, r: &Record, t0_ns: u64| stream_phm(p, r, "r05", t0_ns);
     let events = |out: &[geartwin::twin::asset::Emitted]| -> Vec<AlarmEvent> {
@@ -957,6 +958,7 @@ fn phm_commissioning_online_learns_arms_survives_a_restart_and_alarms() {
             a
         },
         twin: TwinMode::Off,
+        failure_hi: geartwin::twin::assets::DEFAULT_FAILURE_HI,
     });
     let of = |out: &[geartwin::twin::asset::Emitted], schema: &str| -> Vec<serde_json::Value> {
         out.iter()
