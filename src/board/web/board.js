@@ -263,13 +263,19 @@ function verticalLines(lines) {
       ctx.strokeStyle = css(l.family === "mesh" ? "--mesh" : l.family === "pinion" ? "--pinion" : "--wheel");
       ctx.globalAlpha = l.family === "mesh" ? 0.7 : 0.45;
       ctx.setLineDash(l.family === "mesh" ? [] : [3, 3]);
-      ctx.beginPath();
-      ctx.moveTo(x, u.bbox.top);
-      ctx.lineTo(x, u.bbox.top + u.bbox.height);
-      ctx.stroke();
+      strokeVertical(u, x);
     }
     ctx.restore();
   };
+}
+
+/** One vertical line across the plot at canvas x (the caller sets its colour and dash). */
+function strokeVertical(u, x) {
+  const ctx = u.ctx;
+  ctx.beginPath();
+  ctx.moveTo(x, u.bbox.top);
+  ctx.lineTo(x, u.bbox.top + u.bbox.height);
+  ctx.stroke();
 }
 
 function limitLines(limits) {
@@ -333,13 +339,9 @@ function failureLines() {
     const ctx = u.ctx;
     ctx.save();
     for (const [x, color, dash] of prognosisLines) {
-      const px = u.valToPos(x, "x", true);
       ctx.strokeStyle = color;
       ctx.setLineDash(dash);
-      ctx.beginPath();
-      ctx.moveTo(px, u.bbox.top);
-      ctx.lineTo(px, u.bbox.top + u.bbox.height);
-      ctx.stroke();
+      strokeVertical(u, u.valToPos(x, "x", true));
     }
     ctx.restore();
   };
