@@ -354,12 +354,14 @@ function renderPrognosis(a) {
   if (!p) return;
   const wall = isWallTime(p.since_ns);
   const when = (ns) => wall ? new Date(ns / 1e6).toISOString().replace(".000", "") : `${fmt(ns / 1e9, 1)} s (stream time)`;
+  const gear = p.component === "pinion" || p.component === "wheel";
+  const indicator = gear ? "S" : "HI";
   const text = p.status === "estimate"
-    ? `${p.component}: fails (S = ${fmt(p.failure_threshold)}) in ${fmt(p.rul_s, 0)} s, 90 %: ${fmt(p.rul_low_s, 0)}–${fmt(p.rul_high_s, 0)} s; predicted date ${when(p.failure_ns)}; law ${p.model} (weight ${fmt(p.model_weight)}), first alert ${when(p.alert_since_ns)}`
+    ? `${p.component}: fails (${indicator} = ${fmt(p.failure_threshold)}) in ${fmt(p.rul_s, 0)} s, 90 %: ${fmt(p.rul_low_s, 0)}–${fmt(p.rul_high_s, 0)} s; predicted date ${when(p.failure_ns)}; law ${p.model} (weight ${fmt(p.model_weight)}), first alert ${when(p.alert_since_ns)}`
     : `${p.component}: ${p.note || p.status}`;
   $("prognosis-text").textContent = text;
   const t = a.trend;
-  const key = p.component === "wheel" ? "wheel_severity" : "pinion_severity";
+  const key = gear ? `${p.component}_severity` : "health_indicator";
   const x = t.map((q) => q.time_ns / 1e9);
   const measured = t.map((q) => q[key]);
   const sinceS = p.since_ns / 1e9;
@@ -369,15 +371,15 @@ function renderPrognosis(a) {
   for (let k = 1; k <= steps; k++) xs.push(sinceS + (endS - sinceS) * k / steps);
   const fitted = p.curve ? xs.map((s) => {
     const v = lawValue(p.curve, s);
-    return v === null || v > 1.5 ? null : v;
+    return v === null || v > 1.5 * p.failure_threshold ? null : v;
   }) : xs.map(() => null);
   prognosisLines = p.rul_s != null ? [[sinceS + p.rul_s, css("--danger"), []],
     [sinceS + p.rul_low_s, css("--danger"), [6, 4]], [sinceS + p.rul_high_s, css("--danger"), [6, 4]]] : [];
   chart("prognosis-chart", {
     scales: { x: { time: wall }, y: { range: [0, Math.max(1, p.failure_threshold * 1.2)] } },
-    axes: [wall ? {} : { label: "stream time (s)" }, { label: "S" }],
+    axes: [wall ? {} : { label: "stream time (s)" }, { label: indicator }],
     series: [{ label: "time" },
-      { label: `${p.component} S`, stroke: css(p.component === "wheel" ? "--wheel" : "--pinion"), spanGaps: false },
+      { label: gear ? `${p.component} S` : "asset HI", stroke: css(p.component === "wheel" ? "--wheel" : gear ? "--pinion" : "--measured"), spanGaps: false },
       { label: "fitted law", stroke: css("--measured"), dash: [4, 3], spanGaps: false }],
     hooks: { draw: [limitLines([[p.failure_threshold, css("--danger")]]), failureLines()] },
   }, [xs, measured.concat(new Array(steps).fill(null)), fitted]);
