@@ -240,12 +240,14 @@ fn the_board_in_chromium_shows_the_alarm_acknowledges_it_and_refuses_a_viewer() 
             "{chart} looks blank: {seen}"
         );
     }
-    // A defect that holds at 0.35 does not grow: the board says there is no date, and why.
+    // The pinion's prognosis is shown: no date yet, or (the step at the defect's onset reads
+    // as growth over the first windows after the alert; README, "Prognostics") a date with its
+    // interval against the threshold.
     assert!(
         seen["prognosis_text"]
             .as_str()
             .is_some_and(|t| t.starts_with("pinion: ")
-                && (t.contains("no date") || t.contains("fails (S = 0.7)"))),
+                && (t.contains("no date") || t.contains("fails (S = 0.70) in"))),
         "{seen}"
     );
     assert_eq!(seen["download_status"], 200);
